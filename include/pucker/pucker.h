@@ -11,6 +11,7 @@
 #include "pucker/explore.h"
 #include "pucker/fit.h"
 #include "pucker/fourier.h"
+#include "pucker/freesheet.h"
 #include "pucker/hessian.h"
 #include "pucker/ising.h"
 #include "pucker/lattice.h"

@@ -175,5 +175,6 @@ int cmd_theory(int argc, char **argv);
 int cmd_structure(int argc, char **argv);
 int cmd_profile(int argc, char **argv);
 int cmd_catalog(int argc, char **argv);
+int cmd_anneal(int argc, char **argv);
 
 #endif

@@ -12,6 +12,7 @@ typedef struct {
 
 static const command commands[] = {
     {"catalog", cmd_catalog, "list, show, export and merge catalogs of minima (HDF5)"},
+    {"anneal", cmd_anneal, "free-boundary sheet: simulated annealing to the cap (Fig. cappbc(a))"},
     {"candidates", cmd_candidates, "relax the named candidate states into a catalog"},
     {"cylinder", cmd_cylinder, "bending energy of lattice cylinders vs the continuum (App. B)"},
     {"demo", cmd_demo, "the main job on a sensible default (single impurity, (4,4) array)"},
