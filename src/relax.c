@@ -56,6 +56,7 @@ pk_relax_opts pk_relax_opts_default(void)
     o.method = PK_METHOD_FIRE;
     o.grad_tol = 1e-9;
     o.max_evals = 1000000;
+    o.threads = 1;
     o.fire_dt = 0.0; /* auto, see pk_relax_opts */
     o.fire_dt_max = 10.0;
     o.fire_dt_min = 0.02;
@@ -85,6 +86,9 @@ int pk_relax_opts_check(const pk_relax_opts *o, pk_err *err)
         !(o->fire_f_dec > 0.0 && o->fire_f_dec < 1.0) || o->fire_n_delay < 0 ||
         !(o->fire_max_step > 0.0))
         return pk_err_set(err, PK_EINVAL, "invalid FIRE parameters");
+    if (o->threads < 1 || o->threads > 64)
+        return pk_err_set(err, PK_EINVAL, "threads per evaluation must be 1..64 (got %d)",
+                          o->threads);
     if (o->lbfgs_storage < 1 || o->lbfgs_restarts < 0)
         return pk_err_set(err, PK_EINVAL, "invalid L-BFGS parameters");
     return PK_OK;
@@ -110,7 +114,7 @@ typedef struct {
 } objective;
 
 /* -- sums over state vectors --
- * Eight lanes of partial results (four pairs in SSE2 registers) combined in a fixed order at the
+ * Four lanes of partial results (two pairs in SSE2 registers) combined in a fixed order at the
  * end: a single running sum is bound by the latency of one addition per element, and fixed lanes
  * keep runs deterministic and the same on every machine. */
 
@@ -120,22 +124,6 @@ typedef long long lvec2 __attribute__((vector_size(16)));
 static inline void load2(vec2 *v, const double *p)
 {
     memcpy(v, p, sizeof *v); /* vectors are passed by pointer: vector arguments change the ABI */
-}
-
-/* sum a_i b_i */
-static double dot8(const double *restrict a, const double *restrict b, size_t n)
-{
-    vec2 s0 = {0, 0}, s1 = {0, 0}, s2 = {0, 0}, s3 = {0, 0}, a0, a1, a2, a3, b0, b1, b2, b3;
-    size_t i = 0;
-    for (; i + 8 <= n; i += 8) {
-        load2(&a0, a + i), load2(&a1, a + i + 2), load2(&a2, a + i + 4), load2(&a3, a + i + 6);
-        load2(&b0, b + i), load2(&b1, b + i + 2), load2(&b2, b + i + 4), load2(&b3, b + i + 6);
-        s0 += a0 * b0, s1 += a1 * b1, s2 += a2 * b2, s3 += a3 * b3;
-    }
-    double l[8] = {s0[0], s0[1], s1[0], s1[1], s2[0], s2[1], s3[0], s3[1]};
-    for (int u = 0; i < n; i++, u++)
-        l[u] += a[i] * b[i];
-    return ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]));
 }
 
 /* Lane-wise maximum: MAXPD where there is SSE2 (the compare-and-select chain is slower). Both
@@ -195,20 +183,63 @@ static double max_abs(const double *restrict v, size_t n)
     return absmax_end(&am, v, i, n);
 }
 
-/* FIRE's mixing v = c_v v - c_g g; returns max |v_i| (+inf for NaN or inf) */
-static double fire_mix(double *restrict v, const double *restrict g, double cv, double cg, size_t n)
+/* FIRE's sums over the node part, in the one pass that also finds max |g_i|: g.v, g.g and v.v,
+ * each in four lanes combined in a fixed order. */
+typedef struct {
+    double gv, gg, vv, gmax; /* gmax is +inf if some g_i is NaN or infinite */
+} fire_sums;
+
+static fire_sums fire_sum_pass(const double *restrict g, const double *restrict v, size_t n)
 {
     absmax am = {{0, 0}, {0, 0}, {0, 0}};
-    vec2 v0, v1, g0, g1;
+    vec2 gv0 = {0, 0}, gv1 = {0, 0}, gg0 = {0, 0}, gg1 = {0, 0}, vv0 = {0, 0}, vv1 = {0, 0};
+    vec2 g0, g1, v0, v1;
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+        load2(&g0, g + i), load2(&g1, g + i + 2), load2(&v0, v + i), load2(&v1, v + i + 2);
+        gv0 += g0 * v0, gv1 += g1 * v1;
+        gg0 += g0 * g0, gg1 += g1 * g1;
+        vv0 += v0 * v0, vv1 += v1 * v1;
+        absmax_add(&am, &g0, &g1);
+    }
+    double lgv[4] = {gv0[0], gv0[1], gv1[0], gv1[1]};
+    double lgg[4] = {gg0[0], gg0[1], gg1[0], gg1[1]};
+    double lvv[4] = {vv0[0], vv0[1], vv1[0], vv1[1]};
+    for (size_t k = i, u = 0; k < n; k++, u++) {
+        lgv[u] += g[k] * v[k];
+        lgg[u] += g[k] * g[k];
+        lvv[u] += v[k] * v[k];
+    }
+    fire_sums s;
+    s.gv = (lgv[0] + lgv[1]) + (lgv[2] + lgv[3]);
+    s.gg = (lgg[0] + lgg[1]) + (lgg[2] + lgg[3]);
+    s.vv = (lvv[0] + lvv[1]) + (lvv[2] + lvv[3]);
+    s.gmax = absmax_end(&am, g, i, n);
+    return s;
+}
+
+/* FIRE's kick, velocity mixing and move fused into one pass over the node part:
+ *   v <- cv*v - cg*g,  x <- x + dt*v.
+ * Returns max |v_i| of the new v (+inf for NaN or inf). */
+static double fire_move_pass(double *restrict x, double *restrict v, const double *restrict g,
+                             double cv, double cg, double dt, size_t n)
+{
+    absmax am = {{0, 0}, {0, 0}, {0, 0}};
+    vec2 v0, v1, g0, g1, x0, x1;
     size_t i = 0;
     for (; i + 4 <= n; i += 4) {
         load2(&v0, v + i), load2(&v1, v + i + 2), load2(&g0, g + i), load2(&g1, g + i + 2);
+        load2(&x0, x + i), load2(&x1, x + i + 2);
         v0 = cv * v0 - cg * g0, v1 = cv * v1 - cg * g1;
+        x0 += dt * v0, x1 += dt * v1;
         memcpy(v + i, &v0, sizeof v0), memcpy(v + i + 2, &v1, sizeof v1);
+        memcpy(x + i, &x0, sizeof x0), memcpy(x + i + 2, &x1, sizeof x1);
         absmax_add(&am, &v0, &v1);
     }
-    for (size_t k = i; k < n; k++)
+    for (size_t k = i; k < n; k++) {
         v[k] = cv * v[k] - cg * g[k];
+        x[k] += dt * v[k];
+    }
     return absmax_end(&am, v, i, n);
 }
 
@@ -224,30 +255,6 @@ static void axpy(double *restrict y, const double *restrict v, double c, size_t 
     }
     for (; i < n; i++)
         y[i] += c * v[i];
-}
-
-/* FIRE's kick v -= dt g, returning |v|^2 and |g|^2 of the result (lanes as dot8) */
-static void fire_kick(double *restrict v, const double *restrict g, double dt, size_t n, double *vv,
-                      double *ff)
-{
-    vec2 s0 = {0, 0}, s1 = {0, 0}, t0 = {0, 0}, t1 = {0, 0}, v0, v1, g0, g1;
-    double lv[4], lf[4];
-    size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-        load2(&v0, v + i), load2(&v1, v + i + 2), load2(&g0, g + i), load2(&g1, g + i + 2);
-        v0 -= dt * g0, v1 -= dt * g1;
-        memcpy(v + i, &v0, sizeof v0), memcpy(v + i + 2, &v1, sizeof v1);
-        s0 += v0 * v0, s1 += v1 * v1, t0 += g0 * g0, t1 += g1 * g1;
-    }
-    lv[0] = s0[0], lv[1] = s0[1], lv[2] = s1[0], lv[3] = s1[1];
-    lf[0] = t0[0], lf[1] = t0[1], lf[2] = t1[0], lf[3] = t1[1];
-    for (int u = 0; i < n; i++, u++) {
-        v[i] -= dt * g[i];
-        lv[u] += v[i] * v[i];
-        lf[u] += g[i] * g[i];
-    }
-    *vv = (lv[0] + lv[1]) + (lv[2] + lv[3]);
-    *ff = (lf[0] + lf[1]) + (lf[2] + lf[3]);
 }
 
 static void y_to_x(const objective *ob, const double *y, double *x)
@@ -311,28 +318,79 @@ static double eval_y(objective *ob, const double *y, double *gy, double *max_g)
     return e;
 }
 
-/* -- FIRE 2.0 -- */
+/* -- FIRE 2.0 --
+ * FIRE works on the model variables x in place; its velocities v and gradients g hold the cell
+ * entries in the internal (scaled) variables y_cell = e * cell_scale. One step is two passes over
+ * the state besides the evaluation: fire_sum_pass (max |g|, g.v, g.g, v.v) and fire_move_pass
+ * (kick, mixing and move at once; |v - dt g|^2 is formed from the sums instead of a pass of its
+ * own). */
 
-static int run_fire(objective *ob, double *y, long *iterations, pk_stop *stop_out, pk_err *err)
+/* Evaluate at x into g, mask g as the options say, scale its cell part, and form FIRE's sums. */
+static double fire_eval(objective *ob, const double *x, double *g, const double *v, fire_sums *s)
+{
+    size_t nn3 = 3 * ob->n_nodes;
+    double e = pk_energy_eval(ob->ev, x, g, NULL);
+    ob->evals++;
+    if (ob->opts->flat)
+        for (size_t n = 0; n < ob->n_nodes; n++)
+            g[3 * n + 2] = 0.0;
+    if (ob->opts->fix_cell)
+        g[nn3] = g[nn3 + 1] = g[nn3 + 2] = 0.0;
+    *s = fire_sum_pass(g, v, nn3);
+    for (int c = 0; c < 3; c++) {
+        double gc = g[nn3 + c];
+        /* convergence is judged on dE/dx; NaN makes gmax +inf */
+        s->gmax = isnan(gc) ? INFINITY : fmax(s->gmax, fabs(gc));
+        gc /= ob->cell_scale;
+        g[nn3 + c] = gc;
+        s->gv += gc * v[nn3 + c];
+        s->gg += gc * gc;
+        s->vv += v[nn3 + c] * v[nn3 + c];
+    }
+    if (!isfinite(e) || !isfinite(s->gmax))
+        ob->nonfinite = 1;
+    else if (s->gmax < ob->opts->grad_tol)
+        ob->converged = 1;
+    return e;
+}
+
+/* x += h v over nodes and cell (cell velocities are in scaled variables) */
+static void fire_shift(objective *ob, double *x, const double *v, double h)
+{
+    size_t nn3 = 3 * ob->n_nodes;
+    axpy(x, v, h, nn3);
+    for (int c = 0; c < 3; c++)
+        x[nn3 + c] += h * v[nn3 + c] / ob->cell_scale;
+}
+
+/* A copy of the state every this many steps: what a run that meets a non-finite value returns
+ * (a copy per step would cost a pass over the state). */
+enum { FIRE_CHECKPOINT_STEPS = 64 };
+
+static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_out, pk_err *err)
 {
     const pk_relax_opts *o = ob->opts;
-    size_t n = ob->n_dof;
+    size_t n = ob->n_dof, nn3 = 3 * ob->n_nodes;
     double *v = calloc(n, sizeof *v), *g = malloc(n * sizeof *g);
-    if (!v || !g) {
+    double *checkpoint = malloc(n * sizeof *checkpoint);
+    if (!v || !g || !checkpoint) {
         free(v);
         free(g);
+        free(checkpoint);
         return pk_err_set(err, PK_ENOMEM, "out of memory in FIRE");
     }
+    memcpy(checkpoint, x, n * sizeof *x);
     pk_params p = pk_model_params(ob->model);
     double dt0 = o->fire_dt > 0.0 ? o->fire_dt : 0.05 / sqrt(p.k + p.kappa_tilde);
     double dt = dt0, dt_max = dt0 * o->fire_dt_max, dt_min = dt0 * o->fire_dt_min;
     double alpha = o->fire_alpha0;
     long n_pos = 0, it = 0;
-    double gmax;
-    eval_y(ob, y, g, &gmax);
+    fire_sums s;
+    fire_eval(ob, x, g, v, &s);
     pk_stop stop = PK_STOP_MAXEVAL;
     while (1) {
         if (ob->nonfinite) {
+            memcpy(x, checkpoint, n * sizeof *x);
             stop = PK_STOP_NONFINITE;
             break;
         }
@@ -342,8 +400,10 @@ static int run_fire(objective *ob, double *y, long *iterations, pk_stop *stop_ou
         }
         if (ob->evals >= o->max_evals)
             break;
+        if (it % FIRE_CHECKPOINT_STEPS == 0)
+            memcpy(checkpoint, x, n * sizeof *x);
         /* power P = F . v with F = -g */
-        double P = -dot8(g, v, n);
+        double P = -s.gv;
         if (P > 0.0) {
             n_pos++;
             if (n_pos > o->fire_n_delay) {
@@ -355,25 +415,33 @@ static int run_fire(objective *ob, double *y, long *iterations, pk_stop *stop_ou
             if (it >= o->fire_n_delay) /* FIRE 2.0 initial delay: no shrinking at first */
                 dt = fmax(dt * o->fire_f_dec, dt_min);
             alpha = o->fire_alpha0;
-            for (size_t i = 0; i < n; i++) {
-                y[i] -= 0.5 * dt * v[i];
-                v[i] = 0.0;
-            }
+            fire_shift(ob, x, v, -0.5 * dt);
+            memset(v, 0, n * sizeof *v);
+            s.gv = s.vv = 0.0;
         }
-        /* semi-implicit Euler: v += dt F, mix v toward F, then x += dt v */
-        double vv, ff;
-        fire_kick(v, g, dt, n, &vv, &ff);
-        double mix = ff > 0.0 ? alpha * sqrt(vv / ff) : 0.0;
-        double step_max = dt * fire_mix(v, g, 1.0 - alpha, mix, n); /* largest |dt v_i| */
-        double limit = step_max > o->fire_max_step ? o->fire_max_step / step_max : 1.0;
-        axpy(y, v, limit * dt, n);
-        eval_y(ob, y, g, &gmax);
+        /* semi-implicit Euler: v' = v + dt F, mixed toward F: v'' = (1 - alpha) v' + c F with
+         * c = alpha |v'| / |F|; then x += dt v''. |v'|^2 = v.v - 2 dt g.v + dt^2 g.g. */
+        double vv = fmax(s.vv - 2.0 * dt * s.gv + dt * dt * s.gg, 0.0);
+        double mix = s.gg > 0.0 ? alpha * sqrt(vv / s.gg) : 0.0;
+        double cv = 1.0 - alpha, cg = cv * dt + mix;
+        double v_max = fire_move_pass(x, v, g, cv, cg, dt, nn3);
+        for (int c = 0; c < 3; c++) {
+            v[nn3 + c] = cv * v[nn3 + c] - cg * g[nn3 + c];
+            x[nn3 + c] += dt * v[nn3 + c] / ob->cell_scale;
+            v_max = fmax(v_max, fabs(v[nn3 + c]));
+        }
+        /* no coordinate moves more than fire_max_step: take back the excess (rare) */
+        double step_max = dt * v_max;
+        if (step_max > o->fire_max_step && isfinite(step_max))
+            fire_shift(ob, x, v, -(1.0 - o->fire_max_step / step_max) * dt);
+        fire_eval(ob, x, g, v, &s);
         it++;
     }
     *iterations = it;
     *stop_out = stop;
     free(v);
     free(g);
+    free(checkpoint);
     return PK_OK;
 }
 
@@ -512,6 +580,15 @@ int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_r
         rc = pk_err_set(err, PK_ENOMEM, "out of memory in relaxation");
         goto done;
     }
+    if (opts->threads > 1) {
+        pk_err terr;
+        int trc = pk_evaluator_set_threads(ob.ev, opts->threads, &terr);
+        /* a thread that cannot be started leaves the evaluator on one thread: same results */
+        if (trc != PK_OK && trc != PK_ELIB) {
+            rc = pk_err_set(err, trc, "%s", terr.msg);
+            goto done;
+        }
+    }
     if (opts->flat)
         for (size_t n = 0; n < ob.n_nodes; n++)
             x[3 * n + 2] = 0.0;
@@ -522,7 +599,7 @@ int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_r
     int last = 0;
     pk_stop stop = PK_STOP_STALLED;
     if (opts->method == PK_METHOD_FIRE) {
-        rc = run_fire(&ob, y, &iterations, &stop, err);
+        rc = run_fire(&ob, x, &iterations, &stop, err);
         if (rc != PK_OK)
             goto done;
     } else {
@@ -530,13 +607,10 @@ int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_r
         if (rc != PK_OK)
             goto done;
     }
-    /* the returned state: the converged one, else the last FIRE state / best L-BFGS state */
-    if (ob.converged)
-        memcpy(x, ob.x_conv, ob.n_dof * sizeof *x);
-    else if (opts->method == PK_METHOD_LBFGS || stop == PK_STOP_NONFINITE)
-        memcpy(x, ob.x_best, ob.n_dof * sizeof *x);
-    else
-        y_to_x(&ob, y, x);
+    /* the returned state: FIRE leaves its last (or, after a non-finite value, its last checkpointed)
+     * state in x; L-BFGS returns the converged state, else the best one */
+    if (opts->method == PK_METHOD_LBFGS)
+        memcpy(x, ob.converged ? ob.x_conv : ob.x_best, ob.n_dof * sizeof *x);
     double e = pk_energy_eval(ob.ev, x, ob.gx, &res->parts);
     if (opts->flat)
         for (size_t n = 0; n < ob.n_nodes; n++)

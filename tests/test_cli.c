@@ -49,6 +49,8 @@ static void test_bad_input(void **state)
         {"relax --square 4", 2, "--square is the square domain"},
         {"relax --method newtonish", 2, "unknown method"},
         {"relax --tol 0", 2, "--tol must be > 0"},
+        {"relax --threads 0", 2, "--threads"},
+        {"relax --threads 2x", 2, "--threads"},
         {"relax --pattern +-", 2, "2 signs but the cell holds 1"},
         {"relax --pattern +x", 2, "character 2 is 'x'"},
         {"relax --omega0 approx", 2, "unknown Omega0 convention"},

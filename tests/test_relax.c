@@ -223,6 +223,42 @@ static void test_stop_reasons(void **state)
     pk_model_destroy(m);
 }
 
+/* Splitting the evaluations over threads changes nothing: FIRE and L-BFGS return the same bits
+ * with 1 and 3 threads per evaluation (a (4,4) array on R = 12, enough site rows for the
+ * evaluation to be cut into chunks); 0 threads is rejected. */
+static void test_threads_same_bits(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(12),
+                           (pk_impurities){PK_IMP_ARRAY, 4, 4, 0, NULL}, 0.1, 1.0, 0.02);
+    size_t n = pk_model_n_dof(m);
+    double *x1 = malloc(n * sizeof *x1), *x3 = malloc(n * sizeof *x3);
+    pk_relax_opts o = pk_relax_opts_default();
+    pk_relax_result r1, r3;
+    pk_err err;
+    for (int meth = 0; meth < 2; meth++) {
+        o.method = meth ? PK_METHOD_LBFGS : PK_METHOD_FIRE;
+        pk_model_reference_state(m, x1);
+        for (size_t q = 0; q < pk_model_n_impurities(m); q++)
+            x1[3 * pk_model_impurity_node(m, q) + 2] = (q % 2) ? 0.1 : -0.1;
+        memcpy(x3, x1, n * sizeof *x1);
+        o.threads = 1;
+        assert_int_equal(pk_relax(m, x1, &o, &r1, &err), PK_OK);
+        o.threads = 3;
+        assert_int_equal(pk_relax(m, x3, &o, &r3, &err), PK_OK);
+        assert_true(r1.converged && r3.converged);
+        assert_int_equal(r1.evaluations, r3.evaluations);
+        assert_memory_equal(x1, x3, n * sizeof *x1);
+        assert_true(r1.energy == r3.energy);
+    }
+    o.threads = 0;
+    assert_int_equal(pk_relax(m, x1, &o, &r1, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "threads"));
+    free(x1);
+    free(x3);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -232,6 +268,7 @@ int main(void)
         cmocka_unit_test(test_fire_vs_lbfgs),
         cmocka_unit_test(test_below_threshold_flat),
         cmocka_unit_test(test_stop_reasons),
+        cmocka_unit_test(test_threads_same_bits),
     };
     return cmocka_run_group_tests_name("relax", tests, NULL, NULL);
 }

@@ -27,6 +27,8 @@ typedef struct {
     long max_evals;  /* evaluation budget; default 1000000 */
     int flat;        /* 2D mode: z frozen at 0 (the flat reference state); default 0 */
     int fix_cell;    /* keep the cell strain fixed; default 0 (tension-free cell) */
+    int threads;     /* threads per energy evaluation (pk_evaluator_set_threads), 1..64; default 1.
+                        Results are the same bits for every count. */
     /* FIRE 2.0 parameters (defaults as in LAMMPS' fire, see docs/relaxation.md) */
     double fire_dt;          /* initial time step (unit masses); 0 = auto: 0.05/sqrt(k + kt), which
                                 keeps dt_max = 10 dt below the stability limit of the stiffest

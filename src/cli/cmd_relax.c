@@ -16,6 +16,7 @@ enum {
     OPT_QUIET,
     OPT_CHECK,
     OPT_POLISH,
+    OPT_THREADS,
     OPT_HELP,
 };
 
@@ -28,6 +29,7 @@ static const struct option relax_options[] = {
     {"quiet", no_argument, NULL, OPT_QUIET},
     {"check", no_argument, NULL, OPT_CHECK},
     {"polish", no_argument, NULL, OPT_POLISH},
+    {"threads", required_argument, NULL, OPT_THREADS},
     {"help", no_argument, NULL, OPT_HELP},
     {NULL, 0, NULL, 0},
 };
@@ -52,7 +54,10 @@ static void relax_help(void)
            "Output:\n"
            "  --json                 one JSON object on stdout instead of the summary\n"
            "  --save FILE.h5         write the final state to HDF5 (docs/state-file.md)\n"
-           "  --quiet                no progress lines on stderr\n",
+           "  --quiet                no progress lines on stderr\n"
+           "Speed:\n"
+           "  --threads N            split each energy evaluation over N threads (1..64, default\n"
+           "                         1; triangular host; the results are the same bits)\n",
            cli_model_help, cli_relax_help);
 }
 
@@ -241,6 +246,12 @@ int cmd_relax(int argc, char **argv)
                 polish = 1;
                 r = CLI_OK;
                 break;
+            case OPT_THREADS: {
+                long t;
+                r = cli_parse_long(cmd, "--threads", optarg, 1, 64, &t);
+                ro.threads = (int)t;
+                break;
+            }
             }
         }
         if (r != CLI_OK)
