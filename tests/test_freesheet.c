@@ -390,6 +390,7 @@ static void test_cli(void **state)
     } cases[] = {
         {"anneal --eps -1", 2, "eps"},
         {"anneal --eps -3", 2, "eps"},
+        {"anneal --eps -0.5", 2, "--gamma needs eps > 0"},
         {"anneal --k -1", 2, "--k"},
         {"anneal --k 0", 2, "--k"},
         {"anneal --kt -0.5", 2, "--kt"},

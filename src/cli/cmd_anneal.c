@@ -281,16 +281,17 @@ int cmd_anneal(int argc, char **argv)
 
     /* -- validate through the library -- */
     pk_err err;
-    pk_params p = {eps, k, kt};
-    if (!has_kt)
-        p.kappa_tilde = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, eps, k, gamma, PK_OMEGA0_LINEAR);
+    pk_params p = {eps, k, has_kt ? kt : 0.0};
     if (pk_params_check(&p, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
         return CLI_USAGE;
     }
-    if (!(eps > 0.0) && !has_kt) {
-        cli_error(cmd, "--gamma needs eps > 0 (got eps %g); give --kt instead", eps);
-        return CLI_USAGE;
+    if (!has_kt) { /* gamma = Y Omega0 / kappa fixes kt only for a positive Omega0 */
+        if (!(eps > 0.0)) {
+            cli_error(cmd, "--gamma needs eps > 0 (got eps %g); give --kt instead", eps);
+            return CLI_USAGE;
+        }
+        p.kappa_tilde = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, eps, k, gamma, PK_OMEGA0_LINEAR);
     }
     progress_ctx pc = {cmd, quiet};
     ao.progress = progress;
