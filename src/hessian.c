@@ -161,6 +161,47 @@ static int cc_error(const cholmod_common *cc, const char *what, pk_err *err)
     return pk_err_set(err, PK_ELIB, "CHOLMOD failed in %s (status %d)", what, cc->status);
 }
 
+/* Debian's CHOLMOD (SuiteSparse 5) wraps copies inside its supernodal factorisation (zeroing L,
+ * scattering A into each supernode) in OpenMP loops with a compiled-in num_threads(4). On a
+ * 2-core machine those regions fork 4 threads per supernode, and their spinning costs more than
+ * the copies: on a shared machine the R = 96 factorisation took 1.7-4.3 s with them and
+ * 0.9-1.5 s without (OpenBLAS 1 or 2 threads; docs/hessian.md). The parallel work that matters
+ * is in the BLAS. So every
+ * CHOLMOD call runs with OpenMP parallel regions disabled for the calling thread (libgomp's
+ * max-active-levels is a per-thread setting), restored afterwards; the loops are plain copies,
+ * so the factors are the same. Declared here to need no omp.h. */
+int omp_get_max_active_levels(void);
+void omp_set_max_active_levels(int max_levels);
+
+static cholmod_factor *cm_analyze(cholmod_sparse *A, cholmod_common *cc)
+{
+    int lv = omp_get_max_active_levels();
+    omp_set_max_active_levels(0);
+    cholmod_factor *L = cholmod_l_analyze(A, cc);
+    omp_set_max_active_levels(lv);
+    return L;
+}
+
+static void cm_factorize(cholmod_sparse *A, double beta[2], cholmod_factor *L, cholmod_common *cc)
+{
+    int lv = omp_get_max_active_levels();
+    omp_set_max_active_levels(0);
+    if (beta)
+        cholmod_l_factorize_p(A, beta, NULL, 0, L, cc);
+    else
+        cholmod_l_factorize(A, L, cc);
+    omp_set_max_active_levels(lv);
+}
+
+static cholmod_dense *cm_solve(int sys, cholmod_factor *L, cholmod_dense *B, cholmod_common *cc)
+{
+    int lv = omp_get_max_active_levels();
+    omp_set_max_active_levels(0);
+    cholmod_dense *X = cholmod_l_solve(sys, L, B, cc);
+    omp_set_max_active_levels(lv);
+    return X;
+}
+
 /* A CHOLMOD view of caller memory (n x ncol, column-major). */
 static cholmod_dense dense_view(double *x, size_t n, size_t ncol)
 {
@@ -1008,6 +1049,30 @@ int pk_hessian_to_dense(const pk_hessian *h, double *H, pk_err *err)
     return PK_OK;
 }
 
+int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, size_t *colp,
+                          size_t *rowi, double *val, pk_err *err)
+{
+    if (!h->has_assembly)
+        return pk_err_set(err, PK_EINVAL, "no Hessian assembled yet");
+    if (reduced && fixed_node >= h->n_nodes)
+        return pk_err_set(err, PK_EINVAL, "fixed node %zu out of range (model has %zu nodes)",
+                          fixed_node, h->n_nodes);
+    const sslong *cp = h->A->p, *ri = h->A->i;
+    for (size_t j = 0; j <= h->n3; j++)
+        colp[j] = (size_t)cp[j];
+    for (size_t j = 0; j < h->n3; j++)
+        for (sslong k = cp[j]; k < cp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            rowi[k] = i;
+            /* the replacement of load_system: what the proof factorises */
+            if (reduced && (i / 3 == fixed_node || j / 3 == fixed_node))
+                val[k] = i == j ? 1.0 : 0.0;
+            else
+                val[k] = h->val[k];
+        }
+    return PK_OK;
+}
+
 /* -- factorisation of the bordered system -- */
 
 typedef struct {
@@ -1075,12 +1140,12 @@ static int factorize(pk_hessian *h, int ldl, double shift, fact_info *fi, pk_err
     h->cc.supernodal = ldl ? CHOLMOD_SIMPLICIAL : CHOLMOD_SUPERNODAL;
     h->cc.final_ll = ldl ? 0 : 1;
     if (!*L) {
-        *L = cholmod_l_analyze(h->A, &h->cc);
+        *L = cm_analyze(h->A, &h->cc);
         if (!*L)
             return cc_error(&h->cc, "symbolic analysis", err);
     }
     double beta[2] = {shift, 0.0};
-    cholmod_l_factorize_p(h->A, beta, NULL, 0, *L, &h->cc);
+    cm_factorize(h->A, beta, *L, &h->cc);
     h->factorizations++;
     size_t n3 = h->n3;
     /* cholmod_factorize returns TRUE on a non-positive pivot: read the status */
@@ -1119,7 +1184,7 @@ static int factorize(pk_hessian *h, int ldl, double shift, fact_info *fi, pk_err
     }
     /* -- the border: three solves -- */
     cholmod_dense bv = dense_view(h->Bs, n3, 3);
-    cholmod_dense *Xd = cholmod_l_solve(CHOLMOD_A, *L, &bv, &h->cc);
+    cholmod_dense *Xd = cm_solve(CHOLMOD_A, *L, &bv, &h->cc);
     if (!Xd)
         return cc_error(&h->cc, "solving for the strain border", err);
     memcpy(h->X, Xd->x, 3 * n3 * sizeof *h->X);
@@ -1176,7 +1241,7 @@ static int solve_sys(pk_hessian *h, const double *b, double *y, pk_err *err)
         return pk_err_set(err, PK_ENUMERIC, "internal: solve without a nonsingular factorisation");
     memcpy(h->tmp, b, h->n_dof * sizeof *h->tmp);
     cholmod_dense bd = dense_view(h->tmp, n3, 1);
-    cholmod_dense *yd = cholmod_l_solve(CHOLMOD_A, h->cur, &bd, &h->cc);
+    cholmod_dense *yd = cm_solve(CHOLMOD_A, h->cur, &bd, &h->cc);
     if (!yd)
         return cc_error(&h->cc, "solve", err);
     const double *y1 = yd->x;
@@ -1718,11 +1783,11 @@ static int zz_factorize(pk_hessian_zz *p, double kt, int *is_posdef, pk_err *err
     p->cc.supernodal = CHOLMOD_SUPERNODAL;
     p->cc.final_ll = 1;
     if (!p->L) {
-        p->L = cholmod_l_analyze(p->A, &p->cc);
+        p->L = cm_analyze(p->A, &p->cc);
         if (!p->L)
             return cc_error(&p->cc, "symbolic analysis of the pencil", err);
     }
-    cholmod_l_factorize(p->A, p->L, &p->cc);
+    cm_factorize(p->A, NULL, p->L, &p->cc);
     p->factorizations++;
     if (p->cc.status < 0)
         return cc_error(&p->cc, "factorising the pencil", err);
@@ -1743,11 +1808,11 @@ int pk_hessian_zz_inertia(pk_hessian_zz *p, double kappa_tilde, long *n_negative
     p->cc.supernodal = CHOLMOD_SIMPLICIAL;
     p->cc.final_ll = 0;
     if (!p->L_ldl) {
-        p->L_ldl = cholmod_l_analyze(p->A, &p->cc);
+        p->L_ldl = cm_analyze(p->A, &p->cc);
         if (!p->L_ldl)
             return cc_error(&p->cc, "symbolic analysis of the pencil (LDL^T)", err);
     }
-    cholmod_l_factorize(p->A, p->L_ldl, &p->cc);
+    cm_factorize(p->A, NULL, p->L_ldl, &p->cc);
     p->factorizations++;
     if (p->cc.status < 0)
         return cc_error(&p->cc, "LDL^T of the pencil", err);
@@ -1783,7 +1848,7 @@ static int op_zz(void *vctx, const double *in, double *out, pk_err *err)
     memcpy(p->tmp, in, p->n * sizeof *p->tmp);
     p->tmp[p->fixed] = 0.0;
     cholmod_dense bd = dense_view(p->tmp, p->n, 1);
-    cholmod_dense *yd = cholmod_l_solve(CHOLMOD_A, p->L, &bd, &p->cc);
+    cholmod_dense *yd = cm_solve(CHOLMOD_A, p->L, &bd, &p->cc);
     if (!yd)
         return cc_error(&p->cc, "solve with the pencil", err);
     memcpy(out, yd->x, p->n * sizeof *out);

@@ -375,6 +375,71 @@ static void test_rebind(void **state)
     pk_model_destroy(m3);
 }
 
+/* libgomp's per-thread switch, which the CHOLMOD calls of hessian.c set and restore */
+int omp_get_max_active_levels(void);
+void omp_set_max_active_levels(int max_levels);
+
+/* pk_hessian_node_block: the node block as the dense copy has it (upper triangle, each entry
+ * once), the fixed node's rows and columns replaced by the identity when reduced, and the
+ * caller's OpenMP setting untouched by a check. */
+static void test_node_block(void **state)
+{
+    (void)state;
+    pk_model *m = single_model(PK_LATTICE_TRI, 5, 40.0);
+    double *x = tu_perturbed_state(m, 0.05, 0.01, 11);
+    size_t n = pk_model_n_dof(m), n3 = n - 3, fixed = 7;
+    pk_err err = {0, ""};
+    pk_hessian *h = pk_hessian_create(m, &err);
+    assert_non_null(h);
+    size_t nnz = pk_hessian_nnz(h);
+    size_t *colp = malloc((n3 + 1) * sizeof *colp), *rowi = malloc(nnz * sizeof *rowi);
+    double *val = malloc(nnz * sizeof *val);
+    assert_non_null(colp);
+    assert_non_null(rowi);
+    assert_non_null(val);
+    err.code = 0;
+    assert_int_equal(pk_hessian_node_block(h, 0, 0, colp, rowi, val, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "assembled"));
+    double *H = dense_hessian(h, m, x, 0, 0);
+    assert_int_equal(pk_hessian_node_block(h, 1, pk_model_n_nodes(m), colp, rowi, val, &err),
+                     PK_EINVAL);
+    for (int reduced = 0; reduced < 2; reduced++) {
+        assert_int_equal(pk_hessian_node_block(h, reduced, fixed, colp, rowi, val, &err), PK_OK);
+        assert_int_equal(colp[0], 0);
+        assert_int_equal(colp[n3], nnz);
+        double *D = calloc(n3 * n3, sizeof *D);
+        assert_non_null(D);
+        for (size_t j = 0; j < n3; j++)
+            for (size_t k = colp[j]; k < colp[j + 1]; k++) {
+                assert_true(rowi[k] <= j); /* upper triangle */
+                assert_true(D[rowi[k] * n3 + j] == 0.0);
+                D[rowi[k] * n3 + j] = val[k];
+            }
+        for (size_t i = 0; i < n3; i++)
+            for (size_t j = i; j < n3; j++) {
+                int on_fixed = reduced && (i / 3 == fixed || j / 3 == fixed);
+                double want = on_fixed ? (i == j ? 1.0 : 0.0) : H[i * n + j];
+                assert_close(D[i * n3 + j], want, 0.0, 0.0);
+            }
+        free(D);
+    }
+    /* the caller's OpenMP setting survives the CHOLMOD calls */
+    int lv0 = omp_get_max_active_levels();
+    omp_set_max_active_levels(3);
+    pk_hessian_opts o = pk_hessian_opts_default();
+    pk_hessian_result res;
+    assert_int_equal(pk_hessian_check(h, x, &o, &res, NULL, NULL, &err), PK_OK);
+    assert_int_equal(omp_get_max_active_levels(), 3);
+    omp_set_max_active_levels(lv0);
+    free(H);
+    free(colp);
+    free(rowi);
+    free(val);
+    free(x);
+    pk_hessian_destroy(h);
+    pk_model_destroy(m);
+}
+
 static void test_errors(void **state)
 {
     (void)state;
@@ -481,6 +546,7 @@ int main(void)
         cmocka_unit_test(test_newton_polish),
         cmocka_unit_test(test_newton_leaves_saddle),
         cmocka_unit_test(test_rebind),
+        cmocka_unit_test(test_node_block),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_cli),
     };
