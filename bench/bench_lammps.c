@@ -6,8 +6,10 @@
  * triclinic box) and input scripts, runs LAMMPS to max force 1e-8 three ways: fire and cg in
  * pucker's relaxed cell (LAMMPS' fire cannot relax the box), and the tension-free problem itself
  * by alternating fixed-cell fire with cg box/relax steps, checks that both codes reach the same
- * energy (relative 1e-9) and only then prints the times. Usage: bench_lammps [--quick] [--lmp
- * PATH]. */
+ * energy (relative 1e-9) and only then prints the times. A second table: the zigzag array near
+ * its buckling threshold (gamma = 1.02 gamma_c, R = 48, gamma_c the pattern threshold measured
+ * here), pucker by FIRE + Newton and by FIRE alone against the same three LAMMPS runs, capped.
+ * Usage: bench_lammps [--quick] [--lmp PATH] [--near-only | --no-near] [--gamma-c G]. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -19,6 +21,9 @@
 #include <unistd.h>
 
 #include "pucker/pucker.h"
+
+/* OpenBLAS' thread count (CHOLMOD's BLAS): one, for a comparison per core with LAMMPS */
+void openblas_set_num_threads(int n_threads);
 
 #define WORKDIR "build/lammps"
 #define GAMMA 18.0
@@ -58,12 +63,12 @@ static void pattern(const pk_model *m, state_kind st, signed char *sp)
         }
 }
 
-static pk_model *make_model(long R)
+static pk_model *make_model(long R, double gamma)
 {
     pk_cell c = pk_cell_hex(R);
     pk_impurities imp = {PK_IMP_ARRAY, 4, 4, 0, NULL};
     pk_params p = {EPS, 1.0,
-                   pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, EPS, 1.0, GAMMA, PK_OMEGA0_LINEAR)};
+                   pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, EPS, 1.0, gamma, PK_OMEGA0_LINEAR)};
     pk_err err;
     pk_model *m = pk_model_create(PK_LATTICE_TRI, &c, &imp, &p, &err);
     if (!m) {
@@ -94,6 +99,7 @@ typedef struct {
     int ok;
     double energy, fmax, wmax, seconds, cpu_seconds;
     long iterations, evaluations, cycles;
+    int capped; /* the tension-free scheme ran out of cycles or time */
     char stop[128];
 } lmp_result;
 
@@ -119,6 +125,8 @@ static lmp_result parse_log(const char *log)
             r.wmax = fmax(w[0], fmax(w[1], w[2])); /* largest |dE/de| of the cell */
         else if (sscanf(line, "PUCKER_CYCLES %ld", &r.cycles) == 1)
             continue;
+        else if (strncmp(line, "PUCKER_CAPPED", 13) == 0)
+            r.capped = 1;
         else if (sscanf(line, "Loop time of %lf", &loop) == 1) {
             r.seconds += loop;
             have_t = 1;
@@ -233,7 +241,8 @@ static int write_data(const pk_model *m, const double *x, const char *path, doub
 }
 
 static void write_input(const char *path, const char *data, const char *style, int tension_free,
-                        int n_types, const double *rest_of, double k, double kt)
+                        int n_types, const double *rest_of, double k, double kt, long timeout_s,
+                        int max_cycles)
 {
     FILE *f = fopen(path, "w");
     if (!f) {
@@ -255,6 +264,10 @@ static void write_input(const char *path, const char *data, const char *style, i
             "thermo_style custom step pe fmax pxx pyy pxy vol\nthermo_modify norm no\n"
             "thermo 100000\ntimestep %g\n",
             LMP_DT);
+    /* a cap on the run: minimisations stop with "timeout" once it has passed */
+    if (timeout_s > 0)
+        fprintf(f, "timer timeout %02ld:%02ld:%02ld\n", timeout_s / 3600, timeout_s / 60 % 60,
+                timeout_s % 60);
     /* min_modify comes after each min_style: a new min_style resets it */
     if (!tension_free) {
         fprintf(f, "min_style %s\nmin_modify norm inf\nminimize 0.0 %g 10000000 10000000\n", style,
@@ -274,10 +287,13 @@ static void write_input(const char *path, const char *data, const char *style, i
                 "fix br all box/relax x 0.0 y 0.0 xy 0.0 couple none vmax 0.0001\n"
                 "min_style cg\nmin_modify norm inf\nminimize 0.0 %g %d %d\nunfix br\n"
                 "variable done equal (fmax<%g)&&(v_wxx<%g)&&(v_wyy<%g)&&(v_wxy<%g)\n"
-                "if \"${done}\" then \"jump SELF finished\"\n"
-                "next i\njump SELF cycle\nlabel finished\nprint \"PUCKER_CYCLES ${i}\"\n",
-                LMP_MAX_CYCLES, LMP_TOL, LMP_TOL, LMP_BOX_ITER, 10 * LMP_BOX_ITER, LMP_TOL, LMP_TOL,
-                LMP_TOL, LMP_TOL);
+                "if \"${done}\" then \"print 'PUCKER_CYCLES ${i}'\" \"jump SELF finished\"\n"
+                "variable tr equal timeremain\n"
+                "if \"(%ld > 0) && (${tr} <= 0)\" then \"jump SELF capped\"\n"
+                "next i\njump SELF cycle\n"
+                "label capped\nprint \"PUCKER_CAPPED\"\nlabel finished\n",
+                max_cycles > 0 ? max_cycles : LMP_MAX_CYCLES, LMP_TOL, LMP_TOL, LMP_BOX_ITER,
+                10 * LMP_BOX_ITER, LMP_TOL, LMP_TOL, LMP_TOL, LMP_TOL, timeout_s);
     }
     fprintf(f, "variable e equal pe\nvariable f equal fmax\n"
                "variable w1 equal abs(pxx*vol)\nvariable w2 equal abs(pyy*vol)\n"
@@ -309,6 +325,13 @@ static double cpu_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 static double load_average(void)
 {
     FILE *f = fopen("/proc/loadavg", "r");
@@ -322,7 +345,7 @@ static double load_average(void)
 
 static int run_case(long R, state_kind st, const char *lmp)
 {
-    pk_model *m = make_model(R);
+    pk_model *m = make_model(R, GAMMA);
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m);
     double *x0 = malloc(n * sizeof *x0), *x = malloc(n * sizeof *x);
     signed char *sp = malloc(ni);
@@ -369,7 +392,7 @@ static int run_case(long R, state_kind st, const char *lmp)
         snprintf(in, sizeof in, WORKDIR "/%s-R%ld-%d.in", state_name[st], R, s);
         snprintf(log, sizeof log, WORKDIR "/%s-R%ld-%d.log", state_name[st], R, s);
         write_input(in, tension_free ? data_ref : data, tension_free ? "fire" : styles[s],
-                    tension_free, n_types, rest_of, p.k, p.kappa_tilde);
+                    tension_free, n_types, rest_of, p.k, p.kappa_tilde, 0, 0);
         lmp_result lr = run_lammps(lmp, in, log);
         if (!lr.ok) {
             printf("| %-7s | %3ld | LAMMPS %s failed: see %s |\n", state_name[st], R, styles[s],
@@ -403,17 +426,281 @@ done:
     return rc;
 }
 
+/* -- near threshold: the zigzag state at gamma = 1.02 gamma_c (issue 7, target 3) -- */
+
+#define NEAR_R 48
+#define NEAR_FACTOR 1.02      /* gamma / gamma_c */
+#define NEAR_FIRE_TOL 1e-6    /* FIRE's hand-over to Newton (relax --method newton uses the same) */
+#define NEAR_FIRE_MAX 2000000 /* evaluations of the FIRE-only run */
+#define NEAR_REP 3            /* pucker's runs are repeated: medians */
+#define NEAR_LMP_CAP 300      /* s: LAMMPS' timer timeout for each of its runs */
+#define NEAR_LMP_CYCLES 100000 /* fire + box cycles: the time cap decides */
+
+/* RMS impurity height about the mean height of all nodes, and whether the impurity signs are
+ * those of sp (or all flipped: z -> -z is a symmetry). */
+static double rms_and_signs(const pk_model *m, const double *x, const signed char *sp, int *kept)
+{
+    size_t nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m);
+    double mean = 0.0, s2 = 0.0;
+    for (size_t i = 0; i < nn; i++)
+        mean += x[3 * i + 2];
+    mean /= (double)nn;
+    int same = 1, flipped = 1;
+    for (size_t q = 0; q < ni; q++) {
+        double z = x[3 * pk_model_impurity_node(m, q) + 2] - mean;
+        s2 += z * z;
+        same = same && z * sp[q] > 0.0;
+        flipped = flipped && z * sp[q] < 0.0;
+    }
+    *kept = same || flipped;
+    return sqrt(s2 / (double)ni);
+}
+
+static double median3(double *v)
+{
+    double a = fmin(v[0], v[1]), b = fmax(v[0], v[1]);
+    return fmax(a, fmin(b, v[2]));
+}
+
+/* One row; the ratios are this route's times over pucker's FIRE + Newton (N) and FIRE (F). */
+static void near_row(const char *route, double s, double cpu, long evals, long facts, double g,
+                     double rel, double n_s, double n_cpu, double f_s, double f_cpu,
+                     const char *note)
+{
+    char r[4][32] = {"", "", "", ""};
+    if (n_s > 0.0) {
+        snprintf(r[0], sizeof r[0], "%.1f", s / n_s);
+        snprintf(r[1], sizeof r[1], "%.1f", cpu / n_cpu);
+    }
+    if (f_s > 0.0) {
+        snprintf(r[2], sizeof r[2], "%.1f", s / f_s);
+        snprintf(r[3], sizeof r[3], "%.1f", cpu / f_cpu);
+    }
+    printf("| %-22s | %8.3f | %8.3f | %7ld | %4ld | %8.1e | %8.1e | %6s | %6s | %6s | %6s | %s |\n",
+           route, s, cpu, evals, facts, g, rel, r[0], r[1], r[2], r[3], note);
+}
+
+static int run_near(const char *lmp, double gamma_c)
+{
+    pk_err err;
+    int rc = 0;
+    openblas_set_num_threads(1);
+    /* -- gamma_c: the zigzag pattern's threshold at this R (pk_threshold_pattern) -- */
+    pk_pattern_threshold_result tr;
+    memset(&tr, 0, sizeof tr);
+    if (!(gamma_c > 0.0)) {
+        pk_model *m0 = make_model(NEAR_R, GAMMA); /* kappa_tilde is set by the bisection */
+        signed char *sp0 = malloc(pk_model_n_impurities(m0));
+        pattern(m0, ST_ZIGZAG, sp0);
+        pk_pattern_threshold_opts to = pk_pattern_threshold_opts_default();
+        if (pk_threshold_pattern(m0, sp0, &to, &tr, &err) != PK_OK || !tr.found) {
+            fprintf(stderr, "bench_lammps: zigzag threshold: %s\n",
+                    tr.found ? err.msg : "no bracket");
+            exit(1);
+        }
+        gamma_c = tr.gamma_c;
+        free(sp0);
+        pk_model_destroy(m0);
+    }
+    double gamma = NEAR_FACTOR * gamma_c;
+    pk_model *m = make_model(NEAR_R, gamma);
+    size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m);
+    double *x0 = malloc(n * sizeof *x0), *x = malloc(n * sizeof *x), *xf = malloc(n * sizeof *xf);
+    signed char *sp = malloc(ni);
+    pk_hessian *h = NULL;
+    pattern(m, ST_ZIGZAG, sp);
+    pk_model_reference_state(m, x0);
+    pk_spins_apply(m, sp, DZ, x0);
+    if (tr.found)
+        printf("gamma_c of the zigzag state at R = %d: %.6f (pattern threshold, bracket %.6f .. "
+               "%.6f, %d relaxations, %.1f s; the flat state's linear gamma_c is %.6f); gamma = "
+               "%.2f gamma_c = %.6f.\n\n",
+               NEAR_R, gamma_c, tr.gamma_lo, tr.gamma_hi, tr.n_relaxations, tr.seconds,
+               tr.gamma_linear, NEAR_FACTOR, gamma);
+    else
+        printf("gamma_c of the zigzag state (given): %.6f; gamma = %.2f gamma_c = %.6f.\n\n",
+               gamma_c, NEAR_FACTOR, gamma);
+
+    /* -- pucker: FIRE to NEAR_FIRE_TOL, then Newton with CHOLMOD to PK_TOL; each of the
+     *    NEAR_REP runs from the start, Hessian object (symbolic analysis) included -- */
+    double tw[NEAR_REP], tc[NEAR_REP];
+    pk_relax_opts o = pk_relax_opts_default();
+    pk_relax_result res;
+    pk_newton_result nr;
+    for (int k = 0; k < NEAR_REP; k++) {
+        pk_hessian_destroy(h);
+        memcpy(x, x0, n * sizeof *x);
+        double w0 = wall_now(), c0 = cpu_now();
+        o.method = PK_METHOD_FIRE;
+        o.grad_tol = NEAR_FIRE_TOL;
+        if (pk_relax(m, x, &o, &res, &err) != PK_OK || !res.converged) {
+            fprintf(stderr, "bench_lammps: near threshold: FIRE did not converge\n");
+            exit(1);
+        }
+        h = pk_hessian_create(m, &err);
+        if (!h) {
+            fprintf(stderr, "bench_lammps: %s\n", err.msg);
+            exit(1);
+        }
+        pk_newton_opts no = pk_newton_opts_default();
+        no.grad_tol = PK_TOL;
+        if (pk_hessian_newton(h, x, &no, &nr, &err) != PK_OK) {
+            fprintf(stderr, "bench_lammps: near threshold: Newton: %s\n", err.msg);
+            exit(1);
+        }
+        tw[k] = wall_now() - w0;
+        tc[k] = cpu_now() - c0;
+    }
+    double pk_s = median3(tw), pk_cpu = median3(tc);
+    int pk_ok = nr.converged && nr.max_grad_nodes <= PK_TOL && nr.max_grad_cell <= PK_TOL;
+    /* -- what state it is: heights, signs, and the minimum proof (not timed above) -- */
+    int kept;
+    double rms = rms_and_signs(m, x, sp, &kept);
+    pk_hessian_opts ho = pk_hessian_opts_default();
+    ho.n_eigen = 1;
+    pk_hessian_result hr;
+    if (pk_hessian_check(h, x, &ho, &hr, NULL, NULL, &err) != PK_OK) {
+        fprintf(stderr, "bench_lammps: near threshold: check: %s\n", err.msg);
+        exit(1);
+    }
+    printf("pucker's state: energy %.15g, RMS impurity height %.4f, zigzag signs %s, %s (index "
+           "%ld), lowest eigenvalue %.3e; minimum test %.2f s (not in the times below). FIRE %ld "
+           "evaluations, then %d Newton steps (%d shifted), max gradient nodes %.1e / cell "
+           "%.1e.\n\n",
+           nr.energy, rms, kept ? "kept" : "LOST",
+           hr.is_minimum ? "a local minimum" : "NOT a minimum", hr.index,
+           hr.n_eigen > 0 ? hr.eigen[0] : NAN,
+           hr.seconds_assemble + hr.seconds_factor + hr.seconds_eigen, res.evaluations,
+           nr.iterations, nr.n_shifted, nr.max_grad_nodes, nr.max_grad_cell);
+    if (!pk_ok || !kept || !hr.is_minimum || !(rms > 1e-3)) {
+        printf("pucker did not reach the zigzag minimum: no times reported.\n");
+        rc = 1;
+        goto done;
+    }
+
+    /* -- pucker, FIRE alone to the same tolerance -- */
+    pk_relax_result fr;
+    for (int k = 0; k < NEAR_REP; k++) {
+        memcpy(xf, x0, n * sizeof *xf);
+        o.grad_tol = PK_TOL;
+        o.max_evals = NEAR_FIRE_MAX;
+        double w0 = wall_now(), c0 = cpu_now();
+        if (pk_relax(m, xf, &o, &fr, &err) != PK_OK) {
+            fprintf(stderr, "bench_lammps: near threshold: FIRE: %s\n", err.msg);
+            exit(1);
+        }
+        tw[k] = wall_now() - w0;
+        tc[k] = cpu_now() - c0;
+    }
+    double f_s = median3(tw), f_cpu = median3(tc);
+    double f_rel = fabs(fr.energy - nr.energy) / fabs(nr.energy);
+    int f_kept;
+    rms_and_signs(m, xf, sp, &f_kept);
+    int f_ok = fr.converged && f_rel <= MATCH_RTOL && f_kept;
+    printf("| route                  |   wall s |    CPU s |   evals | fact | max grad | rel dE   "
+           "| wall x N | CPU x N | wall x F | CPU x F | note |\n");
+    printf("|------------------------|---------:|---------:|--------:|-----:|---------:|---------:|"
+           "-------:|------:|------:|------:|------|\n");
+    near_row("pucker FIRE + Newton", pk_s, pk_cpu, res.evaluations + nr.evaluations,
+             nr.factorizations, nr.max_grad, 0.0, 0.0, 0.0, 0.0, 0.0, "nodes and cell, 1e-10");
+    if (f_ok)
+        near_row("pucker FIRE only", f_s, f_cpu, fr.evaluations, 0, fr.max_grad, f_rel, pk_s,
+                 pk_cpu, 0.0, 0.0, "nodes and cell, 1e-10");
+    else
+        printf("| pucker FIRE only | did not reach the same state (%s, rel dE %.1e, signs %s) |\n",
+               pk_stop_name(fr.stop), f_rel, f_kept ? "kept" : "lost");
+    if (!f_ok)
+        f_s = f_cpu = 0.0;
+
+    if (!lmp)
+        goto done;
+    /* -- LAMMPS: fixed-cell fire and cg in pucker's cell, and fire+box from pucker's start -- */
+    char data[256], data_ref[256], in[256], log[256];
+    snprintf(data_ref, sizeof data_ref, WORKDIR "/near-zigzag-R%d-ref.data", NEAR_R);
+    snprintf(data, sizeof data, WORKDIR "/near-zigzag-R%d.data", NEAR_R);
+    double rest_of[16];
+    pk_params p = pk_model_params(m);
+    int n_types = write_data(m, x0, data_ref, rest_of);
+    memcpy(xf, x0, n * sizeof *xf);
+    for (int c = 0; c < 3; c++)
+        xf[3 * nn + c] = x[3 * nn + c];
+    write_data(m, xf, data, rest_of);
+    const char *styles[3] = {"fire", "cg", "fire+box"};
+    for (int s = 0; s < 3; s++) {
+        int tension_free = s == 2;
+        snprintf(in, sizeof in, WORKDIR "/near-zigzag-R%d-%d.in", NEAR_R, s);
+        snprintf(log, sizeof log, WORKDIR "/near-zigzag-R%d-%d.log", NEAR_R, s);
+        write_input(in, tension_free ? data_ref : data, tension_free ? "fire" : styles[s],
+                    tension_free, n_types, rest_of, p.k, p.kappa_tilde, NEAR_LMP_CAP,
+                    NEAR_LMP_CYCLES);
+        lmp_result lr = run_lammps(lmp, in, log);
+        char route[64];
+        snprintf(route, sizeof route, "LAMMPS %s", styles[s]);
+        if (!lr.ok) {
+            printf("| %-22s | failed: see %s |\n", route, log);
+            rc = 1;
+            continue;
+        }
+        double rel = fabs(lr.energy - nr.energy) / fabs(nr.energy);
+        int capped = lr.capped || strstr(lr.stop, "timeout") != NULL;
+        int done_ok = lr.fmax < LMP_TOL && (!tension_free || lr.wmax < LMP_TOL);
+        char note[256];
+        if (capped && !done_ok) {
+            /* a lower bound on its time: the ratios are "at least" */
+            snprintf(note, sizeof note,
+                     "CAPPED at %d s before max force %g: ratios are lower bounds (|p_ab V| %.1e)",
+                     NEAR_LMP_CAP, LMP_TOL, lr.wmax);
+            near_row(route, lr.seconds, lr.cpu_seconds, lr.evaluations, 0, lr.fmax, rel, pk_s,
+                     pk_cpu, f_s, f_cpu, note);
+            continue;
+        }
+        if (!(rel <= MATCH_RTOL) || !done_ok) {
+            printf("| %-22s | ENERGY MISMATCH: pucker %.15g, LAMMPS %.15g (rel %.1e, fmax %.1e, "
+                   "%s); no times reported |\n",
+                   route, nr.energy, lr.energy, rel, lr.fmax, lr.stop);
+            rc = 1;
+            continue;
+        }
+        snprintf(note, sizeof note, "%s%s", tension_free ? "tension-free; " : "pucker's cell; ",
+                 lr.stop);
+        near_row(route, lr.seconds, lr.cpu_seconds, lr.evaluations, 0, lr.fmax, rel, pk_s, pk_cpu,
+                 f_s, f_cpu, note);
+    }
+done:
+    fflush(stdout);
+    pk_hessian_destroy(h);
+    free(x0);
+    free(x);
+    free(xf);
+    free(sp);
+    pk_model_destroy(m);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
-    int quick = 0;
+    int quick = 0, near = 1, main_table = 1;
+    double gamma_c = 0.0; /* 0: measure it */
     const char *lmp_arg = NULL;
     for (int a = 1; a < argc; a++) {
         if (strcmp(argv[a], "--quick") == 0)
-            quick = 1;
+            quick = 1, near = 0;
         else if (strcmp(argv[a], "--lmp") == 0 && a + 1 < argc)
             lmp_arg = argv[++a];
-        else {
-            fprintf(stderr, "usage: bench_lammps [--quick] [--lmp PATH]\n");
+        else if (strcmp(argv[a], "--near-only") == 0)
+            main_table = 0;
+        else if (strcmp(argv[a], "--no-near") == 0)
+            near = 0;
+        else if (strcmp(argv[a], "--gamma-c") == 0 && a + 1 < argc) {
+            char *end;
+            gamma_c = strtod(argv[++a], &end);
+            if (*end || !(gamma_c > 0.0)) {
+                fprintf(stderr, "bench_lammps: --gamma-c must be a number > 0\n");
+                return 2;
+            }
+        } else {
+            fprintf(stderr, "usage: bench_lammps [--quick] [--lmp PATH] [--near-only | --no-near] "
+                            "[--gamma-c G]\n");
             return 2;
         }
     }
@@ -425,6 +712,9 @@ int main(int argc, char **argv)
         use = lmp;
     if (use)
         mkdir("build", 0777), mkdir(WORKDIR, 0777);
+    int rc = 0;
+    if (!main_table)
+        goto near_threshold;
     printf("## pucker vs LAMMPS: (4,4) arrays, gamma = %g, eps = %g, one core each\n\n", GAMMA,
            EPS);
     if (use)
@@ -450,10 +740,25 @@ int main(int argc, char **argv)
            "----"
            "-:|-------:|----------:|-------:|------:|-------:|\n");
     long Rs[2] = {48, 96};
-    int rc = 0;
     for (int i = 0; i < (quick ? 1 : 2); i++)
         for (int s = 0; s < 3; s++)
             rc |= run_case(Rs[i], (state_kind)s, use);
+    printf("\nLoad average at the end: %.2f.\n", load_average());
+near_threshold:
+    if (!near)
+        return rc;
+    printf(
+        "\n## Near threshold: the zigzag (4,4) array at gamma = %.2f gamma_c, R = %d, eps = %g\n\n"
+        "pucker, from the zigzag pattern at dz = %g, both routes on nodes and cell: (N) FIRE to "
+        "max |dE/dx| < %g, then Newton with the exact Hessian (pk_hessian_newton, CHOLMOD; "
+        "its symbolic analysis included, OpenBLAS on one thread) to %g; (F) FIRE alone to %g. "
+        "Medians of %d runs. "
+        "LAMMPS as above to max force < %g, each run capped at %d s (timer timeout; fire+box "
+        "at most %d cycles). Ratios: this row's time over pucker's route N and route F. Load "
+        "average at the start: %.2f.\n\n",
+        NEAR_FACTOR, NEAR_R, EPS, DZ, NEAR_FIRE_TOL, PK_TOL, PK_TOL, NEAR_REP, LMP_TOL,
+        NEAR_LMP_CAP, NEAR_LMP_CYCLES, load_average());
+    rc |= run_near(use, gamma_c);
     printf("\nLoad average at the end: %.2f.\n", load_average());
     return rc;
 }

@@ -334,8 +334,10 @@ static void proof_cost(long R, const int *threads, int n_threads)
                  ordering_name(bv.ordering), bv.t_analyze, w, bv.lnz / 1e6, bv.fl / 1e9);
         bare_finish(&bv);
     }
-    printf("|  |  | orderings, R = %ld: analysis s / factor s / nnz(L) / GFlop: |%s%s%s%s\n", R,
-           orderings[0], orderings[1], orderings[2], orderings[3]);
+    printf(
+        "|  |  | orderings, R = %ld: analysis s / first factorisation s (allocates L) / nnz(L) / "
+        "GFlop: |%s%s%s%s\n",
+        R, orderings[0], orderings[1], orderings[2], orderings[3]);
     bare_finish(&bd);
     openblas_set_num_threads(2);
     free(colp);
