@@ -13,31 +13,13 @@
 
 #include "pucker/pucker.h"
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+#include "bench_util.h"
 
 static void print_load(const char *when)
 {
-    FILE *f = fopen("/proc/loadavg", "r");
-    double l1 = NAN;
-    if (f && fscanf(f, "%lf", &l1) != 1)
-        l1 = NAN;
-    if (f)
-        fclose(f);
     printf("Load average %s: %.2f on %ld cores (other processes compete for the cores when this "
            "exceeds 1).\n\n",
-           when, l1, sysconf(_SC_NPROCESSORS_ONLN));
+           when, load_average(), sysconf(_SC_NPROCESSORS_ONLN));
 }
 
 static long rss_kib(void)

@@ -22,6 +22,8 @@
 
 #include "pucker/pucker.h"
 
+#include "bench_util.h"
+
 /* OpenBLAS' thread count (CHOLMOD's BLAS): one, for a comparison per core with LAMMPS */
 void openblas_set_num_threads(int n_threads);
 
@@ -319,31 +321,6 @@ static lmp_result run_lammps(const char *lmp, const char *in, const char *log)
 
 /* -- one case -- */
 
-static double cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double wall_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double load_average(void)
-{
-    FILE *f = fopen("/proc/loadavg", "r");
-    double l1 = NAN;
-    if (f && fscanf(f, "%lf", &l1) != 1)
-        l1 = NAN;
-    if (f)
-        fclose(f);
-    return l1;
-}
-
 static int run_case(long R, state_kind st, const char *lmp)
 {
     pk_model *m = make_model(R, GAMMA);
@@ -555,7 +532,7 @@ static int run_near(const char *lmp, double gamma_c)
     for (int k = 0; k < NEAR_REP; k++) {
         pk_hessian_destroy(h);
         memcpy(x, x0, n * sizeof *x);
-        double w0 = wall_now(), c0 = cpu_now();
+        double w0 = now(), c0 = cpu_now();
         o.method = PK_METHOD_FIRE;
         o.grad_tol = NEAR_FIRE_TOL;
         if (pk_relax(m, x, &o, &res, &err) != PK_OK || !res.converged) {
@@ -573,7 +550,7 @@ static int run_near(const char *lmp, double gamma_c)
             fprintf(stderr, "bench_lammps: near threshold: Newton: %s\n", err.msg);
             exit(1);
         }
-        tw[k] = wall_now() - w0;
+        tw[k] = now() - w0;
         tc[k] = cpu_now() - c0;
     }
     double pk_s = median3(tw), pk_cpu = median3(tc);
@@ -609,12 +586,12 @@ static int run_near(const char *lmp, double gamma_c)
         memcpy(xf, x0, n * sizeof *xf);
         o.grad_tol = PK_TOL;
         o.max_evals = NEAR_FIRE_MAX;
-        double w0 = wall_now(), c0 = cpu_now();
+        double w0 = now(), c0 = cpu_now();
         if (pk_relax(m, xf, &o, &fr, &err) != PK_OK) {
             fprintf(stderr, "bench_lammps: near threshold: FIRE: %s\n", err.msg);
             exit(1);
         }
-        tw[k] = wall_now() - w0;
+        tw[k] = now() - w0;
         tc[k] = cpu_now() - c0;
     }
     double f_s = median3(tw), f_cpu = median3(tc);

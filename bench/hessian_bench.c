@@ -14,36 +14,13 @@
 
 #include "pucker/pucker.h"
 
+#include "bench_util.h"
+
 /* OpenBLAS' thread count (from libopenblas, which CHOLMOD's BLAS calls end up in) */
 void openblas_set_num_threads(int n_threads);
 /* libgomp's per-thread switch for CHOLMOD's OpenMP loops (see src/hessian.c) */
 int omp_get_max_active_levels(void);
 void omp_set_max_active_levels(int max_levels);
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double load_average(void)
-{
-    FILE *f = fopen("/proc/loadavg", "r");
-    double l1 = NAN;
-    if (f && fscanf(f, "%lf", &l1) != 1)
-        l1 = NAN;
-    if (f)
-        fclose(f);
-    return l1;
-}
 
 static int cmp_double(const void *a, const void *b)
 {

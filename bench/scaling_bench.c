@@ -15,23 +15,7 @@
 
 #include "pucker/pucker.h"
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double load_average(void)
-{
-    FILE *f = fopen("/proc/loadavg", "r");
-    double l1 = NAN;
-    if (f && fscanf(f, "%lf", &l1) != 1)
-        l1 = NAN;
-    if (f)
-        fclose(f);
-    return l1;
-}
+#include "bench_util.h"
 
 static void die(const char *what, const pk_err *err)
 {
@@ -248,12 +232,14 @@ int main(int argc, char **argv)
                      "set output '%s'; set logscale xy; set datafile separator ','; "
                      "set title 'pucker: cost vs system size (tri (4,4) array, one thread)'; "
                      "set xlabel 'nodes N'; set ylabel 'seconds'; set key top left; "
+                     "set format x '10^{%%L}'; set format y '10^{%%L}'; "
                      "plot '%s' skip 1 u 2:3 w lp pt 7 t 'energy+gradient', "
                      "'' skip 1 u 2:4 w lp pt 5 t 'FIRE step', "
                      "'' skip 1 u 2:5 w lp pt 9 t 'Hessian assembly', "
                      "'' skip 1 u 2:7 w lp pt 11 t 'CHOLMOD factorisation', "
                      "'' skip 1 u 2:8 w lp pt 13 t 'Newton step', "
-                     "x*1e-8 w l dt 2 lc 'gray' t 'N^1'\"",
+                     "x*3e-8 w l dt 2 lc 'gray' t 'N^1', x**1.5*2e-8 w l dt 3 lc 'black' "
+                     "t 'N^{1.5}'\"",
                      plot, csv);
             if (system(cmd) != 0)
                 fprintf(stderr, "scaling_bench: gnuplot failed; no plot\n");
