@@ -725,24 +725,35 @@ static void rows_chunk(pk_evaluator *ev, const row_job *jb, row_ws *w, long s0, 
 /* -- threads inside one evaluation --
  * A small pool owned by the evaluator: n_used - 1 workers wait for a generation counter to move
  * (spinning briefly, so that the back-to-back evaluations of a relaxation do not pay for a
- * wake-up, then sleeping on a condition variable). The strips are cut into n_chunks fixed chunks
- * that every thread, the caller included, takes from a shared counter until none is left: a
- * worker that the system does not schedule in time leaves its chunks to the others instead of
- * holding up the evaluation. Which thread computes a chunk does not change a bit of the result. */
+ * wake-up, then sleeping on a condition variable). The strips are cut into n_chunks fixed chunks.
+ * Thread t first runs its own chunks t, t + n_used, ... and then takes any chunk nobody has
+ * claimed yet: a worker that the system does not schedule in time leaves its chunks to the others
+ * instead of holding up the evaluation, and otherwise every thread works on the same rows of x and
+ * of the gradient every time, which stay in its core's cache (with one shared counter the rows
+ * wandered between the cores at every evaluation). Which thread computes a chunk does not change a
+ * bit of the result. The same chunks serve the callers' row passes (pk_evaluator_parallel_rows). */
+
+enum { POOL_MAX_CHUNKS = 4 * ROW_MAX_THREADS };
+
+/* What the pool runs: fn(ev, ctx, s0, s1, thread) on the strips s0 .. s1 - 1 of each chunk
+ * (thread 0 is the caller). */
+typedef void (*pool_fn)(pk_evaluator *ev, const void *ctx, long s0, long s1, int thread);
 
 struct row_pool {
     pthread_t th[ROW_MAX_THREADS];
     worker_arg arg[ROW_MAX_THREADS];
     int n_started;
     long n_chunks;
+    atomic_uint claimed[POOL_MAX_CHUNKS]; /* generation in which the chunk was last claimed */
+    pool_fn task_fn;                      /* read after claiming a chunk of its generation */
+    const void *task_ctx;
     pthread_mutex_t mu;
     pthread_cond_t cv;
     atomic_uint gen;
-    _Atomic unsigned long long work; /* generation << 32 | next chunk */
+    atomic_uint work; /* the generation whose chunks may be claimed */
     atomic_long chunks_done;
     atomic_int sleepers;
     atomic_int quit;
-    const row_job *job; /* read only after taking a chunk of its generation */
 };
 
 /* Polls of the generation counter before a worker sleeps (about a millisecond). */
@@ -755,22 +766,35 @@ static inline void cpu_relax(void)
 #endif
 }
 
-/* Take and run chunks of generation gen until none is left. */
-static void take_chunks(pk_evaluator *ev, row_pool *pl, unsigned gen, row_ws *w)
+/* Claim chunk c for generation gen; 0 if another thread has it. Every chunk is claimed in every
+ * generation, so an unclaimed chunk holds gen - 1: a thread still looking at the previous
+ * generation's chunks cannot take one of the new generation. */
+static int claim(row_pool *pl, long c, unsigned gen)
+{
+    unsigned expected = gen - 1;
+    return atomic_compare_exchange_strong_explicit(&pl->claimed[c], &expected, gen,
+                                                   memory_order_acq_rel, memory_order_relaxed);
+}
+
+static void run_chunk(pk_evaluator *ev, row_pool *pl, long c, int thread)
 {
     long p = ev->p, nc = pl->n_chunks;
-    unsigned long long v = atomic_load_explicit(&pl->work, memory_order_acquire);
-    for (;;) {
-        if ((unsigned)(v >> 32) != gen || (long)(v & 0xffffffffULL) >= nc)
-            return;
-        if (!atomic_compare_exchange_weak_explicit(&pl->work, &v, v + 1, memory_order_acq_rel,
-                                                   memory_order_acquire))
-            continue; /* v now holds the current value */
-        long c = (long)(v & 0xffffffffULL);
-        rows_chunk(ev, pl->job, w, p * c / nc, p * (c + 1) / nc);
-        atomic_fetch_add_explicit(&pl->chunks_done, 1, memory_order_release);
-        v = atomic_load_explicit(&pl->work, memory_order_acquire);
-    }
+    pl->task_fn(ev, pl->task_ctx, p * c / nc, p * (c + 1) / nc, thread);
+    atomic_fetch_add_explicit(&pl->chunks_done, 1, memory_order_release);
+}
+
+/* Run thread's own chunks of generation gen, then any that nobody has claimed. */
+static void take_chunks(pk_evaluator *ev, row_pool *pl, unsigned gen, int thread)
+{
+    if (atomic_load_explicit(&pl->work, memory_order_acquire) != gen)
+        return;
+    long nc = pl->n_chunks;
+    for (long c = thread; c < nc; c += ev->n_used)
+        if (claim(pl, c, gen))
+            run_chunk(ev, pl, c, thread);
+    for (long c = 0; c < nc; c++)
+        if (claim(pl, c, gen))
+            run_chunk(ev, pl, c, thread);
 }
 
 static void *row_worker(void *p)
@@ -795,7 +819,7 @@ static void *row_worker(void *p)
         seen = g;
         if (atomic_load(&pl->quit))
             break;
-        take_chunks(a->ev, pl, g, a->ev->ws[a->t]);
+        take_chunks(a->ev, pl, g, a->t);
     }
     return NULL;
 }
@@ -824,6 +848,27 @@ static void pool_destroy(row_pool *pl)
     free(pl);
 }
 
+/* Run task fn on every chunk, on the caller and the pool's workers; returns when all are done. */
+static void pool_run(pk_evaluator *ev, pool_fn fn, const void *ctx)
+{
+    row_pool *pl = ev->pool;
+    /* every chunk of the previous generation is done, so nobody reads the task now */
+    pl->task_fn = fn;
+    pl->task_ctx = ctx;
+    atomic_store(&pl->chunks_done, 0);
+    unsigned g = atomic_load(&pl->gen) + 1; /* only this thread moves gen */
+    atomic_store_explicit(&pl->work, g, memory_order_release);
+    pool_kick(pl);
+    take_chunks(ev, pl, g, 0);
+    while (atomic_load_explicit(&pl->chunks_done, memory_order_acquire) < pl->n_chunks)
+        cpu_relax();
+}
+
+static void rows_task(pk_evaluator *ev, const void *ctx, long s0, long s1, int thread)
+{
+    rows_chunk(ev, ctx, ev->ws[thread], s0, s1);
+}
+
 /* Run every strip of job: on the caller alone, or shared with the pool's workers. */
 static void rows_run(pk_evaluator *ev, const row_job *jb)
 {
@@ -832,15 +877,35 @@ static void rows_run(pk_evaluator *ev, const row_job *jb)
         rows_chunk(ev, jb, ev->ws[0], 0, ev->p);
         return;
     }
-    /* every chunk of the previous generation is done, so nobody reads job or work now */
-    pl->job = jb;
-    atomic_store(&pl->chunks_done, 0);
-    unsigned g = atomic_load(&pl->gen) + 1; /* only this thread moves gen */
-    atomic_store_explicit(&pl->work, (unsigned long long)g << 32, memory_order_release);
-    pool_kick(pl);
-    take_chunks(ev, pl, g, ev->ws[0]);
-    while (atomic_load_explicit(&pl->chunks_done, memory_order_acquire) < pl->n_chunks)
-        cpu_relax();
+    pool_run(ev, rows_task, jb);
+}
+
+long pk_evaluator_n_rows(const pk_evaluator *ev)
+{
+    return ev->use_rows ? ev->p : 1;
+}
+
+typedef struct {
+    void (*fn)(void *ctx, long row0, long row1);
+    void *ctx;
+} user_task;
+
+static void user_task_run(pk_evaluator *ev, const void *ctx, long s0, long s1, int thread)
+{
+    (void)ev, (void)thread;
+    const user_task *u = ctx;
+    u->fn(u->ctx, s0, s1);
+}
+
+void pk_evaluator_parallel_rows(pk_evaluator *ev, void (*fn)(void *ctx, long row0, long row1),
+                                void *ctx)
+{
+    if (!ev->pool || ev->n_used == 1) {
+        fn(ctx, 0, pk_evaluator_n_rows(ev));
+        return;
+    }
+    user_task u = {fn, ctx};
+    pool_run(ev, user_task_run, &u);
 }
 
 int pk_evaluator_set_threads(pk_evaluator *ev, int n_threads, pk_err *err)
@@ -867,6 +932,8 @@ int pk_evaluator_set_threads(pk_evaluator *ev, int n_threads, pk_err *err)
     pthread_cond_init(&pl->cv, NULL);
     atomic_init(&pl->gen, 0);
     atomic_init(&pl->work, 0);
+    for (long c = 0; c < POOL_MAX_CHUNKS; c++)
+        atomic_init(&pl->claimed[c], 0);
     atomic_init(&pl->chunks_done, 0);
     /* two to four chunks per thread, of at least 12 strips where the cell allows: each chunk
      * costs about 1.4 extra strips (its carry and the normals below it), so more chunks add work,

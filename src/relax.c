@@ -325,18 +325,61 @@ static double eval_y(objective *ob, const double *y, double *gy, double *max_g)
  * (kick, mixing and move at once; |v - dt g|^2 is formed from the sums instead of a pass of its
  * own). */
 
+/* FIRE's node passes run on the evaluator's threads over its rows (pk_evaluator_parallel_rows),
+ * each row's partial results kept apart and combined in row order: the same bits for every thread
+ * count. */
+typedef struct {
+    double *x, *v;
+    const double *g;
+    size_t row_dofs;   /* 3 * nodes per row */
+    double cv, cg, dt; /* the move pass's coefficients */
+    fire_sums *part;   /* per row */
+    double *v_max;     /* per row */
+    int flat;
+} fire_rows;
+
+static void fire_sum_rows(void *ctx, long r0, long r1)
+{
+    fire_rows *fr = ctx;
+    size_t n = fr->row_dofs;
+    for (long r = r0; r < r1; r++) {
+        double *g = (double *)fr->g + n * (size_t)r;
+        if (fr->flat)
+            for (size_t k = 2; k < n; k += 3)
+                g[k] = 0.0;
+        fr->part[r] = fire_sum_pass(g, fr->v + n * (size_t)r, n);
+    }
+}
+
+static void fire_move_rows(void *ctx, long r0, long r1)
+{
+    fire_rows *fr = ctx;
+    size_t n = fr->row_dofs;
+    for (long r = r0; r < r1; r++) {
+        size_t o = n * (size_t)r;
+        fr->v_max[r] = fire_move_pass(fr->x + o, fr->v + o, fr->g + o, fr->cv, fr->cg, fr->dt, n);
+    }
+}
+
 /* Evaluate at x into g, mask g as the options say, scale its cell part, and form FIRE's sums. */
-static double fire_eval(objective *ob, const double *x, double *g, const double *v, fire_sums *s)
+static double fire_eval(objective *ob, fire_rows *fr, long n_rows, const double *x, double *g,
+                        const double *v, fire_sums *s)
 {
     size_t nn3 = 3 * ob->n_nodes;
     double e = pk_energy_eval(ob->ev, x, g, NULL);
     ob->evals++;
-    if (ob->opts->flat)
-        for (size_t n = 0; n < ob->n_nodes; n++)
-            g[3 * n + 2] = 0.0;
     if (ob->opts->fix_cell)
         g[nn3] = g[nn3 + 1] = g[nn3 + 2] = 0.0;
-    *s = fire_sum_pass(g, v, nn3);
+    fr->g = g;
+    fr->v = (double *)v;
+    pk_evaluator_parallel_rows(ob->ev, fire_sum_rows, fr);
+    *s = fr->part[0];
+    for (long r = 1; r < n_rows; r++) {
+        s->gv += fr->part[r].gv;
+        s->gg += fr->part[r].gg;
+        s->vv += fr->part[r].vv;
+        s->gmax = fmax(s->gmax, fr->part[r].gmax);
+    }
     for (int c = 0; c < 3; c++) {
         double gc = g[nn3 + c];
         /* convergence is judged on dE/dx; NaN makes gmax +inf */
@@ -373,10 +416,15 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
     size_t n = ob->n_dof, nn3 = 3 * ob->n_nodes;
     double *v = calloc(n, sizeof *v), *g = malloc(n * sizeof *g);
     double *checkpoint = malloc(n * sizeof *checkpoint);
-    if (!v || !g || !checkpoint) {
+    long n_rows = pk_evaluator_n_rows(ob->ev);
+    fire_rows fr = {x, v, g, nn3 / (size_t)n_rows, 0, 0, 0, malloc((size_t)n_rows * sizeof(fire_sums)),
+                    malloc((size_t)n_rows * sizeof(double)), o->flat};
+    if (!v || !g || !checkpoint || !fr.part || !fr.v_max) {
         free(v);
         free(g);
         free(checkpoint);
+        free(fr.part);
+        free(fr.v_max);
         return pk_err_set(err, PK_ENOMEM, "out of memory in FIRE");
     }
     memcpy(checkpoint, x, n * sizeof *x);
@@ -386,7 +434,7 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
     double alpha = o->fire_alpha0;
     long n_pos = 0, it = 0;
     fire_sums s;
-    fire_eval(ob, x, g, v, &s);
+    fire_eval(ob, &fr, n_rows, x, g, v, &s);
     pk_stop stop = PK_STOP_MAXEVAL;
     while (1) {
         if (ob->nonfinite) {
@@ -424,7 +472,11 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
         double vv = fmax(s.vv - 2.0 * dt * s.gv + dt * dt * s.gg, 0.0);
         double mix = s.gg > 0.0 ? alpha * sqrt(vv / s.gg) : 0.0;
         double cv = 1.0 - alpha, cg = cv * dt + mix;
-        double v_max = fire_move_pass(x, v, g, cv, cg, dt, nn3);
+        fr.cv = cv, fr.cg = cg, fr.dt = dt;
+        pk_evaluator_parallel_rows(ob->ev, fire_move_rows, &fr);
+        double v_max = fr.v_max[0];
+        for (long r = 1; r < n_rows; r++)
+            v_max = fmax(v_max, fr.v_max[r]);
         for (int c = 0; c < 3; c++) {
             v[nn3 + c] = cv * v[nn3 + c] - cg * g[nn3 + c];
             x[nn3 + c] += dt * v[nn3 + c] / ob->cell_scale;
@@ -434,7 +486,7 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
         double step_max = dt * v_max;
         if (step_max > o->fire_max_step && isfinite(step_max))
             fire_shift(ob, x, v, -(1.0 - o->fire_max_step / step_max) * dt);
-        fire_eval(ob, x, g, v, &s);
+        fire_eval(ob, &fr, n_rows, x, g, v, &s);
         it++;
     }
     *iterations = it;
@@ -442,6 +494,8 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
     free(v);
     free(g);
     free(checkpoint);
+    free(fr.part);
+    free(fr.v_max);
     return PK_OK;
 }
 

@@ -52,6 +52,18 @@ double pk_energy_eval_reference(pk_evaluator *ev, const double *x, double *grad,
 int pk_evaluator_set_threads(pk_evaluator *ev, int n_threads, pk_err *err);
 /* The thread count last set (1 by default). */
 int pk_evaluator_threads(const pk_evaluator *ev);
+/* Rows of the evaluator's work split: with the row kernel (pk_evaluator_kernel "rows") node
+ * i*r + j is in row i of n_rows = n_nodes / r; otherwise one row holds every node. */
+long pk_evaluator_n_rows(const pk_evaluator *ev);
+/* Run fn(ctx, row0, row1) over row ranges that together cover 0 .. n_rows - 1 once, on this
+ * evaluator's threads, the caller included, and return when all are done: the same ranges on the
+ * same threads as the evaluation's own work wherever the system schedules the threads in time, so
+ * that a pass over the nodes just after an evaluation finds their gradient rows in the cache of
+ * the core that wrote them. fn must write only memory of its rows; which thread runs a range may
+ * change, so results must not depend on it. With one thread: fn(ctx, 0, n_rows) on the caller.
+ * Not concurrently with an evaluation of the same evaluator. (relax.c's FIRE passes.) */
+void pk_evaluator_parallel_rows(pk_evaluator *ev, void (*fn)(void *ctx, long row0, long row1),
+                                void *ctx);
 /* Which kernel pk_energy_eval uses for this model: "rows" or "reference". */
 const char *pk_evaluator_kernel(const pk_evaluator *ev);
 
