@@ -35,21 +35,6 @@ static long rss_kib(void)
     return v;
 }
 
-static pk_model *make_model(long R, double gamma)
-{
-    pk_cell c = pk_cell_hex(R);
-    pk_impurities imp = {PK_IMP_ARRAY, 4, 4, 0, NULL};
-    pk_params p = {0.1, 1.0,
-                   pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, gamma, PK_OMEGA0_LINEAR)};
-    pk_err err;
-    pk_model *m = pk_model_create(PK_LATTICE_TRI, &c, &imp, &p, &err);
-    if (!m) {
-        fprintf(stderr, "bench: %s\n", err.msg);
-        exit(1);
-    }
-    return m;
-}
-
 /* Arithmetic of the row kernel per node (src/energy.c; three bonds, two faces, three hinges per
  * node): positions 8, face normals 46, strip terms 191, carries and row sums 25 flops, plus five
  * square roots and five divisions (counted as one flop each). */
@@ -89,7 +74,7 @@ static int n_fit;
 static void bench_eval(long R)
 {
     long rss0 = rss_kib();
-    pk_model *m = make_model(R, 18.0);
+    pk_model *m = bench_model(R, 0.1, 18.0);
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
     double *x = malloc(n * sizeof *x), *g = malloc(n * sizeof *g);
     pk_model_reference_state(m, x);
@@ -142,7 +127,7 @@ static double fit_exponent(const double *fit_y)
 
 static void bench_relax(long R, pk_method method)
 {
-    pk_model *m = make_model(R, 18.0);
+    pk_model *m = bench_model(R, 0.1, 18.0);
     size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
     double *x = malloc(n * sizeof *x);
     signed char *sp = malloc(ni);

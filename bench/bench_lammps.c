@@ -66,21 +66,6 @@ static void pattern(const pk_model *m, state_kind st, signed char *sp)
         }
 }
 
-static pk_model *make_model(long R, double gamma)
-{
-    pk_cell c = pk_cell_hex(R);
-    pk_impurities imp = {PK_IMP_ARRAY, 4, 4, 0, NULL};
-    pk_params p = {EPS, 1.0,
-                   pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, EPS, 1.0, gamma, PK_OMEGA0_LINEAR)};
-    pk_err err;
-    pk_model *m = pk_model_create(PK_LATTICE_TRI, &c, &imp, &p, &err);
-    if (!m) {
-        fprintf(stderr, "bench_lammps: %s\n", err.msg);
-        exit(1);
-    }
-    return m;
-}
-
 /* -- finding and running LAMMPS -- */
 
 static int find_in_path(const char *name, char *out, size_t cap)
@@ -323,7 +308,7 @@ static lmp_result run_lammps(const char *lmp, const char *in, const char *log)
 
 static int run_case(long R, state_kind st, const char *lmp)
 {
-    pk_model *m = make_model(R, GAMMA);
+    pk_model *m = bench_model(R, EPS, GAMMA);
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m);
     double *x0 = malloc(n * sizeof *x0), *x = malloc(n * sizeof *x);
     signed char *sp = malloc(ni);
@@ -491,7 +476,7 @@ static int run_near(const char *lmp, double gamma_c)
     pk_pattern_threshold_result tr;
     memset(&tr, 0, sizeof tr);
     if (!(gamma_c > 0.0)) {
-        pk_model *m0 = make_model(NEAR_R, GAMMA); /* kappa_tilde is set by the bisection */
+        pk_model *m0 = bench_model(NEAR_R, EPS, GAMMA); /* kappa_tilde is set by the bisection */
         signed char *sp0 = malloc(pk_model_n_impurities(m0));
         pattern(m0, ST_ZIGZAG, sp0);
         pk_pattern_threshold_opts to = pk_pattern_threshold_opts_default();
@@ -505,7 +490,7 @@ static int run_near(const char *lmp, double gamma_c)
         pk_model_destroy(m0);
     }
     double gamma = NEAR_FACTOR * gamma_c;
-    pk_model *m = make_model(NEAR_R, gamma);
+    pk_model *m = bench_model(NEAR_R, EPS, gamma);
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m);
     double *x0 = malloc(n * sizeof *x0), *x = malloc(n * sizeof *x), *xf = malloc(n * sizeof *xf);
     signed char *sp = malloc(ni);

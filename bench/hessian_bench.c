@@ -37,13 +37,7 @@ static void die(const char *what, const pk_err *err)
 static void bench(long R)
 {
     pk_err err = {0, ""};
-    pk_cell c = pk_cell_hex(R);
-    pk_impurities imp = {PK_IMP_ARRAY, 4, 4, 0, NULL};
-    pk_params p = {0.1, 1.0,
-                   pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 18.0, PK_OMEGA0_LINEAR)};
-    pk_model *m = pk_model_create(PK_LATTICE_TRI, &c, &imp, &p, &err);
-    if (!m)
-        die("model", &err);
+    pk_model *m = bench_model(R, 0.1, 18.0);
     size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
     double *x = malloc(n * sizeof *x), *x0 = malloc(n * sizeof *x0);
     signed char *up = malloc(ni);
@@ -219,13 +213,7 @@ static void proof_cost(long R, const int *threads, int n_threads)
 {
     enum { REP = 3 };
     pk_err err = {0, ""};
-    pk_cell c = pk_cell_hex(R);
-    pk_impurities imp = {PK_IMP_ARRAY, 4, 4, 0, NULL};
-    pk_params p = {0.1, 1.0,
-                   pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 18.0, PK_OMEGA0_LINEAR)};
-    pk_model *m = pk_model_create(PK_LATTICE_TRI, &c, &imp, &p, &err);
-    if (!m)
-        die("model", &err);
+    pk_model *m = bench_model(R, 0.1, 18.0);
     size_t n = pk_model_n_dof(m), n3 = 3 * pk_model_n_nodes(m);
     double *x1 = malloc(n * sizeof *x1), *x2 = malloc(n * sizeof *x2);
     if (!x1 || !x2)

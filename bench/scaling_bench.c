@@ -36,19 +36,6 @@ typedef struct {
     double factor_b_node; /* bytes per node of the factor's values (8 per entry) */
 } row;
 
-static pk_model *make_model(long R)
-{
-    pk_cell c = pk_cell_hex(R);
-    pk_impurities imp = {PK_IMP_ARRAY, 4, 4, 0, NULL};
-    pk_params p = {0.1, 1.0,
-                   pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 18.0, PK_OMEGA0_LINEAR)};
-    pk_err err;
-    pk_model *m = pk_model_create(PK_LATTICE_TRI, &c, &imp, &p, &err);
-    if (!m)
-        die("model", &err);
-    return m;
-}
-
 static double eval_cost(pk_evaluator *ev, const double *x, double *g, size_t nodes)
 {
     /* batches of ~2 ms, minimum of 15: the least disturbed by other load */
@@ -69,7 +56,7 @@ static row measure(long R)
     memset(&r, 0, sizeof r);
     r.R = R;
     pk_err err;
-    pk_model *m = make_model(R);
+    pk_model *m = bench_model(R, 0.1, 18.0);
     pk_evaluator *ev = pk_evaluator_create(m, &err);
     if (!ev)
         die("evaluator", &err);
