@@ -330,7 +330,7 @@ static double eval_y(objective *ob, const double *y, double *gy, double *max_g)
  * count. */
 typedef struct {
     double *x, *v;
-    const double *g;
+    double *g;         /* the sum pass also applies the flat mask to it */
     size_t row_dofs;   /* 3 * nodes per row */
     double cv, cg, dt; /* the move pass's coefficients */
     fire_sums *part;   /* per row */
@@ -343,7 +343,7 @@ static void fire_sum_rows(void *ctx, long r0, long r1)
     fire_rows *fr = ctx;
     size_t n = fr->row_dofs;
     for (long r = r0; r < r1; r++) {
-        double *g = (double *)fr->g + n * (size_t)r;
+        double *g = fr->g + n * (size_t)r;
         if (fr->flat)
             for (size_t k = 2; k < n; k += 3)
                 g[k] = 0.0;
