@@ -5,6 +5,8 @@
  * energy modules assume that every edge borders two faces, which is false on a free edge. */
 #include "pucker/freesheet.h"
 
+#include "fire_internal.h"
+
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -497,21 +499,17 @@ int pk_freesheet_relax_opts_check(const pk_freesheet_relax_opts *o, pk_err *err)
     return PK_OK;
 }
 
-/* E and grad at x; with flat the z components of the gradient are dropped. *gmax receives the
- * largest |component| (NaN-propagating: a NaN component makes it NaN). */
-static double eval_fs(pk_freesheet *s, const double *x, double *g, int flat, double *gmax,
-                      pk_energy_parts *parts)
+/* E and grad at x (the z components of the gradient dropped with flat), and FIRE's sums of g and
+ * v; s->gmax is the largest |component| of g, +inf if one is NaN or infinite. */
+static double eval_fs(pk_freesheet *sh, const double *x, double *g, const double *v, int flat,
+                      fire_sums *s, pk_energy_parts *parts)
 {
-    double e = pk_freesheet_energy(s, x, g, parts);
-    double m = 0.0;
-    for (size_t i = 0; i < 3 * s->n_nodes; i++) {
-        if (flat && i % 3 == 2)
+    double e = pk_freesheet_energy(sh, x, g, parts);
+    size_t n = 3 * sh->n_nodes;
+    if (flat)
+        for (size_t i = 2; i < n; i += 3)
             g[i] = 0.0;
-        double a = fabs(g[i]);
-        if (!(a <= m))
-            m = a; /* also takes a NaN */
-    }
-    *gmax = m;
+    *s = fire_sum_pass(g, v, n);
     return e;
 }
 
@@ -531,69 +529,47 @@ int pk_freesheet_relax(pk_freesheet *s, double *x, const pk_freesheet_relax_opts
     if (o->flat)
         for (size_t i = 2; i < n; i += 3)
             x[i] = 0.0;
-    double dt0 = o->fire_dt > 0.0 ? o->fire_dt : 0.05 / sqrt(s->p.k + s->p.kappa_tilde);
-    double dt = dt0, dt_max = dt0 * o->fire_dt_max, dt_min = dt0 * o->fire_dt_min;
-    double alpha = o->fire_alpha0, gmax;
-    long n_pos = 0, it = 0, evals = 1;
+    /* the FIRE 2.0 of relax.c (fire_internal.h) on the Cartesian coordinates */
+    fire_ctl ctl;
+    fire_ctl_init(&ctl, o->fire_dt > 0.0 ? o->fire_dt : 0.05 / sqrt(s->p.k + s->p.kappa_tilde),
+                  o->fire_dt_max, o->fire_dt_min, o->fire_alpha0, o->fire_f_alpha, o->fire_f_inc,
+                  o->fire_f_dec, o->fire_n_delay);
+    long evals = 1;
     pk_energy_parts parts;
-    double e = eval_fs(s, x, g, o->flat, &gmax, &parts);
+    fire_sums sm;
+    double e = eval_fs(s, x, g, v, o->flat, &sm, &parts);
     pk_stop stop = PK_STOP_MAXEVAL;
     while (1) {
-        if (!isfinite(e) || !isfinite(gmax)) {
+        if (!isfinite(e) || !isfinite(sm.gmax)) {
             stop = PK_STOP_NONFINITE;
             break;
         }
-        if (gmax < o->grad_tol) {
+        if (sm.gmax < o->grad_tol) {
             stop = PK_STOP_CONVERGED;
             break;
         }
         if (evals >= o->max_evals)
             break;
-        double P = 0.0; /* power F . v with F = -g */
-        for (size_t i = 0; i < n; i++)
-            P -= g[i] * v[i];
-        if (P > 0.0) {
-            n_pos++;
-            if (n_pos > o->fire_n_delay) {
-                dt = fmin(dt * o->fire_f_inc, dt_max);
-                alpha *= o->fire_f_alpha;
-            }
-        } else {
-            n_pos = 0;
-            if (it >= o->fire_n_delay) /* FIRE 2.0 initial delay: no shrinking at first */
-                dt = fmax(dt * o->fire_f_dec, dt_min);
-            alpha = o->fire_alpha0;
-            for (size_t i = 0; i < n; i++) { /* half a step back, then stop */
-                x[i] -= 0.5 * dt * v[i];
-                v[i] = 0.0;
-            }
+        if (fire_ctl_power(&ctl, -sm.gv)) { /* half a step back, then stop */
+            fire_axpy(x, v, -0.5 * ctl.dt, n);
+            memset(v, 0, n * sizeof *v);
+            sm.gv = sm.vv = 0.0;
         }
-        /* semi-implicit Euler: v += dt F, mix v toward F, then x += dt v */
-        double vv = 0.0, ff = 0.0;
-        for (size_t i = 0; i < n; i++) {
-            v[i] -= dt * g[i];
-            vv += v[i] * v[i];
-            ff += g[i] * g[i];
-        }
-        double mix = ff > 0.0 ? alpha * sqrt(vv / ff) : 0.0, vmax = 0.0;
-        for (size_t i = 0; i < n; i++) {
-            v[i] = (1.0 - alpha) * v[i] - mix * g[i];
-            vmax = fmax(vmax, fabs(v[i]));
-        }
-        double step_max = dt * vmax;
-        double limit = step_max > o->fire_max_step ? o->fire_max_step / step_max : 1.0;
-        for (size_t i = 0; i < n; i++)
-            x[i] += limit * dt * v[i];
-        e = eval_fs(s, x, g, o->flat, &gmax, &parts);
+        double cv, cg;
+        fire_ctl_coeffs(&ctl, &sm, &cv, &cg);
+        double step_max = ctl.dt * fire_move_pass(x, v, g, cv, cg, ctl.dt, n);
+        /* no coordinate moves more than fire_max_step: take back the excess */
+        if (step_max > o->fire_max_step && isfinite(step_max))
+            fire_axpy(x, v, -(1.0 - o->fire_max_step / step_max) * ctl.dt, n);
+        e = eval_fs(s, x, g, v, o->flat, &sm, &parts);
         evals++;
-        it++;
     }
     res->stop = stop;
     res->converged = stop == PK_STOP_CONVERGED;
     res->energy = e;
     res->parts = parts;
-    res->max_grad = gmax;
-    res->iterations = it;
+    res->max_grad = sm.gmax;
+    res->iterations = ctl.steps;
     res->evaluations = evals;
     res->seconds = now_seconds() - t_start;
     free(v);

@@ -11,9 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-#if defined(__SSE2__)
-#include <emmintrin.h> /* _mm_max_pd, see vmax2 */
-#endif
+
+#include "fire_internal.h"
 
 int pk_method_parse(const char *name, pk_method *method, pk_err *err)
 {
@@ -113,150 +112,6 @@ typedef struct {
     double obj_scale; /* L-BFGS: objective multiplied by this (see run_lbfgs) */
 } objective;
 
-/* -- sums over state vectors --
- * Four lanes of partial results (two pairs in SSE2 registers) combined in a fixed order at the
- * end: a single running sum is bound by the latency of one addition per element, and fixed lanes
- * keep runs deterministic and the same on every machine. */
-
-typedef double vec2 __attribute__((vector_size(16)));
-typedef long long lvec2 __attribute__((vector_size(16)));
-
-static inline void load2(vec2 *v, const double *p)
-{
-    memcpy(v, p, sizeof *v); /* vectors are passed by pointer: vector arguments change the ABI */
-}
-
-/* Lane-wise maximum: MAXPD where there is SSE2 (the compare-and-select chain is slower). Both
- * forms agree on non-NaN input; NaN is detected separately. */
-#if defined(__SSE2__)
-static inline void vmax2(vec2 *m, const vec2 *a)
-{
-    *m = (vec2)_mm_max_pd((__m128d)*m, (__m128d)*a);
-}
-#else
-static inline void vmax2(vec2 *m, const vec2 *a)
-{
-    for (int c = 0; c < 2; c++)
-        (*m)[c] = (*a)[c] > (*m)[c] ? (*a)[c] : (*m)[c];
-}
-#endif
-
-/* max |v_i| over four lane pairs, and z = sum of v_i * 0, which is NaN if some v_i is NaN or
- * infinite; the caller finishes with max_abs_end. */
-typedef struct {
-    vec2 m0, m1, z;
-} absmax;
-
-static inline void absmax_add(absmax *am, const vec2 *a, const vec2 *b)
-{
-    const lvec2 nosign = {INT64_MAX, INT64_MAX};
-    vec2 x = (vec2)((lvec2)*a & nosign), y = (vec2)((lvec2)*b & nosign);
-    vmax2(&am->m0, &x);
-    vmax2(&am->m1, &y);
-    am->z += *a * 0.0 + *b * 0.0;
-}
-
-static double absmax_end(const absmax *am, const double *restrict v, size_t i, size_t n)
-{
-    double r = 0.0, zs = am->z[0] + am->z[1];
-    double l[4] = {am->m0[0], am->m0[1], am->m1[0], am->m1[1]};
-    for (int u = 0; u < 4; u++)
-        r = l[u] > r ? l[u] : r;
-    for (; i < n; i++) {
-        double a = fabs(v[i]);
-        zs += a * 0.0;
-        r = a > r ? a : r;
-    }
-    return isnan(zs) ? INFINITY : r;
-}
-
-/* max |v_i|, or +inf if some v_i is NaN or infinite */
-static double max_abs(const double *restrict v, size_t n)
-{
-    absmax am = {{0, 0}, {0, 0}, {0, 0}};
-    vec2 a0, a1;
-    size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-        load2(&a0, v + i), load2(&a1, v + i + 2);
-        absmax_add(&am, &a0, &a1);
-    }
-    return absmax_end(&am, v, i, n);
-}
-
-/* FIRE's sums over the node part, in the one pass that also finds max |g_i|: g.v, g.g and v.v,
- * each in four lanes combined in a fixed order. */
-typedef struct {
-    double gv, gg, vv, gmax; /* gmax is +inf if some g_i is NaN or infinite */
-} fire_sums;
-
-static fire_sums fire_sum_pass(const double *restrict g, const double *restrict v, size_t n)
-{
-    absmax am = {{0, 0}, {0, 0}, {0, 0}};
-    vec2 gv0 = {0, 0}, gv1 = {0, 0}, gg0 = {0, 0}, gg1 = {0, 0}, vv0 = {0, 0}, vv1 = {0, 0};
-    vec2 g0, g1, v0, v1;
-    size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-        load2(&g0, g + i), load2(&g1, g + i + 2), load2(&v0, v + i), load2(&v1, v + i + 2);
-        gv0 += g0 * v0, gv1 += g1 * v1;
-        gg0 += g0 * g0, gg1 += g1 * g1;
-        vv0 += v0 * v0, vv1 += v1 * v1;
-        absmax_add(&am, &g0, &g1);
-    }
-    double lgv[4] = {gv0[0], gv0[1], gv1[0], gv1[1]};
-    double lgg[4] = {gg0[0], gg0[1], gg1[0], gg1[1]};
-    double lvv[4] = {vv0[0], vv0[1], vv1[0], vv1[1]};
-    for (size_t k = i, u = 0; k < n; k++, u++) {
-        lgv[u] += g[k] * v[k];
-        lgg[u] += g[k] * g[k];
-        lvv[u] += v[k] * v[k];
-    }
-    fire_sums s;
-    s.gv = (lgv[0] + lgv[1]) + (lgv[2] + lgv[3]);
-    s.gg = (lgg[0] + lgg[1]) + (lgg[2] + lgg[3]);
-    s.vv = (lvv[0] + lvv[1]) + (lvv[2] + lvv[3]);
-    s.gmax = absmax_end(&am, g, i, n);
-    return s;
-}
-
-/* FIRE's kick, velocity mixing and move fused into one pass over the node part:
- *   v <- cv*v - cg*g,  x <- x + dt*v.
- * Returns max |v_i| of the new v (+inf for NaN or inf). */
-static double fire_move_pass(double *restrict x, double *restrict v, const double *restrict g,
-                             double cv, double cg, double dt, size_t n)
-{
-    absmax am = {{0, 0}, {0, 0}, {0, 0}};
-    vec2 v0, v1, g0, g1, x0, x1;
-    size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-        load2(&v0, v + i), load2(&v1, v + i + 2), load2(&g0, g + i), load2(&g1, g + i + 2);
-        load2(&x0, x + i), load2(&x1, x + i + 2);
-        v0 = cv * v0 - cg * g0, v1 = cv * v1 - cg * g1;
-        x0 += dt * v0, x1 += dt * v1;
-        memcpy(v + i, &v0, sizeof v0), memcpy(v + i + 2, &v1, sizeof v1);
-        memcpy(x + i, &x0, sizeof x0), memcpy(x + i + 2, &x1, sizeof x1);
-        absmax_add(&am, &v0, &v1);
-    }
-    for (size_t k = i; k < n; k++) {
-        v[k] = cv * v[k] - cg * g[k];
-        x[k] += dt * v[k];
-    }
-    return absmax_end(&am, v, i, n);
-}
-
-/* y += c v */
-static void axpy(double *restrict y, const double *restrict v, double c, size_t n)
-{
-    vec2 y0, y1, v0, v1;
-    size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-        load2(&y0, y + i), load2(&y1, y + i + 2), load2(&v0, v + i), load2(&v1, v + i + 2);
-        y0 += c * v0, y1 += c * v1;
-        memcpy(y + i, &y0, sizeof y0), memcpy(y + i + 2, &y1, sizeof y1);
-    }
-    for (; i < n; i++)
-        y[i] += c * v[i];
-}
-
 static void y_to_x(const objective *ob, const double *y, double *x)
 {
     size_t nn3 = 3 * ob->n_nodes;
@@ -294,7 +149,7 @@ static double eval_y(objective *ob, const double *y, double *gy, double *max_g)
             gy[3 * n + 2] = 0.0;
     if (ob->opts->fix_cell)
         gy[nn3] = gy[nn3 + 1] = gy[nn3 + 2] = 0.0;
-    double g = max_abs(gy, ob->n_dof);
+    double g = fire_max_abs(gy, ob->n_dof);
     int finite = isfinite(e) && isfinite(g);
     for (int c = 0; c < 3; c++)
         gy[nn3 + c] /= ob->cell_scale;
@@ -401,7 +256,7 @@ static double fire_eval(objective *ob, fire_rows *fr, long n_rows, const double 
 static void fire_shift(objective *ob, double *x, const double *v, double h)
 {
     size_t nn3 = 3 * ob->n_nodes;
-    axpy(x, v, h, nn3);
+    fire_axpy(x, v, h, nn3);
     for (int c = 0; c < 3; c++)
         x[nn3 + c] += h * v[nn3 + c] / ob->cell_scale;
 }
@@ -429,10 +284,10 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
     }
     memcpy(checkpoint, x, n * sizeof *x);
     pk_params p = pk_model_params(ob->model);
-    double dt0 = o->fire_dt > 0.0 ? o->fire_dt : 0.05 / sqrt(p.k + p.kappa_tilde);
-    double dt = dt0, dt_max = dt0 * o->fire_dt_max, dt_min = dt0 * o->fire_dt_min;
-    double alpha = o->fire_alpha0;
-    long n_pos = 0, it = 0;
+    fire_ctl ctl;
+    fire_ctl_init(&ctl, o->fire_dt > 0.0 ? o->fire_dt : 0.05 / sqrt(p.k + p.kappa_tilde),
+                  o->fire_dt_max, o->fire_dt_min, o->fire_alpha0, o->fire_f_alpha, o->fire_f_inc,
+                  o->fire_f_dec, o->fire_n_delay);
     fire_sums s;
     fire_eval(ob, &fr, n_rows, x, g, v, &s);
     pk_stop stop = PK_STOP_MAXEVAL;
@@ -448,30 +303,16 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
         }
         if (ob->evals >= o->max_evals)
             break;
-        if (it % FIRE_CHECKPOINT_STEPS == 0)
+        if (ctl.steps % FIRE_CHECKPOINT_STEPS == 0)
             memcpy(checkpoint, x, n * sizeof *x);
-        /* power P = F . v with F = -g */
-        double P = -s.gv;
-        if (P > 0.0) {
-            n_pos++;
-            if (n_pos > o->fire_n_delay) {
-                dt = fmin(dt * o->fire_f_inc, dt_max);
-                alpha *= o->fire_f_alpha;
-            }
-        } else {
-            n_pos = 0;
-            if (it >= o->fire_n_delay) /* FIRE 2.0 initial delay: no shrinking at first */
-                dt = fmax(dt * o->fire_f_dec, dt_min);
-            alpha = o->fire_alpha0;
-            fire_shift(ob, x, v, -0.5 * dt);
+        /* the power P = F . v with F = -g decides dt and alpha (fire_internal.h) */
+        if (fire_ctl_power(&ctl, -s.gv)) {
+            fire_shift(ob, x, v, -0.5 * ctl.dt);
             memset(v, 0, n * sizeof *v);
             s.gv = s.vv = 0.0;
         }
-        /* semi-implicit Euler: v' = v + dt F, mixed toward F: v'' = (1 - alpha) v' + c F with
-         * c = alpha |v'| / |F|; then x += dt v''. |v'|^2 = v.v - 2 dt g.v + dt^2 g.g. */
-        double vv = fmax(s.vv - 2.0 * dt * s.gv + dt * dt * s.gg, 0.0);
-        double mix = s.gg > 0.0 ? alpha * sqrt(vv / s.gg) : 0.0;
-        double cv = 1.0 - alpha, cg = cv * dt + mix;
+        double cv, cg, dt = ctl.dt;
+        fire_ctl_coeffs(&ctl, &s, &cv, &cg);
         fr.cv = cv, fr.cg = cg, fr.dt = dt;
         pk_evaluator_parallel_rows(ob->ev, fire_move_rows, &fr);
         double v_max = fr.v_max[0];
@@ -487,9 +328,8 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
         if (step_max > o->fire_max_step && isfinite(step_max))
             fire_shift(ob, x, v, -(1.0 - o->fire_max_step / step_max) * dt);
         fire_eval(ob, &fr, n_rows, x, g, v, &s);
-        it++;
     }
-    *iterations = it;
+    *iterations = ctl.steps;
     *stop_out = stop;
     free(v);
     free(g);
