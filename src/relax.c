@@ -464,13 +464,19 @@ int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_r
     ob.e_best = HUGE_VAL;
     ob.obj_scale = 1.0;
     ob.ev = pk_evaluator_create(m, err);
-    ob.x = malloc(ob.n_dof * sizeof *ob.x);
     ob.gx = malloc(ob.n_dof * sizeof *ob.gx);
-    ob.x_conv = malloc(ob.n_dof * sizeof *ob.x_conv);
-    ob.x_best = malloc(ob.n_dof * sizeof *ob.x_best);
-    ob.x_ref = malloc(ob.n_dof * sizeof *ob.x_ref);
-    double *y = malloc(ob.n_dof * sizeof *y);
-    if (!ob.ev || !ob.x || !ob.gx || !ob.x_conv || !ob.x_best || !ob.x_ref || !y) {
+    /* L-BFGS works on its own variables y and keeps the converged, best and reference states;
+     * FIRE works on x in place */
+    int lbfgs = opts->method == PK_METHOD_LBFGS;
+    double *y = NULL;
+    if (lbfgs) {
+        ob.x = malloc(ob.n_dof * sizeof *ob.x);
+        ob.x_conv = malloc(ob.n_dof * sizeof *ob.x_conv);
+        ob.x_best = malloc(ob.n_dof * sizeof *ob.x_best);
+        ob.x_ref = malloc(ob.n_dof * sizeof *ob.x_ref);
+        y = malloc(ob.n_dof * sizeof *y);
+    }
+    if (!ob.ev || !ob.gx || (lbfgs && (!ob.x || !ob.x_conv || !ob.x_best || !ob.x_ref || !y))) {
         rc = pk_err_set(err, PK_ENOMEM, "out of memory in relaxation");
         goto done;
     }
@@ -486,24 +492,24 @@ int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_r
     if (opts->flat)
         for (size_t n = 0; n < ob.n_nodes; n++)
             x[3 * n + 2] = 0.0;
-    memcpy(ob.x, x, ob.n_dof * sizeof *x); /* fix_cell reads the fixed strain from here */
-    memcpy(ob.x_best, x, ob.n_dof * sizeof *x);
-    x_to_y(&ob, x, y);
     long iterations = 0;
     int last = 0;
     pk_stop stop = PK_STOP_STALLED;
-    if (opts->method == PK_METHOD_FIRE) {
+    if (!lbfgs) {
         rc = run_fire(&ob, x, &iterations, &stop, err);
         if (rc != PK_OK)
             goto done;
     } else {
+        memcpy(ob.x, x, ob.n_dof * sizeof *x); /* fix_cell reads the fixed strain from here */
+        memcpy(ob.x_best, x, ob.n_dof * sizeof *x);
+        x_to_y(&ob, x, y);
         stop = run_lbfgs(&ob, y, &iterations, &last, err, &rc);
         if (rc != PK_OK)
             goto done;
     }
     /* the returned state: FIRE leaves its last (or, after a non-finite value, its last checkpointed)
      * state in x; L-BFGS returns the converged state, else the best one */
-    if (opts->method == PK_METHOD_LBFGS)
+    if (lbfgs)
         memcpy(x, ob.converged ? ob.x_conv : ob.x_best, ob.n_dof * sizeof *x);
     double e = pk_energy_eval(ob.ev, x, ob.gx, &res->parts);
     if (opts->flat)
