@@ -22,13 +22,15 @@ PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS := $(shell pkg-config --libs nlopt lapacke hdf5 2>/dev/null) -lhdf5_hl
 CHOLMOD_CFLAGS := -I/usr/include/suitesparse
 CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
-# libgomp (CHOLMOD's own OpenMP runtime): src/hessian.c switches CHOLMOD's OpenMP loops off
+# libgomp (CHOLMOD's own OpenMP runtime): src/stability/hessian.c switches CHOLMOD's OpenMP loops off
 CHOLMOD_LIBS += -lgomp
 override CFLAGS += $(PKG_CFLAGS) $(CHOLMOD_CFLAGS)
 LDLIBS := $(PKG_LIBS) $(CHOLMOD_LIBS) -lopenblas -lpthread -lm
 TEST_LIBS := $(shell pkg-config --libs cmocka 2>/dev/null)
 
-LIB_SRC := $(wildcard src/*.c)
+# Library parts, one folder each (docs/architecture.md); the CLI sits on top in src/cli/.
+LIB_PARTS := util geometry mechanics stability explorer analysis theory landscape distributed
+LIB_SRC := $(wildcard $(LIB_PARTS:%=src/%/*.c))
 CLI_SRC := $(wildcard src/cli/*.c)
 TEST_SRC := $(wildcard tests/test_*.c)
 LIB_OBJ := $(LIB_SRC:%.c=$(BUILD)/%.o)
@@ -50,10 +52,10 @@ $(BUILD)/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@
 
-# The energy kernel's row loops are written for SIMD (src/energy.c): let the compiler vectorise
+# The energy kernel's row loops are written for SIMD (src/mechanics/energy.c): let the compiler vectorise
 # them, sqrt included (-fno-math-errno only drops errno for sqrt of a negative, which never occurs
 # there; no fast-math, so results stay IEEE-exact and do not depend on the vector width).
-$(BUILD)/src/energy.o: override CFLAGS += -fopenmp-simd -fno-math-errno
+$(BUILD)/src/mechanics/energy.o: override CFLAGS += -fopenmp-simd -fno-math-errno
 
 $(BUILD)/libpucker.a: $(LIB_OBJ)
 	@rm -f $@
@@ -129,7 +131,7 @@ deps:
 	@sh scripts/ensure-deps.sh
 
 format:
-	clang-format -i $(LIB_SRC) $(CLI_SRC) tests/*.c include/pucker/*.h src/*.h src/cli/*.h
+	clang-format -i $(LIB_SRC) $(CLI_SRC) tests/*.c include/pucker/*.h $(wildcard src/*/*.h)
 
 clean:
 	rm -rf build build-asan build-fuzz pucker

@@ -35,7 +35,7 @@ static long rss_kib(void)
     return v;
 }
 
-/* Arithmetic of the row kernel per node (src/energy.c; three bonds, two faces, three hinges per
+/* Arithmetic of the row kernel per node (src/mechanics/energy.c; three bonds, two faces, three hinges per
  * node): positions 8, face normals 46, strip terms 191, carries and row sums 25 flops, plus five
  * square roots and five divisions (counted as one flop each). */
 #define ROW_FLOPS_PER_NODE 280.0

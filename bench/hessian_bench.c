@@ -18,7 +18,7 @@
 
 /* OpenBLAS' thread count (from libopenblas, which CHOLMOD's BLAS calls end up in) */
 void openblas_set_num_threads(int n_threads);
-/* libgomp's per-thread switch for CHOLMOD's OpenMP loops (see src/hessian.c) */
+/* libgomp's per-thread switch for CHOLMOD's OpenMP loops (see src/stability/hessian.c) */
 int omp_get_max_active_levels(void);
 void omp_set_max_active_levels(int max_levels);
 
@@ -155,7 +155,7 @@ static void bare_start(bare_solver *b, cholmod_sparse *A, int ordering)
     b->is_super = b->L->is_super;
 }
 
-/* One numeric factorisation; omp_off: CHOLMOD's OpenMP loops disabled as src/hessian.c does. */
+/* One numeric factorisation; omp_off: CHOLMOD's OpenMP loops disabled as src/stability/hessian.c does. */
 static void bare_factor(bare_solver *b, cholmod_sparse *A, int omp_off, double *wall, double *cpu)
 {
     int lv = omp_get_max_active_levels();

@@ -1,4 +1,4 @@
-/* The row kernel of pk_energy_eval (triangular host, src/energy.c) against the reference kernel
+/* The row kernel of pk_energy_eval (triangular host, src/mechanics/energy.c) against the reference kernel
  * (a direct walk over the mesh's bonds, faces and hinges), on cells of every shape the Hermite
  * numbering produces, and its determinism: bit-identical results for any thread count. The
  * energy is paper Eq. (discen); test_energy.c checks the gradient against finite differences. */
@@ -79,7 +79,7 @@ static void test_rows_vs_reference(void **state)
 }
 
 /* Every thread count gives the same bits: each sum is formed in one fixed order whatever the
- * partition (src/energy.c). Exact comparison is the property under test here. */
+ * partition (src/mechanics/energy.c). Exact comparison is the property under test here. */
 static void test_threads_bit_identical(void **state)
 {
     (void)state;

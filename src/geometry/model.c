@@ -7,8 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "mesh_internal.h"
-#include "model_internal.h"
+#include "geometry/mesh_internal.h"
+#include "geometry/model_internal.h"
 
 /* -- parameters -- */
 

@@ -5,7 +5,7 @@
  * energy modules assume that every edge borders two faces, which is false on a free edge. */
 #include "pucker/freesheet.h"
 
-#include "fire_internal.h"
+#include "mechanics/fire_internal.h"
 
 #include <math.h>
 #include <stdint.h>

@@ -1,7 +1,7 @@
 /* FIRE 2.0 (Guenole et al., Comput. Mater. Sci. 175, 109584 (2020)), the parts shared by the
  * relaxers of the periodic model (relax.c) and of the free sheet (freesheet.c): the time-step and
  * mixing control, and the vector passes over a state. */
-#include "fire_internal.h"
+#include "mechanics/fire_internal.h"
 
 #include <math.h>
 #include <stdint.h>

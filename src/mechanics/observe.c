@@ -7,8 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "mesh_internal.h"
-#include "model_internal.h"
+#include "geometry/mesh_internal.h"
+#include "geometry/model_internal.h"
 #include "pucker/energy.h"
 
 #define MAX_OWNERS 8         /* impurities whose cells meet at one node (corners: 3 or 4) */

@@ -9,7 +9,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "h5_internal.h"
+#include "explorer/h5_internal.h"
 #include "pucker/version.h"
 
 pk_state_info pk_state_info_default(void)

@@ -2,7 +2,7 @@
  * periodic triangulated sheet. Nodes are the host sites modulo the cell lattice, numbered through
  * the Hermite normal form of the cell; every bond and face corner records once, as an index into
  * a small shift table, across which periodic image it reaches. */
-#include "mesh_internal.h"
+#include "geometry/mesh_internal.h"
 
 #include <math.h>
 #include <stdint.h>

@@ -14,8 +14,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "mesh_internal.h"
-#include "model_internal.h"
+#include "geometry/mesh_internal.h"
+#include "geometry/model_internal.h"
 
 enum { ROW_MAX_THREADS = 64 }; /* threads of one evaluation */
 

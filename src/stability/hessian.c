@@ -16,8 +16,8 @@
 #include <string.h>
 #include <time.h>
 
-#include "mesh_internal.h"
-#include "model_internal.h"
+#include "geometry/mesh_internal.h"
+#include "geometry/model_internal.h"
 
 typedef SuiteSparse_long sslong;
 

@@ -23,7 +23,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "h5_internal.h"
+#include "explorer/h5_internal.h"
 #include "pucker/version.h"
 
 #define MAX_KEY 4095         /* longest key or message, bytes */
