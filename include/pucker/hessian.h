@@ -12,7 +12,7 @@
 #include "pucker/energy.h"
 #include "pucker/error.h"
 #include "pucker/model.h"
-#include "pucker/relax.h"
+#include "pucker/stop.h"
 
 #ifdef __cplusplus
 extern "C" {

@@ -21,6 +21,7 @@
 #include "pucker/render.h"
 #include "pucker/scan.h"
 #include "pucker/spins.h"
+#include "pucker/stop.h"
 #include "pucker/store.h"
 #include "pucker/structure.h"
 #include "pucker/supercell.h"

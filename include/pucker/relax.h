@@ -8,18 +8,11 @@
 #include "pucker/energy.h"
 #include "pucker/error.h"
 #include "pucker/model.h"
+#include "pucker/stop.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-typedef enum {
-    PK_METHOD_FIRE = 0,
-    PK_METHOD_LBFGS = 1,
-} pk_method;
-
-int pk_method_parse(const char *name, pk_method *method, pk_err *err);
-const char *pk_method_name(pk_method method);
 
 typedef struct {
     pk_method method;
@@ -47,15 +40,6 @@ typedef struct {
 } pk_relax_opts;
 
 pk_relax_opts pk_relax_opts_default(void);
-
-typedef enum {
-    PK_STOP_CONVERGED = 0, /* max gradient below grad_tol */
-    PK_STOP_MAXEVAL = 1,   /* evaluation budget spent */
-    PK_STOP_STALLED = 2,   /* the method could not make progress (L-BFGS line search, round-off) */
-    PK_STOP_NONFINITE = 3, /* the energy or gradient became NaN/inf */
-} pk_stop;
-
-const char *pk_stop_name(pk_stop stop);
 
 typedef struct {
     pk_stop stop;
