@@ -17,9 +17,9 @@ BUILD ?= build
 PUCKER_BIN ?= pucker
 override CFLAGS += -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -MMD -MP -Iinclude -Isrc
 
-PKGS := nlopt lapacke hdf5 cmocka
+PKGS := nlopt lapacke hdf5 cmocka jansson
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
-PKG_LIBS := $(shell pkg-config --libs nlopt lapacke hdf5 2>/dev/null) -lhdf5_hl
+PKG_LIBS := $(shell pkg-config --libs nlopt lapacke hdf5 jansson 2>/dev/null) -lhdf5_hl
 CHOLMOD_CFLAGS := -I/usr/include/suitesparse
 CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
 # libgomp (CHOLMOD's own OpenMP runtime): src/stability/hessian.c switches CHOLMOD's OpenMP loops off
