@@ -1,5 +1,5 @@
 /* HDF5 state files of pucker: single relaxed states written by `pucker relax --save`. HDF5 is
- * used only by the storage layer (store.c, catalog.c, the helpers of src/h5_internal.h).
+ * used only by the storage layer (src/explorer/: store.c, catalog*.c, h5_internal.h).
  * Layout in docs/state-file.md; readable with h5py without pucker. */
 #ifndef PUCKER_STORE_H
 #define PUCKER_STORE_H
@@ -27,9 +27,12 @@ typedef struct {
 
 pk_state_info pk_state_info_default(void);
 
-/* Write model m and state x (model.h layout) to `path`. The file is written under a temporary
- * name in the same directory and renamed into place, so an existing file is never left half
- * written. Returns PK_OK, PK_EIO (cannot create/rename) or PK_ELIB (HDF5 failure). */
+/* Write model m and state x (model.h layout) to `path`. The file is written under a unique
+ * temporary name in the same directory ("<path>.tmp-XXXXXX"), synced and renamed into place, so
+ * an existing file is never left half written; on failure the temporary is removed. Returns
+ * PK_OK, PK_EINVAL (no path), PK_EIO (cannot create, write, sync or rename: the message gives the
+ * system's reason, e.g. "File too large" under a file-size limit, "No space left on device") or
+ * PK_ENOMEM. */
 int pk_state_save(const char *path, const pk_model *m, const double *x, const pk_state_info *info,
                   pk_err *err);
 

@@ -1,6 +1,7 @@
-/* Library-private HDF5 routines shared by the storage modules (store.c: state files, catalog.c:
- * catalogs of minima). Nothing else in the library includes hdf5.h. These routines switch off
- * HDF5's own error printing and turn what HDF5 knows about a failure into text for pk_err. */
+/* Library-private HDF5 routines shared by the storage modules (store.c: state files, catalog*.c:
+ * catalogs of minima). Nothing else in the library includes hdf5.h. These routines keep HDF5's
+ * own error printing quiet during pucker's calls and turn what HDF5 knows about a failure into
+ * text for pk_err. */
 #ifndef PUCKER_H5_INTERNAL_H
 #define PUCKER_H5_INTERNAL_H
 
@@ -9,11 +10,28 @@
 #include <stdio.h>
 #include <string.h>
 
-/* HDF5 prints its error stack to stderr by default; a library must not print. The setting is
- * per thread in the thread-safe build, so every entry point calls this. */
-static inline void pk_h5_quiet(void)
+/* HDF5 prints its error stack to stderr by default; a library must not print, nor take that
+ * printing away from a host program that uses HDF5 itself. Every public entry point that calls
+ * HDF5 saves the caller's handler, silences it, and restores it before returning:
+ *     pk_h5_quiet_state q = pk_h5_quiet_begin();  ...  pk_h5_quiet_end(q);
+ * Nested pairs are harmless (the inner one saves and restores "off"). */
+typedef struct {
+    H5E_auto2_t func;
+    void *data;
+} pk_h5_quiet_state;
+
+static inline pk_h5_quiet_state pk_h5_quiet_begin(void)
 {
+    pk_h5_quiet_state s = {NULL, NULL};
+    if (H5Eget_auto2(H5E_DEFAULT, &s.func, &s.data) < 0)
+        s.func = NULL;
     H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    return s;
+}
+
+static inline void pk_h5_quiet_end(pk_h5_quiet_state s)
+{
+    H5Eset_auto2(H5E_DEFAULT, s.func, s.data);
 }
 
 /* Open attribute `name` of object `obj` if it exists, is of class cls and holds exactly n

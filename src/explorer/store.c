@@ -1,9 +1,11 @@
-/* HDF5 state files (docs/state-file.md). With catalog.c the only module that calls HDF5 (shared
- * routines in h5_internal.h): HDF5's error printing is switched off and its failures become pucker
- * error codes. Files are written under a temporary name and renamed, so an existing file is
- * replaced whole or not at all. */
+/* HDF5 state files (docs/state-file.md). With the catalog files the only module that calls HDF5
+ * (shared routines in h5_internal.h): HDF5's error printing is quiet during each call and its
+ * failures become pucker error codes with the system's reason. Files are written under a unique
+ * temporary name, synced and renamed, so an existing file is replaced whole or not at all. */
 #include "pucker/store.h"
 
+#include <errno.h>
+#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -107,39 +109,74 @@ static int write_all(hid_t f, const pk_model *m, const double *x, const pk_state
 int pk_state_save(const char *path, const pk_model *m, const double *x, const pk_state_info *info,
                   pk_err *err)
 {
-    pk_h5_quiet();
+    if (!path || !*path)
+        return pk_err_set(err, PK_EINVAL, "no state file name given");
     size_t len = strlen(path);
     char *tmp = malloc(len + 32);
     if (!tmp)
         return pk_err_set(err, PK_ENOMEM, "out of memory");
-    snprintf(tmp, len + 32, "%s.tmp.%ld", path, (long)getpid());
-    hid_t f = H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-    if (f < 0) {
-        pk_err_set(err, PK_EIO, "cannot create '%s' (directory missing or not writable?)", tmp);
+    /* a unique temporary beside the target (same file system, so the rename is atomic) */
+    snprintf(tmp, len + 32, "%s.tmp-XXXXXX", path);
+    int fd = mkstemp(tmp);
+    if (fd < 0) {
+        int e = errno;
+        pk_err_set(err, PK_EIO, "cannot create a temporary file beside '%s': %s", path,
+                   strerror(e));
         free(tmp);
         return PK_EIO;
     }
+    close(fd);
+    pk_h5_quiet_state q = pk_h5_quiet_begin();
+    char detail[160] = "";
+    int rc = PK_OK;
+    hid_t f = H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    if (f < 0) {
+        rc = pk_err_set(err, PK_EIO, "cannot create '%s': %s", tmp,
+                        pk_h5_error_detail(detail, sizeof detail));
+        goto done;
+    }
     int ok = write_all(f, m, x, info);
-    ok &= H5Fclose(f) >= 0;
+    if (!ok)
+        pk_h5_error_detail(detail, sizeof detail);
+    if (H5Fclose(f) < 0 && ok) { /* writes the superblock: can still fail on a full disk */
+        ok = 0;
+        pk_h5_error_detail(detail, sizeof detail);
+    }
     if (!ok) {
-        unlink(tmp);
-        free(tmp);
-        return pk_err_set(err, PK_ELIB, "HDF5 failed writing '%s' (disk full?)", path);
+        rc = pk_err_set(err, PK_EIO, "cannot write '%s': %s (disk full or file size limit?)", path,
+                        detail[0] ? detail : "unknown HDF5 error");
+        goto done;
     }
+    /* on the disk before it replaces the old file: a power cut leaves one or the other */
+    fd = open(tmp, O_RDONLY | O_CLOEXEC);
+    if (fd < 0 || fsync(fd) != 0) {
+        int e = errno;
+        if (fd >= 0)
+            close(fd);
+        rc = pk_err_set(err, PK_EIO, "cannot write '%s': %s", path, strerror(e));
+        goto done;
+    }
+    close(fd);
     if (rename(tmp, path) != 0) {
-        unlink(tmp);
-        free(tmp);
-        return pk_err_set(err, PK_EIO, "cannot rename the new state file into '%s'", path);
+        int e = errno;
+        rc = pk_err_set(err, PK_EIO, "cannot rename the new state file into '%s': %s", path,
+                        strerror(e));
+        goto done;
     }
+done:
+    if (rc != PK_OK)
+        unlink(tmp);
+    H5Eclear2(H5E_DEFAULT);
+    pk_h5_quiet_end(q);
     free(tmp);
-    return PK_OK;
+    return rc;
 }
 
 /* -- reading -- */
 
-int pk_state_load(const char *path, pk_model **model, double **x, pk_state_info *info, pk_err *err)
+static int state_load(const char *path, pk_model **model, double **x, pk_state_info *info,
+                      pk_err *err)
 {
-    pk_h5_quiet();
     *model = NULL;
     *x = NULL;
     *info = pk_state_info_default();
@@ -265,4 +302,13 @@ done:
     *model = m;
     *x = xs;
     return PK_OK;
+}
+
+int pk_state_load(const char *path, pk_model **model, double **x, pk_state_info *info, pk_err *err)
+{
+    pk_h5_quiet_state q = pk_h5_quiet_begin();
+    int rc = state_load(path, model, x, info, err);
+    H5Eclear2(H5E_DEFAULT);
+    pk_h5_quiet_end(q);
+    return rc;
 }
