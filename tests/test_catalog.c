@@ -4,6 +4,7 @@
  * `pucker catalog` commands. The bad files are made here with HDF5 directly. */
 #include "testutil.h"
 
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <hdf5.h>
@@ -560,19 +561,36 @@ static void test_lock(void **state)
     struct stat sb;
     assert_int_not_equal(stat(lock, &sb), 0); /* a finished writer removes its lock file */
 
-    /* a writer killed while holding the lock does not block the next one */
+    /* a writer killed while holding the lock does not block the next one. The child says through
+     * a pipe whether it took the lock; while it holds it this process is refused (naming the
+     * child's pid), so the kill is known to land on a holder */
+    int fds[2];
+    assert_int_equal(pipe(fds), 0);
     ch = fork();
     if (ch == 0) {
+        close(fds[0]);
         pk_catalog *c2 = pk_catalog_open(path, &p, PK_CATALOG_RESUME, NULL, NULL);
+        char took = c2 ? 'L' : 'F';
+        if (write(fds[1], &took, 1) != 1)
+            _exit(2);
         if (c2)
             pause();
         _exit(1);
     }
-    for (int i = 0; i < 2000 && stat(lock, &sb) != 0; i++)
-        usleep(1000);
-    usleep(20000);
-    kill(ch, SIGKILL);
-    waitpid(ch, &st, 0);
+    close(fds[1]);
+    char took = 0;
+    assert_int_equal(read(fds[0], &took, 1), 1);
+    close(fds[0]);
+    assert_int_equal(took, 'L');
+    char child_pid[32];
+    snprintf(child_pid, sizeof child_pid, "pid %ld", (long)ch);
+    assert_null(pk_catalog_open(path, &p, PK_CATALOG_RESUME, NULL, &err));
+    assert_int_equal(err.code, PK_EIO);
+    if (!strstr(err.msg, child_pid))
+        fail_msg("while the child holds the lock: %s (want '%s')", err.msg, child_pid);
+    assert_int_equal(kill(ch, SIGKILL), 0);
+    assert_int_equal(waitpid(ch, &st, 0), ch);
+    assert_true(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL);
     c = open_or_fail(path, &p, PK_CATALOG_RESUME, 0);
     close_or_fail(c);
 }
@@ -581,14 +599,15 @@ static void test_lock(void **state)
 
 #define N_TEMPLATES 6
 static relaxed templates[N_TEMPLATES];
-static char item_keys[4000][16];
+#define N_ITEM_KEYS 10000 /* > 150 rounds x the largest budget (60) of one child */
+static char item_keys[N_ITEM_KEYS][16];
 
 static void make_templates(pk_model *m)
 {
     const char *pats[N_TEMPLATES] = {"++++", "+-+-", "+++-", "----", "++--", "---+"};
     for (int i = 0; i < N_TEMPLATES; i++)
         relax_case(&templates[i], m, pats[i], i % 2 ? PK_METHOD_LBFGS : PK_METHOD_FIRE, 0);
-    for (int i = 0; i < 4000; i++)
+    for (int i = 0; i < N_ITEM_KEYS; i++)
         snprintf(item_keys[i], sizeof item_keys[i], "item%05d", i);
 }
 
@@ -601,23 +620,27 @@ static pk_catalog_record item(size_t i)
 }
 
 /* Child: resume the catalog, append items n, n+1, ... reporting each committed index on fd,
- * closing and reopening now and then so that kills also land in the close and open rewrites. */
-static void kill_child(const char *path, const pk_model *m, int fd, size_t limit, int sync)
+ * closing and reopening now and then so that kills also land in the close and open rewrites.
+ * After `budget` commits it waits to be killed: it never ends by itself, so every round is a
+ * kill whatever the speed of the disk. */
+static void kill_child(const char *path, const pk_model *m, int fd, unsigned budget, int sync)
 {
     pk_catalog_params p = run_params(EPS);
     pk_catalog_opts o = pk_catalog_opts_default();
     o.sync = sync;
     o.initial_capacity = 8; /* small: rewrites for more room happen often */
+    unsigned done = 0;
     for (;;) {
         pk_catalog *c = pk_catalog_open(path, &p, PK_CATALOG_RESUME, &o, NULL);
         if (!c)
             _exit(3);
         for (int k = 0; k < 40; k++) {
+            if (done >= budget)
+                for (;;)
+                    pause();
             size_t i = pk_catalog_n_records(c);
-            if (i >= limit) {
-                pk_catalog_close(c, NULL);
-                _exit(0);
-            }
+            if (i >= N_ITEM_KEYS)
+                _exit(7);
             pk_catalog_record r = item(i);
             if (pk_catalog_has(c, r.start_key, r.method) ||
                 pk_catalog_append(c, m, &r, NULL, NULL) != PK_OK)
@@ -625,6 +648,7 @@ static void kill_child(const char *path, const pk_model *m, int fd, size_t limit
             unsigned v = (unsigned)i;
             if (write(fd, &v, sizeof v) != sizeof v)
                 _exit(5);
+            done++;
         }
         if (pk_catalog_close(c, NULL) != PK_OK)
             _exit(6);
@@ -655,17 +679,19 @@ static void test_kill_resume(void **state)
     snprintf(tmp, sizeof tmp, "%s.tmp-pucker", path);
     pk_model *m = run_model(EPS);
     make_templates(m);
-    const size_t limit = 3000;
     uint64_t rng = 20240611;
+    const int n_rounds = 150;
     int kills = 0;
     size_t last = 0;
-    for (int round = 0; round < 150; round++) {
+    for (int round = 0; round < n_rounds; round++) {
+        /* 1..60 commits before it waits (40 per open: some budgets cross a close and reopen) */
+        unsigned budget = 1 + (unsigned)(60 * tu_rand(&rng));
         int fds[2];
         assert_int_equal(pipe(fds), 0);
         pid_t ch = fork();
         if (ch == 0) {
             close(fds[0]);
-            kill_child(path, m, fds[1], limit, round % 3 == 0);
+            kill_child(path, m, fds[1], budget, round % 3 == 0);
             _exit(0);
         }
         close(fds[1]);
@@ -688,9 +714,9 @@ static void test_kill_resume(void **state)
         while (read(fds[0], &v, sizeof v) == sizeof v)
             reported = (long)v;
         close(fds[0]);
-        if (WIFSIGNALED(st))
+        if (WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL)
             kills++;
-        else if (!(WIFEXITED(st) && WEXITSTATUS(st) == 0))
+        else
             fail_msg("round %d: the child failed (status %d)", round, st);
         struct stat sb;
         /* killed before the catalog was first made: fine, provided nothing was reported */
@@ -739,7 +765,7 @@ static void test_kill_resume(void **state)
     assert_int_not_equal(stat(tmp, &sb), 0);
     print_message("    %d kills survived, %zu records committed before the last kill\n", kills,
                   last);
-    assert_true(kills > 100);
+    assert_int_equal(kills, n_rounds); /* the children never end by themselves */
     pk_model_destroy(m);
 }
 
@@ -823,6 +849,138 @@ static void test_full_disk(void **state)
     assert_true(WIFEXITED(st) && WEXITSTATUS(st) == 0);
     assert_int_not_equal(stat(path2, &sb), 0);
     pk_model_destroy(m);
+}
+
+/* -- a file-size limit met through the CLI -- */
+
+static void copy_file(const char *from, const char *to, long len);
+
+/* Run `pucker args` in a child under RLIMIT_FSIZE = limit bytes, with SIGXFSZ at its default
+ * action (as a shell's `ulimit -f` leaves it). Returns the exit status, or 128 + the signal that
+ * killed it; stdout and stderr go to buf. */
+static int run_cli_limited(const char *args, rlim_t limit, char *buf, size_t cap)
+{
+    int fds[2];
+    assert_int_equal(pipe(fds), 0);
+    pid_t ch = fork();
+    if (ch == 0) {
+        signal(SIGXFSZ, SIG_DFL);
+        struct rlimit rl = {limit, limit};
+        setrlimit(RLIMIT_FSIZE, &rl);
+        dup2(fds[1], 1);
+        dup2(fds[1], 2);
+        close(fds[0]);
+        close(fds[1]);
+        const char *bin = getenv("PUCKER");
+        char cmd[4096];
+        snprintf(cmd, sizeof cmd, "exec %s %s", bin && *bin ? bin : "./pucker", args);
+        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+        _exit(127);
+    }
+    close(fds[1]);
+    size_t n = 0;
+    ssize_t r;
+    while ((r = read(fds[0], buf + n, cap - 1 - n)) > 0 && n + (size_t)r < cap - 1)
+        n += (size_t)r;
+    if (r > 0)
+        n += (size_t)r;
+    buf[n] = '\0';
+    close(fds[0]);
+    int st;
+    assert_int_equal(waitpid(ch, &st, 0), ch);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+/* Entries of the test directory that start with prefix and are not exactly prefix itself
+ * (temporaries "<file>.tmp...", lock files "<file>.lock"). */
+static int leftovers(const char *prefix)
+{
+    DIR *d = opendir(dir);
+    assert_non_null(d);
+    int n = 0;
+    size_t len = strlen(prefix);
+    for (struct dirent *e; (e = readdir(d));)
+        if (strncmp(e->d_name, prefix, len) == 0 && e->d_name[len] != '\0') {
+            print_message("    left behind: %s\n", e->d_name);
+            n++;
+        }
+    closedir(d);
+    return n;
+}
+
+static int same_bytes(const char *a, const char *b)
+{
+    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+    int same = fa && fb;
+    while (same) {
+        int ca = fgetc(fa), cb = fgetc(fb);
+        if (ca != cb)
+            same = 0;
+        if (ca == EOF || cb == EOF)
+            break;
+    }
+    if (fa)
+        fclose(fa);
+    if (fb)
+        fclose(fb);
+    return same;
+}
+
+static void test_cli_file_size_limit(void **state)
+{
+    (void)state;
+    char path[128], copy[160], args[600];
+    /* relax --save over an existing state file: 4 KiB cannot hold the new one (a (4,4) array on
+     * hex 8 has 192 nodes: its coordinates alone are 192 x 3 x 2 doubles = 9 KiB) */
+    path_in(path, sizeof path, "limit_state.h5");
+    snprintf(copy, sizeof copy, "%s.before", path);
+    snprintf(args, sizeof args, "relax --array 4,4 --hex 8 --gamma 40 --save '%s'", path);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (st != 0)
+        fail_msg("pucker %s: exit %d: %s", args, st, out);
+    copy_file(path, copy, -1);
+    snprintf(args, sizeof args, "relax --array 4,4 --hex 8 --gamma 60 --save '%s'", path);
+    st = run_cli_limited(args, 4096, out, sizeof out);
+    if (st != 1 || !strstr(out, path) || !strstr(out, "File too large"))
+        fail_msg("under a 4 KiB file-size limit, pucker %s: exit %d (want 1): %s", args, st, out);
+    assert_int_equal(leftovers("limit_state.h5.tmp"), 0);
+    assert_true(same_bytes(path, copy)); /* the previous state is intact */
+    pk_model *m = NULL;
+    double *x = NULL;
+    pk_state_info info;
+    pk_err err;
+    assert_int_equal(pk_state_load(path, &m, &x, &info, &err), PK_OK);
+    pk_model_destroy(m);
+    free(x);
+
+    /* enumerate --catalog, new: no catalog, no temporary, no lock file left */
+    path_in(path, sizeof path, "limit_cat.h5");
+    const char *run = "enumerate --array 4,4 --gamma 40 --max-impurities 2";
+    snprintf(args, sizeof args, "%s --catalog '%s'", run, path);
+    st = run_cli_limited(args, 8192, out, sizeof out);
+    if (st != 1 || !strstr(out, path) || !strstr(out, "File too large"))
+        fail_msg("under an 8 KiB file-size limit, pucker %s: exit %d (want 1): %s", args, st, out);
+    assert_int_equal(leftovers("limit_cat.h5"), 0);
+    struct stat sb;
+    assert_int_not_equal(stat(path, &sb), 0);
+
+    /* --resume of a finished catalog: opening rewrites it with room reserved, which a limit at
+     * its present size cannot hold; the catalog stays as it was */
+    st = tu_run_cli(args, out, sizeof out);
+    if (st != 0)
+        fail_msg("pucker %s: exit %d: %s", args, st, out);
+    assert_int_equal(stat(path, &sb), 0);
+    snprintf(copy, sizeof copy, "%s.before", path);
+    copy_file(path, copy, -1);
+    snprintf(args, sizeof args, "%s --resume --catalog '%s'", run, path);
+    st = run_cli_limited(args, (rlim_t)sb.st_size, out, sizeof out);
+    if (st != 1 || !strstr(out, path) || !strstr(out, "File too large"))
+        fail_msg("resuming under a limit of %lld bytes, pucker %s: exit %d (want 1): %s",
+                 (long long)sb.st_size, args, st, out);
+    assert_true(same_bytes(path, copy));
+    remove(copy);
+    assert_int_equal(leftovers("limit_cat.h5"), 0);
+    pk_catalog_destroy(read_or_fail(path));
 }
 
 /* -- hostile files -- */
@@ -1239,11 +1397,17 @@ static int teardown(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_round_trip),  cmocka_unit_test(test_dedup_and_flags),
-        cmocka_unit_test(test_bad_records), cmocka_unit_test(test_resume_and_params),
-        cmocka_unit_test(test_lock),        cmocka_unit_test(test_kill_resume),
-        cmocka_unit_test(test_full_disk),   cmocka_unit_test(test_hostile_files),
-        cmocka_unit_test(test_merge),       cmocka_unit_test(test_cli),
+        cmocka_unit_test(test_round_trip),
+        cmocka_unit_test(test_dedup_and_flags),
+        cmocka_unit_test(test_bad_records),
+        cmocka_unit_test(test_resume_and_params),
+        cmocka_unit_test(test_lock),
+        cmocka_unit_test(test_kill_resume),
+        cmocka_unit_test(test_cli_file_size_limit),
+        cmocka_unit_test(test_full_disk),
+        cmocka_unit_test(test_hostile_files),
+        cmocka_unit_test(test_merge),
+        cmocka_unit_test(test_cli),
     };
     return cmocka_run_group_tests_name("catalog", tests, setup, teardown);
 }

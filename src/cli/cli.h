@@ -19,6 +19,9 @@ void cli_error(const char *cmd, const char *fmt, ...) __attribute__((format(prin
 /* The message for getopt_long's '?' (unknown option) or ':' (missing value) result c on the
  * argument arg: "unknown option '--x' (see pucker <cmd> --help)". */
 void cli_option_error(const char *cmd, int c, const char *arg);
+/* Read catalog `path` once in a child process first (cli_isolate.c): CLI_OK when the child
+ * survived or there is nothing to probe, else the error is printed and CLI_USAGE returned. */
+int cli_catalog_probe(const char *cmd, const char *path);
 /* Print "pucker <cmd>: <message>" progress/info lines to stderr. */
 void cli_info(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 

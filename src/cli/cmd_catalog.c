@@ -29,6 +29,8 @@ static void catalog_help(void)
 
 static pk_catalog *open_input(const char *path)
 {
+    if (cli_catalog_probe(cmd, path) != CLI_OK)
+        return NULL;
     pk_err err;
     pk_catalog *c = pk_catalog_open_read(path, &err);
     if (!c)

@@ -403,6 +403,10 @@ static int run(explore_args *a)
                                   a->mo.omega0);
     pk_catalog_mode mode = a->resume ? PK_CATALOG_RESUME : a->replace ? PK_CATALOG_REPLACE
                                                                       : PK_CATALOG_CREATE;
+    if (mode == PK_CATALOG_RESUME && cli_catalog_probe(a->cmd, a->catalog) != CLI_OK) {
+        rc = CLI_USAGE;
+        goto done;
+    }
     cat = pk_catalog_open(a->catalog, &cp, mode, NULL, &err);
     if (!cat) {
         cli_error(a->cmd, "%s", err.msg);

@@ -147,6 +147,8 @@ static int analyse(const fit_args *a, const char *path, analysis *an)
 {
     pk_err err;
     memset(an, 0, sizeof *an);
+    if (cli_catalog_probe(a->cmd, path) != CLI_OK)
+        return CLI_USAGE;
     an->cat = pk_catalog_open_read(path, &err);
     if (!an->cat) {
         cli_error(a->cmd, "%s", err.msg);

@@ -1,4 +1,5 @@
 /* pucker: command-line entry point; dispatches to one subcommand per file (cmd_*.c). */
+#include <signal.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -42,6 +43,9 @@ static void usage(FILE *f)
 
 int main(int argc, char **argv)
 {
+    /* a file-size limit (ulimit -f) makes write() fail with EFBIG, which the library reports
+     * (exit 1, temporaries removed), instead of killing the process with SIGXFSZ */
+    signal(SIGXFSZ, SIG_IGN);
     if (argc < 2) {
         usage(stderr);
         return CLI_USAGE;

@@ -477,11 +477,14 @@ static int rewrite(pk_catalog *c, room rm, int compact, pk_err *err)
     if (!new_off)
         return pk_err_set(err, PK_ENOMEM, "out of memory rewriting '%s'", c->path);
     hid_t fapl = pk_cat_file_access_plist();
+    hid_t mfapl = pk_h5_memory_fapl(fapl); /* the new file is built in memory */
     h5set n;
     h5set_init(&n);
     int stage_ok = 0;
     const char *what = "create";
-    n.file = fapl >= 0 ? H5Fcreate(c->tmp_path, H5F_ACC_TRUNC, H5P_DEFAULT, fapl) : -1;
+    n.file = mfapl >= 0 ? H5Fcreate(c->tmp_path, H5F_ACC_TRUNC, H5P_DEFAULT, mfapl) : -1;
+    if (mfapl >= 0)
+        H5Pclose(mfapl);
     if (n.file < 0) {
         pk_cat_why_h5(detail);
         goto fail;
@@ -525,26 +528,19 @@ static int rewrite(pk_catalog *c, room rm, int compact, pk_err *err)
         pk_cat_write_rows(n.text, H5T_NATIVE_UCHAR, 0, c->ix.n_text, c->ix.text, detail) ||
         pk_cat_write_rows(n.commit, H5T_NATIVE_INT32, 0, 2, counts, detail))
         goto fail;
-    what = "finish";
-    if (flush_file(n.file, 0, detail))
-        goto fail;
+    /* -- the image goes to the disk by pucker's own writes (h5_internal.h) -- */
+    what = "write";
     hid_t nf = n.file;
     n.file = -1;
     pk_cat_h5set_close(&n);
-    if (H5Fclose(nf) < 0) { /* writes the superblock: can still fail on a full disk */
+    int wrote = -1;
+    if (H5Fflush(nf, H5F_SCOPE_LOCAL) < 0) /* into the image: H5Fget_file_image does not */
         pk_cat_why_h5(detail);
+    else
+        wrote = pk_h5_write_image(nf, c->tmp_path, c->opts.sync, detail, sizeof detail);
+    H5Fclose(nf);
+    if (wrote != 0)
         goto fail;
-    }
-    if (c->opts.sync) {
-        int fd = open(c->tmp_path, O_RDONLY | O_CLOEXEC);
-        int bad = fd < 0 || fsync(fd) != 0;
-        if (bad)
-            why_errno(detail, errno);
-        if (fd >= 0)
-            close(fd);
-        if (bad)
-            goto fail;
-    }
     stage_ok = 1;
     if (rename(c->tmp_path, c->path) != 0) {
         int e = errno;

@@ -51,8 +51,8 @@ pk_catalog_params pk_explore_catalog_params(const pk_explore_opts *o, const char
     p.seed = o->seed;
     snprintf(p.methods, sizeof p.methods, "%s",
              o->methods == (PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS) ? "fire,lbfgs"
-             : o->methods == PK_EXPLORE_LBFGS                    ? "lbfgs"
-                                                                 : "fire");
+             : o->methods == PK_EXPLORE_LBFGS                   ? "lbfgs"
+                                                                : "fire");
     snprintf(p.settings, sizeof p.settings, "%s%shessian=%d polish=%d", settings ? settings : "",
              settings && *settings ? " " : "", o->check_hessian, o->polish);
     return p;
@@ -62,7 +62,7 @@ pk_catalog_params pk_explore_catalog_params(const pk_explore_opts *o, const char
 
 typedef struct {
     int ready;
-    int has_record;       /* a record to append (else: an error without a model, message only) */
+    int has_record; /* a record to append (else: an error without a model, message only) */
     pk_model *model;
     pk_catalog_record rec;
     char *initial, *final, *final_key, *start_key, message[256];
@@ -160,8 +160,7 @@ static void run_one(const pk_explore_opts *o, const pk_work_item *it, pk_method 
         r->rec.status =
             r->rec.relax.stop == PK_STOP_NONFINITE ? PK_REC_NONFINITE : PK_REC_NOT_CONVERGED;
         snprintf(r->message, sizeof r->message, "%s after %ld evaluations, max |grad| %.3g",
-                 pk_stop_name(r->rec.relax.stop), r->rec.relax.evaluations,
-                 r->rec.relax.max_grad);
+                 pk_stop_name(r->rec.relax.stop), r->rec.relax.evaluations, r->rec.relax.max_grad);
         r->rec.message = r->message;
         goto done;
     }
@@ -274,7 +273,8 @@ static void commit_ready(queue *q)
                      r->rec.status == PK_REC_OK ? (r->flipped ? "flipped to " : "kept ")
                                                 : (r->rec.message ? r->rec.message : ""),
                      r->rec.status == PK_REC_OK ? r->final : "",
-                     r->rec.status == PK_REC_OK && r->rec.is_minimum == 0 ? " (not a minimum)" : "");
+                     r->rec.status == PK_REC_OK && r->rec.is_minimum == 0 ? " (not a minimum)"
+                                                                          : "");
         } else {
             q->st->n_failed++;
             snprintf(what, sizeof what, "%.255s: not run: %.255s", it->key, r->message);

@@ -5,10 +5,14 @@
 #ifndef PUCKER_H5_INTERNAL_H
 #define PUCKER_H5_INTERNAL_H
 
+#include <errno.h>
+#include <fcntl.h>
 #include <hdf5.h>
 #include <hdf5_hl.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* HDF5 prints its error stack to stderr by default; a library must not print, nor take that
  * printing away from a host program that uses HDF5 itself. Every public entry point that calls
@@ -187,6 +191,68 @@ static inline const char *pk_h5_error_detail(char *buf, size_t cap)
     if (!w.done)
         snprintf(buf, cap, "unknown HDF5 error");
     return buf;
+}
+
+/* -- whole files built in memory, written by pucker -- */
+
+/* HDF5 1.10.8 cannot recover from a failed write while closing a file: the failed H5Fclose leaves
+ * a half-closed file behind, and the library's own clean-up at exit then crashes on it (seen
+ * under `ulimit -f`). So whole files (catalog rewrites, state files) are built in memory with
+ * the core driver and their image written here with plain POSIX calls, whose errors (EFBIG,
+ * ENOSPC, EIO) pucker reports itself. base: access properties to copy (may be -1). */
+static inline hid_t pk_h5_memory_fapl(hid_t base)
+{
+    hid_t p = base >= 0 ? H5Pcopy(base) : H5Pcreate(H5P_FILE_ACCESS);
+    if (p >= 0 && H5Pset_fapl_core(p, (size_t)1 << 20, 0) < 0) {
+        H5Pclose(p);
+        return -1;
+    }
+    return p;
+}
+
+/* Write the image of the in-memory file f to path (created or truncated), fsync'ed when sync.
+ * Returns 0, or -1 with the reason in why (cap bytes); a partial file is left for the caller to
+ * remove. f stays open: closing a file in memory cannot fail for want of room. */
+static inline int pk_h5_write_image(hid_t f, const char *path, int sync, char *why, size_t cap)
+{
+    ssize_t n = H5Fget_file_image(f, NULL, 0);
+    if (n < 0) {
+        pk_h5_error_detail(why, cap);
+        return -1;
+    }
+    unsigned char *buf = malloc(n > 0 ? (size_t)n : 1);
+    if (!buf) {
+        snprintf(why, cap, "out of memory for a %zd-byte file image", n);
+        return -1;
+    }
+    if (H5Fget_file_image(f, buf, (size_t)n) != n) {
+        pk_h5_error_detail(why, cap);
+        free(buf);
+        return -1;
+    }
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    int rc = fd < 0 ? -1 : 0;
+    for (size_t done = 0; rc == 0 && done < (size_t)n;) {
+        ssize_t w = write(fd, buf + done, (size_t)n - done);
+        if (w > 0)
+            done += (size_t)w;
+        else if (w < 0 && errno != EINTR)
+            rc = -1;
+        else if (w == 0) { /* no progress and no error: treat as a full device */
+            errno = ENOSPC;
+            rc = -1;
+        }
+    }
+    if (rc == 0 && sync && fsync(fd) != 0)
+        rc = -1;
+    if (rc != 0)
+        snprintf(why, cap, "%s", strerror(errno));
+    if (fd >= 0 && close(fd) != 0 && rc == 0) {
+        snprintf(why, cap, "%s", strerror(errno));
+        rc = -1;
+    }
+    free(buf);
+    return rc;
 }
 
 #endif

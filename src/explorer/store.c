@@ -129,34 +129,29 @@ int pk_state_save(const char *path, const pk_model *m, const double *x, const pk
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     char detail[160] = "";
     int rc = PK_OK;
-    hid_t f = H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    /* built in memory, written by pucker's own calls (h5_internal.h: HDF5 1.10 cannot survive a
+     * failed write while closing a file) */
+    hid_t fapl = pk_h5_memory_fapl(-1);
+    hid_t f = fapl >= 0 ? H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, fapl) : -1;
+    if (fapl >= 0)
+        H5Pclose(fapl);
     if (f < 0) {
         rc = pk_err_set(err, PK_EIO, "cannot create '%s': %s", tmp,
                         pk_h5_error_detail(detail, sizeof detail));
         goto done;
     }
-    int ok = write_all(f, m, x, info);
+    int ok = write_all(f, m, x, info) && H5Fflush(f, H5F_SCOPE_LOCAL) >= 0;
     if (!ok)
         pk_h5_error_detail(detail, sizeof detail);
-    if (H5Fclose(f) < 0 && ok) { /* writes the superblock: can still fail on a full disk */
+    /* the image is synced before it replaces the old file: a power cut leaves one or the other */
+    else if (pk_h5_write_image(f, tmp, 1, detail, sizeof detail) != 0)
         ok = 0;
-        pk_h5_error_detail(detail, sizeof detail);
-    }
+    H5Fclose(f);
     if (!ok) {
         rc = pk_err_set(err, PK_EIO, "cannot write '%s': %s (disk full or file size limit?)", path,
                         detail[0] ? detail : "unknown HDF5 error");
         goto done;
     }
-    /* on the disk before it replaces the old file: a power cut leaves one or the other */
-    fd = open(tmp, O_RDONLY | O_CLOEXEC);
-    if (fd < 0 || fsync(fd) != 0) {
-        int e = errno;
-        if (fd >= 0)
-            close(fd);
-        rc = pk_err_set(err, PK_EIO, "cannot write '%s': %s", path, strerror(e));
-        goto done;
-    }
-    close(fd);
     if (rename(tmp, path) != 0) {
         int e = errno;
         rc = pk_err_set(err, PK_EIO, "cannot rename the new state file into '%s': %s", path,
