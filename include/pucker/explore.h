@@ -43,7 +43,8 @@ typedef struct {
     int resume;               /* skip (key, method) items the catalog already holds; default 0 */
     unsigned long seed;       /* stored with every record; the relaxations draw no random
                                  numbers (initial states are the patterns), default 1 */
-    /* progress callback (may be NULL): called after each committed item, under a lock */
+    /* progress callback (may be NULL): called after each committed item, in run order, by one
+       thread at a time (not under the explorer's queue lock: it may take its time) */
     void (*progress)(size_t done, size_t total, const char *what, void *data);
     void *progress_data;
 } pk_explore_opts;

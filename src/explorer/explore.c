@@ -231,6 +231,10 @@ done:
 
 /* -- the run queue -- */
 
+/* Workers take runs in order and fill their slots outside the lock. Finished slots are
+ * committed strictly in run order by one worker at a time (the committer, q->committing set),
+ * which takes the slot out under the lock and appends and reports it with the lock released:
+ * the catalog's fsync and the progress callback never hold up the other workers. */
 typedef struct {
     const pk_explore_opts *o;
     const pk_work_item *items;
@@ -239,51 +243,70 @@ typedef struct {
     size_t n_runs, next, commit, window;
     run_result *slots; /* n_runs */
     pk_catalog *cat;
-    pk_explore_stats *st;
-    int abort;
+    pk_explore_stats *st; /* written by the committer only */
+    int abort, committing;
     pk_err err;
     pthread_mutex_t lock;
     pthread_cond_t cond;
 } queue;
 
+/* Append finished run i to the catalog, count it and report it. Called by the committer without
+ * the lock: slot i is finished and no other thread touches it. Returns PK_OK or the error. */
+static int commit_one(queue *q, size_t i, pk_err *e)
+{
+    run_result *r = &q->slots[i];
+    const pk_work_item *it = &q->items[q->run_item[i]];
+    char what[640];
+    if (r->has_record) {
+        pk_catalog_added added;
+        if (pk_catalog_append(q->cat, r->model, &r->rec, &added, e) != PK_OK)
+            return e->code ? e->code : PK_EIO;
+        q->st->n_done++;
+        if (r->rec.status != PK_REC_OK)
+            q->st->n_failed++;
+        else {
+            q->st->n_flipped += (size_t)r->flipped;
+            q->st->n_not_minimum += (size_t)(r->rec.is_minimum == 0);
+        }
+        q->st->n_disagree += (size_t)added.disagrees;
+        snprintf(what, sizeof what, "%s %s %s: %s%s%s", it->name[0] ? it->name : it->key,
+                 pk_method_name(r->rec.method), pk_rec_status_name(r->rec.status),
+                 r->rec.status == PK_REC_OK ? (r->flipped ? "flipped to " : "kept ")
+                                            : (r->rec.message ? r->rec.message : ""),
+                 r->rec.status == PK_REC_OK ? r->final : "",
+                 r->rec.status == PK_REC_OK && r->rec.is_minimum == 0 ? " (not a minimum)" : "");
+    } else {
+        q->st->n_failed++;
+        snprintf(what, sizeof what, "%.255s: not run: %.255s", it->key, r->message);
+    }
+    result_free(r);
+    if (q->o->progress)
+        q->o->progress(i + 1, q->n_runs, what, q->o->progress_data);
+    return PK_OK;
+}
+
+/* Called with the lock held after a slot became ready: unless another worker is committing,
+ * commit every ready slot in order, releasing the lock around each. Returns with the lock held. */
 static void commit_ready(queue *q)
 {
+    if (q->committing)
+        return; /* the committer will see this slot: it re-checks under the lock */
+    q->committing = 1;
     while (q->commit < q->n_runs && q->slots[q->commit].ready && !q->abort) {
-        run_result *r = &q->slots[q->commit];
-        const pk_work_item *it = &q->items[q->run_item[q->commit]];
-        char what[640];
-        if (r->has_record) {
-            pk_catalog_added added;
-            pk_err e;
-            if (pk_catalog_append(q->cat, r->model, &r->rec, &added, &e) != PK_OK) {
-                q->abort = 1;
-                q->err = e;
-                break;
-            }
-            q->st->n_done++;
-            if (r->rec.status != PK_REC_OK)
-                q->st->n_failed++;
-            else {
-                q->st->n_flipped += (size_t)r->flipped;
-                q->st->n_not_minimum += (size_t)(r->rec.is_minimum == 0);
-            }
-            q->st->n_disagree += (size_t)added.disagrees;
-            snprintf(what, sizeof what, "%s %s %s: %s%s%s", it->name[0] ? it->name : it->key,
-                     pk_method_name(r->rec.method), pk_rec_status_name(r->rec.status),
-                     r->rec.status == PK_REC_OK ? (r->flipped ? "flipped to " : "kept ")
-                                                : (r->rec.message ? r->rec.message : ""),
-                     r->rec.status == PK_REC_OK ? r->final : "",
-                     r->rec.status == PK_REC_OK && r->rec.is_minimum == 0 ? " (not a minimum)"
-                                                                          : "");
-        } else {
-            q->st->n_failed++;
-            snprintf(what, sizeof what, "%.255s: not run: %.255s", it->key, r->message);
+        size_t i = q->commit;
+        pthread_mutex_unlock(&q->lock);
+        pk_err e = {0, ""};
+        int rc = commit_one(q, i, &e);
+        pthread_mutex_lock(&q->lock);
+        if (rc != PK_OK) {
+            q->abort = 1;
+            q->err = e;
+            break;
         }
-        result_free(r);
         q->commit++;
-        if (q->o->progress)
-            q->o->progress(q->commit, q->n_runs, what, q->o->progress_data);
+        pthread_cond_broadcast(&q->cond); /* room in the window */
     }
+    q->committing = 0;
 }
 
 static void *worker(void *arg)
