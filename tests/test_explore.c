@@ -14,6 +14,7 @@
 
 #include "pucker/catalog.h"
 #include "pucker/explore.h"
+#include "pucker/fitdata.h"
 #include "pucker/ising.h"
 #include "pucker/supercell.h"
 

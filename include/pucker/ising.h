@@ -1,13 +1,13 @@
-/* The Ising description of a catalog (paper Sec. IV.A made quantitative): the shell correlations
- * of each relaxed minimum's final pattern, the fit of E/M = E0 + sum_s J_s phi_s (fit.h), and the
- * ground state the fitted model predicts among all periodic patterns up to a cell size (and the
- * named candidate states), to compare with the lowest relaxed minimum. */
+/* The Ising description of relaxed minima (paper Sec. IV.A made quantitative): the shell
+ * correlations of a pattern's canonical key, the fit of E/M = E0 + sum_s J_s phi_s (fit.h) to
+ * rows of (phi, E/M, weight), and the ground state the fitted model predicts among all periodic
+ * patterns up to a cell size (and the named candidate states). Works on arrays only: the rows of
+ * a catalog are collected by pk_ising_data_from_catalog (fitdata.h). */
 #ifndef PUCKER_ISING_H
 #define PUCKER_ISING_H
 
 #include <stddef.h>
 
-#include "pucker/catalog.h"
 #include "pucker/error.h"
 #include "pucker/fit.h"
 #include "pucker/lattice.h"
@@ -16,7 +16,8 @@
 extern "C" {
 #endif
 
-/* The data of one catalog: one row per usable minimum. */
+/* Fit data: one row per usable minimum (filled by pk_ising_data_from_catalog, fitdata.h, or by
+ * the caller: then n, n_shells, phi, e and w are what pk_ising_fit reads). */
 typedef struct {
     pk_lattice_kind lattice;
     long array_n, array_m;
@@ -27,30 +28,22 @@ typedef struct {
     double *w;         /* weights */
     size_t *minimum;   /* catalog minimum index */
     size_t *n_reached; /* how many runs ended in it */
-    int *is_minimum;   /* Hessian verdict (1, 0, PK_HESSIAN_UNCHECKED) */
+    int *is_minimum;   /* Hessian verdict (1, 0, -1 = unchecked) */
     char (*key)[256];  /* canonical final key */
     size_t n_excluded; /* minima left out (not proved minima, flat impurities, no key) */
     double e_flat;     /* opts.from_flat: energy per impurity of the relaxed flat state, already
                           subtracted from e; else 0 */
 } pk_ising_data;
 
-typedef struct {
-    size_t n_shells;       /* 1..PK_FIT_MAX_SHELLS; default 3 */
-    int weight_by_count;   /* weight each minimum by how often it was reached; default 0 */
-    int include_unproved;  /* also minima the Hessian did not prove (or not checked); default 0 */
-    int from_flat;         /* measure energies from the flat state (relaxed here once, in 2D, on
-                              the first minimum's cell: the same per impurity on every cell);
-                              default 0 */
-} pk_ising_opts;
-
-pk_ising_opts pk_ising_opts_default(void);
-
-/* Collect the minima of catalog c. Minima whose final pattern has flat impurities or that the
- * Hessian did not prove are left out (counted in n_excluded) unless opts say otherwise.
- * PK_OK, PK_EINVAL (mixed catalog, no array), PK_ENOMEM. Free with pk_ising_data_free. */
-int pk_ising_data_from_catalog(pk_catalog *c, const pk_ising_opts *opts, pk_ising_data *d,
-                               pk_err *err);
+/* Free the arrays of d (allocated with malloc) and zero it. NULL is ignored. */
 void pk_ising_data_free(pk_ising_data *d);
+
+/* phi_s = (z_s / 2) c_s, s = 1..n_shells (<= PK_FIT_MAX_SHELLS), of the pattern with canonical
+ * key `key` (supercell.h) on a host lattice of the given kind: pairs per impurity in shell s
+ * times its spin correlation. *has_flat (may be NULL) says whether the pattern has flat ('0')
+ * impurities. PK_OK or PK_EINVAL (malformed key, too many shells). */
+int pk_ising_key_phi(pk_lattice_kind kind, const char *key, size_t n_shells, double *phi,
+                     int *has_flat, pk_err *err);
 
 /* Fit the data (wrapper of pk_fit_couplings); residuals etc. as there (each may be NULL). */
 int pk_ising_fit(const pk_ising_data *d, pk_fit_result *res, double *residuals, double *loo,

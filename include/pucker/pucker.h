@@ -13,6 +13,7 @@
 #include "pucker/fourier.h"
 #include "pucker/freesheet.h"
 #include "pucker/hessian.h"
+#include "pucker/fitdata.h"
 #include "pucker/ising.h"
 #include "pucker/lattice.h"
 #include "pucker/model.h"
