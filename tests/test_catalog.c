@@ -19,6 +19,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "explorer/catalog_index.h"
 #include "pucker/catalog.h"
 #include "pucker/store.h"
 
@@ -475,6 +476,163 @@ static void test_bad_records(void **state)
     relaxed_free(&base);
     pk_model_destroy(m);
     pk_model_destroy(m2);
+}
+
+/* -- the in-memory index alone, no files (catalog_index.h) -- */
+
+/* Place and commit one row as pk_catalog_append does (rows, text, links), with the physics of p
+ * (eps replaced by eps when it is not NaN). Returns the row's minimum (-1 for a failure). */
+static long ix_append(cat_index *ix, const pk_catalog_params *p, double eps, const char *start,
+                      const char *method, const char *status, const char *final_key, double epi,
+                      int is_minimum)
+{
+    rec_row r;
+    memset(&r, 0, sizeof r);
+    pk_cat_physics_of_params(p, &r);
+    if (!isnan(eps))
+        r.eps = eps;
+    snprintf(r.method, sizeof r.method, "%s", method);
+    snprintf(r.status, sizeof r.status, "%s", status);
+    r.energy_per_impurity = epi;
+    r.is_minimum = is_minimum;
+    assert_int_equal(pk_cat_index_reserve(ix, ix->n_rec + 1, ix->n_min + 1), 0);
+    pk_cat_index_place(ix, &r, start, final_key, p);
+    size_t len = ix->n_text;
+    r.start_key = pk_cat_text_put(ix, &len, start);
+    r.initial_pattern = pk_cat_text_put(ix, &len, "++");
+    r.final_pattern = pk_cat_text_put(ix, &len, "++");
+    r.final_key = pk_cat_text_put(ix, &len, final_key);
+    r.message = pk_cat_text_put(ix, &len, NULL);
+    assert_true(r.start_key >= 0 && r.message >= 0);
+    min_row mr = {(int64_t)ix->n_rec, epi, is_minimum};
+    assert_int_equal(pk_cat_index_commit(ix, &r, &mr, len), 0);
+    return (long)ix->rec[ix->n_rec - 1].minimum;
+}
+
+static void test_index_dedup(void **state)
+{
+    (void)state;
+    cat_index ix;
+    memset(&ix, 0, sizeof ix);
+    pk_catalog_params p = pk_catalog_params_default(); /* dedup_rtol 1e-8, dedup_atol 1e-12 */
+    const double e = -0.25, nan = NAN;
+    /* |de| = 2.5e-10 <= 1e-12 + 1e-8 * 0.25 = 2.5e-9: one state */
+    assert_int_equal(ix_append(&ix, &p, nan, "s0", "fire", "ok", "K", e, 1), 0);
+    assert_int_equal(ix_append(&ix, &p, nan, "s1", "fire", "ok", "K", e * (1 + 1e-9), 1), 0);
+    /* |de| = 2.5e-7 > 2.5e-9: another state with the same key */
+    assert_int_equal(ix_append(&ix, &p, nan, "s2", "fire", "ok", "K", e * (1 + 1e-6), 1), 1);
+    /* the same key and energy but another eps: never the same state */
+    assert_int_equal(ix_append(&ix, &p, 0.2, "s3", "fire", "ok", "K", e, 1), 2);
+    /* another key at the same energy: another state */
+    assert_int_equal(ix_append(&ix, &p, nan, "s4", "fire", "ok", "L", e, 1), 3);
+    /* a failure joins no minimum */
+    assert_int_equal(ix_append(&ix, &p, nan, "s5", "fire", "not_converged", "", e, -1), -1);
+    /* a later record of the second state with the same key is found past the first one */
+    assert_int_equal(ix_append(&ix, &p, nan, "s6", "fire", "ok", "K", e * (1 + 1e-6), 0), 1);
+    assert_int_equal(ix.n_rec, 7);
+    assert_int_equal(ix.n_min, 4);
+    assert_int_equal(ix.n_failures, 1);
+    size_t want_count[4] = {2, 2, 1, 1};
+    int64_t want_first[4] = {0, 2, 3, 4}, want_last[4] = {1, 6, 3, 4};
+    for (size_t j = 0; j < 4; j++) {
+        assert_int_equal(ix.ml[j].count, want_count[j]);
+        assert_int_equal(ix.ml[j].first, want_first[j]);
+        assert_int_equal(ix.ml[j].last, want_last[j]);
+        assert_int_equal(ix.min[j].record, want_first[j]);
+    }
+    /* the records of minimum 1, in order: 2 then 6 */
+    assert_int_equal(ix.rl[2].next_in_min, 6);
+    assert_int_equal(ix.rl[6].next_in_min, -1);
+    /* minimum 1 was seen proved (record 2) and not proved (record 6): mixed verdicts */
+    assert_int_equal(ix.ml[1].flags, PK_MIN_HESSIAN_MIXED);
+    assert_int_equal(ix.ml[0].flags, 0);
+    pk_cat_index_free(&ix);
+    assert_null(ix.rec);
+}
+
+static void test_index_links(void **state)
+{
+    (void)state;
+    cat_index ix;
+    memset(&ix, 0, sizeof ix);
+    pk_catalog_params p = pk_catalog_params_default();
+    const double nan = NAN;
+    /* start A: both methods reach the same state with the same verdict: linked, no flag */
+    ix_append(&ix, &p, nan, "A", "fire", "ok", "K", -1.0, 1);
+    ix_append(&ix, &p, nan, "A", "lbfgs", "ok", "K", -1.0, 1);
+    assert_int_equal(ix.rec[1].other_method, 0);
+    assert_int_equal(ix.rl[0].other, 1); /* the earlier record learns its partner too */
+    assert_int_equal(ix.rl[1].other, 0);
+    assert_false(ix.rl[0].disagrees || ix.rl[1].disagrees);
+    /* start B: the methods end in different states: both records and both minima flagged */
+    long m_fire = ix_append(&ix, &p, nan, "B", "fire", "ok", "K", -1.0, 1);
+    long m_lbfgs = ix_append(&ix, &p, nan, "B", "lbfgs", "ok", "L", -2.0, 1);
+    assert_int_equal(m_fire, 0);
+    assert_int_equal(m_lbfgs, 1);
+    assert_true(ix.rl[2].disagrees && ix.rl[3].disagrees);
+    assert_true(ix.ml[0].flags & PK_MIN_DISAGREE);
+    assert_true(ix.ml[1].flags & PK_MIN_DISAGREE);
+    /* start C: one failed, one did not: they disagree; the failure has no minimum to flag */
+    ix_append(&ix, &p, nan, "C", "fire", "nonfinite", "", NAN, -1);
+    ix_append(&ix, &p, nan, "C", "lbfgs", "ok", "M", -3.0, 0);
+    assert_true(ix.rl[4].disagrees && ix.rl[5].disagrees);
+    assert_int_equal(ix.ml[2].flags, PK_MIN_DISAGREE);
+    /* start D: same state, Hessian verdicts 1 and 0: disagree and mixed */
+    ix_append(&ix, &p, nan, "D", "fire", "ok", "N", -4.0, 1);
+    ix_append(&ix, &p, nan, "D", "lbfgs", "ok", "N", -4.0, 0);
+    assert_true(ix.rl[7].disagrees);
+    assert_int_equal(ix.ml[3].flags, PK_MIN_DISAGREE | PK_MIN_HESSIAN_MIXED);
+    /* start E: the same method twice is no pair; another physics is no pair either */
+    ix_append(&ix, &p, nan, "E", "fire", "ok", "K", -1.0, 1);
+    ix_append(&ix, &p, nan, "E", "fire", "ok", "K", -1.0, 1);
+    ix_append(&ix, &p, 0.3, "E", "lbfgs", "ok", "K", -1.0, 1);
+    assert_int_equal(ix.rec[9].other_method, -1);
+    assert_int_equal(ix.rec[10].other_method, -1);
+    /* a third record of A with fire pairs with A's latest lbfgs record (1) */
+    ix_append(&ix, &p, nan, "A", "fire", "ok", "K", -1.0, 1);
+    assert_int_equal(ix.rec[11].other_method, 1);
+    assert_int_equal(ix.rl[1].other, 0); /* the first partner stays */
+
+    /* has(): by start, method and physics */
+    rec_row ph;
+    memset(&ph, 0, sizeof ph);
+    pk_cat_physics_of_params(&p, &ph);
+    assert_true(pk_cat_index_has(&ix, "E", "fire", &ph));
+    assert_false(pk_cat_index_has(&ix, "E", "lbfgs", &ph)); /* only at eps 0.3 */
+    assert_false(pk_cat_index_has(&ix, "Z", "fire", &ph));
+    ph.eps = 0.3;
+    assert_true(pk_cat_index_has(&ix, "E", "lbfgs", &ph));
+    pk_cat_index_free(&ix);
+}
+
+/* Many distinct starts and keys: the maps rehash (64 slots, doubled at half load) and every
+ * start and state is still found. */
+static void test_index_growth(void **state)
+{
+    (void)state;
+    cat_index ix;
+    memset(&ix, 0, sizeof ix);
+    pk_catalog_params p = pk_catalog_params_default();
+    rec_row ph;
+    memset(&ph, 0, sizeof ph);
+    pk_cat_physics_of_params(&p, &ph);
+    char start[32], key[32];
+    for (int i = 0; i < 1000; i++) {
+        snprintf(start, sizeof start, "start-%d", i);
+        snprintf(key, sizeof key, "key-%d", i % 300);
+        /* energies 1 apart per key: record i joins the minimum of record i % 300 */
+        long j = ix_append(&ix, &p, NAN, start, "fire", "ok", key, -(double)(i % 300), 1);
+        assert_int_equal(j, i % 300);
+    }
+    assert_int_equal(ix.n_min, 300);
+    assert_true(ix.starts.cap >= 2 * ix.starts.n);
+    for (int i = 0; i < 1000; i++) {
+        snprintf(start, sizeof start, "start-%d", i);
+        assert_true(pk_cat_index_has(&ix, start, "fire", &ph));
+    }
+    for (size_t j = 0; j < 300; j++) /* records j, j + 300, j + 600 (and j + 900 for j < 100) */
+        assert_int_equal(ix.ml[j].count, j < 100 ? 4 : 3);
+    pk_cat_index_free(&ix);
 }
 
 /* -- resume, parameters, lock -- */
@@ -1397,6 +1555,9 @@ static int teardown(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_index_dedup),
+        cmocka_unit_test(test_index_links),
+        cmocka_unit_test(test_index_growth),
         cmocka_unit_test(test_round_trip),
         cmocka_unit_test(test_dedup_and_flags),
         cmocka_unit_test(test_bad_records),
