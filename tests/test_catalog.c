@@ -478,6 +478,68 @@ static void test_bad_records(void **state)
     pk_model_destroy(m2);
 }
 
+/* -- a host program's HDF5 error handler -- */
+
+static void copy_file(const char *from, const char *to, long len);
+static int host_handler_calls;
+
+static herr_t host_handler(hid_t stack, void *data)
+{
+    (void)stack;
+    (void)data;
+    host_handler_calls++;
+    return 0;
+}
+
+/* pucker silences HDF5's automatic error printing only during its own calls: a host program's
+ * handler is neither called for pucker's failures nor left switched off afterwards. */
+static void test_host_error_handler(void **state)
+{
+    (void)state;
+    H5E_auto2_t saved_func;
+    void *saved_data;
+    H5Eget_auto2(H5E_DEFAULT, &saved_func, &saved_data);
+    int token = 42;
+    H5Eset_auto2(H5E_DEFAULT, host_handler, &token);
+    host_handler_calls = 0;
+    char path[128], junk[128];
+    path_in(path, sizeof path, "host.h5");
+    path_in(junk, sizeof junk, "host-junk.h5");
+    FILE *f = fopen(junk, "wb");
+    assert_non_null(f);
+    fputs("not hdf5 at all", f);
+    fclose(f);
+    pk_err err;
+    assert_null(pk_catalog_open_read(junk, &err));
+    pk_catalog_params p = run_params(EPS);
+    pk_catalog *c = open_or_fail(path, &p, PK_CATALOG_CREATE, 0);
+    close_or_fail(c);
+    /* a truncated catalog: HDF5 recognises the signature, then fails inside H5Fopen */
+    char cut[128];
+    path_in(cut, sizeof cut, "host-cut.h5");
+    copy_file(path, cut, 1024);
+    assert_null(pk_catalog_open_read(cut, &err));
+    assert_int_equal(err.code, PK_EFORMAT);
+    c = read_or_fail(path);
+    double x[3];
+    assert_int_not_equal(pk_catalog_read_coords(c, 0, x, 3, &err), PK_OK);
+    pk_catalog_destroy(c);
+    pk_model *m = NULL;
+    double *xs = NULL;
+    pk_state_info info;
+    assert_int_not_equal(pk_state_load(junk, &m, &xs, &info, &err), PK_OK);
+    assert_int_equal(host_handler_calls, 0);
+    H5E_auto2_t func;
+    void *data;
+    assert_true(H5Eget_auto2(H5E_DEFAULT, &func, &data) >= 0);
+    assert_true(func == host_handler);
+    assert_true(data == &token);
+    /* and it still works for the host's own failing calls */
+    assert_true(H5Fopen(cut, H5F_ACC_RDONLY, H5P_DEFAULT) < 0);
+    assert_true(host_handler_calls > 0);
+    H5Eset_auto2(H5E_DEFAULT, saved_func, saved_data);
+}
+
 /* -- the in-memory index alone, no files (catalog_index.h) -- */
 
 /* Place and commit one row as pk_catalog_append does (rows, text, links), with the physics of p
@@ -1555,6 +1617,7 @@ static int teardown(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_host_error_handler),
         cmocka_unit_test(test_index_dedup),
         cmocka_unit_test(test_index_links),
         cmocka_unit_test(test_index_growth),

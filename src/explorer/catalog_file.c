@@ -334,23 +334,6 @@ static int flush_file(hid_t f, int sync, char *why)
     return 0;
 }
 
-static void sync_dir_of(const char *path)
-{
-    const char *slash = strrchr(path, '/');
-    char dir[4096];
-    if (!slash)
-        snprintf(dir, sizeof dir, ".");
-    else if (slash == path)
-        snprintf(dir, sizeof dir, "/");
-    else
-        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
-    int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (fd >= 0) {
-        fsync(fd); /* makes the rename durable; nothing to do if the system refuses */
-        close(fd);
-    }
-}
-
 /* -- writing a whole file (new catalog, more room, compact close) -- */
 
 typedef struct {
@@ -551,7 +534,7 @@ static int rewrite(pk_catalog *c, room rm, int compact, pk_err *err)
                           strerror(e));
     }
     if (c->opts.sync)
-        sync_dir_of(c->path);
+        pk_sync_dir_of(c->path);
     /* the new file is in place: switch to it */
     for (size_t i = 0; i < c->ix.n_rec; i++)
         c->ix.rec[i].coords_offset = new_off[i];

@@ -255,4 +255,23 @@ static inline int pk_h5_write_image(hid_t f, const char *path, int sync, char *w
     return rc;
 }
 
+/* fsync the directory holding path, which makes a rename into it durable; nothing to do if the
+ * system refuses. */
+static inline void pk_sync_dir_of(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    char dir[4096];
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else if (slash == path)
+        snprintf(dir, sizeof dir, "/");
+    else
+        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
+    int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd >= 0) {
+        fsync(fd);
+        close(fd);
+    }
+}
+
 #endif

@@ -158,6 +158,7 @@ int pk_state_save(const char *path, const pk_model *m, const double *x, const pk
                         strerror(e));
         goto done;
     }
+    pk_sync_dir_of(path);
 done:
     if (rc != PK_OK)
         unlink(tmp);
