@@ -460,7 +460,12 @@ static int rewrite(pk_catalog *c, room rm, int compact, pk_err *err)
     if (!new_off)
         return pk_err_set(err, PK_ENOMEM, "out of memory rewriting '%s'", c->path);
     hid_t fapl = pk_cat_file_access_plist();
-    hid_t mfapl = pk_h5_memory_fapl(fapl); /* the new file is built in memory */
+    /* the new file is built in memory; its size is about that of its tables (compact: less) */
+    double expect = 65536.0 + (double)rm.rec * (double)H5Tget_size(c->t_rec_file) +
+                    (double)rm.min * (double)H5Tget_size(c->t_min_file) +
+                    (double)rm.imp * (double)H5Tget_size(c->t_imp_file) +
+                    (double)rm.coords * sizeof(double) + (double)rm.text;
+    hid_t mfapl = pk_h5_memory_fapl(fapl, expect < 1073741824.0 ? (size_t)expect : (size_t)1 << 30);
     h5set n;
     h5set_init(&n);
     int stage_ok = 0;

@@ -199,11 +199,14 @@ static inline const char *pk_h5_error_detail(char *buf, size_t cap)
  * a half-closed file behind, and the library's own clean-up at exit then crashes on it (seen
  * under `ulimit -f`). So whole files (catalog rewrites, state files) are built in memory with
  * the core driver and their image written here with plain POSIX calls, whose errors (EFBIG,
- * ENOSPC, EIO) pucker reports itself. base: access properties to copy (may be -1). */
-static inline hid_t pk_h5_memory_fapl(hid_t base)
+ * ENOSPC, EIO) pucker reports itself. base: access properties to copy (may be -1);
+ * expected_bytes: a guess at the file's size (0 if unknown). */
+static inline hid_t pk_h5_memory_fapl(hid_t base, size_t expected_bytes)
 {
+    /* the memory grows by this much at a time: the expected size avoids repeated copies */
+    size_t increment = expected_bytes > ((size_t)1 << 20) ? expected_bytes : (size_t)1 << 20;
     hid_t p = base >= 0 ? H5Pcopy(base) : H5Pcreate(H5P_FILE_ACCESS);
-    if (p >= 0 && H5Pset_fapl_core(p, (size_t)1 << 20, 0) < 0) {
+    if (p >= 0 && H5Pset_fapl_core(p, increment, 0) < 0) {
         H5Pclose(p);
         return -1;
     }

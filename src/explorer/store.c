@@ -131,7 +131,7 @@ int pk_state_save(const char *path, const pk_model *m, const double *x, const pk
     int rc = PK_OK;
     /* built in memory, written by pucker's own calls (h5_internal.h: HDF5 1.10 cannot survive a
      * failed write while closing a file) */
-    hid_t fapl = pk_h5_memory_fapl(-1);
+    hid_t fapl = pk_h5_memory_fapl(-1, 0);
     hid_t f = fapl >= 0 ? H5Fcreate(tmp, H5F_ACC_TRUNC, H5P_DEFAULT, fapl) : -1;
     if (fapl >= 0)
         H5Pclose(fapl);
