@@ -52,10 +52,10 @@ $(BUILD)/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@
 
-# The energy kernel's row loops are written for SIMD (src/mechanics/energy.c): let the compiler vectorise
+# The energy kernel's row loops are written for SIMD (src/mechanics/energy_rows.c): let the compiler vectorise
 # them, sqrt included (-fno-math-errno only drops errno for sqrt of a negative, which never occurs
 # there; no fast-math, so results stay IEEE-exact and do not depend on the vector width).
-$(BUILD)/src/mechanics/energy.o: override CFLAGS += -fopenmp-simd -fno-math-errno
+$(BUILD)/src/mechanics/energy_rows.o: override CFLAGS += -fopenmp-simd -fno-math-errno
 
 $(BUILD)/libpucker.a: $(LIB_OBJ)
 	@rm -f $@

@@ -14,6 +14,7 @@
 #include "pucker/pucker.h"
 
 #include "bench_util.h"
+#include "mechanics/energy_internal.h"
 
 static void print_load(const char *when)
 {

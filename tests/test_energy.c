@@ -3,6 +3,7 @@
 #include "testutil.h"
 
 #include "pucker/cylinder.h"
+#include "mechanics/energy_internal.h"
 
 #include <stdlib.h>
 #include <string.h>

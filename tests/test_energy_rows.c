@@ -4,6 +4,8 @@
  * energy is paper Eq. (discen); test_energy.c checks the gradient against finite differences. */
 #include "testutil.h"
 
+#include "mechanics/energy_internal.h"
+
 #include <stdlib.h>
 #include <string.h>
 

@@ -35,13 +35,6 @@ const pk_model *pk_evaluator_model(const pk_evaluator *ev);
  * result (NaN or inf coordinates, degenerate faces) is returned as is: callers check isfinite. */
 double pk_energy_eval(pk_evaluator *ev, const double *x, double *grad, pk_energy_parts *parts);
 
-/* The same as pk_energy_eval, always through the reference kernel: a direct walk over the mesh's
- * bonds, faces and hinges on the calling thread. pk_energy_eval uses a faster row-by-row kernel
- * where it applies (triangular host); both agree to round-off (tests/test_energy.c). For tests
- * and benchmarks. */
-double pk_energy_eval_reference(pk_evaluator *ev, const double *x, double *grad,
-                                pk_energy_parts *parts);
-
 /* Split each pk_energy_eval of this evaluator over n_threads threads (1 = the calling thread
  * only, the default). Results are bit-identical for every thread count. Threads are started here
  * and kept until the evaluator is destroyed or this is called again; between evaluations they
@@ -55,31 +48,8 @@ int pk_evaluator_threads(const pk_evaluator *ev);
 /* Rows of the evaluator's work split: with the row kernel (pk_evaluator_kernel "rows") node
  * i*r + j is in row i of n_rows = n_nodes / r; otherwise one row holds every node. */
 long pk_evaluator_n_rows(const pk_evaluator *ev);
-/* Run fn(ctx, row0, row1) over row ranges that together cover 0 .. n_rows - 1 once, on this
- * evaluator's threads, the caller included, and return when all are done: the same ranges on the
- * same threads as the evaluation's own work wherever the system schedules the threads in time, so
- * that a pass over the nodes just after an evaluation finds their gradient rows in the cache of
- * the core that wrote them. fn must write only memory of its rows; which thread runs a range may
- * change, so results must not depend on it. With one thread: fn(ctx, 0, n_rows) on the caller.
- * Not concurrently with an evaluation of the same evaluator. (relax.c's FIRE passes.) */
-void pk_evaluator_parallel_rows(pk_evaluator *ev, void (*fn)(void *ctx, long row0, long row1),
-                                void *ctx);
 /* Which kernel pk_energy_eval uses for this model: "rows" or "reference". */
 const char *pk_evaluator_kernel(const pk_evaluator *ev);
-
-/* E(x) - E(x_ref), computed term by term from directly formed differences of positions, edges,
- * normals, so that its round-off is relative to the size of the change rather than to E (used by
- * the L-BFGS relaxer, whose line search compares energies of nearly equal states). parts (may be
- * NULL) receives the differences of the parts. */
-double pk_energy_delta(pk_evaluator *ev, const double *x, const double *x_ref,
-                       pk_energy_parts *parts);
-
-/* Energy of arbitrary Cartesian node positions r (3*n_nodes, node i at r[3i..3i+2]) in the
- * periodic cell with vectors G*A1, G*A2 (G a general 2x2 matrix, row-major G[0] G[1] / G[2] G[3];
- * a rotation is allowed here). grad_r and parts (may be NULL) receive dE/dr and the split.
- * For tests and comparisons with other codes. */
-double pk_energy_eval_cartesian(pk_evaluator *ev, const double *r, const double G[4],
-                                double *grad_r, pk_energy_parts *parts);
 
 /* Per-node split of the energy of x (not for hot loops): a bond's energy goes half to each end,
  * a hinge's energy one sixth to each of the six corners of its two faces. e_stretch and e_bend

@@ -10,6 +10,8 @@
 #include "pucker/energy.h"
 #include "pucker/model.h"
 
+#include "mechanics/energy_internal.h"
+
 int pk_cylinder_bending(pk_lattice_kind lattice, pk_cylinder_kind kind, long n, pk_cylinder *out,
                         pk_err *err)
 {

@@ -12,6 +12,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "mechanics/energy_internal.h"
 #include "mechanics/fire_internal.h"
 
 int pk_method_parse(const char *name, pk_method *method, pk_err *err)

@@ -1,0 +1,544 @@
+/* The row kernel of the energy, paper Eq. (discen), on the triangular host: the lattice walked row
+ * by row as contiguous vector loops, optionally on the evaluator's threads (threadpool.c). It is
+ * pk_energy_eval's default where it applies and is checked against the reference kernel
+ * (energy_ref.c) by tests/test_energy_rows.c. Built with -fopenmp-simd -fno-math-errno (Makefile).
+ */
+#include "mechanics/energy_internal.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The row loops are compiled for plain x86-64 (SSE2) and again for AVX2 and AVX-512, chosen at
+ * load time. Floating-point contraction is off in ISO C mode and no reassociation is allowed, so
+ * every version gives the same bits. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && __GNUC__ >= 12
+#define ROW_CLONES __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
+#else
+#define ROW_CLONES
+#endif
+
+/* -- the row kernel (triangular host) --
+ * The Hermite numbering makes the nodes a p x r grid: node i*r + j is site (i, j); site (i, j + r)
+ * is node (i, j) shifted by B2, and site (i + p, j + q) is node (i, j) shifted by B1. Strip s is
+ * the band of lattice between site rows s and s + 1; at column j its corners are A = (s, j),
+ * B = (s + 1, j), C = (s, j + 1), D = (s + 1, j + 1), and it owns the bonds AB, AC, BC, the faces
+ * L = (A, B, C) and U = (B, D, C), the hinges across BC and CD inside the strip and the hinge
+ * across AC between L and the face U of strip s - 1 below. Positions of whole site rows are formed
+ * with their periodic images already added (ghosts), so every loop below is a plain loop over j
+ * on contiguous arrays that the compiler vectorises; there is no indexing and no scatter.
+ * Gradients are gathered per strip into its two rows: row s of the final gradient is the top
+ * contribution of strip s - 1 plus the bottom contribution of strip s, each computed in one fixed
+ * order. Strips are computed in chunks [s0, s1); a chunk recomputes strip s0 - 1 for its top
+ * contribution (the "carry" into row s0), so chunks never write the same memory, and every sum is
+ * formed in the same order whatever the chunks and threads: the results are bit-identical. */
+
+typedef struct {
+    double *x, *y, *z;
+} soa3;
+
+typedef struct {
+    soa3 nL, nU;       /* unit normals; nL[r] = nL[0] and nU[-1] = nU[r-1] (periodic ghosts) */
+    double *icL, *icU; /* 1/|c| of each face */
+} strip_normals;
+
+struct row_ws {
+    double *mem;
+    soa3 pos[3];          /* ring of site rows */
+    strip_normals nrm[3]; /* ring of strips */
+    soa3 cA, cB, cC, cD;  /* per-column gradient contributions of one strip to its corners */
+    soa3 carry;           /* top contribution of the previous strip to the current row, r + 1 */
+    double *es, *eb;      /* per-column energies of one strip */
+    double *vir[4];       /* per-column virial products of one row */
+    double tail[2];       /* strip -1: its top corner gradients at columns j >= r - q (virial) */
+};
+
+static long floor_div_l(long a, long b) /* b > 0 */
+{
+    long q = a / b;
+    if ((a % b != 0) && (a < 0))
+        q--;
+    return q;
+}
+
+/* Row stride: r + 1 entries plus a leading ghost, rounded so that every array starts 64-byte
+ * aligned. */
+static size_t row_stride(size_t r)
+{
+    return 8 + ((r + 1 + 7) / 8) * 8;
+}
+
+void pk_energy_row_ws_destroy(row_ws *w)
+{
+    if (!w)
+        return;
+    free(w->mem);
+    free(w);
+}
+
+row_ws *pk_energy_row_ws_create(size_t r)
+{
+    row_ws *w = calloc(1, sizeof *w);
+    if (!w)
+        return NULL;
+    size_t S = row_stride(r), n_arrays = 9 + 24 + 12 + 3 + 2 + 4;
+    if (S > SIZE_MAX / sizeof(double) / n_arrays) {
+        free(w);
+        return NULL;
+    }
+    w->mem = aligned_alloc(64, n_arrays * S * sizeof(double));
+    if (!w->mem) {
+        free(w);
+        return NULL;
+    }
+    memset(w->mem, 0, n_arrays * S * sizeof(double));
+    double *p = w->mem + 8; /* index -1 stays inside the block */
+#define NEXT(ptr) ((ptr) = p, p += S)
+    for (int k = 0; k < 3; k++) {
+        NEXT(w->pos[k].x), NEXT(w->pos[k].y), NEXT(w->pos[k].z);
+        strip_normals *N = &w->nrm[k];
+        NEXT(N->nL.x), NEXT(N->nL.y), NEXT(N->nL.z), NEXT(N->icL);
+        NEXT(N->nU.x), NEXT(N->nU.y), NEXT(N->nU.z), NEXT(N->icU);
+    }
+    soa3 *c[5] = {&w->cA, &w->cB, &w->cC, &w->cD, &w->carry};
+    for (int k = 0; k < 5; k++)
+        NEXT(c[k]->x), NEXT(c[k]->y), NEXT(c[k]->z);
+    NEXT(w->es), NEXT(w->eb);
+    for (int k = 0; k < 4; k++)
+        NEXT(w->vir[k]);
+#undef NEXT
+    return w;
+}
+
+/* Reference Cartesian vector of the periodic image m*B1 + c1*B2 (as the mesh's shift table). */
+static void image_vector(const pk_mesh *mesh, long m, long c1, double v[2])
+{
+    double bi = (double)(m * mesh->hnf_p), bj = (double)(m * mesh->hnf_q + c1 * mesh->hnf_r);
+    v[0] = bi * mesh->a1[0] + bj * mesh->a2[0];
+    v[1] = bi * mesh->a1[1] + bj * mesh->a2[1];
+}
+
+/* Positions of site row k (any integer), columns 0..r, images included: site (k, j) is node
+ * (k - m p, j - m q - c1 r) plus the image m B1 + c1 B2, for the m and c1 that reduce it. */
+ROW_CLONES static void site_row(const pk_mesh *mesh, const double *restrict x, const double F[2][2],
+                                long k, soa3 out)
+{
+    long p = mesh->hnf_p, q = mesh->hnf_q, r = mesh->hnf_r;
+    long m = floor_div_l(k, p), i = k - m * p;
+    double f00 = F[0][0], f01 = F[0][1], f10 = F[1][0], f11 = F[1][1];
+    double *restrict ox = out.x, *restrict oy = out.y, *restrict oz = out.z;
+    long j = 0;
+    while (j <= r) {
+        long jj = j - m * q, c1 = floor_div_l(jj, r), start = jj - c1 * r;
+        long len = r - start < r + 1 - j ? r - start : r + 1 - j;
+        double v[2];
+        image_vector(mesh, m, c1, v);
+        double fvx = f00 * v[0] + f01 * v[1], fvy = f10 * v[0] + f11 * v[1];
+        const double *restrict xs = x + 3 * (size_t)(i * r + start);
+        double *restrict px = ox + j, *restrict py = oy + j, *restrict pz = oz + j;
+#pragma omp simd
+        for (long t = 0; t < len; t++) {
+            double sx = xs[3 * t], sy = xs[3 * t + 1];
+            px[t] = (f00 * sx + f01 * sy) + fvx;
+            py[t] = (f10 * sx + f11 * sy) + fvy;
+            pz[t] = xs[3 * t + 2];
+        }
+        j += len;
+    }
+}
+
+/* Normals of the faces L and U of the strip between site rows P0 (bottom) and P1 (top). */
+ROW_CLONES static void strip_face_normals(size_t r, const soa3 *P0, const soa3 *P1,
+                                          strip_normals *N)
+{
+    const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
+    const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
+    double *restrict lx = N->nL.x, *restrict ly = N->nL.y, *restrict lz = N->nL.z;
+    double *restrict ux = N->nU.x, *restrict uy = N->nU.y, *restrict uz = N->nU.z;
+    double *restrict il = N->icL, *restrict iu = N->icU;
+#pragma omp simd
+    for (size_t j = 0; j < r; j++) {
+        /* L = (A, B, C): e1 = B - A, e2 = C - A */
+        double e1x = bx[j] - ax[j], e1y = by[j] - ay[j], e1z = bz[j] - az[j];
+        double e2x = ax[j + 1] - ax[j], e2y = ay[j + 1] - ay[j], e2z = az[j + 1] - az[j];
+        double cx = e1y * e2z - e1z * e2y, cy = e1z * e2x - e1x * e2z, cz = e1x * e2y - e1y * e2x;
+        double ic = 1.0 / sqrt(cx * cx + cy * cy + cz * cz);
+        il[j] = ic;
+        lx[j] = cx * ic, ly[j] = cy * ic, lz[j] = cz * ic;
+        /* U = (B, D, C): e1 = D - B, e2 = C - B */
+        double f1x = bx[j + 1] - bx[j], f1y = by[j + 1] - by[j], f1z = bz[j + 1] - bz[j];
+        double f2x = ax[j + 1] - bx[j], f2y = ay[j + 1] - by[j], f2z = az[j + 1] - bz[j];
+        double dx = f1y * f2z - f1z * f2y, dy = f1z * f2x - f1x * f2z, dz = f1x * f2y - f1y * f2x;
+        double id = 1.0 / sqrt(dx * dx + dy * dy + dz * dz);
+        iu[j] = id;
+        ux[j] = dx * id, uy[j] = dy * id, uz[j] = dz * id;
+    }
+    lx[r] = lx[0], ly[r] = ly[0], lz[r] = lz[0];
+    ux[-1] = ux[r - 1], uy[-1] = uy[r - 1], uz[-1] = uz[r - 1];
+}
+
+/* Sum in a fixed order: element j goes to partial sum j mod 8 (of each full block of eight, then
+ * the tail from lane 0), the eight combined pairwise; the same on every machine. The lanes are
+ * four named pairs so that they stay in registers. */
+typedef double lane2 __attribute__((vector_size(16)));
+
+static double sum_fixed(const double *restrict v, size_t n)
+{
+    lane2 s0 = {0, 0}, s1 = {0, 0}, s2 = {0, 0}, s3 = {0, 0}, a0, a1, a2, a3;
+    size_t j = 0;
+    for (; j + 8 <= n; j += 8) {
+        memcpy(&a0, v + j, sizeof a0), memcpy(&a1, v + j + 2, sizeof a1);
+        memcpy(&a2, v + j + 4, sizeof a2), memcpy(&a3, v + j + 6, sizeof a3);
+        s0 += a0, s1 += a1, s2 += a2, s3 += a3;
+    }
+    double acc[8] = {s0[0], s0[1], s1[0], s1[1], s2[0], s2[1], s3[0], s3[1]};
+    for (int u = 0; j < n; j++, u++)
+        acc[u] += v[j];
+    return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
+
+/* Energy terms of strip s per column: es = sum over its bonds of (L - a)^2, eb = sum over its
+ * hinges of |n_a - n_b|^2 (prefactors applied by the caller). */
+ROW_CLONES static void strip_energy(size_t r, const soa3 *P0, const soa3 *P1,
+                                    const strip_normals *Np, const strip_normals *Nc,
+                                    const double *restrict rAB, const double *restrict rAC,
+                                    const double *restrict rBC, row_ws *w)
+{
+    const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
+    const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
+    const double *restrict lx = Nc->nL.x, *restrict ly = Nc->nL.y, *restrict lz = Nc->nL.z;
+    const double *restrict ux = Nc->nU.x, *restrict uy = Nc->nU.y, *restrict uz = Nc->nU.z;
+    const double *restrict px = Np->nU.x, *restrict py = Np->nU.y, *restrict pz = Np->nU.z;
+    double *restrict es = w->es, *restrict eb = w->eb;
+#pragma omp simd
+    for (size_t j = 0; j < r; j++) {
+        double e1x = bx[j] - ax[j], e1y = by[j] - ay[j], e1z = bz[j] - az[j];
+        double e2x = ax[j + 1] - ax[j], e2y = ay[j + 1] - ay[j], e2z = az[j + 1] - az[j];
+        double f2x = ax[j + 1] - bx[j], f2y = ay[j + 1] - by[j], f2z = az[j + 1] - bz[j];
+        double d1 = sqrt(e1x * e1x + e1y * e1y + e1z * e1z) - rAB[j];
+        double d2 = sqrt(e2x * e2x + e2y * e2y + e2z * e2z) - rAC[j];
+        double d3 = sqrt(f2x * f2x + f2y * f2y + f2z * f2z) - rBC[j];
+        es[j] = d1 * d1 + d2 * d2 + d3 * d3;
+        double h1x = lx[j] - ux[j], h1y = ly[j] - uy[j], h1z = lz[j] - uz[j];
+        double h2x = lx[j + 1] - ux[j], h2y = ly[j + 1] - uy[j], h2z = lz[j + 1] - uz[j];
+        double h3x = lx[j] - px[j], h3y = ly[j] - py[j], h3z = lz[j] - pz[j];
+        eb[j] = (h1x * h1x + h1y * h1y + h1z * h1z) + (h2x * h2x + h2y * h2y + h2z * h2z) +
+                (h3x * h3x + h3y * h3y + h3z * h3z);
+    }
+}
+
+/* Energy terms and gradient contributions of strip s: as strip_energy, and cA..cD receive
+ * dE/dr of the corners A, B, C, D of each column (C and D of column j are A and B of column
+ * j + 1). Np, Nc, Nn: normals of strips s - 1, s, s + 1. */
+ROW_CLONES static void strip_full(size_t r, double k, double kt, const soa3 *P0, const soa3 *P1,
+                                  const strip_normals *Np, const strip_normals *Nc,
+                                  const strip_normals *Nn, const double *restrict rAB,
+                                  const double *restrict rAC, const double *restrict rBC, row_ws *w)
+{
+    const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
+    const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
+    const double *restrict lx = Nc->nL.x, *restrict ly = Nc->nL.y, *restrict lz = Nc->nL.z;
+    const double *restrict ux = Nc->nU.x, *restrict uy = Nc->nU.y, *restrict uz = Nc->nU.z;
+    const double *restrict il = Nc->icL, *restrict iu = Nc->icU;
+    const double *restrict px = Np->nU.x, *restrict py = Np->nU.y, *restrict pz = Np->nU.z;
+    const double *restrict qx = Nn->nL.x, *restrict qy = Nn->nL.y, *restrict qz = Nn->nL.z;
+    double *restrict Ax = w->cA.x, *restrict Ay = w->cA.y, *restrict Az = w->cA.z;
+    double *restrict Bx = w->cB.x, *restrict By = w->cB.y, *restrict Bz = w->cB.z;
+    double *restrict Cx = w->cC.x, *restrict Cy = w->cC.y, *restrict Cz = w->cC.z;
+    double *restrict Dx = w->cD.x, *restrict Dy = w->cD.y, *restrict Dz = w->cD.z;
+    double *restrict es = w->es, *restrict eb = w->eb;
+#pragma omp simd
+    for (size_t j = 0; j < r; j++) {
+        /* -- hinges: BC (L, U), CD (L of column j + 1, U), AC (L, U of strip s - 1); the
+         * hinge across AB is the CD hinge of column j - 1, needed here for dE/dn_L -- */
+        double h1x = lx[j] - ux[j], h1y = ly[j] - uy[j], h1z = lz[j] - uz[j];
+        double h2x = lx[j + 1] - ux[j], h2y = ly[j + 1] - uy[j], h2z = lz[j + 1] - uz[j];
+        double h3x = lx[j] - px[j], h3y = ly[j] - py[j], h3z = lz[j] - pz[j];
+        double h0x = lx[j] - (ux - 1)[j], h0y = ly[j] - (uy - 1)[j], h0z = lz[j] - (uz - 1)[j];
+        double h4x = qx[j] - ux[j], h4y = qy[j] - uy[j], h4z = qz[j] - uz[j]; /* BD (strip s+1) */
+        eb[j] = (h1x * h1x + h1y * h1y + h1z * h1z) + (h2x * h2x + h2y * h2y + h2z * h2z) +
+                (h3x * h3x + h3y * h3y + h3z * h3z);
+        /* dE/dn = kt (n - n_other) summed over each face's three hinges */
+        double gLx = kt * ((h1x + h0x) + h3x), gLy = kt * ((h1y + h0y) + h3y),
+               gLz = kt * ((h1z + h0z) + h3z);
+        double gUx = -kt * ((h1x + h2x) + h4x), gUy = -kt * ((h1y + h2y) + h4y),
+               gUz = -kt * ((h1z + h2z) + h4z);
+        /* -- face L = (A, B, C): dE/dc = (g - (n.g) n)/|c|, dE/de1 = e2 x gc, dE/de2 = gc x e1 */
+        double e1x = bx[j] - ax[j], e1y = by[j] - ay[j], e1z = bz[j] - az[j];             /* AB */
+        double e2x = ax[j + 1] - ax[j], e2y = ay[j + 1] - ay[j], e2z = az[j + 1] - az[j]; /* AC */
+        double ng = lx[j] * gLx + ly[j] * gLy + lz[j] * gLz;
+        double gcx = (gLx - ng * lx[j]) * il[j], gcy = (gLy - ng * ly[j]) * il[j],
+               gcz = (gLz - ng * lz[j]) * il[j];
+        double g1x = e2y * gcz - e2z * gcy, g1y = e2z * gcx - e2x * gcz,
+               g1z = e2x * gcy - e2y * gcx;
+        double g2x = gcy * e1z - gcz * e1y, g2y = gcz * e1x - gcx * e1z,
+               g2z = gcx * e1y - gcy * e1x;
+        /* -- face U = (B, D, C) -- */
+        double f1x = bx[j + 1] - bx[j], f1y = by[j + 1] - by[j], f1z = bz[j + 1] - bz[j]; /* BD */
+        double f2x = ax[j + 1] - bx[j], f2y = ay[j + 1] - by[j], f2z = az[j + 1] - bz[j]; /* BC */
+        double mg = ux[j] * gUx + uy[j] * gUy + uz[j] * gUz;
+        double hcx = (gUx - mg * ux[j]) * iu[j], hcy = (gUy - mg * uy[j]) * iu[j],
+               hcz = (gUz - mg * uz[j]) * iu[j];
+        double k1x = f2y * hcz - f2z * hcy, k1y = f2z * hcx - f2x * hcz,
+               k1z = f2x * hcy - f2y * hcx;
+        double k2x = hcy * f1z - hcz * f1y, k2y = hcz * f1x - hcx * f1z,
+               k2z = hcx * f1y - hcy * f1x;
+        /* -- springs AB, AC, BC: dE/d(edge) = k (L - a)/L edge -- */
+        double l1 = sqrt(e1x * e1x + e1y * e1y + e1z * e1z), d1 = l1 - rAB[j];
+        double l2 = sqrt(e2x * e2x + e2y * e2y + e2z * e2z), d2 = l2 - rAC[j];
+        double l3 = sqrt(f2x * f2x + f2y * f2y + f2z * f2z), d3 = l3 - rBC[j];
+        es[j] = d1 * d1 + d2 * d2 + d3 * d3;
+        double s1 = k * d1 / l1, s2 = k * d2 / l2, s3 = k * d3 / l3;
+        double b1x = s1 * e1x, b1y = s1 * e1y, b1z = s1 * e1z;
+        double b2x = s2 * e2x, b2y = s2 * e2y, b2z = s2 * e2z;
+        double b3x = s3 * f2x, b3y = s3 * f2y, b3z = s3 * f2z;
+        /* -- to the corners -- */
+        Ax[j] = -((g1x + g2x) + (b1x + b2x));
+        Ay[j] = -((g1y + g2y) + (b1y + b2y));
+        Az[j] = -((g1z + g2z) + (b1z + b2z));
+        Bx[j] = (g1x + b1x) - ((k1x + k2x) + b3x);
+        By[j] = (g1y + b1y) - ((k1y + k2y) + b3y);
+        Bz[j] = (g1z + b1z) - ((k1z + k2z) + b3z);
+        Cx[j] = (g2x + k2x) + (b2x + b3x);
+        Cy[j] = (g2y + k2y) + (b2y + b3y);
+        Cz[j] = (g2z + k2z) + (b2z + b3z);
+        Dx[j] = k1x, Dy[j] = k1y, Dz[j] = k1z;
+    }
+}
+
+/* The carry of strip s into row s + 1: top corners B of column j and D of column j - 1; column
+ * r is the ghost of column 0 (the image across B2). */
+ROW_CLONES static void strip_carry(size_t r, row_ws *w)
+{
+    double *restrict tx = w->carry.x, *restrict ty = w->carry.y, *restrict tz = w->carry.z;
+    const double *restrict Bx = w->cB.x, *restrict By = w->cB.y, *restrict Bz = w->cB.z;
+    const double *restrict Dx = w->cD.x, *restrict Dy = w->cD.y, *restrict Dz = w->cD.z;
+    tx[0] = Bx[0], ty[0] = By[0], tz[0] = Bz[0];
+#pragma omp simd
+    for (size_t j = 1; j < r; j++) {
+        tx[j] = Bx[j] + (Dx - 1)[j];
+        ty[j] = By[j] + (Dy - 1)[j];
+        tz[j] = Bz[j] + (Dz - 1)[j];
+    }
+    tx[r] = Dx[r - 1], ty[r] = Dy[r - 1], tz[r] = Dz[r - 1];
+}
+
+typedef struct {
+    pk_evaluator *ev;
+    const double *x;
+    double *grad; /* NULL: energy only */
+    double F[2][2];
+} row_job;
+
+/* Row s of the gradient: dE/dr = carry + bottom contribution of strip s (corners A of column j,
+ * C of column j - 1, ghost column folded onto column 0), then dE/ds = F^T dE/dr into grad, and
+ * the row's share of the virial W_ab = sum (dE/dr)_a (s + image)_b into W; the carry then
+ * becomes strip s's top contribution (as strip_carry). */
+ROW_CLONES static void finish_row(const pk_evaluator *ev, const row_job *jb, long s, row_ws *w,
+                                  double W[4])
+{
+    size_t r = (size_t)ev->r;
+    const double *restrict Ax = w->cA.x, *restrict Ay = w->cA.y, *restrict Az = w->cA.z;
+    const double *restrict Bx = w->cB.x, *restrict By = w->cB.y, *restrict Bz = w->cB.z;
+    const double *restrict Cx = w->cC.x, *restrict Cy = w->cC.y, *restrict Cz = w->cC.z;
+    const double *restrict Dx = w->cD.x, *restrict Dy = w->cD.y, *restrict Dz = w->cD.z;
+    double *restrict tx = w->carry.x, *restrict ty = w->carry.y, *restrict tz = w->carry.z;
+    /* virial: nodes, the ghost column (image B2), and for row 0 the carry of strip -1. That
+     * strip is strip p - 1 seen one image B1 lower, column j there being column j + q here, or
+     * j + q - r one image B2 to the left when j + q >= r; its top corners therefore count with the
+     * image B1, and those of columns j >= r - q with B1 - B2. */
+    double v2[2], v1[2];
+    image_vector(ev->model->mesh, 0, 1, v2);
+    image_vector(ev->model->mesh, 1, 0, v1);
+    double c1x = 0.0, c1y = 0.0;
+    if (s == 0)
+        c1x = sum_fixed(tx, r + 1), c1y = sum_fixed(ty, r + 1);
+    double hx = tx[r] + Cx[r - 1], hy = ty[r] + Cy[r - 1], hz = tz[r] + Cz[r - 1]; /* ghost */
+    double g0x = (tx[0] + Ax[0]) + hx, g0y = (ty[0] + Ay[0]) + hy, g0z = (tz[0] + Az[0]) + hz;
+    const double *restrict xs = jb->x + 3 * (size_t)s * r;
+    double *restrict gr = jb->grad + 3 * (size_t)s * r;
+    double *restrict pxx = w->vir[0], *restrict pxy = w->vir[1], *restrict pyx = w->vir[2],
+                     *restrict pyy = w->vir[3];
+    double f00 = jb->F[0][0], f01 = jb->F[0][1], f10 = jb->F[1][0], f11 = jb->F[1][1];
+    /* one pass: the row's gradient (dE/ds = F^T dE/dr into grad), its virial products, and the
+     * carry of strip s into row s + 1, which replaces the old carry column by column */
+#pragma omp simd
+    for (size_t j = 1; j < r; j++) {
+        double a = tx[j] + (Ax[j] + (Cx - 1)[j]);
+        double b = ty[j] + (Ay[j] + (Cy - 1)[j]);
+        double c = tz[j] + (Az[j] + (Cz - 1)[j]);
+        double sx = xs[3 * j], sy = xs[3 * j + 1];
+        pxx[j] = a * sx, pxy[j] = a * sy, pyx[j] = b * sx, pyy[j] = b * sy;
+        gr[3 * j] = f00 * a + f10 * b;
+        gr[3 * j + 1] = f01 * a + f11 * b;
+        gr[3 * j + 2] = c;
+        tx[j] = Bx[j] + (Dx - 1)[j];
+        ty[j] = By[j] + (Dy - 1)[j];
+        tz[j] = Bz[j] + (Dz - 1)[j];
+    }
+    pxx[0] = g0x * xs[0], pxy[0] = g0x * xs[1], pyx[0] = g0y * xs[0], pyy[0] = g0y * xs[1];
+    gr[0] = f00 * g0x + f10 * g0y;
+    gr[1] = f01 * g0x + f11 * g0y;
+    gr[2] = g0z;
+    tx[0] = Bx[0], ty[0] = By[0], tz[0] = Bz[0];
+    tx[r] = Dx[r - 1], ty[r] = Dy[r - 1], tz[r] = Dz[r - 1];
+    for (int c = 0; c < 4; c++)
+        W[c] = sum_fixed(w->vir[c], r);
+    W[0] += hx * v2[0], W[1] += hx * v2[1], W[2] += hy * v2[0], W[3] += hy * v2[1];
+    if (s == 0) {
+        W[0] += c1x * v1[0], W[1] += c1x * v1[1], W[2] += c1y * v1[0], W[3] += c1y * v1[1];
+        W[0] -= w->tail[0] * v2[0], W[1] -= w->tail[0] * v2[1];
+        W[2] -= w->tail[1] * v2[0], W[3] -= w->tail[1] * v2[1];
+    }
+}
+
+/* Rest lengths of strip s (-1 <= s < p): AB, AC, BC rows of r each. */
+static const double *strip_rest(const pk_evaluator *ev, long s)
+{
+    return ev->rest_rows + 3 * (size_t)(s + 1) * (size_t)ev->r;
+}
+
+/* Strips [s0, s1) of job, in workspace w (rows s0..s1-1 of the gradient, energies of those
+ * strips, virials of those rows). */
+static void rows_chunk(pk_evaluator *ev, const row_job *jb, row_ws *w, long s0, long s1)
+{
+    const pk_mesh *mesh = ev->model->mesh;
+    size_t r = (size_t)ev->r;
+    double k = ev->model->params.k, kt = ev->model->params.kappa_tilde;
+    int want_grad = jb->grad != NULL;
+#define POS(row) (&w->pos[((row)-s0 + 3) % 3])
+#define NRM(strip) (&w->nrm[((strip)-s0 + 3) % 3])
+    /* -- prologue: rows s0 - 2 .. s0 + 1, normals of strips s0 - 2 .. s0 -- */
+    long first = want_grad ? s0 - 2 : s0 - 1;
+    site_row(mesh, jb->x, jb->F, first, *POS(first));
+    site_row(mesh, jb->x, jb->F, first + 1, *POS(first + 1));
+    strip_face_normals(r, POS(first), POS(first + 1), NRM(first));
+    for (long row = first + 2; row <= s0 + 1; row++) {
+        site_row(mesh, jb->x, jb->F, row, *POS(row));
+        strip_face_normals(r, POS(row - 1), POS(row), NRM(row - 1));
+    }
+    if (want_grad) {
+        const double *ra = strip_rest(ev, s0 - 1);
+        strip_full(r, k, kt, POS(s0 - 1), POS(s0), NRM(s0 - 2), NRM(s0 - 1), NRM(s0), ra, ra + r,
+                   ra + 2 * r, w);
+        if (s0 == 0) {
+            size_t q = (size_t)mesh->hnf_q, j0 = r - q;
+            w->tail[0] = sum_fixed(w->cB.x + j0, q) + sum_fixed(w->cD.x + j0, q);
+            w->tail[1] = sum_fixed(w->cB.y + j0, q) + sum_fixed(w->cD.y + j0, q);
+        }
+        strip_carry(r, w);
+    }
+    /* -- the strips: next row and normals first, then strip s and row s -- */
+    for (long s = s0; s < s1; s++) {
+        if (want_grad || s + 1 < s1) {
+            site_row(mesh, jb->x, jb->F, s + 2, *POS(s + 2));
+            strip_face_normals(r, POS(s + 1), POS(s + 2), NRM(s + 1));
+        }
+        const double *ra = strip_rest(ev, s);
+        if (want_grad) {
+            strip_full(r, k, kt, POS(s), POS(s + 1), NRM(s - 1), NRM(s), NRM(s + 1), ra, ra + r,
+                       ra + 2 * r, w);
+            finish_row(ev, jb, s, w, &ev->row_w[4 * (size_t)s]); /* and the next carry */
+        } else {
+            strip_energy(r, POS(s), POS(s + 1), NRM(s - 1), NRM(s), ra, ra + r, ra + 2 * r, w);
+        }
+        ev->strip_e[2 * (size_t)s] = sum_fixed(w->es, r);
+        ev->strip_e[2 * (size_t)s + 1] = sum_fixed(w->eb, r);
+    }
+#undef POS
+#undef NRM
+}
+
+static void rows_task(void *ctx, long s0, long s1, int thread)
+{
+    const row_job *jb = ctx;
+    rows_chunk(jb->ev, jb, jb->ev->rws[thread], s0, s1);
+}
+
+/* Run every strip of job: on the caller alone, or shared with the pool's workers. */
+static void rows_run(pk_evaluator *ev, row_job *jb)
+{
+    if (!ev->pool || ev->n_used == 1) {
+        rows_chunk(ev, jb, ev->rws[0], 0, ev->p);
+        return;
+    }
+    pk_pool_run(ev->pool, rows_task, jb);
+}
+
+/* -- set-up of the row kernel: rest lengths of each strip's bonds in column order -- */
+
+int pk_energy_rows_setup(pk_evaluator *ev)
+{
+    const pk_model *md = ev->model;
+    const pk_mesh *mesh = md->mesh;
+    long p = mesh->hnf_p, r = mesh->hnf_r;
+    if (mesh->kind != PK_LATTICE_TRI || !(md->params.kappa_tilde != 0.0) || p < 1 || r < 2 ||
+        mesh->n_bonds != 3 * mesh->n_nodes)
+        return PK_OK; /* the reference kernel handles these */
+    size_t R = (size_t)r;
+    ev->rest_rows = malloc(3 * (size_t)(p + 1) * R * sizeof *ev->rest_rows);
+    ev->strip_e = malloc(2 * (size_t)p * sizeof *ev->strip_e);
+    ev->row_w = malloc(4 * (size_t)p * sizeof *ev->row_w);
+    ev->rws[0] = pk_energy_row_ws_create(R);
+    if (!ev->rest_rows || !ev->strip_e || !ev->row_w || !ev->rws[0])
+        return PK_ENOMEM;
+    /* bond 3n + o leaves node n along forward offset o = (1,0), (0,1), (-1,1) (lattice.c);
+     * checked here, so that a change of numbering there falls back instead of breaking */
+    for (long s = -1; s < p; s++)
+        for (long j = 0; j < r; j++) {
+            size_t nA = pk_mesh_node_of_site(mesh, s, j), nB = pk_mesh_node_of_site(mesh, s + 1, j);
+            size_t nC = pk_mesh_node_of_site(mesh, s, j + 1);
+            const pk_bond *ab = &mesh->bonds[3 * nA], *ac = &mesh->bonds[3 * nA + 1];
+            const pk_bond *bc = &mesh->bonds[3 * nB + 2];
+            if (ab->i != nA || ab->j != nB || ac->i != nA || ac->j != nC || bc->i != nB ||
+                bc->j != nC)
+                return PK_OK;
+            double *ra = ev->rest_rows + 3 * (size_t)(s + 1) * R;
+            ra[j] = md->rest[3 * nA];
+            ra[R + (size_t)j] = md->rest[3 * nA + 1];
+            ra[2 * R + (size_t)j] = md->rest[3 * nB + 2];
+        }
+    ev->p = p;
+    ev->r = r;
+    ev->use_rows = 1;
+    ev->n_used = 1;
+    return PK_OK;
+}
+
+double pk_energy_rows_eval(pk_evaluator *ev, const double *x, double *grad, pk_energy_parts *parts)
+{
+    size_t nn = ev->n_nodes;
+    row_job jb;
+    jb.ev = ev;
+    jb.x = x;
+    jb.grad = grad;
+    double exx = x[3 * nn], eyy = x[3 * nn + 1], exy = x[3 * nn + 2];
+    jb.F[0][0] = 1.0 + exx;
+    jb.F[0][1] = exy;
+    jb.F[1][0] = exy;
+    jb.F[1][1] = 1.0 + eyy;
+    rows_run(ev, &jb);
+    /* -- fixed-order sums over strips and rows -- */
+    double es = 0.0, eb = 0.0, W[4] = {0, 0, 0, 0};
+    for (long s = 0; s < ev->p; s++) {
+        es += ev->strip_e[2 * s];
+        eb += ev->strip_e[2 * s + 1];
+    }
+    es *= 0.5 * ev->model->params.k;
+    eb *= 0.5 * ev->model->params.kappa_tilde;
+    if (grad) {
+        for (long s = 0; s < ev->p; s++)
+            for (int c = 0; c < 4; c++)
+                W[c] += ev->row_w[4 * s + c];
+        grad[3 * nn] = W[0];
+        grad[3 * nn + 1] = W[3];
+        grad[3 * nn + 2] = W[1] + W[2];
+    }
+    if (parts) {
+        parts->stretch = es;
+        parts->bend = eb;
+        parts->total = es + eb;
+    }
+    return es + eb;
+}
