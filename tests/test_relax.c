@@ -142,18 +142,34 @@ static void test_fire_vs_lbfgs(void **state)
         double gamma;
         const char *pattern;
     } cases[] = {
-        {"single, gamma 30", PK_LATTICE_TRI, pk_cell_hex(12), {PK_IMP_SINGLE, 0, 0, 0, NULL}, 30,
+        {"single, gamma 30",
+         PK_LATTICE_TRI,
+         pk_cell_hex(12),
+         {PK_IMP_SINGLE, 0, 0, 0, NULL},
+         30,
          "up"},
-        {"(4,4) array, mixed", PK_LATTICE_TRI, pk_cell_hex(8), {PK_IMP_ARRAY, 4, 4, 0, NULL}, 40,
+        {"(4,4) array, mixed",
+         PK_LATTICE_TRI,
+         pk_cell_hex(8),
+         {PK_IMP_ARRAY, 4, 4, 0, NULL},
+         40,
          "+-+-"},
-        {"(3,3) array, mixed", PK_LATTICE_TRI, pk_cell_hex(9), {PK_IMP_ARRAY, 3, 3, 0, NULL}, 50,
+        {"(3,3) array, mixed",
+         PK_LATTICE_TRI,
+         pk_cell_hex(9),
+         {PK_IMP_ARRAY, 3, 3, 0, NULL},
+         50,
          "+-++--+-+"},
-        {"square (0,4), mixed", PK_LATTICE_SQUARE, pk_cell_square(4), {PK_IMP_ARRAY, 0, 4, 0, NULL},
-         40, "+--+"},
+        {"square (0,4), mixed",
+         PK_LATTICE_SQUARE,
+         pk_cell_square(4),
+         {PK_IMP_ARRAY, 0, 4, 0, NULL},
+         40,
+         "+--+"},
     };
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
-        double kt = pk_kappa_tilde_for_gamma(cases[c].kind, 0.1, 1.0, cases[c].gamma,
-                                             PK_OMEGA0_LINEAR);
+        double kt =
+            pk_kappa_tilde_for_gamma(cases[c].kind, 0.1, 1.0, cases[c].gamma, PK_OMEGA0_LINEAR);
         pk_model *m = tu_model(cases[c].kind, cases[c].cell, cases[c].imp, 0.1, 1.0, kt);
         relaxed a, b;
         double *xa = relax_model(m, cases[c].pattern, PK_METHOD_FIRE, 0, 1e-10, &a);
@@ -259,6 +275,117 @@ static void test_threads_same_bits(void **state)
     pk_model_destroy(m);
 }
 
+/* The hex-6 single impurity at kt = 0.015 from a 0.1 height (pucker relax --hex 6 --kappa-tilde
+ * 0.015), relaxed by L-BFGS at tolerances near 1e-12, buckled and flat: every run converges with
+ * max |grad| below the tolerance and reaches the energy FIRE reaches at 1e-12. (Before the
+ * objective scaling of run_lbfgs was made exact, the first steepest-descent step at tol 1e-12 was
+ * 1e6 times too long and every run ended "non-finite after 12 evaluations".) The energies agree to
+ * 1e-12 relative: at max |grad| 1e-12 both states are within ~1e-12 of the minimum in coordinates
+ * (curvatures ~ kt), so their energies differ by ~1e-24 plus the sums' round-off (~1e-16 E). */
+static void test_lbfgs_tight_tolerance(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(6),
+                           (pk_impurities){PK_IMP_SINGLE, 0, 0, 0, NULL}, 0.1, 1.0, 0.015);
+    size_t n = pk_model_n_dof(m);
+    double *x = malloc(n * sizeof *x);
+    const double tols[] = {1e-12, 2e-12, 5e-13};
+    for (int flat = 0; flat < 2; flat++) {
+        pk_relax_opts o = pk_relax_opts_default();
+        o.flat = flat;
+        o.grad_tol = 1e-12;
+        pk_relax_result ref, res;
+        pk_err err;
+        pk_model_reference_state(m, x);
+        x[3 * pk_model_impurity_node(m, 0) + 2] = 0.1;
+        assert_int_equal(pk_relax(m, x, &o, &ref, &err), PK_OK);
+        assert_true(ref.converged);
+        o.method = PK_METHOD_LBFGS;
+        for (size_t t = 0; t < sizeof tols / sizeof tols[0]; t++) {
+            o.grad_tol = tols[t];
+            pk_model_reference_state(m, x);
+            x[3 * pk_model_impurity_node(m, 0) + 2] = 0.1;
+            assert_int_equal(pk_relax(m, x, &o, &res, &err), PK_OK);
+            if (!res.converged || !(res.max_grad < tols[t]))
+                fail_msg("flat %d tol %g: %s after %ld evaluations, max |grad| %g", flat, tols[t],
+                         pk_stop_name(res.stop), res.evaluations, res.max_grad);
+            assert_close(res.energy, ref.energy, 1e-12, 0);
+            /* iterations are accepted points: at least one, at most one per evaluation */
+            assert_true(res.iterations >= 1 && res.iterations <= res.evaluations);
+        }
+    }
+    free(x);
+    pk_model_destroy(m);
+}
+
+/* One relaxer created once and run on several states gives the same bits as a fresh pk_relax on
+ * each (FIRE and L-BFGS; buckled patterns and a flat start): each run starts from nothing that
+ * the previous run left behind. */
+static void test_relaxer_reuse(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(8),
+                           (pk_impurities){PK_IMP_ARRAY, 4, 4, 0, NULL}, 0.1, 1.0, 0.02);
+    size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
+    double *xa = malloc(n * sizeof *xa), *xb = malloc(n * sizeof *xb);
+    for (int meth = 0; meth < 2; meth++) {
+        pk_relax_opts o = pk_relax_opts_default();
+        o.method = meth ? PK_METHOD_LBFGS : PK_METHOD_FIRE;
+        pk_err err;
+        pk_relaxer *r = pk_relaxer_create(m, &o, &err);
+        assert_non_null(r);
+        for (int k = 0; k < 4; k++) {
+            pk_model_reference_state(m, xa);
+            for (size_t q = 0; q < ni; q++)
+                xa[3 * pk_model_impurity_node(m, q) + 2] =
+                    k == 3 ? 0.0 : ((q + k) % 3 ? 0.1 : -0.1);
+            memcpy(xb, xa, n * sizeof *xa);
+            pk_relax_result ra, rb;
+            assert_int_equal(pk_relaxer_run(r, xa, &ra, &err), PK_OK);
+            assert_int_equal(pk_relax(m, xb, &o, &rb, &err), PK_OK);
+            assert_memory_equal(xa, xb, n * sizeof *xa);
+            assert_int_equal(ra.stop, rb.stop);
+            assert_int_equal(ra.evaluations, rb.evaluations);
+            assert_int_equal(ra.iterations, rb.iterations);
+            assert_memory_equal(&ra.energy, &rb.energy, sizeof ra.energy);
+            assert_memory_equal(&ra.parts, &rb.parts, sizeof ra.parts);
+            assert_memory_equal(&ra.max_grad, &rb.max_grad, sizeof ra.max_grad);
+            assert_true(ra.converged);
+            if (meth == 0)
+                assert_int_equal(ra.iterations, ra.evaluations - 1); /* one evaluation per step */
+        }
+        pk_relaxer_destroy(r);
+    }
+    pk_relax_opts bad = pk_relax_opts_default();
+    bad.lbfgs_storage = 0;
+    pk_err err;
+    assert_null(pk_relaxer_create(m, &bad, &err));
+    assert_int_equal(err.code, PK_EINVAL);
+    pk_relaxer_destroy(NULL);
+    free(xa);
+    free(xb);
+    pk_model_destroy(m);
+}
+
+/* Every stop reason has its own name (one table), the first four keep their numbers (stored in
+ * catalogs), and values outside the enum are "unknown". */
+static void test_stop_names(void **state)
+{
+    (void)state;
+    assert_int_equal(PK_STOP_CONVERGED, 0);
+    assert_int_equal(PK_STOP_MAXEVAL, 1);
+    assert_int_equal(PK_STOP_STALLED, 2);
+    assert_int_equal(PK_STOP_NONFINITE, 3);
+    for (int i = 0; i < PK_STOP_N_REASONS; i++) {
+        const char *a = pk_stop_name((pk_stop)i);
+        assert_string_not_equal(a, "unknown");
+        for (int j = 0; j < i; j++)
+            assert_string_not_equal(a, pk_stop_name((pk_stop)j));
+    }
+    assert_string_equal(pk_stop_name(PK_STOP_N_REASONS), "unknown");
+    assert_string_equal(pk_stop_name((pk_stop)-1), "unknown");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -268,6 +395,9 @@ int main(void)
         cmocka_unit_test(test_fire_vs_lbfgs),
         cmocka_unit_test(test_below_threshold_flat),
         cmocka_unit_test(test_stop_reasons),
+        cmocka_unit_test(test_lbfgs_tight_tolerance),
+        cmocka_unit_test(test_relaxer_reuse),
+        cmocka_unit_test(test_stop_names),
         cmocka_unit_test(test_threads_same_bits),
     };
     return cmocka_run_group_tests_name("relax", tests, NULL, NULL);

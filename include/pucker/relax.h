@@ -23,43 +23,65 @@ typedef struct {
     int threads;     /* threads per energy evaluation (pk_evaluator_set_threads), 1..64; default 1.
                         Results are the same bits for every count. */
     /* FIRE 2.0 parameters (defaults as in LAMMPS' fire, see docs/relaxation.md) */
-    double fire_dt;          /* initial time step (unit masses); 0 = auto: 0.05/sqrt(k + kt), which
-                                keeps dt_max = 10 dt below the stability limit of the stiffest
-                                spring and hinge modes (measured: dt_max = 1 at k = 1 oscillates) */
-    double fire_dt_max;      /* largest step, multiple of fire_dt; 10 */
-    double fire_dt_min;      /* smallest step, multiple of fire_dt; 0.02 */
-    double fire_alpha0;      /* initial velocity mixing; 0.25 */
-    double fire_f_alpha;     /* alpha shrink factor; 0.99 */
-    double fire_f_inc;       /* dt growth factor; 1.1 */
-    double fire_f_dec;       /* dt shrink factor; 0.5 */
-    int fire_n_delay;        /* steps with P > 0 before dt grows; 20 */
-    double fire_max_step;    /* largest displacement of one coordinate per step, a0; 0.1 */
+    double fire_dt;       /* initial time step (unit masses); 0 = auto: 0.05/sqrt(k + kt), which
+                             keeps dt_max = 10 dt below the stability limit of the stiffest
+                             spring and hinge modes (measured: dt_max = 1 at k = 1 oscillates) */
+    double fire_dt_max;   /* largest step, multiple of fire_dt; 10 */
+    double fire_dt_min;   /* smallest step, multiple of fire_dt; 0.02 */
+    double fire_alpha0;   /* initial velocity mixing; 0.25 */
+    double fire_f_alpha;  /* alpha shrink factor; 0.99 */
+    double fire_f_inc;    /* dt growth factor; 1.1 */
+    double fire_f_dec;    /* dt shrink factor; 0.5 */
+    int fire_n_delay;     /* steps with P > 0 before dt grows; 20 */
+    double fire_max_step; /* largest displacement of one coordinate per step, a0; 0.1 */
     /* L-BFGS */
-    int lbfgs_storage;       /* stored correction pairs; 20 */
-    int lbfgs_restarts;      /* restarts from the best point after NLopt stops early; 50 */
+    int lbfgs_storage;  /* stored correction pairs; 20 */
+    int lbfgs_restarts; /* restarts from the best point after NLopt stops early; 50 */
 } pk_relax_opts;
 
 pk_relax_opts pk_relax_opts_default(void);
 
 typedef struct {
-    pk_stop stop;
-    int converged;           /* stop == PK_STOP_CONVERGED */
-    int nlopt_last;          /* L-BFGS: the last nlopt_result returned (0 for FIRE) */
+    pk_stop stop;  /* why it stopped: CONVERGED, MAXEVAL, NONFINITE; L-BFGS also STALLED
+                      (restarts used up) or, when three restarts in a row gained nothing,
+                      the reason NLopt's last run gave (ROUNDOFF, LINESEARCH, XTOL, FTOL,
+                      LIB_GRADIENT, ...; stop.h) */
+    int converged; /* stop == PK_STOP_CONVERGED */
     double energy;
     pk_energy_parts parts;
-    double max_grad;         /* max over nodes and cell of |dE/dx| at the returned state */
+    double max_grad; /* max over nodes and cell of |dE/dx| at the returned state */
     double max_grad_nodes;
     double max_grad_cell;
-    long iterations;         /* FIRE steps, or L-BFGS iterations (evaluations minus line-search
-                                extras are not separable in NLopt: reported = evaluations) */
-    long evaluations;        /* energy+gradient evaluations */
-    double seconds;          /* wall time */
+    long iterations;  /* FIRE steps, or L-BFGS iterations: the distinct points NLopt's line
+                         searches accepted (counted by pucker, relax.c) */
+    long evaluations; /* energy+gradient evaluations */
+    double seconds;   /* wall time */
 } pk_relax_result;
 
-/* Relax x in place (pk_model_n_dof doubles, layout in model.h). With opts->flat the z coordinates
- * are set to 0 and kept there. The caller owns x and res; the model is borrowed.
- * Returns PK_OK (then res->stop says why it stopped: not converging is a result, not an error),
- * PK_EINVAL (bad options), PK_ENOMEM, or PK_ELIB (NLopt could not be set up). */
+/* A relaxer: the evaluator (with its threads), the buffers and, for L-BFGS, the NLopt object of
+ * one model and one set of options, created once and run on many states (as NLopt's nlopt_opt).
+ * Each run is independent: a reused relaxer gives the same bits as a fresh one (and as pk_relax).
+ * One relaxer per thread. */
+typedef struct pk_relaxer pk_relaxer;
+
+/* Create a relaxer for model m (borrowed: it must outlive the relaxer) with options opts (checked
+ * with pk_relax_opts_check, then copied). Returns NULL with err set: PK_EINVAL (bad options),
+ * PK_ENOMEM, PK_ELIB (NLopt could not be set up). */
+pk_relaxer *pk_relaxer_create(const pk_model *m, const pk_relax_opts *opts, pk_err *err);
+/* Relax x in place (pk_model_n_dof doubles, layout in model.h). With the flat option the z
+ * coordinates are set to 0 and kept there. The caller owns x and res. Returns PK_OK (then
+ * res->stop says why it stopped: not converging is a result, not an error), PK_ENOMEM or PK_ELIB
+ * (NLopt failed: res->stop is PK_STOP_OUT_OF_MEMORY or PK_STOP_INVALID_ARGS). Allocates nothing
+ * itself (NLopt allocates its L-BFGS memory per run). */
+int pk_relaxer_run(pk_relaxer *r, double *x, pk_relax_result *res, pk_err *err);
+/* The relaxer's copy of its options. */
+const pk_relax_opts *pk_relaxer_opts(const pk_relaxer *r);
+/* Free the relaxer; NULL is ignored. */
+void pk_relaxer_destroy(pk_relaxer *r);
+
+/* One relaxation: pk_relaxer_create, pk_relaxer_run, pk_relaxer_destroy. Returns PK_OK (then
+ * res->stop says why it stopped), PK_EINVAL (bad options; res untouched), PK_ENOMEM, or PK_ELIB
+ * (NLopt could not be set up). */
 int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_result *res,
              pk_err *err);
 

@@ -205,7 +205,7 @@ static int parse_status(const char *s, pk_rec_status *out)
 
 static int parse_stop(const char *s, pk_stop *out)
 {
-    for (int i = PK_STOP_CONVERGED; i <= PK_STOP_NONFINITE; i++)
+    for (int i = PK_STOP_CONVERGED; i < PK_STOP_N_REASONS; i++)
         if (strcmp(s, pk_stop_name((pk_stop)i)) == 0) {
             *out = (pk_stop)i;
             return 0;
@@ -1995,7 +1995,7 @@ static int fill_row(pk_catalog *c, const pk_model *m, const pk_catalog_record *r
         return pk_err_set(err, PK_EINVAL, "catalog record: unknown method %d", (int)rec->method);
     if (rec->status < PK_REC_OK || rec->status > PK_REC_ERROR)
         return pk_err_set(err, PK_EINVAL, "catalog record: unknown status %d", (int)rec->status);
-    if (rec->relax.stop < PK_STOP_CONVERGED || rec->relax.stop > PK_STOP_NONFINITE)
+    if (rec->relax.stop < PK_STOP_CONVERGED || rec->relax.stop >= PK_STOP_N_REASONS)
         return pk_err_set(err, PK_EINVAL, "catalog record: unknown stop reason %d",
                           (int)rec->relax.stop);
     if (rec->is_minimum < PK_HESSIAN_UNCHECKED || rec->is_minimum > 1)

@@ -1,4 +1,5 @@
-/* Relaxers: FIRE 2.0 and NLopt L-BFGS on the energy of energy.h, nodes and cell together.
+/* Relaxers: FIRE 2.0 and NLopt L-BFGS on the energy of energy.h, nodes and cell together, in a
+ * pk_relaxer that owns the evaluator, the buffers and the NLopt object and runs many times.
  * Both work on internal variables y: node coordinates as they are and the cell strains scaled by
  * sqrt(n_nodes), which gives the strain directions a curvature of order k like the node ones
  * (the cell's stiffness grows with its area). Convergence is always judged on dE/dx. */
@@ -34,19 +35,59 @@ const char *pk_method_name(pk_method method)
     return method == PK_METHOD_LBFGS ? "lbfgs" : "fire";
 }
 
+static const char *const stop_names[PK_STOP_N_REASONS] = {
+    [PK_STOP_CONVERGED] = "converged",
+    [PK_STOP_MAXEVAL] = "max-evaluations",
+    [PK_STOP_STALLED] = "stalled",
+    [PK_STOP_NONFINITE] = "non-finite",
+    [PK_STOP_ROUNDOFF] = "roundoff-limited",
+    [PK_STOP_LINESEARCH] = "line-search-failed",
+    [PK_STOP_XTOL] = "xtol-reached",
+    [PK_STOP_FTOL] = "ftol-reached",
+    [PK_STOP_LIB_GRADIENT] = "library-gradient-test",
+    [PK_STOP_STOPVAL] = "stopval-reached",
+    [PK_STOP_MAXTIME] = "max-time",
+    [PK_STOP_FORCED] = "forced",
+    [PK_STOP_INVALID_ARGS] = "invalid-arguments",
+    [PK_STOP_OUT_OF_MEMORY] = "out-of-memory",
+};
+
 const char *pk_stop_name(pk_stop stop)
 {
-    switch (stop) {
-    case PK_STOP_CONVERGED:
-        return "converged";
-    case PK_STOP_MAXEVAL:
-        return "max-evaluations";
-    case PK_STOP_STALLED:
-        return "stalled";
-    case PK_STOP_NONFINITE:
-        return "non-finite";
+    if ((int)stop < 0 || (int)stop >= PK_STOP_N_REASONS || !stop_names[stop])
+        return "unknown";
+    return stop_names[stop];
+}
+
+/* Each nlopt_result as its own stop reason (relax.h). */
+static pk_stop stop_of_nlopt(nlopt_result r)
+{
+    switch (r) {
+    case NLOPT_FAILURE:
+        return PK_STOP_LINESEARCH;
+    case NLOPT_INVALID_ARGS:
+        return PK_STOP_INVALID_ARGS;
+    case NLOPT_OUT_OF_MEMORY:
+        return PK_STOP_OUT_OF_MEMORY;
+    case NLOPT_ROUNDOFF_LIMITED:
+        return PK_STOP_ROUNDOFF;
+    case NLOPT_FORCED_STOP:
+        return PK_STOP_FORCED;
+    case NLOPT_SUCCESS:
+        return PK_STOP_LIB_GRADIENT;
+    case NLOPT_STOPVAL_REACHED:
+        return PK_STOP_STOPVAL;
+    case NLOPT_FTOL_REACHED:
+        return PK_STOP_FTOL;
+    case NLOPT_XTOL_REACHED:
+        return PK_STOP_XTOL;
+    case NLOPT_MAXEVAL_REACHED:
+        return PK_STOP_MAXEVAL;
+    case NLOPT_MAXTIME_REACHED:
+        return PK_STOP_MAXTIME;
+    default:
+        return PK_STOP_LINESEARCH; /* a code newer than this NLopt: a failure of the run */
     }
-    return "unknown";
 }
 
 pk_relax_opts pk_relax_opts_default(void)
@@ -94,26 +135,41 @@ int pk_relax_opts_check(const pk_relax_opts *o, pk_err *err)
     return PK_OK;
 }
 
-/* -- the objective in internal variables -- */
+/* -- the relaxer: the objective in internal variables, and everything a run needs -- */
 
-typedef struct {
-    pk_evaluator *ev;
+struct pk_relaxer {
     const pk_model *model;
-    const pk_relax_opts *opts;
+    pk_relax_opts opts_copy;
+    const pk_relax_opts *opts; /* &opts_copy */
+    pk_evaluator *ev;
     size_t n_dof, n_nodes;
     double cell_scale; /* y_cell = e * cell_scale */
     double *x, *gx;    /* workspace in model variables */
     long evals;
     int converged, nonfinite;
-    double *x_conv; /* first state found with max|gx| < tol */
-    double *x_best; /* lowest-energy state seen (L-BFGS fallback) */
-    double e_best;  /* its energy (L-BFGS: relative to x_ref) */
-    int use_delta;  /* L-BFGS: compare energies as E(x) - E(x_ref) (pk_energy_delta) */
-    double *x_ref;
-    double obj_scale; /* L-BFGS: objective multiplied by this (see run_lbfgs) */
-} objective;
+    /* FIRE */
+    double *v, *g, *checkpoint;
+    fire_sums *part; /* per row */
+    double *v_max;   /* per row */
+    long n_rows;
+    /* L-BFGS */
+    nlopt_opt opt;
+    double *x_conv;   /* first state found with max|gx| < tol */
+    double *x_best;   /* lowest-energy state seen (L-BFGS fallback) */
+    double e_best;    /* its energy, relative to x_ref */
+    double *x_ref;    /* start of the current NLopt run (pk_energy_delta) */
+    double *y, *z;    /* internal variables, and NLopt's: z = y * z_scale */
+    double z_scale;   /* a power of two (see run_lbfgs) */
+    double *ls_start; /* iteration count: start of the current line search (y) */
+    double *ls_dir;   /* its first trial minus its start */
+    double *ls_last;  /* the last point evaluated */
+    double f_start, f_last;
+    int ls_state;   /* 0: no point yet in this run, 1: start only, 2: start and direction */
+    long run_evals; /* evaluations of the current NLopt run */
+    long accepted;  /* points NLopt accepted so far: the L-BFGS iterations */
+};
 
-static void y_to_x(const objective *ob, const double *y, double *x)
+static void y_to_x(const pk_relaxer *ob, const double *y, double *x)
 {
     size_t nn3 = 3 * ob->n_nodes;
     memcpy(x, y, nn3 * sizeof *x);
@@ -124,7 +180,7 @@ static void y_to_x(const objective *ob, const double *y, double *x)
             x[3 * n + 2] = 0.0;
 }
 
-static void x_to_y(const objective *ob, const double *x, double *y)
+static void x_to_y(const pk_relaxer *ob, const double *x, double *y)
 {
     size_t nn3 = 3 * ob->n_nodes;
     memcpy(y, x, nn3 * sizeof *y);
@@ -133,16 +189,16 @@ static void x_to_y(const objective *ob, const double *x, double *y)
 }
 
 /* Evaluate at y; gy receives the gradient in internal variables (masked as the options say).
- * Returns the energy (with use_delta: relative to x_ref); records convergence and the best
- * point. */
-static double eval_y(objective *ob, const double *y, double *gy, double *max_g)
+ * Returns the energy relative to x_ref (pk_energy_delta); records convergence and the best
+ * point. A non-finite value sets nonfinite and *max_g = inf. */
+static double eval_y(pk_relaxer *ob, const double *y, double *gy, double *max_g)
 {
     size_t nn3 = 3 * ob->n_nodes;
     double *x = ob->x;
     y_to_x(ob, y, x);
     /* the gradient goes straight into gy (dE/dx for now; the cell entries are scaled below) */
     double e = pk_energy_eval(ob->ev, x, gy, NULL);
-    if (ob->use_delta && isfinite(e))
+    if (isfinite(e))
         e = pk_energy_delta(ob->ev, x, ob->x_ref, NULL);
     ob->evals++;
     if (ob->opts->flat)
@@ -218,7 +274,7 @@ static void fire_move_rows(void *ctx, long r0, long r1)
 }
 
 /* Evaluate at x into g, mask g as the options say, scale its cell part, and form FIRE's sums. */
-static double fire_eval(objective *ob, fire_rows *fr, long n_rows, const double *x, double *g,
+static double fire_eval(pk_relaxer *ob, fire_rows *fr, long n_rows, const double *x, double *g,
                         const double *v, fire_sums *s)
 {
     size_t nn3 = 3 * ob->n_nodes;
@@ -254,7 +310,7 @@ static double fire_eval(objective *ob, fire_rows *fr, long n_rows, const double 
 }
 
 /* x += h v over nodes and cell (cell velocities are in scaled variables) */
-static void fire_shift(objective *ob, double *x, const double *v, double h)
+static void fire_shift(pk_relaxer *ob, double *x, const double *v, double h)
 {
     size_t nn3 = 3 * ob->n_nodes;
     fire_axpy(x, v, h, nn3);
@@ -266,23 +322,14 @@ static void fire_shift(objective *ob, double *x, const double *v, double h)
  * (a copy per step would cost a pass over the state). */
 enum { FIRE_CHECKPOINT_STEPS = 64 };
 
-static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_out, pk_err *err)
+static pk_stop run_fire(pk_relaxer *ob, double *x, long *iterations)
 {
     const pk_relax_opts *o = ob->opts;
     size_t n = ob->n_dof, nn3 = 3 * ob->n_nodes;
-    double *v = calloc(n, sizeof *v), *g = malloc(n * sizeof *g);
-    double *checkpoint = malloc(n * sizeof *checkpoint);
-    long n_rows = pk_evaluator_n_rows(ob->ev);
-    fire_rows fr = {x, v, g, nn3 / (size_t)n_rows, 0, 0, 0, malloc((size_t)n_rows * sizeof(fire_sums)),
-                    malloc((size_t)n_rows * sizeof(double)), o->flat};
-    if (!v || !g || !checkpoint || !fr.part || !fr.v_max) {
-        free(v);
-        free(g);
-        free(checkpoint);
-        free(fr.part);
-        free(fr.v_max);
-        return pk_err_set(err, PK_ENOMEM, "out of memory in FIRE");
-    }
+    double *v = ob->v, *g = ob->g, *checkpoint = ob->checkpoint;
+    long n_rows = ob->n_rows;
+    fire_rows fr = {x, v, g, nn3 / (size_t)n_rows, 0, 0, 0, ob->part, ob->v_max, o->flat};
+    memset(v, 0, n * sizeof *v);
     memcpy(checkpoint, x, n * sizeof *x);
     pk_params p = pk_model_params(ob->model);
     fire_ctl ctl;
@@ -331,63 +378,100 @@ static int run_fire(objective *ob, double *x, long *iterations, pk_stop *stop_ou
         fire_eval(ob, &fr, n_rows, x, g, v, &s);
     }
     *iterations = ctl.steps;
-    *stop_out = stop;
-    free(v);
-    free(g);
-    free(checkpoint);
-    free(fr.part);
-    free(fr.v_max);
-    return PK_OK;
+    return stop;
 }
 
-/* -- L-BFGS through NLopt -- */
+/* -- L-BFGS through NLopt --
+ * NLopt's L-BFGS (Luksan's PLIS) stops by itself once max|grad| < 1e-8, a fixed absolute test, and
+ * its first step of every run is the steepest-descent step -grad at unit length, so it depends on
+ * the scale of the objective. NLopt works here on z = S y with the objective S^2 (E - E_ref):
+ * its gradient is S dE/dy, which moves the fixed test to max|dE/dy| < 1e-8/S, and its first step
+ * is the unscaled -dE/dy in y. S is the power of two at or above max(1, 1e-6/grad_tol), so that
+ * the test sits at least a factor 100 below pucker's tolerance and the scaling is exact: NLopt's
+ * iterates are those of the unscaled problem, except for its absolute tests. (Scaling only the
+ * objective by 1e6 at grad_tol 1e-12 made the first step 1e6 times too long: ten halvings of the
+ * line search were not enough, and the run ended non-finite or stalled.)
+ *
+ * Iterations: the line search tries points start + r*dir along one direction; the point it
+ * accepts is where the next direction starts. A new direction is a trial not on the line of the
+ * current one; its start is the previous trial if that one lowered the energy (accepted), else the
+ * old start (a failed search that NLopt undid). Distinct accepted points are counted. */
 
-typedef struct {
-    objective *ob;
-    nlopt_opt opt;
-} nlopt_ctx;
+/* Record NLopt's trial y with energy f (relative to x_ref) for the iteration count. */
+static void count_iteration(pk_relaxer *ob, const double *y, double f)
+{
+    size_t n = ob->n_dof;
+    if (ob->ls_state == 0) {
+        memcpy(ob->ls_start, y, n * sizeof *y);
+        ob->f_start = f;
+        ob->ls_state = 1;
+    } else if (ob->ls_state == 1) {
+        for (size_t i = 0; i < n; i++)
+            ob->ls_dir[i] = y[i] - ob->ls_start[i];
+        ob->ls_state = 2;
+    } else {
+        /* on the line: |u - c dir| within 1e-3 |u| (directions of successive iterations are
+         * never that close) plus the rounding of start + r*dir, a few ulp of the coordinates */
+        double uu = 0.0, ud = 0.0, dd = 0.0, ymax = 0.0;
+        for (size_t i = 0; i < n; i++) {
+            double u = y[i] - ob->ls_start[i];
+            uu += u * u;
+            ud += u * ob->ls_dir[i];
+            dd += ob->ls_dir[i] * ob->ls_dir[i];
+            ymax = fmax(ymax, fabs(y[i]));
+        }
+        double res2 = dd > 0.0 ? uu - ud * ud / dd : uu;
+        double tol_abs = 8.0 * DBL_EPSILON * ymax * sqrt((double)n);
+        if (!(res2 <= 1e-6 * uu + tol_abs * tol_abs)) {
+            if (ob->f_last < ob->f_start) {
+                memcpy(ob->ls_start, ob->ls_last, n * sizeof *y);
+                ob->f_start = ob->f_last;
+                ob->accepted++;
+            }
+            for (size_t i = 0; i < n; i++)
+                ob->ls_dir[i] = y[i] - ob->ls_start[i];
+        }
+    }
+    memcpy(ob->ls_last, y, n * sizeof *y);
+    ob->f_last = f;
+}
 
-/* NLopt's LBFGS always passes a gradient; the objective is scaled by ob->obj_scale. Once pucker's
- * criterion is met (or the budget is spent, or a value is not finite) the run is stopped from
- * here; NLopt may call once more after a forced stop, which is harmless. */
-static double nlopt_objective(unsigned n, const double *y, double *grad, void *data)
+/* NLopt's LBFGS always passes a gradient. Once pucker's criterion is met (or the budget is spent,
+ * or the starting value is not finite) the run is stopped from here; NLopt may call once more after
+ * a forced stop, which is harmless. A non-finite value at a trial point is returned as +inf, so
+ * that the line search shortens the step. */
+static double nlopt_objective(unsigned n, const double *z, double *grad, void *data)
 {
     (void)n;
-    nlopt_ctx *c = data;
-    objective *ob = c->ob;
+    pk_relaxer *ob = data;
+    double S = ob->z_scale, *y = ob->y;
+    for (size_t i = 0; i < ob->n_dof; i++)
+        y[i] = z[i] / S; /* exact: S is a power of two */
     double gmax;
     double e = eval_y(ob, y, grad ? grad : ob->gx, &gmax);
+    ob->run_evals++;
     if (grad)
         for (size_t i = 0; i < ob->n_dof; i++)
-            grad[i] *= ob->obj_scale;
+            grad[i] *= S;
+    if (ob->nonfinite && ob->run_evals > 1)
+        ob->nonfinite = 0; /* a trial point, not the state: the line search steps back */
+    int finite = isfinite(e) && isfinite(gmax);
+    if (finite)
+        count_iteration(ob, y, e);
     if (ob->nonfinite || ob->converged || ob->evals >= ob->opts->max_evals)
-        nlopt_force_stop(c->opt);
-    return isfinite(e) ? e * ob->obj_scale : HUGE_VAL;
+        nlopt_force_stop(ob->opt);
+    return finite ? e * (S * S) : HUGE_VAL;
 }
 
-static pk_stop run_lbfgs(objective *ob, double *y, long *iterations, int *last, pk_err *err,
-                         int *rc)
+static pk_stop run_lbfgs(pk_relaxer *ob, long *iterations, int *rc, pk_err *err)
 {
     const pk_relax_opts *o = ob->opts;
+    double *y = ob->y, *z = ob->z;
     *rc = PK_OK;
-    /* NLopt's L-BFGS stops by itself once max|grad| < 1e-8 (a fixed absolute test). Scaling the
-     * objective by 1e-6/grad_tol moves that test a factor 100 below pucker's tolerance, so it is
-     * pucker's criterion that ends the run; the iterates do not depend on the scale. */
-    ob->obj_scale = fmax(1.0, 1e-6 / o->grad_tol);
-    nlopt_opt opt = nlopt_create(NLOPT_LD_LBFGS, (unsigned)ob->n_dof);
-    if (!opt) {
-        *rc = pk_err_set(err, PK_ELIB, "NLopt could not create an L-BFGS optimiser");
-        return PK_STOP_STALLED;
-    }
-    nlopt_ctx ctx = {ob, opt};
-    nlopt_set_min_objective(opt, nlopt_objective, &ctx);
-    nlopt_set_vector_storage(opt, (unsigned)o->lbfgs_storage);
-    nlopt_set_ftol_rel(opt, 0.0);
-    nlopt_set_ftol_abs(opt, 0.0);
-    nlopt_set_xtol_rel(opt, 0.0);
-    pk_stop stop = PK_STOP_STALLED;
+    nlopt_opt opt = ob->opt;
+    pk_stop stop = PK_STOP_STALLED, last = PK_STOP_STALLED;
     int stalls = 0;
-    ob->use_delta = 1;
+    ob->accepted = 0;
     for (int attempt = 0; attempt <= o->lbfgs_restarts; attempt++) {
         long budget = o->max_evals - ob->evals;
         if (budget <= 0) {
@@ -398,16 +482,22 @@ static pk_stop run_lbfgs(objective *ob, double *y, long *iterations, int *last, 
         y_to_x(ob, y, ob->x_ref);
         memcpy(ob->x_best, ob->x_ref, ob->n_dof * sizeof *ob->x_best);
         ob->e_best = 0.0;
+        ob->run_evals = 0;
+        ob->ls_state = 0;
+        for (size_t i = 0; i < ob->n_dof; i++)
+            z[i] = y[i] * ob->z_scale;
         nlopt_set_maxeval(opt, (int)(budget > 2000000000L ? 2000000000L : budget));
         double fmin_val;
-        nlopt_result r = nlopt_optimize(opt, y, &fmin_val);
-        *last = (int)r;
+        nlopt_result r = nlopt_optimize(opt, z, &fmin_val);
+        last = stop_of_nlopt(r);
         if (r == NLOPT_OUT_OF_MEMORY) {
             *rc = pk_err_set(err, PK_ENOMEM, "NLopt ran out of memory");
+            stop = last;
             break;
         }
         if (r == NLOPT_INVALID_ARGS) {
             *rc = pk_err_set(err, PK_ELIB, "NLopt rejected its arguments");
+            stop = last;
             break;
         }
         if (ob->nonfinite) {
@@ -416,29 +506,32 @@ static pk_stop run_lbfgs(objective *ob, double *y, long *iterations, int *last, 
         }
         if (ob->converged) {
             stop = PK_STOP_CONVERGED;
+            if (ob->ls_state > 0 && ob->f_last < ob->f_start)
+                ob->accepted++; /* the converged point itself */
             break;
         }
         if (ob->evals >= o->max_evals || r == NLOPT_MAXEVAL_REACHED) {
             stop = PK_STOP_MAXEVAL;
             break;
         }
-        /* NLopt stopped early (SUCCESS on its own test, ROUNDOFF_LIMITED, or FAILURE from a line
-         * search breakdown): restart from the best point with a fresh L-BFGS memory, and give
-         * up after three restarts in a row that gain nothing. */
+        /* NLopt stopped early (SUCCESS on its own test, ROUNDOFF_LIMITED, XTOL/FTOL, or FAILURE
+         * from a line search breakdown): restart from the best point with a fresh L-BFGS memory,
+         * and give up after three restarts in a row that gain nothing, with NLopt's reason. */
         x_to_y(ob, ob->x_best, y);
         if (!(ob->e_best < 0.0)) {
-            if (++stalls >= 3)
+            if (++stalls >= 3) {
+                stop = last;
                 break;
+            }
         } else {
             stalls = 0;
         }
     }
-    *iterations = ob->evals;
-    nlopt_destroy(opt);
+    *iterations = ob->accepted;
     return stop;
 }
 
-/* -- driver -- */
+/* -- create, run, destroy -- */
 
 static double now_seconds(void)
 {
@@ -447,93 +540,178 @@ static double now_seconds(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_result *res,
-             pk_err *err)
+void pk_relaxer_destroy(pk_relaxer *r)
 {
+    if (!r)
+        return;
+    pk_evaluator_destroy(r->ev);
+    if (r->opt)
+        nlopt_destroy(r->opt);
+    double *bufs[] = {r->x,      r->gx,    r->v, r->g, r->checkpoint, r->v_max,  r->x_conv,
+                      r->x_best, r->x_ref, r->y, r->z, r->ls_start,   r->ls_dir, r->ls_last};
+    for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
+        free(bufs[i]);
+    free(r->part);
+    free(r);
+}
+
+/* pk_relaxer_create, with the error code in *rc (err may be NULL) */
+static pk_relaxer *relaxer_new(const pk_model *m, const pk_relax_opts *opts, int *rc, pk_err *err)
+{
+    *rc = PK_EINVAL;
+    if (!m || !opts) {
+        pk_err_set(err, PK_EINVAL, "relaxer: NULL model or options");
+        return NULL;
+    }
     if (pk_relax_opts_check(opts, err) != PK_OK)
-        return PK_EINVAL;
-    double t0 = now_seconds();
-    int rc = PK_OK;
-    objective ob;
-    memset(&ob, 0, sizeof ob);
-    memset(res, 0, sizeof *res);
-    ob.model = m;
-    ob.opts = opts;
-    ob.n_nodes = pk_model_n_nodes(m);
-    ob.n_dof = pk_model_n_dof(m);
-    ob.cell_scale = sqrt((double)ob.n_nodes);
-    ob.e_best = HUGE_VAL;
-    ob.obj_scale = 1.0;
-    ob.ev = pk_evaluator_create(m, err);
-    ob.gx = malloc(ob.n_dof * sizeof *ob.gx);
-    /* L-BFGS works on its own variables y and keeps the converged, best and reference states;
-     * FIRE works on x in place */
-    int lbfgs = opts->method == PK_METHOD_LBFGS;
-    double *y = NULL;
-    if (lbfgs) {
-        ob.x = malloc(ob.n_dof * sizeof *ob.x);
-        ob.x_conv = malloc(ob.n_dof * sizeof *ob.x_conv);
-        ob.x_best = malloc(ob.n_dof * sizeof *ob.x_best);
-        ob.x_ref = malloc(ob.n_dof * sizeof *ob.x_ref);
-        y = malloc(ob.n_dof * sizeof *y);
-    }
-    if (!ob.ev || !ob.gx || (lbfgs && (!ob.x || !ob.x_conv || !ob.x_best || !ob.x_ref || !y))) {
-        rc = pk_err_set(err, PK_ENOMEM, "out of memory in relaxation");
-        goto done;
-    }
+        return NULL;
+    pk_relaxer *r = calloc(1, sizeof *r);
+    if (!r)
+        goto oom;
+    r->model = m;
+    r->opts_copy = *opts; /* copied: the caller may free opts */
+    r->opts = &r->opts_copy;
+    r->n_nodes = pk_model_n_nodes(m);
+    r->n_dof = pk_model_n_dof(m);
+    r->cell_scale = sqrt((double)r->n_nodes);
+    size_t n = r->n_dof;
+    if (n > SIZE_MAX / sizeof(double))
+        goto oom;
+    r->ev = pk_evaluator_create(m, err);
+    if (!r->ev)
+        goto oom;
+    r->gx = malloc(n * sizeof *r->gx);
+    if (!r->gx)
+        goto oom;
     if (opts->threads > 1) {
         pk_err terr;
-        int trc = pk_evaluator_set_threads(ob.ev, opts->threads, &terr);
+        int trc = pk_evaluator_set_threads(r->ev, opts->threads, &terr);
         /* a thread that cannot be started leaves the evaluator on one thread: same results */
         if (trc != PK_OK && trc != PK_ELIB) {
-            rc = pk_err_set(err, trc, "%s", terr.msg);
+            *rc = pk_err_set(err, trc, "%s", terr.msg);
+            goto fail;
+        }
+    }
+    if (opts->method == PK_METHOD_FIRE) {
+        /* FIRE works on x in place: velocities, gradient, a checkpoint, per-row sums */
+        r->n_rows = pk_evaluator_n_rows(r->ev);
+        r->v = malloc(n * sizeof *r->v);
+        r->g = malloc(n * sizeof *r->g);
+        r->checkpoint = malloc(n * sizeof *r->checkpoint);
+        r->part = malloc((size_t)r->n_rows * sizeof *r->part);
+        r->v_max = malloc((size_t)r->n_rows * sizeof *r->v_max);
+        if (!r->v || !r->g || !r->checkpoint || !r->part || !r->v_max)
+            goto oom;
+        *rc = PK_OK;
+        return r;
+    }
+    /* L-BFGS works on its own variables and keeps the converged, best and reference states */
+    double **lb[] = {&r->x, &r->x_conv,   &r->x_best, &r->x_ref,  &r->y,
+                     &r->z, &r->ls_start, &r->ls_dir, &r->ls_last};
+    for (size_t i = 0; i < sizeof lb / sizeof lb[0]; i++)
+        if (!(*lb[i] = malloc(n * sizeof(double))))
+            goto oom;
+    /* z_scale: the power of two at or above max(1, 1e-6/grad_tol) (see run_lbfgs) */
+    int ex;
+    double want = fmax(1.0, 1e-6 / opts->grad_tol), mant = frexp(want, &ex);
+    r->z_scale = ldexp(1.0, mant == 0.5 ? ex - 1 : ex);
+    r->opt = nlopt_create(NLOPT_LD_LBFGS, (unsigned)n);
+    if (!r->opt) {
+        *rc = pk_err_set(err, PK_ELIB, "NLopt could not create an L-BFGS optimiser");
+        goto fail;
+    }
+    if (nlopt_set_min_objective(r->opt, nlopt_objective, r) < 0 ||
+        nlopt_set_vector_storage(r->opt, (unsigned)opts->lbfgs_storage) < 0 ||
+        nlopt_set_ftol_rel(r->opt, 0.0) < 0 || nlopt_set_ftol_abs(r->opt, 0.0) < 0 ||
+        nlopt_set_xtol_rel(r->opt, 0.0) < 0) {
+        *rc = pk_err_set(err, PK_ELIB, "NLopt rejected the L-BFGS settings");
+        goto fail;
+    }
+    *rc = PK_OK;
+    return r;
+oom:
+    *rc = pk_err_set(err, PK_ENOMEM, "out of memory in relaxation (%zu variables)",
+                     pk_model_n_dof(m));
+fail:
+    pk_relaxer_destroy(r);
+    return NULL;
+}
+
+pk_relaxer *pk_relaxer_create(const pk_model *m, const pk_relax_opts *opts, pk_err *err)
+{
+    int rc;
+    return relaxer_new(m, opts, &rc, err);
+}
+
+int pk_relaxer_run(pk_relaxer *r, double *x, pk_relax_result *res, pk_err *err)
+{
+    double t0 = now_seconds();
+    const pk_relax_opts *opts = r->opts;
+    int rc = PK_OK;
+    memset(res, 0, sizeof *res);
+    r->evals = 0;
+    r->converged = r->nonfinite = 0;
+    r->e_best = HUGE_VAL;
+    if (opts->flat)
+        for (size_t n = 0; n < r->n_nodes; n++)
+            x[3 * n + 2] = 0.0;
+    long iterations = 0;
+    pk_stop stop = PK_STOP_STALLED;
+    int lbfgs = opts->method == PK_METHOD_LBFGS;
+    if (!lbfgs) {
+        stop = run_fire(r, x, &iterations);
+    } else {
+        memcpy(r->x, x, r->n_dof * sizeof *x); /* fix_cell reads the fixed strain from here */
+        memcpy(r->x_best, x, r->n_dof * sizeof *x);
+        x_to_y(r, x, r->y);
+        stop = run_lbfgs(r, &iterations, &rc, err);
+        if (rc != PK_OK) {
+            res->stop = stop;
             goto done;
         }
     }
-    if (opts->flat)
-        for (size_t n = 0; n < ob.n_nodes; n++)
-            x[3 * n + 2] = 0.0;
-    long iterations = 0;
-    int last = 0;
-    pk_stop stop = PK_STOP_STALLED;
-    if (!lbfgs) {
-        rc = run_fire(&ob, x, &iterations, &stop, err);
-        if (rc != PK_OK)
-            goto done;
-    } else {
-        memcpy(ob.x, x, ob.n_dof * sizeof *x); /* fix_cell reads the fixed strain from here */
-        memcpy(ob.x_best, x, ob.n_dof * sizeof *x);
-        x_to_y(&ob, x, y);
-        stop = run_lbfgs(&ob, y, &iterations, &last, err, &rc);
-        if (rc != PK_OK)
-            goto done;
-    }
-    /* the returned state: FIRE leaves its last (or, after a non-finite value, its last checkpointed)
-     * state in x; L-BFGS returns the converged state, else the best one */
+    /* the returned state: FIRE leaves its last (or, after a non-finite value, its last
+     * checkpointed) state in x; L-BFGS returns the converged state, else the best one */
     if (lbfgs)
-        memcpy(x, ob.converged ? ob.x_conv : ob.x_best, ob.n_dof * sizeof *x);
-    double e = pk_energy_eval(ob.ev, x, ob.gx, &res->parts);
+        memcpy(x, r->converged ? r->x_conv : r->x_best, r->n_dof * sizeof *x);
+    double e = pk_energy_eval(r->ev, x, r->gx, &res->parts);
     if (opts->flat)
-        for (size_t n = 0; n < ob.n_nodes; n++)
-            ob.gx[3 * n + 2] = 0.0;
+        for (size_t n = 0; n < r->n_nodes; n++)
+            r->gx[3 * n + 2] = 0.0;
     if (opts->fix_cell)
-        ob.gx[3 * ob.n_nodes] = ob.gx[3 * ob.n_nodes + 1] = ob.gx[3 * ob.n_nodes + 2] = 0.0;
-    pk_grad_max(m, ob.gx, &res->max_grad_nodes, &res->max_grad_cell);
+        r->gx[3 * r->n_nodes] = r->gx[3 * r->n_nodes + 1] = r->gx[3 * r->n_nodes + 2] = 0.0;
+    pk_grad_max(r->model, r->gx, &res->max_grad_nodes, &res->max_grad_cell);
     res->max_grad = fmax(res->max_grad_nodes, res->max_grad_cell);
     res->energy = e;
     res->stop = stop;
     res->converged = (stop == PK_STOP_CONVERGED);
-    res->nlopt_last = last;
     res->iterations = iterations;
-    res->evaluations = ob.evals;
+    res->evaluations = r->evals;
 done:
     res->seconds = now_seconds() - t0;
-    pk_evaluator_destroy(ob.ev);
-    free(ob.x);
-    free(ob.gx);
-    free(ob.x_conv);
-    free(ob.x_best);
-    free(ob.x_ref);
-    free(y);
+    return rc;
+}
+
+const pk_relax_opts *pk_relaxer_opts(const pk_relaxer *r)
+{
+    return r->opts;
+}
+
+int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_result *res,
+             pk_err *err)
+{
+    double t0 = now_seconds();
+    int rc;
+    pk_relaxer *r = relaxer_new(m, opts, &rc, err);
+    if (!r) {
+        if (rc != PK_EINVAL) { /* bad options leave res untouched, as before */
+            memset(res, 0, sizeof *res);
+            res->seconds = now_seconds() - t0;
+        }
+        return rc;
+    }
+    rc = pk_relaxer_run(r, x, res, err);
+    pk_relaxer_destroy(r);
+    res->seconds = now_seconds() - t0;
     return rc;
 }
