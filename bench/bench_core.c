@@ -36,10 +36,11 @@ static long rss_kib(void)
     return v;
 }
 
-/* Arithmetic of the row kernel per node (src/mechanics/energy.c; three bonds, two faces, three hinges per
- * node): positions 8, face normals 46, strip terms 191, carries and row sums 25 flops, plus five
- * square roots and five divisions (counted as one flop each). */
-#define ROW_FLOPS_PER_NODE 280.0
+/* Arithmetic of the row kernel per node (src/mechanics/energy_rows.c; three bonds, two faces, three
+ * hinges per node): displacements 14, face normals 54, strip terms 233 (the edge virial included),
+ * carries and row sums 21 flops, plus five square roots and five divisions (counted as one flop
+ * each). */
+#define ROW_FLOPS_PER_NODE 332.0
 /* Main-memory traffic per node once the mesh is larger than the caches: x read (24 B), gradient
  * written (24 B, plus 24 B read for ownership), rest lengths read (24 B); row buffers stay in L2.
  */

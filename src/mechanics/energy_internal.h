@@ -37,6 +37,9 @@ typedef struct {
 typedef struct {
     double F[2][2];                 /* cell deformation */
     double shift[PK_MAX_SHIFTS][3]; /* deformed periodic shifts (z = 0) */
+    double v[PK_MAX_SHIFTS][2];     /* the reference shifts (x mode) */
+    const double *x; /* x mode: edges formed from these scaled coordinates as F (x_to - x_from + v),
+                        accurately (pk_kernel_edge); NULL: from Cartesian positions */
 } pk_deformation;
 
 typedef struct row_ws row_ws; /* one thread's row buffers (row kernel, energy_rows.c) */
@@ -79,17 +82,50 @@ static inline void pk_edge_vec(const double *restrict pos, size_t from, size_t t
     e[2] = pos[3 * to + 2] - pos[3 * from + 2];
 }
 
+/* (a - b) + v for scaled coordinates a, b and a reference shift v with |a - b + v| ~ a0: for
+ * v != 0 (an edge into a periodic image, a - b ~ -v) a - b is split exactly into s + err (Knuth's
+ * two-sum), s + v is then exact (Sterbenz), and only the final sum rounds. */
+static inline double pk_scaled_diff(double a, double b, double v, int has_shift)
+{
+    if (!has_shift)
+        return a - b;
+    double s = a - b, bp = s - a, ap = s - bp;
+    double err = (a - ap) + (-b - bp);
+    return (s + v) + err;
+}
+
+/* Edge from node `from` to node `to` across shift sh: in x mode F (x_to - x_from + v_sh), its
+ * rounding ~1e-16 of the edge's length (a difference of Cartesian positions carries ~1e-16 of the
+ * positions' size, up to the cell size); else pos_to - pos_from + shift. */
+static inline void pk_kernel_edge(const pk_deformation *d, const double *restrict pos, size_t from,
+                                  size_t to, unsigned sh, double e[3])
+{
+    if (!d->x) {
+        pk_edge_vec(pos, from, to, d->shift[sh], e);
+        return;
+    }
+    const double *x = d->x;
+    double dx = pk_scaled_diff(x[3 * to], x[3 * from], d->v[sh][0], sh != 0);
+    double dy = pk_scaled_diff(x[3 * to + 1], x[3 * from + 1], d->v[sh][1], sh != 0);
+    e[0] = d->F[0][0] * dx + d->F[0][1] * dy;
+    e[1] = d->F[1][0] * dx + d->F[1][1] * dy;
+    e[2] = x[3 * to + 2] - x[3 * from + 2];
+}
+
 /* Face normals n = c/|c|, c = (r_b - r_a) x (r_c - r_a), and 1/|c|. */
 void pk_energy_face_normals(const pk_energy_topology *t, const pk_deformation *d,
                             const double *restrict pos, double *restrict normal,
                             double *restrict inv_c);
 
 /* The reference kernel: energy of Cartesian positions pos with deformation d. With want_grad, gp
- * (3*n_nodes) receives dE/dr and gshift the sum of dE/d(edge) over the edges crossing into each
- * periodic image (shift index). Allocates nothing. */
+ * (3*n_nodes) receives dE/dr and V the in-plane Cartesian virial sum over bond and face edges of
+ * (dE/de) e^T (V[a][b] = sum (dE/de)_a e_b). Allocates nothing. */
 double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const double *restrict pos,
-                        const pk_deformation *d, int want_grad, double *restrict gp,
-                        double gshift[][2], pk_energy_parts *parts);
+                        const pk_deformation *d, int want_grad, double *restrict gp, double V[2][2],
+                        pk_energy_parts *parts);
+
+/* dE/d(exx, eyy, exy) (g[0..2]) from the virial V of the edges deformed by F (energy_ref.c). */
+void pk_energy_strain_gradient(const double F[2][2], const double V[2][2], double g[3]);
 
 /* -- test, bench and relaxer entry points -- */
 

@@ -23,7 +23,10 @@ void pk_energy_make_deformation(const pk_mesh *mesh, const double *x, size_t nn,
         d->shift[s][0] = d->F[0][0] * v[0] + d->F[0][1] * v[1];
         d->shift[s][1] = d->F[1][0] * v[0] + d->F[1][1] * v[1];
         d->shift[s][2] = 0.0;
+        d->v[s][0] = v[0];
+        d->v[s][1] = v[1];
     }
+    d->x = NULL;
 }
 
 void pk_energy_positions(const double *restrict x, size_t nn, const pk_deformation *d,
@@ -45,8 +48,8 @@ void pk_energy_face_normals(const pk_energy_topology *t, const pk_deformation *d
     for (size_t f = 0; f < t->n_faces; f++) {
         const pk_face *fc = &t->faces[f];
         double e1[3], e2[3];
-        pk_edge_vec(pos, fc->a, fc->b, d->shift[fc->shift_b], e1);
-        pk_edge_vec(pos, fc->a, fc->c, d->shift[fc->shift_c], e2);
+        pk_kernel_edge(d, pos, fc->a, fc->b, fc->shift_b, e1);
+        pk_kernel_edge(d, pos, fc->a, fc->c, fc->shift_c, e2);
         double cx = e1[1] * e2[2] - e1[2] * e2[1];
         double cy = e1[2] * e2[0] - e1[0] * e2[2];
         double cz = e1[0] * e2[1] - e1[1] * e2[0];
@@ -58,21 +61,40 @@ void pk_energy_face_normals(const pk_energy_topology *t, const pk_deformation *d
     }
 }
 
+/* The strain gradient from the Cartesian virial V = sum over edges of (dE/de) e^T: every edge e is
+ * F times its scaled edge (s_j - s_i + image), so dE/dF = V F^-T, and with the symmetric strain
+ * dE/de_xx = W_xx, dE/de_yy = W_yy, dE/de_xy = W_xy + W_yx. Each term of V is an edge force times
+ * an edge (~|f| a0); the node form sum_i (dE/dr_i) s_i^T plus image terms, used before, has terms
+ * ~|f| L (L the cell size) that cancel to the small stress of a nearly tension-free cell, and was
+ * off by up to 4e-12 against an exact derivative at (4,4) zigzags on R = 16 (issue 17). */
+void pk_energy_strain_gradient(const double F[2][2], const double V[2][2], double g[3])
+{
+    double det = F[0][0] * F[1][1] - F[0][1] * F[1][0];
+    double inv[2][2] = {{F[1][1] / det, -F[0][1] / det}, {-F[1][0] / det, F[0][0] / det}};
+    double W[2][2];
+    for (int a = 0; a < 2; a++)
+        for (int b = 0; b < 2; b++)
+            W[a][b] = V[a][0] * inv[b][0] + V[a][1] * inv[b][1]; /* (V F^-T)_ab */
+    g[0] = W[0][0];
+    g[1] = W[1][1];
+    g[2] = W[0][1] + W[1][0];
+}
+
 /* -- evaluation -- */
 
 /* Stretching of every bond, then bending: the normals, the hinges, then back to the corners. */
 double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const double *restrict pos,
                         const pk_deformation *dp, int want_grad, double *restrict gp,
-                        double gshift[][2], pk_energy_parts *parts)
+                        double V[2][2], pk_energy_parts *parts)
 {
     size_t nn = t->n_nodes, nf = t->n_faces, nb = t->n_bonds, nh = t->n_hinges;
     double k = t->k, kt = t->kt;
     double *restrict normal = ws->normal, *restrict gn = ws->gnorm;
     const double *restrict rest = t->rest;
-    const pk_deformation d = *dp;
+    const pk_deformation *d = dp;
     if (want_grad) {
         memset(gp, 0, 3 * nn * sizeof *gp);
-        memset(gshift, 0, PK_MAX_SHIFTS * sizeof *gshift);
+        V[0][0] = V[0][1] = V[1][0] = V[1][1] = 0.0;
     }
 
     /* -- stretching -- */
@@ -80,7 +102,7 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
     for (size_t b = 0; b < nb; b++) {
         const pk_bond *bd = &t->bonds[b];
         double e[3];
-        pk_edge_vec(pos, bd->i, bd->j, d.shift[bd->shift], e);
+        pk_kernel_edge(d, pos, bd->i, bd->j, bd->shift, e);
         double len = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
         double dl = len - rest[b];
         e_stretch += dl * dl;
@@ -93,8 +115,10 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
             gp[3 * bd->i] -= g0;
             gp[3 * bd->i + 1] -= g1;
             gp[3 * bd->i + 2] -= g2;
-            gshift[bd->shift][0] += g0;
-            gshift[bd->shift][1] += g1;
+            V[0][0] += g0 * e[0];
+            V[0][1] += g0 * e[1];
+            V[1][0] += g1 * e[0];
+            V[1][1] += g1 * e[1];
         }
     }
     e_stretch *= 0.5 * k;
@@ -102,7 +126,7 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
     /* -- bending: normals, hinges, then back to the corners -- */
     double e_bend = 0.0;
     if (kt != 0.0) {
-        pk_energy_face_normals(t, &d, pos, normal, ws->inv_c);
+        pk_energy_face_normals(t, d, pos, normal, ws->inv_c);
         if (want_grad)
             memset(gn, 0, 3 * nf * sizeof *gn);
         const size_t *hf = t->hinge_faces;
@@ -134,8 +158,8 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
                 double gc1 = (g[1] - ng * n[1]) * ic;
                 double gc2 = (g[2] - ng * n[2]) * ic;
                 double e1[3], e2[3];
-                pk_edge_vec(pos, fc->a, fc->b, d.shift[fc->shift_b], e1);
-                pk_edge_vec(pos, fc->a, fc->c, d.shift[fc->shift_c], e2);
+                pk_kernel_edge(d, pos, fc->a, fc->b, fc->shift_b, e1);
+                pk_kernel_edge(d, pos, fc->a, fc->c, fc->shift_c, e2);
                 /* c = e1 x e2: dE/de1 = e2 x gc, dE/de2 = gc x e1 */
                 double g1x = e2[1] * gc2 - e2[2] * gc1;
                 double g1y = e2[2] * gc0 - e2[0] * gc2;
@@ -152,10 +176,10 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
                 gp[3 * fc->a] -= g1x + g2x;
                 gp[3 * fc->a + 1] -= g1y + g2y;
                 gp[3 * fc->a + 2] -= g1z + g2z;
-                gshift[fc->shift_b][0] += g1x;
-                gshift[fc->shift_b][1] += g1y;
-                gshift[fc->shift_c][0] += g2x;
-                gshift[fc->shift_c][1] += g2y;
+                V[0][0] += g1x * e1[0] + g2x * e2[0];
+                V[0][1] += g1x * e1[1] + g2x * e2[1];
+                V[1][0] += g1y * e1[0] + g2y * e2[0];
+                V[1][1] += g1y * e1[1] + g2y * e2[1];
             }
         }
     }
@@ -175,36 +199,20 @@ double pk_energy_eval_reference(pk_evaluator *ev, const double *x, double *grad,
     size_t nn = ev->n_nodes;
     pk_deformation d;
     pk_energy_make_deformation(mesh, x, nn, &d);
-    pk_energy_positions(x, nn, &d, ev->pos);
-    double gshift[PK_MAX_SHIFTS][2]; /* sum of dE/d(edge) per periodic image, for the virial */
+    d.x = x;        /* edges from the scaled coordinates (pk_kernel_edge) */
+    double V[2][2]; /* Cartesian virial sum_edges (dE/de) e^T */
     double *gp = ev->gpos;
-    double e = pk_energy_kernel(&ev->topo, &ev->ws, ev->pos, &d, grad != NULL, gp, gshift, parts);
+    double e = pk_energy_kernel(&ev->topo, &ev->ws, NULL, &d, grad != NULL, gp, V, parts);
     /* -- chain rule to the scaled coordinates and the cell strain -- */
     if (grad) {
-        /* dE/dF_ab = sum_nodes (dE/dr_i)_a (s_i)_b + sum_images (dE/d edge)_a (shift_ref)_b */
-        double W[2][2] = {{0, 0}, {0, 0}};
         const double *F0 = d.F[0], *F1 = d.F[1];
         for (size_t n = 0; n < nn; n++) {
             double gx = gp[3 * n], gy = gp[3 * n + 1];
-            double sx = x[3 * n], sy = x[3 * n + 1];
-            W[0][0] += gx * sx;
-            W[0][1] += gx * sy;
-            W[1][0] += gy * sx;
-            W[1][1] += gy * sy;
             grad[3 * n] = F0[0] * gx + F1[0] * gy; /* F^T g */
             grad[3 * n + 1] = F0[1] * gx + F1[1] * gy;
             grad[3 * n + 2] = gp[3 * n + 2];
         }
-        for (size_t s = 1; s < mesh->n_shifts; s++) {
-            const double *v = mesh->shift_xy[s];
-            W[0][0] += gshift[s][0] * v[0];
-            W[0][1] += gshift[s][0] * v[1];
-            W[1][0] += gshift[s][1] * v[0];
-            W[1][1] += gshift[s][1] * v[1];
-        }
-        grad[3 * nn] = W[0][0];
-        grad[3 * nn + 1] = W[1][1];
-        grad[3 * nn + 2] = W[0][1] + W[1][0];
+        pk_energy_strain_gradient(d.F, V, grad + 3 * nn);
     }
     return e;
 }
@@ -221,7 +229,8 @@ double pk_energy_eval_cartesian(pk_evaluator *ev, const double *r, const double 
         d.shift[s][1] = G[2] * v[0] + G[3] * v[1];
         d.shift[s][2] = 0.0;
     }
-    double gshift[PK_MAX_SHIFTS][2];
+    d.x = NULL;
+    double V[2][2];
     double *gp = grad_r ? grad_r : ev->gpos;
-    return pk_energy_kernel(&ev->topo, &ev->ws, r, &d, grad_r != NULL, gp, gshift, parts);
+    return pk_energy_kernel(&ev->topo, &ev->ws, r, &d, grad_r != NULL, gp, V, parts);
 }

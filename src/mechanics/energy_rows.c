@@ -50,8 +50,7 @@ struct row_ws {
     soa3 cA, cB, cC, cD;  /* per-column gradient contributions of one strip to its corners */
     soa3 carry;           /* top contribution of the previous strip to the current row, r + 1 */
     double *es, *eb;      /* per-column energies of one strip */
-    double *vir[4];       /* per-column virial products of one row */
-    double tail[2];       /* strip -1: its top corner gradients at columns j >= r - q (virial) */
+    double *vir[4];       /* per-column virial V_xx, V_xy, V_yx, V_yy of one strip */
 };
 
 static long floor_div_l(long a, long b) /* b > 0 */
@@ -119,14 +118,64 @@ static void image_vector(const pk_mesh *mesh, long m, long c1, double v[2])
     v[1] = bi * mesh->a1[1] + bj * mesh->a2[1];
 }
 
-/* Positions of site row k (any integer), columns 0..r, images included: site (k, j) is node
- * (k - m p, j - m q - c1 r) plus the image m B1 + c1 B2, for the m and c1 that reduce it. */
+/* -- accurate edges --
+ * Each edge is formed as (P_to - P_from) + F c, where P = F u is the Cartesian displacement of a
+ * site from a reference position R that is exact in binary (R(i, j) = i a1' + j a2', a' the host
+ * vectors rounded to 26 bits, so that i a1' + j a2' and its differences are exact for the cell
+ * sizes used) and c = R_to - R_from is one of three exact lattice vectors a1', a2', a2' - a1'. The
+ * displacements are small (~0.1-1), so an edge carries a rounding error ~1e-16 of its own length;
+ * edges formed as differences of Cartesian positions (up to the cell size L from the origin)
+ * carried ~1e-16 L each, which made the strain gradient's virial sums off by up to 4e-12
+ * (issue 17). In real arithmetic both forms are the same edge, F (x_to + image - x_from). */
+
+typedef struct {
+    double ab[2], ac[2], bc[2]; /* F a1', F a2', F (a2' - a1'): edges AB, AC (and BD), BC */
+} edge_ref;
+
+/* v rounded to 26 significant bits (exact products with integers below 2^27). */
+static double round26(double v)
+{
+    if (v == 0.0)
+        return 0.0;
+    int ex;
+    frexp(v, &ex);
+    double u = ldexp(1.0, ex - 26);
+    return nearbyint(v / u) * u;
+}
+
+/* The reference host vectors a1', a2'. */
+static void ref_vectors(const pk_mesh *mesh, double a1[2], double a2[2])
+{
+    for (int c = 0; c < 2; c++) {
+        a1[c] = round26(mesh->a1[c]);
+        a2[c] = round26(mesh->a2[c]);
+    }
+}
+
+static void make_edge_ref(const pk_mesh *mesh, const double F[2][2], edge_ref *q)
+{
+    double a1[2], a2[2];
+    ref_vectors(mesh, a1, a2);
+    double d[2] = {a2[0] - a1[0], a2[1] - a1[1]}; /* exact */
+    for (int c = 0; c < 2; c++) {
+        q->ab[c] = F[c][0] * a1[0] + F[c][1] * a1[1];
+        q->ac[c] = F[c][0] * a2[0] + F[c][1] * a2[1];
+        q->bc[c] = F[c][0] * d[0] + F[c][1] * d[1];
+    }
+}
+
+/* Displacements P = F u of site row k (any integer), columns 0..r, images included: site (k, j) is
+ * node n = (i, start) = (k - m p, j - m q - c1 r) plus the image v = m B1 + c1 B2, for the m and
+ * c1 that reduce it, and u = x_n + v - R(k, j) = (x_n - R(i, start)) + (v - (R(k, j) - R(i,
+ * start))): both brackets are differences of nearby numbers, exact or nearly so. */
 ROW_CLONES static void site_row(const pk_mesh *mesh, const double *restrict x, const double F[2][2],
                                 long k, soa3 out)
 {
     long p = mesh->hnf_p, q = mesh->hnf_q, r = mesh->hnf_r;
     long m = floor_div_l(k, p), i = k - m * p;
     double f00 = F[0][0], f01 = F[0][1], f10 = F[1][0], f11 = F[1][1];
+    double a1[2], a2[2];
+    ref_vectors(mesh, a1, a2);
     double *restrict ox = out.x, *restrict oy = out.y, *restrict oz = out.z;
     long j = 0;
     while (j <= r) {
@@ -134,14 +183,20 @@ ROW_CLONES static void site_row(const pk_mesh *mesh, const double *restrict x, c
         long len = r - start < r + 1 - j ? r - start : r + 1 - j;
         double v[2];
         image_vector(mesh, m, c1, v);
-        double fvx = f00 * v[0] + f01 * v[1], fvy = f10 * v[0] + f11 * v[1];
+        /* R(k, j) - R(i, start) = (k - i) a1' + (j - start) a2', exact */
+        double di = (double)(k - i), dj = (double)(j - start);
+        double dvx = v[0] - (di * a1[0] + dj * a2[0]), dvy = v[1] - (di * a1[1] + dj * a2[1]);
+        double rx0 = (double)i * a1[0] + (double)start * a2[0];
+        double ry0 = (double)i * a1[1] + (double)start * a2[1];
         const double *restrict xs = x + 3 * (size_t)(i * r + start);
         double *restrict px = ox + j, *restrict py = oy + j, *restrict pz = oz + j;
+        double a2x = a2[0], a2y = a2[1];
 #pragma omp simd
         for (long t = 0; t < len; t++) {
-            double sx = xs[3 * t], sy = xs[3 * t + 1];
-            px[t] = (f00 * sx + f01 * sy) + fvx;
-            py[t] = (f10 * sx + f11 * sy) + fvy;
+            double rx = rx0 + (double)t * a2x, ry = ry0 + (double)t * a2y; /* R(i, start + t) */
+            double ux = (xs[3 * t] - rx) + dvx, uy = (xs[3 * t + 1] - ry) + dvy;
+            px[t] = f00 * ux + f01 * uy;
+            py[t] = f10 * ux + f11 * uy;
             pz[t] = xs[3 * t + 2];
         }
         j += len;
@@ -149,9 +204,12 @@ ROW_CLONES static void site_row(const pk_mesh *mesh, const double *restrict x, c
 }
 
 /* Normals of the faces L and U of the strip between site rows P0 (bottom) and P1 (top). */
-ROW_CLONES static void strip_face_normals(size_t r, const soa3 *P0, const soa3 *P1,
-                                          strip_normals *N)
+ROW_CLONES static void strip_face_normals(size_t r, const edge_ref *q, const soa3 *P0,
+                                          const soa3 *P1, strip_normals *N)
 {
+    const double qabx = q->ab[0], qaby = q->ab[1], qacx = q->ac[0], qacy = q->ac[1];
+    const double qbcx = q->bc[0], qbcy = q->bc[1];
+
     const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
     const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
     double *restrict lx = N->nL.x, *restrict ly = N->nL.y, *restrict lz = N->nL.z;
@@ -160,15 +218,18 @@ ROW_CLONES static void strip_face_normals(size_t r, const soa3 *P0, const soa3 *
 #pragma omp simd
     for (size_t j = 0; j < r; j++) {
         /* L = (A, B, C): e1 = B - A, e2 = C - A */
-        double e1x = bx[j] - ax[j], e1y = by[j] - ay[j], e1z = bz[j] - az[j];
-        double e2x = ax[j + 1] - ax[j], e2y = ay[j + 1] - ay[j], e2z = az[j + 1] - az[j];
+        double e1x = (bx[j] - ax[j]) + qabx, e1y = (by[j] - ay[j]) + qaby, e1z = bz[j] - az[j];
+        double e2x = (ax[j + 1] - ax[j]) + qacx, e2y = (ay[j + 1] - ay[j]) + qacy,
+               e2z = az[j + 1] - az[j];
         double cx = e1y * e2z - e1z * e2y, cy = e1z * e2x - e1x * e2z, cz = e1x * e2y - e1y * e2x;
         double ic = 1.0 / sqrt(cx * cx + cy * cy + cz * cz);
         il[j] = ic;
         lx[j] = cx * ic, ly[j] = cy * ic, lz[j] = cz * ic;
         /* U = (B, D, C): e1 = D - B, e2 = C - B */
-        double f1x = bx[j + 1] - bx[j], f1y = by[j + 1] - by[j], f1z = bz[j + 1] - bz[j];
-        double f2x = ax[j + 1] - bx[j], f2y = ay[j + 1] - by[j], f2z = az[j + 1] - bz[j];
+        double f1x = (bx[j + 1] - bx[j]) + qacx, f1y = (by[j + 1] - by[j]) + qacy,
+               f1z = bz[j + 1] - bz[j];
+        double f2x = (ax[j + 1] - bx[j]) + qbcx, f2y = (ay[j + 1] - by[j]) + qbcy,
+               f2z = az[j + 1] - bz[j];
         double dx = f1y * f2z - f1z * f2y, dy = f1z * f2x - f1x * f2z, dz = f1x * f2y - f1y * f2x;
         double id = 1.0 / sqrt(dx * dx + dy * dy + dz * dz);
         iu[j] = id;
@@ -200,11 +261,14 @@ static double sum_fixed(const double *restrict v, size_t n)
 
 /* Energy terms of strip s per column: es = sum over its bonds of (L - a)^2, eb = sum over its
  * hinges of |n_a - n_b|^2 (prefactors applied by the caller). */
-ROW_CLONES static void strip_energy(size_t r, const soa3 *P0, const soa3 *P1,
+ROW_CLONES static void strip_energy(size_t r, const edge_ref *q, const soa3 *P0, const soa3 *P1,
                                     const strip_normals *Np, const strip_normals *Nc,
                                     const double *restrict rAB, const double *restrict rAC,
                                     const double *restrict rBC, row_ws *w)
 {
+    const double qabx = q->ab[0], qaby = q->ab[1], qacx = q->ac[0], qacy = q->ac[1];
+    const double qbcx = q->bc[0], qbcy = q->bc[1];
+
     const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
     const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
     const double *restrict lx = Nc->nL.x, *restrict ly = Nc->nL.y, *restrict lz = Nc->nL.z;
@@ -213,9 +277,11 @@ ROW_CLONES static void strip_energy(size_t r, const soa3 *P0, const soa3 *P1,
     double *restrict es = w->es, *restrict eb = w->eb;
 #pragma omp simd
     for (size_t j = 0; j < r; j++) {
-        double e1x = bx[j] - ax[j], e1y = by[j] - ay[j], e1z = bz[j] - az[j];
-        double e2x = ax[j + 1] - ax[j], e2y = ay[j + 1] - ay[j], e2z = az[j + 1] - az[j];
-        double f2x = ax[j + 1] - bx[j], f2y = ay[j + 1] - by[j], f2z = az[j + 1] - bz[j];
+        double e1x = (bx[j] - ax[j]) + qabx, e1y = (by[j] - ay[j]) + qaby, e1z = bz[j] - az[j];
+        double e2x = (ax[j + 1] - ax[j]) + qacx, e2y = (ay[j + 1] - ay[j]) + qacy,
+               e2z = az[j + 1] - az[j];
+        double f2x = (ax[j + 1] - bx[j]) + qbcx, f2y = (ay[j + 1] - by[j]) + qbcy,
+               f2z = az[j + 1] - bz[j];
         double d1 = sqrt(e1x * e1x + e1y * e1y + e1z * e1z) - rAB[j];
         double d2 = sqrt(e2x * e2x + e2y * e2y + e2z * e2z) - rAC[j];
         double d3 = sqrt(f2x * f2x + f2y * f2y + f2z * f2z) - rBC[j];
@@ -231,11 +297,14 @@ ROW_CLONES static void strip_energy(size_t r, const soa3 *P0, const soa3 *P1,
 /* Energy terms and gradient contributions of strip s: as strip_energy, and cA..cD receive
  * dE/dr of the corners A, B, C, D of each column (C and D of column j are A and B of column
  * j + 1). Np, Nc, Nn: normals of strips s - 1, s, s + 1. */
-ROW_CLONES static void strip_full(size_t r, double k, double kt, const soa3 *P0, const soa3 *P1,
-                                  const strip_normals *Np, const strip_normals *Nc,
+ROW_CLONES static void strip_full(size_t r, double k, double kt, const edge_ref *q, const soa3 *P0,
+                                  const soa3 *P1, const strip_normals *Np, const strip_normals *Nc,
                                   const strip_normals *Nn, const double *restrict rAB,
                                   const double *restrict rAC, const double *restrict rBC, row_ws *w)
 {
+    const double qabx = q->ab[0], qaby = q->ab[1], qacx = q->ac[0], qacy = q->ac[1];
+    const double qbcx = q->bc[0], qbcy = q->bc[1];
+
     const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
     const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
     const double *restrict lx = Nc->nL.x, *restrict ly = Nc->nL.y, *restrict lz = Nc->nL.z;
@@ -248,6 +317,8 @@ ROW_CLONES static void strip_full(size_t r, double k, double kt, const soa3 *P0,
     double *restrict Cx = w->cC.x, *restrict Cy = w->cC.y, *restrict Cz = w->cC.z;
     double *restrict Dx = w->cD.x, *restrict Dy = w->cD.y, *restrict Dz = w->cD.z;
     double *restrict es = w->es, *restrict eb = w->eb;
+    double *restrict vxx = w->vir[0], *restrict vxy = w->vir[1], *restrict vyx = w->vir[2],
+                     *restrict vyy = w->vir[3];
 #pragma omp simd
     for (size_t j = 0; j < r; j++) {
         /* -- hinges: BC (L, U), CD (L of column j + 1, U), AC (L, U of strip s - 1); the
@@ -265,8 +336,10 @@ ROW_CLONES static void strip_full(size_t r, double k, double kt, const soa3 *P0,
         double gUx = -kt * ((h1x + h2x) + h4x), gUy = -kt * ((h1y + h2y) + h4y),
                gUz = -kt * ((h1z + h2z) + h4z);
         /* -- face L = (A, B, C): dE/dc = (g - (n.g) n)/|c|, dE/de1 = e2 x gc, dE/de2 = gc x e1 */
-        double e1x = bx[j] - ax[j], e1y = by[j] - ay[j], e1z = bz[j] - az[j];             /* AB */
-        double e2x = ax[j + 1] - ax[j], e2y = ay[j + 1] - ay[j], e2z = az[j + 1] - az[j]; /* AC */
+        double e1x = (bx[j] - ax[j]) + qabx, e1y = (by[j] - ay[j]) + qaby,
+               e1z = bz[j] - az[j]; /* AB */
+        double e2x = (ax[j + 1] - ax[j]) + qacx, e2y = (ay[j + 1] - ay[j]) + qacy,
+               e2z = az[j + 1] - az[j]; /* AC */
         double ng = lx[j] * gLx + ly[j] * gLy + lz[j] * gLz;
         double gcx = (gLx - ng * lx[j]) * il[j], gcy = (gLy - ng * ly[j]) * il[j],
                gcz = (gLz - ng * lz[j]) * il[j];
@@ -275,8 +348,10 @@ ROW_CLONES static void strip_full(size_t r, double k, double kt, const soa3 *P0,
         double g2x = gcy * e1z - gcz * e1y, g2y = gcz * e1x - gcx * e1z,
                g2z = gcx * e1y - gcy * e1x;
         /* -- face U = (B, D, C) -- */
-        double f1x = bx[j + 1] - bx[j], f1y = by[j + 1] - by[j], f1z = bz[j + 1] - bz[j]; /* BD */
-        double f2x = ax[j + 1] - bx[j], f2y = ay[j + 1] - by[j], f2z = az[j + 1] - bz[j]; /* BC */
+        double f1x = (bx[j + 1] - bx[j]) + qacx, f1y = (by[j + 1] - by[j]) + qacy,
+               f1z = bz[j + 1] - bz[j]; /* BD */
+        double f2x = (ax[j + 1] - bx[j]) + qbcx, f2y = (ay[j + 1] - by[j]) + qbcy,
+               f2z = az[j + 1] - bz[j]; /* BC */
         double mg = ux[j] * gUx + uy[j] * gUy + uz[j] * gUz;
         double hcx = (gUx - mg * ux[j]) * iu[j], hcy = (gUy - mg * uy[j]) * iu[j],
                hcz = (gUz - mg * uz[j]) * iu[j];
@@ -304,6 +379,14 @@ ROW_CLONES static void strip_full(size_t r, double k, double kt, const soa3 *P0,
         Cy[j] = (g2y + k2y) + (b2y + b3y);
         Cz[j] = (g2z + k2z) + (b2z + b3z);
         Dx[j] = k1x, Dy[j] = k1y, Dz[j] = k1z;
+        /* -- the strip's virial sum over its edges of (dE/de) e^T (in-plane part): AB, AC, BC
+         * carry springs and face sides, BD only a side of U (energy_ref.c says why this form) */
+        double p1x = b1x + g1x, p1y = b1y + g1y, p2x = b2x + g2x, p2y = b2y + g2y;
+        double p3x = b3x + k2x, p3y = b3y + k2y;
+        vxx[j] = ((p1x * e1x + p2x * e2x) + p3x * f2x) + k1x * f1x;
+        vxy[j] = ((p1x * e1y + p2x * e2y) + p3x * f2y) + k1x * f1y;
+        vyx[j] = ((p1y * e1x + p2y * e2x) + p3y * f2x) + k1y * f1x;
+        vyy[j] = ((p1y * e1y + p2y * e2y) + p3y * f2y) + k1y * f1y;
     }
 }
 
@@ -329,14 +412,13 @@ typedef struct {
     const double *x;
     double *grad; /* NULL: energy only */
     double F[2][2];
+    edge_ref q;
 } row_job;
 
 /* Row s of the gradient: dE/dr = carry + bottom contribution of strip s (corners A of column j,
- * C of column j - 1, ghost column folded onto column 0), then dE/ds = F^T dE/dr into grad, and
- * the row's share of the virial W_ab = sum (dE/dr)_a (s + image)_b into W; the carry then
- * becomes strip s's top contribution (as strip_carry). */
-ROW_CLONES static void finish_row(const pk_evaluator *ev, const row_job *jb, long s, row_ws *w,
-                                  double W[4])
+ * C of column j - 1, ghost column folded onto column 0), then dE/ds = F^T dE/dr into grad; the
+ * carry then becomes strip s's top contribution (as strip_carry). */
+ROW_CLONES static void finish_row(const pk_evaluator *ev, const row_job *jb, long s, row_ws *w)
 {
     size_t r = (size_t)ev->r;
     const double *restrict Ax = w->cA.x, *restrict Ay = w->cA.y, *restrict Az = w->cA.z;
@@ -344,32 +426,17 @@ ROW_CLONES static void finish_row(const pk_evaluator *ev, const row_job *jb, lon
     const double *restrict Cx = w->cC.x, *restrict Cy = w->cC.y, *restrict Cz = w->cC.z;
     const double *restrict Dx = w->cD.x, *restrict Dy = w->cD.y, *restrict Dz = w->cD.z;
     double *restrict tx = w->carry.x, *restrict ty = w->carry.y, *restrict tz = w->carry.z;
-    /* virial: nodes, the ghost column (image B2), and for row 0 the carry of strip -1. That
-     * strip is strip p - 1 seen one image B1 lower, column j there being column j + q here, or
-     * j + q - r one image B2 to the left when j + q >= r; its top corners therefore count with the
-     * image B1, and those of columns j >= r - q with B1 - B2. */
-    double v2[2], v1[2];
-    image_vector(ev->model->mesh, 0, 1, v2);
-    image_vector(ev->model->mesh, 1, 0, v1);
-    double c1x = 0.0, c1y = 0.0;
-    if (s == 0)
-        c1x = sum_fixed(tx, r + 1), c1y = sum_fixed(ty, r + 1);
     double hx = tx[r] + Cx[r - 1], hy = ty[r] + Cy[r - 1], hz = tz[r] + Cz[r - 1]; /* ghost */
     double g0x = (tx[0] + Ax[0]) + hx, g0y = (ty[0] + Ay[0]) + hy, g0z = (tz[0] + Az[0]) + hz;
-    const double *restrict xs = jb->x + 3 * (size_t)s * r;
     double *restrict gr = jb->grad + 3 * (size_t)s * r;
-    double *restrict pxx = w->vir[0], *restrict pxy = w->vir[1], *restrict pyx = w->vir[2],
-                     *restrict pyy = w->vir[3];
     double f00 = jb->F[0][0], f01 = jb->F[0][1], f10 = jb->F[1][0], f11 = jb->F[1][1];
-    /* one pass: the row's gradient (dE/ds = F^T dE/dr into grad), its virial products, and the
-     * carry of strip s into row s + 1, which replaces the old carry column by column */
+    /* one pass: the row's gradient (dE/ds = F^T dE/dr into grad) and the carry of strip s into
+     * row s + 1, which replaces the old carry column by column */
 #pragma omp simd
     for (size_t j = 1; j < r; j++) {
         double a = tx[j] + (Ax[j] + (Cx - 1)[j]);
         double b = ty[j] + (Ay[j] + (Cy - 1)[j]);
         double c = tz[j] + (Az[j] + (Cz - 1)[j]);
-        double sx = xs[3 * j], sy = xs[3 * j + 1];
-        pxx[j] = a * sx, pxy[j] = a * sy, pyx[j] = b * sx, pyy[j] = b * sy;
         gr[3 * j] = f00 * a + f10 * b;
         gr[3 * j + 1] = f01 * a + f11 * b;
         gr[3 * j + 2] = c;
@@ -377,20 +444,11 @@ ROW_CLONES static void finish_row(const pk_evaluator *ev, const row_job *jb, lon
         ty[j] = By[j] + (Dy - 1)[j];
         tz[j] = Bz[j] + (Dz - 1)[j];
     }
-    pxx[0] = g0x * xs[0], pxy[0] = g0x * xs[1], pyx[0] = g0y * xs[0], pyy[0] = g0y * xs[1];
     gr[0] = f00 * g0x + f10 * g0y;
     gr[1] = f01 * g0x + f11 * g0y;
     gr[2] = g0z;
     tx[0] = Bx[0], ty[0] = By[0], tz[0] = Bz[0];
     tx[r] = Dx[r - 1], ty[r] = Dy[r - 1], tz[r] = Dz[r - 1];
-    for (int c = 0; c < 4; c++)
-        W[c] = sum_fixed(w->vir[c], r);
-    W[0] += hx * v2[0], W[1] += hx * v2[1], W[2] += hy * v2[0], W[3] += hy * v2[1];
-    if (s == 0) {
-        W[0] += c1x * v1[0], W[1] += c1x * v1[1], W[2] += c1y * v1[0], W[3] += c1y * v1[1];
-        W[0] -= w->tail[0] * v2[0], W[1] -= w->tail[0] * v2[1];
-        W[2] -= w->tail[1] * v2[0], W[3] -= w->tail[1] * v2[1];
-    }
 }
 
 /* Rest lengths of strip s (-1 <= s < p): AB, AC, BC rows of r each. */
@@ -413,35 +471,33 @@ static void rows_chunk(pk_evaluator *ev, const row_job *jb, row_ws *w, long s0, 
     long first = want_grad ? s0 - 2 : s0 - 1;
     site_row(mesh, jb->x, jb->F, first, *POS(first));
     site_row(mesh, jb->x, jb->F, first + 1, *POS(first + 1));
-    strip_face_normals(r, POS(first), POS(first + 1), NRM(first));
+    strip_face_normals(r, &jb->q, POS(first), POS(first + 1), NRM(first));
     for (long row = first + 2; row <= s0 + 1; row++) {
         site_row(mesh, jb->x, jb->F, row, *POS(row));
-        strip_face_normals(r, POS(row - 1), POS(row), NRM(row - 1));
+        strip_face_normals(r, &jb->q, POS(row - 1), POS(row), NRM(row - 1));
     }
     if (want_grad) {
         const double *ra = strip_rest(ev, s0 - 1);
-        strip_full(r, k, kt, POS(s0 - 1), POS(s0), NRM(s0 - 2), NRM(s0 - 1), NRM(s0), ra, ra + r,
-                   ra + 2 * r, w);
-        if (s0 == 0) {
-            size_t q = (size_t)mesh->hnf_q, j0 = r - q;
-            w->tail[0] = sum_fixed(w->cB.x + j0, q) + sum_fixed(w->cD.x + j0, q);
-            w->tail[1] = sum_fixed(w->cB.y + j0, q) + sum_fixed(w->cD.y + j0, q);
-        }
+        strip_full(r, k, kt, &jb->q, POS(s0 - 1), POS(s0), NRM(s0 - 2), NRM(s0 - 1), NRM(s0), ra,
+                   ra + r, ra + 2 * r, w);
         strip_carry(r, w);
     }
     /* -- the strips: next row and normals first, then strip s and row s -- */
     for (long s = s0; s < s1; s++) {
         if (want_grad || s + 1 < s1) {
             site_row(mesh, jb->x, jb->F, s + 2, *POS(s + 2));
-            strip_face_normals(r, POS(s + 1), POS(s + 2), NRM(s + 1));
+            strip_face_normals(r, &jb->q, POS(s + 1), POS(s + 2), NRM(s + 1));
         }
         const double *ra = strip_rest(ev, s);
         if (want_grad) {
-            strip_full(r, k, kt, POS(s), POS(s + 1), NRM(s - 1), NRM(s), NRM(s + 1), ra, ra + r,
-                       ra + 2 * r, w);
-            finish_row(ev, jb, s, w, &ev->row_w[4 * (size_t)s]); /* and the next carry */
+            strip_full(r, k, kt, &jb->q, POS(s), POS(s + 1), NRM(s - 1), NRM(s), NRM(s + 1), ra,
+                       ra + r, ra + 2 * r, w);
+            for (int c = 0; c < 4; c++)
+                ev->row_w[4 * (size_t)s + c] = sum_fixed(w->vir[c], r);
+            finish_row(ev, jb, s, w); /* and the next carry */
         } else {
-            strip_energy(r, POS(s), POS(s + 1), NRM(s - 1), NRM(s), ra, ra + r, ra + 2 * r, w);
+            strip_energy(r, &jb->q, POS(s), POS(s + 1), NRM(s - 1), NRM(s), ra, ra + r, ra + 2 * r,
+                         w);
         }
         ev->strip_e[2 * (size_t)s] = sum_fixed(w->es, r);
         ev->strip_e[2 * (size_t)s + 1] = sum_fixed(w->eb, r);
@@ -518,9 +574,10 @@ double pk_energy_rows_eval(pk_evaluator *ev, const double *x, double *grad, pk_e
     jb.F[0][1] = exy;
     jb.F[1][0] = exy;
     jb.F[1][1] = 1.0 + eyy;
+    make_edge_ref(ev->model->mesh, jb.F, &jb.q);
     rows_run(ev, &jb);
     /* -- fixed-order sums over strips and rows -- */
-    double es = 0.0, eb = 0.0, W[4] = {0, 0, 0, 0};
+    double es = 0.0, eb = 0.0, V[2][2] = {{0, 0}, {0, 0}};
     for (long s = 0; s < ev->p; s++) {
         es += ev->strip_e[2 * s];
         eb += ev->strip_e[2 * s + 1];
@@ -530,10 +587,8 @@ double pk_energy_rows_eval(pk_evaluator *ev, const double *x, double *grad, pk_e
     if (grad) {
         for (long s = 0; s < ev->p; s++)
             for (int c = 0; c < 4; c++)
-                W[c] += ev->row_w[4 * s + c];
-        grad[3 * nn] = W[0];
-        grad[3 * nn + 1] = W[3];
-        grad[3 * nn + 2] = W[1] + W[2];
+                V[c / 2][c % 2] += ev->row_w[4 * s + c];
+        pk_energy_strain_gradient(jb.F, V, grad + 3 * nn);
     }
     if (parts) {
         parts->stretch = es;
