@@ -2,8 +2,9 @@
  * "impurities can more easily buckle near free edges"): the same energy, Eq. (discen), as the
  * periodic model, in plain Cartesian coordinates, with a FIRE 2.0 minimiser, a Langevin
  * simulated-annealing protocol followed by a quench, and observables of the cap-like state of a
- * (1,1) array (heights, a sphere and a paraboloid fit). Independent of the periodic modules:
- * here an edge on the boundary has one face and carries no bending term. */
+ * (1,1) array (heights, a sphere and a paraboloid fit). The energy is the periodic model's kernel
+ * on the sheet's own bond, face and hinge lists: an edge on the boundary has one face, is not a
+ * hinge and carries no bending term. */
 #ifndef PUCKER_FREESHEET_H
 #define PUCKER_FREESHEET_H
 
