@@ -74,8 +74,6 @@ pk_relaxer *pk_relaxer_create(const pk_model *m, const pk_relax_opts *opts, pk_e
  * (NLopt failed: res->stop is PK_STOP_OUT_OF_MEMORY or PK_STOP_INVALID_ARGS). Allocates nothing
  * itself (NLopt allocates its L-BFGS memory per run). */
 int pk_relaxer_run(pk_relaxer *r, double *x, pk_relax_result *res, pk_err *err);
-/* The relaxer's copy of its options. */
-const pk_relax_opts *pk_relaxer_opts(const pk_relaxer *r);
 /* Free the relaxer; NULL is ignored. */
 void pk_relaxer_destroy(pk_relaxer *r);
 

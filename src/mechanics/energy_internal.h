@@ -94,13 +94,14 @@ static inline double pk_scaled_diff(double a, double b, double v, int has_shift)
     return (s + v) + err;
 }
 
-/* Edge from node `from` to node `to` across shift sh: in x mode F (x_to - x_from + v_sh), its
+/* Edge from node `from` to node `to` across shift sh: in x mode (xmode = 1, d->x set; a constant
+ * at each call, so that the compiler specialises the loops) F (x_to - x_from + v_sh), its
  * rounding ~1e-16 of the edge's length (a difference of Cartesian positions carries ~1e-16 of the
  * positions' size, up to the cell size); else pos_to - pos_from + shift. */
 static inline void pk_kernel_edge(const pk_deformation *d, const double *restrict pos, size_t from,
-                                  size_t to, unsigned sh, double e[3])
+                                  size_t to, unsigned sh, double e[3], int xmode)
 {
-    if (!d->x) {
+    if (!xmode) {
         pk_edge_vec(pos, from, to, d->shift[sh], e);
         return;
     }

@@ -41,15 +41,17 @@ void pk_energy_positions(const double *restrict x, size_t nn, const pk_deformati
     }
 }
 
-void pk_energy_face_normals(const pk_energy_topology *t, const pk_deformation *d,
-                            const double *restrict pos, double *restrict normal,
-                            double *restrict inv_c)
+#define ALWAYS_INLINE inline __attribute__((always_inline))
+
+static ALWAYS_INLINE void face_normals_body(const pk_energy_topology *t, const pk_deformation *d,
+                                            const double *restrict pos, double *restrict normal,
+                                            double *restrict inv_c, const int xmode)
 {
     for (size_t f = 0; f < t->n_faces; f++) {
         const pk_face *fc = &t->faces[f];
         double e1[3], e2[3];
-        pk_kernel_edge(d, pos, fc->a, fc->b, fc->shift_b, e1);
-        pk_kernel_edge(d, pos, fc->a, fc->c, fc->shift_c, e2);
+        pk_kernel_edge(d, pos, fc->a, fc->b, fc->shift_b, e1, xmode);
+        pk_kernel_edge(d, pos, fc->a, fc->c, fc->shift_c, e2, xmode);
         double cx = e1[1] * e2[2] - e1[2] * e2[1];
         double cy = e1[2] * e2[0] - e1[0] * e2[2];
         double cz = e1[0] * e2[1] - e1[1] * e2[0];
@@ -59,6 +61,16 @@ void pk_energy_face_normals(const pk_energy_topology *t, const pk_deformation *d
         normal[3 * f + 1] = cy * ic;
         normal[3 * f + 2] = cz * ic;
     }
+}
+
+void pk_energy_face_normals(const pk_energy_topology *t, const pk_deformation *d,
+                            const double *restrict pos, double *restrict normal,
+                            double *restrict inv_c)
+{
+    if (d->x)
+        face_normals_body(t, d, pos, normal, inv_c, 1);
+    else
+        face_normals_body(t, d, pos, normal, inv_c, 0);
 }
 
 /* The strain gradient from the Cartesian virial V = sum over edges of (dE/de) e^T: every edge e is
@@ -83,15 +95,17 @@ void pk_energy_strain_gradient(const double F[2][2], const double V[2][2], doubl
 /* -- evaluation -- */
 
 /* Stretching of every bond, then bending: the normals, the hinges, then back to the corners. */
-double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const double *restrict pos,
-                        const pk_deformation *dp, int want_grad, double *restrict gp,
-                        double V[2][2], pk_energy_parts *parts)
+static ALWAYS_INLINE double kernel_body(const pk_energy_topology *t, pk_energy_ws *ws,
+                                        const double *restrict pos, const pk_deformation *dp,
+                                        int want_grad, double *restrict gp, double V[2][2],
+                                        pk_energy_parts *parts, const int xmode)
 {
     size_t nn = t->n_nodes, nf = t->n_faces, nb = t->n_bonds, nh = t->n_hinges;
     double k = t->k, kt = t->kt;
     double *restrict normal = ws->normal, *restrict gn = ws->gnorm;
     const double *restrict rest = t->rest;
-    const pk_deformation *d = dp;
+    const pk_deformation dl = *dp; /* a local copy: the stores to gp cannot alias it */
+    const pk_deformation *d = &dl;
     if (want_grad) {
         memset(gp, 0, 3 * nn * sizeof *gp);
         V[0][0] = V[0][1] = V[1][0] = V[1][1] = 0.0;
@@ -102,7 +116,7 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
     for (size_t b = 0; b < nb; b++) {
         const pk_bond *bd = &t->bonds[b];
         double e[3];
-        pk_kernel_edge(d, pos, bd->i, bd->j, bd->shift, e);
+        pk_kernel_edge(d, pos, bd->i, bd->j, bd->shift, e, xmode);
         double len = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
         double dl = len - rest[b];
         e_stretch += dl * dl;
@@ -126,7 +140,7 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
     /* -- bending: normals, hinges, then back to the corners -- */
     double e_bend = 0.0;
     if (kt != 0.0) {
-        pk_energy_face_normals(t, d, pos, normal, ws->inv_c);
+        face_normals_body(t, d, pos, normal, ws->inv_c, xmode);
         if (want_grad)
             memset(gn, 0, 3 * nf * sizeof *gn);
         const size_t *hf = t->hinge_faces;
@@ -158,8 +172,8 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
                 double gc1 = (g[1] - ng * n[1]) * ic;
                 double gc2 = (g[2] - ng * n[2]) * ic;
                 double e1[3], e2[3];
-                pk_kernel_edge(d, pos, fc->a, fc->b, fc->shift_b, e1);
-                pk_kernel_edge(d, pos, fc->a, fc->c, fc->shift_c, e2);
+                pk_kernel_edge(d, pos, fc->a, fc->b, fc->shift_b, e1, xmode);
+                pk_kernel_edge(d, pos, fc->a, fc->c, fc->shift_c, e2, xmode);
                 /* c = e1 x e2: dE/de1 = e2 x gc, dE/de2 = gc x e1 */
                 double g1x = e2[1] * gc2 - e2[2] * gc1;
                 double g1y = e2[2] * gc0 - e2[0] * gc2;
@@ -190,6 +204,15 @@ double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const dou
         parts->total = e_stretch + e_bend;
     }
     return e_stretch + e_bend;
+}
+
+double pk_energy_kernel(const pk_energy_topology *t, pk_energy_ws *ws, const double *restrict pos,
+                        const pk_deformation *dp, int want_grad, double *restrict gp,
+                        double V[2][2], pk_energy_parts *parts)
+{
+    if (dp->x)
+        return kernel_body(t, ws, pos, dp, want_grad, gp, V, parts, 1);
+    return kernel_body(t, ws, pos, dp, want_grad, gp, V, parts, 0);
 }
 
 double pk_energy_eval_reference(pk_evaluator *ev, const double *x, double *grad,

@@ -692,11 +692,6 @@ done:
     return rc;
 }
 
-const pk_relax_opts *pk_relaxer_opts(const pk_relaxer *r)
-{
-    return r->opts;
-}
-
 int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_result *res,
              pk_err *err)
 {
