@@ -89,7 +89,7 @@ static int fill_row(pk_catalog *c, const pk_model *m, const pk_catalog_record *r
         return pk_err_set(err, PK_EINVAL, "catalog record: unknown method %d", (int)rec->method);
     if (rec->status < PK_REC_OK || rec->status > PK_REC_ERROR)
         return pk_err_set(err, PK_EINVAL, "catalog record: unknown status %d", (int)rec->status);
-    if (rec->relax.stop < PK_STOP_CONVERGED || rec->relax.stop > PK_STOP_NONFINITE)
+    if (rec->relax.stop < PK_STOP_CONVERGED || rec->relax.stop >= PK_STOP_N_REASONS)
         return pk_err_set(err, PK_EINVAL, "catalog record: unknown stop reason %d",
                           (int)rec->relax.stop);
     if (rec->is_minimum < PK_HESSIAN_UNCHECKED || rec->is_minimum > 1)

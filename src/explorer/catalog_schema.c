@@ -69,7 +69,7 @@ int pk_cat_parse_status(const char *s, pk_rec_status *out)
 
 int pk_cat_parse_stop(const char *s, pk_stop *out)
 {
-    for (int i = PK_STOP_CONVERGED; i <= PK_STOP_NONFINITE; i++)
+    for (int i = PK_STOP_CONVERGED; i < PK_STOP_N_REASONS; i++)
         if (strcmp(s, pk_stop_name((pk_stop)i)) == 0) {
             *out = (pk_stop)i;
             return 0;
