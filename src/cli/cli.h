@@ -25,8 +25,7 @@ void cli_info(const char *cmd, const char *fmt, ...) __attribute__((format(print
 /* Strict parsers: the whole string must be a number (no trailing junk, not empty), finite, and in
  * range. On failure they print an error naming the flag and return CLI_USAGE; else CLI_OK. */
 int cli_parse_double(const char *cmd, const char *flag, const char *s, double *out);
-int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, long max,
-                   long *out);
+int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, long max, long *out);
 /* A comma-separated list of exactly n longs ("4,4"). */
 int cli_parse_longs(const char *cmd, const char *flag, const char *s, size_t n, long *out);
 
@@ -34,11 +33,11 @@ int cli_parse_longs(const char *cmd, const char *flag, const char *s, size_t n, 
 
 typedef struct {
     pk_lattice_kind lattice;
-    int has_cell;      /* a cell was given (--hex, --square or --cell) */
+    int has_cell; /* a cell was given (--hex, --square or --cell) */
     pk_cell cell;
     long hex_R, square_R; /* what was given, for messages */
     pk_impurities imp;
-    long *sites;       /* owned storage behind imp.sites */
+    long *sites; /* owned storage behind imp.sites */
     double eps, k;
     double gamma, kappa_tilde;
     int has_gamma, has_kappa_tilde;
@@ -105,27 +104,38 @@ extern const char cli_relax_help[];
  * a relaxation option. */
 int cli_relax_opt(const char *cmd, pk_relax_opts *ro, int opt, const char *arg);
 
-/* -- JSON output -- */
+/* -- JSON output (json_out.c, by jansson) --
+ * cli_json_begin opens the top-level object; members go into the innermost open container (under
+ * key in an object; key is ignored in an array); cli_json_end writes the whole document on one
+ * line to f. Doubles have 17 significant digits (they round-trip); non-finite ones are null. */
+
+enum { CLI_JSON_MAX_DEPTH = 32 };
 
 typedef struct {
     FILE *f;
+    void *stack[CLI_JSON_MAX_DEPTH]; /* open containers (json_t *), [0] the top-level object */
     int depth;
-    int first[32]; /* at each depth: no member written yet */
+    int lost;   /* opens refused (too deep, out of memory): their closes are ignored */
+    int failed; /* out of memory somewhere: cli_json_end reports it */
 } cli_json;
 
-void cli_json_begin(cli_json *j, FILE *f);         /* writes "{" */
-void cli_json_end(cli_json *j);                    /* closes all open levels, newline */
-void cli_json_key(cli_json *j, const char *key);   /* writes "key": (with comma if needed) */
+void cli_json_begin(cli_json *j, FILE *f);
+/* Write the document and a newline, free it; CLI_OK, or CLI_FAILED (out of memory, write error). */
+int cli_json_end(cli_json *j);
 void cli_json_num(cli_json *j, const char *key, double v); /* non-finite values become null */
 void cli_json_int(cli_json *j, const char *key, long v);
 void cli_json_bool(cli_json *j, const char *key, int v);
+void cli_json_null(cli_json *j, const char *key);
 void cli_json_str(cli_json *j, const char *key, const char *v);
-void cli_json_open(cli_json *j, const char *key, char bracket); /* '{' or '[', key may be NULL */
-void cli_json_close(cli_json *j, char bracket);
+void cli_json_open(cli_json *j, const char *key, char bracket); /* '{' or '[' */
+void cli_json_close(cli_json *j);                               /* the innermost container */
 /* Array elements (inside an open '['). */
 void cli_json_elem_num(cli_json *j, double v);
 void cli_json_elem_int(cli_json *j, long v);
 void cli_json_elem_str(cli_json *j, const char *v);
+/* An array of n integers or numbers under key. */
+void cli_json_ints(cli_json *j, const char *key, const long *v, size_t n);
+void cli_json_nums(cli_json *j, const char *key, const double *v, size_t n);
 
 /* -- Newton polish and local-minimum check (cmd_hessian.c), shared by hessian and relax -- */
 typedef struct {

@@ -1,4 +1,4 @@
-/* Shared CLI helpers: strict parsing, messages, the model flags and a JSON writer. */
+/* Shared CLI helpers: strict parsing, messages, the model flags. */
 #include "cli.h"
 
 #include <errno.h>
@@ -68,8 +68,7 @@ static int parse_long_quiet(const char *s, long *out)
     return 0;
 }
 
-int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, long max,
-                   long *out)
+int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, long max, long *out)
 {
     long v;
     if (parse_long_quiet(s, &v) != 0) {
@@ -270,8 +269,10 @@ int cli_model_opt(const char *cmd, cli_model_opts *o, int opt, const char *arg)
         if (cli_parse_double(cmd, "--eps", arg, &o->eps) != CLI_OK)
             return CLI_USAGE;
         if (!(o->eps > -1.0)) {
-            cli_error(cmd, "--eps must be > -1 (got %g): the impurity's bonds would have "
-                           "non-positive rest length", o->eps);
+            cli_error(cmd,
+                      "--eps must be > -1 (got %g): the impurity's bonds would have "
+                      "non-positive rest length",
+                      o->eps);
             return CLI_USAGE;
         }
         return CLI_OK;
@@ -318,8 +319,7 @@ pk_cell cli_model_cell(const cli_model_opts *o)
 {
     if (o->has_cell)
         return o->cell;
-    return o->lattice == PK_LATTICE_TRI ? pk_cell_hex(o->default_R)
-                                        : pk_cell_square(o->default_R);
+    return o->lattice == PK_LATTICE_TRI ? pk_cell_hex(o->default_R) : pk_cell_square(o->default_R);
 }
 
 double cli_model_kappa_tilde(const cli_model_opts *o)
@@ -439,118 +439,4 @@ int cli_relax_opt(const char *cmd, pk_relax_opts *ro, int opt, const char *arg)
         return CLI_OK;
     }
     return -1;
-}
-
-/* -- JSON -- */
-
-static void json_sep(cli_json *j)
-{
-    if (!j->first[j->depth])
-        fputc(',', j->f);
-    j->first[j->depth] = 0;
-}
-
-static void json_string(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
-    }
-    fputc('"', f);
-}
-
-void cli_json_begin(cli_json *j, FILE *f)
-{
-    j->f = f;
-    j->depth = 0;
-    j->first[0] = 1;
-    fputc('{', f);
-}
-
-void cli_json_end(cli_json *j)
-{
-    while (j->depth > 0)
-        cli_json_close(j, '}');
-    fputs("}\n", j->f);
-}
-
-void cli_json_key(cli_json *j, const char *key)
-{
-    json_sep(j);
-    if (key) {
-        json_string(j->f, key);
-        fputc(':', j->f);
-    }
-}
-
-static void json_number(FILE *f, double v)
-{
-    if (isfinite(v))
-        fprintf(f, "%.17g", v);
-    else
-        fputs("null", f);
-}
-
-void cli_json_num(cli_json *j, const char *key, double v)
-{
-    cli_json_key(j, key);
-    json_number(j->f, v);
-}
-
-void cli_json_int(cli_json *j, const char *key, long v)
-{
-    cli_json_key(j, key);
-    fprintf(j->f, "%ld", v);
-}
-
-void cli_json_bool(cli_json *j, const char *key, int v)
-{
-    cli_json_key(j, key);
-    fputs(v ? "true" : "false", j->f);
-}
-
-void cli_json_str(cli_json *j, const char *key, const char *v)
-{
-    cli_json_key(j, key);
-    json_string(j->f, v);
-}
-
-void cli_json_open(cli_json *j, const char *key, char bracket)
-{
-    cli_json_key(j, key);
-    fputc(bracket, j->f);
-    if (j->depth < 31)
-        j->depth++;
-    j->first[j->depth] = 1;
-}
-
-void cli_json_close(cli_json *j, char bracket)
-{
-    fputc(bracket == '[' || bracket == ']' ? ']' : '}', j->f);
-    if (j->depth > 0)
-        j->depth--;
-}
-
-void cli_json_elem_num(cli_json *j, double v)
-{
-    json_sep(j);
-    json_number(j->f, v);
-}
-
-void cli_json_elem_int(cli_json *j, long v)
-{
-    json_sep(j);
-    fprintf(j->f, "%ld", v);
-}
-
-void cli_json_elem_str(cli_json *j, const char *v)
-{
-    json_sep(j);
-    json_string(j->f, v);
 }

@@ -358,7 +358,7 @@ int cmd_anneal(int argc, char **argv)
         cli_json_open(&j, "array", '[');
         cli_json_elem_int(&j, imp.kind == PK_IMP_ARRAY ? imp.n : 0);
         cli_json_elem_int(&j, imp.kind == PK_IMP_ARRAY ? imp.m : 0);
-        cli_json_close(&j, ']');
+        cli_json_close(&j);
         cli_json_int(&j, "n_nodes", (long)nn);
         cli_json_int(&j, "n_impurities", (long)pk_freesheet_n_impurities(s));
         cli_json_int(&j, "n_hinges", (long)pk_freesheet_n_hinges(s));
@@ -402,7 +402,7 @@ int cmd_anneal(int argc, char **argv)
         cli_json_open(&j, "shell_profile", '[');
         for (long d = 0; d <= radius; d++)
             cli_json_elem_num(&j, prof[d]);
-        cli_json_close(&j, ']');
+        cli_json_close(&j);
         cli_json_num(&j, "seconds_flat", fr.seconds);
         cli_json_num(&j, "seconds_dynamics", ar.seconds_dynamics);
         cli_json_num(&j, "seconds_quench", q->seconds);

@@ -509,11 +509,11 @@ static void json_record(cli_json *j, const pk_catalog_entry *e)
     cli_json_elem_int(j, e->cell.a12);
     cli_json_elem_int(j, e->cell.a21);
     cli_json_elem_int(j, e->cell.a22);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     cli_json_open(j, "array", '[');
     cli_json_elem_int(j, e->array_n);
     cli_json_elem_int(j, e->array_m);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     cli_json_num(j, "eps", e->eps);
     cli_json_num(j, "k", e->k);
     cli_json_num(j, "kappa_tilde", e->kappa_tilde);
@@ -533,8 +533,7 @@ static void json_record(cli_json *j, const pk_catalog_entry *e)
     cli_json_int(j, "evaluations", e->evaluations);
     cli_json_num(j, "seconds", e->seconds);
     if (e->is_minimum == PK_HESSIAN_UNCHECKED) {
-        cli_json_key(j, "is_minimum");
-        fputs("null", j->f);
+        cli_json_null(j, "is_minimum");
     } else {
         cli_json_bool(j, "is_minimum", e->is_minimum);
     }
@@ -549,9 +548,9 @@ static void json_record(cli_json *j, const pk_catalog_entry *e)
             cli_json_elem_num(j, k == 0   ? e->impurities[q].height
                                  : k == 1 ? e->impurities[q].e_stretch
                                           : e->impurities[q].e_bend);
-        cli_json_close(j, ']');
+        cli_json_close(j);
     }
-    cli_json_close(j, '}');
+    cli_json_close(j);
 }
 
 static void json_all(FILE *f, pk_catalog *c)
@@ -568,7 +567,7 @@ static void json_all(FILE *f, pk_catalog *c)
     cli_json_open(&j, "array", '[');
     cli_json_elem_int(&j, p->array_n);
     cli_json_elem_int(&j, p->array_m);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_num(&j, "eps", p->eps);
     cli_json_num(&j, "k", p->k);
     cli_json_num(&j, "kappa_tilde", p->kappa_tilde);
@@ -582,7 +581,7 @@ static void json_all(FILE *f, pk_catalog *c)
     cli_json_str(&j, "settings", p->settings);
     cli_json_num(&j, "dedup_rtol", p->dedup_rtol);
     cli_json_num(&j, "dedup_atol", p->dedup_atol);
-    cli_json_close(&j, '}');
+    cli_json_close(&j);
     size_t ng, n_min = pk_catalog_n_minima(c), n_rec = pk_catalog_n_records(c);
     cli_json_int(&j, "n_records", (long)n_rec);
     cli_json_int(&j, "n_minima", (long)n_min);
@@ -610,18 +609,18 @@ static void json_all(FILE *f, pk_catalog *c)
                 cli_json_elem_int(&j, (long)recs[r]);
         }
         free(recs);
-        cli_json_close(&j, ']');
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
+        cli_json_close(&j);
     }
     free(rows);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_open(&j, "records", '[');
     for (size_t i = 0; i < n_rec; i++) {
         pk_catalog_entry e;
         pk_catalog_get_record(c, i, &e, NULL);
         json_record(&j, &e);
     }
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_end(&j);
 }
 

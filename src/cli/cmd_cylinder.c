@@ -105,7 +105,7 @@ int cmd_cylinder(int argc, char **argv)
             cli_json_num(&j, "axis_length", cy.axis_length);
             cli_json_num(&j, "e_bend", cy.e_bend);
             cli_json_num(&j, "e_continuum", cy.e_continuum);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         } else {
             printf("%ld,%.10g,%.10g,%.12g,%.12g,%.10f\n", sizes[i], cy.circumference,
                    cy.axis_length, cy.e_bend, cy.e_continuum, cy.e_bend / cy.e_continuum);

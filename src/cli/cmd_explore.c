@@ -232,12 +232,14 @@ static int enumerate_items(explore_args *a, pk_work_item **items, size_t *n)
         return CLI_FAILED;
     }
     if (!a->quiet) {
-        cli_info(a->cmd, "patterns of the (%ld,%ld) array, group %s x translations x flip:",
-                 a->mo.imp.n, a->mo.imp.m, sl.group);
+        cli_info(a->cmd,
+                 "patterns of the (%ld,%ld) array, group %s x translations x flip:", a->mo.imp.n,
+                 a->mo.imp.m, sl.group);
         for (size_t k = 1; k <= (size_t)a->max_imp; k++) {
             pk_enum_count ct = pk_enum_counts(e, k);
-            cli_info(a->cmd, "  N = %2zu: %llu colourings of %zu supercells, %llu primitive, %zu "
-                             "unique",
+            cli_info(a->cmd,
+                     "  N = %2zu: %llu colourings of %zu supercells, %llu primitive, %zu "
+                     "unique",
                      k, (unsigned long long)ct.n_colourings, ct.n_hnf,
                      (unsigned long long)ct.n_primitive, ct.n_unique);
         }
@@ -251,7 +253,7 @@ static int enumerate_items(explore_args *a, pk_work_item **items, size_t *n)
     for (size_t i = 0; i < *n; i++) {
         const pk_pattern *p = pk_enum_pattern(e, i);
         (*items)[i].cell = p->cell;
-        snprintf((*items)[i].key, sizeof (*items)[i].key, "%s", p->key);
+        snprintf((*items)[i].key, sizeof(*items)[i].key, "%s", p->key);
     }
     pk_enum_destroy(e);
     return CLI_OK;
@@ -285,8 +287,9 @@ static int candidate_items(explore_args *a, pk_work_item **items, size_t *n)
             size_t l = q ? (size_t)(q - p) : strlen(p);
             snprintf(name, sizeof name, "%.*s", (int)(l < 47 ? l : 47), p);
             if (!pk_spins_state_find(a->mo.lattice, name)) {
-                cli_error(a->cmd, "--states: '%s' is not a state of the %s lattice (see pucker "
-                                  "patterns)",
+                cli_error(a->cmd,
+                          "--states: '%s' is not a state of the %s lattice (see pucker "
+                          "patterns)",
                           name, pk_lattice_name(a->mo.lattice));
                 return CLI_USAGE;
             }
@@ -386,7 +389,8 @@ static int run(explore_args *a)
         cli_error(a->cmd, "%s", err.msg);
         return CLI_USAGE;
     }
-    rc = a->is_enumerate ? enumerate_items(a, &items, &n_items) : candidate_items(a, &items, &n_items);
+    rc = a->is_enumerate ? enumerate_items(a, &items, &n_items)
+                         : candidate_items(a, &items, &n_items);
     if (rc != CLI_OK)
         goto done;
     char settings[128];
@@ -398,11 +402,11 @@ static int run(explore_args *a)
                  a->mo.has_cell && !a->own_cells ? "" : "own:", c.a11, c.a12, c.a21, c.a22,
                  a->states ? a->states : "all");
     }
-    pk_catalog_params cp =
-        pk_explore_catalog_params(&a->eo, a->is_enumerate ? "enumerate" : "candidates", settings,
-                                  a->mo.omega0);
-    pk_catalog_mode mode = a->resume ? PK_CATALOG_RESUME : a->replace ? PK_CATALOG_REPLACE
-                                                                      : PK_CATALOG_CREATE;
+    pk_catalog_params cp = pk_explore_catalog_params(
+        &a->eo, a->is_enumerate ? "enumerate" : "candidates", settings, a->mo.omega0);
+    pk_catalog_mode mode = a->resume    ? PK_CATALOG_RESUME
+                           : a->replace ? PK_CATALOG_REPLACE
+                                        : PK_CATALOG_CREATE;
     cat = pk_catalog_open(a->catalog, &cp, mode, NULL, &err);
     if (!cat) {
         cli_error(a->cmd, "%s", err.msg);
@@ -416,8 +420,8 @@ static int run(explore_args *a)
     a->eo.progress = progress;
     a->eo.progress_data = &ps;
     if (!a->quiet)
-        cli_info(a->cmd, "%zu starting patterns, gamma %.6g (%s Omega0), %d threads -> %s",
-                 n_items, cp.gamma, pk_omega0_name(a->mo.omega0), a->eo.n_threads, a->catalog);
+        cli_info(a->cmd, "%zu starting patterns, gamma %.6g (%s Omega0), %d threads -> %s", n_items,
+                 cp.gamma, pk_omega0_name(a->mo.omega0), a->eo.n_threads, a->catalog);
     pk_explore_stats st;
     int r = pk_explore_run(&a->eo, items, n_items, cat, &st, &err);
     if (r != PK_OK) {

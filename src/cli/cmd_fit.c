@@ -20,11 +20,15 @@ typedef struct {
 static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
 {
     static const struct option opts[] = {
-        {"shells", required_argument, NULL, 's'},  {"weight", required_argument, NULL, 'w'},
-        {"include-unproved", no_argument, NULL, 'u'}, {"max-sites", required_argument, NULL, 'm'},
+        {"shells", required_argument, NULL, 's'},
+        {"weight", required_argument, NULL, 'w'},
+        {"include-unproved", no_argument, NULL, 'u'},
+        {"max-sites", required_argument, NULL, 'm'},
         {"from-flat", no_argument, NULL, 'f'},
-        {"json", no_argument, NULL, 'j'},          {"csv", no_argument, NULL, 'c'},
-        {"out", required_argument, NULL, 'o'},     {"help", no_argument, NULL, 'h'},
+        {"json", no_argument, NULL, 'j'},
+        {"csv", no_argument, NULL, 'c'},
+        {"out", required_argument, NULL, 'o'},
+        {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     long v;
@@ -42,13 +46,14 @@ static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
                        "cross-validation score, and the predicted against the observed ground\n"
                        "state.\n\n");
             else
-                printf("usage: pucker fit CATALOG.h5 [CATALOG.h5 ...] [options]\n\n"
-                       "Fit E/M = E0 + sum_s J_s phi_s to the minima of each catalog (phi_s: pairs\n"
-                       "per impurity in neighbour shell s times their mean spin correlation; J > 0\n"
-                       "antiferromagnetic) and report the couplings with standard errors, RMS and\n"
-                       "leave-one-out errors, the design's condition number, outliers, and the\n"
-                       "ground state of the fitted model. Several catalogs (e.g. one per gamma)\n"
-                       "give the couplings' gamma dependence (--csv: one row per catalog).\n\n");
+                printf(
+                    "usage: pucker fit CATALOG.h5 [CATALOG.h5 ...] [options]\n\n"
+                    "Fit E/M = E0 + sum_s J_s phi_s to the minima of each catalog (phi_s: pairs\n"
+                    "per impurity in neighbour shell s times their mean spin correlation; J > 0\n"
+                    "antiferromagnetic) and report the couplings with standard errors, RMS and\n"
+                    "leave-one-out errors, the design's condition number, outliers, and the\n"
+                    "ground state of the fitted model. Several catalogs (e.g. one per gamma)\n"
+                    "give the couplings' gamma dependence (--csv: one row per catalog).\n\n");
             printf("  --shells N             couplings J1..JN (default 3, at most 6)\n"
                    "  --weight uniform|count weight minima equally (default) or by how often\n"
                    "                         they were reached\n"
@@ -190,8 +195,8 @@ static int analyse(const fit_args *a, const char *path, analysis *an)
 
 static const char *name_of(const analysis *an, size_t row)
 {
-    const char *s = pk_ising_state_name(an->d.lattice, an->d.array_n, an->d.array_m,
-                                        an->d.key[row]);
+    const char *s =
+        pk_ising_state_name(an->d.lattice, an->d.array_n, an->d.array_m, an->d.key[row]);
     return s ? s : "";
 }
 
@@ -229,8 +234,10 @@ static void print_text(const analysis *an, const char *path)
     if (an->n_pred > 0)
         printf("  predicted ground state: %s %s (E/M = %.10g); runner-up %s %s (+%.3e)\n",
                an->pred[0].name[0] ? an->pred[0].name : "pattern", an->pred[0].key,
-               an->pred[0].e_pred, an->n_pred > 1 ? (an->pred[1].name[0] ? an->pred[1].name : "pattern") : "-",
-               an->n_pred > 1 ? an->pred[1].key : "", an->n_pred > 1 ? an->pred[1].e_pred - an->pred[0].e_pred : 0.0);
+               an->pred[0].e_pred,
+               an->n_pred > 1 ? (an->pred[1].name[0] ? an->pred[1].name : "pattern") : "-",
+               an->n_pred > 1 ? an->pred[1].key : "",
+               an->n_pred > 1 ? an->pred[1].e_pred - an->pred[0].e_pred : 0.0);
     printf("  lowest relaxed minimum: %s %s (E/M = %.10g)\n",
            name_of(an, an->lowest)[0] ? name_of(an, an->lowest) : "pattern", d->key[an->lowest],
            d->e[an->lowest]);
@@ -247,7 +254,7 @@ static void json_analysis(cli_json *j, const analysis *an, const char *path)
     cli_json_open(j, "array", '[');
     cli_json_elem_int(j, d->array_n);
     cli_json_elem_int(j, d->array_m);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     cli_json_num(j, "eps", d->eps);
     cli_json_num(j, "gamma", d->gamma);
     cli_json_int(j, "n_fitted", (long)d->n);
@@ -263,9 +270,9 @@ static void json_analysis(cli_json *j, const analysis *an, const char *path)
             cli_json_str(j, "name", nm);
             cli_json_num(j, "value", an->fit.coef[s]);
             cli_json_num(j, "stderr", an->fit.stderr_[s]);
-            cli_json_close(j, '}');
+            cli_json_close(j);
         }
-        cli_json_close(j, ']');
+        cli_json_close(j);
         cli_json_num(j, "rms_residual", an->fit.rms_residual);
         cli_json_num(j, "loo_rms", an->fit.loo_rms);
         cli_json_num(j, "condition", an->fit.condition);
@@ -316,7 +323,7 @@ int cmd_fit(int argc, char **argv)
         if (a.json) {
             cli_json_open(&j, NULL, '{');
             json_analysis(&j, &an, argv[i]);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         } else if (a.csv) {
             printf("\"%s\",%.10g,%.6g,%zu,%.12g", argv[i], an.d.gamma, an.d.eps, an.d.n,
                    an.fitted ? an.fit.coef[0] : NAN);
@@ -381,8 +388,9 @@ static void report_md(FILE *f, const analysis *an, const char *path)
         }
     size_t show = nm < 20 ? nm : 20;
     fprintf(f, "## Lowest minima (%zu of %zu)\n\n", show, nm);
-    fprintf(f, "| # | state | key | E/M − lowest | RMS height | Hessian | reached | flipped starts |\n"
-               "|---|---|---|---|---|---|---|---|\n");
+    fprintf(f,
+            "| # | state | key | E/M − lowest | RMS height | Hessian | reached | flipped starts |\n"
+            "|---|---|---|---|---|---|---|---|\n");
     for (size_t t = 0; t < show; t++) {
         pk_catalog_minimum mn;
         pk_catalog_entry en;
@@ -398,9 +406,11 @@ static void report_md(FILE *f, const analysis *an, const char *path)
             if (er.final_key && er.start_key && strcmp(er.start_key, er.final_key) != 0)
                 flips++;
         }
-        fprintf(f, "| %zu | %s | `%s` | %.4e | %.4f | %s | %zu | %zu |\n", t + 1,
-                nmn ? nmn : "", en.final_key, e[order[t]] - e[order[0]], en.rms_height,
-                mn.is_minimum == 1 ? "minimum" : mn.is_minimum == 0 ? "saddle" : "unchecked",
+        fprintf(f, "| %zu | %s | `%s` | %.4e | %.4f | %s | %zu | %zu |\n", t + 1, nmn ? nmn : "",
+                en.final_key, e[order[t]] - e[order[0]], en.rms_height,
+                mn.is_minimum == 1   ? "minimum"
+                : mn.is_minimum == 0 ? "saddle"
+                                     : "unchecked",
                 mn.n_reached, flips);
     }
     free(order);
@@ -411,8 +421,9 @@ static void report_md(FILE *f, const analysis *an, const char *path)
         return;
     }
     const pk_fit_result *fr = &an->fit;
-    fprintf(f, "E/M = E0 + Σ_s J_s φ_s over %zu minima (%zu left out: unproved or with flat "
-               "impurities); J > 0 is antiferromagnetic.\n\n",
+    fprintf(f,
+            "E/M = E0 + Σ_s J_s φ_s over %zu minima (%zu left out: unproved or with flat "
+            "impurities); J > 0 is antiferromagnetic.\n\n",
             d->n, d->n_excluded);
     fprintf(f, "| coupling | value | standard error |\n|---|---|---|\n");
     for (size_t s = 0; s < fr->n_params; s++) {
@@ -420,24 +431,27 @@ static void report_md(FILE *f, const analysis *an, const char *path)
         snprintf(nm, sizeof nm, s ? "J%zu" : "E0", s);
         fprintf(f, "| %s | %.6e | %.2e |\n", nm, fr->coef[s], fr->stderr_[s]);
     }
-    fprintf(f, "\nRMS residual %.3e, leave-one-out RMS %.3e, condition number %.3g, rank %zu of "
-               "%zu, %zu outliers.\n",
+    fprintf(f,
+            "\nRMS residual %.3e, leave-one-out RMS %.3e, condition number %.3g, rank %zu of "
+            "%zu, %zu outliers.\n",
             fr->rms_residual, fr->loo_rms, fr->condition, fr->rank, fr->n_params, fr->n_outliers);
     if (an->fit_msg[0])
         fprintf(f, "\nNote: %s.\n", an->fit_msg);
     fprintf(f, "\n## Ground state\n\n");
     if (an->n_pred > 0)
-        fprintf(f, "- predicted by the fitted model (all patterns up to the search size and the "
-                   "named states): %s `%s`, E/M = %.10g\n",
+        fprintf(f,
+                "- predicted by the fitted model (all patterns up to the search size and the "
+                "named states): %s `%s`, E/M = %.10g\n",
                 an->pred[0].name[0] ? an->pred[0].name : "pattern", an->pred[0].key,
                 an->pred[0].e_pred);
     fprintf(f, "- lowest relaxed minimum: %s `%s`, E/M = %.10g\n",
             name_of(an, an->lowest)[0] ? name_of(an, an->lowest) : "pattern", d->key[an->lowest],
             d->e[an->lowest]);
-    fprintf(f, "- %s\n", agree(an) ? "they agree"
-                                   : "**they disagree** (reported, not resolved: the predicted "
-                                     "state may not have been relaxed, or pairwise couplings do "
-                                     "not describe the array well enough)");
+    fprintf(f, "- %s\n",
+            agree(an) ? "they agree"
+                      : "**they disagree** (reported, not resolved: the predicted "
+                        "state may not have been relaxed, or pairwise couplings do "
+                        "not describe the array well enough)");
 }
 
 int cmd_report(int argc, char **argv)

@@ -108,7 +108,7 @@ void cli_polish_json(cli_json *j, const char *key, const cli_polish *p)
     cli_json_num(j, "max_grad_nodes", r->max_grad_nodes);
     cli_json_num(j, "max_grad_cell", r->max_grad_cell);
     cli_json_num(j, "seconds", r->seconds);
-    cli_json_close(j, '}');
+    cli_json_close(j);
 }
 
 void cli_check_json(cli_json *j, const char *key, const cli_check *c)
@@ -130,11 +130,11 @@ void cli_check_json(cli_json *j, const char *key, const cli_check *c)
     cli_json_open(j, "eigenvalues", '[');
     for (int i = 0; i < r->n_eigen; i++)
         cli_json_elem_num(j, r->eigen[i]);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     cli_json_open(j, "eigen_residuals", '[');
     for (int i = 0; i < r->n_eigen; i++)
         cli_json_elem_num(j, r->eigen_resid[i]);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     cli_json_bool(j, "eigen_converged", r->eigen_converged);
     cli_json_num(j, "eigen_shift", r->shift);
     cli_json_int(j, "lanczos_steps", r->lanczos_steps);
@@ -149,7 +149,7 @@ void cli_check_json(cli_json *j, const char *key, const cli_check *c)
     cli_json_num(j, "seconds_factor", r->seconds_factor);
     cli_json_num(j, "seconds_eigen", r->seconds_eigen);
     if (key)
-        cli_json_close(j, '}');
+        cli_json_close(j);
 }
 
 void cli_polish_print(const cli_polish *p)
@@ -444,7 +444,7 @@ int cmd_hessian(int argc, char **argv)
         cli_json_elem_int(&j, cell.a12);
         cli_json_elem_int(&j, cell.a21);
         cli_json_elem_int(&j, cell.a22);
-        cli_json_close(&j, ']');
+        cli_json_close(&j);
         cli_json_int(&j, "n_nodes", (long)pk_model_n_nodes(m));
         cli_json_int(&j, "n_impurities", (long)pk_model_n_impurities(m));
         cli_json_num(&j, "eps", p.eps);
@@ -460,7 +460,7 @@ int cmd_hessian(int argc, char **argv)
             cli_json_num(&j, "max_grad", res.max_grad);
             cli_json_int(&j, "evaluations", res.evaluations);
             cli_json_num(&j, "seconds", res.seconds);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         }
         cli_polish_json(&j, "polish", &pol);
         cli_json_num(&j, "energy", pol.ran ? pol.res.energy : res.energy);

@@ -189,7 +189,7 @@ static void json_cell(cli_json *j, const char *key, pk_cell c)
     cli_json_elem_int(j, c.a12);
     cli_json_elem_int(j, c.a21);
     cli_json_elem_int(j, c.a22);
-    cli_json_close(j, ']');
+    cli_json_close(j);
 }
 
 static void json_hnf(cli_json *j, const char *key, pk_hnf h)
@@ -198,7 +198,7 @@ static void json_hnf(cli_json *j, const char *key, pk_hnf h)
     cli_json_elem_int(j, h.p);
     cli_json_elem_int(j, h.q);
     cli_json_elem_int(j, h.r);
-    cli_json_close(j, ']');
+    cli_json_close(j);
 }
 
 static void json_corr(cli_json *j, const char *key, const double *c, int n)
@@ -206,7 +206,7 @@ static void json_corr(cli_json *j, const char *key, const double *c, int n)
     cli_json_open(j, key, '[');
     for (int s = 0; s < n; s++)
         cli_json_elem_num(j, c[s]);
-    cli_json_close(j, ']');
+    cli_json_close(j);
 }
 
 static int enumerate(const char *cmd, const pk_superlattice *sl, size_t max_n, pk_enum **out,
@@ -273,7 +273,7 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
     cli_json_open(&j, "array", '[');
     cli_json_elem_int(&j, sl->n);
     cli_json_elem_int(&j, sl->m);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_str(&j, "group", sl->group);
     cli_json_int(&j, "n_ops", (long)sl->n_ops);
     json_cell(&j, "cell", pk_mesh_cell(pk_model_mesh(m)));
@@ -308,9 +308,9 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
         json_corr(&j, "table_corr", r->st->corr, 3);
         json_cell(&j, "own_cell", r->own);
         cli_json_str(&j, "key", r->key);
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
     }
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     if (e) {
         cli_json_open(&j, "enumeration", '{');
         cli_json_int(&j, "max_sites", (long)pk_enum_max_sites(e));
@@ -325,9 +325,9 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
             cli_json_num(&j, "colourings", (double)k.n_colourings);
             cli_json_num(&j, "primitive", (double)k.n_primitive);
             cli_json_int(&j, "unique", (long)k.n_unique);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         }
-        cli_json_close(&j, ']');
+        cli_json_close(&j);
         if (list) {
             cli_json_open(&j, "patterns", '[');
             for (size_t i = 0; i < pk_enum_n_patterns(e); i++) {
@@ -341,11 +341,11 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
                 json_cell(&j, "cell", p->cell);
                 cli_json_num(&j, "multiplicity", (double)p->multiplicity);
                 json_corr(&j, "corr", c, n_shells);
-                cli_json_close(&j, '}');
+                cli_json_close(&j);
             }
-            cli_json_close(&j, ']');
+            cli_json_close(&j);
         }
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
     }
     cli_json_end(&j);
 }

@@ -93,8 +93,8 @@ static void print_summary(const report *r)
            r->res->max_grad_cell);
     printf("energy %.15g  (stretch %.15g, bend %.15g)\n", r->res->energy, r->res->parts.stretch,
            r->res->parts.bend);
-    printf("area %.12g, delta_area %.12g (%.12g per impurity)\n", r->obs->area,
-           r->obs->delta_area, ni ? r->obs->delta_area / (double)ni : 0.0);
+    printf("area %.12g, delta_area %.12g (%.12g per impurity)\n", r->obs->area, r->obs->delta_area,
+           ni ? r->obs->delta_area / (double)ni : 0.0);
     printf("rms impurity height %.10g (prismatic height %.10g)\n", r->obs->rms_height,
            r->obs->prismatic_height);
     if (ni) {
@@ -122,7 +122,7 @@ static void print_json(const report *r)
     cli_json_elem_int(&j, c.a12);
     cli_json_elem_int(&j, c.a21);
     cli_json_elem_int(&j, c.a22);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_int(&j, "n_nodes", (long)pk_model_n_nodes(m));
     cli_json_int(&j, "n_impurities", (long)ni);
     cli_json_num(&j, "eps", p.eps);
@@ -152,15 +152,15 @@ static void print_json(const report *r)
     cli_json_open(&j, "heights", '[');
     for (size_t q = 0; q < ni; q++)
         cli_json_elem_num(&j, r->heights[q]);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_open(&j, "impurity_e_stretch", '[');
     for (size_t q = 0; q < ni; q++)
         cli_json_elem_num(&j, r->imp_stretch[q]);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_open(&j, "impurity_e_bend", '[');
     for (size_t q = 0; q < ni; q++)
         cli_json_elem_num(&j, r->imp_bend[q]);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_num(&j, "rms_height", r->obs->rms_height);
     cli_json_num(&j, "prismatic_height", r->obs->prismatic_height);
     cli_json_num(&j, "seconds", r->res->seconds);

@@ -34,11 +34,11 @@ int cmd_render(int argc, char **argv)
 {
     const char *cmd = "render";
     static const struct option opts[] = {
-        {"out", required_argument, NULL, 'o'},       {"view", required_argument, NULL, 'v'},
-        {"magnify", required_argument, NULL, 'm'},   {"elevation", required_argument, NULL, 'e'},
-        {"azimuth", required_argument, NULL, 'a'},   {"tiles", required_argument, NULL, 't'},
-        {"width", required_argument, NULL, 'w'},     {"title", required_argument, NULL, 'T'},
-        {"help", no_argument, NULL, 'h'},            {NULL, 0, NULL, 0},
+        {"out", required_argument, NULL, 'o'},     {"view", required_argument, NULL, 'v'},
+        {"magnify", required_argument, NULL, 'm'}, {"elevation", required_argument, NULL, 'e'},
+        {"azimuth", required_argument, NULL, 'a'}, {"tiles", required_argument, NULL, 't'},
+        {"width", required_argument, NULL, 'w'},   {"title", required_argument, NULL, 'T'},
+        {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0},
     };
     pk_render_opts ro = pk_render_opts_default();
     const char *out = NULL;

@@ -79,7 +79,8 @@ static int parse_range(const char *cmd, const char *arg, double **vals, size_t *
         return CLI_USAGE;
     }
     *p1 = *p2 = '\0';
-    if (cli_parse_double(cmd, "--range FROM", buf, &a) || cli_parse_double(cmd, "--range TO", p1 + 1, &b) ||
+    if (cli_parse_double(cmd, "--range FROM", buf, &a) ||
+        cli_parse_double(cmd, "--range TO", p1 + 1, &b) ||
         cli_parse_double(cmd, "--range STEP", p2 + 1, &s))
         return CLI_USAGE;
     if (!(s > 0.0) || !(b >= a)) {
@@ -335,18 +336,17 @@ int cmd_scan(int argc, char **argv)
             cli_json_open(&j, "heights", '[');
             for (size_t q = 0; q < ni; q++)
                 cli_json_elem_num(&j, p->heights[q]);
-            cli_json_close(&j, ']');
+            cli_json_close(&j);
             cli_json_num(&j, "delta_area", p->delta_area);
             cli_json_str(&j, "signs", signs);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         } else {
             printf("%.10g,%.10g,%.10g,%.10g,%d,%s,%ld,%.15g,%.15g,%.15g,%.15g,%.10g,%.10g,%.10g,"
                    "%.12g,%s\n",
                    p->value, p->gamma, p->eps, p->kappa_tilde, p->relax.converged,
                    pk_stop_name(p->relax.stop), p->relax.evaluations, p->relax.energy,
-                   p->relax.parts.stretch, p->relax.parts.bend,
-                   so.with_flat ? p->flat.total : NAN, p->rms_height, h0, h0 / hp,
-                   p->delta_area, signs);
+                   p->relax.parts.stretch, p->relax.parts.bend, so.with_flat ? p->flat.total : NAN,
+                   p->rms_height, h0, h0 / hp, p->delta_area, signs);
         }
     }
     if (json)

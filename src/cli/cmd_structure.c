@@ -160,7 +160,7 @@ int cmd_structure(int argc, char **argv)
             cli_json_num(&j, "qy", pk[sum.i_max].qy);
             cli_json_num(&j, "q", pk[sum.i_max].q);
             cli_json_num(&j, "intensity", pk[sum.i_max].intensity);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         }
         if (predict) {
             cli_json_open(&j, "prediction", '{');
@@ -172,7 +172,7 @@ int cmd_structure(int argc, char **argv)
             cli_json_int(&j, "n_allowed", (long)pr.n_allowed);
             cli_json_int(&j, "n_common", (long)pr.n_common);
             cli_json_bool(&j, "agrees", pr.agrees);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         }
         cli_json_open(&j, "peaks", '[');
         for (size_t i = 0; i < n_q; i++) {
@@ -189,9 +189,9 @@ int cmd_structure(int argc, char **argv)
             cli_json_bool(&j, "allowed", pk[i].allowed);
             if (pred)
                 cli_json_bool(&j, "predicted", pred[i]);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         }
-        cli_json_close(&j, '[');
+        cli_json_close(&j);
         cli_json_end(&j);
     } else {
         printf("h,k,qx,qy,q,intensity,rel_intensity,spin_weight,allowed%s\n",

@@ -222,7 +222,7 @@ static void print_json(const pk_fourier_opts *o, const theory_row *t, int nmax, 
         cli_json_open(&j, "site_heights", '[');
         for (size_t s = 0; s < r->n_sites; s++)
             cli_json_elem_num(&j, r->heights[s]);
-        cli_json_close(&j, ']');
+        cli_json_close(&j);
         cli_json_bool(&j, "pattern_match", r->pattern_match);
         if (r->has_landau) {
             cli_json_open(&j, "landau", '{');
@@ -236,11 +236,11 @@ static void print_json(const pk_fourier_opts *o, const theory_row *t, int nmax, 
                 cli_json_num(&j, "m1", r->m1);
                 cli_json_num(&j, "height_pred", r->height_pred);
             }
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         }
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
     }
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     if (isfinite(gamma)) {
         cli_json_num(&j, "gamma", gamma);
         cli_json_num(&j, "eps", eps);
@@ -254,7 +254,7 @@ static void print_json(const pk_fourier_opts *o, const theory_row *t, int nmax, 
         cli_json_num(&j, "residual", fit->residual);
         cli_json_int(&j, "n_first", fit->n_first);
         cli_json_int(&j, "n_last", fit->n_last);
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
     }
     cli_json_num(&j, "gamma_c_extrapolated", has_fit ? fit->intercept : NAN);
     cli_json_num(&j, "paper_gamma_c_extrapolated", paper_value(o->lattice, o->pattern));
@@ -264,21 +264,21 @@ static void print_json(const pk_fourier_opts *o, const theory_row *t, int nmax, 
         cli_json_open(&j, "A1", '[');
         cli_json_elem_num(&j, A1[0]);
         cli_json_elem_num(&j, A1[1]);
-        cli_json_close(&j, ']');
+        cli_json_close(&j);
         cli_json_open(&j, "A2", '[');
         cli_json_elem_num(&j, A2[0]);
         cli_json_elem_num(&j, A2[1]);
-        cli_json_close(&j, ']');
+        cli_json_close(&j);
         cli_json_str(&j, "layout", "values[i][j] at (i/M) A1 + (j/M) A2");
         cli_json_open(&j, "values", '[');
         for (long a = 0; a < grid_m; a++) {
             cli_json_open(&j, NULL, '[');
             for (long b = 0; b < grid_m; b++)
                 cli_json_elem_num(&j, grid[a * grid_m + b]);
-            cli_json_close(&j, ']');
+            cli_json_close(&j);
         }
-        cli_json_close(&j, ']');
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
+        cli_json_close(&j);
     }
     cli_json_end(&j);
 }

@@ -113,7 +113,7 @@ static void json_model(cli_json *j, const pk_model *m, const cli_model_opts *mo)
     cli_json_elem_int(j, c.a12);
     cli_json_elem_int(j, c.a21);
     cli_json_elem_int(j, c.a22);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     long R = mo->has_cell ? (mo->hex_R ? mo->hex_R : mo->square_R) : mo->default_R;
     if (R > 0)
         cli_json_int(j, "R", R);
@@ -309,9 +309,9 @@ int cmd_threshold(int argc, char **argv)
                 cli_json_num(&j, "gamma_hi", res[i].gamma_hi);
                 cli_json_num(&j, "kappa_tilde_c", res[i].kappa_tilde_c);
                 cli_json_num(&j, "seconds", res[i].seconds);
-                cli_json_close(&j, '}');
+                cli_json_close(&j);
             }
-            cli_json_close(&j, ']');
+            cli_json_close(&j);
             if (have_fit) {
                 cli_json_open(&j, "fit", '{');
                 cli_json_str(&j, "model", "gamma_c = gamma_inf + slope / R, least squares");
@@ -321,7 +321,7 @@ int cmd_threshold(int argc, char **argv)
                 cli_json_num(&j, "slope", fit.slope);
                 cli_json_num(&j, "slope_err", fit.slope_err);
                 cli_json_num(&j, "rms_residual", fit.rms_residual);
-                cli_json_close(&j, '}');
+                cli_json_close(&j);
                 cli_json_num(&j, "gamma_c", fit.gamma_inf);
                 cli_json_num(
                     &j, "kappa_tilde_c",
@@ -411,7 +411,7 @@ int cmd_threshold(int argc, char **argv)
             cli_json_num(&j, "seconds", pr.seconds);
             cli_json_open(&j, "linear", '{');
             json_linear(&j, &lr, str, to.rtol);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         } else {
             json_linear(&j, &lr, str, to.rtol);
         }

@@ -18,7 +18,8 @@ static const command commands[] = {
     {"demo", cmd_demo, "the main job on a sensible default (single impurity, (4,4) array)"},
     {"enumerate", cmd_enumerate, "relax every inequivalent pattern up to M impurities per cell"},
     {"fit", cmd_fit, "fit pairwise Ising couplings J1..Jn to a catalog's minima"},
-    {"hessian", cmd_hessian, "prove a state is a local minimum (CHOLMOD), saddle index, soft modes"},
+    {"hessian", cmd_hessian,
+     "prove a state is a local minimum (CHOLMOD), saddle index, soft modes"},
     {"patterns", cmd_patterns, "named spin states of an array, symmetry-reduced enumeration"},
     {"profile", cmd_profile, "node heights along a lattice line through an impurity"},
     {"relax", cmd_relax, "relax one state (FIRE or L-BFGS) and report it"},
@@ -26,7 +27,8 @@ static const command commands[] = {
     {"report", cmd_report, "Markdown/JSON report of a catalog: minima, couplings, ground state"},
     {"scan", cmd_scan, "relax at a range of gamma (or eps) values, one row per point"},
     {"structure", cmd_structure, "scattering intensity I(q) of a saved state (Eq. verify)"},
-    {"threshold", cmd_threshold, "buckling threshold gamma_c: linear stability, patterns, 1/R scan"},
+    {"threshold", cmd_threshold,
+     "buckling threshold gamma_c: linear stability, patterns, 1/R scan"},
     {"theory", cmd_theory, "continuum Fourier theory: gamma_c vs truncation, extrapolated"},
 };
 
