@@ -29,6 +29,87 @@ int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, l
 /* A comma-separated list of exactly n longs ("4,4"). */
 int cli_parse_longs(const char *cmd, const char *flag, const char *s, size_t n, long *out);
 
+/* -- option tables (cli_opts.c) --
+ * Each command describes its options in one table of cli_opt entries, terminated by {0}; the
+ * parser drives getopt_long from it, checks every value (strict numbers, ranges, choices: the
+ * messages name the flag, the value and the allowed range) and prints --help from it. Tables may
+ * include other tables (CLI_INCLUDE: the shared model and relaxation flags). The parser counts in
+ * n_given how often each entry was given, so the tables are writable (automatic arrays). */
+
+typedef enum {
+    CLI_END = 0, /* terminates a table */
+    CLI_SECTION, /* a heading line in --help (help) */
+    CLI_INCLUDE, /* the entries of another table (sub) */
+    CLI_FLAG,    /* no value: *(int *)dest = set */
+    CLI_INT,     /* an integer in the range into a long, int or size_t (dsize = its size) */
+    CLI_DOUBLE,  /* a finite double in the range */
+    CLI_STRING,  /* *(const char **)dest = the argument */
+    CLI_LIST,    /* exactly `set` comma-separated integers (|v| <= 1e6) into (long *)dest */
+    CLI_ENUM,    /* one of the names in choices: *(int *)dest = its value */
+    CLI_CUSTOM,  /* parse(cmd, o, arg) reads the value */
+} cli_kind;
+
+/* The ends of a range: none, or min/max included (closed) or excluded (open). */
+enum { CLI_UNBOUNDED = 0, CLI_CLOSED, CLI_OPEN };
+
+typedef struct {
+    const char *name;
+    int value;
+} cli_choice; /* CLI_ENUM choices, terminated by {NULL, 0} */
+
+typedef struct cli_opt cli_opt;
+struct cli_opt {
+    const char *name; /* long name without "--" */
+    cli_kind kind;
+    void *dest;
+    size_t dsize;     /* CLI_INT: sizeof *dest */
+    char lo, hi;      /* CLI_UNBOUNDED, CLI_CLOSED or CLI_OPEN */
+    double min, max;  /* CLI_INT, CLI_DOUBLE: the allowed range */
+    const char *arg;  /* the value's placeholder in --help ("R", "a11,a12,a21,a22") */
+    const char *help; /* --help text, lines separated by '\n'; NULL: an undocumented alias */
+    const cli_choice *choices;
+    int set;          /* CLI_FLAG: the value stored; CLI_LIST: the count */
+    const char *note; /* appended to the range error (why the range) */
+    int (*parse)(const char *cmd, const cli_opt *o, const char *arg); /* CLI_CUSTOM */
+    int (*then)(const char *cmd, const cli_opt *o); /* after each successful parse, or NULL */
+    void *ctx;                                      /* for parse and then */
+    cli_opt *sub;                                   /* CLI_INCLUDE */
+    char short_name;                                /* e.g. 'o' for -o, else 0 */
+    int n_given;                                    /* set by cli_parse */
+};
+
+/* Entry initialisers: CLI_DEST(x) points dest at x and records its size. */
+#define CLI_DEST(x) .dest = &(x), .dsize = sizeof(x)
+
+/* The text of --help around the generated option list. */
+typedef struct {
+    const char *before; /* usage lines and description, ending in a blank line */
+    const char *after;  /* notes after the options, or NULL */
+    const char *topic;  /* the command named in "see pucker X --help" (default: cmd) */
+} cli_help_text;
+
+enum { CLI_HELP = -1 }; /* cli_parse printed --help: exit 0 */
+
+/* Parse argv[1..] with table (argv[0] is the command name). Returns CLI_OK with *first the index
+ * of the first positional argument, CLI_HELP after printing --help, or CLI_USAGE (message
+ * printed). */
+int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_help_text *help,
+              int *first);
+/* Times the entry `name` (every entry when name is NULL) of table was given in the last parse. */
+int cli_given(cli_opt *table, const char *name);
+/* The entry `name` of table (includes searched), or NULL. */
+cli_opt *cli_find(cli_opt *table, const char *name);
+/* Print help->before, the option list of table, help->after. */
+void cli_print_help(FILE *f, const cli_opt *table, const cli_help_text *help);
+/* Whether v is in the range of o; the range error naming o, the value text and the range
+ * (returns CLI_USAGE). */
+int cli_in_range(const cli_opt *o, double v);
+int cli_range_error(const char *cmd, const cli_opt *o, const char *value);
+/* Check the number of positional arguments argc - first against [min, max]: "unexpected
+ * argument 'x'" when there are too many and max is 0 (or msg is NULL), else msg. */
+int cli_args_count(const char *cmd, int argc, char **argv, int first, int min, int max,
+                   const char *msg);
+
 /* -- model flags shared by relax, hessian, threshold, enumerate, candidates, ... -- */
 
 typedef struct {
@@ -42,9 +123,23 @@ typedef struct {
     double gamma, kappa_tilde;
     int has_gamma, has_kappa_tilde;
     pk_omega0_conv omega0;
-    double default_gamma; /* used when neither --gamma nor --kappa-tilde is given */
-    long default_R;       /* default domain radius when no cell is given */
+    double default_gamma;       /* used when neither --gamma nor --kappa-tilde is given */
+    long default_R;             /* default domain radius when no cell is given */
+    long cell_v[4], array_v[2]; /* --cell and --array as parsed */
+    cli_opt table[16];          /* the model flags (cli_model_opts_init), CLI_INCLUDE it */
 } cli_model_opts;
+
+/* The relaxation flags (--method, --tol, --max-evals, FIRE and L-BFGS parameters) writing into
+ * *ro: include rf.table in a command's table. */
+typedef struct {
+    pk_relax_opts *ro;
+    cli_opt table[12];
+} cli_relax_flags;
+
+void cli_relax_flags_init(cli_relax_flags *rf, pk_relax_opts *ro);
+/* Copy the fields whose flags were given in the last parse from *rf->ro into *to (threshold: the
+ * flags apply to two relaxations with different defaults). */
+void cli_relax_flags_copy_given(cli_relax_flags *rf, pk_relax_opts *to);
 
 /* Option ids for getopt_long (values >= 256 so they never collide with short options). */
 enum {

@@ -162,6 +162,99 @@ void cli_options_join(struct option *out, size_t cap, const struct option *a,
     memset(&out[k], 0, sizeof out[k]);
 }
 
+/* -- the model flags' table -- */
+
+static int parse_lattice(const char *cmd, const cli_opt *opt, const char *arg)
+{
+    pk_err err;
+    if (pk_lattice_parse(arg, (pk_lattice_kind *)opt->dest, &err) != PK_OK) {
+        cli_error(cmd, "--%s: %s", opt->name, err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
+static int parse_omega0(const char *cmd, const cli_opt *opt, const char *arg)
+{
+    pk_err err;
+    if (pk_omega0_parse(arg, (pk_omega0_conv *)opt->dest, &err) != PK_OK) {
+        cli_error(cmd, "--%s: %s", opt->name, err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
+static int parse_sites(const char *cmd, cli_model_opts *o, const char *arg);
+
+static int parse_sites_opt(const char *cmd, const cli_opt *opt, const char *arg)
+{
+    return parse_sites(cmd, opt->ctx, arg);
+}
+
+static int set_hex(const char *cmd, const cli_opt *opt)
+{
+    (void)cmd;
+    cli_model_opts *o = opt->ctx;
+    o->has_cell = 1;
+    o->cell = pk_cell_hex(o->hex_R);
+    o->square_R = 0;
+    return CLI_OK;
+}
+
+static int set_square(const char *cmd, const cli_opt *opt)
+{
+    (void)cmd;
+    cli_model_opts *o = opt->ctx;
+    o->has_cell = 1;
+    o->cell = pk_cell_square(o->square_R);
+    o->hex_R = 0;
+    return CLI_OK;
+}
+
+static int set_cell(const char *cmd, const cli_opt *opt)
+{
+    (void)cmd;
+    cli_model_opts *o = opt->ctx;
+    o->has_cell = 1;
+    o->cell = (pk_cell){o->cell_v[0], o->cell_v[1], o->cell_v[2], o->cell_v[3]};
+    o->hex_R = o->square_R = 0;
+    return CLI_OK;
+}
+
+static int set_single(const char *cmd, const cli_opt *opt)
+{
+    (void)cmd;
+    ((cli_model_opts *)opt->ctx)->imp.kind = PK_IMP_SINGLE;
+    return CLI_OK;
+}
+
+static int set_array(const char *cmd, const cli_opt *opt)
+{
+    (void)cmd;
+    cli_model_opts *o = opt->ctx;
+    o->imp.kind = PK_IMP_ARRAY;
+    o->imp.n = o->array_v[0];
+    o->imp.m = o->array_v[1];
+    return CLI_OK;
+}
+
+/* gamma sets kappa_tilde (at fixed k and eps): the two cannot both be given. */
+static int set_gamma(const char *cmd, const cli_opt *opt)
+{
+    cli_model_opts *o = opt->ctx;
+    int is_gamma = opt->dest == &o->gamma;
+    if (is_gamma ? o->has_kappa_tilde : o->has_gamma) {
+        cli_error(cmd, "--gamma and --kappa-tilde exclude each other (gamma = Y*Omega0/kappa "
+                       "sets kappa_tilde): give one of them");
+        return CLI_USAGE;
+    }
+    if (is_gamma)
+        o->has_gamma = 1;
+    else
+        o->has_kappa_tilde = 1;
+    return CLI_OK;
+}
+
 void cli_model_opts_init(cli_model_opts *o)
 {
     memset(o, 0, sizeof *o);
@@ -172,6 +265,102 @@ void cli_model_opts_init(cli_model_opts *o)
     o->omega0 = PK_OMEGA0_LINEAR;
     o->default_gamma = 30.0;
     o->default_R = 12;
+    const cli_opt t[] = {
+        {.kind = CLI_SECTION, .help = "Model:"},
+        {"lattice", CLI_CUSTOM, CLI_DEST(o->lattice), .parse = parse_lattice, .arg = "tri|square",
+         .help = "host lattice (default tri)"},
+        {"hex", CLI_INT, CLI_DEST(o->hex_R), CLI_CLOSED, CLI_CLOSED, 1, 100000, .arg = "R",
+         .then = set_hex, .ctx = o,
+         .help = "hexagonal periodic domain of radius R (triangular host; 3R^2 nodes)"},
+        {"square", CLI_INT, CLI_DEST(o->square_R), CLI_CLOSED, CLI_CLOSED, 1, 100000, .arg = "R",
+         .then = set_square, .ctx = o,
+         .help = "square periodic domain of half-side R (square host; 4R^2 nodes)"},
+        {"cell", CLI_LIST, CLI_DEST(o->cell_v), .set = 4, .arg = "a11,a12,a21,a22",
+         .then = set_cell, .ctx = o,
+         .help = "general cell: A1 = a11*a1 + a12*a2, A2 = a21*a1 + a22*a2\n"
+                 "(default: --hex 12 or --square 12)"},
+        {"single", CLI_FLAG, .then = set_single, .ctx = o,
+         .help = "one impurity at site (0,0) per cell (default)"},
+        {"array", CLI_LIST, CLI_DEST(o->array_v), .set = 2, .arg = "n,m", .then = set_array,
+         .ctx = o,
+         .help = "(n,m) impurity superlattice: n steps along a1, turn 60 deg (tri)\n"
+                 "or 90 deg (square), m steps"},
+        {"sites", CLI_CUSTOM, .parse = parse_sites_opt, .ctx = o, .arg = "'i,j;i,j;...'",
+         .help = "explicit impurity sites (host coordinates)"},
+        {"eps", CLI_DOUBLE, CLI_DEST(o->eps), CLI_OPEN, 0, -1.0, 0, .arg = "E",
+         .note = "the impurity's bonds would have non-positive rest length",
+         .help = "impurity dilation, rest length a0*(1+E) (default 0.1; E > -1)"},
+        {"k", CLI_DOUBLE, CLI_DEST(o->k), CLI_OPEN, 0, 0.0, 0, .arg = "K",
+         .help = "spring constant (default 1)"},
+        {"gamma", CLI_DOUBLE, CLI_DEST(o->gamma), CLI_OPEN, 0, 0.0, 0, .arg = "G",
+         .then = set_gamma, .ctx = o,
+         .help = "dilation Foppl-von Karman number Y*Omega0/kappa; sets kappa_tilde\n"
+                 "at fixed k (default 30 when --kappa-tilde is not given)"},
+        {"kappa-tilde", CLI_DOUBLE, CLI_DEST(o->kappa_tilde), CLI_CLOSED, 0, 0.0, 0, .arg = "KT",
+         .then = set_gamma, .ctx = o, .help = "discrete bending rigidity (instead of --gamma)"},
+        {"omega0", CLI_CUSTOM, CLI_DEST(o->omega0), .parse = parse_omega0, .arg = "linear|exact",
+         .help = "Omega0 convention for gamma (default linear = the paper's\n"
+                 "2*sqrt(3)*eps on tri; square is 4*eps either way)"},
+        {0},
+    };
+    _Static_assert(sizeof t / sizeof t[0] <= sizeof o->table / sizeof o->table[0],
+                   "cli_model_opts.table too small");
+    memcpy(o->table, t, sizeof t);
+}
+
+/* -- the relaxation flags' table -- */
+
+static int parse_method(const char *cmd, const cli_opt *opt, const char *arg)
+{
+    pk_err err;
+    if (pk_method_parse(arg, (pk_method *)opt->dest, &err) != PK_OK) {
+        cli_error(cmd, "--%s: %s", opt->name, err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
+void cli_relax_flags_init(cli_relax_flags *rf, pk_relax_opts *ro)
+{
+    memset(rf, 0, sizeof *rf);
+    rf->ro = ro;
+    /* the ranges are those pk_relax_opts_check accepts, so each bad value is named here */
+    const cli_opt t[] = {
+        {.kind = CLI_SECTION, .help = "Relaxation:"},
+        {"method", CLI_CUSTOM, CLI_DEST(ro->method), .parse = parse_method, .arg = "fire|lbfgs",
+         .help = "FIRE 2.0 or NLopt L-BFGS (default fire)"},
+        {"tol", CLI_DOUBLE, CLI_DEST(ro->grad_tol), CLI_OPEN, 0, 0.0, 0, .arg = "T",
+         .help = "stop when max |dE/dx| over nodes and cell strains < T\n"
+                 "(units k*a0; default 1e-9)"},
+        {"max-evals", CLI_INT, CLI_DEST(ro->max_evals), CLI_CLOSED, CLI_CLOSED, 1, 2000000000.0,
+         .arg = "N", .help = "evaluation budget (default 1000000)"},
+        {"fire-dt", CLI_DOUBLE, CLI_DEST(ro->fire_dt), CLI_CLOSED, 0, 0.0, 0, .arg = "DT",
+         .help = "FIRE 2.0 initial time step (default 0 = auto: 0.05/sqrt(k+kt))"},
+        {"fire-dt-max", CLI_DOUBLE, CLI_DEST(ro->fire_dt_max), CLI_CLOSED, 0, 1.0, 0, .arg = "X",
+         .help = "largest FIRE step, a multiple of the initial one (default 10)"},
+        {"fire-alpha0", CLI_DOUBLE, CLI_DEST(ro->fire_alpha0), CLI_OPEN, CLI_OPEN, 0.0, 1.0,
+         .arg = "A", .help = "initial FIRE velocity mixing (default 0.25)"},
+        {"fire-ndelay", CLI_INT, CLI_DEST(ro->fire_n_delay), CLI_CLOSED, CLI_CLOSED, 0, 1000000,
+         .arg = "N", .help = "FIRE steps with P > 0 before dt grows (default 20)"},
+        {"fire-max-step", CLI_DOUBLE, CLI_DEST(ro->fire_max_step), CLI_OPEN, 0, 0.0, 0, .arg = "S",
+         .help = "largest FIRE displacement of a coordinate per step, a0\n"
+                 "(default 0.1)"},
+        {"lbfgs-m", CLI_INT, CLI_DEST(ro->lbfgs_storage), CLI_CLOSED, CLI_CLOSED, 1, 1000,
+         .arg = "M", .help = "L-BFGS stored corrections (default 20)"},
+        {0},
+    };
+    _Static_assert(sizeof t / sizeof t[0] <= sizeof rf->table / sizeof rf->table[0],
+                   "cli_relax_flags.table too small");
+    memcpy(rf->table, t, sizeof t);
+}
+
+void cli_relax_flags_copy_given(cli_relax_flags *rf, pk_relax_opts *to)
+{
+    for (cli_opt *o = rf->table; o->kind != CLI_END; o++)
+        if (o->n_given && o->dest) {
+            size_t off = (size_t)((const char *)o->dest - (const char *)rf->ro);
+            memcpy((char *)to + off, o->dest, o->dsize);
+        }
 }
 
 void cli_model_opts_free(cli_model_opts *o)

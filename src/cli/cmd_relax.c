@@ -7,58 +7,26 @@
 #include "cli.h"
 #include "pucker/store.h"
 
-enum {
-    OPT_PATTERN = CLI_OPT_RELAX_END,
-    OPT_DZ,
-    OPT_FLAT,
-    OPT_JSON,
-    OPT_SAVE,
-    OPT_QUIET,
-    OPT_CHECK,
-    OPT_POLISH,
-    OPT_THREADS,
-    OPT_HELP,
-};
+static const cli_help_text relax_help = {
+    "usage: pucker relax [model flags] [options]\n\n"
+    "Relax one state of the membrane (nodes and the tension-free periodic cell together)\n"
+    "from an initial spin pattern and report it.\n\n",
+    NULL, NULL};
 
-static const struct option relax_options[] = {
-    {"pattern", required_argument, NULL, OPT_PATTERN},
-    {"dz", required_argument, NULL, OPT_DZ},
-    {"flat", no_argument, NULL, OPT_FLAT},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"save", required_argument, NULL, OPT_SAVE},
-    {"quiet", no_argument, NULL, OPT_QUIET},
-    {"check", no_argument, NULL, OPT_CHECK},
-    {"polish", no_argument, NULL, OPT_POLISH},
-    {"threads", required_argument, NULL, OPT_THREADS},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
-
-static void relax_help(void)
+/* --method: the relaxers, and newton (FIRE hand-over, then Newton: cmd_hessian.c), which is not
+ * a pk_method */
+static int parse_method(const char *cmd, const cli_opt *o, const char *arg)
 {
-    printf("usage: pucker relax [model flags] [options]\n\n"
-           "Relax one state of the membrane (nodes and the tension-free periodic cell together)\n"
-           "from an initial spin pattern and report it.\n\n%s\n%s"
-           "Initial state:\n"
-           "  --pattern P            initial signs, one '+', '-' or '0' per impurity in the\n"
-           "                         model's impurity order (docs/cli.md), or up|down|flat\n"
-           "                         (default up)\n"
-           "  --dz D                 initial displacement of the impurity nodes (default 0.1)\n"
-           "  --flat                 2D relaxation: all z frozen at 0 (the flat reference state)\n"
-           "Newton and the local-minimum test (docs/hessian.md):\n"
-           "  --method newton        FIRE to max |grad| < 1e-6, then Newton steps with the exact\n"
-           "                         Hessian (CHOLMOD) to --tol (default 1e-12 for newton)\n"
-           "  --polish               Newton as the last stage of fire or lbfgs, to 1e-12\n"
-           "  --check                test the final state with the 3D Hessian: is_minimum, saddle\n"
-           "                         index, lowest eigenvalues and the soft mode's impurity signs\n"
-           "Output:\n"
-           "  --json                 one JSON object on stdout instead of the summary\n"
-           "  --save FILE.h5         write the final state to HDF5 (docs/state-file.md)\n"
-           "  --quiet                no progress lines on stderr\n"
-           "Speed:\n"
-           "  --threads N            split each energy evaluation over N threads (1..64, default\n"
-           "                         1; triangular host; the results are the same bits)\n",
-           cli_model_help, cli_relax_help);
+    int *newton = o->ctx;
+    *newton = strcmp(arg, "newton") == 0;
+    if (*newton)
+        return CLI_OK;
+    pk_err err;
+    if (pk_method_parse(arg, (pk_method *)o->dest, &err) != PK_OK) {
+        cli_error(cmd, "--method: %s", err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
 }
 
 /* -- reporting -- */
@@ -175,92 +143,66 @@ int cmd_relax(int argc, char **argv)
     cli_model_opts mo;
     cli_model_opts_init(&mo);
     pk_relax_opts ro = pk_relax_opts_default();
+    cli_relax_flags rf;
+    cli_relax_flags_init(&rf, &ro);
     const char *pattern = "up", *save = NULL;
     double dz = 0.1;
     int json = 0, quiet = 0, rc = CLI_USAGE;
-    int check = 0, polish = 0, newton = 0, tol_given = 0;
+    int check = 0, polish = 0, newton = 0;
     cli_polish pol;
     cli_check ck;
     memset(&pol, 0, sizeof pol);
     memset(&ck, 0, sizeof ck);
-    struct option opts[64], tmp[64];
-    cli_options_join(tmp, 64, cli_model_options, cli_relax_options);
-    cli_options_join(opts, 64, tmp, relax_options);
     pk_model *m = NULL;
     double *x = NULL, *heights = NULL, *ib = NULL, *is = NULL;
     signed char *spins = NULL;
     pk_ws_cells *ws = NULL;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            relax_help();
-            rc = CLI_OK;
-            goto done;
-        }
-        if (c == '?' || c == ':') {
-            cli_option_error(cmd, c, argv[optind - 1]);
-            goto done;
-        }
-        /* --method newton: FIRE, then Newton (cmd_hessian.c); not a pk_method */
-        if (c == CLI_OPT_METHOD)
-            newton = optarg && strcmp(optarg, "newton") == 0;
-        if (c == CLI_OPT_TOL)
-            tol_given = 1;
-        if (newton && c == CLI_OPT_METHOD)
-            continue;
-        int r = cli_model_opt(cmd, &mo, c, optarg);
-        if (r == -1)
-            r = cli_relax_opt(cmd, &ro, c, optarg);
-        if (r == -1) {
-            switch (c) {
-            case OPT_PATTERN:
-                pattern = optarg;
-                r = CLI_OK;
-                break;
-            case OPT_DZ:
-                r = cli_parse_double(cmd, "--dz", optarg, &dz);
-                break;
-            case OPT_FLAT:
-                ro.flat = 1;
-                r = CLI_OK;
-                break;
-            case OPT_JSON:
-                json = 1;
-                r = CLI_OK;
-                break;
-            case OPT_SAVE:
-                save = optarg;
-                r = CLI_OK;
-                break;
-            case OPT_QUIET:
-                quiet = 1;
-                r = CLI_OK;
-                break;
-            case OPT_CHECK:
-                check = 1;
-                r = CLI_OK;
-                break;
-            case OPT_POLISH:
-                polish = 1;
-                r = CLI_OK;
-                break;
-            case OPT_THREADS: {
-                long t;
-                r = cli_parse_long(cmd, "--threads", optarg, 1, 64, &t);
-                ro.threads = (int)t;
-                break;
-            }
-            }
-        }
-        if (r != CLI_OK)
-            goto done;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
+    cli_opt *method = cli_find(rf.table, "method");
+    method->parse = parse_method;
+    method->ctx = &newton;
+    method->arg = "fire|lbfgs|newton";
+    method->help = "FIRE 2.0 or NLopt L-BFGS (default fire); newton: FIRE to\n"
+                   "max |grad| < 1e-6, then Newton steps with the exact Hessian\n"
+                   "(CHOLMOD) to --tol (default 1e-12 for newton; docs/hessian.md)";
+    cli_opt table[] = {
+        {.kind = CLI_INCLUDE, .sub = mo.table},
+        {.kind = CLI_INCLUDE, .sub = rf.table},
+        {.kind = CLI_SECTION, .help = "Initial state:"},
+        {"pattern", CLI_STRING, CLI_DEST(pattern), .arg = "P",
+         .help = "initial signs, one '+', '-' or '0' per impurity in the\n"
+                 "model's impurity order (docs/cli.md), or up|down|flat\n(default up)"},
+        {"dz", CLI_DOUBLE, CLI_DEST(dz), .arg = "D",
+         .help = "initial displacement of the impurity nodes (default 0.1)"},
+        {"flat", CLI_FLAG, CLI_DEST(ro.flat), .set = 1,
+         .help = "2D relaxation: all z frozen at 0 (the flat reference state)"},
+        {.kind = CLI_SECTION, .help = "Newton and the local-minimum test (docs/hessian.md):"},
+        {"polish", CLI_FLAG, CLI_DEST(polish), .set = 1,
+         .help = "Newton as the last stage of fire or lbfgs, to 1e-12"},
+        {"check", CLI_FLAG, CLI_DEST(check), .set = 1,
+         .help = "test the final state with the 3D Hessian: is_minimum, saddle\n"
+                 "index, lowest eigenvalues and the soft mode's impurity signs"},
+        {.kind = CLI_SECTION, .help = "Output:"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1,
+         .help = "one JSON object on stdout instead of the summary"},
+        {"save", CLI_STRING, CLI_DEST(save), .arg = "FILE.h5",
+         .help = "write the final state to HDF5 (docs/state-file.md)"},
+        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress lines on stderr"},
+        {.kind = CLI_SECTION, .help = "Speed:"},
+        {"threads", CLI_INT, CLI_DEST(ro.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
+         .help = "split each energy evaluation over N threads (1..64, default\n"
+                 "1; triangular host; the results are the same bits)"},
+        {0},
+    };
+    int first;
+    rc = cli_parse(cmd, table, argc, argv, &relax_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    if (rc != CLI_OK) {
+        rc = rc == CLI_HELP ? CLI_OK : CLI_USAGE;
         goto done;
     }
+    rc = CLI_USAGE;
+    int tol_given = cli_given(table, "tol") > 0;
     double polish_tol = 1e-12; /* Newton's target: the round-off floor of small cells */
     if (newton) {
         polish_tol = tol_given ? ro.grad_tol : 1e-12;
