@@ -190,68 +190,19 @@ void cli_check_print(const cli_check *c)
 
 /* -- pucker hessian -- */
 
-enum {
-    OPT_STATE = CLI_OPT_RELAX_END,
-    OPT_PATTERN,
-    OPT_DZ,
-    OPT_FLAT,
-    OPT_NO_POLISH,
-    OPT_POLISH_TOL,
-    OPT_N_EIGEN,
-    OPT_LANCZOS,
-    OPT_FIXED_NODE,
-    OPT_JSON,
-    OPT_QUIET,
-    OPT_HELP,
-};
-
-static const struct option hessian_options[] = {
-    {"state", required_argument, NULL, OPT_STATE},
-    {"pattern", required_argument, NULL, OPT_PATTERN},
-    {"dz", required_argument, NULL, OPT_DZ},
-    {"flat", no_argument, NULL, OPT_FLAT},
-    {"no-polish", no_argument, NULL, OPT_NO_POLISH},
-    {"polish-tol", required_argument, NULL, OPT_POLISH_TOL},
-    {"n-eigen", required_argument, NULL, OPT_N_EIGEN},
-    {"lanczos-steps", required_argument, NULL, OPT_LANCZOS},
-    {"fixed-node", required_argument, NULL, OPT_FIXED_NODE},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"quiet", no_argument, NULL, OPT_QUIET},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
-
-static void hessian_help(void)
-{
-    printf("usage: pucker hessian [model flags] [relaxation flags] [options]\n"
-           "       pucker hessian --state FILE.h5 [options]\n\n"
-           "Relax a state as `pucker relax` does (or read one saved by `relax --save`), polish it\n"
-           "with Newton steps, and test whether it is a local minimum: the Hessian in the\n"
-           "variables of the gradient (scaled node coordinates and the three cell strains), with\n"
-           "one node fixed to remove the rigid translations, is factorised by Cholesky (CHOLMOD);\n"
-           "success proves positive definiteness. A failure is classified by its number of\n"
-           "negative eigenvalues (LDL^T inertia). The lowest eigenvalues come from shift-invert\n"
-           "Lanczos, with the impurity signs of the softest mode. Method: docs/hessian.md.\n\n"
-           "%s\n%s"
-           "Initial state (without --state):\n"
-           "  --pattern P            initial signs or a named state (default up)\n"
-           "  --dz D                 initial displacement of the impurity nodes (default 0.1)\n"
-           "  --flat                 relax in 2D (z = 0); the check is still the 3D Hessian\n"
-           "State file:\n"
-           "  --state FILE.h5        test this state (model flags are then not allowed)\n"
-           "Check:\n"
-           "  --no-polish            skip the Newton polish before the check\n"
-           "  --polish-tol T         Newton stops at max |grad| <= T (default 1e-12)\n"
-           "  --n-eigen K            lowest eigenvalues to estimate, 0..%d (default 3)\n"
-           "  --lanczos-steps N      largest Krylov space (default 60)\n"
-           "  --fixed-node I         node fixed to remove the translations (default 0)\n"
-           "Output:\n"
-           "  --json                 one JSON object on stdout\n"
-           "  --quiet                no progress lines on stderr\n"
-           "Exit status: 0 when the test ran (a saddle is a result), 1 when the relaxation or\n"
-           "polish did not converge or the test failed, 2 for bad usage.\n",
-           cli_model_help, cli_relax_help, PK_HESSIAN_MAX_EIGEN);
-}
+static const cli_help_text hessian_help = {
+    "usage: pucker hessian [model flags] [relaxation flags] [options]\n"
+    "       pucker hessian --state FILE.h5 [options]\n\n"
+    "Relax a state as `pucker relax` does (or read one saved by `relax --save`), polish it\n"
+    "with Newton steps, and test whether it is a local minimum: the Hessian in the\n"
+    "variables of the gradient (scaled node coordinates and the three cell strains), with\n"
+    "one node fixed to remove the rigid translations, is factorised by Cholesky (CHOLMOD);\n"
+    "success proves positive definiteness. A failure is classified by its number of\n"
+    "negative eigenvalues (LDL^T inertia). The lowest eigenvalues come from shift-invert\n"
+    "Lanczos, with the impurity signs of the softest mode. Method: docs/hessian.md.\n\n",
+    "\nExit status: 0 when the test ran (a saddle is a result), 1 when the relaxation or\n"
+    "polish did not converge or the test failed, 2 for bad usage.\n",
+    NULL};
 
 int cmd_hessian(int argc, char **argv)
 {
@@ -259,14 +210,12 @@ int cmd_hessian(int argc, char **argv)
     cli_model_opts mo;
     cli_model_opts_init(&mo);
     pk_relax_opts ro = pk_relax_opts_default();
+    cli_relax_flags rf;
+    cli_relax_flags_init(&rf, &ro);
     pk_hessian_opts ho = pk_hessian_opts_default();
     const char *pattern = "up", *state = NULL;
     double dz = 0.1, polish_tol = 1e-12;
-    int json = 0, quiet = 0, polish = 1, model_flags = 0, relax_flags = 0, rc = CLI_USAGE;
-    long v;
-    struct option opts[80];
-    cli_options_join(opts, 40, cli_model_options, cli_relax_options);
-    cli_options_join(opts, 80, opts, hessian_options);
+    int json = 0, quiet = 0, polish = 1, rc = CLI_USAGE;
     pk_model *m = NULL;
     double *x = NULL;
     signed char *spins = NULL;
@@ -274,84 +223,51 @@ int cmd_hessian(int argc, char **argv)
     memset(&ck, 0, sizeof ck);
     cli_polish pol;
     memset(&pol, 0, sizeof pol);
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            hessian_help();
-            rc = CLI_OK;
-            goto done;
-        }
-        if (c == '?' || c == ':') {
-            cli_option_error(cmd, c, argv[optind - 1]);
-            goto done;
-        }
-        int r = cli_model_opt(cmd, &mo, c, optarg);
-        if (r != -1)
-            model_flags = 1;
-        if (r == -1) {
-            r = cli_relax_opt(cmd, &ro, c, optarg);
-            if (r != -1)
-                relax_flags = 1;
-        }
-        if (r == -1) {
-            r = CLI_OK;
-            switch (c) {
-            case OPT_STATE:
-                state = optarg;
-                break;
-            case OPT_PATTERN:
-                pattern = optarg;
-                relax_flags = 1;
-                break;
-            case OPT_DZ:
-                r = cli_parse_double(cmd, "--dz", optarg, &dz);
-                relax_flags = 1;
-                break;
-            case OPT_FLAT:
-                ro.flat = 1;
-                relax_flags = 1;
-                break;
-            case OPT_NO_POLISH:
-                polish = 0;
-                break;
-            case OPT_POLISH_TOL:
-                r = cli_parse_double(cmd, "--polish-tol", optarg, &polish_tol);
-                if (r == CLI_OK && !(polish_tol > 0.0)) {
-                    cli_error(cmd, "--polish-tol must be > 0 (got %g)", polish_tol);
-                    r = CLI_USAGE;
-                }
-                break;
-            case OPT_N_EIGEN:
-                r = cli_parse_long(cmd, "--n-eigen", optarg, 0, PK_HESSIAN_MAX_EIGEN, &v);
-                ho.n_eigen = (int)v;
-                break;
-            case OPT_LANCZOS:
-                r = cli_parse_long(cmd, "--lanczos-steps", optarg, 1, 10000, &v);
-                ho.lanczos_steps = (int)v;
-                break;
-            case OPT_FIXED_NODE:
-                r = cli_parse_long(cmd, "--fixed-node", optarg, 0, 2000000000L, &v);
-                ho.fixed_node = (size_t)v;
-                break;
-            case OPT_JSON:
-                json = 1;
-                break;
-            case OPT_QUIET:
-                quiet = 1;
-                break;
-            default:
-                r = CLI_USAGE;
-            }
-        }
-        if (r != CLI_OK)
-            goto done;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
+    /* the initial state's flags: they describe a relaxation, as the relaxation flags do */
+    cli_opt start[] = {
+        {.kind = CLI_SECTION, .help = "Initial state (without --state):"},
+        {"pattern", CLI_STRING, CLI_DEST(pattern), .arg = "P",
+         .help = "initial signs or a named state (default up)"},
+        {"dz", CLI_DOUBLE, CLI_DEST(dz), .arg = "D",
+         .help = "initial displacement of the impurity nodes (default 0.1)"},
+        {"flat", CLI_FLAG, CLI_DEST(ro.flat), .set = 1,
+         .help = "relax in 2D (z = 0); the check is still the 3D Hessian"},
+        {0},
+    };
+    cli_opt table[] = {
+        {.kind = CLI_INCLUDE, .sub = mo.table},
+        {.kind = CLI_INCLUDE, .sub = rf.table},
+        {.kind = CLI_INCLUDE, .sub = start},
+        {.kind = CLI_SECTION, .help = "State file:"},
+        {"state", CLI_STRING, CLI_DEST(state), .arg = "FILE.h5",
+         .help = "test this state (model flags are then not allowed)"},
+        {.kind = CLI_SECTION, .help = "Check:"},
+        {"no-polish", CLI_FLAG, CLI_DEST(polish), .set = 0,
+         .help = "skip the Newton polish before the check"},
+        {"polish-tol", CLI_DOUBLE, CLI_DEST(polish_tol), CLI_OPEN, 0, 0.0, 0, .arg = "T",
+         .help = "Newton stops at max |grad| <= T (default 1e-12)"},
+        {"n-eigen", CLI_INT, CLI_DEST(ho.n_eigen), CLI_CLOSED, CLI_CLOSED, 0, PK_HESSIAN_MAX_EIGEN,
+         .arg = "K", .help = "lowest eigenvalues to estimate (default 3)"},
+        {"lanczos-steps", CLI_INT, CLI_DEST(ho.lanczos_steps), CLI_CLOSED, CLI_CLOSED, 1, 10000,
+         .arg = "N", .help = "largest Krylov space (default 60)"},
+        {"fixed-node", CLI_INT, CLI_DEST(ho.fixed_node), CLI_CLOSED, CLI_CLOSED, 0, 2000000000.0,
+         .arg = "I", .help = "node fixed to remove the translations (default 0)"},
+        {.kind = CLI_SECTION, .help = "Output:"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "one JSON object on stdout"},
+        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress lines on stderr"},
+        {0},
+    };
+    int first;
+    rc = cli_parse(cmd, table, argc, argv, &hessian_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    if (rc != CLI_OK) {
+        rc = rc == CLI_HELP ? CLI_OK : rc;
         goto done;
     }
+    rc = CLI_USAGE;
+    int model_flags = cli_given(mo.table, NULL) > 0;
+    int relax_flags = cli_given(rf.table, NULL) + cli_given(start, NULL) > 0;
     if (state && (model_flags || relax_flags)) {
         cli_error(cmd, "--state reads the model and the state from the file; model, relaxation "
                        "and initial-state flags cannot be combined with it");

@@ -9,63 +9,38 @@
 #include "cli.h"
 #include "pucker/scan.h"
 
-enum {
-    OPT_PARAM = CLI_OPT_RELAX_END,
-    OPT_RANGE,
-    OPT_VALUES,
-    OPT_PATTERN,
-    OPT_DZ,
-    OPT_WITH_FLAT,
-    OPT_FLAT,
-    OPT_THREADS,
-    OPT_JSON,
-    OPT_QUIET,
-    OPT_HELP,
+static const cli_help_text scan_help = {
+    "usage: pucker scan [model flags] [relaxation flags] --range FROM:TO:STEP | --values "
+    "V1,V2,...\n\n"
+    "Relax the model at each value of one parameter, every point from a fresh initial\n"
+    "pattern (impurities displaced by +-dz, all else flat), one relaxation per thread.\n"
+    "Prints CSV (header line first) or, with --json, one JSON object.\n\n",
+    "\nCSV columns: value, gamma, eps, kappa_tilde, converged, stop, evaluations, energy,\n"
+    "e_stretch, e_bend, energy_flat, rms_height, height_0 (first impurity, relative to its\n"
+    "cell's boundary points), height_0_rescaled (by sqrt(2 eps + eps^2)), delta_area,\n"
+    "signs (the sign of each impurity's height, 0 below 1e-4 a0).\n",
+    NULL};
+
+static const cli_choice scan_params[] = {
+    {"gamma", PK_SCAN_GAMMA},
+    {"eps", PK_SCAN_EPS},
+    {"kappa-tilde", PK_SCAN_KAPPA_TILDE},
+    {NULL, 0},
 };
 
-static const struct option scan_options[] = {
-    {"param", required_argument, NULL, OPT_PARAM},
-    {"range", required_argument, NULL, OPT_RANGE},
-    {"values", required_argument, NULL, OPT_VALUES},
-    {"pattern", required_argument, NULL, OPT_PATTERN},
-    {"dz", required_argument, NULL, OPT_DZ},
-    {"with-flat", no_argument, NULL, OPT_WITH_FLAT},
-    {"flat", no_argument, NULL, OPT_FLAT},
-    {"threads", required_argument, NULL, OPT_THREADS},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"quiet", no_argument, NULL, OPT_QUIET},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
+/* The scanned values: --range and --values replace each other. */
+typedef struct {
+    double *v;
+    size_t n;
+} value_list;
 
-static void scan_help(void)
+static int parse_range(const char *cmd, const cli_opt *o, const char *arg)
 {
-    printf("usage: pucker scan [model flags] [relaxation flags] --range FROM:TO:STEP | --values "
-           "V1,V2,...\n\n"
-           "Relax the model at each value of one parameter, every point from a fresh initial\n"
-           "pattern (impurities displaced by +-dz, all else flat), one relaxation per thread.\n"
-           "Prints CSV (header line first) or, with --json, one JSON object.\n\n%s\n%s"
-           "Scan:\n"
-           "  --param gamma|eps|kappa-tilde  the scanned parameter (default gamma; gamma sets\n"
-           "                         kappa_tilde at fixed k and eps with the --omega0 convention)\n"
-           "  --range FROM:TO:STEP   values FROM, FROM+STEP, ... up to TO (inclusive)\n"
-           "  --values V1,V2,...     explicit values\n"
-           "  --pattern P            initial signs (as in relax; default up)\n"
-           "  --dz D                 initial displacement (default 0.1)\n"
-           "  --with-flat            also relax the flat (2D) state at each point (energy_flat)\n"
-           "  --flat                 relax only the flat (2D) state (e.g. Delta A vs eps)\n"
-           "  --threads N            worker threads (default 2)\n"
-           "  --json                 JSON instead of CSV\n"
-           "  --quiet                no progress on stderr\n\n"
-           "CSV columns: value, gamma, eps, kappa_tilde, converged, stop, evaluations, energy,\n"
-           "e_stretch, e_bend, energy_flat, rms_height, height_0 (first impurity, relative to its\n"
-           "cell's boundary points), height_0_rescaled (by sqrt(2 eps + eps^2)), delta_area,\n"
-           "signs (the sign of each impurity's height, 0 below 1e-4 a0).\n",
-           cli_model_help, cli_relax_help);
-}
-
-static int parse_range(const char *cmd, const char *arg, double **vals, size_t *n)
-{
+    value_list *vl = o->ctx;
+    free(vl->v);
+    vl->v = NULL;
+    double **vals = &vl->v;
+    size_t *n = &vl->n;
     double a, b, s;
     char buf[128];
     if (strlen(arg) >= sizeof buf) {
@@ -101,8 +76,13 @@ static int parse_range(const char *cmd, const char *arg, double **vals, size_t *
     return CLI_OK;
 }
 
-static int parse_values(const char *cmd, const char *arg, double **vals, size_t *n)
+static int parse_values(const char *cmd, const cli_opt *o, const char *arg)
 {
+    value_list *vl = o->ctx;
+    free(vl->v);
+    vl->v = NULL;
+    double **vals = &vl->v;
+    size_t *n = &vl->n;
     size_t cap = 1;
     for (const char *p = arg; *p; p++)
         cap += *p == ',';
@@ -165,96 +145,52 @@ int cmd_scan(int argc, char **argv)
     cli_model_opts_init(&mo);
     pk_scan_opts so = pk_scan_opts_default();
     so.n_threads = 2;
+    cli_relax_flags rf;
+    cli_relax_flags_init(&rf, &so.relax);
     const char *pattern = "up";
     int json = 0, quiet = 0, rc = CLI_USAGE;
-    double *vals = NULL;
-    size_t n_vals = 0;
+    value_list vl = {NULL, 0};
     signed char *spins = NULL;
     char *signs = NULL;
     pk_model *m = NULL;
     pk_scan_result res = {0, 0, NULL};
-    struct option opts[64], tmp[64];
-    cli_options_join(tmp, 64, cli_model_options, cli_relax_options);
-    cli_options_join(opts, 64, tmp, scan_options);
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            scan_help();
-            rc = CLI_OK;
-            goto done;
-        }
-        if (c == '?' || c == ':') {
-            cli_option_error(cmd, c, argv[optind - 1]);
-            goto done;
-        }
-        int r = cli_model_opt(cmd, &mo, c, optarg);
-        if (r == -1)
-            r = cli_relax_opt(cmd, &so.relax, c, optarg);
-        if (r == -1) {
-            long v;
-            switch (c) {
-            case OPT_PARAM:
-                if (strcmp(optarg, "gamma") == 0)
-                    so.param = PK_SCAN_GAMMA;
-                else if (strcmp(optarg, "eps") == 0)
-                    so.param = PK_SCAN_EPS;
-                else if (strcmp(optarg, "kappa-tilde") == 0)
-                    so.param = PK_SCAN_KAPPA_TILDE;
-                else {
-                    cli_error(cmd, "--param: unknown parameter '%s' (gamma, eps, kappa-tilde)",
-                              optarg);
-                    goto done;
-                }
-                r = CLI_OK;
-                break;
-            case OPT_RANGE:
-                free(vals);
-                vals = NULL;
-                r = parse_range(cmd, optarg, &vals, &n_vals);
-                break;
-            case OPT_VALUES:
-                free(vals);
-                vals = NULL;
-                r = parse_values(cmd, optarg, &vals, &n_vals);
-                break;
-            case OPT_PATTERN:
-                pattern = optarg;
-                r = CLI_OK;
-                break;
-            case OPT_DZ:
-                r = cli_parse_double(cmd, "--dz", optarg, &so.dz);
-                break;
-            case OPT_WITH_FLAT:
-                so.with_flat = 1;
-                r = CLI_OK;
-                break;
-            case OPT_FLAT:
-                so.relax.flat = 1;
-                r = CLI_OK;
-                break;
-            case OPT_THREADS:
-                r = cli_parse_long(cmd, "--threads", optarg, 1, 256, &v);
-                so.n_threads = (int)v;
-                break;
-            case OPT_JSON:
-                json = 1;
-                r = CLI_OK;
-                break;
-            case OPT_QUIET:
-                quiet = 1;
-                r = CLI_OK;
-                break;
-            }
-        }
-        if (r != CLI_OK)
-            goto done;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
+    cli_opt table[] = {
+        {.kind = CLI_INCLUDE, .sub = mo.table},
+        {.kind = CLI_INCLUDE, .sub = rf.table},
+        {.kind = CLI_SECTION, .help = "Scan:"},
+        {"param", CLI_ENUM, CLI_DEST(so.param), .choices = scan_params,
+         .arg = "gamma|eps|kappa-tilde",
+         .help = "the scanned parameter (default gamma; gamma sets\n"
+                 "kappa_tilde at fixed k and eps with the --omega0 convention)"},
+        {"range", CLI_CUSTOM, .parse = parse_range, .ctx = &vl, .arg = "FROM:TO:STEP",
+         .help = "values FROM, FROM+STEP, ... up to TO (inclusive)"},
+        {"values", CLI_CUSTOM, .parse = parse_values, .ctx = &vl, .arg = "V1,V2,...",
+         .help = "explicit values"},
+        {"pattern", CLI_STRING, CLI_DEST(pattern), .arg = "P",
+         .help = "initial signs (as in relax; default up)"},
+        {"dz", CLI_DOUBLE, CLI_DEST(so.dz), .arg = "D",
+         .help = "initial displacement (default 0.1)"},
+        {"with-flat", CLI_FLAG, CLI_DEST(so.with_flat), .set = 1,
+         .help = "also relax the flat (2D) state at each point (energy_flat)"},
+        {"flat", CLI_FLAG, CLI_DEST(so.relax.flat), .set = 1,
+         .help = "relax only the flat (2D) state (e.g. Delta A vs eps)"},
+        {"threads", CLI_INT, CLI_DEST(so.n_threads), CLI_CLOSED, CLI_CLOSED, 1, 256, .arg = "N",
+         .help = "worker threads (default 2)"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "JSON instead of CSV"},
+        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress on stderr"},
+        {0},
+    };
+    int first;
+    rc = cli_parse(cmd, table, argc, argv, &scan_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    if (rc != CLI_OK) {
+        rc = rc == CLI_HELP ? CLI_OK : rc;
         goto done;
     }
+    rc = CLI_USAGE;
+    double *vals = vl.v;
+    size_t n_vals = vl.n;
     if (!vals) {
         cli_error(cmd, "give the values to scan with --range FROM:TO:STEP or --values V1,V2,...");
         goto done;
@@ -357,7 +293,7 @@ int cmd_scan(int argc, char **argv)
 done:
     pk_scan_result_free(&res);
     pk_model_destroy(m);
-    free(vals);
+    free(vl.v);
     free(spins);
     free(signs);
     cli_model_opts_free(&mo);

@@ -10,76 +10,37 @@
 #include "cli.h"
 #include "pucker/threshold.h"
 
-enum {
-    OPT_PATTERN = CLI_OPT_RELAX_END,
-    OPT_SCAN_R,
-    OPT_STEP,
-    OPT_RTOL,
-    OPT_RMS_FLOOR,
-    OPT_PATTERN_RTOL,
-    OPT_GAMMA_START,
-    OPT_GAMMA_MAX,
-    OPT_DZ,
-    OPT_JSON,
-    OPT_QUIET,
-    OPT_HELP,
-};
+static const cli_help_text threshold_help = {
+    "usage: pucker threshold [model flags] [options]\n"
+    "       pucker threshold [model flags] --pattern P [options]\n"
+    "       pucker threshold --lattice tri|square --scan-R R1:R2 [--step S] [options]\n\n"
+    "Buckling thresholds, gamma = Y*Omega0/kappa changed through kappa_tilde at fixed k\n"
+    "(--gamma and --kappa-tilde are therefore ignored).\n"
+    "  default      gamma_c of the flat state by linear stability: the 2D-relaxed sheet is\n"
+    "               stationary in 3D, and its out-of-plane Hessian kt*B + S loses positive\n"
+    "               definiteness at kt_c; found by bisection with Cholesky factorisations\n"
+    "               (each one a proof), reported with the unstable mode's impurity signs.\n"
+    "  --pattern P  the threshold of one spin pattern: the smallest gamma at which a\n"
+    "               relaxation from P (FIRE, then Newton) stays buckled with P's signs,\n"
+    "               RMS impurity height above --rms-floor; bisection with relaxations.\n"
+    "  --scan-R R1:R2  gamma_c of a single impurity in the hexagonal (tri) or square\n"
+    "               domain of each radius R1, R1+S, ..., R2, and the least-squares fit\n"
+    "               gamma_c = gamma_inf + slope/R with standard errors.\n"
+    "Method and limits: docs/hessian.md. The relaxation flags apply to the 2D relaxation of\n"
+    "the flat state and to the first stage of each pattern relaxation (defaults there:\n"
+    "--tol 1e-7, --max-evals 200000).\n\n",
+    NULL, NULL};
 
-static const struct option threshold_options[] = {
-    {"pattern", required_argument, NULL, OPT_PATTERN},
-    {"scan-R", required_argument, NULL, OPT_SCAN_R},
-    {"step", required_argument, NULL, OPT_STEP},
-    {"rtol", required_argument, NULL, OPT_RTOL},
-    {"rms-floor", required_argument, NULL, OPT_RMS_FLOOR},
-    {"pattern-rtol", required_argument, NULL, OPT_PATTERN_RTOL},
-    {"gamma-start", required_argument, NULL, OPT_GAMMA_START},
-    {"gamma-max", required_argument, NULL, OPT_GAMMA_MAX},
-    {"dz", required_argument, NULL, OPT_DZ},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"quiet", no_argument, NULL, OPT_QUIET},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
+typedef struct {
+    long r1, r2;
+    int given;
+} r_range;
 
-static void threshold_help(void)
+static int parse_range(const char *cmd, const cli_opt *o, const char *arg)
 {
-    printf(
-        "usage: pucker threshold [model flags] [options]\n"
-        "       pucker threshold [model flags] --pattern P [options]\n"
-        "       pucker threshold --lattice tri|square --scan-R R1:R2 [--step S] [options]\n\n"
-        "Buckling thresholds, gamma = Y*Omega0/kappa changed through kappa_tilde at fixed k\n"
-        "(--gamma and --kappa-tilde are therefore ignored).\n"
-        "  default      gamma_c of the flat state by linear stability: the 2D-relaxed sheet is\n"
-        "               stationary in 3D, and its out-of-plane Hessian kt*B + S loses positive\n"
-        "               definiteness at kt_c; found by bisection with Cholesky factorisations\n"
-        "               (each one a proof), reported with the unstable mode's impurity signs.\n"
-        "  --pattern P  the threshold of one spin pattern: the smallest gamma at which a\n"
-        "               relaxation from P (FIRE, then Newton) stays buckled with P's signs,\n"
-        "               RMS impurity height above --rms-floor; bisection with relaxations.\n"
-        "  --scan-R R1:R2  gamma_c of a single impurity in the hexagonal (tri) or square\n"
-        "               domain of each radius R1, R1+S, ..., R2, and the least-squares fit\n"
-        "               gamma_c = gamma_inf + slope/R with standard errors.\n"
-        "Method and limits: docs/hessian.md.\n\n%s\n"
-        "Relaxation flags (the 2D relaxation of the flat state, and the first stage of each\n"
-        "pattern relaxation; defaults there: --tol 1e-7, --max-evals 200000):\n%s"
-        "Threshold options:\n"
-        "  --rtol T               kappa_tilde bracket width of the linear threshold (default\n"
-        "                         1e-8, so gamma_c is known to better than 1e-6)\n"
-        "  --step S               radius step of --scan-R (default 1)\n"
-        "  --rms-floor H          --pattern: buckled means RMS height > H (default 1e-4 a0)\n"
-        "  --pattern-rtol T       --pattern: relative width of the gamma bracket (default 1e-4)\n"
-        "  --gamma-start G        --pattern: lower end of the search (default 0.999 x the\n"
-        "                         linear gamma_c of the flat state)\n"
-        "  --gamma-max G          --pattern: give up above G (default 1000)\n"
-        "  --dz D                 --pattern: initial impurity displacement (default 0.1)\n"
-        "Output:\n"
-        "  --json                 one JSON object on stdout\n"
-        "  --quiet                no progress lines on stderr\n",
-        cli_model_help, cli_relax_help);
-}
-
-static int parse_range(const char *cmd, const char *arg, long *r1, long *r2)
-{
+    r_range *rr = o->ctx;
+    long *r1 = &rr->r1, *r2 = &rr->r2;
+    rr->given = 1;
     const char *colon = strchr(arg, ':');
     if (!colon || colon == arg || !colon[1]) {
         cli_error(cmd, "--scan-R: expected R1:R2, got '%s'", arg);
@@ -154,89 +115,64 @@ int cmd_threshold(int argc, char **argv)
     cli_model_opts_init(&mo);
     pk_threshold_opts to = pk_threshold_opts_default();
     pk_pattern_threshold_opts po = pk_pattern_threshold_opts_default();
+    cli_relax_flags rf;
+    cli_relax_flags_init(&rf, &to.relax);
     const char *pattern = NULL;
-    long r1 = 0, r2 = 0, step = 1;
-    int json = 0, quiet = 0, scan = 0, cell_flags = 0, rc = CLI_USAGE;
-    struct option opts[80];
-    cli_options_join(opts, 40, cli_model_options, cli_relax_options);
-    cli_options_join(opts, 80, opts, threshold_options);
+    r_range rr = {0, 0, 0};
+    long step = 1;
+    int json = 0, quiet = 0, rc = CLI_USAGE;
     pk_model *m = NULL;
     signed char *spins = NULL, *signs = NULL;
     char *str = NULL;
     long *Rs = NULL;
     double *Rd = NULL, *gd = NULL;
     pk_threshold_result *res = NULL;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            threshold_help();
-            rc = CLI_OK;
-            goto done;
-        }
-        if (c == '?' || c == ':') {
-            cli_option_error(cmd, c, argv[optind - 1]);
-            goto done;
-        }
-        if (c == CLI_OPT_HEX || c == CLI_OPT_SQUARE || c == CLI_OPT_CELL || c == CLI_OPT_ARRAY ||
-            c == CLI_OPT_SITES)
-            cell_flags = 1;
-        int r = cli_model_opt(cmd, &mo, c, optarg);
-        if (r == -1) {
-            /* relaxation flags go to both the flat relaxation and the pattern relaxations */
-            r = cli_relax_opt(cmd, &to.relax, c, optarg);
-            if (r == CLI_OK)
-                r = cli_relax_opt(cmd, &po.relax, c, optarg);
-        }
-        if (r == -1) {
-            r = CLI_OK;
-            switch (c) {
-            case OPT_PATTERN:
-                pattern = optarg;
-                break;
-            case OPT_SCAN_R:
-                r = parse_range(cmd, optarg, &r1, &r2);
-                scan = 1;
-                break;
-            case OPT_STEP:
-                r = cli_parse_long(cmd, "--step", optarg, 1, 100000, &step);
-                break;
-            case OPT_RTOL:
-                r = cli_parse_double(cmd, "--rtol", optarg, &to.rtol);
-                break;
-            case OPT_RMS_FLOOR:
-                r = cli_parse_double(cmd, "--rms-floor", optarg, &po.rms_floor);
-                break;
-            case OPT_PATTERN_RTOL:
-                r = cli_parse_double(cmd, "--pattern-rtol", optarg, &po.rtol);
-                break;
-            case OPT_GAMMA_START:
-                r = cli_parse_double(cmd, "--gamma-start", optarg, &po.gamma_start);
-                break;
-            case OPT_GAMMA_MAX:
-                r = cli_parse_double(cmd, "--gamma-max", optarg, &po.gamma_max);
-                break;
-            case OPT_DZ:
-                r = cli_parse_double(cmd, "--dz", optarg, &po.dz);
-                break;
-            case OPT_JSON:
-                json = 1;
-                break;
-            case OPT_QUIET:
-                quiet = 1;
-                break;
-            default:
-                r = CLI_USAGE;
-            }
-        }
-        if (r != CLI_OK)
-            goto done;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
+    cli_opt table[] = {
+        {.kind = CLI_INCLUDE, .sub = mo.table},
+        {.kind = CLI_INCLUDE, .sub = rf.table},
+        {.kind = CLI_SECTION, .help = "Threshold options:"},
+        {"pattern", CLI_STRING, CLI_DEST(pattern), .arg = "P",
+         .help = "the threshold of this spin pattern (see above)"},
+        {"scan-R", CLI_CUSTOM, .parse = parse_range, .ctx = &rr, .arg = "R1:R2",
+         .help = "gamma_c of a single impurity for each domain radius (see above)"},
+        {"rtol", CLI_DOUBLE, CLI_DEST(to.rtol), CLI_OPEN, CLI_OPEN, 0.0, 1.0, .arg = "T",
+         .help = "kappa_tilde bracket width of the linear threshold (default\n"
+                 "1e-8, so gamma_c is known to better than 1e-6)"},
+        {"step", CLI_INT, CLI_DEST(step), CLI_CLOSED, CLI_CLOSED, 1, 100000, .arg = "S",
+         .help = "radius step of --scan-R (default 1)"},
+        {"rms-floor", CLI_DOUBLE, CLI_DEST(po.rms_floor), .arg = "H",
+         .help = "--pattern: buckled means RMS height > H (default 1e-4 a0)"},
+        {"pattern-rtol", CLI_DOUBLE, CLI_DEST(po.rtol), .arg = "T",
+         .help = "--pattern: relative width of the gamma bracket (default 1e-4)"},
+        {"gamma-start", CLI_DOUBLE, CLI_DEST(po.gamma_start), .arg = "G",
+         .help = "--pattern: lower end of the search (default 0.999 x the\n"
+                 "linear gamma_c of the flat state)"},
+        {"gamma-max", CLI_DOUBLE, CLI_DEST(po.gamma_max), .arg = "G",
+         .help = "--pattern: give up above G (default 1000)"},
+        {"dz", CLI_DOUBLE, CLI_DEST(po.dz), .arg = "D",
+         .help = "--pattern: initial impurity displacement (default 0.1)"},
+        {.kind = CLI_SECTION, .help = "Output:"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "one JSON object on stdout"},
+        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress lines on stderr"},
+        {0},
+    };
+    int first;
+    rc = cli_parse(cmd, table, argc, argv, &threshold_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    if (rc != CLI_OK) {
+        rc = rc == CLI_HELP ? CLI_OK : rc;
         goto done;
     }
+    rc = CLI_USAGE;
+    /* relaxation flags go to both the flat relaxation and the pattern relaxations */
+    cli_relax_flags_copy_given(&rf, &po.relax);
+    int scan = rr.given;
+    long r1 = rr.r1, r2 = rr.r2;
+    int cell_flags = cli_given(mo.table, "hex") + cli_given(mo.table, "square") +
+                         cli_given(mo.table, "cell") + cli_given(mo.table, "array") +
+                         cli_given(mo.table, "sites") >
+                     0;
     if (scan && (pattern || cell_flags)) {
         cli_error(cmd, "--scan-R builds single-impurity hexagonal (tri) or square domains; it "
                        "cannot be combined with --pattern, --hex, --square, --cell, --array or "
@@ -245,10 +181,6 @@ int cmd_threshold(int argc, char **argv)
     }
     to.omega0 = po.omega0 = mo.omega0;
     pk_err err = {0, ""};
-    if (!(to.rtol > 0.0 && to.rtol < 1.0)) {
-        cli_error(cmd, "--rtol must be in (0, 1) (got %g)", to.rtol);
-        goto done;
-    }
     if (pk_relax_opts_check(&to.relax, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
         goto done;
