@@ -3,6 +3,7 @@
 #ifndef PUCKER_PUCKER_H
 #define PUCKER_PUCKER_H
 
+#include "pucker/campaign.h"
 #include "pucker/catalog.h"
 #include "pucker/cylinder.h"
 #include "pucker/dense.h"
