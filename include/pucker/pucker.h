@@ -18,6 +18,7 @@
 #include "pucker/lattice.h"
 #include "pucker/model.h"
 #include "pucker/observe.h"
+#include "pucker/profile.h"
 #include "pucker/relax.h"
 #include "pucker/render.h"
 #include "pucker/scan.h"

@@ -199,6 +199,21 @@ extern const char cli_relax_help[];
  * a relaxation option. */
 int cli_relax_opt(const char *cmd, pk_relax_opts *ro, int opt, const char *arg);
 
+/* -- states: the one way every command gets its state -- */
+
+/* Read a state saved by `relax --save` (docs/state-file.md): the model and x (caller frees both)
+ * and, when info is not NULL, its record. On failure prints "[flag: ]message" and returns
+ * CLI_FAILED when the file could not be read, CLI_USAGE when it is not a valid state. */
+int cli_load_state(const char *cmd, const char *flag, const char *path, pk_model **m, double **x,
+                   pk_state_info *info);
+/* The starting state of m from a pattern (a sign string, up|down|flat, a named state or a
+ * canonical key: pk_spins_parse): the reference positions with the impurity nodes displaced by
+ * dz times their signs (not displaced when flat). *x (n_dof doubles) and *spins (n_impurities + 1
+ * signs) are allocated here (caller frees); CLI_OK, or CLI_USAGE / CLI_FAILED after a message
+ * ("--pattern: ..."). */
+int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, double dz, int flat,
+                    double **x, signed char **spins);
+
 /* -- JSON output (json_out.c, by jansson) --
  * cli_json_begin opens the top-level object; members go into the innermost open container (under
  * key in an object; key is ignored in an array); cli_json_end writes the whole document on one

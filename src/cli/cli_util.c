@@ -629,3 +629,38 @@ int cli_relax_opt(const char *cmd, pk_relax_opts *ro, int opt, const char *arg)
     }
     return -1;
 }
+
+/* -- states -- */
+
+int cli_load_state(const char *cmd, const char *flag, const char *path, pk_model **m, double **x,
+                   pk_state_info *info)
+{
+    pk_state_info local;
+    pk_err err;
+    int rc = pk_state_load(path, m, x, info ? info : &local, &err);
+    if (rc == PK_OK)
+        return CLI_OK;
+    cli_error(cmd, "%s%s%s", flag ? flag : "", flag ? ": " : "", err.msg);
+    return rc == PK_EIO ? CLI_FAILED : CLI_USAGE;
+}
+
+int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, double dz, int flat,
+                    double **x, signed char **spins)
+{
+    size_t ni = pk_model_n_impurities(m), n = pk_model_n_dof(m);
+    *x = malloc(n * sizeof **x);
+    *spins = malloc(ni + 1);
+    if (!*x || !*spins) {
+        cli_error(cmd, "out of memory");
+        return CLI_FAILED;
+    }
+    pk_err err;
+    if (pk_spins_parse(m, pattern, *spins, &err) != PK_OK) {
+        cli_error(cmd, "--pattern: %s", err.msg);
+        return CLI_USAGE;
+    }
+    pk_model_reference_state(m, *x);
+    if (!flat)
+        pk_spins_apply(m, *spins, dz, *x);
+    return CLI_OK;
+}

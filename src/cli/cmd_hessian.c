@@ -289,31 +289,17 @@ int cmd_hessian(int argc, char **argv)
     pk_omega0_conv conv = mo.omega0;
     if (state) {
         pk_state_info info;
-        if (pk_state_load(state, &m, &x, &info, &err) != PK_OK) {
-            cli_error(cmd, "--state: %s", err.msg);
-            rc = err.code == PK_EIO ? CLI_FAILED : CLI_USAGE;
+        if ((rc = cli_load_state(cmd, "--state", state, &m, &x, &info)) != CLI_OK)
             goto done;
-        }
+        rc = CLI_USAGE;
         conv = info.omega0;
     } else {
         m = cli_model_build(cmd, &mo);
         if (!m)
             goto done;
-        size_t ni = pk_model_n_impurities(m), n = pk_model_n_dof(m);
-        x = malloc(n * sizeof *x);
-        spins = malloc(ni + 1);
-        if (!x || !spins) {
-            cli_error(cmd, "out of memory");
-            rc = CLI_FAILED;
+        if ((rc = cli_start_state(cmd, m, pattern, dz, ro.flat, &x, &spins)) != CLI_OK)
             goto done;
-        }
-        if (pk_spins_parse(m, pattern, spins, &err) != PK_OK) {
-            cli_error(cmd, "--pattern: %s", err.msg);
-            goto done;
-        }
-        pk_model_reference_state(m, x);
-        if (!ro.flat)
-            pk_spins_apply(m, spins, dz, x);
+        rc = CLI_USAGE;
         if (!quiet)
             cli_info(cmd, "relaxing %zu nodes with %s...", pk_model_n_nodes(m),
                      pk_method_name(ro.method));

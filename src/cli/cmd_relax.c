@@ -218,24 +218,18 @@ int cmd_relax(int argc, char **argv)
     m = cli_model_build(cmd, &mo);
     if (!m)
         goto done;
-    size_t ni = pk_model_n_impurities(m), n = pk_model_n_dof(m);
-    x = malloc(n * sizeof *x);
-    spins = malloc(ni + 1);
+    if ((rc = cli_start_state(cmd, m, pattern, dz, ro.flat, &x, &spins)) != CLI_OK)
+        goto done;
+    rc = CLI_USAGE;
+    size_t ni = pk_model_n_impurities(m);
     heights = malloc((ni + 1) * sizeof *heights);
     ib = malloc((ni + 1) * sizeof *ib);
     is = malloc((ni + 1) * sizeof *is);
-    if (!x || !spins || !heights || !ib || !is) {
+    if (!heights || !ib || !is) {
         cli_error(cmd, "out of memory");
         rc = CLI_FAILED;
         goto done;
     }
-    if (pk_spins_parse(m, pattern, spins, &err) != PK_OK) {
-        cli_error(cmd, "--pattern: %s", err.msg);
-        goto done;
-    }
-    pk_model_reference_state(m, x);
-    if (!ro.flat)
-        pk_spins_apply(m, spins, dz, x);
     if (!quiet)
         cli_info(cmd, "relaxing %zu nodes, %zu impurities with %s...", pk_model_n_nodes(m), ni,
                  pk_method_name(ro.method));

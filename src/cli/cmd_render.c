@@ -9,20 +9,16 @@
 #include "cli.h"
 #include "pucker/render.h"
 
-static void render_help(void)
-{
-    printf("usage: pucker render STATE.h5 --out FILE.svg|FILE.png [options]\n\n"
-           "Draw a state written by `pucker relax --save`.\n\n"
-           "  --out FILE             output; .svg is written directly, .png is converted with\n"
-           "                         rsvg-convert (apt-get install librsvg2-bin)\n"
-           "  --view top|perspective top-down impurity map (default) or shaded 3D view\n"
-           "  --magnify M            perspective: vertical magnification (default 10)\n"
-           "  --elevation DEG        perspective: camera elevation (default 35)\n"
-           "  --azimuth DEG          perspective: camera azimuth (default -60)\n"
-           "  --tiles T              top view: T x T periodic copies (default 1)\n"
-           "  --width PX             image width (default 800)\n"
-           "  --title TEXT           caption\n");
-}
+static const cli_help_text render_help = {
+    "usage: pucker render STATE.h5 --out FILE.svg|FILE.png [options]\n\n"
+    "Draw a state written by `pucker relax --save`.\n\n",
+    NULL, NULL};
+
+static const cli_choice views[] = {
+    {"top", PK_RENDER_TOP},
+    {"perspective", PK_RENDER_PERSPECTIVE},
+    {NULL, 0},
+};
 
 static int ends_with(const char *s, const char *suf)
 {
@@ -33,69 +29,33 @@ static int ends_with(const char *s, const char *suf)
 int cmd_render(int argc, char **argv)
 {
     const char *cmd = "render";
-    static const struct option opts[] = {
-        {"out", required_argument, NULL, 'o'},     {"view", required_argument, NULL, 'v'},
-        {"magnify", required_argument, NULL, 'm'}, {"elevation", required_argument, NULL, 'e'},
-        {"azimuth", required_argument, NULL, 'a'}, {"tiles", required_argument, NULL, 't'},
-        {"width", required_argument, NULL, 'w'},   {"title", required_argument, NULL, 'T'},
-        {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0},
-    };
     pk_render_opts ro = pk_render_opts_default();
     const char *out = NULL;
-    long v;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        int r = CLI_OK;
-        switch (c) {
-        case 'h':
-            render_help();
-            return CLI_OK;
-        case 'o':
-            out = optarg;
-            break;
-        case 'v':
-            if (strcmp(optarg, "top") == 0)
-                ro.kind = PK_RENDER_TOP;
-            else if (strcmp(optarg, "perspective") == 0)
-                ro.kind = PK_RENDER_PERSPECTIVE;
-            else {
-                cli_error(cmd, "--view: expected top or perspective, got '%s'", optarg);
-                return CLI_USAGE;
-            }
-            break;
-        case 'm':
-            r = cli_parse_double(cmd, "--magnify", optarg, &ro.magnify);
-            break;
-        case 'e':
-            r = cli_parse_double(cmd, "--elevation", optarg, &ro.elevation_deg);
-            break;
-        case 'a':
-            r = cli_parse_double(cmd, "--azimuth", optarg, &ro.azimuth_deg);
-            break;
-        case 't':
-            r = cli_parse_long(cmd, "--tiles", optarg, 1, 8, &v);
-            ro.tiles = (int)v;
-            break;
-        case 'w':
-            r = cli_parse_long(cmd, "--width", optarg, 50, 20000, &v);
-            ro.width_px = (int)v;
-            break;
-        case 'T':
-            ro.title = optarg;
-            break;
-        default:
-            cli_option_error(cmd, c, argv[optind - 1]);
-            return CLI_USAGE;
-        }
-        if (r != CLI_OK)
-            return CLI_USAGE;
-    }
-    if (optind != argc - 1) {
-        cli_error(cmd, "give exactly one state file (pucker render STATE.h5 --out FILE)");
-        return CLI_USAGE;
-    }
+    cli_opt table[] = {
+        {"out", CLI_STRING, CLI_DEST(out), .arg = "FILE",
+         .help = "output; .svg is written directly, .png is converted with\n"
+                 "rsvg-convert (apt-get install librsvg2-bin)"},
+        {"view", CLI_ENUM, CLI_DEST(ro.kind), .choices = views, .arg = "top|perspective",
+         .help = "top-down impurity map (default) or shaded 3D view"},
+        {"magnify", CLI_DOUBLE, CLI_DEST(ro.magnify), .arg = "M",
+         .help = "perspective: vertical magnification (default 10)"},
+        {"elevation", CLI_DOUBLE, CLI_DEST(ro.elevation_deg), .arg = "DEG",
+         .help = "perspective: camera elevation (default 35)"},
+        {"azimuth", CLI_DOUBLE, CLI_DEST(ro.azimuth_deg), .arg = "DEG",
+         .help = "perspective: camera azimuth (default -60)"},
+        {"tiles", CLI_INT, CLI_DEST(ro.tiles), CLI_CLOSED, CLI_CLOSED, 1, 8, .arg = "T",
+         .help = "top view: T x T periodic copies (default 1)"},
+        {"width", CLI_INT, CLI_DEST(ro.width_px), CLI_CLOSED, CLI_CLOSED, 50, 20000, .arg = "PX",
+         .help = "image width (default 800)"},
+        {"title", CLI_STRING, CLI_DEST(ro.title), .arg = "TEXT", .help = "caption"},
+        {0},
+    };
+    int first, rc = cli_parse(cmd, table, argc, argv, &render_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 1, 1,
+                            "give exactly one state file (pucker render STATE.h5 --out FILE)");
+    if (rc != CLI_OK)
+        return rc == CLI_HELP ? CLI_OK : rc;
     if (!out) {
         cli_error(cmd, "--out FILE.svg or FILE.png is required");
         return CLI_USAGE;
@@ -107,13 +67,9 @@ int cmd_render(int argc, char **argv)
     }
     pk_model *m = NULL;
     double *x = NULL;
-    pk_state_info info;
     pk_err err;
-    int rc = pk_state_load(argv[optind], &m, &x, &info, &err);
-    if (rc != PK_OK) {
-        cli_error(cmd, "%s", err.msg);
-        return rc == PK_EIO ? CLI_FAILED : CLI_USAGE;
-    }
+    if ((rc = cli_load_state(cmd, NULL, argv[first], &m, &x, NULL)) != CLI_OK)
+        return rc;
     size_t len = strlen(out);
     char *svg = malloc(len + 32);
     if (!svg) {

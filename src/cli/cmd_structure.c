@@ -8,85 +8,48 @@
 #include "cli.h"
 #include "pucker/structure.h"
 
-static void structure_help(void)
-{
-    printf(
-        "usage: pucker structure STATE.h5 [options]\n\n"
-        "Scattering intensity I(q) = (1/N)|sum_i f(r_i) exp(-i q.r_i)|^2 (paper Eq. (verify))\n"
-        "of the heights f = z - mean z of all N nodes of a saved state, at every q != 0 of the\n"
-        "periodic cell's reciprocal lattice with |q| <= q_max g0; g0 = impurity reciprocal\n"
-        "spacing (4 pi/(sqrt(3) d) triangular, 2 pi/d square, d the impurity spacing). Prints CSV\n"
-        "(or --json) and a summary on stderr.\n\n"
-        "  --q-max Q              cutoff in units of g0 (default 4)\n"
-        "  --relaxed-positions    phases from the relaxed in-plane node positions (default: the\n"
-        "                         lattice sites, an exact lattice Fourier sum)\n"
-        "  --predict P            also mark the wavevectors the Fourier theory allows for the\n"
-        "                         named pattern (ferro, striped, zigzag; square: checkerboard),\n"
-        "                         turned onto the state's superlattice (docs/cli.md)\n"
-        "  --min-rel R            print only q with I >= R * max I (default 0: all)\n"
-        "  --json                 one JSON object instead of CSV\n"
-        "  --quiet                no summary on stderr\n\n"
-        "CSV columns: h, k (q = h B1 + k B2, A_i.B_j = 2 pi delta_ij), qx, qy, q (units g0),\n"
-        "intensity (a0^2), rel_intensity (I / max I), spin_weight (|S(q)/N_imp|^2 of the\n"
-        "relaxed impurity signs: 0 at an extinction of Eqs. (striped), (zigzagstruc)), allowed\n"
-        "(spin_weight > 1e-9), and with --predict: predicted.\n");
-}
+static const cli_help_text structure_help = {
+    "usage: pucker structure STATE.h5 [options]\n\n"
+    "Scattering intensity I(q) = (1/N)|sum_i f(r_i) exp(-i q.r_i)|^2 (paper Eq. (verify))\n"
+    "of the heights f = z - mean z of all N nodes of a saved state, at every q != 0 of the\n"
+    "periodic cell's reciprocal lattice with |q| <= q_max g0; g0 = impurity reciprocal\n"
+    "spacing (4 pi/(sqrt(3) d) triangular, 2 pi/d square, d the impurity spacing). Prints CSV\n"
+    "(or --json) and a summary on stderr.\n\n",
+    "\nCSV columns: h, k (q = h B1 + k B2, A_i.B_j = 2 pi delta_ij), qx, qy, q (units g0),\n"
+    "intensity (a0^2), rel_intensity (I / max I), spin_weight (|S(q)/N_imp|^2 of the\n"
+    "relaxed impurity signs: 0 at an extinction of Eqs. (striped), (zigzagstruc)), allowed\n"
+    "(spin_weight > 1e-9), and with --predict: predicted.\n",
+    NULL};
 
 int cmd_structure(int argc, char **argv)
 {
     const char *cmd = "structure";
-    static const struct option opts[] = {
-        {"q-max", required_argument, NULL, 'q'},   {"relaxed-positions", no_argument, NULL, 'r'},
-        {"predict", required_argument, NULL, 'p'}, {"min-rel", required_argument, NULL, 'm'},
-        {"json", no_argument, NULL, 'j'},          {"quiet", no_argument, NULL, 'Q'},
-        {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0},
-    };
     pk_structure_opts so = pk_structure_opts_default();
     const char *predict = NULL;
     double min_rel = 0.0;
     int json = 0, quiet = 0;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        int r = CLI_OK;
-        switch (c) {
-        case 'h':
-            structure_help();
-            return CLI_OK;
-        case 'q':
-            r = cli_parse_double(cmd, "--q-max", optarg, &so.q_max);
-            break;
-        case 'r':
-            so.relaxed_positions = 1;
-            break;
-        case 'p':
-            predict = optarg;
-            break;
-        case 'm':
-            r = cli_parse_double(cmd, "--min-rel", optarg, &min_rel);
-            if (r == CLI_OK && !(min_rel >= 0.0 && min_rel <= 1.0)) {
-                cli_error(cmd, "--min-rel must be in [0, 1] (got %g)", min_rel);
-                r = CLI_USAGE;
-            }
-            break;
-        case 'j':
-            json = 1;
-            break;
-        case 'Q':
-            quiet = 1;
-            break;
-        default:
-            cli_option_error(cmd, c, argv[optind - 1]);
-            return CLI_USAGE;
-        }
-        if (r != CLI_OK)
-            return CLI_USAGE;
-    }
-    if (optind != argc - 1) {
-        cli_error(cmd, "give exactly one state file (pucker structure STATE.h5)");
-        return CLI_USAGE;
-    }
+    cli_opt table[] = {
+        {"q-max", CLI_DOUBLE, CLI_DEST(so.q_max), .arg = "Q",
+         .help = "cutoff in units of g0 (default 4)"},
+        {"relaxed-positions", CLI_FLAG, CLI_DEST(so.relaxed_positions), .set = 1,
+         .help = "phases from the relaxed in-plane node positions (default: the\n"
+                 "lattice sites, an exact lattice Fourier sum)"},
+        {"predict", CLI_STRING, CLI_DEST(predict), .arg = "P",
+         .help = "also mark the wavevectors the Fourier theory allows for the\n"
+                 "named pattern (ferro, striped, zigzag; square: checkerboard),\n"
+                 "turned onto the state's superlattice (docs/cli.md)"},
+        {"min-rel", CLI_DOUBLE, CLI_DEST(min_rel), CLI_CLOSED, CLI_CLOSED, 0.0, 1.0, .arg = "R",
+         .help = "print only q with I >= R * max I (default 0: all)"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "one JSON object instead of CSV"},
+        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no summary on stderr"},
+        {0},
+    };
+    int first, rc = cli_parse(cmd, table, argc, argv, &structure_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 1, 1,
+                            "give exactly one state file (pucker structure STATE.h5)");
+    if (rc != CLI_OK)
+        return rc == CLI_HELP ? CLI_OK : rc;
     pk_err err;
     if (pk_structure_opts_check(&so, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
@@ -95,11 +58,8 @@ int cmd_structure(int argc, char **argv)
     pk_model *m = NULL;
     double *x = NULL;
     pk_state_info info;
-    int rc = pk_state_load(argv[optind], &m, &x, &info, &err);
-    if (rc != PK_OK) {
-        cli_error(cmd, "%s", err.msg);
-        return rc == PK_EIO ? CLI_FAILED : CLI_USAGE;
-    }
+    if ((rc = cli_load_state(cmd, NULL, argv[first], &m, &x, &info)) != CLI_OK)
+        return rc;
     pk_structure *s = NULL;
     unsigned char *pred = NULL;
     pk_fourier_pattern pattern = PK_PATTERN_FERRO;
@@ -138,7 +98,7 @@ int cmd_structure(int argc, char **argv)
     if (json) {
         cli_json j;
         cli_json_begin(&j, stdout);
-        cli_json_str(&j, "state", argv[optind]);
+        cli_json_str(&j, "state", argv[first]);
         cli_json_str(&j, "lattice", pk_lattice_name(pk_mesh_lattice(pk_model_mesh(m))));
         cli_json_int(&j, "n_nodes", (long)pk_structure_n_nodes(s));
         cli_json_int(&j, "n_impurities", (long)pk_model_n_impurities(m));
