@@ -5,6 +5,7 @@
 
 #include "pucker/campaign.h"
 #include "pucker/catalog.h"
+#include "pucker/catalog_groups.h"
 #include "pucker/cylinder.h"
 #include "pucker/dense.h"
 #include "pucker/energy.h"

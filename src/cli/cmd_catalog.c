@@ -8,6 +8,7 @@
 
 #include "cli.h"
 #include "pucker/catalog.h"
+#include "pucker/catalog_groups.h"
 
 static const char *cmd = "catalog";
 
@@ -54,66 +55,12 @@ static void flags_text(int flags, char *buf)
 }
 
 /* Records of different physics (a forced merge) are listed in separate groups: energies are only
- * compared within one parameter set. */
-static int same_group(const pk_catalog_entry *a, const pk_catalog_entry *b)
-{
-    return a->lattice == b->lattice && a->imp_kind == b->imp_kind && a->array_n == b->array_n &&
-           a->array_m == b->array_m && a->eps == b->eps && a->k == b->k &&
-           a->kappa_tilde == b->kappa_tilde && a->gamma == b->gamma && a->omega0 == b->omega0;
-}
+ * compared within one parameter set (catalog_groups.h). */
+typedef pk_catalog_ranked row;
 
-typedef struct {
-    pk_catalog_minimum m;
-    pk_catalog_entry first;
-    size_t group;
-    double e_ref; /* lowest energy per impurity of its group */
-} row;
-
-static int row_cmp(const void *pa, const void *pb)
-{
-    const row *a = pa, *b = pb;
-    if (a->group != b->group)
-        return a->group < b->group ? -1 : 1;
-    if (a->m.energy_per_impurity != b->m.energy_per_impurity)
-        return a->m.energy_per_impurity < b->m.energy_per_impurity ? -1 : 1;
-    return a->m.index < b->m.index ? -1 : a->m.index > b->m.index;
-}
-
-/* The minima sorted by group and energy; *n_groups receives the number of parameter sets. */
 static row *sorted_minima(pk_catalog *c, size_t *n_groups)
 {
-    size_t n = pk_catalog_n_minima(c);
-    row *rows = calloc(n + 1, sizeof *rows);
-    pk_catalog_entry *reps = calloc(n + 1, sizeof *reps);
-    if (!rows || !reps) {
-        free(rows);
-        free(reps);
-        return NULL;
-    }
-    size_t ng = 0;
-    for (size_t j = 0; j < n; j++) {
-        pk_catalog_get_minimum(c, j, &rows[j].m, NULL);
-        pk_catalog_get_record(c, rows[j].m.record, &rows[j].first, NULL);
-        size_t g = 0;
-        while (g < ng && !same_group(&reps[g], &rows[j].first))
-            g++;
-        if (g == ng)
-            reps[ng++] = rows[j].first;
-        rows[j].group = g;
-    }
-    for (size_t g = 0; g < ng; g++) {
-        double lo = INFINITY;
-        for (size_t j = 0; j < n; j++)
-            if (rows[j].group == g)
-                lo = fmin(lo, rows[j].m.energy_per_impurity);
-        for (size_t j = 0; j < n; j++)
-            if (rows[j].group == g)
-                rows[j].e_ref = lo;
-    }
-    qsort(rows, n, sizeof *rows, row_cmp);
-    free(reps);
-    *n_groups = ng;
-    return rows;
+    return pk_catalog_rank_minima(c, n_groups, NULL);
 }
 
 static void print_physics(FILE *f, const pk_catalog_entry *e)
@@ -213,12 +160,12 @@ static int do_list(pk_catalog *c, int failures)
                    "min", "flags", "pattern", "key");
         }
         char fl[4], key[44];
-        flags_text(rows[j].m.flags, fl);
+        flags_text(rows[j].minimum.flags, fl);
         shorten(rows[j].first.final_key, 40, key);
-        printf("%5zu  %-13.6e  %-21.15e  %5zu  %-3s  %-5s  %-16s  %s\n", rows[j].m.index,
-               rows[j].m.energy_per_impurity - rows[j].e_ref, rows[j].m.energy_per_impurity,
-               rows[j].m.n_reached, verdict(rows[j].m.is_minimum), fl, rows[j].first.final_pattern,
-               key);
+        printf("%5zu  %-13.6e  %-21.15e  %5zu  %-3s  %-5s  %-16s  %s\n", rows[j].minimum.index,
+               rows[j].minimum.energy_per_impurity - rows[j].e_ref,
+               rows[j].minimum.energy_per_impurity, rows[j].minimum.n_reached,
+               verdict(rows[j].minimum.is_minimum), fl, rows[j].first.final_pattern, key);
     }
     free(rows);
     return CLI_OK;
@@ -387,11 +334,12 @@ static void csv_minima(FILE *f, pk_catalog *c)
     for (size_t j = 0; rows && j < n; j++) {
         const pk_catalog_entry *e = &rows[j].first;
         char fl[4], cell[96], arr[48];
-        flags_text(rows[j].m.flags, fl);
+        flags_text(rows[j].minimum.flags, fl);
         snprintf(cell, sizeof cell, "%ld %ld %ld %ld", e->cell.a11, e->cell.a12, e->cell.a21,
                  e->cell.a22);
         snprintf(arr, sizeof arr, "%ld %ld", e->array_n, e->array_m);
-        fprintf(f, "%zu,%zu,%zu,", rows[j].m.index, rows[j].m.record, rows[j].m.n_reached);
+        fprintf(f, "%zu,%zu,%zu,", rows[j].minimum.index, rows[j].minimum.record,
+                rows[j].minimum.n_reached);
         csv_num(f, e->energy_per_impurity);
         fputc(',', f);
         csv_num(f, e->energy_per_impurity - rows[j].e_ref);
@@ -424,10 +372,10 @@ static void csv_minima(FILE *f, pk_catalog *c)
         fputc(',', f);
         csv_num(f, e->gamma);
         fputs(",\"", f);
-        size_t nr = pk_catalog_minimum_records(c, rows[j].m.index, NULL, 0);
+        size_t nr = pk_catalog_minimum_records(c, rows[j].minimum.index, NULL, 0);
         size_t *recs = malloc((nr + 1) * sizeof *recs);
         if (recs)
-            pk_catalog_minimum_records(c, rows[j].m.index, recs, nr);
+            pk_catalog_minimum_records(c, rows[j].minimum.index, recs, nr);
         for (size_t q = 0; recs && q < nr; q++) {
             pk_catalog_entry r;
             pk_catalog_get_record(c, recs[q], &r, NULL);
@@ -590,21 +538,21 @@ static void json_all(FILE *f, pk_catalog *c)
     cli_json_open(&j, "minima", '[');
     for (size_t q = 0; rows && q < n_min; q++) {
         cli_json_open(&j, NULL, '{');
-        cli_json_int(&j, "id", (long)rows[q].m.index);
-        cli_json_int(&j, "record", (long)rows[q].m.record);
-        cli_json_int(&j, "n_reached", (long)rows[q].m.n_reached);
-        cli_json_num(&j, "energy_per_impurity", rows[q].m.energy_per_impurity);
+        cli_json_int(&j, "id", (long)rows[q].minimum.index);
+        cli_json_int(&j, "record", (long)rows[q].minimum.record);
+        cli_json_int(&j, "n_reached", (long)rows[q].minimum.n_reached);
+        cli_json_num(&j, "energy_per_impurity", rows[q].minimum.energy_per_impurity);
         cli_json_num(&j, "delta_energy_per_impurity",
-                     rows[q].m.energy_per_impurity - rows[q].e_ref);
+                     rows[q].minimum.energy_per_impurity - rows[q].e_ref);
         cli_json_str(&j, "final_pattern", rows[q].first.final_pattern);
         cli_json_str(&j, "final_key", rows[q].first.final_key);
-        cli_json_bool(&j, "disagreement", rows[q].m.flags & PK_MIN_DISAGREE);
-        cli_json_bool(&j, "hessian_mixed", rows[q].m.flags & PK_MIN_HESSIAN_MIXED);
-        size_t nr = pk_catalog_minimum_records(c, rows[q].m.index, NULL, 0);
+        cli_json_bool(&j, "disagreement", rows[q].minimum.flags & PK_MIN_DISAGREE);
+        cli_json_bool(&j, "hessian_mixed", rows[q].minimum.flags & PK_MIN_HESSIAN_MIXED);
+        size_t nr = pk_catalog_minimum_records(c, rows[q].minimum.index, NULL, 0);
         size_t *recs = malloc((nr + 1) * sizeof *recs);
         cli_json_open(&j, "records", '[');
         if (recs) {
-            pk_catalog_minimum_records(c, rows[q].m.index, recs, nr);
+            pk_catalog_minimum_records(c, rows[q].minimum.index, recs, nr);
             for (size_t r = 0; r < nr; r++)
                 cli_json_elem_int(&j, (long)recs[r]);
         }
