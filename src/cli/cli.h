@@ -1,10 +1,10 @@
-/* Shared pieces of the pucker command-line tool: strict number parsing, error messages, the
- * model flags every physics command shares, and a small JSON writer. The CLI uses only the
+/* Shared pieces of the pucker command-line tool: error messages, strict number parsing, the
+ * option tables that drive parsing and --help (cli_opts.c), the model and relaxation flags the
+ * physics commands share, loading states, and JSON output (json_out.c). The CLI uses only the
  * public library headers. Exit codes: 0 success, 1 a run failed, 2 bad usage or input. */
 #ifndef PUCKER_CLI_H
 #define PUCKER_CLI_H
 
-#include <getopt.h>
 #include <stdio.h>
 
 #include "pucker/pucker.h"
@@ -16,9 +16,6 @@ typedef int (*cli_command_fn)(int argc, char **argv);
 
 /* Print "pucker <cmd>: error: <message>" to stderr. */
 void cli_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-/* The message for getopt_long's '?' (unknown option) or ':' (missing value) result c on the
- * argument arg: "unknown option '--x' (see pucker <cmd> --help)". */
-void cli_option_error(const char *cmd, int c, const char *arg);
 /* Print "pucker <cmd>: <message>" progress/info lines to stderr. */
 void cli_info(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
@@ -78,6 +75,10 @@ struct cli_opt {
     int n_given;                                    /* set by cli_parse */
 };
 
+/* CLI_STR(N): the value of the macro N as a string literal, for help texts. */
+#define CLI_STR_(x) #x
+#define CLI_STR(x) CLI_STR_(x)
+
 /* Entry initialisers: CLI_DEST(x) points dest at x and records its size. */
 #define CLI_DEST(x) .dest = &(x), .dsize = sizeof(x)
 
@@ -110,6 +111,9 @@ int cli_range_error(const char *cmd, const cli_opt *o, const char *value);
 int cli_args_count(const char *cmd, int argc, char **argv, int first, int min, int max,
                    const char *msg);
 
+/* A CLI_CUSTOM parser for a host lattice (tri|square) into (pk_lattice_kind *)o->dest. */
+int cli_opt_lattice(const char *cmd, const cli_opt *o, const char *arg);
+
 /* -- model flags shared by relax, hessian, threshold, enumerate, candidates, ... -- */
 
 typedef struct {
@@ -141,48 +145,8 @@ void cli_relax_flags_init(cli_relax_flags *rf, pk_relax_opts *ro);
  * flags apply to two relaxations with different defaults). */
 void cli_relax_flags_copy_given(cli_relax_flags *rf, pk_relax_opts *to);
 
-/* Option ids for getopt_long (values >= 256 so they never collide with short options). */
-enum {
-    CLI_OPT_LATTICE = 256,
-    CLI_OPT_HEX,
-    CLI_OPT_SQUARE,
-    CLI_OPT_CELL,
-    CLI_OPT_ARRAY,
-    CLI_OPT_SINGLE,
-    CLI_OPT_SITES,
-    CLI_OPT_EPS,
-    CLI_OPT_GAMMA,
-    CLI_OPT_KAPPA_TILDE,
-    CLI_OPT_K,
-    CLI_OPT_OMEGA0,
-    CLI_OPT_MODEL_END,
-    /* relaxation flags (cli_relax_options) */
-    CLI_OPT_METHOD = CLI_OPT_MODEL_END,
-    CLI_OPT_TOL,
-    CLI_OPT_MAX_EVALS,
-    CLI_OPT_FIRE_DT,
-    CLI_OPT_FIRE_DT_MAX,
-    CLI_OPT_FIRE_ALPHA0,
-    CLI_OPT_FIRE_NDELAY,
-    CLI_OPT_FIRE_MAX_STEP,
-    CLI_OPT_LBFGS_M,
-    CLI_OPT_RELAX_END /* commands number their own options from here */
-};
-
-/* The getopt_long entries for the model flags, terminated by a zero entry; commands copy them
- * into their own table with cli_options_join. */
-extern const struct option cli_model_options[];
-/* Concatenate two zero-terminated option tables into out (capacity cap entries). */
-void cli_options_join(struct option *out, size_t cap, const struct option *a,
-                      const struct option *b);
-
 void cli_model_opts_init(cli_model_opts *o);
 void cli_model_opts_free(cli_model_opts *o);
-/* Handle one model option; returns CLI_OK, CLI_USAGE (message printed), or -1 if opt is not a
- * model option. */
-int cli_model_opt(const char *cmd, cli_model_opts *o, int opt, const char *arg);
-/* The help text of the model flags (for each command's --help). */
-extern const char cli_model_help[];
 /* Build the model the flags describe (defaults filled in). Prints the error and returns NULL on
  * failure. */
 pk_model *cli_model_build(const char *cmd, cli_model_opts *o);
@@ -191,13 +155,6 @@ double cli_model_gamma(const cli_model_opts *o);
 double cli_model_kappa_tilde(const cli_model_opts *o);
 /* The cell of the options (after defaults). */
 pk_cell cli_model_cell(const cli_model_opts *o);
-
-/* -- relaxation flags shared by relax, scan, ... -- */
-extern const struct option cli_relax_options[];
-extern const char cli_relax_help[];
-/* Handle one relaxation option into ro; CLI_OK, CLI_USAGE (message printed), or -1 if opt is not
- * a relaxation option. */
-int cli_relax_opt(const char *cmd, pk_relax_opts *ro, int opt, const char *arg);
 
 /* -- states: the one way every command gets its state -- */
 

@@ -4,6 +4,7 @@
  * relaxation flags of cli_util.c). */
 #include "cli.h"
 
+#include <getopt.h>
 #include <limits.h>
 #include <math.h>
 #include <stdlib.h>
@@ -159,7 +160,9 @@ int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_
             return CLI_HELP;
         }
         if (c == '?' || c == ':') {
-            cli_option_error(help && help->topic ? help->topic : cmd, c, argv[optind - 1]);
+            cli_error(cmd, "%s option '%s' (see pucker %s --help)",
+                      c == ':' ? "missing value for" : "unknown", argv[optind - 1],
+                      help && help->topic ? help->topic : cmd);
             return CLI_USAGE;
         }
         cli_opt *o = NULL;
@@ -233,7 +236,8 @@ static void print_table(FILE *f, const cli_opt *t, int *n_printed)
             continue; /* an alias, documented with its main entry */
         char head[80];
         if (o->short_name)
-            snprintf(head, sizeof head, "-%c %s", o->short_name, o->arg ? o->arg : "");
+            snprintf(head, sizeof head, "-%c, --%s %s", o->short_name, o->name,
+                     o->arg ? o->arg : "");
         else if (o->kind == CLI_FLAG)
             snprintf(head, sizeof head, "--%s", o->name);
         else

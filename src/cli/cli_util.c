@@ -1,4 +1,5 @@
-/* Shared CLI helpers: strict parsing, messages, the model flags. */
+/* Shared CLI helpers: messages, strict number parsing, the model and relaxation flags' tables,
+ * building the model, and loading or starting states. */
 #include "cli.h"
 
 #include <errno.h>
@@ -16,12 +17,6 @@ void cli_error(const char *cmd, const char *fmt, ...)
     vfprintf(stderr, fmt, ap);
     fputc('\n', stderr);
     va_end(ap);
-}
-
-void cli_option_error(const char *cmd, int c, const char *arg)
-{
-    cli_error(cmd, "%s option '%s' (see pucker %s --help)",
-              c == ':' ? "missing value for" : "unknown", arg, cmd);
 }
 
 void cli_info(const char *cmd, const char *fmt, ...)
@@ -116,55 +111,9 @@ int cli_parse_longs(const char *cmd, const char *flag, const char *s, size_t n, 
 
 /* -- model flags -- */
 
-const struct option cli_model_options[] = {
-    {"lattice", required_argument, NULL, CLI_OPT_LATTICE},
-    {"hex", required_argument, NULL, CLI_OPT_HEX},
-    {"square", required_argument, NULL, CLI_OPT_SQUARE},
-    {"cell", required_argument, NULL, CLI_OPT_CELL},
-    {"array", required_argument, NULL, CLI_OPT_ARRAY},
-    {"single", no_argument, NULL, CLI_OPT_SINGLE},
-    {"sites", required_argument, NULL, CLI_OPT_SITES},
-    {"eps", required_argument, NULL, CLI_OPT_EPS},
-    {"gamma", required_argument, NULL, CLI_OPT_GAMMA},
-    {"kappa-tilde", required_argument, NULL, CLI_OPT_KAPPA_TILDE},
-    {"k", required_argument, NULL, CLI_OPT_K},
-    {"omega0", required_argument, NULL, CLI_OPT_OMEGA0},
-    {NULL, 0, NULL, 0},
-};
-
-const char cli_model_help[] =
-    "Model:\n"
-    "  --lattice tri|square   host lattice (default tri)\n"
-    "  --hex R                hexagonal periodic domain of radius R (triangular host; 3R^2 nodes)\n"
-    "  --square R             square periodic domain of half-side R (square host; 4R^2 nodes)\n"
-    "  --cell a11,a12,a21,a22 general cell: A1 = a11*a1 + a12*a2, A2 = a21*a1 + a22*a2\n"
-    "                         (default: --hex 12 or --square 12)\n"
-    "  --single               one impurity at site (0,0) per cell (default)\n"
-    "  --array n,m            (n,m) impurity superlattice: n steps along a1, turn 60 deg (tri)\n"
-    "                         or 90 deg (square), m steps\n"
-    "  --sites 'i,j;i,j;...'  explicit impurity sites (host coordinates)\n"
-    "  --eps E                impurity dilation, rest length a0*(1+E) (default 0.1; E > -1)\n"
-    "  --k K                  spring constant (default 1)\n"
-    "  --gamma G              dilation Foppl-von Karman number Y*Omega0/kappa; sets kappa_tilde\n"
-    "                         at fixed k (default 30 when --kappa-tilde is not given)\n"
-    "  --kappa-tilde KT       discrete bending rigidity (instead of --gamma)\n"
-    "  --omega0 linear|exact  Omega0 convention for gamma (default linear = the paper's\n"
-    "                         2*sqrt(3)*eps on tri; square is 4*eps either way)\n";
-
-void cli_options_join(struct option *out, size_t cap, const struct option *a,
-                      const struct option *b)
-{
-    size_t k = 0;
-    for (const struct option *p = a; p->name && k + 1 < cap; p++)
-        out[k++] = *p;
-    for (const struct option *p = b; p->name && k + 1 < cap; p++)
-        out[k++] = *p;
-    memset(&out[k], 0, sizeof out[k]);
-}
-
 /* -- the model flags' table -- */
 
-static int parse_lattice(const char *cmd, const cli_opt *opt, const char *arg)
+int cli_opt_lattice(const char *cmd, const cli_opt *opt, const char *arg)
 {
     pk_err err;
     if (pk_lattice_parse(arg, (pk_lattice_kind *)opt->dest, &err) != PK_OK) {
@@ -267,7 +216,7 @@ void cli_model_opts_init(cli_model_opts *o)
     o->default_R = 12;
     const cli_opt t[] = {
         {.kind = CLI_SECTION, .help = "Model:"},
-        {"lattice", CLI_CUSTOM, CLI_DEST(o->lattice), .parse = parse_lattice, .arg = "tri|square",
+        {"lattice", CLI_CUSTOM, CLI_DEST(o->lattice), .parse = cli_opt_lattice, .arg = "tri|square",
          .help = "host lattice (default tri)"},
         {"hex", CLI_INT, CLI_DEST(o->hex_R), CLI_CLOSED, CLI_CLOSED, 1, 100000, .arg = "R",
          .then = set_hex, .ctx = o,
@@ -410,100 +359,6 @@ static int parse_sites(const char *cmd, cli_model_opts *o, const char *arg)
     return CLI_OK;
 }
 
-int cli_model_opt(const char *cmd, cli_model_opts *o, int opt, const char *arg)
-{
-    pk_err err;
-    long v[4];
-    switch (opt) {
-    case CLI_OPT_LATTICE:
-        if (pk_lattice_parse(arg, &o->lattice, &err) != PK_OK) {
-            cli_error(cmd, "--lattice: %s", err.msg);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_HEX:
-        if (cli_parse_long(cmd, "--hex", arg, 1, 100000, &o->hex_R) != CLI_OK)
-            return CLI_USAGE;
-        o->has_cell = 1;
-        o->cell = pk_cell_hex(o->hex_R);
-        o->square_R = 0;
-        return CLI_OK;
-    case CLI_OPT_SQUARE:
-        if (cli_parse_long(cmd, "--square", arg, 1, 100000, &o->square_R) != CLI_OK)
-            return CLI_USAGE;
-        o->has_cell = 1;
-        o->cell = pk_cell_square(o->square_R);
-        o->hex_R = 0;
-        return CLI_OK;
-    case CLI_OPT_CELL:
-        if (cli_parse_longs(cmd, "--cell", arg, 4, v) != CLI_OK)
-            return CLI_USAGE;
-        o->has_cell = 1;
-        o->cell = (pk_cell){v[0], v[1], v[2], v[3]};
-        o->hex_R = o->square_R = 0;
-        return CLI_OK;
-    case CLI_OPT_ARRAY:
-        if (cli_parse_longs(cmd, "--array", arg, 2, v) != CLI_OK)
-            return CLI_USAGE;
-        o->imp.kind = PK_IMP_ARRAY;
-        o->imp.n = v[0];
-        o->imp.m = v[1];
-        return CLI_OK;
-    case CLI_OPT_SINGLE:
-        o->imp.kind = PK_IMP_SINGLE;
-        return CLI_OK;
-    case CLI_OPT_SITES:
-        return parse_sites(cmd, o, arg);
-    case CLI_OPT_EPS:
-        if (cli_parse_double(cmd, "--eps", arg, &o->eps) != CLI_OK)
-            return CLI_USAGE;
-        if (!(o->eps > -1.0)) {
-            cli_error(cmd,
-                      "--eps must be > -1 (got %g): the impurity's bonds would have "
-                      "non-positive rest length",
-                      o->eps);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_GAMMA:
-        if (cli_parse_double(cmd, "--gamma", arg, &o->gamma) != CLI_OK)
-            return CLI_USAGE;
-        if (!(o->gamma > 0.0)) {
-            cli_error(cmd, "--gamma must be > 0 (got %g)", o->gamma);
-            return CLI_USAGE;
-        }
-        o->has_gamma = 1;
-        o->has_kappa_tilde = 0;
-        return CLI_OK;
-    case CLI_OPT_KAPPA_TILDE:
-        if (cli_parse_double(cmd, "--kappa-tilde", arg, &o->kappa_tilde) != CLI_OK)
-            return CLI_USAGE;
-        if (!(o->kappa_tilde >= 0.0)) {
-            cli_error(cmd, "--kappa-tilde must be >= 0 (got %g)", o->kappa_tilde);
-            return CLI_USAGE;
-        }
-        o->has_kappa_tilde = 1;
-        o->has_gamma = 0;
-        return CLI_OK;
-    case CLI_OPT_K:
-        if (cli_parse_double(cmd, "--k", arg, &o->k) != CLI_OK)
-            return CLI_USAGE;
-        if (!(o->k > 0.0)) {
-            cli_error(cmd, "--k must be > 0 (got %g)", o->k);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_OMEGA0:
-        if (pk_omega0_parse(arg, &o->omega0, &err) != PK_OK) {
-            cli_error(cmd, "--omega0: %s", err.msg);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    default:
-        return -1;
-    }
-}
-
 pk_cell cli_model_cell(const cli_model_opts *o)
 {
     if (o->has_cell)
@@ -557,77 +412,6 @@ pk_model *cli_model_build(const char *cmd, cli_model_opts *o)
     if (!m)
         cli_error(cmd, "%s", err.msg);
     return m;
-}
-
-/* -- relaxation flags -- */
-
-const struct option cli_relax_options[] = {
-    {"method", required_argument, NULL, CLI_OPT_METHOD},
-    {"tol", required_argument, NULL, CLI_OPT_TOL},
-    {"max-evals", required_argument, NULL, CLI_OPT_MAX_EVALS},
-    {"fire-dt", required_argument, NULL, CLI_OPT_FIRE_DT},
-    {"fire-dt-max", required_argument, NULL, CLI_OPT_FIRE_DT_MAX},
-    {"fire-alpha0", required_argument, NULL, CLI_OPT_FIRE_ALPHA0},
-    {"fire-ndelay", required_argument, NULL, CLI_OPT_FIRE_NDELAY},
-    {"fire-max-step", required_argument, NULL, CLI_OPT_FIRE_MAX_STEP},
-    {"lbfgs-m", required_argument, NULL, CLI_OPT_LBFGS_M},
-    {NULL, 0, NULL, 0},
-};
-
-const char cli_relax_help[] =
-    "Relaxation:\n"
-    "  --method fire|lbfgs    FIRE 2.0 or NLopt L-BFGS (default fire)\n"
-    "  --tol T                stop when max |dE/dx| over nodes and cell strains < T\n"
-    "                         (units k*a0; default 1e-9)\n"
-    "  --max-evals N          evaluation budget (default 1000000)\n"
-    "  --fire-dt, --fire-dt-max, --fire-alpha0, --fire-ndelay, --fire-max-step\n"
-    "                         FIRE 2.0 parameters (defaults: dt 0.05/sqrt(k+kt), dt_max 10 x dt,\n"
-    "                         alpha0 0.25, ndelay 20, max step 0.1)\n"
-    "  --lbfgs-m M            L-BFGS stored corrections (default 20)\n";
-
-int cli_relax_opt(const char *cmd, pk_relax_opts *ro, int opt, const char *arg)
-{
-    pk_err err;
-    long v;
-    switch (opt) {
-    case CLI_OPT_METHOD:
-        if (pk_method_parse(arg, &ro->method, &err) != PK_OK) {
-            cli_error(cmd, "--method: %s", err.msg);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_TOL:
-        if (cli_parse_double(cmd, "--tol", arg, &ro->grad_tol) != CLI_OK)
-            return CLI_USAGE;
-        if (!(ro->grad_tol > 0.0)) {
-            cli_error(cmd, "--tol must be > 0 (got %g)", ro->grad_tol);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_MAX_EVALS:
-        if (cli_parse_long(cmd, "--max-evals", arg, 1, 2000000000L, &ro->max_evals) != CLI_OK)
-            return CLI_USAGE;
-        return CLI_OK;
-    case CLI_OPT_FIRE_DT:
-        return cli_parse_double(cmd, "--fire-dt", arg, &ro->fire_dt);
-    case CLI_OPT_FIRE_DT_MAX:
-        return cli_parse_double(cmd, "--fire-dt-max", arg, &ro->fire_dt_max);
-    case CLI_OPT_FIRE_ALPHA0:
-        return cli_parse_double(cmd, "--fire-alpha0", arg, &ro->fire_alpha0);
-    case CLI_OPT_FIRE_MAX_STEP:
-        return cli_parse_double(cmd, "--fire-max-step", arg, &ro->fire_max_step);
-    case CLI_OPT_FIRE_NDELAY:
-        if (cli_parse_long(cmd, "--fire-ndelay", arg, 0, 1000000, &v) != CLI_OK)
-            return CLI_USAGE;
-        ro->fire_n_delay = (int)v;
-        return CLI_OK;
-    case CLI_OPT_LBFGS_M:
-        if (cli_parse_long(cmd, "--lbfgs-m", arg, 1, 1000, &v) != CLI_OK)
-            return CLI_USAGE;
-        ro->lbfgs_storage = (int)v;
-        return CLI_OK;
-    }
-    return -1;
 }
 
 /* -- states -- */

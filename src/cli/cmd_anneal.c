@@ -9,98 +9,71 @@
 #include "cli.h"
 #include "pucker/freesheet.h"
 
-enum {
-    OPT_RADIUS = 256,
-    OPT_ARRAY,
-    OPT_SINGLE,
-    OPT_PURE,
-    OPT_EPS,
-    OPT_GAMMA,
-    OPT_KT,
-    OPT_K,
-    OPT_STEPS,
-    OPT_T0,
-    OPT_SCHEDULE,
-    OPT_T_RATIO,
-    OPT_FRICTION,
-    OPT_DT,
-    OPT_DZ0,
-    OPT_SEED,
-    OPT_TOL,
-    OPT_MAX_EVALS,
-    OPT_OUT,
-    OPT_FACES,
-    OPT_JSON,
-    OPT_QUIET,
-    OPT_HELP,
-};
+static const cli_help_text anneal_help = {
+    "usage: pucker anneal [options]\n\n"
+    "A hexagonal patch of the triangular host with free edges (no periodic images; an\n"
+    "edge on the boundary has no bending term), annealed by Langevin dynamics with a\n"
+    "falling temperature, then quenched with FIRE 2.0; compared with its flat state.\n"
+    "The paper's Fig. cappbc(a): a (1,1) array forms a cap (docs/freesheet.md).\n\n",
+    NULL, NULL};
 
-static const struct option anneal_options[] = {
-    {"radius", required_argument, NULL, OPT_RADIUS},
-    {"array", required_argument, NULL, OPT_ARRAY},
-    {"single", no_argument, NULL, OPT_SINGLE},
-    {"pure", no_argument, NULL, OPT_PURE},
-    {"eps", required_argument, NULL, OPT_EPS},
-    {"gamma", required_argument, NULL, OPT_GAMMA},
-    {"kt", required_argument, NULL, OPT_KT},
-    {"kappa-tilde", required_argument, NULL, OPT_KT},
-    {"k", required_argument, NULL, OPT_K},
-    {"steps", required_argument, NULL, OPT_STEPS},
-    {"t0", required_argument, NULL, OPT_T0},
-    {"schedule", required_argument, NULL, OPT_SCHEDULE},
-    {"t-ratio", required_argument, NULL, OPT_T_RATIO},
-    {"friction", required_argument, NULL, OPT_FRICTION},
-    {"dt", required_argument, NULL, OPT_DT},
-    {"dz0", required_argument, NULL, OPT_DZ0},
-    {"seed", required_argument, NULL, OPT_SEED},
-    {"tol", required_argument, NULL, OPT_TOL},
-    {"max-evals", required_argument, NULL, OPT_MAX_EVALS},
-    {"out", required_argument, NULL, OPT_OUT},
-    {"faces", required_argument, NULL, OPT_FACES},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"quiet", no_argument, NULL, OPT_QUIET},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
+typedef struct {
+    pk_impurities *imp;
+    long arr[2];
+    int has_gamma, has_kt;
+} sheet_flags;
 
-static void anneal_help(void)
+static int set_array(const char *cmd, const cli_opt *o)
 {
-    printf(
-        "usage: pucker anneal [options]\n\n"
-        "A hexagonal patch of the triangular host with free edges (no periodic images; an\n"
-        "edge on the boundary has no bending term), annealed by Langevin dynamics with a\n"
-        "falling temperature, then quenched with FIRE 2.0; compared with its flat state.\n"
-        "The paper's Fig. cappbc(a): a (1,1) array forms a cap (docs/freesheet.md).\n\n"
-        "Sheet:\n"
-        "  --radius R             hexagon of radius R about site (0,0): 3R^2+3R+1 nodes\n"
-        "                         (default 10; an (n,m) array needs R >= 2*max(|n|,|m|,|n+m|))\n"
-        "  --array n,m            (n,m) impurity superlattice through (0,0) (default 1,1)\n"
-        "  --single               one impurity at (0,0) instead\n"
-        "  --pure                 no impurities\n"
-        "  --eps E                impurity dilation, rest length a0*(1+E) (default 0.1; E > -1)\n"
-        "  --k K                  spring constant (default 1)\n"
-        "  --gamma G              Y*Omega0/kappa (linear Omega0), sets kt at fixed k\n"
-        "                         (default 20)\n"
-        "  --kt KT                discrete bending rigidity instead (alias --kappa-tilde)\n"
-        "Annealing (unit masses, k_B = 1):\n"
-        "  --steps N              Langevin steps (default 20000; 0 = quench only)\n"
-        "  --t0 T                 initial temperature, k*a0^2 (default 0.01)\n"
-        "  --schedule S           linear (T0 -> 0) or geometric (T0 -> T0*ratio) (linear)\n"
-        "  --t-ratio X            geometric: final/initial temperature (default 1e-3)\n"
-        "  --friction G           Langevin friction, 1/time (default 0.5)\n"
-        "  --dt DT                time step (default 0.1/sqrt(k + kt))\n"
-        "  --dz0 D                amplitude of the random initial heights (default 0.05)\n"
-        "  --seed S               RNG seed (default 1; same seed, same result)\n"
-        "Quench (FIRE 2.0):\n"
-        "  --tol T                stop when max |dE/dx| < T (default 1e-9)\n"
-        "  --max-evals N          evaluation budget (default 1000000)\n"
-        "Output:\n"
-        "  --out FILE.csv         relaxed nodes: x,y,z,is_impurity,is_boundary,i,j\n"
-        "                         (canonical frame: centre of mass at 0, best plane\n"
-        "                         horizontal, cap opening downwards)\n"
-        "  --faces FILE.csv       faces as node indices a,b,c (0-based rows of --out)\n"
-        "  --json                 one JSON object on stdout instead of the summary\n"
-        "  --quiet                no progress lines on stderr\n");
+    (void)cmd;
+    sheet_flags *sf = o->ctx;
+    sf->imp->kind = PK_IMP_ARRAY;
+    sf->imp->n = sf->arr[0];
+    sf->imp->m = sf->arr[1];
+    return CLI_OK;
+}
+
+static int set_single(const char *cmd, const cli_opt *o)
+{
+    (void)cmd;
+    ((sheet_flags *)o->ctx)->imp->kind = PK_IMP_SINGLE;
+    return CLI_OK;
+}
+
+static int set_pure(const char *cmd, const cli_opt *o)
+{
+    (void)cmd;
+    ((sheet_flags *)o->ctx)->imp->kind = PK_IMP_NONE;
+    return CLI_OK;
+}
+
+/* --gamma fixes kt at fixed k: it cannot be given with --kt (--kappa-tilde) */
+static int set_rigidity(const char *cmd, const cli_opt *o)
+{
+    sheet_flags *sf = o->ctx;
+    int is_gamma = strcmp(o->name, "gamma") == 0;
+    if (is_gamma ? sf->has_kt : sf->has_gamma) {
+        cli_error(cmd,
+                  "--gamma and --%s exclude each other (gamma = Y*Omega0/kappa sets kt): "
+                  "give one of them",
+                  is_gamma ? "kt" : o->name);
+        return CLI_USAGE;
+    }
+    if (is_gamma)
+        sf->has_gamma = 1;
+    else
+        sf->has_kt = 1;
+    return CLI_OK;
+}
+
+static int parse_schedule(const char *cmd, const cli_opt *o, const char *arg)
+{
+    pk_err err;
+    if (pk_anneal_schedule_parse(arg, (pk_anneal_schedule *)o->dest, &err) != PK_OK) {
+        cli_error(cmd, "--schedule: %s", err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
 }
 
 typedef struct {
@@ -149,135 +122,80 @@ static int write_csv(const char *cmd, const pk_freesheet *s, const double *x, co
 int cmd_anneal(int argc, char **argv)
 {
     const char *cmd = "anneal";
-    long radius = 10, arr[2] = {1, 1};
+    long radius = 10;
     pk_impurities imp = {PK_IMP_ARRAY, 1, 1, 0, NULL};
     double eps = 0.1, k = 1.0, gamma = 20.0, kt = 0.0;
-    int has_kt = 0, json = 0, quiet = 0, rc = CLI_USAGE;
+    int json = 0, quiet = 0, rc = CLI_USAGE;
     const char *out_path = NULL, *faces_path = NULL;
     pk_freesheet_anneal_opts ao = pk_freesheet_anneal_opts_default();
     ao.t0 =
         1e-2; /* measured: the lowest of the caps found from several seeds (docs/freesheet.md) */
     pk_freesheet *s = NULL;
     double *x = NULL, *xf = NULL, *prof = NULL;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", anneal_options, NULL)) != -1) {
-        int r = CLI_OK;
-        long lv;
-        switch (c) {
-        case OPT_HELP:
-            anneal_help();
-            return CLI_OK;
-        case '?':
-        case ':':
-            cli_option_error(cmd, c, argv[optind - 1]);
-            return CLI_USAGE;
-        case OPT_RADIUS:
-            r = cli_parse_long(cmd, "--radius", optarg, 1, 2000, &radius);
-            break;
-        case OPT_ARRAY:
-            r = cli_parse_longs(cmd, "--array", optarg, 2, arr);
-            imp.kind = PK_IMP_ARRAY;
-            imp.n = arr[0];
-            imp.m = arr[1];
-            break;
-        case OPT_SINGLE:
-            imp.kind = PK_IMP_SINGLE;
-            break;
-        case OPT_PURE:
-            imp.kind = PK_IMP_NONE;
-            break;
-        case OPT_EPS:
-            r = cli_parse_double(cmd, "--eps", optarg, &eps);
-            break;
-        case OPT_GAMMA:
-            r = cli_parse_double(cmd, "--gamma", optarg, &gamma);
-            if (r == CLI_OK && !(gamma > 0.0)) {
-                cli_error(cmd, "--gamma must be > 0 (got %g)", gamma);
-                r = CLI_USAGE;
-            }
-            has_kt = 0;
-            break;
-        case OPT_KT:
-            r = cli_parse_double(cmd, "--kt", optarg, &kt);
-            if (r == CLI_OK && !(kt >= 0.0)) {
-                cli_error(cmd, "--kt must be >= 0 (got %g)", kt);
-                r = CLI_USAGE;
-            }
-            has_kt = 1;
-            break;
-        case OPT_K:
-            r = cli_parse_double(cmd, "--k", optarg, &k);
-            if (r == CLI_OK && !(k > 0.0)) {
-                cli_error(cmd, "--k must be > 0 (got %g)", k);
-                r = CLI_USAGE;
-            }
-            break;
-        case OPT_STEPS:
-            r = cli_parse_long(cmd, "--steps", optarg, 0, 1000000000L, &ao.steps);
-            break;
-        case OPT_T0:
-            r = cli_parse_double(cmd, "--t0", optarg, &ao.t0);
-            if (r == CLI_OK && !(ao.t0 >= 0.0)) {
-                cli_error(cmd, "--t0 must be >= 0 (got %g)", ao.t0);
-                r = CLI_USAGE;
-            }
-            break;
-        case OPT_SCHEDULE: {
-            pk_err err;
-            if (pk_anneal_schedule_parse(optarg, &ao.schedule, &err) != PK_OK) {
-                cli_error(cmd, "--schedule: %s", err.msg);
-                r = CLI_USAGE;
-            }
-            break;
-        }
-        case OPT_T_RATIO:
-            r = cli_parse_double(cmd, "--t-ratio", optarg, &ao.t_ratio);
-            break;
-        case OPT_FRICTION:
-            r = cli_parse_double(cmd, "--friction", optarg, &ao.friction);
-            break;
-        case OPT_DT:
-            r = cli_parse_double(cmd, "--dt", optarg, &ao.dt);
-            break;
-        case OPT_DZ0:
-            r = cli_parse_double(cmd, "--dz0", optarg, &ao.dz0);
-            break;
-        case OPT_SEED:
-            r = cli_parse_long(cmd, "--seed", optarg, 0, 2147483647L, &lv);
-            ao.seed = (unsigned long)lv;
-            break;
-        case OPT_TOL:
-            r = cli_parse_double(cmd, "--tol", optarg, &ao.quench.grad_tol);
-            if (r == CLI_OK && !(ao.quench.grad_tol > 0.0)) {
-                cli_error(cmd, "--tol must be > 0 (got %g)", ao.quench.grad_tol);
-                r = CLI_USAGE;
-            }
-            break;
-        case OPT_MAX_EVALS:
-            r = cli_parse_long(cmd, "--max-evals", optarg, 1, 1000000000L, &ao.quench.max_evals);
-            break;
-        case OPT_OUT:
-            out_path = optarg;
-            break;
-        case OPT_FACES:
-            faces_path = optarg;
-            break;
-        case OPT_JSON:
-            json = 1;
-            break;
-        case OPT_QUIET:
-            quiet = 1;
-            break;
-        }
-        if (r != CLI_OK)
-            return r;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
-        return CLI_USAGE;
-    }
+    sheet_flags sf = {&imp, {1, 1}, 0, 0};
+    cli_opt table[] = {
+        {.kind = CLI_SECTION, .help = "Sheet:"},
+        {"radius", CLI_INT, CLI_DEST(radius), CLI_CLOSED, CLI_CLOSED, 1, 2000, .arg = "R",
+         .help = "hexagon of radius R about site (0,0): 3R^2+3R+1 nodes\n"
+                 "(default 10; an (n,m) array needs R >= 2*max(|n|,|m|,|n+m|))"},
+        {"array", CLI_LIST, CLI_DEST(sf.arr), .set = 2, .then = set_array, .ctx = &sf, .arg = "n,m",
+         .help = "(n,m) impurity superlattice through (0,0) (default 1,1)"},
+        {"single", CLI_FLAG, .then = set_single, .ctx = &sf,
+         .help = "one impurity at (0,0) instead"},
+        {"pure", CLI_FLAG, .then = set_pure, .ctx = &sf, .help = "no impurities"},
+        {"eps", CLI_DOUBLE, CLI_DEST(eps), .arg = "E",
+         .help = "impurity dilation, rest length a0*(1+E) (default 0.1; E > -1)"},
+        {"k", CLI_DOUBLE, CLI_DEST(k), CLI_OPEN, 0, 0.0, 0, .arg = "K",
+         .help = "spring constant (default 1)"},
+        {"gamma", CLI_DOUBLE, CLI_DEST(gamma), CLI_OPEN, 0, 0.0, 0, .arg = "G",
+         .then = set_rigidity, .ctx = &sf,
+         .help = "Y*Omega0/kappa (linear Omega0), sets kt at fixed k\n(default 20)"},
+        {"kt", CLI_DOUBLE, CLI_DEST(kt), CLI_CLOSED, 0, 0.0, 0, .arg = "KT", .then = set_rigidity,
+         .ctx = &sf, .help = "discrete bending rigidity instead (alias --kappa-tilde)"},
+        {"kappa-tilde", CLI_DOUBLE, CLI_DEST(kt), CLI_CLOSED, 0, 0.0, 0, .arg = "KT",
+         .then = set_rigidity, .ctx = &sf},
+        {.kind = CLI_SECTION, .help = "Annealing (unit masses, k_B = 1):"},
+        {"steps", CLI_INT, CLI_DEST(ao.steps), CLI_CLOSED, CLI_CLOSED, 0, 1000000000.0, .arg = "N",
+         .help = "Langevin steps (default 20000; 0 = quench only)"},
+        {"t0", CLI_DOUBLE, CLI_DEST(ao.t0), CLI_CLOSED, 0, 0.0, 0, .arg = "T",
+         .help = "initial temperature, k*a0^2 (default 0.01)"},
+        {"schedule", CLI_CUSTOM, CLI_DEST(ao.schedule), .parse = parse_schedule, .arg = "S",
+         .help = "linear (T0 -> 0) or geometric (T0 -> T0*ratio) (linear)"},
+        {"t-ratio", CLI_DOUBLE, CLI_DEST(ao.t_ratio), .arg = "X",
+         .help = "geometric: final/initial temperature (default 1e-3)"},
+        {"friction", CLI_DOUBLE, CLI_DEST(ao.friction), .arg = "G",
+         .help = "Langevin friction, 1/time (default 0.5)"},
+        {"dt", CLI_DOUBLE, CLI_DEST(ao.dt), .arg = "DT",
+         .help = "time step (default 0.1/sqrt(k + kt))"},
+        {"dz0", CLI_DOUBLE, CLI_DEST(ao.dz0), .arg = "D",
+         .help = "amplitude of the random initial heights (default 0.05)"},
+        {"seed", CLI_INT, CLI_DEST(ao.seed), CLI_CLOSED, CLI_CLOSED, 0, 2147483647.0, .arg = "S",
+         .help = "RNG seed (default 1; same seed, same result)"},
+        {.kind = CLI_SECTION, .help = "Quench (FIRE 2.0):"},
+        {"tol", CLI_DOUBLE, CLI_DEST(ao.quench.grad_tol), CLI_OPEN, 0, 0.0, 0, .arg = "T",
+         .help = "stop when max |dE/dx| < T (default 1e-9)"},
+        {"max-evals", CLI_INT, CLI_DEST(ao.quench.max_evals), CLI_CLOSED, CLI_CLOSED, 1,
+         1000000000.0, .arg = "N", .help = "evaluation budget (default 1000000)"},
+        {.kind = CLI_SECTION, .help = "Output:"},
+        {"out", CLI_STRING, CLI_DEST(out_path), .arg = "FILE.csv",
+         .help = "relaxed nodes: x,y,z,is_impurity,is_boundary,i,j\n"
+                 "(canonical frame: centre of mass at 0, best plane\n"
+                 "horizontal, cap opening downwards)"},
+        {"faces", CLI_STRING, CLI_DEST(faces_path), .arg = "FILE.csv",
+         .help = "faces as node indices a,b,c (0-based rows of --out)"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1,
+         .help = "one JSON object on stdout instead of the summary"},
+        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress lines on stderr"},
+        {0},
+    };
+    int first;
+    rc = cli_parse(cmd, table, argc, argv, &anneal_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    if (rc != CLI_OK)
+        return rc == CLI_HELP ? CLI_OK : rc;
+    rc = CLI_USAGE;
+    int has_kt = sf.has_kt;
 
     /* -- validate through the library -- */
     pk_err err;

@@ -104,17 +104,14 @@ static void shorten(const char *s, size_t width, char *out)
 
 /* -- list -- */
 
-static void list_help(void)
-{
-    printf("usage: pucker catalog list FILE [--failures]\n\n"
-           "The minima of a catalog as a table sorted by energy per impurity: id (for show),\n"
-           "dE/N (energy per impurity relative to the lowest), E/N, count (records that ended\n"
-           "in it), min (Hessian verdict: yes, no = saddle, ? = not checked), flags (D: the\n"
-           "FIRE and L-BFGS relaxations of one start disagree; H: its records' Hessian verdicts\n"
-           "differ; - none), the final pattern and its canonical key.\n\n"
-           "  --failures   list the failure records instead (non-finite energy, no\n"
-           "               convergence within the budget, Hessian failure)\n");
-}
+static const cli_help_text list_help = {
+    "usage: pucker catalog list FILE [--failures]\n\n"
+    "The minima of a catalog as a table sorted by energy per impurity: id (for show),\n"
+    "dE/N (energy per impurity relative to the lowest), E/N, count (records that ended\n"
+    "in it), min (Hessian verdict: yes, no = saddle, ? = not checked), flags (D: the\n"
+    "FIRE and L-BFGS relaxations of one start disagree; H: its records' Hessian verdicts\n"
+    "differ; - none), the final pattern and its canonical key.\n\n",
+    NULL, "catalog list"};
 
 static int do_list(pk_catalog *c, int failures)
 {
@@ -173,15 +170,11 @@ static int do_list(pk_catalog *c, int failures)
 
 /* -- show -- */
 
-static void show_help(void)
-{
-    printf("usage: pucker catalog show FILE ID [--record] [--coords]\n\n"
-           "One minimum in full: its first record (all stored values, the per-impurity heights\n"
-           "and energies) and every record that reached it (start, method, initial pattern).\n\n"
-           "  --record     ID is a record number, not a minimum id\n"
-           "  --coords     also print the relaxed coordinates (model.h layout: scaled node\n"
-           "               coordinates sx sy z per node, then the strains e_xx e_yy e_xy)\n");
-}
+static const cli_help_text show_help = {
+    "usage: pucker catalog show FILE ID [--record] [--coords]\n\n"
+    "One minimum in full: its first record (all stored values, the per-impurity heights\n"
+    "and energies) and every record that reached it (start, method, initial pattern).\n\n",
+    NULL, "catalog show"};
 
 static void show_record(pk_catalog *c, const pk_catalog_entry *e)
 {
@@ -294,16 +287,10 @@ static int do_show(pk_catalog *c, long id, int by_record, int coords)
 
 /* -- export -- */
 
-static void export_help(void)
-{
-    printf(
-        "usage: pucker catalog export FILE [--format csv|json] [--records] [-o OUT]\n\n"
-        "  --format F   csv (default) or json\n"
-        "  --records    CSV: one row per record instead of one per minimum (JSON always has\n"
-        "               both: run parameters, minima with their records, and all records)\n"
-        "  -o OUT       write to OUT (via a temporary file: no partial output is left)\n"
-        "Energies in k*a0^2, heights in a0; non-finite values are empty (CSV) or null (JSON).\n");
-}
+static const cli_help_text export_help = {
+    "usage: pucker catalog export FILE [--format csv|json] [--records] [-o OUT]\n\n",
+    "Energies in k*a0^2, heights in a0; non-finite values are empty (CSV) or null (JSON).\n",
+    "catalog export"};
 
 static void csv_str(FILE *f, const char *s)
 {
@@ -615,16 +602,13 @@ static int do_export(pk_catalog *c, int json, int records, const char *out_path)
 
 /* -- merge -- */
 
-static void merge_help(void)
-{
-    printf("usage: pucker catalog merge [--force] OUT IN1 [IN2 ...]\n\n"
-           "Write a new catalog OUT with the records of the inputs (in order; a work item found\n"
-           "in several inputs is taken once; minima are deduplicated again). Inputs must be runs\n"
-           "of one parameter set (physics, tolerances, budget, settings; the seed and the kind\n"
-           "of run may differ); otherwise the merge is refused, naming what differs.\n\n"
-           "  --force      merge different parameter sets anyway: records keep their own\n"
-           "               parameters, never share a minimum, and OUT is marked mixed\n");
-}
+static const cli_help_text merge_help = {
+    "usage: pucker catalog merge [--force] OUT IN1 [IN2 ...]\n\n"
+    "Write a new catalog OUT with the records of the inputs (in order; a work item found\n"
+    "in several inputs is taken once; minima are deduplicated again). Inputs must be runs\n"
+    "of one parameter set (physics, tolerances, budget, settings; the seed and the kind\n"
+    "of run may differ); otherwise the merge is refused, naming what differs.\n\n",
+    NULL, "catalog merge"};
 
 static int do_merge(int n, char **paths, int force)
 {
@@ -656,49 +640,24 @@ static int do_merge(int n, char **paths, int force)
 
 /* -- dispatch -- */
 
-enum { OPT_HELP = 1000, OPT_FAILURES, OPT_RECORD, OPT_COORDS, OPT_FORMAT, OPT_RECORDS, OPT_FORCE };
+static const cli_choice formats[] = {{"csv", 0}, {"json", 1}, {NULL, 0}};
 
-static const struct option sub_options[] = {
-    {"help", no_argument, NULL, OPT_HELP},
-    {"failures", no_argument, NULL, OPT_FAILURES},
-    {"record", no_argument, NULL, OPT_RECORD},
-    {"coords", no_argument, NULL, OPT_COORDS},
-    {"format", required_argument, NULL, OPT_FORMAT},
-    {"records", no_argument, NULL, OPT_RECORDS},
-    {"force", no_argument, NULL, OPT_FORCE},
-    {"output", required_argument, NULL, 'o'},
-    {NULL, 0, NULL, 0},
-};
+static int check_output(const char *cmd_, const cli_opt *o)
+{
+    if (!**(const char *const *)o->dest) {
+        cli_error(cmd_, "-o needs a file name");
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
 
 typedef struct {
     const char *name;
-    void (*help)(void);
-    int allowed[4]; /* option ids this subcommand takes, 0-terminated */
+    const cli_help_text *help;
+    cli_opt *table;
     int min_args, max_args;
     const char *args_msg;
 } sub;
-
-static const sub subs[] = {
-    {"list", list_help, {OPT_FAILURES}, 1, 1, "needs a catalog file (pucker catalog list FILE)"},
-    {"show",
-     show_help,
-     {OPT_RECORD, OPT_COORDS},
-     2,
-     2,
-     "needs a catalog file and an id (pucker catalog show FILE ID)"},
-    {"export",
-     export_help,
-     {OPT_FORMAT, OPT_RECORDS, 'o'},
-     1,
-     1,
-     "needs a catalog file (pucker catalog export FILE)"},
-    {"merge",
-     merge_help,
-     {OPT_FORCE},
-     2,
-     1 << 20,
-     "needs an output and at least one input catalog (pucker catalog merge OUT IN...)"},
-};
 
 int cmd_catalog(int argc, char **argv)
 {
@@ -712,6 +671,48 @@ int cmd_catalog(int argc, char **argv)
         catalog_help();
         return CLI_OK;
     }
+    int failures = 0, by_record = 0, coords = 0, json = 0, records = 0, force = 0;
+    const char *outp = NULL;
+    cli_opt list_opts[] = {
+        {"failures", CLI_FLAG, CLI_DEST(failures), .set = 1,
+         .help = "list the failure records instead (non-finite energy, no\n"
+                 "convergence within the budget, Hessian failure)"},
+        {0},
+    };
+    cli_opt show_opts[] = {
+        {"record", CLI_FLAG, CLI_DEST(by_record), .set = 1,
+         .help = "ID is a record number, not a minimum id"},
+        {"coords", CLI_FLAG, CLI_DEST(coords), .set = 1,
+         .help = "also print the relaxed coordinates (model.h layout: scaled node\n"
+                 "coordinates sx sy z per node, then the strains e_xx e_yy e_xy)"},
+        {0},
+    };
+    cli_opt export_opts[] = {
+        {"format", CLI_ENUM, CLI_DEST(json), .choices = formats, .arg = "csv|json",
+         .help = "csv (default) or json"},
+        {"records", CLI_FLAG, CLI_DEST(records), .set = 1,
+         .help = "CSV: one row per record instead of one per minimum (JSON always has\n"
+                 "both: run parameters, minima with their records, and all records)"},
+        {"output", CLI_STRING, CLI_DEST(outp), .short_name = 'o', .arg = "OUT",
+         .then = check_output,
+         .help = "write to OUT (via a temporary file: no partial output is left)"},
+        {0},
+    };
+    cli_opt merge_opts[] = {
+        {"force", CLI_FLAG, CLI_DEST(force), .set = 1,
+         .help = "merge different parameter sets anyway: records keep their own\n"
+                 "parameters, never share a minimum, and OUT is marked mixed"},
+        {0},
+    };
+    const sub subs[] = {
+        {"list", &list_help, list_opts, 1, 1, "needs a catalog file (pucker catalog list FILE)"},
+        {"show", &show_help, show_opts, 2, 2,
+         "needs a catalog file and an id (pucker catalog show FILE ID)"},
+        {"export", &export_help, export_opts, 1, 1,
+         "needs a catalog file (pucker catalog export FILE)"},
+        {"merge", &merge_help, merge_opts, 2, 1 << 20,
+         "needs an output and at least one input catalog (pucker catalog merge OUT IN...)"},
+    };
     const sub *s = NULL;
     for (size_t i = 0; i < sizeof subs / sizeof subs[0]; i++)
         if (strcmp(argv[1], subs[i].name) == 0)
@@ -722,73 +723,18 @@ int cmd_catalog(int argc, char **argv)
     }
     int sargc = argc - 1;
     char **sargv = argv + 1;
-    int failures = 0, by_record = 0, coords = 0, json = 0, records = 0, force = 0;
-    const char *outp = NULL;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(sargc, sargv, ":o:", sub_options, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            s->help();
-            return CLI_OK;
-        }
-        if (c == '?' || c == ':') {
-            cli_error(cmd, "%s option '%s' (see pucker catalog %s --help)",
-                      c == ':' ? "missing value for" : "unknown", sargv[optind - 1], s->name);
-            return CLI_USAGE;
-        }
-        int ok = 0;
-        for (int k = 0; k < 4 && s->allowed[k]; k++)
-            ok |= s->allowed[k] == c;
-        if (!ok) {
-            cli_error(cmd, "option '%s' does not apply to %s (see pucker catalog %s --help)",
-                      sargv[optind - 1], s->name, s->name);
-            return CLI_USAGE;
-        }
-        switch (c) {
-        case OPT_FAILURES:
-            failures = 1;
-            break;
-        case OPT_RECORD:
-            by_record = 1;
-            break;
-        case OPT_COORDS:
-            coords = 1;
-            break;
-        case OPT_RECORDS:
-            records = 1;
-            break;
-        case OPT_FORCE:
-            force = 1;
-            break;
-        case 'o':
-            if (!*optarg) {
-                cli_error(cmd, "-o needs a file name");
-                return CLI_USAGE;
-            }
-            outp = optarg;
-            break;
-        case OPT_FORMAT:
-            if (strcmp(optarg, "csv") == 0) {
-                json = 0;
-            } else if (strcmp(optarg, "json") == 0) {
-                json = 1;
-            } else {
-                cli_error(cmd, "--format: unknown format '%s' (csv or json)", optarg);
-                return CLI_USAGE;
-            }
-            break;
-        }
-    }
-    int n_args = sargc - optind;
+    int first, rc = cli_parse(cmd, s->table, sargc, sargv, s->help, &first);
+    if (rc != CLI_OK)
+        return rc == CLI_HELP ? CLI_OK : rc;
+    int n_args = sargc - first;
     if (n_args < s->min_args || n_args > s->max_args) {
         if (n_args > s->max_args)
-            cli_error(cmd, "unexpected argument '%s'", sargv[optind + s->max_args]);
+            cli_error(cmd, "unexpected argument '%s'", sargv[first + s->max_args]);
         else
             cli_error(cmd, "%s %s", s->name, s->args_msg);
         return CLI_USAGE;
     }
-    char **args = sargv + optind;
+    char **args = sargv + first;
     for (int k = 0; k < n_args; k++)
         if (!*args[k]) {
             cli_error(cmd, "%s: empty file name", s->name);
@@ -803,7 +749,6 @@ int cmd_catalog(int argc, char **argv)
     pk_catalog *cat = open_input(args[0]);
     if (!cat)
         return CLI_USAGE;
-    int rc;
     if (strcmp(s->name, "list") == 0)
         rc = do_list(cat, failures);
     else if (strcmp(s->name, "show") == 0)

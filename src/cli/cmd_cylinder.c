@@ -6,83 +6,63 @@
 #include "cli.h"
 #include "pucker/cylinder.h"
 
-static void cylinder_help(void)
+static const cli_help_text cylinder_help = {
+    "usage: pucker cylinder [--lattice tri|square] [--kind a|b] [--sizes N1,N2,...] [--json]\n\n"
+    "Wrap a periodic patch of the host lattice into a cylinder (circumference along the\n"
+    "first cell vector) and compare its bending energy (kt = 1) with the continuum\n"
+    "kappa*pi*L_axis/R (Appendix B; 2*pi^2*kappa for a square patch).\n\n",
+    NULL, NULL};
+
+static const cli_choice kinds[] = {{"a", PK_CYLINDER_A}, {"b", PK_CYLINDER_B}, {NULL, 0}};
+
+typedef struct {
+    long v[64];
+    size_t n;
+} size_list;
+
+static int parse_sizes(const char *cmd, const cli_opt *o, const char *arg)
 {
-    printf("usage: pucker cylinder [--lattice tri|square] [--kind a|b] [--sizes N1,N2,...] "
-           "[--json]\n\n"
-           "Wrap a periodic patch of the host lattice into a cylinder (circumference along the\n"
-           "first cell vector) and compare its bending energy (kt = 1) with the continuum\n"
-           "kappa*pi*L_axis/R (Appendix B; 2*pi^2*kappa for a square patch).\n\n"
-           "  --lattice tri|square   host lattice (default square)\n"
-           "  --kind a|b             square host: (a) short bonds along the axis, cell N x N;\n"
-           "                         (b) diagonals along the axis, cell N(a1+a2), N(-a1+a2);\n"
-           "                         tri: (a) only, cell N a1 x N(a2 - a1/2)  (default a)\n"
-           "  --sizes N1,N2,...      patch sizes (default 8,16,32,64,128)\n"
-           "  --json                 JSON instead of CSV\n");
+    size_list *l = o->ctx;
+    size_t n = 1;
+    for (const char *p = arg; *p; p++)
+        n += *p == ',';
+    if (n > 64) {
+        cli_error(cmd, "--sizes: at most 64 sizes");
+        return CLI_USAGE;
+    }
+    if (cli_parse_longs(cmd, "--sizes", arg, n, l->v) != CLI_OK)
+        return CLI_USAGE;
+    l->n = n;
+    return CLI_OK;
 }
 
 int cmd_cylinder(int argc, char **argv)
 {
     const char *cmd = "cylinder";
-    static const struct option opts[] = {
-        {"lattice", required_argument, NULL, 'l'}, {"kind", required_argument, NULL, 'k'},
-        {"sizes", required_argument, NULL, 's'},   {"json", no_argument, NULL, 'j'},
-        {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0},
-    };
     pk_lattice_kind lattice = PK_LATTICE_SQUARE;
     pk_cylinder_kind kind = PK_CYLINDER_A;
-    long sizes[64] = {8, 16, 32, 64, 128};
-    size_t n_sizes = 5;
+    size_list sz = {{8, 16, 32, 64, 128}, 5};
     int json = 0;
     pk_err err;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        switch (c) {
-        case 'h':
-            cylinder_help();
-            return CLI_OK;
-        case 'l':
-            if (pk_lattice_parse(optarg, &lattice, &err) != PK_OK) {
-                cli_error(cmd, "--lattice: %s", err.msg);
-                return CLI_USAGE;
-            }
-            break;
-        case 'k':
-            if (strcmp(optarg, "a") == 0)
-                kind = PK_CYLINDER_A;
-            else if (strcmp(optarg, "b") == 0)
-                kind = PK_CYLINDER_B;
-            else {
-                cli_error(cmd, "--kind: expected a or b, got '%s'", optarg);
-                return CLI_USAGE;
-            }
-            break;
-        case 's': {
-            n_sizes = 1;
-            for (const char *p = optarg; *p; p++)
-                n_sizes += *p == ',';
-            if (n_sizes > 64) {
-                cli_error(cmd, "--sizes: at most 64 sizes");
-                return CLI_USAGE;
-            }
-            if (cli_parse_longs(cmd, "--sizes", optarg, n_sizes, sizes) != CLI_OK)
-                return CLI_USAGE;
-            break;
-        }
-        case 'j':
-            json = 1;
-            break;
-        default:
-            cli_option_error(cmd, c, argv[optind - 1]);
-            return CLI_USAGE;
-        }
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
-        return CLI_USAGE;
-    }
+    cli_opt table[] = {
+        {"lattice", CLI_CUSTOM, CLI_DEST(lattice), .parse = cli_opt_lattice, .arg = "tri|square",
+         .help = "host lattice (default square)"},
+        {"kind", CLI_ENUM, CLI_DEST(kind), .choices = kinds, .arg = "a|b",
+         .help = "square host: (a) short bonds along the axis, cell N x N;\n"
+                 "(b) diagonals along the axis, cell N(a1+a2), N(-a1+a2);\n"
+                 "tri: (a) only, cell N a1 x N(a2 - a1/2)  (default a)"},
+        {"sizes", CLI_CUSTOM, .parse = parse_sizes, .ctx = &sz, .arg = "N1,N2,...",
+         .help = "patch sizes (default 8,16,32,64,128)"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "JSON instead of CSV"},
+        {0},
+    };
+    int first, rc = cli_parse(cmd, table, argc, argv, &cylinder_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    if (rc != CLI_OK)
+        return rc == CLI_HELP ? CLI_OK : rc;
+    const long *sizes = sz.v;
+    size_t n_sizes = sz.n;
     cli_json j;
     if (json) {
         cli_json_begin(&j, stdout);

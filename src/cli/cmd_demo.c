@@ -68,15 +68,20 @@ done:
 
 int cmd_demo(int argc, char **argv)
 {
-    if (argc > 1 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
-        printf("usage: pucker demo\n\nRelax a single impurity (triangular host, hexagonal domain "
-               "R = 12, eps = 0.1, gamma = 30)\nand a (4,4) impurity array (R = 16, gamma = 40) "
-               "started in the zigzag, striped and\nferromagnetic patterns, and print energies, "
-               "heights and final spin signs.\n");
+    static const cli_help_text help = {
+        "usage: pucker demo\n\nRelax a single impurity (triangular host, hexagonal domain "
+        "R = 12, eps = 0.1, gamma = 30)\nand a (4,4) impurity array (R = 16, gamma = 40) "
+        "started in the zigzag, striped and\nferromagnetic patterns, and print energies, "
+        "heights and final spin signs.\n",
+        NULL, NULL};
+    cli_opt table[] = {{0}}; /* no options */
+    int first, r = cli_parse("demo", table, argc, argv, &help, &first);
+    if (r == CLI_HELP)
         return CLI_OK;
-    }
-    if (argc > 1) {
-        cli_error("demo", "unexpected argument '%s' (pucker demo takes no options)", argv[1]);
+    if (r != CLI_OK)
+        return r;
+    if (first < argc) {
+        cli_error("demo", "unexpected argument '%s' (pucker demo takes no options)", argv[first]);
         return CLI_USAGE;
     }
     pk_impurities single = {PK_IMP_SINGLE, 0, 0, 0, NULL};

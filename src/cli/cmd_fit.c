@@ -17,110 +17,67 @@ typedef struct {
     const char *out;
 } fit_args;
 
+static const cli_help_text fit_help = {
+    "usage: pucker fit CATALOG.h5 [CATALOG.h5 ...] [options]\n\n"
+    "Fit E/M = E0 + sum_s J_s phi_s to the minima of each catalog (phi_s: pairs\n"
+    "per impurity in neighbour shell s times their mean spin correlation; J > 0\n"
+    "antiferromagnetic) and report the couplings with standard errors, RMS and\n"
+    "leave-one-out errors, the design's condition number, outliers, and the\n"
+    "ground state of the fitted model. Several catalogs (e.g. one per gamma)\n"
+    "give the couplings' gamma dependence (--csv: one row per catalog).\n\n",
+    NULL, NULL};
+
+static const cli_help_text report_help = {
+    "usage: pucker report CATALOG.h5 [--out FILE.md] [--json] [fit options]\n\n"
+    "A Markdown report of a catalog: run parameters, the lowest minima (name,\n"
+    "energy per impurity relative to the lowest, RMS height, Hessian verdict,\n"
+    "how often reached, flips), the fitted couplings with errors and the\n"
+    "cross-validation score, and the predicted against the observed ground\n"
+    "state.\n\n",
+    NULL, NULL};
+
+static const cli_choice weights[] = {{"uniform", 0}, {"count", 1}, {NULL, 0}};
+
+/* CLI_OK with *first the first catalog argument, CLI_HELP or CLI_USAGE. */
 static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
 {
-    static const struct option opts[] = {
-        {"shells", required_argument, NULL, 's'},
-        {"weight", required_argument, NULL, 'w'},
-        {"include-unproved", no_argument, NULL, 'u'},
-        {"max-sites", required_argument, NULL, 'm'},
-        {"from-flat", no_argument, NULL, 'f'},
-        {"json", no_argument, NULL, 'j'},
-        {"csv", no_argument, NULL, 'c'},
-        {"out", required_argument, NULL, 'o'},
-        {"help", no_argument, NULL, 'h'},
-        {NULL, 0, NULL, 0},
+    cli_opt fit_only[] = {
+        {"csv", CLI_FLAG, CLI_DEST(a->csv), .set = 1, .help = "one CSV row per catalog"},
+        {0},
     };
-    long v;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        switch (c) {
-        case 'h':
-            if (is_report)
-                printf("usage: pucker report CATALOG.h5 [--out FILE.md] [--json] [fit options]\n\n"
-                       "A Markdown report of a catalog: run parameters, the lowest minima (name,\n"
-                       "energy per impurity relative to the lowest, RMS height, Hessian verdict,\n"
-                       "how often reached, flips), the fitted couplings with errors and the\n"
-                       "cross-validation score, and the predicted against the observed ground\n"
-                       "state.\n\n");
-            else
-                printf(
-                    "usage: pucker fit CATALOG.h5 [CATALOG.h5 ...] [options]\n\n"
-                    "Fit E/M = E0 + sum_s J_s phi_s to the minima of each catalog (phi_s: pairs\n"
-                    "per impurity in neighbour shell s times their mean spin correlation; J > 0\n"
-                    "antiferromagnetic) and report the couplings with standard errors, RMS and\n"
-                    "leave-one-out errors, the design's condition number, outliers, and the\n"
-                    "ground state of the fitted model. Several catalogs (e.g. one per gamma)\n"
-                    "give the couplings' gamma dependence (--csv: one row per catalog).\n\n");
-            printf("  --shells N             couplings J1..JN (default 3, at most 6)\n"
-                   "  --weight uniform|count weight minima equally (default) or by how often\n"
-                   "                         they were reached\n"
-                   "  --include-unproved     also minima the Hessian did not prove\n"
-                   "  --from-flat            energies measured from the flat state (relaxed once)\n"
-                   "  --max-sites M          ground-state search over patterns up to M sites per\n"
-                   "                         cell (default 12, at most 16) and the named states\n"
-                   "  --json                 JSON output%s\n",
-                   is_report ? "\n  --out FILE.md          write the report there (default stdout)"
-                             : "\n  --csv                  one CSV row per catalog");
-            return -1;
-        case 's':
-            if (cli_parse_long(a->cmd, "--shells", optarg, 1, 6, &v) != CLI_OK)
-                return CLI_USAGE;
-            a->io.n_shells = (size_t)v;
-            break;
-        case 'w':
-            if (strcmp(optarg, "uniform") == 0)
-                a->io.weight_by_count = 0;
-            else if (strcmp(optarg, "count") == 0)
-                a->io.weight_by_count = 1;
-            else {
-                cli_error(a->cmd, "--weight: expected uniform or count, got '%s'", optarg);
-                return CLI_USAGE;
-            }
-            break;
-        case 'u':
-            a->io.include_unproved = 1;
-            break;
-        case 'f':
-            a->io.from_flat = 1;
-            break;
-        case 'm':
-            if (cli_parse_long(a->cmd, "--max-sites", optarg, 1, 16, &a->max_sites) != CLI_OK)
-                return CLI_USAGE;
-            break;
-        case 'j':
-            a->json = 1;
-            break;
-        case 'c':
-            if (is_report) {
-                cli_error(a->cmd, "--csv belongs to pucker fit");
-                return CLI_USAGE;
-            }
-            a->csv = 1;
-            break;
-        case 'o':
-            if (!is_report) {
-                cli_error(a->cmd, "--out belongs to pucker report");
-                return CLI_USAGE;
-            }
-            a->out = optarg;
-            break;
-        default:
-            cli_option_error(a->cmd, c, argv[optind - 1]);
-            return CLI_USAGE;
-        }
-    }
-    if (optind >= argc) {
+    cli_opt report_only[] = {
+        {"out", CLI_STRING, CLI_DEST(a->out), .arg = "FILE.md",
+         .help = "write the report there (default stdout)"},
+        {0},
+    };
+    cli_opt table[] = {
+        {"shells", CLI_INT, CLI_DEST(a->io.n_shells), CLI_CLOSED, CLI_CLOSED, 1, 6, .arg = "N",
+         .help = "couplings J1..JN (default 3, at most 6)"},
+        {"weight", CLI_ENUM, CLI_DEST(a->io.weight_by_count), .choices = weights,
+         .arg = "uniform|count",
+         .help = "weight minima equally (default) or by how often\nthey were reached"},
+        {"include-unproved", CLI_FLAG, CLI_DEST(a->io.include_unproved), .set = 1,
+         .help = "also minima the Hessian did not prove"},
+        {"from-flat", CLI_FLAG, CLI_DEST(a->io.from_flat), .set = 1,
+         .help = "energies measured from the flat state (relaxed once)"},
+        {"max-sites", CLI_INT, CLI_DEST(a->max_sites), CLI_CLOSED, CLI_CLOSED, 1, 16, .arg = "M",
+         .help = "ground-state search over patterns up to M sites per\n"
+                 "cell (default 12, at most 16) and the named states"},
+        {"json", CLI_FLAG, CLI_DEST(a->json), .set = 1, .help = "JSON output"},
+        {.kind = CLI_INCLUDE, .sub = is_report ? report_only : fit_only},
+        {0},
+    };
+    int rc = cli_parse(a->cmd, table, argc, argv, is_report ? &report_help : &fit_help, first);
+    if (rc != CLI_OK)
+        return rc;
+    if (*first >= argc) {
         cli_error(a->cmd, "give %s catalog file", is_report ? "one" : "at least one");
         return CLI_USAGE;
     }
-    if (is_report && optind != argc - 1) {
+    if (is_report && *first != argc - 1) {
         cli_error(a->cmd, "pucker report takes exactly one catalog");
         return CLI_USAGE;
     }
-    *first = optind;
     return CLI_OK;
 }
 
@@ -299,7 +256,7 @@ int cmd_fit(int argc, char **argv)
     fit_args a = {"fit", pk_ising_opts_default(), 12, 0, 0, NULL};
     int first, rc = parse(&a, argc, argv, 0, &first);
     if (rc != CLI_OK)
-        return rc == -1 ? CLI_OK : rc;
+        return rc == CLI_HELP ? CLI_OK : rc;
     cli_json j;
     if (a.json) {
         cli_json_begin(&j, stdout);
@@ -459,7 +416,7 @@ int cmd_report(int argc, char **argv)
     fit_args a = {"report", pk_ising_opts_default(), 12, 0, 0, NULL};
     int first, rc = parse(&a, argc, argv, 1, &first);
     if (rc != CLI_OK)
-        return rc == -1 ? CLI_OK : rc;
+        return rc == CLI_HELP ? CLI_OK : rc;
     analysis an;
     rc = analyse(&a, argv[first], &an);
     if (rc != CLI_OK) {

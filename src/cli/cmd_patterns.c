@@ -9,45 +9,13 @@
 #include "cli.h"
 #include "pucker/supercell.h"
 
-enum {
-    OPT_ENUMERATE = CLI_OPT_MODEL_END,
-    OPT_LIST,
-    OPT_DRAW,
-    OPT_SHELLS,
-    OPT_JSON,
-    OPT_HELP,
-};
-
-static const struct option patterns_options[] = {
-    {"enumerate", required_argument, NULL, OPT_ENUMERATE},
-    {"list", no_argument, NULL, OPT_LIST},
-    {"draw", no_argument, NULL, OPT_DRAW},
-    {"shells", required_argument, NULL, OPT_SHELLS},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
-
-static void patterns_help(void)
-{
-    printf(
-        "usage: pucker patterns [model flags] [options]\n\n"
-        "Spin patterns of the impurity superlattice (docs/spins.md). Lists the named candidate\n"
-        "states of the lattice (tri: the seven J1-J3 ground states; square: six), whether each\n"
-        "fits the cell and in which orientation, its own period cell, and its shell\n"
-        "correlations (c1, c2, c3, ...). Only --lattice, --array/--single and the cell matter.\n\n"
-        "%s\n"
-        "Options:\n"
-        "  --enumerate M          count the inequivalent periodic patterns with 1..M impurities\n"
-        "                         per cell (M <= %d), before and after symmetry reduction\n"
-        "  --list                 with --enumerate: print every pattern (cell, key, multiplicity,\n"
-        "                         correlations)\n"
-        "  --draw                 top-down pictures of the named states ('+' up, '-' down),\n"
-        "                         b1 drawn horizontal, as laid on the cell (or in their own cell)\n"
-        "  --shells S             shell correlations to print (1..%d, default 3)\n"
-        "  --json                 one JSON object on stdout\n",
-        cli_model_help, PK_ENUM_MAX_SITES, PK_MAX_SHELLS);
-}
+static const cli_help_text patterns_help = {
+    "usage: pucker patterns [model flags] [options]\n\n"
+    "Spin patterns of the impurity superlattice (docs/spins.md). Lists the named candidate\n"
+    "states of the lattice (tri: the seven J1-J3 ground states; square: six), whether each\n"
+    "fits the cell and in which orientation, its own period cell, and its shell\n"
+    "correlations (c1, c2, c3, ...). Only --lattice, --array/--single and the cell matter.\n\n",
+    NULL, NULL};
 
 typedef struct {
     const pk_spin_state *st;
@@ -355,55 +323,42 @@ int cmd_patterns(int argc, char **argv)
     const char *cmd = "patterns";
     cli_model_opts mo;
     cli_model_opts_init(&mo);
-    struct option opts[64];
-    cli_options_join(opts, 64, cli_model_options, patterns_options);
     long max_n = 0, n_shells = 3;
-    int list = 0, json = 0, do_draw = 0, rc = CLI_USAGE, c;
+    int list = 0, json = 0, do_draw = 0, rc = CLI_USAGE;
     pk_model *m = NULL;
     pk_enum *e = NULL;
     state_report rep[16];
     size_t n_states = 0;
     memset(rep, 0, sizeof rep);
-    optind = 1;
-    opterr = 0;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            patterns_help();
-            rc = CLI_OK;
-            goto done;
-        }
-        if (c == '?' || c == ':') {
-            cli_option_error(cmd, c, argv[optind - 1]);
-            goto done;
-        }
-        int r = cli_model_opt(cmd, &mo, c, optarg);
-        if (r == -1) {
-            r = CLI_OK;
-            switch (c) {
-            case OPT_ENUMERATE:
-                r = cli_parse_long(cmd, "--enumerate", optarg, 1, PK_ENUM_MAX_SITES, &max_n);
-                break;
-            case OPT_LIST:
-                list = 1;
-                break;
-            case OPT_DRAW:
-                do_draw = 1;
-                break;
-            case OPT_SHELLS:
-                r = cli_parse_long(cmd, "--shells", optarg, 1, PK_MAX_SHELLS, &n_shells);
-                break;
-            case OPT_JSON:
-                json = 1;
-                break;
-            }
-        }
-        if (r != CLI_OK)
-            goto done;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
+    cli_opt table[] = {
+        {.kind = CLI_INCLUDE, .sub = mo.table},
+        {.kind = CLI_SECTION, .help = "Options:"},
+        {"enumerate", CLI_INT, CLI_DEST(max_n), CLI_CLOSED, CLI_CLOSED, 1, PK_ENUM_MAX_SITES,
+         .arg = "M",
+         .help =
+             "count the inequivalent periodic patterns with 1..M impurities\n"
+             "per cell (M <= " CLI_STR(PK_ENUM_MAX_SITES) "), before and after symmetry reduction"},
+        {"list", CLI_FLAG, CLI_DEST(list), .set = 1,
+         .help = "with --enumerate: print every pattern (cell, key, multiplicity,\n"
+                 "correlations)"},
+        {"draw", CLI_FLAG, CLI_DEST(do_draw), .set = 1,
+         .help = "top-down pictures of the named states ('+' up, '-' down),\n"
+                 "b1 drawn horizontal, as laid on the cell (or in their own cell)"},
+        {"shells", CLI_INT, CLI_DEST(n_shells), CLI_CLOSED, CLI_CLOSED, 1, PK_MAX_SHELLS,
+         .arg = "S",
+         .help = "shell correlations to print (1.." CLI_STR(PK_MAX_SHELLS) ", default 3)"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "one JSON object on stdout"},
+        {0},
+    };
+    int first;
+    rc = cli_parse(cmd, table, argc, argv, &patterns_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    if (rc != CLI_OK) {
+        rc = rc == CLI_HELP ? CLI_OK : rc;
         goto done;
     }
+    rc = CLI_USAGE;
     if (list && !max_n) {
         cli_error(cmd, "--list needs --enumerate M");
         goto done;

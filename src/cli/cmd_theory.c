@@ -9,71 +9,21 @@
 #include "cli.h"
 #include "pucker/fourier.h"
 
-enum {
-    OPT_LATTICE = 256,
-    OPT_PATTERN,
-    OPT_NMAX,
-    OPT_DROP,
-    OPT_R,
-    OPT_ALL_COUPLINGS,
-    OPT_GAMMA,
-    OPT_EPS,
-    OPT_GRID,
-    OPT_JSON,
-    OPT_HELP,
-};
-
-static const struct option theory_options[] = {
-    {"lattice", required_argument, NULL, OPT_LATTICE},
-    {"pattern", required_argument, NULL, OPT_PATTERN},
-    {"nmax", required_argument, NULL, OPT_NMAX},
-    {"drop", required_argument, NULL, OPT_DROP},
-    {"R", required_argument, NULL, OPT_R},
-    {"all-couplings", no_argument, NULL, OPT_ALL_COUPLINGS},
-    {"gamma", required_argument, NULL, OPT_GAMMA},
-    {"eps", required_argument, NULL, OPT_EPS},
-    {"grid", required_argument, NULL, OPT_GRID},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
-
 /* Largest nmax: the triangular zigzag problem has 12 n(n+1) modes, dense matrices of that order
  * squared (n = 16: 3264 modes, 85 MB per matrix, tens of seconds). */
 #define NMAX_LIMIT 16
 
-static void theory_help(void)
-{
-    printf(
-        "usage: pucker theory [options]\n\n"
-        "Buckling threshold gamma_c of the continuum Fourier-space theory (paper Sec. III.B,\n"
-        "IV.B, V.B): the quadratic energy of Eq. (quad) on the reciprocal vectors of the height\n"
-        "pattern inside the hexagon (square) of radius Gmax = n g0, solved exactly as a\n"
-        "generalised eigenproblem for n = 1..nmax, then extrapolated linearly in 1/Gmax.\n\n"
-        "  --lattice tri|square   host lattice (default tri)\n"
-        "  --pattern P            tri: ferro, striped, zigzag; square: ferro, striped,\n"
-        "                         checkerboard (default ferro)\n"
-        "  --nmax N               largest truncation n, 1..%d (default 7)\n"
-        "  --drop K               smallest n left out of the fit (default 2, as in the paper)\n"
-        "  --R r                  domain radius in a0 (default 1; the results do not depend\n"
-        "                         on it)\n"
-        "  --all-couplings        keep every impurity G in Eq. (quad), not only those inside\n"
-        "                         the polygon (not the paper's reading; 45.6 at n = 1, ferro)\n"
-        "  --gamma G              also predict the first mode's amplitude m1 and impurity\n"
-        "                         height at gamma = G from the Landau expansion (Sec. III.A)\n"
-        "  --eps E                impurity dilation for that prediction (default 0.1;\n"
-        "                         Omega0 = 2 sqrt(3) eps a0^2 tri, 4 eps a0^2 square)\n"
-        "  --grid M               also sample the lowest mode at n = nmax on an M x M grid of\n"
-        "                         the pattern's period cell (JSON \"grid\", or text rows)\n"
-        "  --json                 one JSON object on stdout: rows (n, modes, gamma_c, ...),\n"
-        "                         fit and gamma_c_extrapolated\n"
-        "  --help                 this text\n\n"
-        "Heights are those of the lowest mode at the pattern's impurity sites, scaled so the\n"
-        "largest is 1; 'deg' is the multiplicity of the lowest eigenvalue. Landau columns: quad\n"
-        "and quartic in units of g0^4, m1_coeff with m1^2 = Omega0 m1_coeff (gamma/gamma_c -\n"
-        "1)/gamma. See docs/fourier.md.\n",
-        NMAX_LIMIT);
-}
+static const cli_help_text theory_help = {
+    "usage: pucker theory [options]\n\n"
+    "Buckling threshold gamma_c of the continuum Fourier-space theory (paper Sec. III.B,\n"
+    "IV.B, V.B): the quadratic energy of Eq. (quad) on the reciprocal vectors of the height\n"
+    "pattern inside the hexagon (square) of radius Gmax = n g0, solved exactly as a\n"
+    "generalised eigenproblem for n = 1..nmax, then extrapolated linearly in 1/Gmax.\n\n",
+    "\nHeights are those of the lowest mode at the pattern's impurity sites, scaled so the\n"
+    "largest is 1; 'deg' is the multiplicity of the lowest eigenvalue. Landau columns: quad\n"
+    "and quartic in units of g0^4, m1_coeff with m1^2 = Omega0 m1_coeff (gamma/gamma_c -\n"
+    "1)/gamma. See docs/fourier.md.\n",
+    NULL};
 
 /* The paper's extrapolations (Sec. IV.B and V.B), for the comparison line. */
 static double paper_value(pk_lattice_kind lat, pk_fourier_pattern pat)
@@ -294,71 +244,42 @@ int cmd_theory(int argc, char **argv)
     theory_row *t = NULL;
     double *grid = NULL;
     pk_err err;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", theory_options, NULL)) != -1) {
-        int r = CLI_OK;
-        switch (c) {
-        case OPT_HELP:
-            theory_help();
-            return CLI_OK;
-        case OPT_LATTICE:
-            if (pk_lattice_parse(optarg, &o.lattice, &err) != PK_OK) {
-                cli_error(cmd, "--lattice: %s", err.msg);
-                r = CLI_USAGE;
-            }
-            break;
-        case OPT_PATTERN:
-            pattern_name = optarg;
-            break;
-        case OPT_NMAX:
-            r = cli_parse_long(cmd, "--nmax", optarg, 1, NMAX_LIMIT, &nmax);
-            break;
-        case OPT_DROP:
-            r = cli_parse_long(cmd, "--drop", optarg, 0, NMAX_LIMIT, &drop);
-            break;
-        case OPT_R:
-            r = cli_parse_double(cmd, "--R", optarg, &o.R);
-            if (r == CLI_OK && !(o.R > 0.0)) {
-                cli_error(cmd, "--R must be > 0 (got %g)", o.R);
-                r = CLI_USAGE;
-            }
-            break;
-        case OPT_ALL_COUPLINGS:
-            o.truncate_couplings = 0;
-            break;
-        case OPT_GAMMA:
-            r = cli_parse_double(cmd, "--gamma", optarg, &gamma);
-            if (r == CLI_OK && !(gamma > 0.0)) {
-                cli_error(cmd, "--gamma must be > 0 (got %g)", gamma);
-                r = CLI_USAGE;
-            }
-            break;
-        case OPT_EPS:
-            r = cli_parse_double(cmd, "--eps", optarg, &eps);
-            if (r == CLI_OK && !(eps > 0.0)) {
-                cli_error(cmd, "--eps must be > 0 (got %g)", eps);
-                r = CLI_USAGE;
-            }
-            break;
-        case OPT_GRID:
-            r = cli_parse_long(cmd, "--grid", optarg, 2, 1000, &grid_m);
-            break;
-        case OPT_JSON:
-            json = 1;
-            break;
-        default:
-            cli_option_error(cmd, c, argv[optind - 1]);
-            r = CLI_USAGE;
-        }
-        if (r != CLI_OK)
-            return CLI_USAGE;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
-        return CLI_USAGE;
-    }
+    cli_opt table[] = {
+        {"lattice", CLI_CUSTOM, CLI_DEST(o.lattice), .parse = cli_opt_lattice, .arg = "tri|square",
+         .help = "host lattice (default tri)"},
+        {"pattern", CLI_STRING, CLI_DEST(pattern_name), .arg = "P",
+         .help = "tri: ferro, striped, zigzag; square: ferro, striped,\n"
+                 "checkerboard (default ferro)"},
+        {"nmax", CLI_INT, CLI_DEST(nmax), CLI_CLOSED, CLI_CLOSED, 1, NMAX_LIMIT, .arg = "N",
+         .help = "largest truncation n, 1.." CLI_STR(NMAX_LIMIT) " (default 7)"},
+        {"drop", CLI_INT, CLI_DEST(drop), CLI_CLOSED, CLI_CLOSED, 0, NMAX_LIMIT, .arg = "K",
+         .help = "smallest n left out of the fit (default 2, as in the paper)"},
+        {"R", CLI_DOUBLE, CLI_DEST(o.R), CLI_OPEN, 0, 0.0, 0, .arg = "r",
+         .help = "domain radius in a0 (default 1; the results do not depend\non it)"},
+        {"all-couplings", CLI_FLAG, CLI_DEST(o.truncate_couplings), .set = 0,
+         .help = "keep every impurity G in Eq. (quad), not only those inside\n"
+                 "the polygon (not the paper's reading; 45.6 at n = 1, ferro)"},
+        {"gamma", CLI_DOUBLE, CLI_DEST(gamma), CLI_OPEN, 0, 0.0, 0, .arg = "G",
+         .help = "also predict the first mode's amplitude m1 and impurity\n"
+                 "height at gamma = G from the Landau expansion (Sec. III.A)"},
+        {"eps", CLI_DOUBLE, CLI_DEST(eps), CLI_OPEN, 0, 0.0, 0, .arg = "E",
+         .help = "impurity dilation for that prediction (default 0.1;\n"
+                 "Omega0 = 2 sqrt(3) eps a0^2 tri, 4 eps a0^2 square)"},
+        {"grid", CLI_INT, CLI_DEST(grid_m), CLI_CLOSED, CLI_CLOSED, 2, 1000, .arg = "M",
+         .help = "also sample the lowest mode at n = nmax on an M x M grid of\n"
+                 "the pattern's period cell (JSON \"grid\", or text rows)"},
+        {"json", CLI_FLAG, CLI_DEST(json), .set = 1,
+         .help = "one JSON object on stdout: rows (n, modes, gamma_c, ...),\n"
+                 "fit and gamma_c_extrapolated"},
+        {0},
+    };
+    int first;
+    rc = cli_parse(cmd, table, argc, argv, &theory_help, &first);
+    if (rc == CLI_OK)
+        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    if (rc != CLI_OK)
+        return rc == CLI_HELP ? CLI_OK : rc;
+    rc = CLI_USAGE;
     if (pk_fourier_pattern_parse(pattern_name, o.lattice, &o.pattern, &err) != PK_OK) {
         cli_error(cmd, "--pattern: %s", err.msg);
         return CLI_USAGE;
