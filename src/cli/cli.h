@@ -82,34 +82,45 @@ struct cli_opt {
 /* Entry initialisers: CLI_DEST(x) points dest at x and records its size. */
 #define CLI_DEST(x) .dest = &(x), .dsize = sizeof(x)
 
-/* The text of --help around the generated option list. */
+/* A flag that sets the int var to 1. */
+#define CLI_ON(name, var, text)                                                                    \
+    {                                                                                              \
+        name, CLI_FLAG, CLI_DEST(var), .set = 1, .help = text                                      \
+    }
+
+/* A command's --help text around the generated option list, and its positional arguments. */
 typedef struct {
-    const char *before; /* usage lines and description, ending in a blank line */
-    const char *after;  /* notes after the options, or NULL */
-    const char *topic;  /* the command named in "see pucker X --help" (default: cmd) */
-} cli_help_text;
+    const char *before;   /* usage lines and description, ending in a blank line */
+    const char *after;    /* notes after the options, or NULL */
+    const char *topic;    /* the command named in "see pucker X --help" (default: cmd) */
+    int min_args;         /* positional arguments: at least min_args ... */
+    int max_args;         /* ... and at most max_args (0: none) */
+    const char *args_msg; /* the error when there are fewer than min_args */
+} cli_spec;
 
 enum { CLI_HELP = -1 }; /* cli_parse printed --help: exit 0 */
 
-/* Parse argv[1..] with table (argv[0] is the command name). Returns CLI_OK with *first the index
- * of the first positional argument, CLI_HELP after printing --help, or CLI_USAGE (message
- * printed). */
-int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_help_text *help,
+/* Parse argv[1..] with table (argv[0] is the command name) and check the number of positional
+ * arguments against spec ("unexpected argument 'x'" when there are too many). Returns CLI_OK
+ * with *first (may be NULL) the index of the first positional argument, CLI_HELP after printing
+ * --help, or CLI_USAGE (message printed). */
+int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_spec *spec,
               int *first);
+/* The exit status for a cli_parse result that is not CLI_OK: 0 after --help, else rc. */
+static inline int cli_exit_code(int rc)
+{
+    return rc == CLI_HELP ? CLI_OK : rc;
+}
 /* Times the entry `name` (every entry when name is NULL) of table was given in the last parse. */
 int cli_given(cli_opt *table, const char *name);
 /* The entry `name` of table (includes searched), or NULL. */
 cli_opt *cli_find(cli_opt *table, const char *name);
 /* Print help->before, the option list of table, help->after. */
-void cli_print_help(FILE *f, const cli_opt *table, const cli_help_text *help);
+void cli_print_help(FILE *f, const cli_opt *table, const cli_spec *help);
 /* Whether v is in the range of o; the range error naming o, the value text and the range
  * (returns CLI_USAGE). */
 int cli_in_range(const cli_opt *o, double v);
 int cli_range_error(const char *cmd, const cli_opt *o, const char *value);
-/* Check the number of positional arguments argc - first against [min, max]: "unexpected
- * argument 'x'" when there are too many and max is 0 (or msg is NULL), else msg. */
-int cli_args_count(const char *cmd, int argc, char **argv, int first, int min, int max,
-                   const char *msg);
 
 /* A CLI_CUSTOM parser for a host lattice (tri|square) into (pk_lattice_kind *)o->dest. */
 int cli_opt_lattice(const char *cmd, const cli_opt *o, const char *arg);

@@ -130,7 +130,7 @@ static int parse_one(const char *cmd, cli_opt *o, const char *arg)
 
 enum { MAX_OPTS = 96 };
 
-int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_help_text *help,
+int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_spec *help,
               int *first)
 {
     cli_opt *flat[MAX_OPTS];
@@ -180,7 +180,17 @@ int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_
         if (o->then && (r = o->then(cmd, o)) != CLI_OK)
             return r;
     }
-    *first = optind;
+    int n_args = argc - optind, max = help ? help->max_args : 0;
+    if (n_args > max) {
+        cli_error(cmd, "unexpected argument '%s'", argv[optind + max]);
+        return CLI_USAGE;
+    }
+    if (help && n_args < help->min_args) {
+        cli_error(cmd, "%s", help->args_msg ? help->args_msg : "missing arguments");
+        return CLI_USAGE;
+    }
+    if (first)
+        *first = optind;
     return CLI_OK;
 }
 
@@ -253,7 +263,7 @@ static void print_table(FILE *f, const cli_opt *t, int *n_printed)
     }
 }
 
-void cli_print_help(FILE *f, const cli_opt *table, const cli_help_text *help)
+void cli_print_help(FILE *f, const cli_opt *table, const cli_spec *help)
 {
     if (help && help->before)
         fputs(help->before, f);
@@ -261,19 +271,4 @@ void cli_print_help(FILE *f, const cli_opt *table, const cli_help_text *help)
     print_table(f, table, &n_printed);
     if (help && help->after)
         fputs(help->after, f);
-}
-
-int cli_args_count(const char *cmd, int argc, char **argv, int first, int min, int max,
-                   const char *msg)
-{
-    int n = argc - first;
-    if (n > max && (max == 0 || !msg)) {
-        cli_error(cmd, "unexpected argument '%s'", argv[first + max]);
-        return CLI_USAGE;
-    }
-    if (n < min || n > max) {
-        cli_error(cmd, "%s", msg ? msg : "wrong number of arguments");
-        return CLI_USAGE;
-    }
-    return CLI_OK;
 }

@@ -9,13 +9,12 @@
 #include "cli.h"
 #include "pucker/freesheet.h"
 
-static const cli_help_text anneal_help = {
-    "usage: pucker anneal [options]\n\n"
-    "A hexagonal patch of the triangular host with free edges (no periodic images; an\n"
-    "edge on the boundary has no bending term), annealed by Langevin dynamics with a\n"
-    "falling temperature, then quenched with FIRE 2.0; compared with its flat state.\n"
-    "The paper's Fig. cappbc(a): a (1,1) array forms a cap (docs/freesheet.md).\n\n",
-    NULL, NULL};
+static const cli_spec anneal_help = {
+    .before = "usage: pucker anneal [options]\n\n"
+              "A hexagonal patch of the triangular host with free edges (no periodic images; an\n"
+              "edge on the boundary has no bending term), annealed by Langevin dynamics with a\n"
+              "falling temperature, then quenched with FIRE 2.0; compared with its flat state.\n"
+              "The paper's Fig. cappbc(a): a (1,1) array forms a cap (docs/freesheet.md).\n\n"};
 
 typedef struct {
     pk_impurities *imp;
@@ -183,17 +182,12 @@ int cmd_anneal(int argc, char **argv)
                  "horizontal, cap opening downwards)"},
         {"faces", CLI_STRING, CLI_DEST(faces_path), .arg = "FILE.csv",
          .help = "faces as node indices a,b,c (0-based rows of --out)"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1,
-         .help = "one JSON object on stdout instead of the summary"},
-        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress lines on stderr"},
+        CLI_ON("json", json, "one JSON object on stdout instead of the summary"),
+        CLI_ON("quiet", quiet, "no progress lines on stderr"),
         {0},
     };
-    int first;
-    rc = cli_parse(cmd, table, argc, argv, &anneal_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
-    if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+    if ((rc = cli_parse(cmd, table, argc, argv, &anneal_help, NULL)) != CLI_OK)
+        return cli_exit_code(rc);
     rc = CLI_USAGE;
     int has_kt = sf.has_kt;
 

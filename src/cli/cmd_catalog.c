@@ -104,14 +104,18 @@ static void shorten(const char *s, size_t width, char *out)
 
 /* -- list -- */
 
-static const cli_help_text list_help = {
-    "usage: pucker catalog list FILE [--failures]\n\n"
-    "The minima of a catalog as a table sorted by energy per impurity: id (for show),\n"
-    "dE/N (energy per impurity relative to the lowest), E/N, count (records that ended\n"
-    "in it), min (Hessian verdict: yes, no = saddle, ? = not checked), flags (D: the\n"
-    "FIRE and L-BFGS relaxations of one start disagree; H: its records' Hessian verdicts\n"
-    "differ; - none), the final pattern and its canonical key.\n\n",
-    NULL, "catalog list"};
+static const cli_spec list_help = {
+    .before =
+        "usage: pucker catalog list FILE [--failures]\n\n"
+        "The minima of a catalog as a table sorted by energy per impurity: id (for show),\n"
+        "dE/N (energy per impurity relative to the lowest), E/N, count (records that ended\n"
+        "in it), min (Hessian verdict: yes, no = saddle, ? = not checked), flags (D: the\n"
+        "FIRE and L-BFGS relaxations of one start disagree; H: its records' Hessian verdicts\n"
+        "differ; - none), the final pattern and its canonical key.\n\n",
+    .topic = "catalog list",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "list needs a catalog file (pucker catalog list FILE)"};
 
 static int do_list(pk_catalog *c, int failures)
 {
@@ -170,11 +174,15 @@ static int do_list(pk_catalog *c, int failures)
 
 /* -- show -- */
 
-static const cli_help_text show_help = {
-    "usage: pucker catalog show FILE ID [--record] [--coords]\n\n"
-    "One minimum in full: its first record (all stored values, the per-impurity heights\n"
-    "and energies) and every record that reached it (start, method, initial pattern).\n\n",
-    NULL, "catalog show"};
+static const cli_spec show_help = {
+    .before =
+        "usage: pucker catalog show FILE ID [--record] [--coords]\n\n"
+        "One minimum in full: its first record (all stored values, the per-impurity heights\n"
+        "and energies) and every record that reached it (start, method, initial pattern).\n\n",
+    .topic = "catalog show",
+    .min_args = 2,
+    .max_args = 2,
+    .args_msg = "show needs a catalog file and an id (pucker catalog show FILE ID)"};
 
 static void show_record(pk_catalog *c, const pk_catalog_entry *e)
 {
@@ -287,10 +295,14 @@ static int do_show(pk_catalog *c, long id, int by_record, int coords)
 
 /* -- export -- */
 
-static const cli_help_text export_help = {
-    "usage: pucker catalog export FILE [--format csv|json] [--records] [-o OUT]\n\n",
-    "Energies in k*a0^2, heights in a0; non-finite values are empty (CSV) or null (JSON).\n",
-    "catalog export"};
+static const cli_spec export_help = {
+    .before = "usage: pucker catalog export FILE [--format csv|json] [--records] [-o OUT]\n\n",
+    .after =
+        "Energies in k*a0^2, heights in a0; non-finite values are empty (CSV) or null (JSON).\n",
+    .topic = "catalog export",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "export needs a catalog file (pucker catalog export FILE)"};
 
 static void csv_str(FILE *f, const char *s)
 {
@@ -602,13 +614,18 @@ static int do_export(pk_catalog *c, int json, int records, const char *out_path)
 
 /* -- merge -- */
 
-static const cli_help_text merge_help = {
-    "usage: pucker catalog merge [--force] OUT IN1 [IN2 ...]\n\n"
-    "Write a new catalog OUT with the records of the inputs (in order; a work item found\n"
-    "in several inputs is taken once; minima are deduplicated again). Inputs must be runs\n"
-    "of one parameter set (physics, tolerances, budget, settings; the seed and the kind\n"
-    "of run may differ); otherwise the merge is refused, naming what differs.\n\n",
-    NULL, "catalog merge"};
+static const cli_spec merge_help = {
+    .before =
+        "usage: pucker catalog merge [--force] OUT IN1 [IN2 ...]\n\n"
+        "Write a new catalog OUT with the records of the inputs (in order; a work item found\n"
+        "in several inputs is taken once; minima are deduplicated again). Inputs must be runs\n"
+        "of one parameter set (physics, tolerances, budget, settings; the seed and the kind\n"
+        "of run may differ); otherwise the merge is refused, naming what differs.\n\n",
+    .topic = "catalog merge",
+    .min_args = 2,
+    .max_args = 1 << 20,
+    .args_msg =
+        "merge needs an output and at least one input catalog (pucker catalog merge OUT IN...)"};
 
 static int do_merge(int n, char **paths, int force)
 {
@@ -653,10 +670,8 @@ static int check_output(const char *cmd_, const cli_opt *o)
 
 typedef struct {
     const char *name;
-    const cli_help_text *help;
+    const cli_spec *help;
     cli_opt *table;
-    int min_args, max_args;
-    const char *args_msg;
 } sub;
 
 int cmd_catalog(int argc, char **argv)
@@ -674,44 +689,40 @@ int cmd_catalog(int argc, char **argv)
     int failures = 0, by_record = 0, coords = 0, json = 0, records = 0, force = 0;
     const char *outp = NULL;
     cli_opt list_opts[] = {
-        {"failures", CLI_FLAG, CLI_DEST(failures), .set = 1,
-         .help = "list the failure records instead (non-finite energy, no\n"
-                 "convergence within the budget, Hessian failure)"},
+        CLI_ON("failures", failures,
+               "list the failure records instead (non-finite energy, no\n"
+               "convergence within the budget, Hessian failure)"),
         {0},
     };
     cli_opt show_opts[] = {
-        {"record", CLI_FLAG, CLI_DEST(by_record), .set = 1,
-         .help = "ID is a record number, not a minimum id"},
-        {"coords", CLI_FLAG, CLI_DEST(coords), .set = 1,
-         .help = "also print the relaxed coordinates (model.h layout: scaled node\n"
-                 "coordinates sx sy z per node, then the strains e_xx e_yy e_xy)"},
+        CLI_ON("record", by_record, "ID is a record number, not a minimum id"),
+        CLI_ON("coords", coords,
+               "also print the relaxed coordinates (model.h layout: scaled node\n"
+               "coordinates sx sy z per node, then the strains e_xx e_yy e_xy)"),
         {0},
     };
     cli_opt export_opts[] = {
         {"format", CLI_ENUM, CLI_DEST(json), .choices = formats, .arg = "csv|json",
          .help = "csv (default) or json"},
-        {"records", CLI_FLAG, CLI_DEST(records), .set = 1,
-         .help = "CSV: one row per record instead of one per minimum (JSON always has\n"
-                 "both: run parameters, minima with their records, and all records)"},
+        CLI_ON("records", records,
+               "CSV: one row per record instead of one per minimum (JSON always has\n"
+               "both: run parameters, minima with their records, and all records)"),
         {"output", CLI_STRING, CLI_DEST(outp), .short_name = 'o', .arg = "OUT",
          .then = check_output,
          .help = "write to OUT (via a temporary file: no partial output is left)"},
         {0},
     };
     cli_opt merge_opts[] = {
-        {"force", CLI_FLAG, CLI_DEST(force), .set = 1,
-         .help = "merge different parameter sets anyway: records keep their own\n"
-                 "parameters, never share a minimum, and OUT is marked mixed"},
+        CLI_ON("force", force,
+               "merge different parameter sets anyway: records keep their own\n"
+               "parameters, never share a minimum, and OUT is marked mixed"),
         {0},
     };
     const sub subs[] = {
-        {"list", &list_help, list_opts, 1, 1, "needs a catalog file (pucker catalog list FILE)"},
-        {"show", &show_help, show_opts, 2, 2,
-         "needs a catalog file and an id (pucker catalog show FILE ID)"},
-        {"export", &export_help, export_opts, 1, 1,
-         "needs a catalog file (pucker catalog export FILE)"},
-        {"merge", &merge_help, merge_opts, 2, 1 << 20,
-         "needs an output and at least one input catalog (pucker catalog merge OUT IN...)"},
+        {"list", &list_help, list_opts},
+        {"show", &show_help, show_opts},
+        {"export", &export_help, export_opts},
+        {"merge", &merge_help, merge_opts},
     };
     const sub *s = NULL;
     for (size_t i = 0; i < sizeof subs / sizeof subs[0]; i++)
@@ -725,15 +736,8 @@ int cmd_catalog(int argc, char **argv)
     char **sargv = argv + 1;
     int first, rc = cli_parse(cmd, s->table, sargc, sargv, s->help, &first);
     if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+        return cli_exit_code(rc);
     int n_args = sargc - first;
-    if (n_args < s->min_args || n_args > s->max_args) {
-        if (n_args > s->max_args)
-            cli_error(cmd, "unexpected argument '%s'", sargv[first + s->max_args]);
-        else
-            cli_error(cmd, "%s %s", s->name, s->args_msg);
-        return CLI_USAGE;
-    }
     char **args = sargv + first;
     for (int k = 0; k < n_args; k++)
         if (!*args[k]) {

@@ -6,12 +6,12 @@
 #include "cli.h"
 #include "pucker/cylinder.h"
 
-static const cli_help_text cylinder_help = {
-    "usage: pucker cylinder [--lattice tri|square] [--kind a|b] [--sizes N1,N2,...] [--json]\n\n"
-    "Wrap a periodic patch of the host lattice into a cylinder (circumference along the\n"
-    "first cell vector) and compare its bending energy (kt = 1) with the continuum\n"
-    "kappa*pi*L_axis/R (Appendix B; 2*pi^2*kappa for a square patch).\n\n",
-    NULL, NULL};
+static const cli_spec cylinder_help = {
+    .before = "usage: pucker cylinder [--lattice tri|square] [--kind a|b] [--sizes N1,N2,...] "
+              "[--json]\n\n"
+              "Wrap a periodic patch of the host lattice into a cylinder (circumference along the\n"
+              "first cell vector) and compare its bending energy (kt = 1) with the continuum\n"
+              "kappa*pi*L_axis/R (Appendix B; 2*pi^2*kappa for a square patch).\n\n"};
 
 static const cli_choice kinds[] = {{"a", PK_CYLINDER_A}, {"b", PK_CYLINDER_B}, {NULL, 0}};
 
@@ -53,14 +53,12 @@ int cmd_cylinder(int argc, char **argv)
                  "tri: (a) only, cell N a1 x N(a2 - a1/2)  (default a)"},
         {"sizes", CLI_CUSTOM, .parse = parse_sizes, .ctx = &sz, .arg = "N1,N2,...",
          .help = "patch sizes (default 8,16,32,64,128)"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "JSON instead of CSV"},
+        CLI_ON("json", json, "JSON instead of CSV"),
         {0},
     };
-    int first, rc = cli_parse(cmd, table, argc, argv, &cylinder_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
+    int rc = cli_parse(cmd, table, argc, argv, &cylinder_help, NULL);
     if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+        return cli_exit_code(rc);
     const long *sizes = sz.v;
     size_t n_sizes = sz.n;
     cli_json j;

@@ -68,22 +68,16 @@ done:
 
 int cmd_demo(int argc, char **argv)
 {
-    static const cli_help_text help = {
-        "usage: pucker demo\n\nRelax a single impurity (triangular host, hexagonal domain "
-        "R = 12, eps = 0.1, gamma = 30)\nand a (4,4) impurity array (R = 16, gamma = 40) "
-        "started in the zigzag, striped and\nferromagnetic patterns, and print energies, "
-        "heights and final spin signs.\n",
-        NULL, NULL};
+    static const cli_spec help = {
+        .before =
+            "usage: pucker demo\n\nRelax a single impurity (triangular host, hexagonal domain "
+            "R = 12, eps = 0.1, gamma = 30)\nand a (4,4) impurity array (R = 16, gamma = 40) "
+            "started in the zigzag, striped and\nferromagnetic patterns, and print energies, "
+            "heights and final spin signs.\n"};
     cli_opt table[] = {{0}}; /* no options */
-    int first, r = cli_parse("demo", table, argc, argv, &help, &first);
-    if (r == CLI_HELP)
-        return CLI_OK;
+    int r = cli_parse("demo", table, argc, argv, &help, NULL);
     if (r != CLI_OK)
-        return r;
-    if (first < argc) {
-        cli_error("demo", "unexpected argument '%s' (pucker demo takes no options)", argv[first]);
-        return CLI_USAGE;
-    }
+        return cli_exit_code(r);
     pk_impurities single = {PK_IMP_SINGLE, 0, 0, 0, NULL};
     pk_impurities arr = {PK_IMP_ARRAY, 4, 4, 0, NULL};
     int rc = relax_and_print("single impurity, hexagonal domain R = 12", PK_LATTICE_TRI,

@@ -26,21 +26,20 @@ typedef struct {
     long max_imp;
 } explore_args;
 
-static const cli_help_text enumerate_help = {
-    "usage: pucker enumerate --array n,m --catalog FILE.h5 [options]\n\n"
-    "Relax every symmetry-inequivalent periodic spin pattern with up to M impurities\n"
-    "per cell (each in its minimal supercell; docs/spins.md), prove each result a\n"
-    "local minimum, and store every run in the catalog. Prints the pattern counts\n"
-    "before and after reduction.\n\n",
-    NULL, NULL};
+static const cli_spec enumerate_help = {
+    .before = "usage: pucker enumerate --array n,m --catalog FILE.h5 [options]\n\n"
+              "Relax every symmetry-inequivalent periodic spin pattern with up to M impurities\n"
+              "per cell (each in its minimal supercell; docs/spins.md), prove each result a\n"
+              "local minimum, and store every run in the catalog. Prints the pattern counts\n"
+              "before and after reduction.\n\n"};
 
-static const cli_help_text candidates_help = {
-    "usage: pucker candidates --array n,m --catalog FILE.h5 [--hex R | --square R | --cell ...] "
-    "[options]\n\n"
-    "Relax the named candidate states of the lattice (tri: the seven J1-J3 ground\n"
-    "states of Tanaka; square: ferro, checkerboard, striped and the other J1-J3\n"
-    "states), on the given domain where they fit it, else in their own period cell.\n\n",
-    NULL, NULL};
+static const cli_spec candidates_help = {
+    .before = "usage: pucker candidates --array n,m --catalog FILE.h5 [--hex R | --square R | "
+              "--cell ...] "
+              "[options]\n\n"
+              "Relax the named candidate states of the lattice (tri: the seven J1-J3 ground\n"
+              "states of Tanaka; square: ferro, checkerboard, striped and the other J1-J3\n"
+              "states), on the given domain where they fit it, else in their own period cell.\n\n"};
 
 static const cli_choice explore_methods[] = {
     {"both", PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS},
@@ -81,8 +80,7 @@ static int parse_args(explore_args *a, int argc, char **argv)
         {.kind = CLI_SECTION, .help = "States:"},
         {"states", CLI_STRING, CLI_DEST(a->states), .arg = "a,b,...",
          .help = "only these states (default all)"},
-        {"own-cells", CLI_FLAG, CLI_DEST(a->own_cells), .set = 1,
-         .help = "run every state in its own period cell"},
+        CLI_ON("own-cells", a->own_cells, "run every state in its own period cell"),
         {0},
     };
     cli_opt table[] = {
@@ -94,26 +92,20 @@ static int parse_args(explore_args *a, int argc, char **argv)
          .help = "catalog to write (required); an existing file is refused unless\n"
                  "--resume (same parameters: continue, skipping what is done) or\n"
                  "--replace (overwrite)"},
-        {"resume", CLI_FLAG, CLI_DEST(a->resume), .set = 1,
-         .help = "continue an interrupted run (see --catalog)"},
-        {"replace", CLI_FLAG, CLI_DEST(a->replace), .set = 1,
-         .help = "overwrite an existing catalog"},
+        CLI_ON("resume", a->resume, "continue an interrupted run (see --catalog)"),
+        CLI_ON("replace", a->replace, "overwrite an existing catalog"),
         {"threads", CLI_INT, CLI_DEST(a->eo.n_threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
          .help = "relaxations in parallel (default 2)"},
         {"dz", CLI_DOUBLE, CLI_DEST(a->eo.dz), .arg = "D", .then = check_dz,
          .help = "initial displacement of the impurities (default 0.1)"},
         {"no-hessian", CLI_FLAG, CLI_DEST(a->eo.check_hessian), .set = 0,
          .help = "skip the local-minimum proof (CHOLMOD)"},
-        {"polish", CLI_FLAG, CLI_DEST(a->eo.polish), .set = 1,
-         .help = "Newton-polish each converged state before the proof"},
-        {"quiet", CLI_FLAG, CLI_DEST(a->quiet), .set = 1, .help = "no progress lines on stderr"},
+        CLI_ON("polish", a->eo.polish, "Newton-polish each converged state before the proof"),
+        CLI_ON("quiet", a->quiet, "no progress lines on stderr"),
         {0},
     };
-    int first;
     int rc = cli_parse(a->cmd, table, argc, argv,
-                       a->is_enumerate ? &enumerate_help : &candidates_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(a->cmd, argc, argv, first, 0, 0, NULL);
+                       a->is_enumerate ? &enumerate_help : &candidates_help, NULL);
     if (rc != CLI_OK)
         return rc;
     if (!a->catalog) {

@@ -17,24 +17,28 @@ typedef struct {
     const char *out;
 } fit_args;
 
-static const cli_help_text fit_help = {
-    "usage: pucker fit CATALOG.h5 [CATALOG.h5 ...] [options]\n\n"
-    "Fit E/M = E0 + sum_s J_s phi_s to the minima of each catalog (phi_s: pairs\n"
-    "per impurity in neighbour shell s times their mean spin correlation; J > 0\n"
-    "antiferromagnetic) and report the couplings with standard errors, RMS and\n"
-    "leave-one-out errors, the design's condition number, outliers, and the\n"
-    "ground state of the fitted model. Several catalogs (e.g. one per gamma)\n"
-    "give the couplings' gamma dependence (--csv: one row per catalog).\n\n",
-    NULL, NULL};
+static const cli_spec fit_help = {
+    .before = "usage: pucker fit CATALOG.h5 [CATALOG.h5 ...] [options]\n\n"
+              "Fit E/M = E0 + sum_s J_s phi_s to the minima of each catalog (phi_s: pairs\n"
+              "per impurity in neighbour shell s times their mean spin correlation; J > 0\n"
+              "antiferromagnetic) and report the couplings with standard errors, RMS and\n"
+              "leave-one-out errors, the design's condition number, outliers, and the\n"
+              "ground state of the fitted model. Several catalogs (e.g. one per gamma)\n"
+              "give the couplings' gamma dependence (--csv: one row per catalog).\n\n",
+    .min_args = 1,
+    .max_args = 1 << 20,
+    .args_msg = "give at least one catalog file"};
 
-static const cli_help_text report_help = {
-    "usage: pucker report CATALOG.h5 [--out FILE.md] [--json] [fit options]\n\n"
-    "A Markdown report of a catalog: run parameters, the lowest minima (name,\n"
-    "energy per impurity relative to the lowest, RMS height, Hessian verdict,\n"
-    "how often reached, flips), the fitted couplings with errors and the\n"
-    "cross-validation score, and the predicted against the observed ground\n"
-    "state.\n\n",
-    NULL, NULL};
+static const cli_spec report_help = {
+    .before = "usage: pucker report CATALOG.h5 [--out FILE.md] [--json] [fit options]\n\n"
+              "A Markdown report of a catalog: run parameters, the lowest minima (name,\n"
+              "energy per impurity relative to the lowest, RMS height, Hessian verdict,\n"
+              "how often reached, flips), the fitted couplings with errors and the\n"
+              "cross-validation score, and the predicted against the observed ground\n"
+              "state.\n\n",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "give one catalog file"};
 
 static const cli_choice weights[] = {{"uniform", 0}, {"count", 1}, {NULL, 0}};
 
@@ -42,7 +46,7 @@ static const cli_choice weights[] = {{"uniform", 0}, {"count", 1}, {NULL, 0}};
 static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
 {
     cli_opt fit_only[] = {
-        {"csv", CLI_FLAG, CLI_DEST(a->csv), .set = 1, .help = "one CSV row per catalog"},
+        CLI_ON("csv", a->csv, "one CSV row per catalog"),
         {0},
     };
     cli_opt report_only[] = {
@@ -56,29 +60,17 @@ static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
         {"weight", CLI_ENUM, CLI_DEST(a->io.weight_by_count), .choices = weights,
          .arg = "uniform|count",
          .help = "weight minima equally (default) or by how often\nthey were reached"},
-        {"include-unproved", CLI_FLAG, CLI_DEST(a->io.include_unproved), .set = 1,
-         .help = "also minima the Hessian did not prove"},
-        {"from-flat", CLI_FLAG, CLI_DEST(a->io.from_flat), .set = 1,
-         .help = "energies measured from the flat state (relaxed once)"},
+        CLI_ON("include-unproved", a->io.include_unproved, "also minima the Hessian did not prove"),
+        CLI_ON("from-flat", a->io.from_flat,
+               "energies measured from the flat state (relaxed once)"),
         {"max-sites", CLI_INT, CLI_DEST(a->max_sites), CLI_CLOSED, CLI_CLOSED, 1, 16, .arg = "M",
          .help = "ground-state search over patterns up to M sites per\n"
                  "cell (default 12, at most 16) and the named states"},
-        {"json", CLI_FLAG, CLI_DEST(a->json), .set = 1, .help = "JSON output"},
+        CLI_ON("json", a->json, "JSON output"),
         {.kind = CLI_INCLUDE, .sub = is_report ? report_only : fit_only},
         {0},
     };
-    int rc = cli_parse(a->cmd, table, argc, argv, is_report ? &report_help : &fit_help, first);
-    if (rc != CLI_OK)
-        return rc;
-    if (*first >= argc) {
-        cli_error(a->cmd, "give %s catalog file", is_report ? "one" : "at least one");
-        return CLI_USAGE;
-    }
-    if (is_report && *first != argc - 1) {
-        cli_error(a->cmd, "pucker report takes exactly one catalog");
-        return CLI_USAGE;
-    }
-    return CLI_OK;
+    return cli_parse(a->cmd, table, argc, argv, is_report ? &report_help : &fit_help, first);
 }
 
 /* Everything derived from one catalog. */
@@ -256,7 +248,7 @@ int cmd_fit(int argc, char **argv)
     fit_args a = {"fit", pk_ising_opts_default(), 12, 0, 0, NULL};
     int first, rc = parse(&a, argc, argv, 0, &first);
     if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+        return cli_exit_code(rc);
     cli_json j;
     if (a.json) {
         cli_json_begin(&j, stdout);
@@ -416,7 +408,7 @@ int cmd_report(int argc, char **argv)
     fit_args a = {"report", pk_ising_opts_default(), 12, 0, 0, NULL};
     int first, rc = parse(&a, argc, argv, 1, &first);
     if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+        return cli_exit_code(rc);
     analysis an;
     rc = analyse(&a, argv[first], &an);
     if (rc != CLI_OK) {

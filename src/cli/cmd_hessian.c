@@ -190,19 +190,19 @@ void cli_check_print(const cli_check *c)
 
 /* -- pucker hessian -- */
 
-static const cli_help_text hessian_help = {
-    "usage: pucker hessian [model flags] [relaxation flags] [options]\n"
-    "       pucker hessian --state FILE.h5 [options]\n\n"
-    "Relax a state as `pucker relax` does (or read one saved by `relax --save`), polish it\n"
-    "with Newton steps, and test whether it is a local minimum: the Hessian in the\n"
-    "variables of the gradient (scaled node coordinates and the three cell strains), with\n"
-    "one node fixed to remove the rigid translations, is factorised by Cholesky (CHOLMOD);\n"
-    "success proves positive definiteness. A failure is classified by its number of\n"
-    "negative eigenvalues (LDL^T inertia). The lowest eigenvalues come from shift-invert\n"
-    "Lanczos, with the impurity signs of the softest mode. Method: docs/hessian.md.\n\n",
-    "\nExit status: 0 when the test ran (a saddle is a result), 1 when the relaxation or\n"
-    "polish did not converge or the test failed, 2 for bad usage.\n",
-    NULL};
+static const cli_spec hessian_help = {
+    .before =
+        "usage: pucker hessian [model flags] [relaxation flags] [options]\n"
+        "       pucker hessian --state FILE.h5 [options]\n\n"
+        "Relax a state as `pucker relax` does (or read one saved by `relax --save`), polish it\n"
+        "with Newton steps, and test whether it is a local minimum: the Hessian in the\n"
+        "variables of the gradient (scaled node coordinates and the three cell strains), with\n"
+        "one node fixed to remove the rigid translations, is factorised by Cholesky (CHOLMOD);\n"
+        "success proves positive definiteness. A failure is classified by its number of\n"
+        "negative eigenvalues (LDL^T inertia). The lowest eigenvalues come from shift-invert\n"
+        "Lanczos, with the impurity signs of the softest mode. Method: docs/hessian.md.\n\n",
+    .after = "\nExit status: 0 when the test ran (a saddle is a result), 1 when the relaxation or\n"
+             "polish did not converge or the test failed, 2 for bad usage.\n"};
 
 int cmd_hessian(int argc, char **argv)
 {
@@ -230,8 +230,7 @@ int cmd_hessian(int argc, char **argv)
          .help = "initial signs or a named state (default up)"},
         {"dz", CLI_DOUBLE, CLI_DEST(dz), .arg = "D",
          .help = "initial displacement of the impurity nodes (default 0.1)"},
-        {"flat", CLI_FLAG, CLI_DEST(ro.flat), .set = 1,
-         .help = "relax in 2D (z = 0); the check is still the 3D Hessian"},
+        CLI_ON("flat", ro.flat, "relax in 2D (z = 0); the check is still the 3D Hessian"),
         {0},
     };
     cli_opt table[] = {
@@ -253,16 +252,12 @@ int cmd_hessian(int argc, char **argv)
         {"fixed-node", CLI_INT, CLI_DEST(ho.fixed_node), CLI_CLOSED, CLI_CLOSED, 0, 2000000000.0,
          .arg = "I", .help = "node fixed to remove the translations (default 0)"},
         {.kind = CLI_SECTION, .help = "Output:"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "one JSON object on stdout"},
-        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress lines on stderr"},
+        CLI_ON("json", json, "one JSON object on stdout"),
+        CLI_ON("quiet", quiet, "no progress lines on stderr"),
         {0},
     };
-    int first;
-    rc = cli_parse(cmd, table, argc, argv, &hessian_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
-    if (rc != CLI_OK) {
-        rc = rc == CLI_HELP ? CLI_OK : rc;
+    if ((rc = cli_parse(cmd, table, argc, argv, &hessian_help, NULL)) != CLI_OK) {
+        rc = cli_exit_code(rc);
         goto done;
     }
     rc = CLI_USAGE;

@@ -9,13 +9,14 @@
 #include "cli.h"
 #include "pucker/supercell.h"
 
-static const cli_help_text patterns_help = {
-    "usage: pucker patterns [model flags] [options]\n\n"
-    "Spin patterns of the impurity superlattice (docs/spins.md). Lists the named candidate\n"
-    "states of the lattice (tri: the seven J1-J3 ground states; square: six), whether each\n"
-    "fits the cell and in which orientation, its own period cell, and its shell\n"
-    "correlations (c1, c2, c3, ...). Only --lattice, --array/--single and the cell matter.\n\n",
-    NULL, NULL};
+static const cli_spec patterns_help = {
+    .before =
+        "usage: pucker patterns [model flags] [options]\n\n"
+        "Spin patterns of the impurity superlattice (docs/spins.md). Lists the named candidate\n"
+        "states of the lattice (tri: the seven J1-J3 ground states; square: six), whether each\n"
+        "fits the cell and in which orientation, its own period cell, and its shell\n"
+        "correlations (c1, c2, c3, ...). Only --lattice, --array/--single and the cell "
+        "matter.\n\n"};
 
 typedef struct {
     const pk_spin_state *st;
@@ -338,24 +339,20 @@ int cmd_patterns(int argc, char **argv)
          .help =
              "count the inequivalent periodic patterns with 1..M impurities\n"
              "per cell (M <= " CLI_STR(PK_ENUM_MAX_SITES) "), before and after symmetry reduction"},
-        {"list", CLI_FLAG, CLI_DEST(list), .set = 1,
-         .help = "with --enumerate: print every pattern (cell, key, multiplicity,\n"
-                 "correlations)"},
-        {"draw", CLI_FLAG, CLI_DEST(do_draw), .set = 1,
-         .help = "top-down pictures of the named states ('+' up, '-' down),\n"
-                 "b1 drawn horizontal, as laid on the cell (or in their own cell)"},
+        CLI_ON("list", list,
+               "with --enumerate: print every pattern (cell, key, multiplicity,\n"
+               "correlations)"),
+        CLI_ON("draw", do_draw,
+               "top-down pictures of the named states ('+' up, '-' down),\n"
+               "b1 drawn horizontal, as laid on the cell (or in their own cell)"),
         {"shells", CLI_INT, CLI_DEST(n_shells), CLI_CLOSED, CLI_CLOSED, 1, PK_MAX_SHELLS,
          .arg = "S",
          .help = "shell correlations to print (1.." CLI_STR(PK_MAX_SHELLS) ", default 3)"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "one JSON object on stdout"},
+        CLI_ON("json", json, "one JSON object on stdout"),
         {0},
     };
-    int first;
-    rc = cli_parse(cmd, table, argc, argv, &patterns_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
-    if (rc != CLI_OK) {
-        rc = rc == CLI_HELP ? CLI_OK : rc;
+    if ((rc = cli_parse(cmd, table, argc, argv, &patterns_help, NULL)) != CLI_OK) {
+        rc = cli_exit_code(rc);
         goto done;
     }
     rc = CLI_USAGE;

@@ -9,14 +9,16 @@
 #include "cli.h"
 #include "pucker/profile.h"
 
-static const cli_help_text profile_help = {
-    "usage: pucker profile STATE.h5 [options]\n\n"
-    "Heights of the nodes on the lattice line through an impurity of a state written by\n"
-    "`pucker relax --save`, both ways from the impurity, as CSV:\n"
-    "  step, distance (a0, undeformed lattice, signed), z (node height minus the mean\n"
-    "  height of the impurity's cell boundary points, as height_0 of relax/scan),\n"
-    "  z_over_z0 (z divided by the impurity's own z)\n\n",
-    NULL, NULL};
+static const cli_spec profile_help = {
+    .before = "usage: pucker profile STATE.h5 [options]\n\n"
+              "Heights of the nodes on the lattice line through an impurity of a state written by\n"
+              "`pucker relax --save`, both ways from the impurity, as CSV:\n"
+              "  step, distance (a0, undeformed lattice, signed), z (node height minus the mean\n"
+              "  height of the impurity's cell boundary points, as height_0 of relax/scan),\n"
+              "  z_over_z0 (z divided by the impurity's own z)\n\n",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "give exactly one state file (pucker profile STATE.h5)"};
 
 static int check_dir(const char *cmd, const cli_opt *o)
 {
@@ -44,15 +46,12 @@ int cmd_profile(int argc, char **argv)
          .help = "nodes on each side (default: up to the edge of the\n"
                  "impurity's Wigner-Seitz cell, boundary included; for a\n"
                  "hexagonal domain of radius R along a1 that is R, the corner)"},
-        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no summary on stderr"},
+        CLI_ON("quiet", quiet, "no summary on stderr"),
         {0},
     };
     int first, rc = cli_parse(cmd, table, argc, argv, &profile_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 1, 1,
-                            "give exactly one state file (pucker profile STATE.h5)");
     if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+        return cli_exit_code(rc);
     pk_model *m = NULL;
     double *x = NULL;
     if ((rc = cli_load_state(cmd, NULL, argv[first], &m, &x, NULL)) != CLI_OK)

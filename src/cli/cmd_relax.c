@@ -7,11 +7,11 @@
 #include "cli.h"
 #include "pucker/store.h"
 
-static const cli_help_text relax_help = {
-    "usage: pucker relax [model flags] [options]\n\n"
-    "Relax one state of the membrane (nodes and the tension-free periodic cell together)\n"
-    "from an initial spin pattern and report it.\n\n",
-    NULL, NULL};
+static const cli_spec relax_help = {
+    .before =
+        "usage: pucker relax [model flags] [options]\n\n"
+        "Relax one state of the membrane (nodes and the tension-free periodic cell together)\n"
+        "from an initial spin pattern and report it.\n\n"};
 
 /* --method: the relaxers, and newton (FIRE hand-over, then Newton: cmd_hessian.c), which is not
  * a pk_method */
@@ -173,32 +173,25 @@ int cmd_relax(int argc, char **argv)
                  "model's impurity order (docs/cli.md), or up|down|flat\n(default up)"},
         {"dz", CLI_DOUBLE, CLI_DEST(dz), .arg = "D",
          .help = "initial displacement of the impurity nodes (default 0.1)"},
-        {"flat", CLI_FLAG, CLI_DEST(ro.flat), .set = 1,
-         .help = "2D relaxation: all z frozen at 0 (the flat reference state)"},
+        CLI_ON("flat", ro.flat, "2D relaxation: all z frozen at 0 (the flat reference state)"),
         {.kind = CLI_SECTION, .help = "Newton and the local-minimum test (docs/hessian.md):"},
-        {"polish", CLI_FLAG, CLI_DEST(polish), .set = 1,
-         .help = "Newton as the last stage of fire or lbfgs, to 1e-12"},
-        {"check", CLI_FLAG, CLI_DEST(check), .set = 1,
-         .help = "test the final state with the 3D Hessian: is_minimum, saddle\n"
-                 "index, lowest eigenvalues and the soft mode's impurity signs"},
+        CLI_ON("polish", polish, "Newton as the last stage of fire or lbfgs, to 1e-12"),
+        CLI_ON("check", check,
+               "test the final state with the 3D Hessian: is_minimum, saddle\n"
+               "index, lowest eigenvalues and the soft mode's impurity signs"),
         {.kind = CLI_SECTION, .help = "Output:"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1,
-         .help = "one JSON object on stdout instead of the summary"},
+        CLI_ON("json", json, "one JSON object on stdout instead of the summary"),
         {"save", CLI_STRING, CLI_DEST(save), .arg = "FILE.h5",
          .help = "write the final state to HDF5 (docs/state-file.md)"},
-        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress lines on stderr"},
+        CLI_ON("quiet", quiet, "no progress lines on stderr"),
         {.kind = CLI_SECTION, .help = "Speed:"},
         {"threads", CLI_INT, CLI_DEST(ro.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
          .help = "split each energy evaluation over N threads (1..64, default\n"
                  "1; triangular host; the results are the same bits)"},
         {0},
     };
-    int first;
-    rc = cli_parse(cmd, table, argc, argv, &relax_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
-    if (rc != CLI_OK) {
-        rc = rc == CLI_HELP ? CLI_OK : CLI_USAGE;
+    if ((rc = cli_parse(cmd, table, argc, argv, &relax_help, NULL)) != CLI_OK) {
+        rc = cli_exit_code(rc);
         goto done;
     }
     rc = CLI_USAGE;

@@ -9,10 +9,12 @@
 #include "cli.h"
 #include "pucker/render.h"
 
-static const cli_help_text render_help = {
-    "usage: pucker render STATE.h5 --out FILE.svg|FILE.png [options]\n\n"
-    "Draw a state written by `pucker relax --save`.\n\n",
-    NULL, NULL};
+static const cli_spec render_help = {
+    .before = "usage: pucker render STATE.h5 --out FILE.svg|FILE.png [options]\n\n"
+              "Draw a state written by `pucker relax --save`.\n\n",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "give exactly one state file (pucker render STATE.h5 --out FILE)"};
 
 static const cli_choice views[] = {
     {"top", PK_RENDER_TOP},
@@ -51,11 +53,8 @@ int cmd_render(int argc, char **argv)
         {0},
     };
     int first, rc = cli_parse(cmd, table, argc, argv, &render_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 1, 1,
-                            "give exactly one state file (pucker render STATE.h5 --out FILE)");
     if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+        return cli_exit_code(rc);
     if (!out) {
         cli_error(cmd, "--out FILE.svg or FILE.png is required");
         return CLI_USAGE;

@@ -9,17 +9,17 @@
 #include "cli.h"
 #include "pucker/scan.h"
 
-static const cli_help_text scan_help = {
-    "usage: pucker scan [model flags] [relaxation flags] --range FROM:TO:STEP | --values "
-    "V1,V2,...\n\n"
-    "Relax the model at each value of one parameter, every point from a fresh initial\n"
-    "pattern (impurities displaced by +-dz, all else flat), one relaxation per thread.\n"
-    "Prints CSV (header line first) or, with --json, one JSON object.\n\n",
-    "\nCSV columns: value, gamma, eps, kappa_tilde, converged, stop, evaluations, energy,\n"
-    "e_stretch, e_bend, energy_flat, rms_height, height_0 (first impurity, relative to its\n"
-    "cell's boundary points), height_0_rescaled (by sqrt(2 eps + eps^2)), delta_area,\n"
-    "signs (the sign of each impurity's height, 0 below 1e-4 a0).\n",
-    NULL};
+static const cli_spec scan_help = {
+    .before = "usage: pucker scan [model flags] [relaxation flags] --range FROM:TO:STEP | --values "
+              "V1,V2,...\n\n"
+              "Relax the model at each value of one parameter, every point from a fresh initial\n"
+              "pattern (impurities displaced by +-dz, all else flat), one relaxation per thread.\n"
+              "Prints CSV (header line first) or, with --json, one JSON object.\n\n",
+    .after =
+        "\nCSV columns: value, gamma, eps, kappa_tilde, converged, stop, evaluations, energy,\n"
+        "e_stretch, e_bend, energy_flat, rms_height, height_0 (first impurity, relative to its\n"
+        "cell's boundary points), height_0_rescaled (by sqrt(2 eps + eps^2)), delta_area,\n"
+        "signs (the sign of each impurity's height, 0 below 1e-4 a0).\n"};
 
 static const cli_choice scan_params[] = {
     {"gamma", PK_SCAN_GAMMA},
@@ -170,22 +170,17 @@ int cmd_scan(int argc, char **argv)
          .help = "initial signs (as in relax; default up)"},
         {"dz", CLI_DOUBLE, CLI_DEST(so.dz), .arg = "D",
          .help = "initial displacement (default 0.1)"},
-        {"with-flat", CLI_FLAG, CLI_DEST(so.with_flat), .set = 1,
-         .help = "also relax the flat (2D) state at each point (energy_flat)"},
-        {"flat", CLI_FLAG, CLI_DEST(so.relax.flat), .set = 1,
-         .help = "relax only the flat (2D) state (e.g. Delta A vs eps)"},
+        CLI_ON("with-flat", so.with_flat,
+               "also relax the flat (2D) state at each point (energy_flat)"),
+        CLI_ON("flat", so.relax.flat, "relax only the flat (2D) state (e.g. Delta A vs eps)"),
         {"threads", CLI_INT, CLI_DEST(so.n_threads), CLI_CLOSED, CLI_CLOSED, 1, 256, .arg = "N",
          .help = "worker threads (default 2)"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "JSON instead of CSV"},
-        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress on stderr"},
+        CLI_ON("json", json, "JSON instead of CSV"),
+        CLI_ON("quiet", quiet, "no progress on stderr"),
         {0},
     };
-    int first;
-    rc = cli_parse(cmd, table, argc, argv, &scan_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
-    if (rc != CLI_OK) {
-        rc = rc == CLI_HELP ? CLI_OK : rc;
+    if ((rc = cli_parse(cmd, table, argc, argv, &scan_help, NULL)) != CLI_OK) {
+        rc = cli_exit_code(rc);
         goto done;
     }
     rc = CLI_USAGE;

@@ -8,18 +8,22 @@
 #include "cli.h"
 #include "pucker/structure.h"
 
-static const cli_help_text structure_help = {
-    "usage: pucker structure STATE.h5 [options]\n\n"
-    "Scattering intensity I(q) = (1/N)|sum_i f(r_i) exp(-i q.r_i)|^2 (paper Eq. (verify))\n"
-    "of the heights f = z - mean z of all N nodes of a saved state, at every q != 0 of the\n"
-    "periodic cell's reciprocal lattice with |q| <= q_max g0; g0 = impurity reciprocal\n"
-    "spacing (4 pi/(sqrt(3) d) triangular, 2 pi/d square, d the impurity spacing). Prints CSV\n"
-    "(or --json) and a summary on stderr.\n\n",
-    "\nCSV columns: h, k (q = h B1 + k B2, A_i.B_j = 2 pi delta_ij), qx, qy, q (units g0),\n"
-    "intensity (a0^2), rel_intensity (I / max I), spin_weight (|S(q)/N_imp|^2 of the\n"
-    "relaxed impurity signs: 0 at an extinction of Eqs. (striped), (zigzagstruc)), allowed\n"
-    "(spin_weight > 1e-9), and with --predict: predicted.\n",
-    NULL};
+static const cli_spec structure_help = {
+    .before =
+        "usage: pucker structure STATE.h5 [options]\n\n"
+        "Scattering intensity I(q) = (1/N)|sum_i f(r_i) exp(-i q.r_i)|^2 (paper Eq. (verify))\n"
+        "of the heights f = z - mean z of all N nodes of a saved state, at every q != 0 of the\n"
+        "periodic cell's reciprocal lattice with |q| <= q_max g0; g0 = impurity reciprocal\n"
+        "spacing (4 pi/(sqrt(3) d) triangular, 2 pi/d square, d the impurity spacing). Prints CSV\n"
+        "(or --json) and a summary on stderr.\n\n",
+    .after =
+        "\nCSV columns: h, k (q = h B1 + k B2, A_i.B_j = 2 pi delta_ij), qx, qy, q (units g0),\n"
+        "intensity (a0^2), rel_intensity (I / max I), spin_weight (|S(q)/N_imp|^2 of the\n"
+        "relaxed impurity signs: 0 at an extinction of Eqs. (striped), (zigzagstruc)), allowed\n"
+        "(spin_weight > 1e-9), and with --predict: predicted.\n",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "give exactly one state file (pucker structure STATE.h5)"};
 
 int cmd_structure(int argc, char **argv)
 {
@@ -31,25 +35,22 @@ int cmd_structure(int argc, char **argv)
     cli_opt table[] = {
         {"q-max", CLI_DOUBLE, CLI_DEST(so.q_max), .arg = "Q",
          .help = "cutoff in units of g0 (default 4)"},
-        {"relaxed-positions", CLI_FLAG, CLI_DEST(so.relaxed_positions), .set = 1,
-         .help = "phases from the relaxed in-plane node positions (default: the\n"
-                 "lattice sites, an exact lattice Fourier sum)"},
+        CLI_ON("relaxed-positions", so.relaxed_positions,
+               "phases from the relaxed in-plane node positions (default: the\n"
+               "lattice sites, an exact lattice Fourier sum)"),
         {"predict", CLI_STRING, CLI_DEST(predict), .arg = "P",
          .help = "also mark the wavevectors the Fourier theory allows for the\n"
                  "named pattern (ferro, striped, zigzag; square: checkerboard),\n"
                  "turned onto the state's superlattice (docs/cli.md)"},
         {"min-rel", CLI_DOUBLE, CLI_DEST(min_rel), CLI_CLOSED, CLI_CLOSED, 0.0, 1.0, .arg = "R",
          .help = "print only q with I >= R * max I (default 0: all)"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "one JSON object instead of CSV"},
-        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no summary on stderr"},
+        CLI_ON("json", json, "one JSON object instead of CSV"),
+        CLI_ON("quiet", quiet, "no summary on stderr"),
         {0},
     };
     int first, rc = cli_parse(cmd, table, argc, argv, &structure_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 1, 1,
-                            "give exactly one state file (pucker structure STATE.h5)");
     if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+        return cli_exit_code(rc);
     pk_err err;
     if (pk_structure_opts_check(&so, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);

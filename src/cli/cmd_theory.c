@@ -13,17 +13,18 @@
  * squared (n = 16: 3264 modes, 85 MB per matrix, tens of seconds). */
 #define NMAX_LIMIT 16
 
-static const cli_help_text theory_help = {
-    "usage: pucker theory [options]\n\n"
-    "Buckling threshold gamma_c of the continuum Fourier-space theory (paper Sec. III.B,\n"
-    "IV.B, V.B): the quadratic energy of Eq. (quad) on the reciprocal vectors of the height\n"
-    "pattern inside the hexagon (square) of radius Gmax = n g0, solved exactly as a\n"
-    "generalised eigenproblem for n = 1..nmax, then extrapolated linearly in 1/Gmax.\n\n",
-    "\nHeights are those of the lowest mode at the pattern's impurity sites, scaled so the\n"
-    "largest is 1; 'deg' is the multiplicity of the lowest eigenvalue. Landau columns: quad\n"
-    "and quartic in units of g0^4, m1_coeff with m1^2 = Omega0 m1_coeff (gamma/gamma_c -\n"
-    "1)/gamma. See docs/fourier.md.\n",
-    NULL};
+static const cli_spec theory_help = {
+    .before =
+        "usage: pucker theory [options]\n\n"
+        "Buckling threshold gamma_c of the continuum Fourier-space theory (paper Sec. III.B,\n"
+        "IV.B, V.B): the quadratic energy of Eq. (quad) on the reciprocal vectors of the height\n"
+        "pattern inside the hexagon (square) of radius Gmax = n g0, solved exactly as a\n"
+        "generalised eigenproblem for n = 1..nmax, then extrapolated linearly in 1/Gmax.\n\n",
+    .after =
+        "\nHeights are those of the lowest mode at the pattern's impurity sites, scaled so the\n"
+        "largest is 1; 'deg' is the multiplicity of the lowest eigenvalue. Landau columns: quad\n"
+        "and quartic in units of g0^4, m1_coeff with m1^2 = Omega0 m1_coeff (gamma/gamma_c -\n"
+        "1)/gamma. See docs/fourier.md.\n"};
 
 /* The paper's extrapolations (Sec. IV.B and V.B), for the comparison line. */
 static double paper_value(pk_lattice_kind lat, pk_fourier_pattern pat)
@@ -268,17 +269,13 @@ int cmd_theory(int argc, char **argv)
         {"grid", CLI_INT, CLI_DEST(grid_m), CLI_CLOSED, CLI_CLOSED, 2, 1000, .arg = "M",
          .help = "also sample the lowest mode at n = nmax on an M x M grid of\n"
                  "the pattern's period cell (JSON \"grid\", or text rows)"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1,
-         .help = "one JSON object on stdout: rows (n, modes, gamma_c, ...),\n"
-                 "fit and gamma_c_extrapolated"},
+        CLI_ON("json", json,
+               "one JSON object on stdout: rows (n, modes, gamma_c, ...),\n"
+               "fit and gamma_c_extrapolated"),
         {0},
     };
-    int first;
-    rc = cli_parse(cmd, table, argc, argv, &theory_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
-    if (rc != CLI_OK)
-        return rc == CLI_HELP ? CLI_OK : rc;
+    if ((rc = cli_parse(cmd, table, argc, argv, &theory_help, NULL)) != CLI_OK)
+        return cli_exit_code(rc);
     rc = CLI_USAGE;
     if (pk_fourier_pattern_parse(pattern_name, o.lattice, &o.pattern, &err) != PK_OK) {
         cli_error(cmd, "--pattern: %s", err.msg);

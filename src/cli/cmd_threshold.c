@@ -10,26 +10,26 @@
 #include "cli.h"
 #include "pucker/threshold.h"
 
-static const cli_help_text threshold_help = {
-    "usage: pucker threshold [model flags] [options]\n"
-    "       pucker threshold [model flags] --pattern P [options]\n"
-    "       pucker threshold --lattice tri|square --scan-R R1:R2 [--step S] [options]\n\n"
-    "Buckling thresholds, gamma = Y*Omega0/kappa changed through kappa_tilde at fixed k\n"
-    "(--gamma and --kappa-tilde are therefore ignored).\n"
-    "  default      gamma_c of the flat state by linear stability: the 2D-relaxed sheet is\n"
-    "               stationary in 3D, and its out-of-plane Hessian kt*B + S loses positive\n"
-    "               definiteness at kt_c; found by bisection with Cholesky factorisations\n"
-    "               (each one a proof), reported with the unstable mode's impurity signs.\n"
-    "  --pattern P  the threshold of one spin pattern: the smallest gamma at which a\n"
-    "               relaxation from P (FIRE, then Newton) stays buckled with P's signs,\n"
-    "               RMS impurity height above --rms-floor; bisection with relaxations.\n"
-    "  --scan-R R1:R2  gamma_c of a single impurity in the hexagonal (tri) or square\n"
-    "               domain of each radius R1, R1+S, ..., R2, and the least-squares fit\n"
-    "               gamma_c = gamma_inf + slope/R with standard errors.\n"
-    "Method and limits: docs/hessian.md. The relaxation flags apply to the 2D relaxation of\n"
-    "the flat state and to the first stage of each pattern relaxation (defaults there:\n"
-    "--tol 1e-7, --max-evals 200000).\n\n",
-    NULL, NULL};
+static const cli_spec threshold_help = {
+    .before =
+        "usage: pucker threshold [model flags] [options]\n"
+        "       pucker threshold [model flags] --pattern P [options]\n"
+        "       pucker threshold --lattice tri|square --scan-R R1:R2 [--step S] [options]\n\n"
+        "Buckling thresholds, gamma = Y*Omega0/kappa changed through kappa_tilde at fixed k\n"
+        "(--gamma and --kappa-tilde are therefore ignored).\n"
+        "  default      gamma_c of the flat state by linear stability: the 2D-relaxed sheet is\n"
+        "               stationary in 3D, and its out-of-plane Hessian kt*B + S loses positive\n"
+        "               definiteness at kt_c; found by bisection with Cholesky factorisations\n"
+        "               (each one a proof), reported with the unstable mode's impurity signs.\n"
+        "  --pattern P  the threshold of one spin pattern: the smallest gamma at which a\n"
+        "               relaxation from P (FIRE, then Newton) stays buckled with P's signs,\n"
+        "               RMS impurity height above --rms-floor; bisection with relaxations.\n"
+        "  --scan-R R1:R2  gamma_c of a single impurity in the hexagonal (tri) or square\n"
+        "               domain of each radius R1, R1+S, ..., R2, and the least-squares fit\n"
+        "               gamma_c = gamma_inf + slope/R with standard errors.\n"
+        "Method and limits: docs/hessian.md. The relaxation flags apply to the 2D relaxation of\n"
+        "the flat state and to the first stage of each pattern relaxation (defaults there:\n"
+        "--tol 1e-7, --max-evals 200000).\n\n"};
 
 typedef struct {
     long r1, r2;
@@ -152,16 +152,12 @@ int cmd_threshold(int argc, char **argv)
         {"dz", CLI_DOUBLE, CLI_DEST(po.dz), .arg = "D",
          .help = "--pattern: initial impurity displacement (default 0.1)"},
         {.kind = CLI_SECTION, .help = "Output:"},
-        {"json", CLI_FLAG, CLI_DEST(json), .set = 1, .help = "one JSON object on stdout"},
-        {"quiet", CLI_FLAG, CLI_DEST(quiet), .set = 1, .help = "no progress lines on stderr"},
+        CLI_ON("json", json, "one JSON object on stdout"),
+        CLI_ON("quiet", quiet, "no progress lines on stderr"),
         {0},
     };
-    int first;
-    rc = cli_parse(cmd, table, argc, argv, &threshold_help, &first);
-    if (rc == CLI_OK)
-        rc = cli_args_count(cmd, argc, argv, first, 0, 0, NULL);
-    if (rc != CLI_OK) {
-        rc = rc == CLI_HELP ? CLI_OK : rc;
+    if ((rc = cli_parse(cmd, table, argc, argv, &threshold_help, NULL)) != CLI_OK) {
+        rc = cli_exit_code(rc);
         goto done;
     }
     rc = CLI_USAGE;
