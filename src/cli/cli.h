@@ -122,6 +122,11 @@ void cli_print_help(FILE *f, const cli_opt *table, const cli_spec *help);
 int cli_in_range(const cli_opt *o, double v);
 int cli_range_error(const char *cmd, const cli_opt *o, const char *value);
 
+/* For a `then` hook of two flags that exclude each other: sets *given, or when *other is set
+ * prints "--flag and --other_flag exclude each other (why)" and returns CLI_USAGE. */
+int cli_exclusive(const char *cmd, int *given, const int *other, const char *flag,
+                  const char *other_flag, const char *why);
+
 /* A CLI_CUSTOM parser for a host lattice (tri|square) into (pk_lattice_kind *)o->dest. */
 int cli_opt_lattice(const char *cmd, const cli_opt *o, const char *arg);
 

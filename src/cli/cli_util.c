@@ -140,50 +140,45 @@ static int parse_sites_opt(const char *cmd, const cli_opt *opt, const char *arg)
     return parse_sites(cmd, opt->ctx, arg);
 }
 
-static int set_hex(const char *cmd, const cli_opt *opt)
+/* --hex, --square and --cell: the last one given is the cell */
+static int set_domain(const char *cmd, const cli_opt *opt)
 {
     (void)cmd;
     cli_model_opts *o = opt->ctx;
     o->has_cell = 1;
-    o->cell = pk_cell_hex(o->hex_R);
-    o->square_R = 0;
+    if (opt->dest == &o->hex_R)
+        o->cell = pk_cell_hex(o->hex_R);
+    else if (opt->dest == &o->square_R)
+        o->cell = pk_cell_square(o->square_R);
+    else
+        o->cell = (pk_cell){o->cell_v[0], o->cell_v[1], o->cell_v[2], o->cell_v[3]};
+    if (opt->dest != &o->hex_R)
+        o->hex_R = 0;
+    if (opt->dest != &o->square_R)
+        o->square_R = 0;
     return CLI_OK;
 }
 
-static int set_square(const char *cmd, const cli_opt *opt)
+/* --single and --array: the last one given is the impurity layout */
+static int set_impurities(const char *cmd, const cli_opt *opt)
 {
     (void)cmd;
     cli_model_opts *o = opt->ctx;
-    o->has_cell = 1;
-    o->cell = pk_cell_square(o->square_R);
-    o->hex_R = 0;
+    o->imp.kind = opt->dest ? PK_IMP_ARRAY : PK_IMP_SINGLE;
+    o->imp.n = opt->dest ? o->array_v[0] : o->imp.n;
+    o->imp.m = opt->dest ? o->array_v[1] : o->imp.m;
     return CLI_OK;
 }
 
-static int set_cell(const char *cmd, const cli_opt *opt)
+int cli_exclusive(const char *cmd, int *given, const int *other, const char *flag,
+                  const char *other_flag, const char *why)
 {
-    (void)cmd;
-    cli_model_opts *o = opt->ctx;
-    o->has_cell = 1;
-    o->cell = (pk_cell){o->cell_v[0], o->cell_v[1], o->cell_v[2], o->cell_v[3]};
-    o->hex_R = o->square_R = 0;
-    return CLI_OK;
-}
-
-static int set_single(const char *cmd, const cli_opt *opt)
-{
-    (void)cmd;
-    ((cli_model_opts *)opt->ctx)->imp.kind = PK_IMP_SINGLE;
-    return CLI_OK;
-}
-
-static int set_array(const char *cmd, const cli_opt *opt)
-{
-    (void)cmd;
-    cli_model_opts *o = opt->ctx;
-    o->imp.kind = PK_IMP_ARRAY;
-    o->imp.n = o->array_v[0];
-    o->imp.m = o->array_v[1];
+    if (*other) {
+        cli_error(cmd, "--%s and --%s exclude each other (%s): give one of them", flag, other_flag,
+                  why);
+        return CLI_USAGE;
+    }
+    *given = 1;
     return CLI_OK;
 }
 
@@ -191,17 +186,10 @@ static int set_array(const char *cmd, const cli_opt *opt)
 static int set_gamma(const char *cmd, const cli_opt *opt)
 {
     cli_model_opts *o = opt->ctx;
-    int is_gamma = opt->dest == &o->gamma;
-    if (is_gamma ? o->has_kappa_tilde : o->has_gamma) {
-        cli_error(cmd, "--gamma and --kappa-tilde exclude each other (gamma = Y*Omega0/kappa "
-                       "sets kappa_tilde): give one of them");
-        return CLI_USAGE;
-    }
-    if (is_gamma)
-        o->has_gamma = 1;
-    else
-        o->has_kappa_tilde = 1;
-    return CLI_OK;
+    const char *why = "gamma = Y*Omega0/kappa sets kappa_tilde";
+    if (opt->dest == &o->gamma)
+        return cli_exclusive(cmd, &o->has_gamma, &o->has_kappa_tilde, "gamma", "kappa-tilde", why);
+    return cli_exclusive(cmd, &o->has_kappa_tilde, &o->has_gamma, "gamma", "kappa-tilde", why);
 }
 
 void cli_model_opts_init(cli_model_opts *o)
@@ -219,18 +207,18 @@ void cli_model_opts_init(cli_model_opts *o)
         {"lattice", CLI_CUSTOM, CLI_DEST(o->lattice), .parse = cli_opt_lattice, .arg = "tri|square",
          .help = "host lattice (default tri)"},
         {"hex", CLI_INT, CLI_DEST(o->hex_R), CLI_CLOSED, CLI_CLOSED, 1, 100000, .arg = "R",
-         .then = set_hex, .ctx = o,
+         .then = set_domain, .ctx = o,
          .help = "hexagonal periodic domain of radius R (triangular host; 3R^2 nodes)"},
         {"square", CLI_INT, CLI_DEST(o->square_R), CLI_CLOSED, CLI_CLOSED, 1, 100000, .arg = "R",
-         .then = set_square, .ctx = o,
+         .then = set_domain, .ctx = o,
          .help = "square periodic domain of half-side R (square host; 4R^2 nodes)"},
         {"cell", CLI_LIST, CLI_DEST(o->cell_v), .set = 4, .arg = "a11,a12,a21,a22",
-         .then = set_cell, .ctx = o,
+         .then = set_domain, .ctx = o,
          .help = "general cell: A1 = a11*a1 + a12*a2, A2 = a21*a1 + a22*a2\n"
                  "(default: --hex 12 or --square 12)"},
-        {"single", CLI_FLAG, .then = set_single, .ctx = o,
+        {"single", CLI_FLAG, .then = set_impurities, .ctx = o,
          .help = "one impurity at site (0,0) per cell (default)"},
-        {"array", CLI_LIST, CLI_DEST(o->array_v), .set = 2, .arg = "n,m", .then = set_array,
+        {"array", CLI_LIST, CLI_DEST(o->array_v), .set = 2, .arg = "n,m", .then = set_impurities,
          .ctx = o,
          .help = "(n,m) impurity superlattice: n steps along a1, turn 60 deg (tri)\n"
                  "or 90 deg (square), m steps"},

@@ -50,19 +50,10 @@ static int set_pure(const char *cmd, const cli_opt *o)
 static int set_rigidity(const char *cmd, const cli_opt *o)
 {
     sheet_flags *sf = o->ctx;
-    int is_gamma = strcmp(o->name, "gamma") == 0;
-    if (is_gamma ? sf->has_kt : sf->has_gamma) {
-        cli_error(cmd,
-                  "--gamma and --%s exclude each other (gamma = Y*Omega0/kappa sets kt): "
-                  "give one of them",
-                  is_gamma ? "kt" : o->name);
-        return CLI_USAGE;
-    }
-    if (is_gamma)
-        sf->has_gamma = 1;
-    else
-        sf->has_kt = 1;
-    return CLI_OK;
+    const char *why = "gamma = Y*Omega0/kappa sets kt";
+    if (strcmp(o->name, "gamma") == 0)
+        return cli_exclusive(cmd, &sf->has_gamma, &sf->has_kt, "gamma", "kt", why);
+    return cli_exclusive(cmd, &sf->has_kt, &sf->has_gamma, "gamma", o->name, why);
 }
 
 static int parse_schedule(const char *cmd, const cli_opt *o, const char *arg)
