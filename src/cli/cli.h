@@ -182,8 +182,8 @@ int cli_load_state(const char *cmd, const char *flag, const char *path, pk_model
 /* The starting state of m from a pattern (a sign string, up|down|flat, a named state or a
  * canonical key: pk_spins_parse): the reference positions with the impurity nodes displaced by
  * dz times their signs (not displaced when flat). *x (n_dof doubles) and *spins (n_impurities + 1
- * signs) are allocated here (caller frees); CLI_OK, or CLI_USAGE / CLI_FAILED after a message
- * ("--pattern: ..."). */
+ * signs) are allocated here (caller frees); x may be NULL when only the signs are wanted. CLI_OK,
+ * or CLI_USAGE / CLI_FAILED after a message ("--pattern: ..."). */
 int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, double dz, int flat,
                     double **x, signed char **spins);
 

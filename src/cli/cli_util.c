@@ -420,9 +420,10 @@ int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, dou
                     double **x, signed char **spins)
 {
     size_t ni = pk_model_n_impurities(m), n = pk_model_n_dof(m);
-    *x = malloc(n * sizeof **x);
+    if (x)
+        *x = malloc(n * sizeof **x);
     *spins = malloc(ni + 1);
-    if (!*x || !*spins) {
+    if ((x && !*x) || !*spins) {
         cli_error(cmd, "out of memory");
         return CLI_FAILED;
     }
@@ -431,6 +432,8 @@ int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, dou
         cli_error(cmd, "--pattern: %s", err.msg);
         return CLI_USAGE;
     }
+    if (!x)
+        return CLI_OK;
     pk_model_reference_state(m, *x);
     if (!flat)
         pk_spins_apply(m, *spins, dz, *x);

@@ -194,17 +194,15 @@ int cmd_scan(int argc, char **argv)
     if (!m)
         goto done;
     size_t ni = pk_model_n_impurities(m);
-    spins = malloc(ni + 1);
+    if ((rc = cli_start_state(cmd, m, pattern, so.dz, 0, NULL, &spins)) != CLI_OK)
+        goto done;
+    rc = CLI_USAGE;
     signs = malloc(ni + 1);
-    if (!spins || !signs) {
+    if (!signs) {
         rc = CLI_FAILED;
         goto done;
     }
     pk_err err;
-    if (pk_spins_parse(m, pattern, spins, &err) != PK_OK) {
-        cli_error(cmd, "--pattern: %s", err.msg);
-        goto done;
-    }
     so.values = vals;
     so.n_values = n_vals;
     so.spins = spins;

@@ -283,17 +283,15 @@ int cmd_threshold(int argc, char **argv)
         goto done;
     size_t ni = pk_model_n_impurities(m);
     signs = malloc(ni + 1);
-    spins = malloc(ni + 1);
     str = malloc(ni + 1);
-    if (!signs || !spins || !str) {
+    if (!signs || !str) {
         cli_error(cmd, "out of memory");
         rc = CLI_FAILED;
         goto done;
     }
-    if (pattern && pk_spins_parse(m, pattern, spins, &err) != PK_OK) {
-        cli_error(cmd, "--pattern: %s", err.msg);
+    if (pattern && (rc = cli_start_state(cmd, m, pattern, po.dz, 0, NULL, &spins)) != CLI_OK)
         goto done;
-    }
+    rc = CLI_USAGE;
     if (!quiet)
         cli_info(cmd, "linear stability of the flat state (%zu nodes)...", pk_model_n_nodes(m));
     pk_threshold_result lr;
