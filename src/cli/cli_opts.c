@@ -10,14 +10,15 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Entries of t and of the tables it includes, in order, into out (at most cap); the count. */
+/* Entries of t and of the tables it includes, in order, into out (the first cap of them); the
+ * count of all of them. */
 static size_t flatten(cli_opt *t, cli_opt **out, size_t n, size_t cap)
 {
     for (cli_opt *o = t; o && o->kind != CLI_END; o++) {
         if (o->kind == CLI_INCLUDE)
             n = flatten(o->sub, out, n, cap);
-        else if (o->kind != CLI_SECTION && n < cap)
-            out[n++] = o;
+        else if (o->kind != CLI_SECTION && n++ < cap)
+            out[n - 1] = o;
     }
     return n;
 }
@@ -65,6 +66,8 @@ int cli_range_error(const char *cmd, const cli_opt *o, const char *value)
     return CLI_USAGE;
 }
 
+/* CLI_INT destinations are int, long or size_t (the same width as long or as int on the usual
+ * data models; ranges of size_t destinations start at 0) */
 static void store_int(const cli_opt *o, long v)
 {
     if (o->dsize == sizeof(int))
@@ -135,6 +138,10 @@ int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_
 {
     cli_opt *flat[MAX_OPTS];
     size_t n = flatten(table, flat, 0, MAX_OPTS);
+    if (n > MAX_OPTS) { /* a table of this program, not the user's input */
+        cli_error(cmd, "%zu options: the parser holds at most %d", n, MAX_OPTS);
+        return CLI_FAILED;
+    }
     struct option lo[MAX_OPTS + 2];
     char shorts[2 * MAX_OPTS + 2] = ":";
     size_t ns = 1;
@@ -198,6 +205,7 @@ int cli_given(cli_opt *table, const char *name)
 {
     cli_opt *flat[MAX_OPTS];
     size_t n = flatten(table, flat, 0, MAX_OPTS), k = 0;
+    n = n < MAX_OPTS ? n : MAX_OPTS;
     for (size_t i = 0; i < n; i++)
         if (!name || strcmp(flat[i]->name, name) == 0)
             k += (size_t)flat[i]->n_given;
@@ -208,6 +216,7 @@ cli_opt *cli_find(cli_opt *table, const char *name)
 {
     cli_opt *flat[MAX_OPTS];
     size_t n = flatten(table, flat, 0, MAX_OPTS);
+    n = n < MAX_OPTS ? n : MAX_OPTS;
     for (size_t i = 0; i < n; i++)
         if (strcmp(flat[i]->name, name) == 0)
             return flat[i];
