@@ -19,6 +19,11 @@ void cli_error(const char *cmd, const char *fmt, ...) __attribute__((format(prin
 /* Print "pucker <cmd>: <message>" progress/info lines to stderr. */
 void cli_info(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* Progress: monotonic wall-clock seconds, and the rate of `done` items since t0 with the
+ * estimated seconds left for the rest of `total` (both 0 before the first item). */
+double cli_wall(void);
+void cli_rate(double t0, size_t done, size_t total, double *rate, double *eta);
+
 /* Strict parsers: the whole string must be a number (no trailing junk, not empty), finite, and in
  * range. On failure they print an error naming the flag and return CLI_USAGE; else CLI_OK. */
 int cli_parse_double(const char *cmd, const char *flag, const char *s, double *out);

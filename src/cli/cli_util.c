@@ -8,6 +8,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 void cli_error(const char *cmd, const char *fmt, ...)
 {
@@ -27,6 +28,20 @@ void cli_info(const char *cmd, const char *fmt, ...)
     vfprintf(stderr, fmt, ap);
     fputc('\n', stderr);
     va_end(ap);
+}
+
+double cli_wall(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void cli_rate(double t0, size_t done, size_t total, double *rate, double *eta)
+{
+    double el = cli_wall() - t0;
+    *rate = el > 0 ? (double)done / el : 0.0;
+    *eta = *rate > 0 ? (double)(total - done) / *rate : 0.0;
 }
 
 int cli_parse_double(const char *cmd, const char *flag, const char *s, double *out)

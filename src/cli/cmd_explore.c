@@ -4,7 +4,6 @@
  * (docs/catalog.md), with progress on stderr and --resume after an interruption. */
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "cli.h"
 #include "pucker/campaign.h"
@@ -181,21 +180,15 @@ typedef struct {
     int quiet;
 } progress_state;
 
-static double wall(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static void progress(size_t done, size_t total, const char *what, void *data)
 {
     progress_state *ps = data;
     if (ps->quiet)
         return;
-    double el = wall() - ps->t0, rate = el > 0 ? (double)done / el : 0;
+    double rate, eta;
+    cli_rate(ps->t0, done, total, &rate, &eta);
     fprintf(stderr, "pucker %s: [%zu/%zu] %s (%.2f runs/s, ETA %.0f s)\n", ps->cmd, done, total,
-            what, rate, rate > 0 ? (double)(total - done) / rate : 0.0);
+            what, rate, eta);
 }
 
 static int run(explore_args *a)
@@ -241,7 +234,7 @@ static int run(explore_args *a)
     a->eo.resume = a->resume;
     if (a->eo.n_threads > 1)
         openblas_set_num_threads(1);
-    progress_state ps = {a->cmd, wall(), a->quiet};
+    progress_state ps = {a->cmd, cli_wall(), a->quiet};
     a->eo.progress = progress;
     a->eo.progress_data = &ps;
     if (!a->quiet)

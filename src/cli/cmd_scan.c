@@ -4,7 +4,6 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "cli.h"
 #include "pucker/scan.h"
@@ -34,13 +33,8 @@ typedef struct {
     size_t n;
 } value_list;
 
-static int parse_range(const char *cmd, const cli_opt *o, const char *arg)
+static int parse_range(const char *cmd, const char *arg, double **vals, size_t *n)
 {
-    value_list *vl = o->ctx;
-    free(vl->v);
-    vl->v = NULL;
-    double **vals = &vl->v;
-    size_t *n = &vl->n;
     double a, b, s;
     char buf[128];
     if (strlen(arg) >= sizeof buf) {
@@ -76,13 +70,8 @@ static int parse_range(const char *cmd, const cli_opt *o, const char *arg)
     return CLI_OK;
 }
 
-static int parse_values(const char *cmd, const cli_opt *o, const char *arg)
+static int parse_values(const char *cmd, const char *arg, double **vals, size_t *n)
 {
-    value_list *vl = o->ctx;
-    free(vl->v);
-    vl->v = NULL;
-    double **vals = &vl->v;
-    size_t *n = &vl->n;
     size_t cap = 1;
     for (const char *p = arg; *p; p++)
         cap += *p == ',';
@@ -111,24 +100,28 @@ static int parse_values(const char *cmd, const cli_opt *o, const char *arg)
     return CLI_OK;
 }
 
+/* --range and --values: the last one given is the list */
+static int set_values(const char *cmd, const cli_opt *o, const char *arg)
+{
+    value_list *vl = o->ctx;
+    free(vl->v);
+    vl->v = NULL;
+    if (strcmp(o->name, "range") == 0)
+        return parse_range(cmd, arg, &vl->v, &vl->n);
+    return parse_values(cmd, arg, &vl->v, &vl->n);
+}
+
 typedef struct {
     double t0;
 } progress_state;
 
-static double wall(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static void progress(size_t done, size_t total, void *data)
 {
     progress_state *ps = data;
-    double el = wall() - ps->t0;
-    double rate = el > 0 ? (double)done / el : 0.0;
+    double rate, eta;
+    cli_rate(ps->t0, done, total, &rate, &eta);
     fprintf(stderr, "pucker scan: %zu/%zu points, %.2f points/s, ETA %.0f s\n", done, total, rate,
-            rate > 0 ? (double)(total - done) / rate : 0.0);
+            eta);
 }
 
 static void signs_of(const double *h, size_t n, char *out)
@@ -162,9 +155,9 @@ int cmd_scan(int argc, char **argv)
          .arg = "gamma|eps|kappa-tilde",
          .help = "the scanned parameter (default gamma; gamma sets\n"
                  "kappa_tilde at fixed k and eps with the --omega0 convention)"},
-        {"range", CLI_CUSTOM, .parse = parse_range, .ctx = &vl, .arg = "FROM:TO:STEP",
+        {"range", CLI_CUSTOM, .parse = set_values, .ctx = &vl, .arg = "FROM:TO:STEP",
          .help = "values FROM, FROM+STEP, ... up to TO (inclusive)"},
-        {"values", CLI_CUSTOM, .parse = parse_values, .ctx = &vl, .arg = "V1,V2,...",
+        {"values", CLI_CUSTOM, .parse = set_values, .ctx = &vl, .arg = "V1,V2,...",
          .help = "explicit values"},
         {"pattern", CLI_STRING, CLI_DEST(pattern), .arg = "P",
          .help = "initial signs (as in relax; default up)"},
@@ -207,7 +200,7 @@ int cmd_scan(int argc, char **argv)
     so.n_values = n_vals;
     so.spins = spins;
     so.omega0 = mo.omega0;
-    progress_state ps = {wall()};
+    progress_state ps = {cli_wall()};
     if (!quiet) {
         so.progress = progress;
         so.progress_data = &ps;
