@@ -10,13 +10,20 @@
 #include <string.h>
 #include <time.h>
 
+/* "pucker <cmd>: <tag><message>" on stderr */
+__attribute__((format(printf, 3, 0))) static void message(const char *cmd, const char *tag,
+                                                          const char *fmt, va_list ap)
+{
+    fprintf(stderr, "pucker %s: %s", cmd, tag);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+}
+
 void cli_error(const char *cmd, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    fprintf(stderr, "pucker %s: error: ", cmd);
-    vfprintf(stderr, fmt, ap);
-    fputc('\n', stderr);
+    message(cmd, "error: ", fmt, ap);
     va_end(ap);
 }
 
@@ -24,9 +31,7 @@ void cli_info(const char *cmd, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    fprintf(stderr, "pucker %s: ", cmd);
-    vfprintf(stderr, fmt, ap);
-    fputc('\n', stderr);
+    message(cmd, "", fmt, ap);
     va_end(ap);
 }
 

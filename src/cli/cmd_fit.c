@@ -376,9 +376,9 @@ static void report_md(FILE *f, const analysis *an, const char *path)
             d->n, d->n_excluded);
     fprintf(f, "| coupling | value | standard error |\n|---|---|---|\n");
     for (size_t s = 0; s < fr->n_params; s++) {
-        char nm[8];
-        snprintf(nm, sizeof nm, s ? "J%zu" : "E0", s);
-        fprintf(f, "| %s | %.6e | %.2e |\n", nm, fr->coef[s], fr->stderr_[s]);
+        char name[8];
+        snprintf(name, sizeof name, s ? "J%zu" : "E0", s);
+        fprintf(f, "| %s | %.6e | %.2e |\n", name, fr->coef[s], fr->stderr_[s]);
     }
     fprintf(f,
             "\nRMS residual %.3e, leave-one-out RMS %.3e, condition number %.3g, rank %zu of "

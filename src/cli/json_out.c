@@ -74,6 +74,9 @@ int cli_json_end(cli_json *j)
     json_t *root = j->depth > 0 ? (json_t *)j->stack[0] : NULL;
     int bad =
         j->failed || !root || json_dumpf(root, j->f, DUMP_FLAGS) != 0 || fputc('\n', j->f) == EOF;
+    j->lost = 0;
+    while (j->depth > 1) /* containers still open hold a reference each */
+        cli_json_close(j);
     json_decref(root);
     memset(j->stack, 0, sizeof j->stack);
     j->depth = 0;
