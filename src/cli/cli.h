@@ -1,10 +1,10 @@
-/* Shared pieces of the pucker command-line tool: strict number parsing, error messages, the
- * model flags every physics command shares, and a small JSON writer. The CLI uses only the
+/* Shared pieces of the pucker command-line tool: error messages, strict number parsing, the
+ * option tables that drive parsing and --help (cli_opts.c), the model and relaxation flags the
+ * physics commands share, loading states, and JSON output (json_out.c). The CLI uses only the
  * public library headers. Exit codes: 0 success, 1 a run failed, 2 bad usage or input. */
 #ifndef PUCKER_CLI_H
 #define PUCKER_CLI_H
 
-#include <getopt.h>
 #include <stdio.h>
 
 #include "pucker/pucker.h"
@@ -16,82 +16,161 @@ typedef int (*cli_command_fn)(int argc, char **argv);
 
 /* Print "pucker <cmd>: error: <message>" to stderr. */
 void cli_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-/* The message for getopt_long's '?' (unknown option) or ':' (missing value) result c on the
- * argument arg: "unknown option '--x' (see pucker <cmd> --help)". */
-void cli_option_error(const char *cmd, int c, const char *arg);
 /* Read catalog `path` once in a child process first (cli_isolate.c): CLI_OK when the child
  * survived or there is nothing to probe, else the error is printed and CLI_USAGE returned. */
 int cli_catalog_probe(const char *cmd, const char *path);
 /* Print "pucker <cmd>: <message>" progress/info lines to stderr. */
 void cli_info(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* Progress: monotonic wall-clock seconds, and the rate of `done` items since t0 with the
+ * estimated seconds left for the rest of `total` (both 0 before the first item). */
+double cli_wall(void);
+void cli_rate(double t0, size_t done, size_t total, double *rate, double *eta);
+
 /* Strict parsers: the whole string must be a number (no trailing junk, not empty), finite, and in
  * range. On failure they print an error naming the flag and return CLI_USAGE; else CLI_OK. */
 int cli_parse_double(const char *cmd, const char *flag, const char *s, double *out);
-int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, long max,
-                   long *out);
+int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, long max, long *out);
 /* A comma-separated list of exactly n longs ("4,4"). */
 int cli_parse_longs(const char *cmd, const char *flag, const char *s, size_t n, long *out);
+
+/* -- option tables (cli_opts.c) --
+ * Each command describes its options in one table of cli_opt entries, terminated by {0}; the
+ * parser drives getopt_long from it, checks every value (strict numbers, ranges, choices: the
+ * messages name the flag, the value and the allowed range) and prints --help from it. Tables may
+ * include other tables (CLI_INCLUDE: the shared model and relaxation flags). The parser counts in
+ * n_given how often each entry was given, so the tables are writable (automatic arrays). */
+
+typedef enum {
+    CLI_END = 0, /* terminates a table */
+    CLI_SECTION, /* a heading line in --help (help) */
+    CLI_INCLUDE, /* the entries of another table (sub) */
+    CLI_FLAG,    /* no value: *(int *)dest = set */
+    CLI_INT,     /* an integer in the range into a long, int or size_t (dsize = its size) */
+    CLI_DOUBLE,  /* a finite double in the range */
+    CLI_STRING,  /* *(const char **)dest = the argument */
+    CLI_LIST,    /* exactly `set` comma-separated integers (|v| <= 1e6) into (long *)dest */
+    CLI_ENUM,    /* one of the names in choices: *(int *)dest = its value */
+    CLI_CUSTOM,  /* parse(cmd, o, arg) reads the value */
+} cli_kind;
+
+/* The ends of a range: none, or min/max included (closed) or excluded (open). */
+enum { CLI_UNBOUNDED = 0, CLI_CLOSED, CLI_OPEN };
+
+typedef struct {
+    const char *name;
+    int value;
+} cli_choice; /* CLI_ENUM choices, terminated by {NULL, 0} */
+
+typedef struct cli_opt cli_opt;
+struct cli_opt {
+    const char *name; /* long name without "--" */
+    cli_kind kind;
+    void *dest;
+    size_t dsize;     /* CLI_INT: sizeof *dest */
+    char lo, hi;      /* CLI_UNBOUNDED, CLI_CLOSED or CLI_OPEN */
+    double min, max;  /* CLI_INT, CLI_DOUBLE: the allowed range */
+    const char *arg;  /* the value's placeholder in --help ("R", "a11,a12,a21,a22") */
+    const char *help; /* --help text, lines separated by '\n'; NULL: an undocumented alias */
+    const cli_choice *choices;
+    int set;          /* CLI_FLAG: the value stored; CLI_LIST: the count */
+    const char *note; /* appended to the range error (why the range) */
+    int (*parse)(const char *cmd, const cli_opt *o, const char *arg); /* CLI_CUSTOM */
+    int (*then)(const char *cmd, const cli_opt *o); /* after each successful parse, or NULL */
+    void *ctx;                                      /* for parse and then */
+    cli_opt *sub;                                   /* CLI_INCLUDE */
+    char short_name;                                /* e.g. 'o' for -o, else 0 */
+    int n_given;                                    /* set by cli_parse */
+};
+
+/* CLI_STR(N): the value of the macro N as a string literal, for help texts. */
+#define CLI_STR_(x) #x
+#define CLI_STR(x) CLI_STR_(x)
+
+/* Entry initialisers: CLI_DEST(x) points dest at x and records its size. */
+#define CLI_DEST(x) .dest = &(x), .dsize = sizeof(x)
+
+/* A flag that sets the int var to 1. */
+#define CLI_ON(name, var, text)                                                                    \
+    {                                                                                              \
+        name, CLI_FLAG, CLI_DEST(var), .set = 1, .help = text                                      \
+    }
+
+/* A command's --help text around the generated option list, and its positional arguments. */
+typedef struct {
+    const char *before;   /* usage lines and description, ending in a blank line */
+    const char *after;    /* notes after the options, or NULL */
+    const char *topic;    /* the command named in "see pucker X --help" (default: cmd) */
+    int min_args;         /* positional arguments: at least min_args ... */
+    int max_args;         /* ... and at most max_args (0: none) */
+    const char *args_msg; /* the error when there are fewer than min_args */
+} cli_spec;
+
+enum { CLI_HELP = -1 }; /* cli_parse printed --help: exit 0 */
+
+/* Parse argv[1..] with table (argv[0] is the command name) and check the number of positional
+ * arguments against spec ("unexpected argument 'x'" when there are too many). Returns CLI_OK
+ * with *first (may be NULL) the index of the first positional argument, CLI_HELP after printing
+ * --help, or CLI_USAGE (message printed). */
+int cli_parse(const char *cmd, cli_opt *table, int argc, char **argv, const cli_spec *spec,
+              int *first);
+/* The exit status for a cli_parse result that is not CLI_OK: 0 after --help, else rc. */
+static inline int cli_exit_code(int rc)
+{
+    return rc == CLI_HELP ? CLI_OK : rc;
+}
+/* Times the entry `name` (every entry when name is NULL) of table was given in the last parse. */
+int cli_given(cli_opt *table, const char *name);
+/* The entry `name` of table (includes searched), or NULL. */
+cli_opt *cli_find(cli_opt *table, const char *name);
+/* Print help->before, the option list of table, help->after. */
+void cli_print_help(FILE *f, const cli_opt *table, const cli_spec *help);
+/* Whether v is in the range of o; the range error naming o, the value text and the range
+ * (returns CLI_USAGE). */
+int cli_in_range(const cli_opt *o, double v);
+int cli_range_error(const char *cmd, const cli_opt *o, const char *value);
+
+/* For a `then` hook of two flags that exclude each other: sets *given, or when *other is set
+ * prints "--flag and --other_flag exclude each other (why)" and returns CLI_USAGE. */
+int cli_exclusive(const char *cmd, int *given, const int *other, const char *flag,
+                  const char *other_flag, const char *why);
+
+/* A CLI_CUSTOM parser for a host lattice (tri|square) into (pk_lattice_kind *)o->dest. */
+int cli_opt_lattice(const char *cmd, const cli_opt *o, const char *arg);
 
 /* -- model flags shared by relax, hessian, threshold, enumerate, candidates, ... -- */
 
 typedef struct {
     pk_lattice_kind lattice;
-    int has_cell;      /* a cell was given (--hex, --square or --cell) */
+    int has_cell; /* a cell was given (--hex, --square or --cell) */
     pk_cell cell;
     long hex_R, square_R; /* what was given, for messages */
     pk_impurities imp;
-    long *sites;       /* owned storage behind imp.sites */
+    long *sites; /* owned storage behind imp.sites */
     double eps, k;
     double gamma, kappa_tilde;
     int has_gamma, has_kappa_tilde;
     pk_omega0_conv omega0;
-    double default_gamma; /* used when neither --gamma nor --kappa-tilde is given */
-    long default_R;       /* default domain radius when no cell is given */
+    double default_gamma;       /* used when neither --gamma nor --kappa-tilde is given */
+    long default_R;             /* default domain radius when no cell is given */
+    long cell_v[4], array_v[2]; /* --cell and --array as parsed */
+    cli_opt table[16];          /* the model flags (cli_model_opts_init), CLI_INCLUDE it */
 } cli_model_opts;
 
-/* Option ids for getopt_long (values >= 256 so they never collide with short options). */
-enum {
-    CLI_OPT_LATTICE = 256,
-    CLI_OPT_HEX,
-    CLI_OPT_SQUARE,
-    CLI_OPT_CELL,
-    CLI_OPT_ARRAY,
-    CLI_OPT_SINGLE,
-    CLI_OPT_SITES,
-    CLI_OPT_EPS,
-    CLI_OPT_GAMMA,
-    CLI_OPT_KAPPA_TILDE,
-    CLI_OPT_K,
-    CLI_OPT_OMEGA0,
-    CLI_OPT_MODEL_END,
-    /* relaxation flags (cli_relax_options) */
-    CLI_OPT_METHOD = CLI_OPT_MODEL_END,
-    CLI_OPT_TOL,
-    CLI_OPT_MAX_EVALS,
-    CLI_OPT_FIRE_DT,
-    CLI_OPT_FIRE_DT_MAX,
-    CLI_OPT_FIRE_ALPHA0,
-    CLI_OPT_FIRE_NDELAY,
-    CLI_OPT_FIRE_MAX_STEP,
-    CLI_OPT_LBFGS_M,
-    CLI_OPT_RELAX_END /* commands number their own options from here */
-};
+/* The relaxation flags (--method, --tol, --max-evals, FIRE and L-BFGS parameters) writing into
+ * *ro: include rf.table in a command's table. */
+typedef struct {
+    pk_relax_opts *ro;
+    cli_opt table[12];
+} cli_relax_flags;
 
-/* The getopt_long entries for the model flags, terminated by a zero entry; commands copy them
- * into their own table with cli_options_join. */
-extern const struct option cli_model_options[];
-/* Concatenate two zero-terminated option tables into out (capacity cap entries). */
-void cli_options_join(struct option *out, size_t cap, const struct option *a,
-                      const struct option *b);
+void cli_relax_flags_init(cli_relax_flags *rf, pk_relax_opts *ro);
+/* Copy the fields whose flags were given in the last parse from *rf->ro into *to (threshold: the
+ * flags apply to two relaxations with different defaults). */
+void cli_relax_flags_copy_given(cli_relax_flags *rf, pk_relax_opts *to);
 
 void cli_model_opts_init(cli_model_opts *o);
 void cli_model_opts_free(cli_model_opts *o);
-/* Handle one model option; returns CLI_OK, CLI_USAGE (message printed), or -1 if opt is not a
- * model option. */
-int cli_model_opt(const char *cmd, cli_model_opts *o, int opt, const char *arg);
-/* The help text of the model flags (for each command's --help). */
-extern const char cli_model_help[];
 /* Build the model the flags describe (defaults filled in). Prints the error and returns NULL on
  * failure. */
 pk_model *cli_model_build(const char *cmd, cli_model_opts *o);
@@ -101,34 +180,53 @@ double cli_model_kappa_tilde(const cli_model_opts *o);
 /* The cell of the options (after defaults). */
 pk_cell cli_model_cell(const cli_model_opts *o);
 
-/* -- relaxation flags shared by relax, scan, ... -- */
-extern const struct option cli_relax_options[];
-extern const char cli_relax_help[];
-/* Handle one relaxation option into ro; CLI_OK, CLI_USAGE (message printed), or -1 if opt is not
- * a relaxation option. */
-int cli_relax_opt(const char *cmd, pk_relax_opts *ro, int opt, const char *arg);
+/* -- states: the one way every command gets its state -- */
 
-/* -- JSON output -- */
+/* Read a state saved by `relax --save` (docs/state-file.md): the model and x (caller frees both)
+ * and, when info is not NULL, its record. On failure prints "[flag: ]message" and returns
+ * CLI_FAILED when the file could not be read, CLI_USAGE when it is not a valid state. */
+int cli_load_state(const char *cmd, const char *flag, const char *path, pk_model **m, double **x,
+                   pk_state_info *info);
+/* The starting state of m from a pattern (a sign string, up|down|flat, a named state or a
+ * canonical key: pk_spins_parse): the reference positions with the impurity nodes displaced by
+ * dz times their signs (not displaced when flat). *x (n_dof doubles) and *spins (n_impurities + 1
+ * signs) are allocated here (caller frees); x may be NULL when only the signs are wanted. CLI_OK,
+ * or CLI_USAGE / CLI_FAILED after a message ("--pattern: ..."). */
+int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, double dz, int flat,
+                    double **x, signed char **spins);
+
+/* -- JSON output (json_out.c, by jansson) --
+ * cli_json_begin opens the top-level object; members go into the innermost open container (under
+ * key in an object; key is ignored in an array); cli_json_end writes the whole document on one
+ * line to f. Doubles have 17 significant digits (they round-trip); non-finite ones are null. */
+
+enum { CLI_JSON_MAX_DEPTH = 32 };
 
 typedef struct {
     FILE *f;
+    void *stack[CLI_JSON_MAX_DEPTH]; /* open containers (json_t *), [0] the top-level object */
     int depth;
-    int first[32]; /* at each depth: no member written yet */
+    int lost;   /* opens refused (too deep, out of memory): their closes are ignored */
+    int failed; /* out of memory somewhere: cli_json_end reports it */
 } cli_json;
 
-void cli_json_begin(cli_json *j, FILE *f);         /* writes "{" */
-void cli_json_end(cli_json *j);                    /* closes all open levels, newline */
-void cli_json_key(cli_json *j, const char *key);   /* writes "key": (with comma if needed) */
+void cli_json_begin(cli_json *j, FILE *f);
+/* Write the document and a newline, free it; CLI_OK, or CLI_FAILED (out of memory, write error). */
+int cli_json_end(cli_json *j);
 void cli_json_num(cli_json *j, const char *key, double v); /* non-finite values become null */
 void cli_json_int(cli_json *j, const char *key, long v);
 void cli_json_bool(cli_json *j, const char *key, int v);
+void cli_json_null(cli_json *j, const char *key);
 void cli_json_str(cli_json *j, const char *key, const char *v);
-void cli_json_open(cli_json *j, const char *key, char bracket); /* '{' or '[', key may be NULL */
-void cli_json_close(cli_json *j, char bracket);
+void cli_json_open(cli_json *j, const char *key, char bracket); /* '{' or '[' */
+void cli_json_close(cli_json *j);                               /* the innermost container */
 /* Array elements (inside an open '['). */
 void cli_json_elem_num(cli_json *j, double v);
 void cli_json_elem_int(cli_json *j, long v);
 void cli_json_elem_str(cli_json *j, const char *v);
+/* An array of n integers or numbers under key. */
+void cli_json_ints(cli_json *j, const char *key, const long *v, size_t n);
+void cli_json_nums(cli_json *j, const char *key, const double *v, size_t n);
 
 /* -- Newton polish and local-minimum check (cmd_hessian.c), shared by hessian and relax -- */
 typedef struct {

@@ -1,4 +1,5 @@
-/* Shared CLI helpers: strict parsing, messages, the model flags and a JSON writer. */
+/* Shared CLI helpers: messages, strict number parsing, the model and relaxation flags' tables,
+ * building the model, and loading or starting states. */
 #include "cli.h"
 
 #include <errno.h>
@@ -7,31 +8,45 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+
+/* "pucker <cmd>: <tag><message>" on stderr */
+__attribute__((format(printf, 3, 0))) static void message(const char *cmd, const char *tag,
+                                                          const char *fmt, va_list ap)
+{
+    fprintf(stderr, "pucker %s: %s", cmd, tag);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+}
 
 void cli_error(const char *cmd, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    fprintf(stderr, "pucker %s: error: ", cmd);
-    vfprintf(stderr, fmt, ap);
-    fputc('\n', stderr);
+    message(cmd, "error: ", fmt, ap);
     va_end(ap);
-}
-
-void cli_option_error(const char *cmd, int c, const char *arg)
-{
-    cli_error(cmd, "%s option '%s' (see pucker %s --help)",
-              c == ':' ? "missing value for" : "unknown", arg, cmd);
 }
 
 void cli_info(const char *cmd, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    fprintf(stderr, "pucker %s: ", cmd);
-    vfprintf(stderr, fmt, ap);
-    fputc('\n', stderr);
+    message(cmd, "", fmt, ap);
     va_end(ap);
+}
+
+double cli_wall(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void cli_rate(double t0, size_t done, size_t total, double *rate, double *eta)
+{
+    double el = cli_wall() - t0;
+    *rate = el > 0 ? (double)done / el : 0.0;
+    *eta = *rate > 0 ? (double)(total - done) / *rate : 0.0;
 }
 
 int cli_parse_double(const char *cmd, const char *flag, const char *s, double *out)
@@ -68,8 +83,7 @@ static int parse_long_quiet(const char *s, long *out)
     return 0;
 }
 
-int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, long max,
-                   long *out)
+int cli_parse_long(const char *cmd, const char *flag, const char *s, long min, long max, long *out)
 {
     long v;
     if (parse_long_quiet(s, &v) != 0) {
@@ -117,50 +131,85 @@ int cli_parse_longs(const char *cmd, const char *flag, const char *s, size_t n, 
 
 /* -- model flags -- */
 
-const struct option cli_model_options[] = {
-    {"lattice", required_argument, NULL, CLI_OPT_LATTICE},
-    {"hex", required_argument, NULL, CLI_OPT_HEX},
-    {"square", required_argument, NULL, CLI_OPT_SQUARE},
-    {"cell", required_argument, NULL, CLI_OPT_CELL},
-    {"array", required_argument, NULL, CLI_OPT_ARRAY},
-    {"single", no_argument, NULL, CLI_OPT_SINGLE},
-    {"sites", required_argument, NULL, CLI_OPT_SITES},
-    {"eps", required_argument, NULL, CLI_OPT_EPS},
-    {"gamma", required_argument, NULL, CLI_OPT_GAMMA},
-    {"kappa-tilde", required_argument, NULL, CLI_OPT_KAPPA_TILDE},
-    {"k", required_argument, NULL, CLI_OPT_K},
-    {"omega0", required_argument, NULL, CLI_OPT_OMEGA0},
-    {NULL, 0, NULL, 0},
-};
+/* -- the model flags' table -- */
 
-const char cli_model_help[] =
-    "Model:\n"
-    "  --lattice tri|square   host lattice (default tri)\n"
-    "  --hex R                hexagonal periodic domain of radius R (triangular host; 3R^2 nodes)\n"
-    "  --square R             square periodic domain of half-side R (square host; 4R^2 nodes)\n"
-    "  --cell a11,a12,a21,a22 general cell: A1 = a11*a1 + a12*a2, A2 = a21*a1 + a22*a2\n"
-    "                         (default: --hex 12 or --square 12)\n"
-    "  --single               one impurity at site (0,0) per cell (default)\n"
-    "  --array n,m            (n,m) impurity superlattice: n steps along a1, turn 60 deg (tri)\n"
-    "                         or 90 deg (square), m steps\n"
-    "  --sites 'i,j;i,j;...'  explicit impurity sites (host coordinates)\n"
-    "  --eps E                impurity dilation, rest length a0*(1+E) (default 0.1; E > -1)\n"
-    "  --k K                  spring constant (default 1)\n"
-    "  --gamma G              dilation Foppl-von Karman number Y*Omega0/kappa; sets kappa_tilde\n"
-    "                         at fixed k (default 30 when --kappa-tilde is not given)\n"
-    "  --kappa-tilde KT       discrete bending rigidity (instead of --gamma)\n"
-    "  --omega0 linear|exact  Omega0 convention for gamma (default linear = the paper's\n"
-    "                         2*sqrt(3)*eps on tri; square is 4*eps either way)\n";
-
-void cli_options_join(struct option *out, size_t cap, const struct option *a,
-                      const struct option *b)
+int cli_opt_lattice(const char *cmd, const cli_opt *opt, const char *arg)
 {
-    size_t k = 0;
-    for (const struct option *p = a; p->name && k + 1 < cap; p++)
-        out[k++] = *p;
-    for (const struct option *p = b; p->name && k + 1 < cap; p++)
-        out[k++] = *p;
-    memset(&out[k], 0, sizeof out[k]);
+    pk_err err;
+    if (pk_lattice_parse(arg, (pk_lattice_kind *)opt->dest, &err) != PK_OK) {
+        cli_error(cmd, "--%s: %s", opt->name, err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
+static int parse_omega0(const char *cmd, const cli_opt *opt, const char *arg)
+{
+    pk_err err;
+    if (pk_omega0_parse(arg, (pk_omega0_conv *)opt->dest, &err) != PK_OK) {
+        cli_error(cmd, "--%s: %s", opt->name, err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
+static int parse_sites(const char *cmd, cli_model_opts *o, const char *arg);
+
+static int parse_sites_opt(const char *cmd, const cli_opt *opt, const char *arg)
+{
+    return parse_sites(cmd, opt->ctx, arg);
+}
+
+/* --hex, --square and --cell: the last one given is the cell */
+static int set_domain(const char *cmd, const cli_opt *opt)
+{
+    (void)cmd;
+    cli_model_opts *o = opt->ctx;
+    o->has_cell = 1;
+    if (opt->dest == &o->hex_R)
+        o->cell = pk_cell_hex(o->hex_R);
+    else if (opt->dest == &o->square_R)
+        o->cell = pk_cell_square(o->square_R);
+    else
+        o->cell = (pk_cell){o->cell_v[0], o->cell_v[1], o->cell_v[2], o->cell_v[3]};
+    if (opt->dest != &o->hex_R)
+        o->hex_R = 0;
+    if (opt->dest != &o->square_R)
+        o->square_R = 0;
+    return CLI_OK;
+}
+
+/* --single and --array: the last one given is the impurity layout */
+static int set_impurities(const char *cmd, const cli_opt *opt)
+{
+    (void)cmd;
+    cli_model_opts *o = opt->ctx;
+    o->imp.kind = opt->dest ? PK_IMP_ARRAY : PK_IMP_SINGLE;
+    o->imp.n = opt->dest ? o->array_v[0] : o->imp.n;
+    o->imp.m = opt->dest ? o->array_v[1] : o->imp.m;
+    return CLI_OK;
+}
+
+int cli_exclusive(const char *cmd, int *given, const int *other, const char *flag,
+                  const char *other_flag, const char *why)
+{
+    if (*other) {
+        cli_error(cmd, "--%s and --%s exclude each other (%s): give one of them", flag, other_flag,
+                  why);
+        return CLI_USAGE;
+    }
+    *given = 1;
+    return CLI_OK;
+}
+
+/* gamma sets kappa_tilde (at fixed k and eps): the two cannot both be given. */
+static int set_gamma(const char *cmd, const cli_opt *opt)
+{
+    cli_model_opts *o = opt->ctx;
+    const char *why = "gamma = Y*Omega0/kappa sets kappa_tilde";
+    if (opt->dest == &o->gamma)
+        return cli_exclusive(cmd, &o->has_gamma, &o->has_kappa_tilde, "gamma", "kappa-tilde", why);
+    return cli_exclusive(cmd, &o->has_kappa_tilde, &o->has_gamma, "gamma", "kappa-tilde", why);
 }
 
 void cli_model_opts_init(cli_model_opts *o)
@@ -173,6 +222,102 @@ void cli_model_opts_init(cli_model_opts *o)
     o->omega0 = PK_OMEGA0_LINEAR;
     o->default_gamma = 30.0;
     o->default_R = 12;
+    const cli_opt t[] = {
+        {.kind = CLI_SECTION, .help = "Model:"},
+        {"lattice", CLI_CUSTOM, CLI_DEST(o->lattice), .parse = cli_opt_lattice, .arg = "tri|square",
+         .help = "host lattice (default tri)"},
+        {"hex", CLI_INT, CLI_DEST(o->hex_R), CLI_CLOSED, CLI_CLOSED, 1, 100000, .arg = "R",
+         .then = set_domain, .ctx = o,
+         .help = "hexagonal periodic domain of radius R (triangular host; 3R^2 nodes)"},
+        {"square", CLI_INT, CLI_DEST(o->square_R), CLI_CLOSED, CLI_CLOSED, 1, 100000, .arg = "R",
+         .then = set_domain, .ctx = o,
+         .help = "square periodic domain of half-side R (square host; 4R^2 nodes)"},
+        {"cell", CLI_LIST, CLI_DEST(o->cell_v), .set = 4, .arg = "a11,a12,a21,a22",
+         .then = set_domain, .ctx = o,
+         .help = "general cell: A1 = a11*a1 + a12*a2, A2 = a21*a1 + a22*a2\n"
+                 "(default: --hex 12 or --square 12)"},
+        {"single", CLI_FLAG, .then = set_impurities, .ctx = o,
+         .help = "one impurity at site (0,0) per cell (default)"},
+        {"array", CLI_LIST, CLI_DEST(o->array_v), .set = 2, .arg = "n,m", .then = set_impurities,
+         .ctx = o,
+         .help = "(n,m) impurity superlattice: n steps along a1, turn 60 deg (tri)\n"
+                 "or 90 deg (square), m steps"},
+        {"sites", CLI_CUSTOM, .parse = parse_sites_opt, .ctx = o, .arg = "'i,j;i,j;...'",
+         .help = "explicit impurity sites (host coordinates)"},
+        {"eps", CLI_DOUBLE, CLI_DEST(o->eps), CLI_OPEN, 0, -1.0, 0, .arg = "E",
+         .note = "the impurity's bonds would have non-positive rest length",
+         .help = "impurity dilation, rest length a0*(1+E) (default 0.1; E > -1)"},
+        {"k", CLI_DOUBLE, CLI_DEST(o->k), CLI_OPEN, 0, 0.0, 0, .arg = "K",
+         .help = "spring constant (default 1)"},
+        {"gamma", CLI_DOUBLE, CLI_DEST(o->gamma), CLI_OPEN, 0, 0.0, 0, .arg = "G",
+         .then = set_gamma, .ctx = o,
+         .help = "dilation Foppl-von Karman number Y*Omega0/kappa; sets kappa_tilde\n"
+                 "at fixed k (default 30 when --kappa-tilde is not given)"},
+        {"kappa-tilde", CLI_DOUBLE, CLI_DEST(o->kappa_tilde), CLI_CLOSED, 0, 0.0, 0, .arg = "KT",
+         .then = set_gamma, .ctx = o, .help = "discrete bending rigidity (instead of --gamma)"},
+        {"omega0", CLI_CUSTOM, CLI_DEST(o->omega0), .parse = parse_omega0, .arg = "linear|exact",
+         .help = "Omega0 convention for gamma (default linear = the paper's\n"
+                 "2*sqrt(3)*eps on tri; square is 4*eps either way)"},
+        {0},
+    };
+    _Static_assert(sizeof t / sizeof t[0] <= sizeof o->table / sizeof o->table[0],
+                   "cli_model_opts.table too small");
+    memcpy(o->table, t, sizeof t);
+}
+
+/* -- the relaxation flags' table -- */
+
+static int parse_method(const char *cmd, const cli_opt *opt, const char *arg)
+{
+    pk_err err;
+    if (pk_method_parse(arg, (pk_method *)opt->dest, &err) != PK_OK) {
+        cli_error(cmd, "--%s: %s", opt->name, err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
+void cli_relax_flags_init(cli_relax_flags *rf, pk_relax_opts *ro)
+{
+    memset(rf, 0, sizeof *rf);
+    rf->ro = ro;
+    /* the ranges are those pk_relax_opts_check accepts, so each bad value is named here */
+    const cli_opt t[] = {
+        {.kind = CLI_SECTION, .help = "Relaxation:"},
+        {"method", CLI_CUSTOM, CLI_DEST(ro->method), .parse = parse_method, .arg = "fire|lbfgs",
+         .help = "FIRE 2.0 or NLopt L-BFGS (default fire)"},
+        {"tol", CLI_DOUBLE, CLI_DEST(ro->grad_tol), CLI_OPEN, 0, 0.0, 0, .arg = "T",
+         .help = "stop when max |dE/dx| over nodes and cell strains < T\n"
+                 "(units k*a0; default 1e-9)"},
+        {"max-evals", CLI_INT, CLI_DEST(ro->max_evals), CLI_CLOSED, CLI_CLOSED, 1, 2000000000.0,
+         .arg = "N", .help = "evaluation budget (default 1000000)"},
+        {"fire-dt", CLI_DOUBLE, CLI_DEST(ro->fire_dt), CLI_CLOSED, 0, 0.0, 0, .arg = "DT",
+         .help = "FIRE 2.0 initial time step (default 0 = auto: 0.05/sqrt(k+kt))"},
+        {"fire-dt-max", CLI_DOUBLE, CLI_DEST(ro->fire_dt_max), CLI_CLOSED, 0, 1.0, 0, .arg = "X",
+         .help = "largest FIRE step, a multiple of the initial one (default 10)"},
+        {"fire-alpha0", CLI_DOUBLE, CLI_DEST(ro->fire_alpha0), CLI_OPEN, CLI_OPEN, 0.0, 1.0,
+         .arg = "A", .help = "initial FIRE velocity mixing (default 0.25)"},
+        {"fire-ndelay", CLI_INT, CLI_DEST(ro->fire_n_delay), CLI_CLOSED, CLI_CLOSED, 0, 1000000,
+         .arg = "N", .help = "FIRE steps with P > 0 before dt grows (default 20)"},
+        {"fire-max-step", CLI_DOUBLE, CLI_DEST(ro->fire_max_step), CLI_OPEN, 0, 0.0, 0, .arg = "S",
+         .help = "largest FIRE displacement of a coordinate per step, a0\n"
+                 "(default 0.1)"},
+        {"lbfgs-m", CLI_INT, CLI_DEST(ro->lbfgs_storage), CLI_CLOSED, CLI_CLOSED, 1, 1000,
+         .arg = "M", .help = "L-BFGS stored corrections (default 20)"},
+        {0},
+    };
+    _Static_assert(sizeof t / sizeof t[0] <= sizeof rf->table / sizeof rf->table[0],
+                   "cli_relax_flags.table too small");
+    memcpy(rf->table, t, sizeof t);
+}
+
+void cli_relax_flags_copy_given(cli_relax_flags *rf, pk_relax_opts *to)
+{
+    for (cli_opt *o = rf->table; o->kind != CLI_END; o++)
+        if (o->n_given && o->dest) {
+            size_t off = (size_t)((const char *)o->dest - (const char *)rf->ro);
+            memcpy((char *)to + off, o->dest, o->dsize);
+        }
 }
 
 void cli_model_opts_free(cli_model_opts *o)
@@ -222,104 +367,11 @@ static int parse_sites(const char *cmd, cli_model_opts *o, const char *arg)
     return CLI_OK;
 }
 
-int cli_model_opt(const char *cmd, cli_model_opts *o, int opt, const char *arg)
-{
-    pk_err err;
-    long v[4];
-    switch (opt) {
-    case CLI_OPT_LATTICE:
-        if (pk_lattice_parse(arg, &o->lattice, &err) != PK_OK) {
-            cli_error(cmd, "--lattice: %s", err.msg);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_HEX:
-        if (cli_parse_long(cmd, "--hex", arg, 1, 100000, &o->hex_R) != CLI_OK)
-            return CLI_USAGE;
-        o->has_cell = 1;
-        o->cell = pk_cell_hex(o->hex_R);
-        o->square_R = 0;
-        return CLI_OK;
-    case CLI_OPT_SQUARE:
-        if (cli_parse_long(cmd, "--square", arg, 1, 100000, &o->square_R) != CLI_OK)
-            return CLI_USAGE;
-        o->has_cell = 1;
-        o->cell = pk_cell_square(o->square_R);
-        o->hex_R = 0;
-        return CLI_OK;
-    case CLI_OPT_CELL:
-        if (cli_parse_longs(cmd, "--cell", arg, 4, v) != CLI_OK)
-            return CLI_USAGE;
-        o->has_cell = 1;
-        o->cell = (pk_cell){v[0], v[1], v[2], v[3]};
-        o->hex_R = o->square_R = 0;
-        return CLI_OK;
-    case CLI_OPT_ARRAY:
-        if (cli_parse_longs(cmd, "--array", arg, 2, v) != CLI_OK)
-            return CLI_USAGE;
-        o->imp.kind = PK_IMP_ARRAY;
-        o->imp.n = v[0];
-        o->imp.m = v[1];
-        return CLI_OK;
-    case CLI_OPT_SINGLE:
-        o->imp.kind = PK_IMP_SINGLE;
-        return CLI_OK;
-    case CLI_OPT_SITES:
-        return parse_sites(cmd, o, arg);
-    case CLI_OPT_EPS:
-        if (cli_parse_double(cmd, "--eps", arg, &o->eps) != CLI_OK)
-            return CLI_USAGE;
-        if (!(o->eps > -1.0)) {
-            cli_error(cmd, "--eps must be > -1 (got %g): the impurity's bonds would have "
-                           "non-positive rest length", o->eps);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_GAMMA:
-        if (cli_parse_double(cmd, "--gamma", arg, &o->gamma) != CLI_OK)
-            return CLI_USAGE;
-        if (!(o->gamma > 0.0)) {
-            cli_error(cmd, "--gamma must be > 0 (got %g)", o->gamma);
-            return CLI_USAGE;
-        }
-        o->has_gamma = 1;
-        o->has_kappa_tilde = 0;
-        return CLI_OK;
-    case CLI_OPT_KAPPA_TILDE:
-        if (cli_parse_double(cmd, "--kappa-tilde", arg, &o->kappa_tilde) != CLI_OK)
-            return CLI_USAGE;
-        if (!(o->kappa_tilde >= 0.0)) {
-            cli_error(cmd, "--kappa-tilde must be >= 0 (got %g)", o->kappa_tilde);
-            return CLI_USAGE;
-        }
-        o->has_kappa_tilde = 1;
-        o->has_gamma = 0;
-        return CLI_OK;
-    case CLI_OPT_K:
-        if (cli_parse_double(cmd, "--k", arg, &o->k) != CLI_OK)
-            return CLI_USAGE;
-        if (!(o->k > 0.0)) {
-            cli_error(cmd, "--k must be > 0 (got %g)", o->k);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_OMEGA0:
-        if (pk_omega0_parse(arg, &o->omega0, &err) != PK_OK) {
-            cli_error(cmd, "--omega0: %s", err.msg);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    default:
-        return -1;
-    }
-}
-
 pk_cell cli_model_cell(const cli_model_opts *o)
 {
     if (o->has_cell)
         return o->cell;
-    return o->lattice == PK_LATTICE_TRI ? pk_cell_hex(o->default_R)
-                                        : pk_cell_square(o->default_R);
+    return o->lattice == PK_LATTICE_TRI ? pk_cell_hex(o->default_R) : pk_cell_square(o->default_R);
 }
 
 double cli_model_kappa_tilde(const cli_model_opts *o)
@@ -370,187 +422,40 @@ pk_model *cli_model_build(const char *cmd, cli_model_opts *o)
     return m;
 }
 
-/* -- relaxation flags -- */
+/* -- states -- */
 
-const struct option cli_relax_options[] = {
-    {"method", required_argument, NULL, CLI_OPT_METHOD},
-    {"tol", required_argument, NULL, CLI_OPT_TOL},
-    {"max-evals", required_argument, NULL, CLI_OPT_MAX_EVALS},
-    {"fire-dt", required_argument, NULL, CLI_OPT_FIRE_DT},
-    {"fire-dt-max", required_argument, NULL, CLI_OPT_FIRE_DT_MAX},
-    {"fire-alpha0", required_argument, NULL, CLI_OPT_FIRE_ALPHA0},
-    {"fire-ndelay", required_argument, NULL, CLI_OPT_FIRE_NDELAY},
-    {"fire-max-step", required_argument, NULL, CLI_OPT_FIRE_MAX_STEP},
-    {"lbfgs-m", required_argument, NULL, CLI_OPT_LBFGS_M},
-    {NULL, 0, NULL, 0},
-};
-
-const char cli_relax_help[] =
-    "Relaxation:\n"
-    "  --method fire|lbfgs    FIRE 2.0 or NLopt L-BFGS (default fire)\n"
-    "  --tol T                stop when max |dE/dx| over nodes and cell strains < T\n"
-    "                         (units k*a0; default 1e-9)\n"
-    "  --max-evals N          evaluation budget (default 1000000)\n"
-    "  --fire-dt, --fire-dt-max, --fire-alpha0, --fire-ndelay, --fire-max-step\n"
-    "                         FIRE 2.0 parameters (defaults: dt 0.05/sqrt(k+kt), dt_max 10 x dt,\n"
-    "                         alpha0 0.25, ndelay 20, max step 0.1)\n"
-    "  --lbfgs-m M            L-BFGS stored corrections (default 20)\n";
-
-int cli_relax_opt(const char *cmd, pk_relax_opts *ro, int opt, const char *arg)
+int cli_load_state(const char *cmd, const char *flag, const char *path, pk_model **m, double **x,
+                   pk_state_info *info)
 {
+    pk_state_info local;
     pk_err err;
-    long v;
-    switch (opt) {
-    case CLI_OPT_METHOD:
-        if (pk_method_parse(arg, &ro->method, &err) != PK_OK) {
-            cli_error(cmd, "--method: %s", err.msg);
-            return CLI_USAGE;
-        }
+    int rc = pk_state_load(path, m, x, info ? info : &local, &err);
+    if (rc == PK_OK)
         return CLI_OK;
-    case CLI_OPT_TOL:
-        if (cli_parse_double(cmd, "--tol", arg, &ro->grad_tol) != CLI_OK)
-            return CLI_USAGE;
-        if (!(ro->grad_tol > 0.0)) {
-            cli_error(cmd, "--tol must be > 0 (got %g)", ro->grad_tol);
-            return CLI_USAGE;
-        }
-        return CLI_OK;
-    case CLI_OPT_MAX_EVALS:
-        if (cli_parse_long(cmd, "--max-evals", arg, 1, 2000000000L, &ro->max_evals) != CLI_OK)
-            return CLI_USAGE;
-        return CLI_OK;
-    case CLI_OPT_FIRE_DT:
-        return cli_parse_double(cmd, "--fire-dt", arg, &ro->fire_dt);
-    case CLI_OPT_FIRE_DT_MAX:
-        return cli_parse_double(cmd, "--fire-dt-max", arg, &ro->fire_dt_max);
-    case CLI_OPT_FIRE_ALPHA0:
-        return cli_parse_double(cmd, "--fire-alpha0", arg, &ro->fire_alpha0);
-    case CLI_OPT_FIRE_MAX_STEP:
-        return cli_parse_double(cmd, "--fire-max-step", arg, &ro->fire_max_step);
-    case CLI_OPT_FIRE_NDELAY:
-        if (cli_parse_long(cmd, "--fire-ndelay", arg, 0, 1000000, &v) != CLI_OK)
-            return CLI_USAGE;
-        ro->fire_n_delay = (int)v;
-        return CLI_OK;
-    case CLI_OPT_LBFGS_M:
-        if (cli_parse_long(cmd, "--lbfgs-m", arg, 1, 1000, &v) != CLI_OK)
-            return CLI_USAGE;
-        ro->lbfgs_storage = (int)v;
-        return CLI_OK;
+    cli_error(cmd, "%s%s%s", flag ? flag : "", flag ? ": " : "", err.msg);
+    return rc == PK_EIO ? CLI_FAILED : CLI_USAGE;
+}
+
+int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, double dz, int flat,
+                    double **x, signed char **spins)
+{
+    size_t ni = pk_model_n_impurities(m), n = pk_model_n_dof(m);
+    if (x)
+        *x = malloc(n * sizeof **x);
+    *spins = malloc(ni + 1);
+    if ((x && !*x) || !*spins) {
+        cli_error(cmd, "out of memory");
+        return CLI_FAILED;
     }
-    return -1;
-}
-
-/* -- JSON -- */
-
-static void json_sep(cli_json *j)
-{
-    if (!j->first[j->depth])
-        fputc(',', j->f);
-    j->first[j->depth] = 0;
-}
-
-static void json_string(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
+    pk_err err;
+    if (pk_spins_parse(m, pattern, *spins, &err) != PK_OK) {
+        cli_error(cmd, "--pattern: %s", err.msg);
+        return CLI_USAGE;
     }
-    fputc('"', f);
-}
-
-void cli_json_begin(cli_json *j, FILE *f)
-{
-    j->f = f;
-    j->depth = 0;
-    j->first[0] = 1;
-    fputc('{', f);
-}
-
-void cli_json_end(cli_json *j)
-{
-    while (j->depth > 0)
-        cli_json_close(j, '}');
-    fputs("}\n", j->f);
-}
-
-void cli_json_key(cli_json *j, const char *key)
-{
-    json_sep(j);
-    if (key) {
-        json_string(j->f, key);
-        fputc(':', j->f);
-    }
-}
-
-static void json_number(FILE *f, double v)
-{
-    if (isfinite(v))
-        fprintf(f, "%.17g", v);
-    else
-        fputs("null", f);
-}
-
-void cli_json_num(cli_json *j, const char *key, double v)
-{
-    cli_json_key(j, key);
-    json_number(j->f, v);
-}
-
-void cli_json_int(cli_json *j, const char *key, long v)
-{
-    cli_json_key(j, key);
-    fprintf(j->f, "%ld", v);
-}
-
-void cli_json_bool(cli_json *j, const char *key, int v)
-{
-    cli_json_key(j, key);
-    fputs(v ? "true" : "false", j->f);
-}
-
-void cli_json_str(cli_json *j, const char *key, const char *v)
-{
-    cli_json_key(j, key);
-    json_string(j->f, v);
-}
-
-void cli_json_open(cli_json *j, const char *key, char bracket)
-{
-    cli_json_key(j, key);
-    fputc(bracket, j->f);
-    if (j->depth < 31)
-        j->depth++;
-    j->first[j->depth] = 1;
-}
-
-void cli_json_close(cli_json *j, char bracket)
-{
-    fputc(bracket == '[' || bracket == ']' ? ']' : '}', j->f);
-    if (j->depth > 0)
-        j->depth--;
-}
-
-void cli_json_elem_num(cli_json *j, double v)
-{
-    json_sep(j);
-    json_number(j->f, v);
-}
-
-void cli_json_elem_int(cli_json *j, long v)
-{
-    json_sep(j);
-    fprintf(j->f, "%ld", v);
-}
-
-void cli_json_elem_str(cli_json *j, const char *v)
-{
-    json_sep(j);
-    json_string(j->f, v);
+    if (!x)
+        return CLI_OK;
+    pk_model_reference_state(m, *x);
+    if (!flat)
+        pk_spins_apply(m, *spins, dz, *x);
+    return CLI_OK;
 }

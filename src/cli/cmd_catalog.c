@@ -8,6 +8,7 @@
 
 #include "cli.h"
 #include "pucker/catalog.h"
+#include "pucker/catalog_groups.h"
 
 static const char *cmd = "catalog";
 
@@ -56,66 +57,12 @@ static void flags_text(int flags, char *buf)
 }
 
 /* Records of different physics (a forced merge) are listed in separate groups: energies are only
- * compared within one parameter set. */
-static int same_group(const pk_catalog_entry *a, const pk_catalog_entry *b)
-{
-    return a->lattice == b->lattice && a->imp_kind == b->imp_kind && a->array_n == b->array_n &&
-           a->array_m == b->array_m && a->eps == b->eps && a->k == b->k &&
-           a->kappa_tilde == b->kappa_tilde && a->gamma == b->gamma && a->omega0 == b->omega0;
-}
+ * compared within one parameter set (catalog_groups.h). */
+typedef pk_catalog_ranked row;
 
-typedef struct {
-    pk_catalog_minimum m;
-    pk_catalog_entry first;
-    size_t group;
-    double e_ref; /* lowest energy per impurity of its group */
-} row;
-
-static int row_cmp(const void *pa, const void *pb)
-{
-    const row *a = pa, *b = pb;
-    if (a->group != b->group)
-        return a->group < b->group ? -1 : 1;
-    if (a->m.energy_per_impurity != b->m.energy_per_impurity)
-        return a->m.energy_per_impurity < b->m.energy_per_impurity ? -1 : 1;
-    return a->m.index < b->m.index ? -1 : a->m.index > b->m.index;
-}
-
-/* The minima sorted by group and energy; *n_groups receives the number of parameter sets. */
 static row *sorted_minima(pk_catalog *c, size_t *n_groups)
 {
-    size_t n = pk_catalog_n_minima(c);
-    row *rows = calloc(n + 1, sizeof *rows);
-    pk_catalog_entry *reps = calloc(n + 1, sizeof *reps);
-    if (!rows || !reps) {
-        free(rows);
-        free(reps);
-        return NULL;
-    }
-    size_t ng = 0;
-    for (size_t j = 0; j < n; j++) {
-        pk_catalog_get_minimum(c, j, &rows[j].m, NULL);
-        pk_catalog_get_record(c, rows[j].m.record, &rows[j].first, NULL);
-        size_t g = 0;
-        while (g < ng && !same_group(&reps[g], &rows[j].first))
-            g++;
-        if (g == ng)
-            reps[ng++] = rows[j].first;
-        rows[j].group = g;
-    }
-    for (size_t g = 0; g < ng; g++) {
-        double lo = INFINITY;
-        for (size_t j = 0; j < n; j++)
-            if (rows[j].group == g)
-                lo = fmin(lo, rows[j].m.energy_per_impurity);
-        for (size_t j = 0; j < n; j++)
-            if (rows[j].group == g)
-                rows[j].e_ref = lo;
-    }
-    qsort(rows, n, sizeof *rows, row_cmp);
-    free(reps);
-    *n_groups = ng;
-    return rows;
+    return pk_catalog_rank_minima(c, n_groups, NULL);
 }
 
 static void print_physics(FILE *f, const pk_catalog_entry *e)
@@ -159,17 +106,18 @@ static void shorten(const char *s, size_t width, char *out)
 
 /* -- list -- */
 
-static void list_help(void)
-{
-    printf("usage: pucker catalog list FILE [--failures]\n\n"
-           "The minima of a catalog as a table sorted by energy per impurity: id (for show),\n"
-           "dE/N (energy per impurity relative to the lowest), E/N, count (records that ended\n"
-           "in it), min (Hessian verdict: yes, no = saddle, ? = not checked), flags (D: the\n"
-           "FIRE and L-BFGS relaxations of one start disagree; H: its records' Hessian verdicts\n"
-           "differ; - none), the final pattern and its canonical key.\n\n"
-           "  --failures   list the failure records instead (non-finite energy, no\n"
-           "               convergence within the budget, Hessian failure)\n");
-}
+static const cli_spec list_help = {
+    .before =
+        "usage: pucker catalog list FILE [--failures]\n\n"
+        "The minima of a catalog as a table sorted by energy per impurity: id (for show),\n"
+        "dE/N (energy per impurity relative to the lowest), E/N, count (records that ended\n"
+        "in it), min (Hessian verdict: yes, no = saddle, ? = not checked), flags (D: the\n"
+        "FIRE and L-BFGS relaxations of one start disagree; H: its records' Hessian verdicts\n"
+        "differ; - none), the final pattern and its canonical key.\n\n",
+    .topic = "catalog list",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "list needs a catalog file (pucker catalog list FILE)"};
 
 static int do_list(pk_catalog *c, int failures)
 {
@@ -215,12 +163,12 @@ static int do_list(pk_catalog *c, int failures)
                    "min", "flags", "pattern", "key");
         }
         char fl[4], key[44];
-        flags_text(rows[j].m.flags, fl);
+        flags_text(rows[j].minimum.flags, fl);
         shorten(rows[j].first.final_key, 40, key);
-        printf("%5zu  %-13.6e  %-21.15e  %5zu  %-3s  %-5s  %-16s  %s\n", rows[j].m.index,
-               rows[j].m.energy_per_impurity - rows[j].e_ref, rows[j].m.energy_per_impurity,
-               rows[j].m.n_reached, verdict(rows[j].m.is_minimum), fl, rows[j].first.final_pattern,
-               key);
+        printf("%5zu  %-13.6e  %-21.15e  %5zu  %-3s  %-5s  %-16s  %s\n", rows[j].minimum.index,
+               rows[j].minimum.energy_per_impurity - rows[j].e_ref,
+               rows[j].minimum.energy_per_impurity, rows[j].minimum.n_reached,
+               verdict(rows[j].minimum.is_minimum), fl, rows[j].first.final_pattern, key);
     }
     free(rows);
     return CLI_OK;
@@ -228,15 +176,15 @@ static int do_list(pk_catalog *c, int failures)
 
 /* -- show -- */
 
-static void show_help(void)
-{
-    printf("usage: pucker catalog show FILE ID [--record] [--coords]\n\n"
-           "One minimum in full: its first record (all stored values, the per-impurity heights\n"
-           "and energies) and every record that reached it (start, method, initial pattern).\n\n"
-           "  --record     ID is a record number, not a minimum id\n"
-           "  --coords     also print the relaxed coordinates (model.h layout: scaled node\n"
-           "               coordinates sx sy z per node, then the strains e_xx e_yy e_xy)\n");
-}
+static const cli_spec show_help = {
+    .before =
+        "usage: pucker catalog show FILE ID [--record] [--coords]\n\n"
+        "One minimum in full: its first record (all stored values, the per-impurity heights\n"
+        "and energies) and every record that reached it (start, method, initial pattern).\n\n",
+    .topic = "catalog show",
+    .min_args = 2,
+    .max_args = 2,
+    .args_msg = "show needs a catalog file and an id (pucker catalog show FILE ID)"};
 
 static void show_record(pk_catalog *c, const pk_catalog_entry *e)
 {
@@ -349,16 +297,14 @@ static int do_show(pk_catalog *c, long id, int by_record, int coords)
 
 /* -- export -- */
 
-static void export_help(void)
-{
-    printf(
-        "usage: pucker catalog export FILE [--format csv|json] [--records] [-o OUT]\n\n"
-        "  --format F   csv (default) or json\n"
-        "  --records    CSV: one row per record instead of one per minimum (JSON always has\n"
-        "               both: run parameters, minima with their records, and all records)\n"
-        "  -o OUT       write to OUT (via a temporary file: no partial output is left)\n"
-        "Energies in k*a0^2, heights in a0; non-finite values are empty (CSV) or null (JSON).\n");
-}
+static const cli_spec export_help = {
+    .before = "usage: pucker catalog export FILE [--format csv|json] [--records] [-o OUT]\n\n",
+    .after =
+        "Energies in k*a0^2, heights in a0; non-finite values are empty (CSV) or null (JSON).\n",
+    .topic = "catalog export",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "export needs a catalog file (pucker catalog export FILE)"};
 
 static void csv_str(FILE *f, const char *s)
 {
@@ -389,11 +335,12 @@ static void csv_minima(FILE *f, pk_catalog *c)
     for (size_t j = 0; rows && j < n; j++) {
         const pk_catalog_entry *e = &rows[j].first;
         char fl[4], cell[96], arr[48];
-        flags_text(rows[j].m.flags, fl);
+        flags_text(rows[j].minimum.flags, fl);
         snprintf(cell, sizeof cell, "%ld %ld %ld %ld", e->cell.a11, e->cell.a12, e->cell.a21,
                  e->cell.a22);
         snprintf(arr, sizeof arr, "%ld %ld", e->array_n, e->array_m);
-        fprintf(f, "%zu,%zu,%zu,", rows[j].m.index, rows[j].m.record, rows[j].m.n_reached);
+        fprintf(f, "%zu,%zu,%zu,", rows[j].minimum.index, rows[j].minimum.record,
+                rows[j].minimum.n_reached);
         csv_num(f, e->energy_per_impurity);
         fputc(',', f);
         csv_num(f, e->energy_per_impurity - rows[j].e_ref);
@@ -426,10 +373,10 @@ static void csv_minima(FILE *f, pk_catalog *c)
         fputc(',', f);
         csv_num(f, e->gamma);
         fputs(",\"", f);
-        size_t nr = pk_catalog_minimum_records(c, rows[j].m.index, NULL, 0);
+        size_t nr = pk_catalog_minimum_records(c, rows[j].minimum.index, NULL, 0);
         size_t *recs = malloc((nr + 1) * sizeof *recs);
         if (recs)
-            pk_catalog_minimum_records(c, rows[j].m.index, recs, nr);
+            pk_catalog_minimum_records(c, rows[j].minimum.index, recs, nr);
         for (size_t q = 0; recs && q < nr; q++) {
             pk_catalog_entry r;
             pk_catalog_get_record(c, recs[q], &r, NULL);
@@ -511,11 +458,11 @@ static void json_record(cli_json *j, const pk_catalog_entry *e)
     cli_json_elem_int(j, e->cell.a12);
     cli_json_elem_int(j, e->cell.a21);
     cli_json_elem_int(j, e->cell.a22);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     cli_json_open(j, "array", '[');
     cli_json_elem_int(j, e->array_n);
     cli_json_elem_int(j, e->array_m);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     cli_json_num(j, "eps", e->eps);
     cli_json_num(j, "k", e->k);
     cli_json_num(j, "kappa_tilde", e->kappa_tilde);
@@ -535,8 +482,7 @@ static void json_record(cli_json *j, const pk_catalog_entry *e)
     cli_json_int(j, "evaluations", e->evaluations);
     cli_json_num(j, "seconds", e->seconds);
     if (e->is_minimum == PK_HESSIAN_UNCHECKED) {
-        cli_json_key(j, "is_minimum");
-        fputs("null", j->f);
+        cli_json_null(j, "is_minimum");
     } else {
         cli_json_bool(j, "is_minimum", e->is_minimum);
     }
@@ -551,9 +497,9 @@ static void json_record(cli_json *j, const pk_catalog_entry *e)
             cli_json_elem_num(j, k == 0   ? e->impurities[q].height
                                  : k == 1 ? e->impurities[q].e_stretch
                                           : e->impurities[q].e_bend);
-        cli_json_close(j, ']');
+        cli_json_close(j);
     }
-    cli_json_close(j, '}');
+    cli_json_close(j);
 }
 
 static void json_all(FILE *f, pk_catalog *c)
@@ -570,7 +516,7 @@ static void json_all(FILE *f, pk_catalog *c)
     cli_json_open(&j, "array", '[');
     cli_json_elem_int(&j, p->array_n);
     cli_json_elem_int(&j, p->array_m);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_num(&j, "eps", p->eps);
     cli_json_num(&j, "k", p->k);
     cli_json_num(&j, "kappa_tilde", p->kappa_tilde);
@@ -584,7 +530,7 @@ static void json_all(FILE *f, pk_catalog *c)
     cli_json_str(&j, "settings", p->settings);
     cli_json_num(&j, "dedup_rtol", p->dedup_rtol);
     cli_json_num(&j, "dedup_atol", p->dedup_atol);
-    cli_json_close(&j, '}');
+    cli_json_close(&j);
     size_t ng, n_min = pk_catalog_n_minima(c), n_rec = pk_catalog_n_records(c);
     cli_json_int(&j, "n_records", (long)n_rec);
     cli_json_int(&j, "n_minima", (long)n_min);
@@ -593,37 +539,37 @@ static void json_all(FILE *f, pk_catalog *c)
     cli_json_open(&j, "minima", '[');
     for (size_t q = 0; rows && q < n_min; q++) {
         cli_json_open(&j, NULL, '{');
-        cli_json_int(&j, "id", (long)rows[q].m.index);
-        cli_json_int(&j, "record", (long)rows[q].m.record);
-        cli_json_int(&j, "n_reached", (long)rows[q].m.n_reached);
-        cli_json_num(&j, "energy_per_impurity", rows[q].m.energy_per_impurity);
+        cli_json_int(&j, "id", (long)rows[q].minimum.index);
+        cli_json_int(&j, "record", (long)rows[q].minimum.record);
+        cli_json_int(&j, "n_reached", (long)rows[q].minimum.n_reached);
+        cli_json_num(&j, "energy_per_impurity", rows[q].minimum.energy_per_impurity);
         cli_json_num(&j, "delta_energy_per_impurity",
-                     rows[q].m.energy_per_impurity - rows[q].e_ref);
+                     rows[q].minimum.energy_per_impurity - rows[q].e_ref);
         cli_json_str(&j, "final_pattern", rows[q].first.final_pattern);
         cli_json_str(&j, "final_key", rows[q].first.final_key);
-        cli_json_bool(&j, "disagreement", rows[q].m.flags & PK_MIN_DISAGREE);
-        cli_json_bool(&j, "hessian_mixed", rows[q].m.flags & PK_MIN_HESSIAN_MIXED);
-        size_t nr = pk_catalog_minimum_records(c, rows[q].m.index, NULL, 0);
+        cli_json_bool(&j, "disagreement", rows[q].minimum.flags & PK_MIN_DISAGREE);
+        cli_json_bool(&j, "hessian_mixed", rows[q].minimum.flags & PK_MIN_HESSIAN_MIXED);
+        size_t nr = pk_catalog_minimum_records(c, rows[q].minimum.index, NULL, 0);
         size_t *recs = malloc((nr + 1) * sizeof *recs);
         cli_json_open(&j, "records", '[');
         if (recs) {
-            pk_catalog_minimum_records(c, rows[q].m.index, recs, nr);
+            pk_catalog_minimum_records(c, rows[q].minimum.index, recs, nr);
             for (size_t r = 0; r < nr; r++)
                 cli_json_elem_int(&j, (long)recs[r]);
         }
         free(recs);
-        cli_json_close(&j, ']');
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
+        cli_json_close(&j);
     }
     free(rows);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_open(&j, "records", '[');
     for (size_t i = 0; i < n_rec; i++) {
         pk_catalog_entry e;
         pk_catalog_get_record(c, i, &e, NULL);
         json_record(&j, &e);
     }
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_end(&j);
 }
 
@@ -670,16 +616,18 @@ static int do_export(pk_catalog *c, int json, int records, const char *out_path)
 
 /* -- merge -- */
 
-static void merge_help(void)
-{
-    printf("usage: pucker catalog merge [--force] OUT IN1 [IN2 ...]\n\n"
-           "Write a new catalog OUT with the records of the inputs (in order; a work item found\n"
-           "in several inputs is taken once; minima are deduplicated again). Inputs must be runs\n"
-           "of one parameter set (physics, tolerances, budget, settings; the seed and the kind\n"
-           "of run may differ); otherwise the merge is refused, naming what differs.\n\n"
-           "  --force      merge different parameter sets anyway: records keep their own\n"
-           "               parameters, never share a minimum, and OUT is marked mixed\n");
-}
+static const cli_spec merge_help = {
+    .before =
+        "usage: pucker catalog merge [--force] OUT IN1 [IN2 ...]\n\n"
+        "Write a new catalog OUT with the records of the inputs (in order; a work item found\n"
+        "in several inputs is taken once; minima are deduplicated again). Inputs must be runs\n"
+        "of one parameter set (physics, tolerances, budget, settings; the seed and the kind\n"
+        "of run may differ); otherwise the merge is refused, naming what differs.\n\n",
+    .topic = "catalog merge",
+    .min_args = 2,
+    .max_args = 1 << 20,
+    .args_msg =
+        "merge needs an output and at least one input catalog (pucker catalog merge OUT IN...)"};
 
 static int do_merge(int n, char **paths, int force)
 {
@@ -711,49 +659,22 @@ static int do_merge(int n, char **paths, int force)
 
 /* -- dispatch -- */
 
-enum { OPT_HELP = 1000, OPT_FAILURES, OPT_RECORD, OPT_COORDS, OPT_FORMAT, OPT_RECORDS, OPT_FORCE };
+static const cli_choice formats[] = {{"csv", 0}, {"json", 1}, {NULL, 0}};
 
-static const struct option sub_options[] = {
-    {"help", no_argument, NULL, OPT_HELP},
-    {"failures", no_argument, NULL, OPT_FAILURES},
-    {"record", no_argument, NULL, OPT_RECORD},
-    {"coords", no_argument, NULL, OPT_COORDS},
-    {"format", required_argument, NULL, OPT_FORMAT},
-    {"records", no_argument, NULL, OPT_RECORDS},
-    {"force", no_argument, NULL, OPT_FORCE},
-    {"output", required_argument, NULL, 'o'},
-    {NULL, 0, NULL, 0},
-};
+static int check_output(const char *cmd_, const cli_opt *o)
+{
+    if (!**(const char *const *)o->dest) {
+        cli_error(cmd_, "-o needs a file name");
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
 
 typedef struct {
     const char *name;
-    void (*help)(void);
-    int allowed[4]; /* option ids this subcommand takes, 0-terminated */
-    int min_args, max_args;
-    const char *args_msg;
+    const cli_spec *help;
+    cli_opt *table;
 } sub;
-
-static const sub subs[] = {
-    {"list", list_help, {OPT_FAILURES}, 1, 1, "needs a catalog file (pucker catalog list FILE)"},
-    {"show",
-     show_help,
-     {OPT_RECORD, OPT_COORDS},
-     2,
-     2,
-     "needs a catalog file and an id (pucker catalog show FILE ID)"},
-    {"export",
-     export_help,
-     {OPT_FORMAT, OPT_RECORDS, 'o'},
-     1,
-     1,
-     "needs a catalog file (pucker catalog export FILE)"},
-    {"merge",
-     merge_help,
-     {OPT_FORCE},
-     2,
-     1 << 20,
-     "needs an output and at least one input catalog (pucker catalog merge OUT IN...)"},
-};
 
 int cmd_catalog(int argc, char **argv)
 {
@@ -767,6 +688,44 @@ int cmd_catalog(int argc, char **argv)
         catalog_help();
         return CLI_OK;
     }
+    int failures = 0, by_record = 0, coords = 0, json = 0, records = 0, force = 0;
+    const char *outp = NULL;
+    cli_opt list_opts[] = {
+        CLI_ON("failures", failures,
+               "list the failure records instead (non-finite energy, no\n"
+               "convergence within the budget, Hessian failure)"),
+        {0},
+    };
+    cli_opt show_opts[] = {
+        CLI_ON("record", by_record, "ID is a record number, not a minimum id"),
+        CLI_ON("coords", coords,
+               "also print the relaxed coordinates (model.h layout: scaled node\n"
+               "coordinates sx sy z per node, then the strains e_xx e_yy e_xy)"),
+        {0},
+    };
+    cli_opt export_opts[] = {
+        {"format", CLI_ENUM, CLI_DEST(json), .choices = formats, .arg = "csv|json",
+         .help = "csv (default) or json"},
+        CLI_ON("records", records,
+               "CSV: one row per record instead of one per minimum (JSON always has\n"
+               "both: run parameters, minima with their records, and all records)"),
+        {"output", CLI_STRING, CLI_DEST(outp), .short_name = 'o', .arg = "OUT",
+         .then = check_output,
+         .help = "write to OUT (via a temporary file: no partial output is left)"},
+        {0},
+    };
+    cli_opt merge_opts[] = {
+        CLI_ON("force", force,
+               "merge different parameter sets anyway: records keep their own\n"
+               "parameters, never share a minimum, and OUT is marked mixed"),
+        {0},
+    };
+    const sub subs[] = {
+        {"list", &list_help, list_opts},
+        {"show", &show_help, show_opts},
+        {"export", &export_help, export_opts},
+        {"merge", &merge_help, merge_opts},
+    };
     const sub *s = NULL;
     for (size_t i = 0; i < sizeof subs / sizeof subs[0]; i++)
         if (strcmp(argv[1], subs[i].name) == 0)
@@ -777,73 +736,11 @@ int cmd_catalog(int argc, char **argv)
     }
     int sargc = argc - 1;
     char **sargv = argv + 1;
-    int failures = 0, by_record = 0, coords = 0, json = 0, records = 0, force = 0;
-    const char *outp = NULL;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(sargc, sargv, ":o:", sub_options, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            s->help();
-            return CLI_OK;
-        }
-        if (c == '?' || c == ':') {
-            cli_error(cmd, "%s option '%s' (see pucker catalog %s --help)",
-                      c == ':' ? "missing value for" : "unknown", sargv[optind - 1], s->name);
-            return CLI_USAGE;
-        }
-        int ok = 0;
-        for (int k = 0; k < 4 && s->allowed[k]; k++)
-            ok |= s->allowed[k] == c;
-        if (!ok) {
-            cli_error(cmd, "option '%s' does not apply to %s (see pucker catalog %s --help)",
-                      sargv[optind - 1], s->name, s->name);
-            return CLI_USAGE;
-        }
-        switch (c) {
-        case OPT_FAILURES:
-            failures = 1;
-            break;
-        case OPT_RECORD:
-            by_record = 1;
-            break;
-        case OPT_COORDS:
-            coords = 1;
-            break;
-        case OPT_RECORDS:
-            records = 1;
-            break;
-        case OPT_FORCE:
-            force = 1;
-            break;
-        case 'o':
-            if (!*optarg) {
-                cli_error(cmd, "-o needs a file name");
-                return CLI_USAGE;
-            }
-            outp = optarg;
-            break;
-        case OPT_FORMAT:
-            if (strcmp(optarg, "csv") == 0) {
-                json = 0;
-            } else if (strcmp(optarg, "json") == 0) {
-                json = 1;
-            } else {
-                cli_error(cmd, "--format: unknown format '%s' (csv or json)", optarg);
-                return CLI_USAGE;
-            }
-            break;
-        }
-    }
-    int n_args = sargc - optind;
-    if (n_args < s->min_args || n_args > s->max_args) {
-        if (n_args > s->max_args)
-            cli_error(cmd, "unexpected argument '%s'", sargv[optind + s->max_args]);
-        else
-            cli_error(cmd, "%s %s", s->name, s->args_msg);
-        return CLI_USAGE;
-    }
-    char **args = sargv + optind;
+    int first, rc = cli_parse(cmd, s->table, sargc, sargv, s->help, &first);
+    if (rc != CLI_OK)
+        return cli_exit_code(rc);
+    int n_args = sargc - first;
+    char **args = sargv + first;
     for (int k = 0; k < n_args; k++)
         if (!*args[k]) {
             cli_error(cmd, "%s: empty file name", s->name);
@@ -858,7 +755,6 @@ int cmd_catalog(int argc, char **argv)
     pk_catalog *cat = open_input(args[0]);
     if (!cat)
         return CLI_USAGE;
-    int rc;
     if (strcmp(s->name, "list") == 0)
         rc = do_list(cat, failures);
     else if (strcmp(s->name, "show") == 0)

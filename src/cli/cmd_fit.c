@@ -17,106 +17,60 @@ typedef struct {
     const char *out;
 } fit_args;
 
+static const cli_spec fit_help = {
+    .before = "usage: pucker fit CATALOG.h5 [CATALOG.h5 ...] [options]\n\n"
+              "Fit E/M = E0 + sum_s J_s phi_s to the minima of each catalog (phi_s: pairs\n"
+              "per impurity in neighbour shell s times their mean spin correlation; J > 0\n"
+              "antiferromagnetic) and report the couplings with standard errors, RMS and\n"
+              "leave-one-out errors, the design's condition number, outliers, and the\n"
+              "ground state of the fitted model. Several catalogs (e.g. one per gamma)\n"
+              "give the couplings' gamma dependence (--csv: one row per catalog).\n\n",
+    .min_args = 1,
+    .max_args = 1 << 20,
+    .args_msg = "give at least one catalog file"};
+
+static const cli_spec report_help = {
+    .before = "usage: pucker report CATALOG.h5 [--out FILE.md] [--json] [fit options]\n\n"
+              "A Markdown report of a catalog: run parameters, the lowest minima (name,\n"
+              "energy per impurity relative to the lowest, RMS height, Hessian verdict,\n"
+              "how often reached, flips), the fitted couplings with errors and the\n"
+              "cross-validation score, and the predicted against the observed ground\n"
+              "state.\n\n",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "give one catalog file"};
+
+static const cli_choice weights[] = {{"uniform", 0}, {"count", 1}, {NULL, 0}};
+
+/* CLI_OK with *first the first catalog argument, CLI_HELP or CLI_USAGE. */
 static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
 {
-    static const struct option opts[] = {
-        {"shells", required_argument, NULL, 's'},  {"weight", required_argument, NULL, 'w'},
-        {"include-unproved", no_argument, NULL, 'u'}, {"max-sites", required_argument, NULL, 'm'},
-        {"from-flat", no_argument, NULL, 'f'},
-        {"json", no_argument, NULL, 'j'},          {"csv", no_argument, NULL, 'c'},
-        {"out", required_argument, NULL, 'o'},     {"help", no_argument, NULL, 'h'},
-        {NULL, 0, NULL, 0},
+    cli_opt fit_only[] = {
+        CLI_ON("csv", a->csv, "one CSV row per catalog"),
+        {0},
     };
-    long v;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        switch (c) {
-        case 'h':
-            if (is_report)
-                printf("usage: pucker report CATALOG.h5 [--out FILE.md] [--json] [fit options]\n\n"
-                       "A Markdown report of a catalog: run parameters, the lowest minima (name,\n"
-                       "energy per impurity relative to the lowest, RMS height, Hessian verdict,\n"
-                       "how often reached, flips), the fitted couplings with errors and the\n"
-                       "cross-validation score, and the predicted against the observed ground\n"
-                       "state.\n\n");
-            else
-                printf("usage: pucker fit CATALOG.h5 [CATALOG.h5 ...] [options]\n\n"
-                       "Fit E/M = E0 + sum_s J_s phi_s to the minima of each catalog (phi_s: pairs\n"
-                       "per impurity in neighbour shell s times their mean spin correlation; J > 0\n"
-                       "antiferromagnetic) and report the couplings with standard errors, RMS and\n"
-                       "leave-one-out errors, the design's condition number, outliers, and the\n"
-                       "ground state of the fitted model. Several catalogs (e.g. one per gamma)\n"
-                       "give the couplings' gamma dependence (--csv: one row per catalog).\n\n");
-            printf("  --shells N             couplings J1..JN (default 3, at most 6)\n"
-                   "  --weight uniform|count weight minima equally (default) or by how often\n"
-                   "                         they were reached\n"
-                   "  --include-unproved     also minima the Hessian did not prove\n"
-                   "  --from-flat            energies measured from the flat state (relaxed once)\n"
-                   "  --max-sites M          ground-state search over patterns up to M sites per\n"
-                   "                         cell (default 12, at most 16) and the named states\n"
-                   "  --json                 JSON output%s\n",
-                   is_report ? "\n  --out FILE.md          write the report there (default stdout)"
-                             : "\n  --csv                  one CSV row per catalog");
-            return -1;
-        case 's':
-            if (cli_parse_long(a->cmd, "--shells", optarg, 1, 6, &v) != CLI_OK)
-                return CLI_USAGE;
-            a->io.n_shells = (size_t)v;
-            break;
-        case 'w':
-            if (strcmp(optarg, "uniform") == 0)
-                a->io.weight_by_count = 0;
-            else if (strcmp(optarg, "count") == 0)
-                a->io.weight_by_count = 1;
-            else {
-                cli_error(a->cmd, "--weight: expected uniform or count, got '%s'", optarg);
-                return CLI_USAGE;
-            }
-            break;
-        case 'u':
-            a->io.include_unproved = 1;
-            break;
-        case 'f':
-            a->io.from_flat = 1;
-            break;
-        case 'm':
-            if (cli_parse_long(a->cmd, "--max-sites", optarg, 1, 16, &a->max_sites) != CLI_OK)
-                return CLI_USAGE;
-            break;
-        case 'j':
-            a->json = 1;
-            break;
-        case 'c':
-            if (is_report) {
-                cli_error(a->cmd, "--csv belongs to pucker fit");
-                return CLI_USAGE;
-            }
-            a->csv = 1;
-            break;
-        case 'o':
-            if (!is_report) {
-                cli_error(a->cmd, "--out belongs to pucker report");
-                return CLI_USAGE;
-            }
-            a->out = optarg;
-            break;
-        default:
-            cli_option_error(a->cmd, c, argv[optind - 1]);
-            return CLI_USAGE;
-        }
-    }
-    if (optind >= argc) {
-        cli_error(a->cmd, "give %s catalog file", is_report ? "one" : "at least one");
-        return CLI_USAGE;
-    }
-    if (is_report && optind != argc - 1) {
-        cli_error(a->cmd, "pucker report takes exactly one catalog");
-        return CLI_USAGE;
-    }
-    *first = optind;
-    return CLI_OK;
+    cli_opt report_only[] = {
+        {"out", CLI_STRING, CLI_DEST(a->out), .arg = "FILE.md",
+         .help = "write the report there (default stdout)"},
+        {0},
+    };
+    cli_opt table[] = {
+        {"shells", CLI_INT, CLI_DEST(a->io.n_shells), CLI_CLOSED, CLI_CLOSED, 1, 6, .arg = "N",
+         .help = "couplings J1..JN (default 3, at most 6)"},
+        {"weight", CLI_ENUM, CLI_DEST(a->io.weight_by_count), .choices = weights,
+         .arg = "uniform|count",
+         .help = "weight minima equally (default) or by how often\nthey were reached"},
+        CLI_ON("include-unproved", a->io.include_unproved, "also minima the Hessian did not prove"),
+        CLI_ON("from-flat", a->io.from_flat,
+               "energies measured from the flat state (relaxed once)"),
+        {"max-sites", CLI_INT, CLI_DEST(a->max_sites), CLI_CLOSED, CLI_CLOSED, 1, 16, .arg = "M",
+         .help = "ground-state search over patterns up to M sites per\n"
+                 "cell (default 12, at most 16) and the named states"},
+        CLI_ON("json", a->json, "JSON output"),
+        {.kind = CLI_INCLUDE, .sub = is_report ? report_only : fit_only},
+        {0},
+    };
+    return cli_parse(a->cmd, table, argc, argv, is_report ? &report_help : &fit_help, first);
 }
 
 /* Everything derived from one catalog. */
@@ -192,8 +146,8 @@ static int analyse(const fit_args *a, const char *path, analysis *an)
 
 static const char *name_of(const analysis *an, size_t row)
 {
-    const char *s = pk_ising_state_name(an->d.lattice, an->d.array_n, an->d.array_m,
-                                        an->d.key[row]);
+    const char *s =
+        pk_ising_state_name(an->d.lattice, an->d.array_n, an->d.array_m, an->d.key[row]);
     return s ? s : "";
 }
 
@@ -231,8 +185,10 @@ static void print_text(const analysis *an, const char *path)
     if (an->n_pred > 0)
         printf("  predicted ground state: %s %s (E/M = %.10g); runner-up %s %s (+%.3e)\n",
                an->pred[0].name[0] ? an->pred[0].name : "pattern", an->pred[0].key,
-               an->pred[0].e_pred, an->n_pred > 1 ? (an->pred[1].name[0] ? an->pred[1].name : "pattern") : "-",
-               an->n_pred > 1 ? an->pred[1].key : "", an->n_pred > 1 ? an->pred[1].e_pred - an->pred[0].e_pred : 0.0);
+               an->pred[0].e_pred,
+               an->n_pred > 1 ? (an->pred[1].name[0] ? an->pred[1].name : "pattern") : "-",
+               an->n_pred > 1 ? an->pred[1].key : "",
+               an->n_pred > 1 ? an->pred[1].e_pred - an->pred[0].e_pred : 0.0);
     printf("  lowest relaxed minimum: %s %s (E/M = %.10g)\n",
            name_of(an, an->lowest)[0] ? name_of(an, an->lowest) : "pattern", d->key[an->lowest],
            d->e[an->lowest]);
@@ -249,7 +205,7 @@ static void json_analysis(cli_json *j, const analysis *an, const char *path)
     cli_json_open(j, "array", '[');
     cli_json_elem_int(j, d->array_n);
     cli_json_elem_int(j, d->array_m);
-    cli_json_close(j, ']');
+    cli_json_close(j);
     cli_json_num(j, "eps", d->eps);
     cli_json_num(j, "gamma", d->gamma);
     cli_json_int(j, "n_fitted", (long)d->n);
@@ -265,9 +221,9 @@ static void json_analysis(cli_json *j, const analysis *an, const char *path)
             cli_json_str(j, "name", nm);
             cli_json_num(j, "value", an->fit.coef[s]);
             cli_json_num(j, "stderr", an->fit.stderr_[s]);
-            cli_json_close(j, '}');
+            cli_json_close(j);
         }
-        cli_json_close(j, ']');
+        cli_json_close(j);
         cli_json_num(j, "rms_residual", an->fit.rms_residual);
         cli_json_num(j, "loo_rms", an->fit.loo_rms);
         cli_json_num(j, "condition", an->fit.condition);
@@ -294,7 +250,7 @@ int cmd_fit(int argc, char **argv)
     fit_args a = {"fit", pk_ising_opts_default(), 12, 0, 0, NULL};
     int first, rc = parse(&a, argc, argv, 0, &first);
     if (rc != CLI_OK)
-        return rc == -1 ? CLI_OK : rc;
+        return cli_exit_code(rc);
     cli_json j;
     if (a.json) {
         cli_json_begin(&j, stdout);
@@ -318,7 +274,7 @@ int cmd_fit(int argc, char **argv)
         if (a.json) {
             cli_json_open(&j, NULL, '{');
             json_analysis(&j, &an, argv[i]);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         } else if (a.csv) {
             printf("\"%s\",%.10g,%.6g,%zu,%.12g", argv[i], an.d.gamma, an.d.eps, an.d.n,
                    an.fitted ? an.fit.coef[0] : NAN);
@@ -383,8 +339,9 @@ static void report_md(FILE *f, const analysis *an, const char *path)
         }
     size_t show = nm < 20 ? nm : 20;
     fprintf(f, "## Lowest minima (%zu of %zu)\n\n", show, nm);
-    fprintf(f, "| # | state | key | E/M − lowest | RMS height | Hessian | reached | flipped starts |\n"
-               "|---|---|---|---|---|---|---|---|\n");
+    fprintf(f,
+            "| # | state | key | E/M − lowest | RMS height | Hessian | reached | flipped starts |\n"
+            "|---|---|---|---|---|---|---|---|\n");
     for (size_t t = 0; t < show; t++) {
         pk_catalog_minimum mn;
         pk_catalog_entry en;
@@ -400,9 +357,11 @@ static void report_md(FILE *f, const analysis *an, const char *path)
             if (er.final_key && er.start_key && strcmp(er.start_key, er.final_key) != 0)
                 flips++;
         }
-        fprintf(f, "| %zu | %s | `%s` | %.4e | %.4f | %s | %zu | %zu |\n", t + 1,
-                nmn ? nmn : "", en.final_key, e[order[t]] - e[order[0]], en.rms_height,
-                mn.is_minimum == 1 ? "minimum" : mn.is_minimum == 0 ? "saddle" : "unchecked",
+        fprintf(f, "| %zu | %s | `%s` | %.4e | %.4f | %s | %zu | %zu |\n", t + 1, nmn ? nmn : "",
+                en.final_key, e[order[t]] - e[order[0]], en.rms_height,
+                mn.is_minimum == 1   ? "minimum"
+                : mn.is_minimum == 0 ? "saddle"
+                                     : "unchecked",
                 mn.n_reached, flips);
     }
     free(order);
@@ -413,33 +372,37 @@ static void report_md(FILE *f, const analysis *an, const char *path)
         return;
     }
     const pk_fit_result *fr = &an->fit;
-    fprintf(f, "E/M = E0 + Σ_s J_s φ_s over %zu minima (%zu left out: unproved or with flat "
-               "impurities); J > 0 is antiferromagnetic.\n\n",
+    fprintf(f,
+            "E/M = E0 + Σ_s J_s φ_s over %zu minima (%zu left out: unproved or with flat "
+            "impurities); J > 0 is antiferromagnetic.\n\n",
             d->n, d->n_excluded);
     fprintf(f, "| coupling | value | standard error |\n|---|---|---|\n");
     for (size_t s = 0; s < fr->n_params; s++) {
-        char nm[8];
-        snprintf(nm, sizeof nm, s ? "J%zu" : "E0", s);
-        fprintf(f, "| %s | %.6e | %.2e |\n", nm, fr->coef[s], fr->stderr_[s]);
+        char name[8];
+        snprintf(name, sizeof name, s ? "J%zu" : "E0", s);
+        fprintf(f, "| %s | %.6e | %.2e |\n", name, fr->coef[s], fr->stderr_[s]);
     }
-    fprintf(f, "\nRMS residual %.3e, leave-one-out RMS %.3e, condition number %.3g, rank %zu of "
-               "%zu, %zu outliers.\n",
+    fprintf(f,
+            "\nRMS residual %.3e, leave-one-out RMS %.3e, condition number %.3g, rank %zu of "
+            "%zu, %zu outliers.\n",
             fr->rms_residual, fr->loo_rms, fr->condition, fr->rank, fr->n_params, fr->n_outliers);
     if (an->fit_msg[0])
         fprintf(f, "\nNote: %s.\n", an->fit_msg);
     fprintf(f, "\n## Ground state\n\n");
     if (an->n_pred > 0)
-        fprintf(f, "- predicted by the fitted model (all patterns up to the search size and the "
-                   "named states): %s `%s`, E/M = %.10g\n",
+        fprintf(f,
+                "- predicted by the fitted model (all patterns up to the search size and the "
+                "named states): %s `%s`, E/M = %.10g\n",
                 an->pred[0].name[0] ? an->pred[0].name : "pattern", an->pred[0].key,
                 an->pred[0].e_pred);
     fprintf(f, "- lowest relaxed minimum: %s `%s`, E/M = %.10g\n",
             name_of(an, an->lowest)[0] ? name_of(an, an->lowest) : "pattern", d->key[an->lowest],
             d->e[an->lowest]);
-    fprintf(f, "- %s\n", agree(an) ? "they agree"
-                                   : "**they disagree** (reported, not resolved: the predicted "
-                                     "state may not have been relaxed, or pairwise couplings do "
-                                     "not describe the array well enough)");
+    fprintf(f, "- %s\n",
+            agree(an) ? "they agree"
+                      : "**they disagree** (reported, not resolved: the predicted "
+                        "state may not have been relaxed, or pairwise couplings do "
+                        "not describe the array well enough)");
 }
 
 int cmd_report(int argc, char **argv)
@@ -447,7 +410,7 @@ int cmd_report(int argc, char **argv)
     fit_args a = {"report", pk_ising_opts_default(), 12, 0, 0, NULL};
     int first, rc = parse(&a, argc, argv, 1, &first);
     if (rc != CLI_OK)
-        return rc == -1 ? CLI_OK : rc;
+        return cli_exit_code(rc);
     analysis an;
     rc = analyse(&a, argv[first], &an);
     if (rc != CLI_OK) {

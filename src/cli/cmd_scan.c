@@ -4,65 +4,34 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "cli.h"
 #include "pucker/scan.h"
 
-enum {
-    OPT_PARAM = CLI_OPT_RELAX_END,
-    OPT_RANGE,
-    OPT_VALUES,
-    OPT_PATTERN,
-    OPT_DZ,
-    OPT_WITH_FLAT,
-    OPT_FLAT,
-    OPT_THREADS,
-    OPT_JSON,
-    OPT_QUIET,
-    OPT_HELP,
+static const cli_spec scan_help = {
+    .before = "usage: pucker scan [model flags] [relaxation flags] --range FROM:TO:STEP | --values "
+              "V1,V2,...\n\n"
+              "Relax the model at each value of one parameter, every point from a fresh initial\n"
+              "pattern (impurities displaced by +-dz, all else flat), one relaxation per thread.\n"
+              "Prints CSV (header line first) or, with --json, one JSON object.\n\n",
+    .after =
+        "\nCSV columns: value, gamma, eps, kappa_tilde, converged, stop, evaluations, energy,\n"
+        "e_stretch, e_bend, energy_flat, rms_height, height_0 (first impurity, relative to its\n"
+        "cell's boundary points), height_0_rescaled (by sqrt(2 eps + eps^2)), delta_area,\n"
+        "signs (the sign of each impurity's height, 0 below 1e-4 a0).\n"};
+
+static const cli_choice scan_params[] = {
+    {"gamma", PK_SCAN_GAMMA},
+    {"eps", PK_SCAN_EPS},
+    {"kappa-tilde", PK_SCAN_KAPPA_TILDE},
+    {NULL, 0},
 };
 
-static const struct option scan_options[] = {
-    {"param", required_argument, NULL, OPT_PARAM},
-    {"range", required_argument, NULL, OPT_RANGE},
-    {"values", required_argument, NULL, OPT_VALUES},
-    {"pattern", required_argument, NULL, OPT_PATTERN},
-    {"dz", required_argument, NULL, OPT_DZ},
-    {"with-flat", no_argument, NULL, OPT_WITH_FLAT},
-    {"flat", no_argument, NULL, OPT_FLAT},
-    {"threads", required_argument, NULL, OPT_THREADS},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"quiet", no_argument, NULL, OPT_QUIET},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
-
-static void scan_help(void)
-{
-    printf("usage: pucker scan [model flags] [relaxation flags] --range FROM:TO:STEP | --values "
-           "V1,V2,...\n\n"
-           "Relax the model at each value of one parameter, every point from a fresh initial\n"
-           "pattern (impurities displaced by +-dz, all else flat), one relaxation per thread.\n"
-           "Prints CSV (header line first) or, with --json, one JSON object.\n\n%s\n%s"
-           "Scan:\n"
-           "  --param gamma|eps|kappa-tilde  the scanned parameter (default gamma; gamma sets\n"
-           "                         kappa_tilde at fixed k and eps with the --omega0 convention)\n"
-           "  --range FROM:TO:STEP   values FROM, FROM+STEP, ... up to TO (inclusive)\n"
-           "  --values V1,V2,...     explicit values\n"
-           "  --pattern P            initial signs (as in relax; default up)\n"
-           "  --dz D                 initial displacement (default 0.1)\n"
-           "  --with-flat            also relax the flat (2D) state at each point (energy_flat)\n"
-           "  --flat                 relax only the flat (2D) state (e.g. Delta A vs eps)\n"
-           "  --threads N            worker threads (default 2)\n"
-           "  --json                 JSON instead of CSV\n"
-           "  --quiet                no progress on stderr\n\n"
-           "CSV columns: value, gamma, eps, kappa_tilde, converged, stop, evaluations, energy,\n"
-           "e_stretch, e_bend, energy_flat, rms_height, height_0 (first impurity, relative to its\n"
-           "cell's boundary points), height_0_rescaled (by sqrt(2 eps + eps^2)), delta_area,\n"
-           "signs (the sign of each impurity's height, 0 below 1e-4 a0).\n",
-           cli_model_help, cli_relax_help);
-}
+/* The scanned values: --range and --values replace each other. */
+typedef struct {
+    double *v;
+    size_t n;
+} value_list;
 
 static int parse_range(const char *cmd, const char *arg, double **vals, size_t *n)
 {
@@ -79,7 +48,8 @@ static int parse_range(const char *cmd, const char *arg, double **vals, size_t *
         return CLI_USAGE;
     }
     *p1 = *p2 = '\0';
-    if (cli_parse_double(cmd, "--range FROM", buf, &a) || cli_parse_double(cmd, "--range TO", p1 + 1, &b) ||
+    if (cli_parse_double(cmd, "--range FROM", buf, &a) ||
+        cli_parse_double(cmd, "--range TO", p1 + 1, &b) ||
         cli_parse_double(cmd, "--range STEP", p2 + 1, &s))
         return CLI_USAGE;
     if (!(s > 0.0) || !(b >= a)) {
@@ -130,24 +100,28 @@ static int parse_values(const char *cmd, const char *arg, double **vals, size_t 
     return CLI_OK;
 }
 
+/* --range and --values: the last one given is the list */
+static int set_values(const char *cmd, const cli_opt *o, const char *arg)
+{
+    value_list *vl = o->ctx;
+    free(vl->v);
+    vl->v = NULL;
+    if (strcmp(o->name, "range") == 0)
+        return parse_range(cmd, arg, &vl->v, &vl->n);
+    return parse_values(cmd, arg, &vl->v, &vl->n);
+}
+
 typedef struct {
     double t0;
 } progress_state;
 
-static double wall(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static void progress(size_t done, size_t total, void *data)
 {
     progress_state *ps = data;
-    double el = wall() - ps->t0;
-    double rate = el > 0 ? (double)done / el : 0.0;
+    double rate, eta;
+    cli_rate(ps->t0, done, total, &rate, &eta);
     fprintf(stderr, "pucker scan: %zu/%zu points, %.2f points/s, ETA %.0f s\n", done, total, rate,
-            rate > 0 ? (double)(total - done) / rate : 0.0);
+            eta);
 }
 
 static void signs_of(const double *h, size_t n, char *out)
@@ -164,96 +138,47 @@ int cmd_scan(int argc, char **argv)
     cli_model_opts_init(&mo);
     pk_scan_opts so = pk_scan_opts_default();
     so.n_threads = 2;
+    cli_relax_flags rf;
+    cli_relax_flags_init(&rf, &so.relax);
     const char *pattern = "up";
     int json = 0, quiet = 0, rc = CLI_USAGE;
-    double *vals = NULL;
-    size_t n_vals = 0;
+    value_list vl = {NULL, 0};
     signed char *spins = NULL;
     char *signs = NULL;
     pk_model *m = NULL;
     pk_scan_result res = {0, 0, NULL};
-    struct option opts[64], tmp[64];
-    cli_options_join(tmp, 64, cli_model_options, cli_relax_options);
-    cli_options_join(opts, 64, tmp, scan_options);
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            scan_help();
-            rc = CLI_OK;
-            goto done;
-        }
-        if (c == '?' || c == ':') {
-            cli_option_error(cmd, c, argv[optind - 1]);
-            goto done;
-        }
-        int r = cli_model_opt(cmd, &mo, c, optarg);
-        if (r == -1)
-            r = cli_relax_opt(cmd, &so.relax, c, optarg);
-        if (r == -1) {
-            long v;
-            switch (c) {
-            case OPT_PARAM:
-                if (strcmp(optarg, "gamma") == 0)
-                    so.param = PK_SCAN_GAMMA;
-                else if (strcmp(optarg, "eps") == 0)
-                    so.param = PK_SCAN_EPS;
-                else if (strcmp(optarg, "kappa-tilde") == 0)
-                    so.param = PK_SCAN_KAPPA_TILDE;
-                else {
-                    cli_error(cmd, "--param: unknown parameter '%s' (gamma, eps, kappa-tilde)",
-                              optarg);
-                    goto done;
-                }
-                r = CLI_OK;
-                break;
-            case OPT_RANGE:
-                free(vals);
-                vals = NULL;
-                r = parse_range(cmd, optarg, &vals, &n_vals);
-                break;
-            case OPT_VALUES:
-                free(vals);
-                vals = NULL;
-                r = parse_values(cmd, optarg, &vals, &n_vals);
-                break;
-            case OPT_PATTERN:
-                pattern = optarg;
-                r = CLI_OK;
-                break;
-            case OPT_DZ:
-                r = cli_parse_double(cmd, "--dz", optarg, &so.dz);
-                break;
-            case OPT_WITH_FLAT:
-                so.with_flat = 1;
-                r = CLI_OK;
-                break;
-            case OPT_FLAT:
-                so.relax.flat = 1;
-                r = CLI_OK;
-                break;
-            case OPT_THREADS:
-                r = cli_parse_long(cmd, "--threads", optarg, 1, 256, &v);
-                so.n_threads = (int)v;
-                break;
-            case OPT_JSON:
-                json = 1;
-                r = CLI_OK;
-                break;
-            case OPT_QUIET:
-                quiet = 1;
-                r = CLI_OK;
-                break;
-            }
-        }
-        if (r != CLI_OK)
-            goto done;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
+    cli_opt table[] = {
+        {.kind = CLI_INCLUDE, .sub = mo.table},
+        {.kind = CLI_INCLUDE, .sub = rf.table},
+        {.kind = CLI_SECTION, .help = "Scan:"},
+        {"param", CLI_ENUM, CLI_DEST(so.param), .choices = scan_params,
+         .arg = "gamma|eps|kappa-tilde",
+         .help = "the scanned parameter (default gamma; gamma sets\n"
+                 "kappa_tilde at fixed k and eps with the --omega0 convention)"},
+        {"range", CLI_CUSTOM, .parse = set_values, .ctx = &vl, .arg = "FROM:TO:STEP",
+         .help = "values FROM, FROM+STEP, ... up to TO (inclusive)"},
+        {"values", CLI_CUSTOM, .parse = set_values, .ctx = &vl, .arg = "V1,V2,...",
+         .help = "explicit values"},
+        {"pattern", CLI_STRING, CLI_DEST(pattern), .arg = "P",
+         .help = "initial signs (as in relax; default up)"},
+        {"dz", CLI_DOUBLE, CLI_DEST(so.dz), .arg = "D",
+         .help = "initial displacement (default 0.1)"},
+        CLI_ON("with-flat", so.with_flat,
+               "also relax the flat (2D) state at each point (energy_flat)"),
+        CLI_ON("flat", so.relax.flat, "relax only the flat (2D) state (e.g. Delta A vs eps)"),
+        {"threads", CLI_INT, CLI_DEST(so.n_threads), CLI_CLOSED, CLI_CLOSED, 1, 256, .arg = "N",
+         .help = "worker threads (default 2)"},
+        CLI_ON("json", json, "JSON instead of CSV"),
+        CLI_ON("quiet", quiet, "no progress on stderr"),
+        {0},
+    };
+    if ((rc = cli_parse(cmd, table, argc, argv, &scan_help, NULL)) != CLI_OK) {
+        rc = cli_exit_code(rc);
         goto done;
     }
+    rc = CLI_USAGE;
+    double *vals = vl.v;
+    size_t n_vals = vl.n;
     if (!vals) {
         cli_error(cmd, "give the values to scan with --range FROM:TO:STEP or --values V1,V2,...");
         goto done;
@@ -262,22 +187,20 @@ int cmd_scan(int argc, char **argv)
     if (!m)
         goto done;
     size_t ni = pk_model_n_impurities(m);
-    spins = malloc(ni + 1);
+    if ((rc = cli_start_state(cmd, m, pattern, so.dz, 0, NULL, &spins)) != CLI_OK)
+        goto done;
+    rc = CLI_USAGE;
     signs = malloc(ni + 1);
-    if (!spins || !signs) {
+    if (!signs) {
         rc = CLI_FAILED;
         goto done;
     }
     pk_err err;
-    if (pk_spins_parse(m, pattern, spins, &err) != PK_OK) {
-        cli_error(cmd, "--pattern: %s", err.msg);
-        goto done;
-    }
     so.values = vals;
     so.n_values = n_vals;
     so.spins = spins;
     so.omega0 = mo.omega0;
-    progress_state ps = {wall()};
+    progress_state ps = {cli_wall()};
     if (!quiet) {
         so.progress = progress;
         so.progress_data = &ps;
@@ -335,18 +258,17 @@ int cmd_scan(int argc, char **argv)
             cli_json_open(&j, "heights", '[');
             for (size_t q = 0; q < ni; q++)
                 cli_json_elem_num(&j, p->heights[q]);
-            cli_json_close(&j, ']');
+            cli_json_close(&j);
             cli_json_num(&j, "delta_area", p->delta_area);
             cli_json_str(&j, "signs", signs);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         } else {
             printf("%.10g,%.10g,%.10g,%.10g,%d,%s,%ld,%.15g,%.15g,%.15g,%.15g,%.10g,%.10g,%.10g,"
                    "%.12g,%s\n",
                    p->value, p->gamma, p->eps, p->kappa_tilde, p->relax.converged,
                    pk_stop_name(p->relax.stop), p->relax.evaluations, p->relax.energy,
-                   p->relax.parts.stretch, p->relax.parts.bend,
-                   so.with_flat ? p->flat.total : NAN, p->rms_height, h0, h0 / hp,
-                   p->delta_area, signs);
+                   p->relax.parts.stretch, p->relax.parts.bend, so.with_flat ? p->flat.total : NAN,
+                   p->rms_height, h0, h0 / hp, p->delta_area, signs);
         }
     }
     if (json)
@@ -357,7 +279,7 @@ int cmd_scan(int argc, char **argv)
 done:
     pk_scan_result_free(&res);
     pk_model_destroy(m);
-    free(vals);
+    free(vl.v);
     free(spins);
     free(signs);
     cli_model_opts_free(&mo);
