@@ -81,17 +81,72 @@ int pk_hessian_to_dense(const pk_hessian *h, double *H, pk_err *err);
 int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, size_t *colp,
                           size_t *rowi, double *val, pk_err *err);
 
+/* -- any inertia: the bordered factorisation (docs/hessian.md, Exact inertia) -- */
+
+/* Largest number of node dofs in the dense border of pk_hessian_factor (besides the strains). */
+#define PK_HESSIAN_MAX_BORDER 16
+
 typedef struct {
-    int is_minimum;        /* the Hessian with one node fixed is positive definite (a proof,
-                              together with a zero gradient, of a strict local minimum modulo
-                              translations); 0 otherwise */
-    long index;            /* number of negative eigenvalues (0 for a minimum), -1 if unknown */
-    long n_zero_pivots;    /* zero pivots of the LDL^T (a singular Hessian), 0 otherwise */
-    int index_is_estimate; /* 1 when the index came from an unpivoted LDL^T of an indefinite node
-                              block (exact in exact arithmetic, see docs/hessian.md) */
-    long failed_dof;       /* first x index (model.h layout) where Cholesky failed, n_dof - 3 .. for
-                              the strain border, -1 when it did not fail */
-    int n_eigen;           /* eigenvalues reported below */
+    long n_negative;     /* eigenvalues < 0 of K on the complement of the translations and of
+                            the frozen variables (flat / fix_cell of the opts) */
+    long n_zero;         /* eigenvalues that are zero to within the proof's margin (singular K) */
+    int is_exact;        /* 1: counts proved (Cholesky of the reduced node block + dense Schur
+                            block, every Schur eigenvalue outside the margin); 0: n_negative
+                            is a lower and n_negative + n_zero an upper bound when the Cholesky
+                            succeeded (has_border_proof), an LDL^T estimate otherwise */
+    long n_border;       /* dofs in the dense border (removed node dofs + strains not frozen) */
+    double schur_margin; /* smallest |eigenvalue| of the Schur block relative to its norm */
+    double ln_abs_det;   /* ln |product of the non-zero eigenvalues of K| (translations removed;
+                            NAN when n_zero > 0 or the count is an estimate) */
+    /* added fields */
+    int has_border_proof; /* the reduced node block with the border removed is positive definite
+                             (its supernodal LL^T succeeded) */
+    double schur_tol;     /* the margin: a Schur eigenvalue counts as zero when its |value| is
+                             <= schur_tol times the Schur block's norm (round-off model of its
+                             computation, docs/hessian.md) */
+    long factorizations;  /* numeric factorisations done by this call (one per border tried) */
+    long border_dof[PK_HESSIAN_MAX_BORDER]; /* x indices of the removed node dofs */
+} pk_hessian_inertia;
+
+/* Assemble K at x (opts as pk_hessian_assemble; fixed_node removes the translations) and factorise
+ * it for pk_hessian_solve, whatever its inertia: the node block is factorised with a border S of
+ * dofs removed (hint: n_hint vectors of n_dof doubles, e.g. the lowest modes, may be NULL/0, used
+ * to choose S) and the border is handled by a dense Schur complement. Fills *in. PK_OK, PK_EINVAL,
+ * PK_ENOMEM, PK_ENUMERIC (singular: a zero Schur eigenvalue; *in still filled), PK_ELIB.
+ * S starts with the largest node component of each hint; each failed Cholesky adds its failing
+ * column, up to PK_HESSIAN_MAX_BORDER dofs. When that is not enough, the counts come from an
+ * unpivoted LDL^T (is_exact = 0) and the solves use it. */
+int pk_hessian_factor(pk_hessian *h, const double *x, const pk_hessian_opts *o, const double *hint,
+                      int n_hint, pk_hessian_inertia *in, pk_err *err);
+
+/* Solve K sol = rhs with the last pk_hessian_factor (n_dof doubles each; may alias). The fixed
+ * node's three rows are dropped: sol is 0 there (the translation gauge), rhs there is ignored;
+ * frozen variables get sol = 0. PK_OK, PK_EINVAL (nothing factorised). Allocates nothing. */
+int pk_hessian_solve(pk_hessian *h, const double *rhs, double *sol, pk_err *err);
+
+/* Kv = K v with the last assembled K (full n_dof, both triangles, border included). Allocates
+ * nothing. PK_OK or PK_EINVAL (nothing assembled). */
+int pk_hessian_apply(const pk_hessian *h, const double *v, double *Kv, pk_err *err);
+
+typedef struct {
+    int is_minimum;          /* the Hessian with one node fixed is positive definite (a proof,
+                                together with a zero gradient, of a strict local minimum modulo
+                                translations); 0 otherwise */
+    long index;              /* number of negative eigenvalues (0 for a minimum), -1 if unknown */
+    long n_zero_pivots;      /* eigenvalues zero within the margin of the count (a singular
+                                Hessian): n_zero of pk_hessian_inertia; 0 otherwise */
+    int index_is_estimate;   /* 1 when the index is not proved (index_exact = 0 and index >= 0) */
+    int index_exact;         /* 1: the index is proved (Cholesky of the node block + dense Schur
+                                block, pk_hessian_factor; a minimum's Cholesky proof) */
+    long n_border;           /* dofs of the dense border of the count (strains included) */
+    double schur_margin;     /* smallest |Schur eigenvalue| relative to the Schur block's norm */
+    double ln_prod_positive; /* ln of the product of the positive eigenvalues of K on the
+                              complement of the translations (and frozen variables): ln|det| of
+                              the count minus ln|lambda| of each negative eigenvalue (those must
+                              all be among eigen[]); NAN when unknown */
+    long failed_dof; /* first x index (model.h layout) where Cholesky failed, n_dof - 3 .. for
+                        the strain border, -1 when it did not fail */
+    int n_eigen;     /* eigenvalues reported below */
     double eigen[PK_HESSIAN_MAX_EIGEN];       /* lowest eigenvalues of K on the complement of the
                                     translations (and of frozen variables), ascending, energy per
                                     (unit of x)^2 */

@@ -18,6 +18,7 @@
 
 #include "geometry/mesh_internal.h"
 #include "geometry/model_internal.h"
+#include "pucker/dense.h"
 
 typedef SuiteSparse_long sslong;
 
@@ -200,6 +201,18 @@ static cholmod_dense *cm_solve(int sys, cholmod_factor *L, cholmod_dense *B, cho
     cholmod_dense *X = cholmod_l_solve(sys, L, B, cc);
     omp_set_max_active_levels(lv);
     return X;
+}
+
+/* The same solve into workspace kept between calls (cholmod_l_solve is this with fresh handles):
+ * after the first call with a given shape nothing is allocated. Returns 0 on failure. */
+static int cm_solve2(cholmod_factor *L, cholmod_dense *B, cholmod_dense **X, cholmod_dense **Y,
+                     cholmod_dense **E, cholmod_common *cc)
+{
+    int lv = omp_get_max_active_levels();
+    omp_set_max_active_levels(0);
+    int ok = cholmod_l_solve2(CHOLMOD_A, L, B, NULL, X, NULL, Y, E, cc);
+    omp_set_max_active_levels(lv);
+    return ok;
 }
 
 /* A CHOLMOD view of caller memory (n x ncol, column-major). */
@@ -822,8 +835,21 @@ struct pk_hessian {
     double *Bs; /* system border (copy of Bc with the replacements) */
     double *X;  /* A^-1 Bs, 3 columns */
     double Sinv[3][3];
-    double *tmp; /* n_dof workspace */
+    double *tmp;                 /* n_dof workspace */
+    cholmod_dense *wX, *wY, *wE; /* workspace of the one-column solves (cholmod_l_solve2) */
     long factorizations;
+    /* the bordered factorisation of pk_hessian_factor, solved by pk_hessian_solve */
+    int bf_state; /* 0 none, 1 bordered LL^T + dense Schur block, 2 LDL^T fallback (cur) */
+    size_t bf_fixed;
+    int bf_flat, bf_fix_cell;
+    int n_b, n_bs; /* border node dofs; border size with the strains not frozen */
+    size_t b_dof[PK_HESSIAN_MAX_BORDER];
+    long *b_map; /* n3: index of a node dof in the border, or -1 */
+    double *Qb;  /* border columns on the interior rows, (MAX_BORDER + 3) columns of n3 */
+    double *Xb;  /* A'^-1 Qb, same layout */
+    double b_inv[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)]; /* Schur^-1 */
+    double *rw;   /* n3 workspace of pk_hessian_solve */
+    double *hint; /* n_dof: the mode handed by pk_hessian_check to the border choice */
     /* Newton workspace */
     pk_evaluator *ev;
     double *gr, *xt, *gt, *p;
@@ -860,12 +886,14 @@ pk_hessian *pk_hessian_create(const pk_model *m, pk_err *err)
     h->xt = malloc(h->n_dof * sizeof *h->xt);
     h->gt = malloc(h->n_dof * sizeof *h->gt);
     h->p = malloc(h->n_dof * sizeof *h->p);
+    h->hint = malloc(h->n_dof * sizeof *h->hint);
     h->ev = pk_evaluator_create(m, err);
     if (!h->ev) {
         pk_hessian_destroy(h);
         return NULL;
     }
-    if (!h->val || !h->Bc || !h->Bs || !h->X || !h->tmp || !h->gr || !h->xt || !h->gt || !h->p)
+    if (!h->val || !h->Bc || !h->Bs || !h->X || !h->tmp || !h->gr || !h->xt || !h->gt || !h->p ||
+        !h->hint)
         goto oom;
     return h;
 oom:
@@ -879,6 +907,9 @@ void pk_hessian_destroy(pk_hessian *h)
     if (!h)
         return;
     if (h->cc_started) {
+        cholmod_l_free_dense(&h->wX, &h->cc);
+        cholmod_l_free_dense(&h->wY, &h->cc);
+        cholmod_l_free_dense(&h->wE, &h->cc);
         cholmod_l_free_factor(&h->L_ll, &h->cc);
         cholmod_l_free_factor(&h->L_ldl, &h->cc);
         cholmod_l_free_sparse(&h->A, &h->cc);
@@ -895,6 +926,11 @@ void pk_hessian_destroy(pk_hessian *h)
     free(h->xt);
     free(h->gt);
     free(h->p);
+    free(h->b_map);
+    free(h->Qb);
+    free(h->Xb);
+    free(h->rw);
+    free(h->hint);
     pk_evaluator_destroy(h->ev);
     free(h);
 }
@@ -918,6 +954,7 @@ int pk_hessian_rebind(pk_hessian *h, const pk_model *m, pk_err *err)
     h->has_assembly = 0;
     h->cur = NULL;
     h->cur_ok = 0;
+    h->bf_state = 0;
     return PK_OK;
 }
 
@@ -1136,6 +1173,7 @@ static int factorize(pk_hessian *h, int ldl, double shift, fact_info *fi, pk_err
     fi->failed_dof = -1;
     h->cur = NULL;
     h->cur_ok = 0;
+    h->bf_state = 0;
     cholmod_factor **L = ldl ? &h->L_ldl : &h->L_ll;
     h->cc.supernodal = ldl ? CHOLMOD_SIMPLICIAL : CHOLMOD_SUPERNODAL;
     h->cc.final_ll = ldl ? 0 : 1;
@@ -1241,10 +1279,9 @@ static int solve_sys(pk_hessian *h, const double *b, double *y, pk_err *err)
         return pk_err_set(err, PK_ENUMERIC, "internal: solve without a nonsingular factorisation");
     memcpy(h->tmp, b, h->n_dof * sizeof *h->tmp);
     cholmod_dense bd = dense_view(h->tmp, n3, 1);
-    cholmod_dense *yd = cm_solve(CHOLMOD_A, h->cur, &bd, &h->cc);
-    if (!yd)
+    if (!cm_solve2(h->cur, &bd, &h->wX, &h->wY, &h->wE, &h->cc))
         return cc_error(&h->cc, "solve", err);
-    const double *y1 = yd->x;
+    const double *y1 = h->wX->x;
     double r[3], y2[3];
     for (int c = 0; c < 3; c++)
         r[c] = h->tmp[n3 + c] - dot(n3, h->Bs + (size_t)c * n3, y1);
@@ -1254,7 +1291,424 @@ static int solve_sys(pk_hessian *h, const double *b, double *y, pk_err *err)
         y[i] = y1[i] - h->X[i] * y2[0] - h->X[n3 + i] * y2[1] - h->X[2 * n3 + i] * y2[2];
     for (int c = 0; c < 3; c++)
         y[n3 + c] = y2[c];
-    cholmod_l_free_dense(&yd, &h->cc);
+    return PK_OK;
+}
+
+/* -- the bordered factorisation of any inertia (pk_hessian_factor) -- */
+
+/* ln det of a Cholesky factor: 2 sum ln L_jj (supernodal or simplicial LL^T); for a simplicial
+ * LDL^T, sum ln |D_j|. */
+static double factor_logdet(const cholmod_factor *L)
+{
+    double s = 0.0;
+    const double *x = L->x;
+    if (L->is_super) {
+        const sslong *super = L->super, *pi = L->pi, *px = L->px;
+        for (size_t k = 0; k < L->nsuper; k++) {
+            sslong nscol = super[k + 1] - super[k], nsrow = pi[k + 1] - pi[k];
+            for (sslong j = 0; j < nscol; j++)
+                s += log(x[px[k] + j * nsrow + j]);
+        }
+        return 2.0 * s;
+    }
+    const sslong *lp = L->p;
+    for (size_t j = 0; j < L->n; j++)
+        s += log(fabs(x[lp[j]]));
+    return L->is_ll ? 2.0 * s : s;
+}
+
+static int border_alloc(pk_hessian *h, pk_err *err)
+{
+    if (h->b_map)
+        return PK_OK;
+    size_t n3 = h->n3, nc = PK_HESSIAN_MAX_BORDER + 3;
+    if (n3 > SIZE_MAX / sizeof(double) / nc)
+        return pk_err_set(err, PK_ENOMEM, "border columns too large (%zu x %zu)", n3, nc);
+    h->Qb = malloc(nc * n3 * sizeof *h->Qb);
+    h->Xb = malloc(nc * n3 * sizeof *h->Xb);
+    h->rw = malloc(n3 * sizeof *h->rw);
+    h->b_map = malloc(n3 * sizeof *h->b_map);
+    if (!h->Qb || !h->Xb || !h->rw || !h->b_map) {
+        free(h->Qb);
+        free(h->Xb);
+        free(h->rw);
+        free(h->b_map);
+        h->Qb = h->Xb = h->rw = NULL;
+        h->b_map = NULL;
+        return pk_err_set(err, PK_ENOMEM, "out of memory for the border of the Hessian");
+    }
+    for (size_t i = 0; i < n3; i++)
+        h->b_map[i] = -1;
+    return PK_OK;
+}
+
+/* Can node dof i join the border? Not the fixed node's, not a frozen z, not already in. */
+static int border_can_take(const pk_hessian *h, size_t i)
+{
+    return i < h->n3 && i / 3 != h->bf_fixed && !(h->bf_flat && i % 3 == 2) && h->b_map[i] < 0 &&
+           h->n_b < PK_HESSIAN_MAX_BORDER;
+}
+
+static void border_add(pk_hessian *h, size_t i)
+{
+    h->b_map[i] = h->n_b;
+    h->b_dof[h->n_b++] = i;
+}
+
+static void border_clear(pk_hessian *h)
+{
+    for (int t = 0; t < h->n_b; t++)
+        h->b_map[h->b_dof[t]] = -1;
+    h->n_b = 0;
+}
+
+/* h->A <- the assembled node block with the fixed node's and the border's rows and columns
+ * replaced by the identity (A'). */
+static void load_bordered(pk_hessian *h)
+{
+    size_t n3 = h->n3, nnz = pk_hessian_nnz(h), fixed = h->bf_fixed;
+    double *ax = h->A->x;
+    memcpy(ax, h->val, nnz * sizeof *ax);
+    const sslong *colp = h->A->p, *ri = h->A->i;
+    for (size_t j = 0; j < n3; j++)
+        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            if (i / 3 == fixed || j / 3 == fixed || h->b_map[i] >= 0 || h->b_map[j] >= 0)
+                ax[k] = (i == j) ? 1.0 : 0.0;
+        }
+}
+
+/* With A' = LL^T proved positive definite: the border columns Qb (K_red on the interior rows),
+ * the border block R, X = A'^-1 Qb, the Schur complement R - Qb^T X and its eigenvalues (their
+ * signs are the rest of the inertia, Haynsworth), its inverse for the solves, and ln |det|. */
+static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
+{
+    size_t n3 = h->n3, fixed = h->bf_fixed;
+    int nb = h->n_b, nc = h->bf_fix_cell ? 0 : 3, m = nb + nc;
+    h->n_bs = m;
+    in->n_border = m;
+    in->has_border_proof = 1;
+    for (int t = 0; t < nb; t++)
+        in->border_dof[t] = (long)h->b_dof[t];
+    double R[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
+    memset(R, 0, sizeof R);
+    memset(h->Qb, 0, (size_t)m * n3 * sizeof *h->Qb);
+    /* -- border columns and block: one pass over the stored upper triangle -- */
+    const sslong *colp = h->A->p, *ri = h->A->i;
+    double gersh = 0.0; /* ||A'||_2 <= its largest absolute row sum */
+    double *rs = h->rw;
+    memset(rs, 0, n3 * sizeof *rs);
+    for (size_t j = 0; j < n3; j++)
+        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            double v = h->val[k];
+            if (i / 3 == fixed || j / 3 == fixed)
+                continue;
+            long bi = h->b_map[i], bj = h->b_map[j];
+            if (bi >= 0 && bj >= 0) {
+                R[bi * m + bj] = v;
+                R[bj * m + bi] = v;
+            } else if (bj >= 0) {
+                h->Qb[(size_t)bj * n3 + i] += v;
+            } else if (bi >= 0) {
+                h->Qb[(size_t)bi * n3 + j] += v;
+            } else {
+                rs[i] += fabs(v);
+                if (i != j)
+                    rs[j] += fabs(v);
+            }
+        }
+    for (size_t i = 0; i < n3; i++)
+        gersh = fmax(gersh, rs[i]);
+    gersh = fmax(gersh, 1.0); /* the identity rows */
+    for (int c = 0; c < nc; c++) {
+        double *q = h->Qb + (size_t)(nb + c) * n3;
+        for (size_t i = 0; i < n3; i++) {
+            if (i / 3 == fixed)
+                continue;
+            double v = h->Bc[(size_t)c * n3 + i];
+            long bi = h->b_map[i];
+            if (bi >= 0) {
+                R[bi * m + nb + c] = v;
+                R[(nb + c) * m + bi] = v;
+            } else {
+                q[i] = v;
+            }
+        }
+        for (int d = 0; d < nc; d++)
+            R[(nb + c) * m + nb + d] = h->C[c][d];
+    }
+    /* -- X = A'^-1 Qb: m solves -- */
+    double S[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
+    if (m > 0) {
+        cholmod_dense qv = dense_view(h->Qb, n3, (size_t)m);
+        cholmod_dense *Xd = cm_solve(CHOLMOD_A, h->L_ll, &qv, &h->cc);
+        if (!Xd)
+            return cc_error(&h->cc, "solving for the border", err);
+        memcpy(h->Xb, Xd->x, (size_t)m * n3 * sizeof *h->Xb);
+        cholmod_l_free_dense(&Xd, &h->cc);
+    }
+    /* -- the Schur block and the round-off model of its entries (docs/hessian.md):
+     *    |dS_ab| <= c eps (||A'|| |x_a| |x_b| + |q_a| |x_b|) + eps |R_ab|, c = sqrt(n3) -- */
+    double cn = sqrt((double)n3), e2 = 0.0, nR = 0.0;
+    double xn[PK_HESSIAN_MAX_BORDER + 3], qn[PK_HESSIAN_MAX_BORDER + 3];
+    for (int a = 0; a < m; a++) {
+        xn[a] = sqrt(dot(n3, h->Xb + (size_t)a * n3, h->Xb + (size_t)a * n3));
+        qn[a] = sqrt(dot(n3, h->Qb + (size_t)a * n3, h->Qb + (size_t)a * n3));
+    }
+    for (int a = 0; a < m; a++)
+        for (int b = 0; b < m; b++) {
+            S[a * m + b] = R[a * m + b] - dot(n3, h->Qb + (size_t)a * n3, h->Xb + (size_t)b * n3);
+            double e = cn * DBL_EPSILON * (gersh * xn[a] * xn[b] + qn[a] * xn[b]) +
+                       DBL_EPSILON * fabs(R[a * m + b]);
+            e2 += e * e;
+            nR += R[a * m + b] * R[a * m + b];
+        }
+    for (int a = 0; a < m; a++) /* symmetrise round-off */
+        for (int b = a + 1; b < m; b++)
+            S[a * m + b] = S[b * m + a] = 0.5 * (S[a * m + b] + S[b * m + a]);
+    double w[PK_HESSIAN_MAX_BORDER + 3],
+        Z[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
+    double lnd = factor_logdet(h->L_ll);
+    long neg = 0, zero = 0;
+    if (m > 0) {
+        int rc = pk_dense_eig_sym((size_t)m, S, w, Z, err);
+        if (rc != PK_OK)
+            return rc;
+        double wmax = fmax(fabs(w[0]), fabs(w[m - 1])), wmin = INFINITY;
+        /* the eigen solve adds m eps ||S||; a safety factor 10 on the whole model */
+        double tol = 10.0 * (sqrt(e2) + (double)m * DBL_EPSILON * wmax);
+        for (int a = 0; a < m; a++) {
+            wmin = fmin(wmin, fabs(w[a]));
+            if (!(fabs(w[a]) > tol))
+                zero++;
+            else if (w[a] < 0.0)
+                neg++;
+        }
+        in->schur_margin = wmax > 0.0 ? wmin / wmax : 0.0;
+        in->schur_tol = wmax > 0.0 ? tol / wmax : INFINITY;
+        for (int a = 0; a < m; a++)
+            lnd += log(fabs(w[a]));
+    } else {
+        in->schur_margin = 1.0;
+        in->schur_tol = 0.0;
+    }
+    (void)nR;
+    in->n_negative = neg;
+    in->n_zero = zero;
+    in->is_exact = zero == 0;
+    if (zero > 0) {
+        in->ln_abs_det = NAN;
+        return pk_err_set(err, PK_ENUMERIC,
+                          "the Hessian is singular: %ld Schur eigenvalue%s within the round-off "
+                          "margin %.3g of zero",
+                          zero, zero == 1 ? "" : "s", in->schur_tol);
+    }
+    /* pdet K = det K_{-f} / det(U_f)^2, det(U_f)^2 = N^-d for the d translations removed */
+    double ntr = h->bf_flat ? 2.0 : 3.0;
+    in->ln_abs_det = lnd + ntr * log((double)h->n_nodes);
+    for (int a = 0; a < m; a++)
+        for (int b = 0; b < m; b++) {
+            double v = 0.0;
+            for (int e = 0; e < m; e++)
+                v += Z[a * m + e] * Z[b * m + e] / w[e];
+            h->b_inv[a * m + b] = v;
+        }
+    /* warm up the one-column solve workspace: pk_hessian_solve allocates nothing */
+    memset(h->rw, 0, n3 * sizeof *h->rw);
+    cholmod_dense bd = dense_view(h->rw, n3, 1);
+    if (!cm_solve2(h->L_ll, &bd, &h->wX, &h->wY, &h->wE, &h->cc))
+        return cc_error(&h->cc, "solve", err);
+    h->bf_state = 1;
+    return PK_OK;
+}
+
+/* Factorise the assembled K (fixed node removed) with a border: see pk_hessian_factor. */
+static int bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hint,
+                           pk_hessian_inertia *in, pk_err *err)
+{
+    memset(in, 0, sizeof *in);
+    in->ln_abs_det = NAN;
+    long f0 = h->factorizations;
+    int rc = border_alloc(h, err);
+    if (rc != PK_OK)
+        return rc;
+    h->cur = NULL;
+    h->cur_ok = 0;
+    h->bf_state = 0;
+    h->bf_fixed = fixed;
+    h->bf_flat = h->asm_flat;
+    h->bf_fix_cell = h->asm_fix_cell;
+    border_clear(h);
+    /* -- the first border: the largest node component of each hint -- */
+    for (int k = 0; k < n_hint; k++) {
+        const double *v = hint + (size_t)k * h->n_dof;
+        size_t best = h->n3;
+        double vb = 0.0;
+        for (size_t i = 0; i < h->n3; i++)
+            if (fabs(v[i]) > vb && border_can_take(h, i)) {
+                vb = fabs(v[i]);
+                best = i;
+            }
+        if (best < h->n3)
+            border_add(h, best);
+    }
+    /* -- Cholesky of A'; each failure moves its failing column into the border -- */
+    h->cc.supernodal = CHOLMOD_SUPERNODAL;
+    h->cc.final_ll = 1;
+    int proved = 0;
+    for (;;) {
+        load_bordered(h);
+        if (!h->L_ll) {
+            h->L_ll = cm_analyze(h->A, &h->cc);
+            if (!h->L_ll)
+                return cc_error(&h->cc, "symbolic analysis", err);
+        }
+        cm_factorize(h->A, NULL, h->L_ll, &h->cc);
+        h->factorizations++;
+        if (h->cc.status < 0)
+            return cc_error(&h->cc, "numeric factorisation", err);
+        if (h->cc.status != CHOLMOD_NOT_POSDEF) {
+            proved = 1;
+            break;
+        }
+        size_t minor = h->L_ll->minor;
+        const sslong *perm = h->L_ll->Perm;
+        size_t dof = minor < h->n3 ? (perm ? (size_t)perm[minor] : minor) : h->n3;
+        if (!border_can_take(h, dof))
+            break;
+        border_add(h, dof);
+    }
+    if (proved) {
+        rc = border_schur(h, in, err);
+        in->factorizations = h->factorizations - f0;
+        return rc;
+    }
+    /* -- the border did not make A' positive definite: the unpivoted LDL^T estimate -- */
+    fact_info fi;
+    load_system(h, 1, fixed);
+    rc = factorize(h, 1, 0.0, &fi, err);
+    in->factorizations = h->factorizations - f0;
+    if (rc != PK_OK)
+        return rc;
+    in->n_negative = fi.neg;
+    in->n_zero = fi.zero;
+    in->is_exact = 0;
+    in->n_border = h->asm_fix_cell ? 0 : 3;
+    if (h->cur_ok) {
+        h->bf_state = 2;
+        h->bf_fixed = fixed;
+    }
+    if (fi.zero > 0)
+        return pk_err_set(err, PK_ENUMERIC, "the Hessian is singular (%ld zero pivots of LDL^T)",
+                          fi.zero);
+    return PK_OK;
+}
+
+int pk_hessian_factor(pk_hessian *h, const double *x, const pk_hessian_opts *o, const double *hint,
+                      int n_hint, pk_hessian_inertia *in, pk_err *err)
+{
+    memset(in, 0, sizeof *in);
+    in->ln_abs_det = NAN;
+    if (pk_hessian_opts_check(o, h->model, err) != PK_OK)
+        return PK_EINVAL;
+    if (n_hint < 0 || (n_hint > 0 && !hint))
+        return pk_err_set(err, PK_EINVAL, "hint count must be >= 0 with non-NULL hints (got %d)",
+                          n_hint);
+    int rc = assemble(h, x, o->flat, o->fix_cell, err);
+    if (rc != PK_OK)
+        return rc;
+    return bordered_factor(h, o->fixed_node, hint, n_hint, in, err);
+}
+
+int pk_hessian_solve(pk_hessian *h, const double *rhs, double *sol, pk_err *err)
+{
+    size_t n3 = h->n3, fixed = h->bf_fixed;
+    if (h->bf_state == 2) { /* the LDL^T fallback */
+        memcpy(sol, rhs, h->n_dof * sizeof *sol);
+        for (int a = 0; a < 3; a++)
+            sol[3 * fixed + a] = 0.0;
+        int rc = solve_sys(h, sol, sol, err);
+        if (rc != PK_OK)
+            return rc;
+    } else if (h->bf_state == 1) {
+        int nb = h->n_b, m = h->n_bs;
+        double t[PK_HESSIAN_MAX_BORDER + 3], yb[PK_HESSIAN_MAX_BORDER + 3];
+        for (int a = 0; a < nb; a++)
+            t[a] = rhs[h->b_dof[a]];
+        for (int c = nb; c < m; c++)
+            t[c] = rhs[n3 + (size_t)(c - nb)];
+        memcpy(h->rw, rhs, n3 * sizeof *h->rw);
+        for (int a = 0; a < 3; a++)
+            h->rw[3 * fixed + a] = 0.0;
+        for (int a = 0; a < nb; a++)
+            h->rw[h->b_dof[a]] = 0.0;
+        if (h->bf_flat)
+            for (size_t i = 0; i < h->n_nodes; i++)
+                h->rw[3 * i + 2] = 0.0;
+        cholmod_dense bd = dense_view(h->rw, n3, 1);
+        if (!cm_solve2(h->L_ll, &bd, &h->wX, &h->wY, &h->wE, &h->cc))
+            return cc_error(&h->cc, "solve", err);
+        const double *y = h->wX->x;
+        for (int a = 0; a < m; a++)
+            t[a] -= dot(n3, h->Qb + (size_t)a * n3, y);
+        for (int a = 0; a < m; a++) {
+            double v = 0.0;
+            for (int b = 0; b < m; b++)
+                v += h->b_inv[a * m + b] * t[b];
+            yb[a] = v;
+        }
+        memcpy(sol, y, n3 * sizeof *sol);
+        for (int a = 0; a < m; a++) {
+            const double *xa = h->Xb + (size_t)a * n3;
+            for (size_t i = 0; i < n3; i++)
+                sol[i] -= xa[i] * yb[a];
+        }
+        for (int a = 0; a < nb; a++)
+            sol[h->b_dof[a]] = yb[a];
+        for (int c = 0; c < 3; c++)
+            sol[n3 + c] = h->bf_fix_cell ? 0.0 : yb[nb + c];
+    } else {
+        return pk_err_set(err, PK_EINVAL,
+                          "no usable factorisation (call pk_hessian_factor first; a singular one, "
+                          "or any later check or Newton run, leaves none)");
+    }
+    for (int a = 0; a < 3; a++)
+        sol[3 * fixed + a] = 0.0;
+    if (h->bf_flat)
+        for (size_t i = 0; i < h->n_nodes; i++)
+            sol[3 * i + 2] = 0.0;
+    if (h->bf_fix_cell)
+        sol[n3] = sol[n3 + 1] = sol[n3 + 2] = 0.0;
+    return PK_OK;
+}
+
+int pk_hessian_apply(const pk_hessian *h, const double *v, double *Kv, pk_err *err)
+{
+    if (!h->has_assembly)
+        return pk_err_set(err, PK_EINVAL, "no Hessian assembled yet");
+    size_t n3 = h->n3;
+    const sslong *colp = h->A->p, *ri = h->A->i;
+    memset(Kv, 0, h->n_dof * sizeof *Kv);
+    for (size_t j = 0; j < n3; j++)
+        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            double a = h->val[k];
+            Kv[i] += a * v[j];
+            if (i != j)
+                Kv[j] += a * v[i];
+        }
+    for (int c = 0; c < 3; c++) {
+        const double *b = h->Bc + (size_t)c * n3;
+        double s = 0.0;
+        for (size_t i = 0; i < n3; i++) {
+            Kv[i] += b[i] * v[n3 + c];
+            s += b[i] * v[i];
+        }
+        for (int d = 0; d < 3; d++)
+            s += h->C[c][d] * v[n3 + d];
+        Kv[n3 + c] = s;
+    }
     return PK_OK;
 }
 
