@@ -55,6 +55,8 @@ typedef struct {
     long neg;       /* negative ones */
     double min_abs; /* smallest |eigenvalue| */
     double ln_abs;  /* sum ln |eigenvalue| */
+    double ln_err;  /* its round-off: LAPACK eigenvalues carry ~ nr eps ||K|| absolute error, so
+                       each ln |w| is off by ~ nr eps ||K|| / |w| */
 } dense_ref;
 
 /* K of the last assembly with the fixed node's dofs and the frozen ones deleted. */
@@ -94,6 +96,9 @@ static dense_ref dense_reduced(const pk_hessian *h, const pk_model *m, size_t fi
         d.min_abs = fmin(d.min_abs, fabs(d.w[i]));
         d.ln_abs += log(fabs(d.w[i]));
     }
+    double wmax = fmax(fabs(d.w[0]), fabs(d.w[d.nr - 1]));
+    for (size_t i = 0; i < d.nr; i++)
+        d.ln_err += (double)d.nr * 2.2e-16 * wmax / fabs(d.w[i]);
     free(a);
     free(H);
     return d;
@@ -109,7 +114,7 @@ static void dense_free(dense_ref *d)
 /* ln of the product of the non-zero eigenvalues of the full K with the translations projected
  * out (P K P, P = I - U U^T): the three smallest |eigenvalues| are the translations. A second
  * route to ln pdet K, independent of the fixed-node identity. */
-static double dense_ln_pdet(const pk_hessian *h, const pk_model *m)
+static double dense_ln_pdet(const pk_hessian *h, const pk_model *m, double *ln_positive)
 {
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
     double *H = malloc(n * n * sizeof *H), *P = malloc(n * n * sizeof *P);
@@ -150,9 +155,14 @@ static double dense_ln_pdet(const pk_hessian *h, const pk_model *m)
                 k = i;
         w[k] = 1.0; /* ln 1 = 0 */
     }
-    double s = 0.0;
-    for (size_t i = 0; i < n; i++)
+    double s = 0.0, sp = 0.0;
+    for (size_t i = 0; i < n; i++) {
         s += log(fabs(w[i]));
+        if (w[i] > 0.0)
+            sp += log(w[i]);
+    }
+    if (ln_positive)
+        *ln_positive = sp;
     free(H);
     free(P);
     free(T);
@@ -180,12 +190,12 @@ static void check_against_dense(pk_hessian *h, const pk_model *m, const double *
     assert_int_equal(in.n_zero, 0);
     assert_int_equal(in.n_negative, d.neg);
     assert_true(in.schur_margin > in.schur_tol);
-    /* ln|det K_red| + d ln N, d translations removed; sums of ~n logarithms of O(1) values, each
-     * to ~1e-13 relative (LAPACK vs Cholesky pivots): 1e-9 absolute */
+    /* ln|det K_red| + d ln N, d translations removed; sums of ~n logarithms, each to the
+     * round-off of the dense eigenvalue (d.ln_err), plus 1e-9 for the factor's pivots */
     double ntr = o->flat ? 2.0 : 3.0;
-    assert_close(in.ln_abs_det, d.ln_abs + ntr * log((double)nn), 0.0, 1e-9);
-    if (!o->flat) /* the identity pdet K = det K_{-f} N^3, by projection */
-        assert_close(in.ln_abs_det, dense_ln_pdet(h, m), 0.0, 1e-8);
+    assert_close(in.ln_abs_det, d.ln_abs + ntr * log((double)nn), 0.0, 1e-9 + d.ln_err);
+    if (!o->flat) /* the identity pdet K = det K_{-f} N^3, by projection (10x: two products) */
+        assert_close(in.ln_abs_det, dense_ln_pdet(h, m, NULL), 0.0, 1e-8 + 10.0 * d.ln_err);
     /* -- solve -- */
     uint64_t s = 77;
     double *rhs = malloc(n * sizeof *rhs), *sol = malloc(n * sizeof *sol);
@@ -271,6 +281,7 @@ static void test_dense_cases(void **state)
         {"square 5 flat saddle", PK_LATTICE_SQUARE, 5, 30.0, 1, 0, 0, 1},
         {"tri 6 flat state in 2D", PK_LATTICE_TRI, 6, 30.0, 1, 1, 0, 0},
         {"tri 6 flat, far above", PK_LATTICE_TRI, 6, 150.0, 1, 0, 0, 2},
+        {"square 5 flat, far above", PK_LATTICE_SQUARE, 5, 150.0, 1, 0, 0, 2},
     };
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         const inertia_case *ic = &cases[c];
@@ -286,9 +297,91 @@ static void test_dense_cases(void **state)
         long neg = -1;
         check_against_dense(h, m, x, &o, ic->name, &neg);
         assert_true(neg >= ic->min_index);
+        /* pk_hessian_check counts with the same machinery; its ln of the positive part drops
+         * ln |lambda| of the negative eigenvalues (Lanczos, to ~1e-10 relative) */
+        pk_hessian_result res;
+        o.n_eigen = neg + 1 <= PK_HESSIAN_MAX_EIGEN ? (int)neg + 1 : PK_HESSIAN_MAX_EIGEN;
+        pk_err err2 = {0, ""};
+        assert_int_equal(pk_hessian_check(h, x, &o, &res, NULL, NULL, &err2), PK_OK);
+        assert_int_equal(res.index, neg);
+        assert_true(res.index_exact);
+        assert_false(res.index_is_estimate);
+        assert_int_equal(res.is_minimum, neg == 0);
+        /* the negative eigenvalues must all be among the Lanczos estimates, which miss copies
+         * of degenerate eigenvalues (the hexagonal cell's pairs): NAN then */
+        long lz_neg = 0;
+        for (int i = 0; i < res.n_eigen; i++)
+            lz_neg += res.eigen[i] < 0.0;
+        if (lz_neg != res.index || res.n_eigen == lz_neg) {
+            assert_true(isnan(res.ln_prod_positive));
+        } else if (!o.flat) {
+            /* against the dense spectrum with the translations projected out */
+            double lp = 0.0;
+            dense_ln_pdet(h, m, &lp);
+            assert_close(res.ln_prod_positive, lp, 0.0, 1e-8);
+        }
         free(x);
         pk_hessian_destroy(h);
         pk_model_destroy(m);
+    }
+}
+
+/* -- near-singular: the flat state just below and just above gamma_c -- */
+
+static void test_near_threshold(void **state)
+{
+    (void)state;
+    const pk_lattice_kind kinds[2] = {PK_LATTICE_TRI, PK_LATTICE_SQUARE};
+    const long Rs[2] = {6, 5};
+    for (int c = 0; c < 2; c++) {
+        pk_model *m0 = single_at(kinds[c], Rs[c], 30.0);
+        size_t n = pk_model_n_dof(m0);
+        double *x = malloc(n * sizeof *x);
+        assert_non_null(x);
+        pk_threshold_opts to = pk_threshold_opts_default();
+        pk_threshold_result tr;
+        pk_err err = {0, ""};
+        assert_int_equal(pk_threshold_linear(m0, &to, &tr, x, NULL, NULL, &err), PK_OK);
+        assert_true(tr.has_threshold);
+        /* kt_hi: flat state stable (gamma just below gamma_c); kt_lo: unstable, just above.
+         * At the bracket itself (1e-8 apart) the lowest eigenvalue is ~5e-12, at the round-off
+         * of both the dense and the sparse computation; 1e-6 beyond it, ~5e-10, well outside */
+        for (int s = 0; s < 4; s++) {
+            int above = s % 2;
+            double off = s < 2 ? 1e-6 : 0.0;
+            pk_params p = pk_model_params(m0);
+            p.kappa_tilde = above ? tr.kt_lo * (1.0 - off) : tr.kt_hi * (1.0 + off);
+            pk_model *m = pk_model_with_params(m0, &p, &err);
+            assert_non_null(m);
+            pk_hessian *h = pk_hessian_create(m, &err);
+            assert_non_null(h);
+            pk_hessian_opts o = pk_hessian_opts_default();
+            char name[64];
+            snprintf(name, sizeof name, "%s, %s gamma_c by %g", c ? "square 5" : "tri 6",
+                     above ? "above" : "below", off);
+            long want = above ? tr.mode_multiplicity : 0; /* the test data, checked below */
+            if (off > 0.0) {
+                long neg = -1;
+                check_against_dense(h, m, x, &o, name, &neg);
+                assert_int_equal(neg, want);
+            } else {
+                /* inside the round-off: a proved count or a proved bracket of it */
+                pk_hessian_inertia in;
+                int rc = pk_hessian_factor(h, x, &o, NULL, 0, &in, &err);
+                assert_true(rc == PK_OK || rc == PK_ENUMERIC);
+                dense_ref d = dense_reduced(h, m, o.fixed_node, 0, 0);
+                printf("# %s: n_neg %ld n_zero %ld exact %d (dense %ld, min |lambda| %.3g)\n", name,
+                       in.n_negative, in.n_zero, in.is_exact, d.neg, d.min_abs);
+                assert_true(in.has_border_proof);
+                assert_int_equal(in.is_exact, in.n_zero == 0);
+                assert_true(in.n_negative <= want && want <= in.n_negative + in.n_zero);
+                dense_free(&d);
+            }
+            pk_hessian_destroy(h);
+            pk_model_destroy(m);
+        }
+        free(x);
+        pk_model_destroy(m0);
     }
 }
 
@@ -296,6 +389,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_dense_cases),
+        cmocka_unit_test(test_near_threshold),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

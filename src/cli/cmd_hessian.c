@@ -124,7 +124,10 @@ void cli_check_json(cli_json *j, const char *key, const cli_check *c)
     else
         cli_json_num(j, "index", NAN);
     cli_json_bool(j, "index_is_estimate", r->index_is_estimate);
+    cli_json_bool(j, "index_exact", r->index_exact);
     cli_json_int(j, "n_zero_pivots", r->n_zero_pivots);
+    cli_json_int(j, "n_border", r->n_border);
+    cli_json_num(j, "ln_prod_positive", r->ln_prod_positive);
     cli_json_int(j, "failed_dof", r->failed_dof);
     cli_json_num(j, "lowest_eigenvalue", r->n_eigen > 0 ? r->eigen[0] : NAN);
     cli_json_open(j, "eigenvalues", '[');
@@ -173,7 +176,7 @@ void cli_check_print(const cli_check *c)
                c->fixed_node);
     else if (r->index >= 0)
         printf("hessian: not a minimum: %ld negative eigenvalue%s%s%s\n", r->index,
-               r->index == 1 ? "" : "s", r->index_is_estimate ? " (LDL^T inertia)" : "",
+               r->index == 1 ? "" : "s", r->index_is_estimate ? " (LDL^T estimate)" : " (proved)",
                r->n_zero_pivots ? ", singular" : "");
     else
         printf("hessian: not a minimum (Cholesky failed at x[%ld])\n", r->failed_dof);

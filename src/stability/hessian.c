@@ -22,6 +22,9 @@
 
 typedef SuiteSparse_long sslong;
 
+/* Lowest modes computed as border hints when pk_hessian_factor gets none. */
+#define BORDER_HINTS 4
+
 static double now_seconds(void)
 {
     struct timespec ts;
@@ -685,7 +688,8 @@ static double dot(size_t n, const double *a, const double *b)
 /* The n_want largest eigenvalues of op (symmetric on the range of proj), and the eigenvector of
  * the largest in vec (n doubles, may be NULL). */
 static int lanczos(size_t n, size_t n_eff, apply_fn op, proj_fn proj, void *ctx, int n_want,
-                   int max_steps, double rtol, double *vec, lanczos_out *out, pk_err *err)
+                   int max_steps, double rtol, double *vec, int n_vec, lanczos_out *out,
+                   pk_err *err)
 {
     memset(out, 0, sizeof *out);
     if (n_eff == 0)
@@ -787,19 +791,20 @@ static int lanczos(size_t n, size_t n_eff, apply_fn op, proj_fn proj, void *ctx,
         for (size_t i = 0; i < n; i++)
             wv[i] /= beta[j];
     }
-    if (vec) {
-        memset(vec, 0, n * sizeof *vec);
+    for (int r = 0; vec && r < n_vec && r < m; r++) {
+        double *vr = vec + (size_t)r * n;
+        memset(vr, 0, n * sizeof *vr);
         for (int i = 0; i < m; i++) {
-            double c = S[i * m + ord[0]];
+            double c = S[i * m + ord[r]];
             const double *vi = V + (size_t)i * n;
             for (size_t k = 0; k < n; k++)
-                vec[k] += c * vi[k];
+                vr[k] += c * vi[k];
         }
-        proj(ctx, vec);
-        double nn = sqrt(dot(n, vec, vec));
+        proj(ctx, vr);
+        double nn = sqrt(dot(n, vr, vr));
         if (nn > 0.0)
             for (size_t k = 0; k < n; k++)
-                vec[k] /= nn;
+                vr[k] /= nn;
     }
 done:
     free(V);
@@ -886,7 +891,7 @@ pk_hessian *pk_hessian_create(const pk_model *m, pk_err *err)
     h->xt = malloc(h->n_dof * sizeof *h->xt);
     h->gt = malloc(h->n_dof * sizeof *h->gt);
     h->p = malloc(h->n_dof * sizeof *h->p);
-    h->hint = malloc(h->n_dof * sizeof *h->hint);
+    h->hint = malloc(BORDER_HINTS * h->n_dof * sizeof *h->hint);
     h->ev = pk_evaluator_create(m, err);
     if (!h->ev) {
         pk_hessian_destroy(h);
@@ -1118,6 +1123,7 @@ typedef struct {
     int have_inertia;
     long neg, zero; /* negative / zero eigenvalues of A and S together (have_inertia) */
     long failed_dof;
+    double ln_det_S; /* ln |det| of the 3x3 strain Schur complement (when formed) */
 } fact_info;
 
 /* Load the system values into h->A and h->Bs: the assembled K, with node `fixed`'s rows and
@@ -1240,6 +1246,7 @@ static int factorize(pk_hessian *h, int ldl, double shift, fact_info *fi, pk_err
     double a[9], v[9], w[3];
     memcpy(a, S, sizeof a);
     jacobi_eig(3, a, v, w);
+    fi->ln_det_S = log(fabs(w[0])) + log(fabs(w[1])) + log(fabs(w[2]));
     long negS = 0, zeroS = 0;
     double wmax = fmax(fabs(w[0]), fmax(fabs(w[1]), fabs(w[2])));
     for (int c = 0; c < 3; c++) {
@@ -1291,6 +1298,117 @@ static int solve_sys(pk_hessian *h, const double *b, double *y, pk_err *err)
         y[i] = y1[i] - h->X[i] * y2[0] - h->X[n3 + i] * y2[1] - h->X[2 * n3 + i] * y2[2];
     for (int c = 0; c < 3; c++)
         y[n3 + c] = y2[c];
+    return PK_OK;
+}
+
+/* -- eigenvalue estimates -- */
+
+typedef struct {
+    pk_hessian *h;
+    int flat, fix_cell, reduced;
+    size_t fixed;
+} op_ctx;
+
+/* Project onto the complement of the translations and of the frozen variables. */
+static void proj_full(void *vctx, double *v)
+{
+    const op_ctx *c = vctx;
+    size_t nn = c->h->n_nodes, n3 = c->h->n3;
+    double mean[3] = {0, 0, 0};
+    for (size_t i = 0; i < nn; i++)
+        for (int a = 0; a < 3; a++)
+            mean[a] += v[3 * i + a];
+    for (int a = 0; a < 3; a++)
+        mean[a] /= (double)nn;
+    for (size_t i = 0; i < nn; i++)
+        for (int a = 0; a < 3; a++)
+            v[3 * i + a] = (a == 2 && c->flat) ? 0.0 : v[3 * i + a] - mean[a];
+    if (c->fix_cell)
+        v[n3] = v[n3 + 1] = v[n3 + 2] = 0.0;
+}
+
+/* out = P (K - shift)^-1 P in. With the reduced (fixed-node) factorisation at shift 0, the
+ * solution with the fixed node's entries at zero solves K y = b for b orthogonal to the
+ * translations, and its projection is the pseudo-inverse applied to b. */
+static int op_full(void *vctx, const double *in, double *out, pk_err *err)
+{
+    op_ctx *c = vctx;
+    memcpy(out, in, c->h->n_dof * sizeof *out);
+    if (c->reduced)
+        for (int a = 0; a < 3; a++)
+            out[3 * c->fixed + a] = 0.0;
+    int rc = solve_sys(c->h, out, out, err);
+    if (rc != PK_OK)
+        return rc;
+    proj_full(c, out);
+    return PK_OK;
+}
+
+void pk_hessian_mode_signs(const pk_model *m, const double *z, size_t stride, double floor,
+                           signed char *signs)
+{
+    size_t nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m);
+    double mean = 0.0, zmax = 0.0, all_max = 0.0;
+    for (size_t i = 0; i < nn; i++)
+        mean += z[i * stride];
+    mean /= (double)nn;
+    for (size_t i = 0; i < nn; i++)
+        all_max = fmax(all_max, fabs(z[i * stride] - mean));
+    for (size_t q = 0; q < ni; q++)
+        zmax = fmax(zmax, fabs(z[pk_model_impurity_node(m, q) * stride] - mean));
+    /* a field that vanishes at the impurities (an in-plane mode) has no signs */
+    int none = !(zmax > 1e-6 * all_max);
+    int flip = 0, first = 1;
+    for (size_t q = 0; q < ni; q++) {
+        double v = z[pk_model_impurity_node(m, q) * stride] - mean;
+        signed char s = (none || !(fabs(v) > floor * zmax)) ? 0 : (v > 0.0 ? 1 : -1);
+        if (s != 0 && first) {
+            flip = s < 0;
+            first = 0;
+        }
+        signs[q] = flip ? (signed char)-s : s;
+    }
+}
+
+static void sort_ascending(int n, double *v, double *w)
+{
+    for (int a = 1; a < n; a++) {
+        double t = v[a], tw = w[a];
+        int b = a;
+        while (b > 0 && v[b - 1] > t) {
+            v[b] = v[b - 1];
+            w[b] = w[b - 1];
+            b--;
+        }
+        v[b] = t;
+        w[b] = tw;
+    }
+}
+
+/* Lanczos at shift sigma with the current factorisation; fills the eigenvalue fields of res. */
+static int eigen_at(pk_hessian *h, op_ctx *ctx, double sigma, const pk_hessian_opts *o,
+                    pk_hessian_result *res, double *mode, pk_err *err)
+{
+    size_t n_frozen = 3 + (o->flat ? h->n_nodes - 1 : 0) + (o->fix_cell ? 3 : 0);
+    size_t n_eff = h->n_dof > n_frozen ? h->n_dof - n_frozen : 0;
+    lanczos_out lo;
+    int rc = lanczos(h->n_dof, n_eff, op_full, proj_full, ctx, o->n_eigen, o->lanczos_steps,
+                     o->eig_rtol, mode, 1, &lo, err);
+    if (rc != PK_OK)
+        return rc;
+    res->n_eigen = lo.n_found;
+    res->shift = sigma;
+    res->lanczos_steps = lo.steps;
+    /* the lowest eigenvalue is the one that matters; the others carry their residual bounds */
+    res->eigen_converged =
+        lo.n_found > 0 && (lo.converged || lo.resid[0] <= o->eig_rtol * fabs(lo.theta[0]));
+    for (int a = 0; a < lo.n_found; a++) {
+        double th = lo.theta[a];
+        res->eigen[a] = sigma + 1.0 / th;
+        /* a residual r of the inverse moves 1/theta by about r/theta^2 */
+        res->eigen_resid[a] = lo.resid[a] / (th * th);
+    }
+    sort_ascending(res->n_eigen, res->eigen, res->eigen_resid);
     return PK_OK;
 }
 
@@ -1523,6 +1641,72 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
     return PK_OK;
 }
 
+/* The first border from hint vectors: of each, the largest node components (allowed ones) until
+ * they carry 97% of its weight on the node dofs, at most BORDER_FROM_HINTS / n_hint of them (at
+ * least 2), so that failing Cholesky columns still find room. Borders chosen this way keep the
+ * interior block well conditioned; failing columns alone leave it nearly singular (Schur margins
+ * 1e-13 against 5e-9 relative on the flat saddles of tests/test_inertia.c). */
+#define BORDER_FROM_HINTS 12
+static void border_from_hints(pk_hessian *h, const double *hint, int n_hint)
+{
+    int cap = n_hint > 0 ? BORDER_FROM_HINTS / n_hint : 0;
+    if (cap < 2)
+        cap = 2;
+    for (int k = 0; k < n_hint; k++) {
+        const double *v = hint + (size_t)k * h->n_dof;
+        double tot = dot(h->n3, v, v), got = 0.0;
+        for (int r = 0; r < cap && got < 0.97 * tot; r++) {
+            size_t best = h->n3;
+            double vb = 0.0;
+            for (size_t i = 0; i < h->n3; i++)
+                if (fabs(v[i]) > vb && border_can_take(h, i)) {
+                    vb = fabs(v[i]);
+                    best = i;
+                }
+            if (best == h->n3)
+                break;
+            border_add(h, best);
+            got += vb * vb;
+        }
+    }
+}
+
+/* Hints for the border when none are given: the Ritz vectors of the negative eigenvalues among
+ * the BORDER_HINTS lowest of K, by shift-invert Lanczos at a shift proved (Cholesky) to lie below
+ * the spectrum, as in pk_hessian_check. Leaves the count in *n_out (0 if no shift was found). */
+static int internal_hints(pk_hessian *h, size_t fixed, int *n_out, pk_err *err)
+{
+    *n_out = 0;
+    op_ctx ctx = {h, h->asm_flat, h->asm_fix_cell, 0, fixed};
+    load_system(h, 0, fixed);
+    double sigma = -1e-3 * h->diag_max;
+    int found = 0, rc = PK_OK;
+    fact_info fi;
+    for (int k = 0; k < 40 && rc == PK_OK; k++, sigma *= 4.0) {
+        rc = factorize(h, 0, -sigma, &fi, err);
+        if (rc == PK_OK && fi.posdef) {
+            found = 1;
+            break;
+        }
+    }
+    if (rc != PK_OK || !found)
+        return rc;
+    size_t n_frozen = 3 + (h->asm_flat ? h->n_nodes - 1 : 0) + (h->asm_fix_cell ? 3 : 0);
+    size_t n_eff = h->n_dof > n_frozen ? h->n_dof - n_frozen : 0;
+    lanczos_out lo;
+    /* hints need no accuracy: 1e-6 residual, 60 steps */
+    rc = lanczos(h->n_dof, n_eff, op_full, proj_full, &ctx, BORDER_HINTS, 60, 1e-6, h->hint,
+                 BORDER_HINTS, &lo, err);
+    if (rc != PK_OK)
+        return rc;
+    int nh = 0;
+    for (int a = 0; a < lo.n_found && a < BORDER_HINTS; a++)
+        if (sigma + 1.0 / lo.theta[a] < 0.0)
+            nh = a + 1; /* theta descending: eigenvalues ascending */
+    *n_out = nh;
+    return PK_OK;
+}
+
 /* Factorise the assembled K (fixed node removed) with a border: see pk_hessian_factor. */
 static int bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hint,
                            pk_hessian_inertia *in, pk_err *err)
@@ -1540,19 +1724,7 @@ static int bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int 
     h->bf_flat = h->asm_flat;
     h->bf_fix_cell = h->asm_fix_cell;
     border_clear(h);
-    /* -- the first border: the largest node component of each hint -- */
-    for (int k = 0; k < n_hint; k++) {
-        const double *v = hint + (size_t)k * h->n_dof;
-        size_t best = h->n3;
-        double vb = 0.0;
-        for (size_t i = 0; i < h->n3; i++)
-            if (fabs(v[i]) > vb && border_can_take(h, i)) {
-                vb = fabs(v[i]);
-                best = i;
-            }
-        if (best < h->n3)
-            border_add(h, best);
-    }
+    border_from_hints(h, hint, n_hint);
     /* -- Cholesky of A'; each failure moves its failing column into the border -- */
     h->cc.supernodal = CHOLMOD_SUPERNODAL;
     h->cc.final_ll = 1;
@@ -1571,6 +1743,19 @@ static int bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int 
         if (h->cc.status != CHOLMOD_NOT_POSDEF) {
             proved = 1;
             break;
+        }
+        if (n_hint == 0 && h->n_b == 0) {
+            /* no hints given: the lowest modes of K (each costs a few factorisations) */
+            int nh = 0;
+            rc = internal_hints(h, fixed, &nh, err);
+            if (rc != PK_OK)
+                return rc;
+            n_hint = -1; /* computed once */
+            if (nh > 0) {
+                border_from_hints(h, h->hint, nh);
+                if (h->n_b > 0)
+                    continue;
+            }
         }
         size_t minor = h->L_ll->minor;
         const sslong *perm = h->L_ll->Perm;
@@ -1712,117 +1897,6 @@ int pk_hessian_apply(const pk_hessian *h, const double *v, double *Kv, pk_err *e
     return PK_OK;
 }
 
-/* -- eigenvalue estimates -- */
-
-typedef struct {
-    pk_hessian *h;
-    int flat, fix_cell, reduced;
-    size_t fixed;
-} op_ctx;
-
-/* Project onto the complement of the translations and of the frozen variables. */
-static void proj_full(void *vctx, double *v)
-{
-    const op_ctx *c = vctx;
-    size_t nn = c->h->n_nodes, n3 = c->h->n3;
-    double mean[3] = {0, 0, 0};
-    for (size_t i = 0; i < nn; i++)
-        for (int a = 0; a < 3; a++)
-            mean[a] += v[3 * i + a];
-    for (int a = 0; a < 3; a++)
-        mean[a] /= (double)nn;
-    for (size_t i = 0; i < nn; i++)
-        for (int a = 0; a < 3; a++)
-            v[3 * i + a] = (a == 2 && c->flat) ? 0.0 : v[3 * i + a] - mean[a];
-    if (c->fix_cell)
-        v[n3] = v[n3 + 1] = v[n3 + 2] = 0.0;
-}
-
-/* out = P (K - shift)^-1 P in. With the reduced (fixed-node) factorisation at shift 0, the
- * solution with the fixed node's entries at zero solves K y = b for b orthogonal to the
- * translations, and its projection is the pseudo-inverse applied to b. */
-static int op_full(void *vctx, const double *in, double *out, pk_err *err)
-{
-    op_ctx *c = vctx;
-    memcpy(out, in, c->h->n_dof * sizeof *out);
-    if (c->reduced)
-        for (int a = 0; a < 3; a++)
-            out[3 * c->fixed + a] = 0.0;
-    int rc = solve_sys(c->h, out, out, err);
-    if (rc != PK_OK)
-        return rc;
-    proj_full(c, out);
-    return PK_OK;
-}
-
-void pk_hessian_mode_signs(const pk_model *m, const double *z, size_t stride, double floor,
-                           signed char *signs)
-{
-    size_t nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m);
-    double mean = 0.0, zmax = 0.0, all_max = 0.0;
-    for (size_t i = 0; i < nn; i++)
-        mean += z[i * stride];
-    mean /= (double)nn;
-    for (size_t i = 0; i < nn; i++)
-        all_max = fmax(all_max, fabs(z[i * stride] - mean));
-    for (size_t q = 0; q < ni; q++)
-        zmax = fmax(zmax, fabs(z[pk_model_impurity_node(m, q) * stride] - mean));
-    /* a field that vanishes at the impurities (an in-plane mode) has no signs */
-    int none = !(zmax > 1e-6 * all_max);
-    int flip = 0, first = 1;
-    for (size_t q = 0; q < ni; q++) {
-        double v = z[pk_model_impurity_node(m, q) * stride] - mean;
-        signed char s = (none || !(fabs(v) > floor * zmax)) ? 0 : (v > 0.0 ? 1 : -1);
-        if (s != 0 && first) {
-            flip = s < 0;
-            first = 0;
-        }
-        signs[q] = flip ? (signed char)-s : s;
-    }
-}
-
-static void sort_ascending(int n, double *v, double *w)
-{
-    for (int a = 1; a < n; a++) {
-        double t = v[a], tw = w[a];
-        int b = a;
-        while (b > 0 && v[b - 1] > t) {
-            v[b] = v[b - 1];
-            w[b] = w[b - 1];
-            b--;
-        }
-        v[b] = t;
-        w[b] = tw;
-    }
-}
-
-/* Lanczos at shift sigma with the current factorisation; fills the eigenvalue fields of res. */
-static int eigen_at(pk_hessian *h, op_ctx *ctx, double sigma, const pk_hessian_opts *o,
-                    pk_hessian_result *res, double *mode, pk_err *err)
-{
-    size_t n_frozen = 3 + (o->flat ? h->n_nodes - 1 : 0) + (o->fix_cell ? 3 : 0);
-    size_t n_eff = h->n_dof > n_frozen ? h->n_dof - n_frozen : 0;
-    lanczos_out lo;
-    int rc = lanczos(h->n_dof, n_eff, op_full, proj_full, ctx, o->n_eigen, o->lanczos_steps,
-                     o->eig_rtol, mode, &lo, err);
-    if (rc != PK_OK)
-        return rc;
-    res->n_eigen = lo.n_found;
-    res->shift = sigma;
-    res->lanczos_steps = lo.steps;
-    /* the lowest eigenvalue is the one that matters; the others carry their residual bounds */
-    res->eigen_converged =
-        lo.n_found > 0 && (lo.converged || lo.resid[0] <= o->eig_rtol * fabs(lo.theta[0]));
-    for (int a = 0; a < lo.n_found; a++) {
-        double th = lo.theta[a];
-        res->eigen[a] = sigma + 1.0 / th;
-        /* a residual r of the inverse moves 1/theta by about r/theta^2 */
-        res->eigen_resid[a] = lo.resid[a] / (th * th);
-    }
-    sort_ascending(res->n_eigen, res->eigen, res->eigen_resid);
-    return PK_OK;
-}
-
 int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
                      pk_hessian_result *res, double *mode, signed char *mode_signs, pk_err *err)
 {
@@ -1846,22 +1920,29 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
     if (rc != PK_OK)
         return rc;
     res->failed_dof = fi.failed_dof;
+    res->ln_prod_positive = NAN;
     if (fi.posdef) {
         res->is_minimum = 1;
         res->index = 0;
+        res->index_exact = 1;
+        res->n_border = o->fix_cell ? 0 : 3;
+        /* the proof's factor: ln det K_{-f} = 2 sum ln L_jj + ln det S, plus d ln N */
+        res->ln_prod_positive = factor_logdet(h->L_ll) + (o->fix_cell ? 0.0 : fi.ln_det_S) +
+                                (o->flat ? 2.0 : 3.0) * log((double)h->n_nodes);
     } else if (o->want_index) {
-        if (fi.have_inertia) { /* A positive definite, S not: exact from the 3x3 */
-            res->index = fi.neg;
-            res->n_zero_pivots = fi.zero;
-        } else {
-            fact_info fl;
-            rc = factorize(h, 1, 0.0, &fl, err);
-            if (rc != PK_OK)
-                return rc;
-            res->index = fl.neg;
-            res->n_zero_pivots = fl.zero;
-            res->index_is_estimate = 1;
-        }
+        /* the count of pk_hessian_factor: a proof unless the border cannot be found */
+        pk_hessian_inertia in;
+        rc = bordered_factor(h, o->fixed_node, NULL, 0, &in, err);
+        if (rc != PK_OK && rc != PK_ENUMERIC)
+            return rc;
+        rc = PK_OK;
+        res->index = in.n_negative;
+        res->n_zero_pivots = in.n_zero;
+        res->index_exact = in.is_exact;
+        res->index_is_estimate = !in.is_exact;
+        res->n_border = in.n_border;
+        res->schur_margin = in.schur_margin;
+        res->ln_prod_positive = in.ln_abs_det; /* the negative eigenvalues come off below */
     }
     double t2 = now_seconds();
     res->seconds_factor = t2 - t1;
@@ -1912,6 +1993,15 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
             pk_hessian_mode_signs(h->model, mode + 2, 3, o->sign_floor, mode_signs);
     } else if (mode_signs) {
         memset(mode_signs, 0, pk_model_n_impurities(h->model));
+    }
+    if (!res->is_minimum && isfinite(res->ln_prod_positive)) {
+        /* ln of the positive part: every negative eigenvalue must be among the estimates */
+        if (res->index <= res->n_eigen && (res->index == 0 || res->eigen[res->index - 1] < 0.0) &&
+            (res->index == res->n_eigen || res->eigen[res->index] > 0.0))
+            for (long a = 0; a < res->index; a++)
+                res->ln_prod_positive -= log(fabs(res->eigen[a]));
+        else
+            res->ln_prod_positive = NAN;
     }
     res->seconds_eigen = now_seconds() - t2;
     res->factorizations = h->factorizations - f0;
@@ -2325,7 +2415,7 @@ int pk_hessian_zz_lowest(pk_hessian_zz *p, double kappa_tilde, int n_steps, doub
     lanczos_out lo;
     /* the residual tolerance of the mode: 1e-10 of the inverse's largest value */
     rc = lanczos(p->n, p->n - 1, op_zz, proj_mean, &ctx, 1, n_steps > 0 ? n_steps : 40, 1e-10, mode,
-                 &lo, err);
+                 1, &lo, err);
     if (rc != PK_OK)
         return rc;
     *lambda = lo.n_found > 0 ? 1.0 / lo.theta[0] : NAN;
