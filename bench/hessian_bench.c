@@ -13,6 +13,7 @@
 #include <cholmod.h>
 
 #include "pucker/pucker.h"
+#include "stability/hessian_internal.h"
 
 #include "bench_util.h"
 
@@ -155,7 +156,8 @@ static void bare_start(bare_solver *b, cholmod_sparse *A, int ordering)
     b->is_super = b->L->is_super;
 }
 
-/* One numeric factorisation; omp_off: CHOLMOD's OpenMP loops disabled as src/stability/hessian.c does. */
+/* One numeric factorisation; omp_off: CHOLMOD's OpenMP loops disabled as src/stability/hessian.c
+ * does. */
 static void bare_factor(bare_solver *b, cholmod_sparse *A, int omp_off, double *wall, double *cpu)
 {
     int lv = omp_get_max_active_levels();

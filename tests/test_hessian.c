@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "pucker/hessian.h"
+#include "stability/hessian_internal.h" /* pk_hessian_node_block */
 #include "testutil.h"
 
 /* -- helpers -- */

@@ -73,14 +73,6 @@ int pk_hessian_assemble(pk_hessian *h, const double *x, const pk_hessian_opts *o
  * assembled yet). */
 int pk_hessian_to_dense(const pk_hessian *h, double *H, pk_err *err);
 
-/* Copy the node block A of the last assembly out as an upper-triangular CSC matrix of 3*n_nodes
- * columns: colp (3*n_nodes + 1 entries), rowi and val (pk_hessian_nnz entries each), all the
- * caller's. reduced: node fixed_node's rows and columns replaced by the identity, the matrix that
- * pk_hessian_check factorises. For comparisons with other sparse solvers (bench/hessian_bench.c).
- * PK_OK or PK_EINVAL (nothing assembled yet, fixed_node out of range). */
-int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, size_t *colp,
-                          size_t *rowi, double *val, pk_err *err);
-
 /* -- any inertia: the bordered factorisation (docs/hessian.md, Exact inertia) -- */
 
 /* Largest number of node dofs in the dense border of pk_hessian_factor (besides the strains). */

@@ -1,0 +1,498 @@
+/* The bordered factorisation of a Hessian of any inertia (pk_hessian_factor): the node block
+ * with a border of dofs removed is proved positive definite by a supernodal Cholesky, and the
+ * border (with the strains) is a dense Schur complement whose eigenvalues give the rest of the
+ * inertia (Haynsworth); ln |det|, solves and products with K. docs/hessian.md, Exact inertia. */
+#include "pucker/dense.h"
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "stability/hessian_internal.h"
+
+/* -- the bordered factorisation of any inertia (pk_hessian_factor) -- */
+
+/* ln det of a Cholesky factor: 2 sum ln L_jj (supernodal or simplicial LL^T); for a simplicial
+ * LDL^T, sum ln |D_j|. */
+double hs_factor_logdet(const cholmod_factor *L)
+{
+    double s = 0.0;
+    const double *x = L->x;
+    if (L->is_super) {
+        const sslong *super = L->super, *pi = L->pi, *px = L->px;
+        for (size_t k = 0; k < L->nsuper; k++) {
+            sslong nscol = super[k + 1] - super[k], nsrow = pi[k + 1] - pi[k];
+            for (sslong j = 0; j < nscol; j++)
+                s += log(x[px[k] + j * nsrow + j]);
+        }
+        return 2.0 * s;
+    }
+    const sslong *lp = L->p;
+    for (size_t j = 0; j < L->n; j++)
+        s += log(fabs(x[lp[j]]));
+    return L->is_ll ? 2.0 * s : s;
+}
+
+static int border_alloc(pk_hessian *h, pk_err *err)
+{
+    if (h->b_map)
+        return PK_OK;
+    size_t n3 = h->n3, nc = PK_HESSIAN_MAX_BORDER + 3;
+    if (n3 > SIZE_MAX / sizeof(double) / nc)
+        return pk_err_set(err, PK_ENOMEM, "border columns too large (%zu x %zu)", n3, nc);
+    h->Qb = malloc(nc * n3 * sizeof *h->Qb);
+    h->Xb = malloc(nc * n3 * sizeof *h->Xb);
+    h->rw = malloc(n3 * sizeof *h->rw);
+    h->b_map = malloc(n3 * sizeof *h->b_map);
+    if (!h->Qb || !h->Xb || !h->rw || !h->b_map) {
+        free(h->Qb);
+        free(h->Xb);
+        free(h->rw);
+        free(h->b_map);
+        h->Qb = h->Xb = h->rw = NULL;
+        h->b_map = NULL;
+        return pk_err_set(err, PK_ENOMEM, "out of memory for the border of the Hessian");
+    }
+    for (size_t i = 0; i < n3; i++)
+        h->b_map[i] = -1;
+    return PK_OK;
+}
+
+/* Can node dof i join the border? Not the fixed node's, not a frozen z, not already in. */
+static int border_can_take(const pk_hessian *h, size_t i)
+{
+    return i < h->n3 && i / 3 != h->bf_fixed && !(h->bf_flat && i % 3 == 2) && h->b_map[i] < 0 &&
+           h->n_b < PK_HESSIAN_MAX_BORDER;
+}
+
+static void border_add(pk_hessian *h, size_t i)
+{
+    h->b_map[i] = h->n_b;
+    h->b_dof[h->n_b++] = i;
+}
+
+static void border_clear(pk_hessian *h)
+{
+    for (int t = 0; t < h->n_b; t++)
+        h->b_map[h->b_dof[t]] = -1;
+    h->n_b = 0;
+}
+
+/* h->A <- the assembled node block with the fixed node's and the border's rows and columns
+ * replaced by the identity (A'). */
+static void load_bordered(pk_hessian *h)
+{
+    size_t n3 = h->n3, nnz = pk_hessian_nnz(h), fixed = h->bf_fixed;
+    double *ax = h->A->x;
+    memcpy(ax, h->val, nnz * sizeof *ax);
+    const sslong *colp = h->A->p, *ri = h->A->i;
+    for (size_t j = 0; j < n3; j++)
+        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            if (i / 3 == fixed || j / 3 == fixed || h->b_map[i] >= 0 || h->b_map[j] >= 0)
+                ax[k] = (i == j) ? 1.0 : 0.0;
+        }
+}
+
+/* With A' = LL^T proved positive definite: the border columns Qb (K_red on the interior rows),
+ * the border block R, X = A'^-1 Qb, the Schur complement R - Qb^T X and its eigenvalues (their
+ * signs are the rest of the inertia, Haynsworth), its inverse for the solves, and ln |det|. */
+static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
+{
+    size_t n3 = h->n3, fixed = h->bf_fixed;
+    int nb = h->n_b, nc = h->bf_fix_cell ? 0 : 3, m = nb + nc;
+    h->n_bs = m;
+    in->n_border = m;
+    in->has_border_proof = 1;
+    for (int t = 0; t < nb; t++)
+        in->border_dof[t] = (long)h->b_dof[t];
+    double R[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
+    memset(R, 0, sizeof R);
+    memset(h->Qb, 0, (size_t)m * n3 * sizeof *h->Qb);
+    /* -- border columns and block: one pass over the stored upper triangle -- */
+    const sslong *colp = h->A->p, *ri = h->A->i;
+    double gersh = 0.0; /* ||A'||_2 <= its largest absolute row sum */
+    double *rs = h->rw;
+    memset(rs, 0, n3 * sizeof *rs);
+    for (size_t j = 0; j < n3; j++)
+        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            double v = h->val[k];
+            if (i / 3 == fixed || j / 3 == fixed)
+                continue;
+            long bi = h->b_map[i], bj = h->b_map[j];
+            if (bi >= 0 && bj >= 0) {
+                R[bi * m + bj] = v;
+                R[bj * m + bi] = v;
+            } else if (bj >= 0) {
+                h->Qb[(size_t)bj * n3 + i] += v;
+            } else if (bi >= 0) {
+                h->Qb[(size_t)bi * n3 + j] += v;
+            } else {
+                rs[i] += fabs(v);
+                if (i != j)
+                    rs[j] += fabs(v);
+            }
+        }
+    for (size_t i = 0; i < n3; i++)
+        gersh = fmax(gersh, rs[i]);
+    gersh = fmax(gersh, 1.0); /* the identity rows */
+    for (int c = 0; c < nc; c++) {
+        double *q = h->Qb + (size_t)(nb + c) * n3;
+        for (size_t i = 0; i < n3; i++) {
+            if (i / 3 == fixed)
+                continue;
+            double v = h->Bc[(size_t)c * n3 + i];
+            long bi = h->b_map[i];
+            if (bi >= 0) {
+                R[bi * m + nb + c] = v;
+                R[(nb + c) * m + bi] = v;
+            } else {
+                q[i] = v;
+            }
+        }
+        for (int d = 0; d < nc; d++)
+            R[(nb + c) * m + nb + d] = h->C[c][d];
+    }
+    /* -- X = A'^-1 Qb: m solves -- */
+    double S[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
+    if (m > 0) {
+        cholmod_dense qv = hs_dense_view(h->Qb, n3, (size_t)m);
+        cholmod_dense *Xd = hs_cm_solve(CHOLMOD_A, h->L_ll, &qv, &h->cc);
+        if (!Xd)
+            return hs_cc_error(&h->cc, "solving for the border", err);
+        memcpy(h->Xb, Xd->x, (size_t)m * n3 * sizeof *h->Xb);
+        cholmod_l_free_dense(&Xd, &h->cc);
+    }
+    /* -- the Schur block and the round-off model of its entries (docs/hessian.md):
+     *    |dS_ab| <= c eps (||A'|| |x_a| |x_b| + |q_a| |x_b|) + eps |R_ab|, c = sqrt(n3) -- */
+    double cn = sqrt((double)n3), e2 = 0.0, nR = 0.0;
+    double xn[PK_HESSIAN_MAX_BORDER + 3], qn[PK_HESSIAN_MAX_BORDER + 3];
+    for (int a = 0; a < m; a++) {
+        xn[a] = sqrt(hs_dot(n3, h->Xb + (size_t)a * n3, h->Xb + (size_t)a * n3));
+        qn[a] = sqrt(hs_dot(n3, h->Qb + (size_t)a * n3, h->Qb + (size_t)a * n3));
+    }
+    for (int a = 0; a < m; a++)
+        for (int b = 0; b < m; b++) {
+            S[a * m + b] =
+                R[a * m + b] - hs_dot(n3, h->Qb + (size_t)a * n3, h->Xb + (size_t)b * n3);
+            double e = cn * DBL_EPSILON * (gersh * xn[a] * xn[b] + qn[a] * xn[b]) +
+                       DBL_EPSILON * fabs(R[a * m + b]);
+            e2 += e * e;
+            nR += R[a * m + b] * R[a * m + b];
+        }
+    for (int a = 0; a < m; a++) /* symmetrise round-off */
+        for (int b = a + 1; b < m; b++)
+            S[a * m + b] = S[b * m + a] = 0.5 * (S[a * m + b] + S[b * m + a]);
+    double w[PK_HESSIAN_MAX_BORDER + 3],
+        Z[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
+    double lnd = hs_factor_logdet(h->L_ll);
+    long neg = 0, zero = 0;
+    if (m > 0) {
+        int rc = pk_dense_eig_sym((size_t)m, S, w, Z, err);
+        if (rc != PK_OK)
+            return rc;
+        double wmax = fmax(fabs(w[0]), fabs(w[m - 1])), wmin = INFINITY;
+        /* the eigen solve adds m eps ||S||; a safety factor 10 on the whole model */
+        double tol = 10.0 * (sqrt(e2) + (double)m * DBL_EPSILON * wmax);
+        for (int a = 0; a < m; a++) {
+            wmin = fmin(wmin, fabs(w[a]));
+            if (!(fabs(w[a]) > tol))
+                zero++;
+            else if (w[a] < 0.0)
+                neg++;
+        }
+        in->schur_margin = wmax > 0.0 ? wmin / wmax : 0.0;
+        in->schur_tol = wmax > 0.0 ? tol / wmax : INFINITY;
+        for (int a = 0; a < m; a++)
+            lnd += log(fabs(w[a]));
+    } else {
+        in->schur_margin = 1.0;
+        in->schur_tol = 0.0;
+    }
+    (void)nR;
+    in->n_negative = neg;
+    in->n_zero = zero;
+    in->is_exact = zero == 0;
+    if (zero > 0) {
+        in->ln_abs_det = NAN;
+        return pk_err_set(err, PK_ENUMERIC,
+                          "the Hessian is singular: %ld Schur eigenvalue%s within the round-off "
+                          "margin %.3g of zero",
+                          zero, zero == 1 ? "" : "s", in->schur_tol);
+    }
+    /* pdet K = det K_{-f} / det(U_f)^2, det(U_f)^2 = N^-d for the d translations removed */
+    double ntr = h->bf_flat ? 2.0 : 3.0;
+    in->ln_abs_det = lnd + ntr * log((double)h->n_nodes);
+    for (int a = 0; a < m; a++)
+        for (int b = 0; b < m; b++) {
+            double v = 0.0;
+            for (int e = 0; e < m; e++)
+                v += Z[a * m + e] * Z[b * m + e] / w[e];
+            h->b_inv[a * m + b] = v;
+        }
+    /* warm up the one-column solve workspace: pk_hessian_solve allocates nothing */
+    memset(h->rw, 0, n3 * sizeof *h->rw);
+    cholmod_dense bd = hs_dense_view(h->rw, n3, 1);
+    if (!hs_cm_solve2(h->L_ll, &bd, &h->wX, &h->wY, &h->wE, &h->cc))
+        return hs_cc_error(&h->cc, "solve", err);
+    h->bf_state = 1;
+    return PK_OK;
+}
+
+/* The first border from hint vectors: of each, the largest node components (allowed ones) until
+ * they carry 97% of its weight on the node dofs, at most BORDER_FROM_HINTS / n_hint of them (at
+ * least 2), so that failing Cholesky columns still find room. Borders chosen this way keep the
+ * interior block well conditioned; failing columns alone leave it nearly singular (Schur margins
+ * 1e-13 against 5e-9 relative on the flat saddles of tests/test_inertia.c). */
+#define BORDER_FROM_HINTS 12
+static void border_from_hints(pk_hessian *h, const double *hint, int n_hint)
+{
+    int cap = n_hint > 0 ? BORDER_FROM_HINTS / n_hint : 0;
+    if (cap < 2)
+        cap = 2;
+    for (int k = 0; k < n_hint; k++) {
+        const double *v = hint + (size_t)k * h->n_dof;
+        double tot = hs_dot(h->n3, v, v), got = 0.0;
+        for (int r = 0; r < cap && got < 0.97 * tot; r++) {
+            size_t best = h->n3;
+            double vb = 0.0;
+            for (size_t i = 0; i < h->n3; i++)
+                if (fabs(v[i]) > vb && border_can_take(h, i)) {
+                    vb = fabs(v[i]);
+                    best = i;
+                }
+            if (best == h->n3)
+                break;
+            border_add(h, best);
+            got += vb * vb;
+        }
+    }
+}
+
+/* Hints for the border when none are given: the Ritz vectors of the negative eigenvalues among
+ * the BORDER_HINTS lowest of K, by shift-invert Lanczos at a shift proved (Cholesky) to lie below
+ * the spectrum, as in pk_hessian_check. Leaves the count in *n_out (0 if no shift was found). */
+static int internal_hints(pk_hessian *h, size_t fixed, int *n_out, pk_err *err)
+{
+    *n_out = 0;
+    op_ctx ctx = {h, h->asm_flat, h->asm_fix_cell, 0, fixed};
+    hs_load_system(h, 0, fixed);
+    double sigma = -1e-3 * h->diag_max;
+    int found = 0, rc = PK_OK;
+    fact_info fi;
+    for (int k = 0; k < 40 && rc == PK_OK; k++, sigma *= 4.0) {
+        rc = hs_factorize(h, 0, -sigma, &fi, err);
+        if (rc == PK_OK && fi.posdef) {
+            found = 1;
+            break;
+        }
+    }
+    if (rc != PK_OK || !found)
+        return rc;
+    size_t n_frozen = 3 + (h->asm_flat ? h->n_nodes - 1 : 0) + (h->asm_fix_cell ? 3 : 0);
+    size_t n_eff = h->n_dof > n_frozen ? h->n_dof - n_frozen : 0;
+    lanczos_out lo;
+    /* hints need no accuracy: 1e-6 residual, 60 steps */
+    rc = hs_lanczos(h->n_dof, n_eff, hs_op_full, hs_proj_full, &ctx, BORDER_HINTS, 60, 1e-6,
+                    h->hint, BORDER_HINTS, &lo, err);
+    if (rc != PK_OK)
+        return rc;
+    int nh = 0;
+    for (int a = 0; a < lo.n_found && a < BORDER_HINTS; a++)
+        if (sigma + 1.0 / lo.theta[a] < 0.0)
+            nh = a + 1; /* theta descending: eigenvalues ascending */
+    *n_out = nh;
+    return PK_OK;
+}
+
+/* Factorise the assembled K (fixed node removed) with a border: see pk_hessian_factor. */
+int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hint,
+                       pk_hessian_inertia *in, pk_err *err)
+{
+    memset(in, 0, sizeof *in);
+    in->ln_abs_det = NAN;
+    long f0 = h->factorizations;
+    int rc = border_alloc(h, err);
+    if (rc != PK_OK)
+        return rc;
+    h->cur = NULL;
+    h->cur_ok = 0;
+    h->bf_state = 0;
+    h->bf_fixed = fixed;
+    h->bf_flat = h->asm_flat;
+    h->bf_fix_cell = h->asm_fix_cell;
+    border_clear(h);
+    border_from_hints(h, hint, n_hint);
+    /* -- Cholesky of A'; each failure moves its failing column into the border -- */
+    h->cc.supernodal = CHOLMOD_SUPERNODAL;
+    h->cc.final_ll = 1;
+    int proved = 0;
+    for (;;) {
+        load_bordered(h);
+        if (!h->L_ll) {
+            h->L_ll = hs_cm_analyze(h->A, &h->cc);
+            if (!h->L_ll)
+                return hs_cc_error(&h->cc, "symbolic analysis", err);
+        }
+        hs_cm_factorize(h->A, NULL, h->L_ll, &h->cc);
+        h->factorizations++;
+        if (h->cc.status < 0)
+            return hs_cc_error(&h->cc, "numeric factorisation", err);
+        if (h->cc.status != CHOLMOD_NOT_POSDEF) {
+            proved = 1;
+            break;
+        }
+        if (n_hint == 0 && h->n_b == 0) {
+            /* no hints given: the lowest modes of K (each costs a few factorisations) */
+            int nh = 0;
+            rc = internal_hints(h, fixed, &nh, err);
+            if (rc != PK_OK)
+                return rc;
+            n_hint = -1; /* computed once */
+            if (nh > 0) {
+                border_from_hints(h, h->hint, nh);
+                if (h->n_b > 0)
+                    continue;
+            }
+        }
+        size_t minor = h->L_ll->minor;
+        const sslong *perm = h->L_ll->Perm;
+        size_t dof = minor < h->n3 ? (perm ? (size_t)perm[minor] : minor) : h->n3;
+        if (!border_can_take(h, dof))
+            break;
+        border_add(h, dof);
+    }
+    if (proved) {
+        rc = border_schur(h, in, err);
+        in->factorizations = h->factorizations - f0;
+        return rc;
+    }
+    /* -- the border did not make A' positive definite: the unpivoted LDL^T estimate -- */
+    fact_info fi;
+    hs_load_system(h, 1, fixed);
+    rc = hs_factorize(h, 1, 0.0, &fi, err);
+    in->factorizations = h->factorizations - f0;
+    if (rc != PK_OK)
+        return rc;
+    in->n_negative = fi.neg;
+    in->n_zero = fi.zero;
+    in->is_exact = 0;
+    in->n_border = h->asm_fix_cell ? 0 : 3;
+    if (h->cur_ok) {
+        h->bf_state = 2;
+        h->bf_fixed = fixed;
+    }
+    if (fi.zero > 0)
+        return pk_err_set(err, PK_ENUMERIC, "the Hessian is singular (%ld zero pivots of LDL^T)",
+                          fi.zero);
+    return PK_OK;
+}
+
+int pk_hessian_factor(pk_hessian *h, const double *x, const pk_hessian_opts *o, const double *hint,
+                      int n_hint, pk_hessian_inertia *in, pk_err *err)
+{
+    memset(in, 0, sizeof *in);
+    in->ln_abs_det = NAN;
+    if (pk_hessian_opts_check(o, h->model, err) != PK_OK)
+        return PK_EINVAL;
+    if (n_hint < 0 || (n_hint > 0 && !hint))
+        return pk_err_set(err, PK_EINVAL, "hint count must be >= 0 with non-NULL hints (got %d)",
+                          n_hint);
+    int rc = hs_assemble(h, x, o->flat, o->fix_cell, err);
+    if (rc != PK_OK)
+        return rc;
+    return hs_bordered_factor(h, o->fixed_node, hint, n_hint, in, err);
+}
+
+int pk_hessian_solve(pk_hessian *h, const double *rhs, double *sol, pk_err *err)
+{
+    size_t n3 = h->n3, fixed = h->bf_fixed;
+    if (h->bf_state == 2) { /* the LDL^T fallback */
+        memcpy(sol, rhs, h->n_dof * sizeof *sol);
+        for (int a = 0; a < 3; a++)
+            sol[3 * fixed + a] = 0.0;
+        int rc = hs_solve_sys(h, sol, sol, err);
+        if (rc != PK_OK)
+            return rc;
+    } else if (h->bf_state == 1) {
+        int nb = h->n_b, m = h->n_bs;
+        double t[PK_HESSIAN_MAX_BORDER + 3], yb[PK_HESSIAN_MAX_BORDER + 3];
+        for (int a = 0; a < nb; a++)
+            t[a] = rhs[h->b_dof[a]];
+        for (int c = nb; c < m; c++)
+            t[c] = rhs[n3 + (size_t)(c - nb)];
+        memcpy(h->rw, rhs, n3 * sizeof *h->rw);
+        for (int a = 0; a < 3; a++)
+            h->rw[3 * fixed + a] = 0.0;
+        for (int a = 0; a < nb; a++)
+            h->rw[h->b_dof[a]] = 0.0;
+        if (h->bf_flat)
+            for (size_t i = 0; i < h->n_nodes; i++)
+                h->rw[3 * i + 2] = 0.0;
+        cholmod_dense bd = hs_dense_view(h->rw, n3, 1);
+        if (!hs_cm_solve2(h->L_ll, &bd, &h->wX, &h->wY, &h->wE, &h->cc))
+            return hs_cc_error(&h->cc, "solve", err);
+        const double *y = h->wX->x;
+        for (int a = 0; a < m; a++)
+            t[a] -= hs_dot(n3, h->Qb + (size_t)a * n3, y);
+        for (int a = 0; a < m; a++) {
+            double v = 0.0;
+            for (int b = 0; b < m; b++)
+                v += h->b_inv[a * m + b] * t[b];
+            yb[a] = v;
+        }
+        memcpy(sol, y, n3 * sizeof *sol);
+        for (int a = 0; a < m; a++) {
+            const double *xa = h->Xb + (size_t)a * n3;
+            for (size_t i = 0; i < n3; i++)
+                sol[i] -= xa[i] * yb[a];
+        }
+        for (int a = 0; a < nb; a++)
+            sol[h->b_dof[a]] = yb[a];
+        for (int c = 0; c < 3; c++)
+            sol[n3 + c] = h->bf_fix_cell ? 0.0 : yb[nb + c];
+    } else {
+        return pk_err_set(err, PK_EINVAL,
+                          "no usable factorisation (call pk_hessian_factor first; a singular one, "
+                          "or any later check or Newton run, leaves none)");
+    }
+    for (int a = 0; a < 3; a++)
+        sol[3 * fixed + a] = 0.0;
+    if (h->bf_flat)
+        for (size_t i = 0; i < h->n_nodes; i++)
+            sol[3 * i + 2] = 0.0;
+    if (h->bf_fix_cell)
+        sol[n3] = sol[n3 + 1] = sol[n3 + 2] = 0.0;
+    return PK_OK;
+}
+
+int pk_hessian_apply(const pk_hessian *h, const double *v, double *Kv, pk_err *err)
+{
+    if (!h->has_assembly)
+        return pk_err_set(err, PK_EINVAL, "no Hessian assembled yet");
+    size_t n3 = h->n3;
+    const sslong *colp = h->A->p, *ri = h->A->i;
+    memset(Kv, 0, h->n_dof * sizeof *Kv);
+    for (size_t j = 0; j < n3; j++)
+        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            double a = h->val[k];
+            Kv[i] += a * v[j];
+            if (i != j)
+                Kv[j] += a * v[i];
+        }
+    for (int c = 0; c < 3; c++) {
+        const double *b = h->Bc + (size_t)c * n3;
+        double s = 0.0;
+        for (size_t i = 0; i < n3; i++) {
+            Kv[i] += b[i] * v[n3 + c];
+            s += b[i] * v[i];
+        }
+        for (int d = 0; d < 3; d++)
+            s += h->C[c][d] * v[n3 + d];
+        Kv[n3 + c] = s;
+    }
+    return PK_OK;
+}

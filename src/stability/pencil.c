@@ -1,0 +1,231 @@
+/* The out-of-plane pencil kt*B + S of a flat state (paper Sec. II.B): at z = 0 the Hessian's
+ * z block, whose loss of positive definiteness as kt falls is the buckling threshold; used by
+ * threshold.c. */
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "stability/hessian_internal.h"
+
+/* -- the out-of-plane pencil kt*B + S of a flat state -- */
+
+struct pk_hessian_zz {
+    const pk_model *model;
+    size_t n, fixed;
+    node_graph g;
+    cholmod_common cc;
+    int cc_started;
+    cholmod_sparse *A;
+    double *bend, *stretch;
+    cholmod_factor *L;
+    cholmod_factor *L_ldl;
+    double *tmp;
+    long factorizations;
+};
+
+pk_hessian_zz *pk_hessian_zz_create(const pk_model *m, const double *x, size_t fixed_node,
+                                    pk_err *err)
+{
+    size_t nn = pk_model_n_nodes(m);
+    if (fixed_node >= nn) {
+        pk_err_set(err, PK_EINVAL, "fixed node %zu out of range (model has %zu nodes)", fixed_node,
+                   nn);
+        return NULL;
+    }
+    for (size_t i = 0; i < nn; i++)
+        if (x[3 * i + 2] != 0.0) {
+            pk_err_set(err, PK_EINVAL,
+                       "the out-of-plane pencil needs a flat state (node %zu has z = %g)", i,
+                       x[3 * i + 2]);
+            return NULL;
+        }
+    face_ws fw;
+    memset(&fw, 0, sizeof fw);
+    pk_hessian_zz *p = calloc(1, sizeof *p);
+    if (!p)
+        goto oom;
+    p->model = m;
+    p->n = nn;
+    p->fixed = fixed_node;
+    if (hs_graph_build(m->mesh, &p->g) != PK_OK || hs_face_ws_alloc(&fw, m->mesh->n_faces) != PK_OK)
+        goto oom;
+    hs_cc_init(&p->cc);
+    p->cc_started = 1;
+    p->A = hs_pattern_alloc(&p->g, 0, &p->cc);
+    if (!p->A) {
+        hs_cc_error(&p->cc, "allocating the pencil pattern", err);
+        goto fail;
+    }
+    size_t nnz = (size_t)((sslong *)p->A->p)[nn];
+    p->bend = calloc(nnz, sizeof *p->bend);
+    p->stretch = calloc(nnz, sizeof *p->stretch);
+    p->tmp = malloc(nn * sizeof *p->tmp);
+    if (!p->bend || !p->stretch || !p->tmp)
+        goto oom;
+    sink s;
+    memset(&s, 0, sizeof s);
+    s.g = &p->g;
+    s.colp = p->A->p;
+    s.zz = 1;
+    s.val = p->bend;
+    pk_params par = m->params;
+    hs_assemble_terms(m, x, 0.0, 1.0, &fw, &s);
+    s.val = p->stretch;
+    hs_assemble_terms(m, x, par.k, 0.0, &fw, &s);
+    hs_face_ws_free(&fw);
+    for (size_t i = 0; i < nnz; i++)
+        if (!isfinite(p->bend[i]) || !isfinite(p->stretch[i])) {
+            pk_err_set(err, PK_ENUMERIC, "the out-of-plane pencil has non-finite entries");
+            goto fail;
+        }
+    return p;
+oom:
+    pk_err_set(err, PK_ENOMEM, "out of memory creating the out-of-plane pencil");
+fail:
+    hs_face_ws_free(&fw);
+    pk_hessian_zz_destroy(p);
+    return NULL;
+}
+
+void pk_hessian_zz_destroy(pk_hessian_zz *p)
+{
+    if (!p)
+        return;
+    if (p->cc_started) {
+        cholmod_l_free_factor(&p->L, &p->cc);
+        cholmod_l_free_factor(&p->L_ldl, &p->cc);
+        cholmod_l_free_sparse(&p->A, &p->cc);
+        cholmod_l_finish(&p->cc);
+    }
+    hs_graph_free(&p->g);
+    free(p->bend);
+    free(p->stretch);
+    free(p->tmp);
+    free(p);
+}
+
+long pk_hessian_zz_factorizations(const pk_hessian_zz *p)
+{
+    return p->factorizations;
+}
+
+static void zz_load(pk_hessian_zz *p, double kt)
+{
+    size_t n = p->n;
+    const sslong *colp = p->A->p, *ri = p->A->i;
+    double *ax = p->A->x;
+    for (size_t j = 0; j < n; j++)
+        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            if (i == p->fixed || j == p->fixed)
+                ax[k] = i == j ? 1.0 : 0.0;
+            else
+                ax[k] = kt * p->bend[k] + p->stretch[k];
+        }
+}
+
+/* Factorise kt*B + S with the fixed node's row and column replaced by the identity. */
+static int zz_factorize(pk_hessian_zz *p, double kt, int *is_posdef, pk_err *err)
+{
+    if (!isfinite(kt))
+        return pk_err_set(err, PK_EINVAL, "kappa_tilde must be finite (got %g)", kt);
+    zz_load(p, kt);
+    p->cc.supernodal = CHOLMOD_SUPERNODAL;
+    p->cc.final_ll = 1;
+    if (!p->L) {
+        p->L = hs_cm_analyze(p->A, &p->cc);
+        if (!p->L)
+            return hs_cc_error(&p->cc, "symbolic analysis of the pencil", err);
+    }
+    hs_cm_factorize(p->A, NULL, p->L, &p->cc);
+    p->factorizations++;
+    if (p->cc.status < 0)
+        return hs_cc_error(&p->cc, "factorising the pencil", err);
+    *is_posdef = p->cc.status != CHOLMOD_NOT_POSDEF;
+    return PK_OK;
+}
+
+int pk_hessian_zz_is_posdef(pk_hessian_zz *p, double kappa_tilde, int *is_posdef, pk_err *err)
+{
+    return zz_factorize(p, kappa_tilde, is_posdef, err);
+}
+
+int pk_hessian_zz_inertia(pk_hessian_zz *p, double kappa_tilde, long *n_negative, pk_err *err)
+{
+    if (!isfinite(kappa_tilde))
+        return pk_err_set(err, PK_EINVAL, "kappa_tilde must be finite (got %g)", kappa_tilde);
+    zz_load(p, kappa_tilde);
+    p->cc.supernodal = CHOLMOD_SIMPLICIAL;
+    p->cc.final_ll = 0;
+    if (!p->L_ldl) {
+        p->L_ldl = hs_cm_analyze(p->A, &p->cc);
+        if (!p->L_ldl)
+            return hs_cc_error(&p->cc, "symbolic analysis of the pencil (LDL^T)", err);
+    }
+    hs_cm_factorize(p->A, NULL, p->L_ldl, &p->cc);
+    p->factorizations++;
+    if (p->cc.status < 0)
+        return hs_cc_error(&p->cc, "LDL^T of the pencil", err);
+    const sslong *lp = p->L_ldl->p;
+    const double *lx = p->L_ldl->x;
+    long neg = 0;
+    for (size_t j = 0; j < p->n; j++)
+        neg += !(lx[lp[j]] > 0.0); /* a zero pivot counts with the unstable side */
+    *n_negative = neg;
+    return PK_OK;
+}
+
+typedef struct {
+    pk_hessian_zz *p;
+} zz_ctx;
+
+static void proj_mean(void *vctx, double *v)
+{
+    const zz_ctx *c = vctx;
+    size_t n = c->p->n;
+    double mean = 0.0;
+    for (size_t i = 0; i < n; i++)
+        mean += v[i];
+    mean /= (double)n;
+    for (size_t i = 0; i < n; i++)
+        v[i] -= mean;
+}
+
+static int op_zz(void *vctx, const double *in, double *out, pk_err *err)
+{
+    zz_ctx *c = vctx;
+    pk_hessian_zz *p = c->p;
+    memcpy(p->tmp, in, p->n * sizeof *p->tmp);
+    p->tmp[p->fixed] = 0.0;
+    cholmod_dense bd = hs_dense_view(p->tmp, p->n, 1);
+    cholmod_dense *yd = hs_cm_solve(CHOLMOD_A, p->L, &bd, &p->cc);
+    if (!yd)
+        return hs_cc_error(&p->cc, "solve with the pencil", err);
+    memcpy(out, yd->x, p->n * sizeof *out);
+    cholmod_l_free_dense(&yd, &p->cc);
+    proj_mean(c, out);
+    return PK_OK;
+}
+
+int pk_hessian_zz_lowest(pk_hessian_zz *p, double kappa_tilde, int n_steps, double *lambda,
+                         double *mode, pk_err *err)
+{
+    int pd = 0;
+    int rc = zz_factorize(p, kappa_tilde, &pd, err);
+    if (rc != PK_OK)
+        return rc;
+    if (!pd)
+        return pk_err_set(err, PK_EINVAL,
+                          "kt*B + S is not positive definite at kappa_tilde = %.10g", kappa_tilde);
+    zz_ctx ctx = {p};
+    lanczos_out lo;
+    /* the residual tolerance of the mode: 1e-10 of the inverse's largest value */
+    rc = hs_lanczos(p->n, p->n - 1, op_zz, proj_mean, &ctx, 1, n_steps > 0 ? n_steps : 40, 1e-10,
+                    mode, 1, &lo, err);
+    if (rc != PK_OK)
+        return rc;
+    *lambda = lo.n_found > 0 ? 1.0 / lo.theta[0] : NAN;
+    return PK_OK;
+}
