@@ -19,7 +19,7 @@
 
 /* OpenBLAS' thread count (from libopenblas, which CHOLMOD's BLAS calls end up in) */
 void openblas_set_num_threads(int n_threads);
-/* libgomp's per-thread switch for CHOLMOD's OpenMP loops (see src/stability/hessian.c) */
+/* libgomp's per-thread switch for CHOLMOD's OpenMP loops (see src/stability/chol.c) */
 int omp_get_max_active_levels(void);
 void omp_set_max_active_levels(int max_levels);
 
@@ -156,7 +156,7 @@ static void bare_start(bare_solver *b, cholmod_sparse *A, int ordering)
     b->is_super = b->L->is_super;
 }
 
-/* One numeric factorisation; omp_off: CHOLMOD's OpenMP loops disabled as src/stability/hessian.c
+/* One numeric factorisation; omp_off: CHOLMOD's OpenMP loops disabled as src/stability/chol.c
  * does. */
 static void bare_factor(bare_solver *b, cholmod_sparse *A, int omp_off, double *wall, double *cpu)
 {

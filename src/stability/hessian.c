@@ -1,8 +1,8 @@
 /* The Hessian object (hessian.h): sparse exact Hessian of Eq. (discen) in the variables of
- * model.h, the CHOLMOD plumbing shared by the object and the pencil, the Cholesky proof of a
- * minimum, the bordered 3x3 strain elimination, and the lowest eigenvalues by shift-invert Lanczos
- * (Sec. II.B and III of the paper). Pattern, assembly, Lanczos, the bordered factorisation of any
- * inertia, Newton and the pencil are in their own files (hessian_internal.h). */
+ * model.h, the Cholesky proof of a minimum (CHOLMOD through chol.c), the bordered 3x3 strain
+ * elimination, and the lowest eigenvalues by shift-invert Lanczos (Sec. II.B and III of the paper).
+ * Pattern, assembly, Lanczos, the bordered factorisation of any inertia, Newton and the pencil are
+ * in their own files (hessian_internal.h). */
 #include <float.h>
 #include <math.h>
 #include <stdint.h>
@@ -10,121 +10,6 @@
 #include <string.h>
 
 #include "stability/hessian_internal.h"
-
-/* -- CHOLMOD plumbing -- */
-
-void hs_cc_init(cholmod_common *cc)
-{
-    cholmod_l_start(cc);
-    cc->print = 0;            /* the library never prints */
-    cc->error_handler = NULL; /* errors come back through cc->status */
-}
-
-int hs_cc_error(const cholmod_common *cc, const char *what, pk_err *err)
-{
-    if (cc->status == CHOLMOD_OUT_OF_MEMORY)
-        return pk_err_set(err, PK_ENOMEM, "out of memory in CHOLMOD (%s)", what);
-    return pk_err_set(err, PK_ELIB, "CHOLMOD failed in %s (status %d)", what, cc->status);
-}
-
-/* Debian's CHOLMOD (SuiteSparse 5) wraps copies inside its supernodal factorisation (zeroing L,
- * scattering A into each supernode) in OpenMP loops with a compiled-in num_threads(4). On a
- * 2-core machine those regions fork 4 threads per supernode, and their spinning costs more than
- * the copies: on a shared machine the R = 96 factorisation took 1.7-4.3 s with them and
- * 0.9-1.5 s without (OpenBLAS 1 or 2 threads; docs/hessian.md). The parallel work that matters
- * is in the BLAS. So every
- * CHOLMOD call runs with OpenMP parallel regions disabled for the calling thread (libgomp's
- * max-active-levels is a per-thread setting), restored afterwards; the loops are plain copies,
- * so the factors are the same. Declared here to need no omp.h. */
-int omp_get_max_active_levels(void);
-void omp_set_max_active_levels(int max_levels);
-
-cholmod_factor *hs_cm_analyze(cholmod_sparse *A, cholmod_common *cc)
-{
-    int lv = omp_get_max_active_levels();
-    omp_set_max_active_levels(0);
-    cholmod_factor *L = cholmod_l_analyze(A, cc);
-    omp_set_max_active_levels(lv);
-    return L;
-}
-
-void hs_cm_factorize(cholmod_sparse *A, double beta[2], cholmod_factor *L, cholmod_common *cc)
-{
-    int lv = omp_get_max_active_levels();
-    omp_set_max_active_levels(0);
-    if (beta)
-        cholmod_l_factorize_p(A, beta, NULL, 0, L, cc);
-    else
-        cholmod_l_factorize(A, L, cc);
-    omp_set_max_active_levels(lv);
-}
-
-cholmod_dense *hs_cm_solve(int sys, cholmod_factor *L, cholmod_dense *B, cholmod_common *cc)
-{
-    int lv = omp_get_max_active_levels();
-    omp_set_max_active_levels(0);
-    cholmod_dense *X = cholmod_l_solve(sys, L, B, cc);
-    omp_set_max_active_levels(lv);
-    return X;
-}
-
-/* The same solve into workspace kept between calls (cholmod_l_solve is this with fresh handles):
- * after the first call with a given shape nothing is allocated. Returns 0 on failure. */
-int hs_cm_solve2(cholmod_factor *L, cholmod_dense *B, cholmod_dense **X, cholmod_dense **Y,
-                 cholmod_dense **E, cholmod_common *cc)
-{
-    int lv = omp_get_max_active_levels();
-    omp_set_max_active_levels(0);
-    int ok = cholmod_l_solve2(CHOLMOD_A, L, B, NULL, X, NULL, Y, E, cc);
-    omp_set_max_active_levels(lv);
-    return ok;
-}
-
-/* A CHOLMOD view of caller memory (n x ncol, column-major). */
-cholmod_dense hs_dense_view(double *x, size_t n, size_t ncol)
-{
-    cholmod_dense d;
-    memset(&d, 0, sizeof d);
-    d.nrow = n;
-    d.ncol = ncol;
-    d.nzmax = n * ncol;
-    d.d = n;
-    d.x = x;
-    d.z = NULL;
-    d.xtype = CHOLMOD_REAL;
-    d.dtype = CHOLMOD_DOUBLE;
-    return d;
-}
-
-/* Upper-triangular CSC pattern of the node graph: scalar (one entry per node, zz pencil) or in
- * 3x3 node blocks. Column 3J+b holds the three rows of each lower neighbour I, then rows 3J..3J+b
- * of the diagonal block. */
-cholmod_sparse *hs_pattern_alloc(const node_graph *g, int blocks, cholmod_common *cc)
-{
-    size_t n = g->n, bs = blocks ? 3 : 1;
-    size_t nnz = 0;
-    for (size_t j = 0; j < n; j++)
-        nnz += blocks ? 9 * graph_n_lower(g, j) + 6 : graph_n_lower(g, j) + 1;
-    cholmod_sparse *A = cholmod_l_allocate_sparse(bs * n, bs * n, nnz, 1, 1, 1, CHOLMOD_REAL, cc);
-    if (!A)
-        return NULL;
-    sslong *p = A->p, *ri = A->i, k = 0;
-    for (size_t j = 0; j < n; j++) {
-        const size_t *l = g->lower + g->start[j];
-        size_t nl = graph_n_lower(g, j);
-        for (size_t b = 0; b < bs; b++) {
-            p[bs * j + b] = k;
-            for (size_t r = 0; r < nl; r++)
-                for (size_t a = 0; a < bs; a++)
-                    ri[k++] = (sslong)(bs * l[r] + a);
-            for (size_t a = 0; a <= b; a++)
-                ri[k++] = (sslong)(bs * j + a);
-        }
-    }
-    p[bs * n] = k;
-    memset(A->x, 0, nnz * sizeof(double));
-    return A;
-}
 
 /* -- dense 3x3 and small symmetric eigenproblems (cyclic Jacobi) -- */
 
@@ -189,15 +74,15 @@ pk_hessian *pk_hessian_create(const pk_model *m, pk_err *err)
         goto oom;
     if (hs_face_ws_alloc(&h->fw, m->mesh->n_faces) != PK_OK)
         goto oom;
-    hs_cc_init(&h->cc);
-    h->cc_started = 1;
-    h->A = hs_pattern_alloc(&h->g, 1, &h->cc);
-    if (!h->A) {
-        hs_cc_error(&h->cc, "allocating the Hessian pattern", err);
+    h->ch = hs_chol_create(&h->g, 1, err);
+    if (!h->ch) {
         pk_hessian_destroy(h);
         return NULL;
     }
-    size_t nnz = (size_t)((sslong *)h->A->p)[h->n3];
+    h->colp = hs_chol_colp(h->ch);
+    h->rowi = hs_chol_rowi(h->ch);
+    h->ax = hs_chol_values(h->ch);
+    size_t nnz = hs_chol_nnz(h->ch);
     h->val = malloc(nnz * sizeof *h->val);
     h->Bc = malloc(3 * h->n3 * sizeof *h->Bc);
     h->Bs = malloc(3 * h->n3 * sizeof *h->Bs);
@@ -227,15 +112,7 @@ void pk_hessian_destroy(pk_hessian *h)
 {
     if (!h)
         return;
-    if (h->cc_started) {
-        cholmod_l_free_dense(&h->wX, &h->cc);
-        cholmod_l_free_dense(&h->wY, &h->cc);
-        cholmod_l_free_dense(&h->wE, &h->cc);
-        cholmod_l_free_factor(&h->L_ll, &h->cc);
-        cholmod_l_free_factor(&h->L_ldl, &h->cc);
-        cholmod_l_free_sparse(&h->A, &h->cc);
-        cholmod_l_finish(&h->cc);
-    }
+    hs_chol_destroy(h->ch);
     hs_graph_free(&h->g);
     hs_face_ws_free(&h->fw);
     free(h->val);
@@ -273,7 +150,6 @@ int pk_hessian_rebind(pk_hessian *h, const pk_model *m, pk_err *err)
     h->ev = ev;
     h->model = m;
     h->has_assembly = 0;
-    h->cur = NULL;
     h->cur_ok = 0;
     h->bf_state = 0;
     return PK_OK;
@@ -281,14 +157,12 @@ int pk_hessian_rebind(pk_hessian *h, const pk_model *m, pk_err *err)
 
 size_t pk_hessian_nnz(const pk_hessian *h)
 {
-    return (size_t)((const sslong *)h->A->p)[h->n3];
+    return hs_chol_nnz(h->ch);
 }
 
 size_t pk_hessian_factor_nnz(const pk_hessian *h)
 {
-    if (!h->L_ll)
-        return 0;
-    return h->L_ll->is_super ? h->L_ll->xsize : (size_t)h->L_ll->nzmax;
+    return hs_chol_factor_nnz(h->ch);
 }
 
 pk_hessian_opts pk_hessian_opts_default(void)
@@ -330,7 +204,7 @@ int hs_assemble(pk_hessian *h, const double *x, int flat, int fix_cell, pk_err *
     sink s;
     memset(&s, 0, sizeof s);
     s.g = &h->g;
-    s.colp = h->A->p;
+    s.colp = h->colp;
     s.val = h->val;
     s.flat = flat;
     s.with_cell = !fix_cell;
@@ -339,7 +213,7 @@ int hs_assemble(pk_hessian *h, const double *x, int flat, int fix_cell, pk_err *
     pk_params p = h->model->params;
     hs_assemble_terms(h->model, x, p.k, p.kappa_tilde, &h->fw, &s);
     memcpy(h->C, s.C, sizeof h->C);
-    const sslong *colp = h->A->p;
+    const long *colp = h->colp;
     int finite = 1;
     for (size_t i = 0; i < nnz; i++)
         if (!isfinite(h->val[i]))
@@ -388,9 +262,9 @@ int pk_hessian_to_dense(const pk_hessian *h, double *H, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "no Hessian assembled yet");
     size_t n = h->n_dof, n3 = h->n3;
     memset(H, 0, n * n * sizeof *H);
-    const sslong *colp = h->A->p, *ri = h->A->i;
+    const long *colp = h->colp, *ri = h->rowi;
     for (size_t j = 0; j < n3; j++)
-        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+        for (long k = colp[j]; k < colp[j + 1]; k++) {
             size_t i = (size_t)ri[k];
             H[i * n + j] += h->val[k];
             if (i != j)
@@ -415,11 +289,11 @@ int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, s
     if (reduced && fixed_node >= h->n_nodes)
         return pk_err_set(err, PK_EINVAL, "fixed node %zu out of range (model has %zu nodes)",
                           fixed_node, h->n_nodes);
-    const sslong *cp = h->A->p, *ri = h->A->i;
+    const long *cp = h->colp, *ri = h->rowi;
     for (size_t j = 0; j <= h->n3; j++)
         colp[j] = (size_t)cp[j];
     for (size_t j = 0; j < h->n3; j++)
-        for (sslong k = cp[j]; k < cp[j + 1]; k++) {
+        for (long k = cp[j]; k < cp[j + 1]; k++) {
             size_t i = (size_t)ri[k];
             rowi[k] = i;
             /* the replacement of load_system: what the proof factorises */
@@ -433,21 +307,21 @@ int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, s
 
 /* -- factorisation of the bordered system -- */
 
-/* Load the system values into h->A and h->Bs: the assembled K, with node `fixed`'s rows and
- * columns replaced by the identity when reduced (Sylvester: the inertia of the reduced matrix is
- * that of K on the complement of the translations, plus three +1). */
+/* Load the system values into the CHOLMOD matrix and h->Bs: the assembled K, with node `fixed`'s
+ * rows and columns replaced by the identity when reduced (Sylvester: the inertia of the reduced
+ * matrix is that of K on the complement of the translations, plus three +1). */
 void hs_load_system(pk_hessian *h, int reduced, size_t fixed)
 {
     size_t n3 = h->n3, nnz = pk_hessian_nnz(h);
-    double *ax = h->A->x;
+    double *ax = h->ax;
     memcpy(ax, h->val, nnz * sizeof *ax);
     memcpy(h->Bs, h->Bc, 3 * n3 * sizeof *h->Bs);
     if (!reduced)
         return;
-    const sslong *colp = h->A->p, *ri = h->A->i;
+    const long *colp = h->colp, *ri = h->rowi;
     /* column blocks of nodes >= fixed can hold rows of the fixed node */
     for (size_t j = 3 * fixed; j < n3; j++)
-        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+        for (long k = colp[j]; k < colp[j + 1]; k++) {
             size_t i = (size_t)ri[k];
             if (i / 3 == fixed || j / 3 == fixed)
                 ax[k] = (i == j) ? 1.0 : 0.0;
@@ -484,47 +358,27 @@ int hs_factorize(pk_hessian *h, int ldl, double shift, fact_info *fi, pk_err *er
 {
     memset(fi, 0, sizeof *fi);
     fi->failed_dof = -1;
-    h->cur = NULL;
     h->cur_ok = 0;
     h->bf_state = 0;
-    cholmod_factor **L = ldl ? &h->L_ldl : &h->L_ll;
-    h->cc.supernodal = ldl ? CHOLMOD_SIMPLICIAL : CHOLMOD_SUPERNODAL;
-    h->cc.final_ll = ldl ? 0 : 1;
-    if (!*L) {
-        *L = hs_cm_analyze(h->A, &h->cc);
-        if (!*L)
-            return hs_cc_error(&h->cc, "symbolic analysis", err);
-    }
-    double beta[2] = {shift, 0.0};
-    hs_cm_factorize(h->A, beta, *L, &h->cc);
+    int kind = ldl ? HS_LDL : HS_LL;
+    hs_chol_info ci;
+    int rc = hs_chol_factor(h->ch, kind, shift, &ci, err);
+    if (rc != PK_OK)
+        return rc;
     h->factorizations++;
     size_t n3 = h->n3;
-    /* cholmod_factorize returns TRUE on a non-positive pivot: read the status */
-    if (h->cc.status < 0)
-        return hs_cc_error(&h->cc, "numeric factorisation", err);
-    int not_posdef = h->cc.status == CHOLMOD_NOT_POSDEF;
     long neg = 0, zero = 0;
     if (ldl) {
-        /* simplicial LDL^T: D(j) is the first entry of column j (permuted order) */
-        const sslong *lp = (*L)->p;
-        const double *lx = (*L)->x;
-        for (size_t j = 0; j < n3; j++) {
-            double d = lx[lp[j]];
-            if (d < 0.0)
-                neg++;
-            else if (!(d > 0.0))
-                zero++;
-        }
-        if (not_posdef || (size_t)(*L)->minor < n3)
+        int stopped;
+        hs_chol_ldl_pivots(h->ch, &neg, &zero, &stopped);
+        if (!ci.posdef || stopped)
             zero += zero == 0; /* CHOLMOD stopped at a zero pivot */
         fi->posdef_A = neg == 0 && zero == 0;
         fi->have_inertia = 1;
     } else {
-        fi->posdef_A = !not_posdef;
-        if (not_posdef) {
-            size_t minor = (*L)->minor;
-            const sslong *perm = (*L)->Perm;
-            fi->failed_dof = minor < n3 ? (perm ? (long)perm[minor] : (long)minor) : -1;
+        fi->posdef_A = ci.posdef;
+        if (!ci.posdef) {
+            fi->failed_dof = ci.minor_dof;
             return PK_OK;
         }
     }
@@ -534,12 +388,9 @@ int hs_factorize(pk_hessian *h, int ldl, double shift, fact_info *fi, pk_err *er
         return PK_OK;
     }
     /* -- the border: three solves -- */
-    cholmod_dense bv = hs_dense_view(h->Bs, n3, 3);
-    cholmod_dense *Xd = hs_cm_solve(CHOLMOD_A, *L, &bv, &h->cc);
-    if (!Xd)
-        return hs_cc_error(&h->cc, "solving for the strain border", err);
-    memcpy(h->X, Xd->x, 3 * n3 * sizeof *h->X);
-    cholmod_l_free_dense(&Xd, &h->cc);
+    rc = hs_chol_solve(h->ch, kind, h->Bs, 3, h->X, err);
+    if (rc != PK_OK)
+        return rc;
     double S[3][3];
     for (int c = 0; c < 3; c++)
         for (int d = 0; d < 3; d++) {
@@ -579,7 +430,7 @@ int hs_factorize(pk_hessian *h, int ldl, double shift, fact_info *fi, pk_err *er
                     s += v[c * 3 + e] * v[d * 3 + e] / w[e];
                 h->Sinv[c][d] = s;
             }
-        h->cur = *L;
+        h->cur_kind = kind;
         h->cur_ok = 1;
     }
     return PK_OK;
@@ -592,10 +443,10 @@ int hs_solve_sys(pk_hessian *h, const double *b, double *y, pk_err *err)
     if (!h->cur_ok)
         return pk_err_set(err, PK_ENUMERIC, "internal: solve without a nonsingular factorisation");
     memcpy(h->tmp, b, h->n_dof * sizeof *h->tmp);
-    cholmod_dense bd = hs_dense_view(h->tmp, n3, 1);
-    if (!hs_cm_solve2(h->cur, &bd, &h->wX, &h->wY, &h->wE, &h->cc))
-        return hs_cc_error(&h->cc, "solve", err);
-    const double *y1 = h->wX->x;
+    const double *y1;
+    int rc = hs_chol_solve1(h->ch, h->cur_kind, h->tmp, &y1, err);
+    if (rc != PK_OK)
+        return rc;
     double r[3], y2[3];
     for (int c = 0; c < 3; c++)
         r[c] = h->tmp[n3 + c] - hs_dot(n3, h->Bs + (size_t)c * n3, y1);
@@ -743,7 +594,7 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
         res->index_exact = 1;
         res->n_border = o->fix_cell ? 0 : 3;
         /* the proof's factor: ln det K_{-f} = 2 sum ln L_jj + ln det S, plus d ln N */
-        res->ln_prod_positive = hs_factor_logdet(h->L_ll) + (o->fix_cell ? 0.0 : fi.ln_det_S) +
+        res->ln_prod_positive = hs_chol_logdet(h->ch, HS_LL) + (o->fix_cell ? 0.0 : fi.ln_det_S) +
                                 (o->flat ? 2.0 : 3.0) * log((double)h->n_nodes);
     } else if (o->want_index) {
         /* the count of pk_hessian_factor: a proof unless the border cannot be found */

@@ -1,23 +1,20 @@
 /* Private interface of the stability part (src/stability/): the Hessian object, its sparsity
- * pattern (pattern.c), the assembly by the chain rule (assemble.c), the CHOLMOD plumbing and the
- * minimum proof (hessian.c), the bordered factorisation of any inertia (inertia.c), the generic
- * Lanczos (lanczos.c), Newton (newton.c) and the out-of-plane pencil (pencil.c). Method:
- * docs/hessian.md. Not installed; bench/ and tests/ include it for pk_hessian_node_block. */
+ * pattern (pattern.c), the assembly by the chain rule (assemble.c), the one CHOLMOD context
+ * (chol.c, chol_internal.h), the minimum proof (hessian.c), the bordered factorisation of any
+ * inertia (inertia.c), the generic Lanczos (lanczos.c), Newton (newton.c) and the out-of-plane
+ * pencil (pencil.c). Method: docs/hessian.md. Not installed; bench/ and tests/ include it for
+ * pk_hessian_node_block. */
 #ifndef PUCKER_HESSIAN_INTERNAL_H
 #define PUCKER_HESSIAN_INTERNAL_H
 
 #include <assert.h>
-#include <cholmod.h>
 #include <stddef.h>
 #include <time.h>
 
 #include "geometry/mesh_internal.h"
 #include "geometry/model_internal.h"
 #include "pucker/hessian.h"
-
-typedef SuiteSparse_long sslong;
-/* the assembly (no CHOLMOD there) writes through long column pointers */
-_Static_assert(sizeof(SuiteSparse_long) == sizeof(long), "SuiteSparse_long is long");
+#include "stability/chol_internal.h"
 
 /* Lowest modes computed as border hints when pk_hessian_factor gets none. */
 #define BORDER_HINTS 4
@@ -33,11 +30,11 @@ static inline double now_seconds(void)
 
 /* For each node J the sorted nodes I < J that share an energy term with it: bonds, and the corners
  * of the two faces of each hinge (the node opposite an edge couples to the one across it). */
-typedef struct {
+struct node_graph {
     size_t n;
     size_t *start; /* n + 1 */
     size_t *lower; /* start[n] entries */
-} node_graph;
+};
 
 static inline size_t graph_n_lower(const node_graph *g, size_t j)
 {
@@ -117,24 +114,22 @@ struct pk_hessian {
     size_t n_nodes, n3, n_dof;
     node_graph g;
     face_ws fw;
-    cholmod_common cc;
-    int cc_started;
-    cholmod_sparse *A; /* node block handed to CHOLMOD; its values are set per factorisation */
-    double *val;       /* assembled node block (same pattern) */
-    double *Bc;        /* assembled strain border, 3 columns of n3 */
+    hs_chol *ch;             /* the node block handed to CHOLMOD (values set per factorisation) and
+                                its factors */
+    const long *colp, *rowi; /* its pattern (upper triangle, CSC) */
+    double *ax;              /* its values */
+    double *val;             /* assembled node block (same pattern) */
+    double *Bc;              /* assembled strain border, 3 columns of n3 */
     double C[3][3];
     int has_assembly, asm_flat, asm_fix_cell;
-    double diag_max;       /* largest diagonal entry of the node block */
-    cholmod_factor *L_ll;  /* supernodal LL^T (symbolic analysis reused) */
-    cholmod_factor *L_ldl; /* simplicial LDL^T for inertia */
+    double diag_max; /* largest diagonal entry of the node block */
     /* the current factorisation of [A Bs; Bs^T Cs] + shift */
-    cholmod_factor *cur;
-    int cur_ok; /* solves are possible (A and S nonsingular) */
-    double *Bs; /* system border (copy of Bc with the replacements) */
-    double *X;  /* A^-1 Bs, 3 columns */
+    int cur_kind; /* HS_LL or HS_LDL */
+    int cur_ok;   /* solves are possible (A and S nonsingular) */
+    double *Bs;   /* system border (copy of Bc with the replacements) */
+    double *X;    /* A^-1 Bs, 3 columns */
     double Sinv[3][3];
-    double *tmp;                 /* n_dof workspace */
-    cholmod_dense *wX, *wY, *wE; /* workspace of the one-column solves (cholmod_l_solve2) */
+    double *tmp; /* n_dof workspace */
     long factorizations;
     /* the bordered factorisation of pk_hessian_factor, solved by pk_hessian_solve */
     int bf_state; /* 0 none, 1 bordered LL^T + dense Schur block, 2 LDL^T fallback (cur) */
@@ -168,16 +163,6 @@ typedef struct {
     size_t fixed;
 } op_ctx;
 
-/* CHOLMOD plumbing */
-void hs_cc_init(cholmod_common *cc);
-int hs_cc_error(const cholmod_common *cc, const char *what, pk_err *err);
-cholmod_factor *hs_cm_analyze(cholmod_sparse *A, cholmod_common *cc);
-void hs_cm_factorize(cholmod_sparse *A, double beta[2], cholmod_factor *L, cholmod_common *cc);
-cholmod_dense *hs_cm_solve(int sys, cholmod_factor *L, cholmod_dense *B, cholmod_common *cc);
-int hs_cm_solve2(cholmod_factor *L, cholmod_dense *B, cholmod_dense **X, cholmod_dense **Y,
-                 cholmod_dense **E, cholmod_common *cc);
-cholmod_dense hs_dense_view(double *x, size_t n, size_t ncol);
-cholmod_sparse *hs_pattern_alloc(const node_graph *g, int blocks, cholmod_common *cc);
 /* the object's systems */
 int hs_assemble(pk_hessian *h, const double *x, int flat, int fix_cell, pk_err *err);
 void hs_load_system(pk_hessian *h, int reduced, size_t fixed);
@@ -196,7 +181,6 @@ int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, s
 
 /* -- the bordered factorisation (inertia.c) -- */
 
-double hs_factor_logdet(const cholmod_factor *L);
 int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hint,
                        pk_hessian_inertia *in, pk_err *err);
 

@@ -13,27 +13,6 @@
 
 /* -- the bordered factorisation of any inertia (pk_hessian_factor) -- */
 
-/* ln det of a Cholesky factor: 2 sum ln L_jj (supernodal or simplicial LL^T); for a simplicial
- * LDL^T, sum ln |D_j|. */
-double hs_factor_logdet(const cholmod_factor *L)
-{
-    double s = 0.0;
-    const double *x = L->x;
-    if (L->is_super) {
-        const sslong *super = L->super, *pi = L->pi, *px = L->px;
-        for (size_t k = 0; k < L->nsuper; k++) {
-            sslong nscol = super[k + 1] - super[k], nsrow = pi[k + 1] - pi[k];
-            for (sslong j = 0; j < nscol; j++)
-                s += log(x[px[k] + j * nsrow + j]);
-        }
-        return 2.0 * s;
-    }
-    const sslong *lp = L->p;
-    for (size_t j = 0; j < L->n; j++)
-        s += log(fabs(x[lp[j]]));
-    return L->is_ll ? 2.0 * s : s;
-}
-
 static int border_alloc(pk_hessian *h, pk_err *err)
 {
     if (h->b_map)
@@ -79,16 +58,16 @@ static void border_clear(pk_hessian *h)
     h->n_b = 0;
 }
 
-/* h->A <- the assembled node block with the fixed node's and the border's rows and columns
- * replaced by the identity (A'). */
+/* The CHOLMOD matrix <- the assembled node block with the fixed node's and the border's rows and
+ * columns replaced by the identity (A'). */
 static void load_bordered(pk_hessian *h)
 {
     size_t n3 = h->n3, nnz = pk_hessian_nnz(h), fixed = h->bf_fixed;
-    double *ax = h->A->x;
+    double *ax = h->ax;
     memcpy(ax, h->val, nnz * sizeof *ax);
-    const sslong *colp = h->A->p, *ri = h->A->i;
+    const long *colp = h->colp, *ri = h->rowi;
     for (size_t j = 0; j < n3; j++)
-        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+        for (long k = colp[j]; k < colp[j + 1]; k++) {
             size_t i = (size_t)ri[k];
             if (i / 3 == fixed || j / 3 == fixed || h->b_map[i] >= 0 || h->b_map[j] >= 0)
                 ax[k] = (i == j) ? 1.0 : 0.0;
@@ -111,12 +90,12 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
     memset(R, 0, sizeof R);
     memset(h->Qb, 0, (size_t)m * n3 * sizeof *h->Qb);
     /* -- border columns and block: one pass over the stored upper triangle -- */
-    const sslong *colp = h->A->p, *ri = h->A->i;
+    const long *colp = h->colp, *ri = h->rowi;
     double gersh = 0.0; /* ||A'||_2 <= its largest absolute row sum */
     double *rs = h->rw;
     memset(rs, 0, n3 * sizeof *rs);
     for (size_t j = 0; j < n3; j++)
-        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+        for (long k = colp[j]; k < colp[j + 1]; k++) {
             size_t i = (size_t)ri[k];
             double v = h->val[k];
             if (i / 3 == fixed || j / 3 == fixed)
@@ -158,12 +137,9 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
     /* -- X = A'^-1 Qb: m solves -- */
     double S[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
     if (m > 0) {
-        cholmod_dense qv = hs_dense_view(h->Qb, n3, (size_t)m);
-        cholmod_dense *Xd = hs_cm_solve(CHOLMOD_A, h->L_ll, &qv, &h->cc);
-        if (!Xd)
-            return hs_cc_error(&h->cc, "solving for the border", err);
-        memcpy(h->Xb, Xd->x, (size_t)m * n3 * sizeof *h->Xb);
-        cholmod_l_free_dense(&Xd, &h->cc);
+        int rc = hs_chol_solve(h->ch, HS_LL, h->Qb, (size_t)m, h->Xb, err);
+        if (rc != PK_OK)
+            return rc;
     }
     /* -- the Schur block and the round-off model of its entries (docs/hessian.md):
      *    |dS_ab| <= c eps (||A'|| |x_a| |x_b| + |q_a| |x_b|) + eps |R_ab|, c = sqrt(n3) -- */
@@ -187,7 +163,7 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
             S[a * m + b] = S[b * m + a] = 0.5 * (S[a * m + b] + S[b * m + a]);
     double w[PK_HESSIAN_MAX_BORDER + 3],
         Z[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
-    double lnd = hs_factor_logdet(h->L_ll);
+    double lnd = hs_chol_logdet(h->ch, HS_LL);
     long neg = 0, zero = 0;
     if (m > 0) {
         int rc = pk_dense_eig_sym((size_t)m, S, w, Z, err);
@@ -234,9 +210,10 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
         }
     /* warm up the one-column solve workspace: pk_hessian_solve allocates nothing */
     memset(h->rw, 0, n3 * sizeof *h->rw);
-    cholmod_dense bd = hs_dense_view(h->rw, n3, 1);
-    if (!hs_cm_solve2(h->L_ll, &bd, &h->wX, &h->wY, &h->wE, &h->cc))
-        return hs_cc_error(&h->cc, "solve", err);
+    const double *y0;
+    int rc = hs_chol_solve1(h->ch, HS_LL, h->rw, &y0, err);
+    if (rc != PK_OK)
+        return rc;
     h->bf_state = 1;
     return PK_OK;
 }
@@ -317,7 +294,6 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
     int rc = border_alloc(h, err);
     if (rc != PK_OK)
         return rc;
-    h->cur = NULL;
     h->cur_ok = 0;
     h->bf_state = 0;
     h->bf_fixed = fixed;
@@ -326,21 +302,15 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
     border_clear(h);
     border_from_hints(h, hint, n_hint);
     /* -- Cholesky of A'; each failure moves its failing column into the border -- */
-    h->cc.supernodal = CHOLMOD_SUPERNODAL;
-    h->cc.final_ll = 1;
     int proved = 0;
     for (;;) {
         load_bordered(h);
-        if (!h->L_ll) {
-            h->L_ll = hs_cm_analyze(h->A, &h->cc);
-            if (!h->L_ll)
-                return hs_cc_error(&h->cc, "symbolic analysis", err);
-        }
-        hs_cm_factorize(h->A, NULL, h->L_ll, &h->cc);
+        hs_chol_info ci;
+        rc = hs_chol_factor(h->ch, HS_LL, 0.0, &ci, err);
+        if (rc != PK_OK)
+            return rc;
         h->factorizations++;
-        if (h->cc.status < 0)
-            return hs_cc_error(&h->cc, "numeric factorisation", err);
-        if (h->cc.status != CHOLMOD_NOT_POSDEF) {
+        if (ci.posdef) {
             proved = 1;
             break;
         }
@@ -357,9 +327,7 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
                     continue;
             }
         }
-        size_t minor = h->L_ll->minor;
-        const sslong *perm = h->L_ll->Perm;
-        size_t dof = minor < h->n3 ? (perm ? (size_t)perm[minor] : minor) : h->n3;
+        size_t dof = ci.minor_dof >= 0 ? (size_t)ci.minor_dof : h->n3;
         if (!border_can_take(h, dof))
             break;
         border_add(h, dof);
@@ -431,10 +399,10 @@ int pk_hessian_solve(pk_hessian *h, const double *rhs, double *sol, pk_err *err)
         if (h->bf_flat)
             for (size_t i = 0; i < h->n_nodes; i++)
                 h->rw[3 * i + 2] = 0.0;
-        cholmod_dense bd = hs_dense_view(h->rw, n3, 1);
-        if (!hs_cm_solve2(h->L_ll, &bd, &h->wX, &h->wY, &h->wE, &h->cc))
-            return hs_cc_error(&h->cc, "solve", err);
-        const double *y = h->wX->x;
+        const double *y;
+        int rc = hs_chol_solve1(h->ch, HS_LL, h->rw, &y, err);
+        if (rc != PK_OK)
+            return rc;
         for (int a = 0; a < m; a++)
             t[a] -= hs_dot(n3, h->Qb + (size_t)a * n3, y);
         for (int a = 0; a < m; a++) {
@@ -473,10 +441,10 @@ int pk_hessian_apply(const pk_hessian *h, const double *v, double *Kv, pk_err *e
     if (!h->has_assembly)
         return pk_err_set(err, PK_EINVAL, "no Hessian assembled yet");
     size_t n3 = h->n3;
-    const sslong *colp = h->A->p, *ri = h->A->i;
+    const long *colp = h->colp, *ri = h->rowi;
     memset(Kv, 0, h->n_dof * sizeof *Kv);
     for (size_t j = 0; j < n3; j++)
-        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+        for (long k = colp[j]; k < colp[j + 1]; k++) {
             size_t i = (size_t)ri[k];
             double a = h->val[k];
             Kv[i] += a * v[j];

@@ -15,12 +15,8 @@ struct pk_hessian_zz {
     const pk_model *model;
     size_t n, fixed;
     node_graph g;
-    cholmod_common cc;
-    int cc_started;
-    cholmod_sparse *A;
+    hs_chol *ch; /* kt*B + S with the fixed node replaced, and its factors */
     double *bend, *stretch;
-    cholmod_factor *L;
-    cholmod_factor *L_ldl;
     double *tmp;
     long factorizations;
 };
@@ -51,14 +47,10 @@ pk_hessian_zz *pk_hessian_zz_create(const pk_model *m, const double *x, size_t f
     p->fixed = fixed_node;
     if (hs_graph_build(m->mesh, &p->g) != PK_OK || hs_face_ws_alloc(&fw, m->mesh->n_faces) != PK_OK)
         goto oom;
-    hs_cc_init(&p->cc);
-    p->cc_started = 1;
-    p->A = hs_pattern_alloc(&p->g, 0, &p->cc);
-    if (!p->A) {
-        hs_cc_error(&p->cc, "allocating the pencil pattern", err);
+    p->ch = hs_chol_create(&p->g, 0, err);
+    if (!p->ch)
         goto fail;
-    }
-    size_t nnz = (size_t)((sslong *)p->A->p)[nn];
+    size_t nnz = hs_chol_nnz(p->ch);
     p->bend = calloc(nnz, sizeof *p->bend);
     p->stretch = calloc(nnz, sizeof *p->stretch);
     p->tmp = malloc(nn * sizeof *p->tmp);
@@ -67,7 +59,7 @@ pk_hessian_zz *pk_hessian_zz_create(const pk_model *m, const double *x, size_t f
     sink s;
     memset(&s, 0, sizeof s);
     s.g = &p->g;
-    s.colp = p->A->p;
+    s.colp = hs_chol_colp(p->ch);
     s.zz = 1;
     s.val = p->bend;
     pk_params par = m->params;
@@ -93,12 +85,7 @@ void pk_hessian_zz_destroy(pk_hessian_zz *p)
 {
     if (!p)
         return;
-    if (p->cc_started) {
-        cholmod_l_free_factor(&p->L, &p->cc);
-        cholmod_l_free_factor(&p->L_ldl, &p->cc);
-        cholmod_l_free_sparse(&p->A, &p->cc);
-        cholmod_l_finish(&p->cc);
-    }
+    hs_chol_destroy(p->ch);
     hs_graph_free(&p->g);
     free(p->bend);
     free(p->stretch);
@@ -114,10 +101,10 @@ long pk_hessian_zz_factorizations(const pk_hessian_zz *p)
 static void zz_load(pk_hessian_zz *p, double kt)
 {
     size_t n = p->n;
-    const sslong *colp = p->A->p, *ri = p->A->i;
-    double *ax = p->A->x;
+    const long *colp = hs_chol_colp(p->ch), *ri = hs_chol_rowi(p->ch);
+    double *ax = hs_chol_values(p->ch);
     for (size_t j = 0; j < n; j++)
-        for (sslong k = colp[j]; k < colp[j + 1]; k++) {
+        for (long k = colp[j]; k < colp[j + 1]; k++) {
             size_t i = (size_t)ri[k];
             if (i == p->fixed || j == p->fixed)
                 ax[k] = i == j ? 1.0 : 0.0;
@@ -132,18 +119,12 @@ static int zz_factorize(pk_hessian_zz *p, double kt, int *is_posdef, pk_err *err
     if (!isfinite(kt))
         return pk_err_set(err, PK_EINVAL, "kappa_tilde must be finite (got %g)", kt);
     zz_load(p, kt);
-    p->cc.supernodal = CHOLMOD_SUPERNODAL;
-    p->cc.final_ll = 1;
-    if (!p->L) {
-        p->L = hs_cm_analyze(p->A, &p->cc);
-        if (!p->L)
-            return hs_cc_error(&p->cc, "symbolic analysis of the pencil", err);
-    }
-    hs_cm_factorize(p->A, NULL, p->L, &p->cc);
+    hs_chol_info ci;
+    int rc = hs_chol_factor(p->ch, HS_LL, 0.0, &ci, err);
+    if (rc != PK_OK)
+        return rc;
     p->factorizations++;
-    if (p->cc.status < 0)
-        return hs_cc_error(&p->cc, "factorising the pencil", err);
-    *is_posdef = p->cc.status != CHOLMOD_NOT_POSDEF;
+    *is_posdef = ci.posdef;
     return PK_OK;
 }
 
@@ -157,23 +138,15 @@ int pk_hessian_zz_inertia(pk_hessian_zz *p, double kappa_tilde, long *n_negative
     if (!isfinite(kappa_tilde))
         return pk_err_set(err, PK_EINVAL, "kappa_tilde must be finite (got %g)", kappa_tilde);
     zz_load(p, kappa_tilde);
-    p->cc.supernodal = CHOLMOD_SIMPLICIAL;
-    p->cc.final_ll = 0;
-    if (!p->L_ldl) {
-        p->L_ldl = hs_cm_analyze(p->A, &p->cc);
-        if (!p->L_ldl)
-            return hs_cc_error(&p->cc, "symbolic analysis of the pencil (LDL^T)", err);
-    }
-    hs_cm_factorize(p->A, NULL, p->L_ldl, &p->cc);
+    hs_chol_info ci;
+    int rc = hs_chol_factor(p->ch, HS_LDL, 0.0, &ci, err);
+    if (rc != PK_OK)
+        return rc;
     p->factorizations++;
-    if (p->cc.status < 0)
-        return hs_cc_error(&p->cc, "LDL^T of the pencil", err);
-    const sslong *lp = p->L_ldl->p;
-    const double *lx = p->L_ldl->x;
-    long neg = 0;
-    for (size_t j = 0; j < p->n; j++)
-        neg += !(lx[lp[j]] > 0.0); /* a zero pivot counts with the unstable side */
-    *n_negative = neg;
+    long neg, zero;
+    int stopped;
+    hs_chol_ldl_pivots(p->ch, &neg, &zero, &stopped);
+    *n_negative = neg + zero; /* a zero pivot counts with the unstable side */
     return PK_OK;
 }
 
@@ -199,12 +172,11 @@ static int op_zz(void *vctx, const double *in, double *out, pk_err *err)
     pk_hessian_zz *p = c->p;
     memcpy(p->tmp, in, p->n * sizeof *p->tmp);
     p->tmp[p->fixed] = 0.0;
-    cholmod_dense bd = hs_dense_view(p->tmp, p->n, 1);
-    cholmod_dense *yd = hs_cm_solve(CHOLMOD_A, p->L, &bd, &p->cc);
-    if (!yd)
-        return hs_cc_error(&p->cc, "solve with the pencil", err);
-    memcpy(out, yd->x, p->n * sizeof *out);
-    cholmod_l_free_dense(&yd, &p->cc);
+    const double *y;
+    int rc = hs_chol_solve1(p->ch, HS_LL, p->tmp, &y, err);
+    if (rc != PK_OK)
+        return rc;
+    memcpy(out, y, p->n * sizeof *out);
     proj_mean(c, out);
     return PK_OK;
 }
