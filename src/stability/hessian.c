@@ -544,10 +544,16 @@ static int eigen_at(pk_hessian *h, op_ctx *ctx, double sigma, const pk_hessian_o
     size_t n_frozen = 3 + (o->flat ? h->n_nodes - 1 : 0) + (o->fix_cell ? 3 : 0);
     size_t n_eff = h->n_dof > n_frozen ? h->n_dof - n_frozen : 0;
     lanczos_out lo;
+    /* the Ritz vectors of the lowest (up to BORDER_HINTS) go to h->hint: the border of the
+     * index count starts from those of negative eigenvalues */
+    int n_vec = o->n_eigen < BORDER_HINTS ? o->n_eigen : BORDER_HINTS;
     int rc = hs_lanczos(h->n_dof, n_eff, hs_op_full, hs_proj_full, ctx, o->n_eigen,
-                        o->lanczos_steps, o->eig_rtol, mode, 1, &lo, err);
+                        o->lanczos_steps, o->eig_rtol, h->hint, n_vec, &lo, err);
     if (rc != PK_OK)
         return rc;
+    h->n_hint = lo.n_found < n_vec ? lo.n_found : n_vec;
+    if (mode)
+        memcpy(mode, h->hint, h->n_dof * sizeof *mode);
     res->n_eigen = lo.n_found;
     res->shift = sigma;
     res->lanczos_steps = lo.steps;
@@ -596,20 +602,6 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
         /* the proof's factor: ln det K_{-f} = 2 sum ln L_jj + ln det S, plus d ln N */
         res->ln_prod_positive = hs_chol_logdet(h->ch, HS_LL) + (o->fix_cell ? 0.0 : fi.ln_det_S) +
                                 (o->flat ? 2.0 : 3.0) * log((double)h->n_nodes);
-    } else if (o->want_index) {
-        /* the count of pk_hessian_factor: a proof unless the border cannot be found */
-        pk_hessian_inertia in;
-        rc = hs_bordered_factor(h, o->fixed_node, NULL, 0, &in, err);
-        if (rc != PK_OK && rc != PK_ENUMERIC)
-            return rc;
-        rc = PK_OK;
-        res->index = in.n_negative;
-        res->n_zero_pivots = in.n_zero;
-        res->index_exact = in.is_exact;
-        res->index_is_estimate = !in.is_exact;
-        res->n_border = in.n_border;
-        res->schur_margin = in.schur_margin;
-        res->ln_prod_positive = in.ln_abs_det; /* the negative eigenvalues come off below */
     }
     double t2 = now_seconds();
     res->seconds_factor = t2 - t1;
@@ -661,6 +653,27 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
     } else if (mode_signs) {
         memset(mode_signs, 0, pk_model_n_impurities(h->model));
     }
+    double t3 = now_seconds();
+    if (!res->is_minimum && o->want_index) {
+        /* -- the index: the count of pk_hessian_factor, a proof unless no border is found; the
+         *    border starts from the Ritz vectors of the negative eigenvalues just found -- */
+        int nh = 0;
+        for (int a = 0; a < h->n_hint && a < res->n_eigen; a++)
+            if (res->eigen[a] < 0.0)
+                nh = a + 1;
+        pk_hessian_inertia in;
+        rc = hs_bordered_factor(h, o->fixed_node, nh > 0 ? h->hint : NULL, nh, &in, err);
+        if (rc != PK_OK && rc != PK_ENUMERIC)
+            return rc;
+        res->index = in.n_negative;
+        res->n_zero_pivots = in.n_zero;
+        res->index_exact = in.is_exact;
+        res->index_is_estimate = !in.is_exact;
+        res->n_border = in.n_border;
+        res->schur_margin = in.schur_margin;
+        res->ln_prod_positive = in.ln_abs_det; /* the negative eigenvalues come off below */
+    }
+    res->seconds_factor += now_seconds() - t3;
     if (!res->is_minimum && isfinite(res->ln_prod_positive)) {
         /* ln of the positive part: every negative eigenvalue must be among the estimates */
         if (res->index <= res->n_eigen && (res->index == 0 || res->eigen[res->index - 1] < 0.0) &&
@@ -670,7 +683,7 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
         else
             res->ln_prod_positive = NAN;
     }
-    res->seconds_eigen = now_seconds() - t2;
+    res->seconds_eigen = t3 - t2;
     res->factorizations = h->factorizations - f0;
     return PK_OK;
 }

@@ -142,7 +142,9 @@ struct pk_hessian {
     double *Xb;  /* A'^-1 Qb, same layout */
     double b_inv[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)]; /* Schur^-1 */
     double *rw;   /* n3 workspace of pk_hessian_solve */
-    double *hint; /* n_dof: the mode handed by pk_hessian_check to the border choice */
+    double *hint; /* BORDER_HINTS vectors of n_dof: the last Lanczos's lowest Ritz vectors (or
+                     the border's own), the first border of the index count */
+    int n_hint;   /* vectors in hint */
     /* Newton workspace */
     pk_evaluator *ev;
     double *gr, *xt, *gt, *p;
