@@ -279,6 +279,7 @@ static void test_dense_cases(void **state)
         {"tri 6 buckled, cell fixed", PK_LATTICE_TRI, 6, 30.0, 0, 0, 1, 0},
         {"tri 6 flat saddle", PK_LATTICE_TRI, 6, 30.0, 1, 0, 0, 1},
         {"square 5 flat saddle", PK_LATTICE_SQUARE, 5, 30.0, 1, 0, 0, 1},
+        {"tri 6 flat saddle, cell fixed", PK_LATTICE_TRI, 6, 30.0, 1, 0, 1, 1},
         {"tri 6 flat state in 2D", PK_LATTICE_TRI, 6, 30.0, 1, 1, 0, 0},
         {"tri 6 flat, far above", PK_LATTICE_TRI, 6, 150.0, 1, 0, 0, 2},
         {"square 5 flat, far above", PK_LATTICE_SQUARE, 5, 150.0, 1, 0, 0, 2},
@@ -385,11 +386,118 @@ static void test_near_threshold(void **state)
     }
 }
 
+/* -- hints, the fallback, errors -- */
+
+/* Unit eigenvectors (full n_dof layout, zero on the deleted dofs) of the negative eigenvalues of
+ * the dense reduced K; returns their count. */
+static int dense_negative_modes(const dense_ref *d, size_t n, double *modes, int max)
+{
+    double *a = malloc(d->nr * d->nr * sizeof *a), *w = malloc(d->nr * sizeof *w);
+    assert_non_null(a);
+    assert_non_null(w);
+    memcpy(a, d->Hr, d->nr * d->nr * sizeof *a);
+    assert_int_equal(
+        LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'V', 'U', (lapack_int)d->nr, a, (lapack_int)d->nr, w), 0);
+    int k = 0;
+    for (; k < max && k < (int)d->nr && w[k] < 0.0; k++) {
+        double *v = modes + (size_t)k * n;
+        memset(v, 0, n * sizeof *v);
+        for (size_t i = 0; i < d->nr; i++)
+            v[d->keep[i]] = a[i * d->nr + k];
+    }
+    free(a);
+    free(w);
+    return k;
+}
+
+static void test_hints_fallback_errors(void **state)
+{
+    (void)state;
+    pk_model *m = single_at(PK_LATTICE_TRI, 6, 30.0);
+    size_t n = pk_model_n_dof(m);
+    pk_err err = {0, ""};
+    pk_hessian *h = pk_hessian_create(m, &err);
+    assert_non_null(h);
+    double *v = calloc(n, sizeof *v), *kv = malloc(n * sizeof *kv);
+    assert_non_null(v);
+    assert_non_null(kv);
+    /* nothing assembled, nothing factorised */
+    assert_int_equal(pk_hessian_apply(h, v, kv, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "assembled"));
+    assert_int_equal(pk_hessian_solve(h, v, kv, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "pk_hessian_factor"));
+    double *x = stationary(h, m, 1);
+    pk_hessian_opts o = pk_hessian_opts_default();
+    pk_hessian_inertia in;
+    assert_int_equal(pk_hessian_factor(h, x, &o, NULL, -1, &in, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "hint"));
+    assert_int_equal(pk_hessian_factor(h, x, &o, NULL, 2, &in, &err), PK_EINVAL);
+    o.fixed_node = pk_model_n_nodes(m);
+    assert_int_equal(pk_hessian_factor(h, x, &o, NULL, 0, &in, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "fixed node"));
+    o = pk_hessian_opts_default();
+    /* hints: the dense negative modes of the flat saddle */
+    assert_int_equal(pk_hessian_assemble(h, x, &o, &err), PK_OK);
+    dense_ref d = dense_reduced(h, m, o.fixed_node, 0, 0);
+    double *modes = malloc(4 * n * sizeof *modes);
+    assert_non_null(modes);
+    int nm = dense_negative_modes(&d, n, modes, 4);
+    assert_int_equal(nm, d.neg);
+    assert_int_equal(pk_hessian_factor(h, x, &o, modes, nm, &in, &err), PK_OK);
+    assert_true(in.is_exact && in.has_border_proof);
+    assert_int_equal(in.n_negative, d.neg);
+    assert_true(in.n_border >= 3 + 1);             /* the strains and at least one node dof */
+    for (int t = 0; t < (int)in.n_border - 3; t++) /* the border avoids the fixed node */
+        assert_true(in.border_dof[t] / 3 != (long)o.fixed_node);
+    /* a check without the index count refactorises otherwise: the factorisation is gone */
+    pk_hessian_result res;
+    o.want_index = 0;
+    assert_int_equal(pk_hessian_check(h, x, &o, &res, NULL, NULL, &err), PK_OK);
+    assert_int_equal(pk_hessian_solve(h, v, kv, &err), PK_EINVAL);
+    o.want_index = 1;
+    dense_free(&d);
+    free(x);
+    /* the fallback: far above threshold the flat state has more negative eigenvalues than the
+     * border can hold; the count is then the LDL^T estimate and says so */
+    pk_model *m2 = single_at(PK_LATTICE_TRI, 6, 3000.0);
+    pk_hessian *h2 = pk_hessian_create(m2, &err);
+    assert_non_null(h2);
+    x = stationary(h2, m2, 1);
+    int rc = pk_hessian_factor(h2, x, &o, NULL, 0, &in, &err);
+    d = dense_reduced(h2, m2, o.fixed_node, 0, 0);
+    printf("# tri 6 flat at gamma 3000: rc %d, n_neg %ld (dense %ld), exact %d, proof %d, "
+           "border %ld, factorisations %ld\n",
+           rc, in.n_negative, d.neg, in.is_exact, in.has_border_proof, in.n_border,
+           in.factorizations);
+    assert_true(d.neg > PK_HESSIAN_MAX_BORDER); /* the test data */
+    assert_int_equal(rc, PK_OK);
+    assert_false(in.is_exact);
+    assert_false(in.has_border_proof);
+    assert_true(isnan(in.ln_abs_det));
+    /* the estimate and its solves work on this matrix (exact in exact arithmetic) */
+    assert_int_equal(in.n_negative, d.neg);
+    assert_int_equal(pk_hessian_solve(h2, v, kv, &err), PK_OK);
+    assert_int_equal(pk_hessian_check(h2, x, &o, &res, NULL, NULL, &err), PK_OK);
+    assert_false(res.index_exact);
+    assert_true(res.index_is_estimate);
+    assert_int_equal(res.index, d.neg);
+    dense_free(&d);
+    free(x);
+    free(modes);
+    free(v);
+    free(kv);
+    pk_hessian_destroy(h2);
+    pk_model_destroy(m2);
+    pk_hessian_destroy(h);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_dense_cases),
         cmocka_unit_test(test_near_threshold),
+        cmocka_unit_test(test_hints_fallback_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
