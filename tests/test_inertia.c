@@ -13,12 +13,18 @@
 
 /* -- test data -- */
 
-static pk_model *single_at(pk_lattice_kind kind, long R, double gamma)
+/* A single impurity, or the (an, am) impurity array when an or am is non-zero. */
+static pk_model *array_at(pk_lattice_kind kind, long R, double gamma, long an, long am)
 {
     pk_cell cell = kind == PK_LATTICE_TRI ? pk_cell_hex(R) : pk_cell_square(R);
-    pk_impurities imp = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    pk_impurities imp = {(an || am) ? PK_IMP_ARRAY : PK_IMP_SINGLE, an, am, 0, NULL};
     double kt = pk_kappa_tilde_for_gamma(kind, 0.1, 1.0, gamma, PK_OMEGA0_LINEAR);
     return tu_model(kind, cell, imp, 0.1, 1.0, kt);
+}
+
+static pk_model *single_at(pk_lattice_kind kind, long R, double gamma)
+{
+    return array_at(kind, R, gamma, 0, 0);
 }
 
 /* A stationary point: FIRE from the impurity raised by 0.1 (or flat), then Newton. */
@@ -268,25 +274,28 @@ typedef struct {
     int flat_state;     /* the 2D-relaxed flat state (a saddle above threshold) */
     int flat, fix_cell; /* options of the factorisation */
     long min_index;     /* test data: the dense count is at least this */
+    long an, am;        /* impurity array (0, 0: a single impurity) */
 } inertia_case;
 
 static void test_dense_cases(void **state)
 {
     (void)state;
     const inertia_case cases[] = {
-        {"tri 6 buckled minimum", PK_LATTICE_TRI, 6, 30.0, 0, 0, 0, 0},
-        {"square 5 buckled minimum", PK_LATTICE_SQUARE, 5, 30.0, 0, 0, 0, 0},
-        {"tri 6 buckled, cell fixed", PK_LATTICE_TRI, 6, 30.0, 0, 0, 1, 0},
-        {"tri 6 flat saddle", PK_LATTICE_TRI, 6, 30.0, 1, 0, 0, 1},
-        {"square 5 flat saddle", PK_LATTICE_SQUARE, 5, 30.0, 1, 0, 0, 1},
-        {"tri 6 flat saddle, cell fixed", PK_LATTICE_TRI, 6, 30.0, 1, 0, 1, 1},
-        {"tri 6 flat state in 2D", PK_LATTICE_TRI, 6, 30.0, 1, 1, 0, 0},
-        {"tri 6 flat, far above", PK_LATTICE_TRI, 6, 150.0, 1, 0, 0, 2},
-        {"square 5 flat, far above", PK_LATTICE_SQUARE, 5, 150.0, 1, 0, 0, 2},
+        {"tri 6 buckled minimum", PK_LATTICE_TRI, 6, 30.0, 0, 0, 0, 0, 0, 0},
+        {"square 5 buckled minimum", PK_LATTICE_SQUARE, 5, 30.0, 0, 0, 0, 0, 0, 0},
+        {"tri 6 buckled, cell fixed", PK_LATTICE_TRI, 6, 30.0, 0, 0, 1, 0, 0, 0},
+        {"tri 6 flat saddle", PK_LATTICE_TRI, 6, 30.0, 1, 0, 0, 1, 0, 0},
+        {"square 5 flat saddle", PK_LATTICE_SQUARE, 5, 30.0, 1, 0, 0, 1, 0, 0},
+        {"tri 6 flat saddle, cell fixed", PK_LATTICE_TRI, 6, 30.0, 1, 0, 1, 1, 0, 0},
+        {"tri 6 flat state in 2D", PK_LATTICE_TRI, 6, 30.0, 1, 1, 0, 0, 0, 0},
+        {"tri 6 flat, far above", PK_LATTICE_TRI, 6, 150.0, 1, 0, 0, 2, 0, 0},
+        {"square 5 flat, far above", PK_LATTICE_SQUARE, 5, 150.0, 1, 0, 0, 2, 0, 0},
+        {"tri 4 (2,2) array flat, far above", PK_LATTICE_TRI, 4, 60.0, 1, 0, 0, 2, 2, 2},
+        {"square 4 (0,2) array flat, above", PK_LATTICE_SQUARE, 4, 25.0, 1, 0, 0, 2, 0, 2},
     };
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         const inertia_case *ic = &cases[c];
-        pk_model *m = single_at(ic->kind, ic->R, ic->gamma);
+        pk_model *m = array_at(ic->kind, ic->R, ic->gamma, ic->an, ic->am);
         pk_err err = {0, ""};
         pk_hessian *h = pk_hessian_create(m, &err);
         assert_non_null(h);
