@@ -302,7 +302,7 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
     border_clear(h);
     border_from_hints(h, hint, n_hint);
     /* -- Cholesky of A'; each failure moves its failing column into the border -- */
-    int proved = 0;
+    int proved = 0, restarted = 0;
     for (;;) {
         load_bordered(h);
         hs_chol_info ci;
@@ -328,8 +328,16 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
             }
         }
         size_t dof = ci.minor_dof >= 0 ? (size_t)ci.minor_dof : h->n3;
-        if (!border_can_take(h, dof))
-            break;
+        if (!border_can_take(h, dof)) {
+            /* the hints spent the border on too few modes (fewer hints than negative
+             * eigenvalues, say): once more from an empty border, failing columns only */
+            if (restarted || h->n_b == 0)
+                break;
+            restarted = 1;
+            n_hint = -1;
+            border_clear(h);
+            continue;
+        }
         border_add(h, dof);
     }
     if (proved) {
