@@ -1,9 +1,11 @@
 /* Exact sparse Hessian of the energy of energy.h (paper Eq. (discen)) in the variables of model.h
  * (scaled node coordinates and the three cell strains), and what rests on it: the proof that a
- * stationary point is a local minimum (Cholesky factorisation with CHOLMOD), the index of saddles
- * (LDL^T inertia), the lowest eigenvalues and their mode (shift-invert Lanczos), Newton polishing,
- * and the out-of-plane pencil kt*B + S of a flat state whose loss of positive definiteness is the
- * buckling threshold (paper Sec. II.B, III). Method and limits: docs/hessian.md. */
+ * stationary point is a local minimum (Cholesky factorisation with CHOLMOD), the proved index of
+ * saddles and solves with K of any inertia (a Cholesky with a small dense border, Haynsworth's
+ * inertia additivity), the lowest eigenvalues and their mode (shift-invert Lanczos), Newton
+ * polishing, and the out-of-plane pencil kt*B + S of a flat state whose loss of positive
+ * definiteness is the buckling threshold (paper Sec. II.B, III). Method and limits:
+ * docs/hessian.md. */
 #ifndef PUCKER_HESSIAN_H
 #define PUCKER_HESSIAN_H
 
@@ -56,7 +58,8 @@ typedef struct {
                           residual is below eig_rtol times its size; default 1e-8 */
     double sign_floor; /* mode signs: an impurity whose |z| is below sign_floor times the largest
                           impurity |z| of the mode is '0'; default 1e-3 */
-    int want_index;    /* classify non-minima by an LDL^T inertia count; default 1 */
+    int want_index;    /* count the negative eigenvalues of non-minima (pk_hessian_factor's
+                          proof); default 1 */
 } pk_hessian_opts;
 
 pk_hessian_opts pk_hessian_opts_default(void);
@@ -153,12 +156,14 @@ typedef struct {
 
 /* The local-minimum test of state x (a stationary point: the caller checks the gradient).
  * Assembles K, fixes node o->fixed_node (exact removal of the translations, docs/hessian.md),
- * factorises with CHOLMOD (supernodal LL^T; success proves positive definiteness), counts the
- * negative eigenvalues of a failure with a simplicial LDL^T, and estimates the o->n_eigen lowest
- * eigenvalues. mode (n_dof doubles, may be NULL) receives the unit eigenvector of the lowest one,
- * translations projected out; mode_signs (n_impurities, may be NULL) its sign at each impurity
- * (pk_hessian_mode_signs). Returns PK_OK (a saddle is a result: res->is_minimum = 0), PK_EINVAL,
- * PK_ENOMEM, PK_ENUMERIC or PK_ELIB (CHOLMOD failed otherwise than by a non-positive pivot). */
+ * factorises with CHOLMOD (supernodal LL^T; success proves positive definiteness), estimates the
+ * o->n_eigen lowest eigenvalues, and counts the negative eigenvalues of a failure as
+ * pk_hessian_factor does, the border started from the Ritz vectors of the negative ones (that
+ * bordered factorisation stays usable by pk_hessian_solve). mode (n_dof doubles, may be NULL)
+ * receives the unit eigenvector of the lowest one, translations projected out; mode_signs
+ * (n_impurities, may be NULL) its sign at each impurity (pk_hessian_mode_signs). Returns PK_OK (a
+ * saddle is a result: res->is_minimum = 0), PK_EINVAL, PK_ENOMEM, PK_ENUMERIC or PK_ELIB (CHOLMOD
+ * failed otherwise than by a non-positive pivot). */
 int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
                      pk_hessian_result *res, double *mode, signed char *mode_signs, pk_err *err);
 

@@ -359,6 +359,11 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
     if (h->cur_ok) {
         h->bf_state = 2;
         h->bf_fixed = fixed;
+        /* warm up the one-column solve workspace for this factor: solves allocate nothing */
+        memset(h->tmp, 0, h->n_dof * sizeof *h->tmp);
+        rc = hs_solve_sys(h, h->tmp, h->tmp, err);
+        if (rc != PK_OK)
+            return rc;
     }
     if (fi.zero > 0)
         return pk_err_set(err, PK_ENUMERIC, "the Hessian is singular (%ld zero pivots of LDL^T)",
