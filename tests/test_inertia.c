@@ -118,9 +118,9 @@ static void dense_free(dense_ref *d)
 }
 
 /* ln of the product of the non-zero eigenvalues of the full K with the translations projected
- * out (P K P, P = I - U U^T): the three smallest |eigenvalues| are the translations. A second
- * route to ln pdet K, independent of the fixed-node identity. */
-static double dense_ln_pdet(const pk_hessian *h, const pk_model *m, double *ln_positive)
+ * out (P K P, P = I - U U^T): the three (flat: two) smallest |eigenvalues| are the translations. A
+ * second route to ln pdet K, independent of the fixed-node identity. */
+static double dense_ln_pdet(const pk_hessian *h, const pk_model *m, int flat, double *ln_positive)
 {
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
     double *H = malloc(n * n * sizeof *H), *P = malloc(n * n * sizeof *P);
@@ -133,7 +133,9 @@ static double dense_ln_pdet(const pk_hessian *h, const pk_model *m, double *ln_p
     assert_int_equal(pk_hessian_to_dense(h, H, &err), PK_OK);
     for (size_t i = 0; i < n; i++)
         for (size_t j = 0; j < n; j++) {
-            double u = (i < 3 * nn && j < 3 * nn && i % 3 == j % 3) ? 1.0 / (double)nn : 0.0;
+            /* with flat, z is frozen (identity rows): only the x and y translations */
+            int tr = i < 3 * nn && j < 3 * nn && i % 3 == j % 3 && !(flat && i % 3 == 2);
+            double u = tr ? 1.0 / (double)nn : 0.0;
             P[i * n + j] = (i == j ? 1.0 : 0.0) - u;
         }
     /* T = P H P */
@@ -153,8 +155,8 @@ static double dense_ln_pdet(const pk_hessian *h, const pk_model *m, double *ln_p
         }
     assert_int_equal(LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', (lapack_int)n, H, (lapack_int)n, w),
                      0);
-    /* drop the three smallest |w| */
-    for (int r = 0; r < 3; r++) {
+    /* drop the three (flat: two) smallest |w| */
+    for (int r = 0; r < (flat ? 2 : 3); r++) {
         size_t k = 0;
         for (size_t i = 1; i < n; i++)
             if (fabs(w[i]) < fabs(w[k]))
@@ -200,8 +202,8 @@ static void check_against_dense(pk_hessian *h, const pk_model *m, const double *
      * round-off of the dense eigenvalue (d.ln_err), plus 1e-9 for the factor's pivots */
     double ntr = o->flat ? 2.0 : 3.0;
     assert_close(in.ln_abs_det, d.ln_abs + ntr * log((double)nn), 0.0, 1e-9 + d.ln_err);
-    if (!o->flat) /* the identity pdet K = det K_{-f} N^3, by projection (10x: two products) */
-        assert_close(in.ln_abs_det, dense_ln_pdet(h, m, NULL), 0.0, 1e-8 + 10.0 * d.ln_err);
+    /* the identity pdet K = det K_{-f} N^d, by projection (10x: two products) */
+    assert_close(in.ln_abs_det, dense_ln_pdet(h, m, o->flat, NULL), 0.0, 1e-8 + 10.0 * d.ln_err);
     /* -- solve -- */
     uint64_t s = 77;
     double *rhs = malloc(n * sizeof *rhs), *sol = malloc(n * sizeof *sol);
@@ -324,10 +326,10 @@ static void test_dense_cases(void **state)
             lz_neg += res.eigen[i] < 0.0;
         if (lz_neg != res.index || res.n_eigen == lz_neg) {
             assert_true(isnan(res.ln_prod_positive));
-        } else if (!o.flat) {
+        } else {
             /* against the dense spectrum with the translations projected out */
             double lp = 0.0;
-            dense_ln_pdet(h, m, &lp);
+            dense_ln_pdet(h, m, o.flat, &lp);
             assert_close(res.ln_prod_positive, lp, 0.0, 1e-8);
         }
         free(x);
