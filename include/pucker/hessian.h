@@ -109,8 +109,11 @@ typedef struct {
  * to choose S) and the border is handled by a dense Schur complement. Fills *in. PK_OK, PK_EINVAL,
  * PK_ENOMEM, PK_ENUMERIC (singular: a zero Schur eigenvalue; *in still filled), PK_ELIB.
  * S starts with the largest node component of each hint; each failed Cholesky adds its failing
- * column, up to PK_HESSIAN_MAX_BORDER dofs. When that is not enough, the counts come from an
- * unpivoted LDL^T (is_exact = 0) and the solves use it. */
+ * column, up to PK_HESSIAN_MAX_BORDER dofs (then once more from an empty border). When that is
+ * not enough, the counts come from an unpivoted LDL^T (is_exact = 0) and the solves use it.
+ * Cost: pass the negative modes as hints when you have them (an index-1 saddle with its mode:
+ * typically 1-3 supernodal factorisations); without hints a failed Cholesky is followed by a
+ * shift search and a 60-step Lanczos run for them (5-10 factorisations in all). */
 int pk_hessian_factor(pk_hessian *h, const double *x, const pk_hessian_opts *o, const double *hint,
                       int n_hint, pk_hessian_inertia *in, pk_err *err);
 
