@@ -503,12 +503,62 @@ static void test_hints_fallback_errors(void **state)
     pk_model_destroy(m);
 }
 
+/* -- a larger saddle: the solve's residual through pk_hessian_apply -- */
+
+static void test_solve_residual(void **state)
+{
+    (void)state;
+    pk_model *m = single_at(PK_LATTICE_TRI, 16, 30.0); /* 768 nodes: no dense reference */
+    size_t n = pk_model_n_dof(m), fixed = 5;
+    pk_err err = {0, ""};
+    pk_hessian *h = pk_hessian_create(m, &err);
+    assert_non_null(h);
+    double *x = stationary(h, m, 1);
+    pk_hessian_opts o = pk_hessian_opts_default();
+    o.fixed_node = fixed;
+    pk_hessian_inertia in;
+    assert_int_equal(pk_hessian_factor(h, x, &o, NULL, 0, &in, &err), PK_OK);
+    assert_true(in.is_exact);
+    assert_true(in.n_negative >= 1); /* the flat state above threshold is a saddle */
+    double *rhs = malloc(n * sizeof *rhs), *sol = malloc(n * sizeof *sol);
+    double *kv = malloc(n * sizeof *kv);
+    assert_non_null(rhs);
+    assert_non_null(sol);
+    assert_non_null(kv);
+    uint64_t s = 5;
+    for (size_t i = 0; i < n; i++)
+        rhs[i] = tu_rand(&s);
+    assert_int_equal(pk_hessian_solve(h, rhs, sol, &err), PK_OK);
+    assert_int_equal(pk_hessian_apply(h, sol, kv, &err), PK_OK);
+    /* sol is 0 on the fixed node, so K sol = rhs on every other row. A backward-stable solve
+     * leaves a residual of a few eps ||K|| ||sol||; ||K|| <= its largest row sum ~ 10, and the
+     * allowance is 1e3 eps for the n-term sums */
+    double smax = 0.0, rmax = 0.0;
+    for (size_t i = 0; i < n; i++)
+        smax = fmax(smax, fabs(sol[i]));
+    for (size_t i = 0; i < n; i++)
+        if (i >= n - 3 || i / 3 != fixed)
+            rmax = fmax(rmax, fabs(kv[i] - rhs[i]));
+    printf("# tri 16 flat saddle: index %ld, border %ld, max |sol| %.3g, max residual %.3g\n",
+           in.n_negative, in.n_border, smax, rmax);
+    assert_true(rmax <= 1e3 * 2.2e-16 * 10.0 * smax);
+    for (int a = 0; a < 3; a++)
+        assert_true(sol[3 * fixed + a] == 0.0);
+    free(rhs);
+    free(sol);
+    free(kv);
+    free(x);
+    pk_hessian_destroy(h);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_dense_cases),
         cmocka_unit_test(test_near_threshold),
         cmocka_unit_test(test_hints_fallback_errors),
+        cmocka_unit_test(test_solve_residual),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
