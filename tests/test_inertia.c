@@ -460,6 +460,11 @@ static void test_hints_fallback_errors(void **state)
     assert_true(in.n_border >= 3 + 1);             /* the strains and at least one node dof */
     for (int t = 0; t < (int)in.n_border - 3; t++) /* the border avoids the fixed node */
         assert_true(in.border_dof[t] / 3 != (long)o.fixed_node);
+    /* a failed factor call leaves nothing to solve with */
+    assert_int_equal(pk_hessian_solve(h, v, kv, &err), PK_OK);
+    assert_int_equal(pk_hessian_factor(h, x, &o, NULL, -1, &in, &err), PK_EINVAL);
+    assert_int_equal(pk_hessian_solve(h, v, kv, &err), PK_EINVAL);
+    assert_int_equal(pk_hessian_factor(h, x, &o, modes, nm, &in, &err), PK_OK);
     /* a check without the index count refactorises otherwise: the factorisation is gone */
     pk_hessian_result res;
     o.want_index = 0;

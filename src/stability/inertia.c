@@ -376,6 +376,7 @@ int pk_hessian_factor(pk_hessian *h, const double *x, const pk_hessian_opts *o, 
 {
     memset(in, 0, sizeof *in);
     in->ln_abs_det = NAN;
+    h->bf_state = 0; /* a failed call leaves nothing to solve with */
     if (pk_hessian_opts_check(o, h->model, err) != PK_OK)
         return PK_EINVAL;
     if (n_hint < 0 || (n_hint > 0 && !hint))
