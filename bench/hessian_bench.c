@@ -3,8 +3,11 @@
  * (the systems of bench_core.c). Part 1: FIRE to 1e-9, one Hessian assembly, CHOLMOD's symbolic
  * analysis and numeric factorisation, the minimum test and a Newton polish. Part 2: the cost of
  * the minimum proof (pk_hessian_check without eigenvalues, analysis reused from a previous state
- * of the same cell) against a bare CHOLMOD analysis + factorisation of the same matrix. */
+ * of the same cell) against a bare CHOLMOD analysis + factorisation of the same matrix. Part 3
+ * (--saddle: only this part): the proved index of the flat saddle of the same cell and the cost of
+ * pk_hessian_factor / pk_hessian_solve on it (docs/hessian.md, Exact inertia). */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -317,12 +320,112 @@ static void proof_cost(long R, const int *threads, int n_threads)
     free(x2);
 }
 
+/* -- part 3: a proved saddle, and the factorisation a saddle search uses -- */
+
+static void saddle_cost(long R)
+{
+    pk_err err = {0, ""};
+    pk_model *m = bench_model(R, 0.1, 18.0);
+    size_t n = pk_model_n_dof(m);
+    double *x = malloc(n * sizeof *x), *mode = malloc(n * sizeof *mode);
+    double *rhs = malloc(n * sizeof *rhs), *sol = malloc(n * sizeof *sol);
+    if (!x || !mode || !rhs || !sol)
+        exit(1);
+    /* the flat state, stationary in 3D by symmetry, above its threshold (15.02 at R = 48) */
+    pk_model_reference_state(m, x);
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.flat = 1;
+    pk_relax_result rr;
+    if (pk_relax(m, x, &ro, &rr, &err) != PK_OK)
+        die("relax", &err);
+    pk_hessian *h = pk_hessian_create(m, &err);
+    if (!h)
+        die("hessian", &err);
+    pk_newton_opts no = pk_newton_opts_default();
+    no.flat = 1;
+    pk_newton_result nr;
+    if (pk_hessian_newton(h, x, &no, &nr, &err) != PK_OK)
+        die("newton", &err);
+    pk_hessian_opts o = pk_hessian_opts_default();
+    pk_hessian_result hr;
+    double t0 = now();
+    if (pk_hessian_check(h, x, &o, &hr, mode, NULL, &err) != PK_OK)
+        die("check", &err);
+    double t_check = now() - t0;
+    /* the factorisation of a saddle search: the lowest mode as the hint, then without hints */
+    pk_hessian_inertia in1, in0;
+    t0 = now();
+    int rc = pk_hessian_factor(h, x, &o, mode, 1, &in1, &err);
+    double t_hint = now() - t0;
+    if (rc != PK_OK && rc != PK_ENUMERIC)
+        die("factor", &err);
+    uint64_t st = 0x2545F4914F6CDD1DULL;
+    for (size_t i = 0; i < n; i++) {
+        st ^= st << 13;
+        st ^= st >> 7;
+        st ^= st << 17;
+        rhs[i] = (double)(st >> 11) / 9007199254740992.0 - 0.5;
+    }
+    enum { RS = 5 };
+    double ts[RS];
+    for (int k = 0; k < RS; k++) {
+        t0 = now();
+        if (pk_hessian_solve(h, rhs, sol, &err) != PK_OK)
+            die("solve", &err);
+        ts[k] = now() - t0;
+    }
+    qsort(ts, RS, sizeof *ts, cmp_double);
+    t0 = now();
+    rc = pk_hessian_factor(h, x, &o, NULL, 0, &in0, &err);
+    double t_nohint = now() - t0;
+    if (rc != PK_OK && rc != PK_ENUMERIC)
+        die("factor", &err);
+    printf("| %3ld | %6zu | %ld%s | %ld | %.3g | %5.2f (%ld) | %ld%s, %ld | %5.2f (%ld) | %5.3f | "
+           "%ld%s, %ld | %5.2f (%ld) |\n",
+           R, pk_model_n_nodes(m), hr.index, hr.index_exact ? " proved" : " estimate",
+           hr.n_eigen > 0 ? (long)(hr.eigen[0] < 0) : 0L, hr.n_eigen > 0 ? hr.eigen[0] : NAN,
+           t_check, hr.factorizations, in1.n_negative, in1.is_exact ? " proved" : " estimate",
+           in1.n_border, t_hint, in1.factorizations, ts[RS / 2], in0.n_negative,
+           in0.is_exact ? " proved" : " estimate", in0.n_border, t_nohint, in0.factorizations);
+    fflush(stdout);
+    pk_hessian_destroy(h);
+    pk_model_destroy(m);
+    free(x);
+    free(mode);
+    free(rhs);
+    free(sol);
+}
+
+static void saddle_table(const long *radii, int n_radii)
+{
+    printf("\nThe flat state of the same cells (a saddle above the threshold): pk_hessian_check "
+           "(proof attempt, 3 eigenvalues, the index by the bordered factorisation), then "
+           "pk_hessian_factor with the check's lowest mode as the hint, pk_hessian_solve (median "
+           "of 5) and pk_hessian_factor without hints. Seconds (factorisations).\n\n");
+    printf("|   R |  nodes | index | negative among the Lanczos values | lowest eigenvalue | "
+           "check s | factor with hint: index, border | its s | solve s | factor without "
+           "hints: index, border | its s |\n");
+    printf("|---:|---:|---|---:|---:|---:|---|---:|---:|---|---:|\n");
+    for (int i = 0; i < n_radii; i++)
+        saddle_cost(radii[i]);
+}
+
 int main(int argc, char **argv)
 {
-    int quick = argc > 1 && strcmp(argv[1], "--quick") == 0;
+    int quick = 0, saddle_only = 0;
+    for (int a = 1; a < argc; a++) {
+        if (strcmp(argv[a], "--quick") == 0)
+            quick = 1;
+        else if (strcmp(argv[a], "--saddle") == 0)
+            saddle_only = 1;
+    }
     long radii[2] = {48, 96};
     if (quick)
         radii[0] = 16, radii[1] = 48;
+    if (saddle_only) {
+        saddle_table(radii, 2);
+        return 0;
+    }
     printf(
         "Triangular host, (4,4) array, ferromagnetic state, gamma = 18, eps = 0.1; FIRE to 1e-9,\n"
         "then the Hessian of the FIRE state and a Newton polish of it to 1e-12.\n\n");
@@ -349,6 +452,7 @@ int main(int argc, char **argv)
     static const int threads[2] = {1, 2};
     for (int i = 0; i < 2; i++)
         proof_cost(radii[i], threads, 2);
+    saddle_table(radii, 2);
     printf("\nLoad average %.2f at the end.\n", load_average());
     return 0;
 }

@@ -302,7 +302,8 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
     border_clear(h);
     border_from_hints(h, hint, n_hint);
     /* -- Cholesky of A'; each failure moves its failing column into the border -- */
-    int proved = 0, restarted = 0;
+    int proved = 0, restarted = 0, estimated = 0, have_ldl = 0;
+    fact_info fi;
     for (;;) {
         load_bordered(h);
         hs_chol_info ci;
@@ -313,6 +314,21 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
         if (ci.posdef) {
             proved = 1;
             break;
+        }
+        if (!estimated) {
+            /* is a proof within reach? The unpivoted LDL^T's count (one simplicial
+             * factorisation): with more negative eigenvalues than PK_HESSIAN_MAX_BORDER no
+             * border can hold them (the flat state of an array has one per impurity) */
+            estimated = 1;
+            hs_load_system(h, 1, fixed);
+            rc = hs_factorize(h, 1, 0.0, &fi, err);
+            if (rc != PK_OK)
+                return rc;
+            if (fi.neg > PK_HESSIAN_MAX_BORDER) {
+                have_ldl = 1;
+                break;
+            }
+            h->cur_ok = 0; /* the next pass reloads A' (ci still describes its failure) */
         }
         if (n_hint == 0 && h->n_b == 0) {
             /* no hints given: the lowest modes of K (each costs a few factorisations) */
@@ -346,12 +362,13 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
         return rc;
     }
     /* -- the border did not make A' positive definite: the unpivoted LDL^T estimate -- */
-    fact_info fi;
-    hs_load_system(h, 1, fixed);
-    rc = hs_factorize(h, 1, 0.0, &fi, err);
+    if (!have_ldl) {
+        hs_load_system(h, 1, fixed);
+        rc = hs_factorize(h, 1, 0.0, &fi, err);
+        if (rc != PK_OK)
+            return rc;
+    }
     in->factorizations = h->factorizations - f0;
-    if (rc != PK_OK)
-        return rc;
     in->n_negative = fi.neg;
     in->n_zero = fi.zero;
     in->is_exact = 0;
