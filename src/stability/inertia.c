@@ -284,6 +284,9 @@ static int internal_hints(pk_hessian *h, size_t fixed, int *n_out, pk_err *err)
     return PK_OK;
 }
 
+/* Failed Cholesky factorisations of A' before the LDL^T estimate says whether to go on. */
+#define ESTIMATE_AFTER 6
+
 /* Factorise the assembled K (fixed node removed) with a border: see pk_hessian_factor. */
 int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hint,
                        pk_hessian_inertia *in, pk_err *err)
@@ -302,7 +305,7 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
     border_clear(h);
     border_from_hints(h, hint, n_hint);
     /* -- Cholesky of A'; each failure moves its failing column into the border -- */
-    int proved = 0, restarted = 0, estimated = 0, have_ldl = 0;
+    int proved = 0, restarted = 0, estimated = 0, have_ldl = 0, n_failed = 0;
     fact_info fi;
     for (;;) {
         load_bordered(h);
@@ -315,10 +318,11 @@ int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hi
             proved = 1;
             break;
         }
-        if (!estimated) {
+        if (!estimated && ++n_failed >= ESTIMATE_AFTER) {
             /* is a proof within reach? The unpivoted LDL^T's count (one simplicial
-             * factorisation): with more negative eigenvalues than PK_HESSIAN_MAX_BORDER no
-             * border can hold them (the flat state of an array has one per impurity) */
+             * factorisation, 5-20 times a supernodal one, so not at once): with more negative
+             * eigenvalues than PK_HESSIAN_MAX_BORDER no border can hold them (the flat state of
+             * an array has one per impurity) */
             estimated = 1;
             hs_load_system(h, 1, fixed);
             rc = hs_factorize(h, 1, 0.0, &fi, err);
