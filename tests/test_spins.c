@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "pucker/spins.h"
 #include "pucker/supercell.h"
 
 static const pk_impurities SINGLE = {PK_IMP_SINGLE, 0, 0, 0, NULL};

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "pucker/spins.h"
 #include "pucker/supercell.h"
 
 /* -- hand-written point groups in superlattice coordinates, (u,v) -> (o0 u + o1 v, o2 u + o3 v) */

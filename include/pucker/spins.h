@@ -3,7 +3,9 @@
  * everything else at z = 0). The named candidate states of paper Sec. IV.A / Appendix C (the
  * seven J1-J3 ground states of the triangular Ising model, Tanaka & Uryu; the J1-J3 square-lattice
  * states, Kassan-Ogly et al.), their shell correlations, and the up/down/flat classification of a
- * relaxed state (docs/spins.md). Superlattice symmetry and canonical keys are in supercell.h. */
+ * relaxed state (docs/spins.md). Superlattice symmetry and canonical keys are in supercell.h, which
+ * knows no model; the wrappers that take a pk_model (its superlattice, its pattern's key) are here.
+ */
 #ifndef PUCKER_SPINS_H
 #define PUCKER_SPINS_H
 
@@ -16,6 +18,21 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* -- the superlattice of a model (supercell.h) -- */
+
+/* The superlattice of an ARRAY or SINGLE model and the HNF of its cell. For SINGLE, the
+ * superlattice is the cell's own lattice, which must be triangular (tri) or square (square)
+ * (true for --hex and --square domains); then *cell = (1, 0, 1). PK_OK or PK_EINVAL (other
+ * impurity kinds, or a SINGLE cell whose lattice has no 60/90 degree symmetry). cell may be NULL.
+ */
+int pk_superlattice_of_model(const pk_model *m, pk_superlattice *sl, pk_hnf *cell, pk_err *err);
+
+/* The impurity description {PK_IMP_ARRAY, n, m} that pk_model_create needs for these cells. */
+pk_impurities pk_superlattice_impurities(const pk_superlattice *sl);
+
+/* The canonical key of a pattern on an ARRAY or SINGLE model (spins in pk_model order). */
+int pk_pattern_key(const pk_model *m, const signed char *spins, char *key, size_t cap, pk_err *err);
 
 /* Parse a pattern for model m into spins (pk_model_n_impurities entries):
  *   - "up" (all +1, also "ferro"), "down" (all -1), "flat" (all 0);

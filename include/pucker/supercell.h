@@ -3,7 +3,8 @@
  * plus superlattice translations and the global flip z -> -z), its supercells in Hermite normal
  * form, canonical keys of periodic spin patterns, shell correlations, and the enumeration of every
  * inequivalent periodic pattern with up to M impurities per cell (derivative-structure
- * enumeration after Hart & Forcade, Phys. Rev. B 77, 224115 (2008)). See docs/spins.md. */
+ * enumeration after Hart & Forcade, Phys. Rev. B 77, 224115 (2008)). See docs/spins.md.
+ * Geometry only: no pk_model here (spins.h has the wrappers that take one). */
 #ifndef PUCKER_SUPERCELL_H
 #define PUCKER_SUPERCELL_H
 
@@ -12,7 +13,6 @@
 
 #include "pucker/error.h"
 #include "pucker/lattice.h"
-#include "pucker/model.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -62,13 +62,6 @@ typedef struct {
     long p, q, r;
 } pk_hnf;
 
-/* The superlattice of an ARRAY or SINGLE model and the HNF of its cell. For SINGLE, the
- * superlattice is the cell's own lattice, which must be triangular (tri) or square (square)
- * (true for --hex and --square domains); then *cell = (1, 0, 1). PK_OK or PK_EINVAL (other
- * impurity kinds, or a SINGLE cell whose lattice has no 60/90 degree symmetry). cell may be NULL.
- */
-int pk_superlattice_of_model(const pk_model *m, pk_superlattice *sl, pk_hnf *cell, pk_err *err);
-
 /* HNF of a host cell (pk_cell, host components) in superlattice coordinates. PK_OK, or PK_EINVAL
  * if a cell vector is not a superlattice vector or the cell is degenerate. */
 int pk_superlattice_hnf_of_cell(const pk_superlattice *sl, const pk_cell *cell, pk_hnf *h,
@@ -76,8 +69,6 @@ int pk_superlattice_hnf_of_cell(const pk_superlattice *sl, const pk_cell *cell, 
 /* A host cell with the lattice of h: a Lagrange-reduced (shortest) basis, positive determinant,
  * the first vector with non-negative host components where the lattice allows it. */
 pk_cell pk_superlattice_cell_of_hnf(const pk_superlattice *sl, pk_hnf h);
-/* The impurity description {PK_IMP_ARRAY, n, m} that pk_model_create needs for these cells. */
-pk_impurities pk_superlattice_impurities(const pk_superlattice *sl);
 /* Host site (i, j) of impurity q of supercell h. */
 void pk_superlattice_site(const pk_superlattice *sl, pk_hnf h, size_t q, long site[2]);
 
@@ -112,9 +103,6 @@ size_t pk_pattern_key_cap(size_t n_sites);
  * key). PK_OK, PK_EINVAL (cap too small, bad spin value or cell) or PK_ENOMEM. */
 int pk_pattern_canonical(const pk_superlattice *sl, pk_hnf h, const signed char *spins,
                          pk_hnf *period, signed char *canon, char *key, size_t cap, pk_err *err);
-
-/* The canonical key of a pattern on an ARRAY or SINGLE model (spins in pk_model order). */
-int pk_pattern_key(const pk_model *m, const signed char *spins, char *key, size_t cap, pk_err *err);
 
 /* Parse a key "N:p,q,r:<signs>" into its supercell and spins (N entries, cap_spins available).
  * Checks the form (N = p*r, 0 <= q < r, N signs) but not that it is canonical. PK_OK/PK_EINVAL. */

@@ -7,7 +7,7 @@
 #include <time.h>
 
 #include "cli.h"
-#include "pucker/supercell.h"
+#include "pucker/spins.h"
 
 enum {
     OPT_ENUMERATE = CLI_OPT_MODEL_END,

@@ -3,11 +3,71 @@
  * Appendix C laid on an impurity superlattice; shell correlations; and the up/down/flat
  * classification of relaxed impurities. */
 #include "pucker/spins.h"
+#include "geometry/supercell_internal.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* -- the superlattice of a model (supercell.h knows no model) -- */
+
+pk_impurities pk_superlattice_impurities(const pk_superlattice *sl)
+{
+    pk_impurities imp = {PK_IMP_ARRAY, sl->n, sl->m, 0, NULL};
+    return imp;
+}
+
+int pk_superlattice_of_model(const pk_model *m, pk_superlattice *sl, pk_hnf *cell, pk_err *err)
+{
+    const pk_impurities *imp = pk_model_impurities(m);
+    const pk_mesh *mesh = pk_model_mesh(m);
+    pk_lattice_kind kind = pk_mesh_lattice(mesh);
+    pk_cell c = pk_mesh_cell(mesh);
+    pk_hnf h = {1, 0, 1};
+    int rc;
+    if (imp->kind == PK_IMP_ARRAY) {
+        if ((rc = pk_superlattice_init(kind, imp->n, imp->m, sl, err)) != PK_OK)
+            return rc;
+        if ((rc = pk_superlattice_hnf_of_cell(sl, &c, &h, err)) != PK_OK)
+            return rc;
+        long b[4], nu, nv;
+        if (!pk_model_array_shape(m, b, &nu, &nv) || nu != h.p || nv != h.r)
+            return pk_err_set(err, PK_EINVAL,
+                              "impurity numbering of the model (%ld x %ld) differs from the "
+                              "supercell's (%ld x %ld)",
+                              nu, nv, h.p, h.r);
+    } else if (imp->kind == PK_IMP_SINGLE) {
+        long n, mm;
+        if (!pk_superlattice_array_of_cell(kind, &c, &n, &mm))
+            return pk_err_set(err, PK_EINVAL,
+                              "the cell (%ld,%ld;%ld,%ld) of this single impurity is not a %s "
+                              "superlattice; spin patterns need an --array or a --%s domain",
+                              c.a11, c.a12, c.a21, c.a22,
+                              kind == PK_LATTICE_TRI ? "triangular" : "square",
+                              kind == PK_LATTICE_TRI ? "hex" : "square");
+        if ((rc = pk_superlattice_init(kind, n, mm, sl, err)) != PK_OK)
+            return rc;
+    } else {
+        return pk_err_set(err, PK_EINVAL,
+                          "spin patterns on a superlattice need an --array or --single model "
+                          "(this one has %s impurities)",
+                          imp->kind == PK_IMP_NONE ? "no" : "explicitly listed");
+    }
+    if (cell)
+        *cell = h;
+    return PK_OK;
+}
+
+int pk_pattern_key(const pk_model *m, const signed char *spins, char *key, size_t cap, pk_err *err)
+{
+    pk_superlattice sl;
+    pk_hnf h;
+    int rc = pk_superlattice_of_model(m, &sl, &h, err);
+    if (rc != PK_OK)
+        return rc;
+    return pk_pattern_canonical(&sl, h, spins, NULL, NULL, key, cap, err);
+}
 
 /* -- named states (the tables of ISING-STATES.md; the tests recompute every entry) -- */
 

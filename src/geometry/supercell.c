@@ -4,6 +4,7 @@
  * Phys. Rev. B 77, 224115 (2008): supercells as HNFs, reduced by the point group, colourings
  * reduced by translations, the supercell's stabiliser and the global flip). */
 #include "pucker/supercell.h"
+#include "geometry/supercell_internal.h"
 
 #include <limits.h>
 #include <math.h>
@@ -305,12 +306,6 @@ pk_cell pk_superlattice_cell_of_hnf(const pk_superlattice *sl, pk_hnf h)
     return c;
 }
 
-pk_impurities pk_superlattice_impurities(const pk_superlattice *sl)
-{
-    pk_impurities imp = {PK_IMP_ARRAY, sl->n, sl->m, 0, NULL};
-    return imp;
-}
-
 void pk_superlattice_site(const pk_superlattice *sl, pk_hnf h, size_t q, long site[2])
 {
     long u, v;
@@ -327,10 +322,8 @@ static int in_cell_lattice(const pk_cell *c, long v0, long v1)
     return x % det == 0 && y % det == 0;
 }
 
-/* A SINGLE model's superlattice is its cell lattice: find (n, m) with n > 0, m >= 0 whose
- * superlattice is that lattice (one of the rotations of any shortest vector lies in this
- * wedge). */
-static int single_array(pk_lattice_kind kind, const pk_cell *c, long *n, long *m)
+/* One of the rotations of any shortest vector of the lattice lies in the wedge n > 0, m >= 0. */
+int pk_superlattice_array_of_cell(pk_lattice_kind kind, const pk_cell *c, long *n, long *m)
 {
     long det = labs(c->a11 * c->a22 - c->a12 * c->a21);
     long lim = (long)sqrt((double)det) + 2;
@@ -356,47 +349,6 @@ static int single_array(pk_lattice_kind kind, const pk_cell *c, long *n, long *m
         }
     }
     return 0;
-}
-
-int pk_superlattice_of_model(const pk_model *m, pk_superlattice *sl, pk_hnf *cell, pk_err *err)
-{
-    const pk_impurities *imp = pk_model_impurities(m);
-    const pk_mesh *mesh = pk_model_mesh(m);
-    pk_lattice_kind kind = pk_mesh_lattice(mesh);
-    pk_cell c = pk_mesh_cell(mesh);
-    pk_hnf h = {1, 0, 1};
-    int rc;
-    if (imp->kind == PK_IMP_ARRAY) {
-        if ((rc = pk_superlattice_init(kind, imp->n, imp->m, sl, err)) != PK_OK)
-            return rc;
-        if ((rc = pk_superlattice_hnf_of_cell(sl, &c, &h, err)) != PK_OK)
-            return rc;
-        long b[4], nu, nv;
-        if (!pk_model_array_shape(m, b, &nu, &nv) || nu != h.p || nv != h.r)
-            return pk_err_set(err, PK_EINVAL,
-                              "impurity numbering of the model (%ld x %ld) differs from the "
-                              "supercell's (%ld x %ld)",
-                              nu, nv, h.p, h.r);
-    } else if (imp->kind == PK_IMP_SINGLE) {
-        long n, mm;
-        if (!single_array(kind, &c, &n, &mm))
-            return pk_err_set(err, PK_EINVAL,
-                              "the cell (%ld,%ld;%ld,%ld) of this single impurity is not a %s "
-                              "superlattice; spin patterns need an --array or a --%s domain",
-                              c.a11, c.a12, c.a21, c.a22,
-                              kind == PK_LATTICE_TRI ? "triangular" : "square",
-                              kind == PK_LATTICE_TRI ? "hex" : "square");
-        if ((rc = pk_superlattice_init(kind, n, mm, sl, err)) != PK_OK)
-            return rc;
-    } else {
-        return pk_err_set(err, PK_EINVAL,
-                          "spin patterns on a superlattice need an --array or --single model "
-                          "(this one has %s impurities)",
-                          imp->kind == PK_IMP_NONE ? "no" : "explicitly listed");
-    }
-    if (cell)
-        *cell = h;
-    return PK_OK;
 }
 
 /* -- canonical form of a pattern -- */
@@ -523,16 +475,6 @@ int pk_pattern_canonical(const pk_superlattice *sl, pk_hnf h, const signed char 
     free(sp);
     free(best);
     return rc;
-}
-
-int pk_pattern_key(const pk_model *m, const signed char *spins, char *key, size_t cap, pk_err *err)
-{
-    pk_superlattice sl;
-    pk_hnf h;
-    int rc = pk_superlattice_of_model(m, &sl, &h, err);
-    if (rc != PK_OK)
-        return rc;
-    return pk_pattern_canonical(&sl, h, spins, NULL, NULL, key, cap, err);
 }
 
 static int parse_long_part(const char **s, char stop, long *out)
