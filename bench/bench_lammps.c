@@ -23,9 +23,7 @@
 #include "pucker/pucker.h"
 
 #include "bench_util.h"
-
-/* OpenBLAS' thread count (CHOLMOD's BLAS): one, for a comparison per core with LAMMPS */
-void openblas_set_num_threads(int n_threads);
+#include "util/threads_internal.h" /* OpenBLAS threads: one, for a comparison per core with LAMMPS */
 
 #define WORKDIR "build/lammps"
 #define GAMMA 18.0
@@ -471,7 +469,7 @@ static int run_near(const char *lmp, double gamma_c)
 {
     pk_err err;
     int rc = 0;
-    openblas_set_num_threads(1);
+    pk_blas_threads_set(1);
     /* -- gamma_c: the zigzag pattern's threshold at this R (pk_threshold_pattern) -- */
     pk_pattern_threshold_result tr;
     memset(&tr, 0, sizeof tr);

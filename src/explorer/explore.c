@@ -13,6 +13,7 @@
 
 #include "pucker/observe.h"
 #include "pucker/supercell.h"
+#include "util/threads_internal.h"
 
 pk_explore_opts pk_explore_opts_default(void)
 {
@@ -358,6 +359,10 @@ int pk_explore_run(const pk_explore_opts *o, const pk_work_item *items, size_t n
     q.st = st;
     pthread_mutex_init(&q.lock, NULL);
     pthread_cond_init(&q.cond, NULL);
+    /* OpenBLAS (under CHOLMOD) runs its own threads; with one relaxation per worker they would
+     * oversubscribe the cores (measured: 1.26x throughput from 2 threads instead of 1.86x). The
+     * caller's count is restored after the run. */
+    int blas0 = o->n_threads > 1 ? pk_blas_threads_set(1) : 0;
     pthread_t th[64];
     int started = 0;
     for (int t = 1; t < o->n_threads; t++)
@@ -366,6 +371,8 @@ int pk_explore_run(const pk_explore_opts *o, const pk_work_item *items, size_t n
     worker(&q);
     for (int t = 0; t < started; t++)
         pthread_join(th[t], NULL);
+    if (o->n_threads > 1)
+        pk_blas_threads_set(blas0);
     pthread_mutex_destroy(&q.lock);
     pthread_cond_destroy(&q.cond);
     for (size_t i = 0; i < n_runs; i++)
