@@ -49,6 +49,23 @@ static void xml_text(FILE *f, const char *s)
     }
 }
 
+/* The SVG header with its white background and the title line (with the height magnification
+ * when has_magnify), the same for both views. */
+static void svg_begin(FILE *f, int W, int H, const char *title, int has_magnify, double magnify)
+{
+    fprintf(f,
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" "
+            "viewBox=\"0 0 %d %d\">\n<rect width=\"100%%\" height=\"100%%\" fill=\"white\"/>\n",
+            W, H, W, H);
+    if (title) {
+        fputs("<text x=\"10\" y=\"20\" font-family=\"sans-serif\" font-size=\"14\">", f);
+        xml_text(f, title);
+        if (has_magnify)
+            fprintf(f, " (heights x %g)", magnify);
+        fputs("</text>\n", f);
+    }
+}
+
 /* Deformed cell vectors and Cartesian node positions, wrapped into the parallelogram spanned by
  * the cell vectors (the node numbering's own domain is a skewed strip, poor to look at). */
 static void cartesian(const pk_model *m, const double *x, double *r, double FA[2][2])
@@ -93,8 +110,8 @@ static const char *spin_colour(double h, double flat)
     return h > flat ? "#d62728" : h < -flat ? "#1f4fb4" : "#9a9a9a";
 }
 
-static int render_top(const pk_model *m, const double *x, const double *h,
-                      const pk_render_opts *o, FILE *f)
+static int render_top(const pk_model *m, const double *x, const double *h, const pk_render_opts *o,
+                      FILE *f)
 {
     const pk_mesh *mesh = pk_model_mesh(m);
     size_t nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m), nb = pk_mesh_n_bonds(mesh);
@@ -115,16 +132,9 @@ static int render_top(const pk_model *m, const double *x, const double *h,
     double hmax = 0.0;
     for (size_t q = 0; q < ni; q++)
         hmax = fmax(hmax, fabs(h[q]));
-    fprintf(f, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" "
-               "viewBox=\"0 0 %d %d\">\n<rect width=\"100%%\" height=\"100%%\" fill=\"white\"/>\n",
-            W, H, W, H);
-    if (o->title) {
-        fputs("<text x=\"10\" y=\"20\" font-family=\"sans-serif\" font-size=\"14\">", f);
-        xml_text(f, o->title);
-        fputs("</text>\n", f);
-    }
+    svg_begin(f, W, H, o->title, 0, 0.0);
     double y0 = o->title ? 30 : 0;
-#define SX(px) (((px) - b.xmin + pad) * sc)
+#define SX(px) (((px)-b.xmin + pad) * sc)
 #define SY(py) (y0 + (b.ymax + pad - (py)) * sc)
     double lw = fmax(0.3, 0.04 * sc);
     fprintf(f, "<g stroke=\"#c8c8c8\" stroke-width=\"%.2f\">\n", lw);
@@ -174,8 +184,7 @@ static int by_depth(const void *a, const void *b)
     return (x < y) - (x > y); /* far (large depth) first */
 }
 
-static int render_perspective(const pk_model *m, const double *x, const pk_render_opts *o,
-                              FILE *f)
+static int render_perspective(const pk_model *m, const double *x, const pk_render_opts *o, FILE *f)
 {
     const pk_mesh *mesh = pk_model_mesh(m);
     size_t nn = pk_model_n_nodes(m), nf = pk_mesh_n_faces(mesh);
@@ -225,14 +234,7 @@ static int render_perspective(const pk_model *m, const double *x, const pk_rende
     double sc = o->width_px / w;
     int W = o->width_px, H = (int)ceil(hh * sc) + (o->title ? 30 : 0);
     double y0 = o->title ? 30 : 0;
-    fprintf(f, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" "
-               "viewBox=\"0 0 %d %d\">\n<rect width=\"100%%\" height=\"100%%\" fill=\"white\"/>\n",
-            W, H, W, H);
-    if (o->title) {
-        fputs("<text x=\"10\" y=\"20\" font-family=\"sans-serif\" font-size=\"14\">", f);
-        xml_text(f, o->title);
-        fprintf(f, " (heights x %g)</text>\n", o->magnify);
-    }
+    svg_begin(f, W, H, o->title, 1, o->magnify);
     /* light from the camera side, slightly above */
     double L[3] = {0.3, -0.5, 0.81};
     for (size_t t = 0; t < nf; t++) {

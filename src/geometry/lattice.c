@@ -9,6 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "util/util_internal.h"
+
 /* -- small integer helpers -- */
 
 static long floor_div(long a, long b) /* b > 0 */
@@ -17,22 +19,6 @@ static long floor_div(long a, long b) /* b > 0 */
     if ((a % b != 0) && (a < 0))
         q--;
     return q;
-}
-
-static long ext_gcd(long a, long b, long *x, long *y) /* a*x + b*y = g >= 0 */
-{
-    long x0 = 1, y0 = 0, x1 = 0, y1 = 1;
-    while (b != 0) {
-        long q = a / b, t;
-        t = a - q * b, a = b, b = t;
-        t = x0 - q * x1, x0 = x1, x1 = t;
-        t = y0 - q * y1, y0 = y1, y1 = t;
-    }
-    if (a < 0)
-        a = -a, x0 = -x0, y0 = -y0;
-    *x = x0;
-    *y = y0;
-    return a;
 }
 
 /* -- lattice descriptions -- */
@@ -64,14 +50,15 @@ static int has_offset(pk_lattice_kind k, long i, long j, int o)
     return is_even_site(i, j);
 }
 
+static const char *const lattice_names[] = {"tri", "square"}; /* by pk_lattice_kind */
+
 int pk_lattice_parse(const char *name, pk_lattice_kind *kind, pk_err *err)
 {
-    if (name && (strcmp(name, "tri") == 0 || strcmp(name, "triangular") == 0)) {
-        *kind = PK_LATTICE_TRI;
-        return PK_OK;
-    }
-    if (name && strcmp(name, "square") == 0) {
-        *kind = PK_LATTICE_SQUARE;
+    long i = pk_name_index(lattice_names, PK_N_NAMES(lattice_names), name);
+    if (i < 0 && name && strcmp(name, "triangular") == 0)
+        i = PK_LATTICE_TRI; /* the long name is accepted too */
+    if (i >= 0) {
+        *kind = (pk_lattice_kind)i;
         return PK_OK;
     }
     return pk_err_set(err, PK_EINVAL, "unknown lattice '%s' (expected tri or square)",
@@ -80,7 +67,8 @@ int pk_lattice_parse(const char *name, pk_lattice_kind *kind, pk_err *err)
 
 const char *pk_lattice_name(pk_lattice_kind kind)
 {
-    return kind == PK_LATTICE_TRI ? "tri" : "square";
+    const char *s = pk_name_of(lattice_names, PK_N_NAMES(lattice_names), (long)kind);
+    return s ? s : "square"; /* as before the table: anything but tri was called square */
 }
 
 pk_cell pk_cell_hex(long R)
@@ -260,7 +248,7 @@ static int build_faces(pk_mesh *m, const long *bond_slot, pk_err *err)
 static int check_distinct_bonds(const pk_mesh *m, pk_err *err)
 {
     enum { MAX_NB = 8 };
-    long (*nb)[3] = malloc(m->n_nodes * MAX_NB * sizeof *nb);
+    long(*nb)[3] = malloc(m->n_nodes * MAX_NB * sizeof *nb);
     unsigned char *cnt = calloc(m->n_nodes, 1);
     int rc = PK_OK;
     if (!nb || !cnt) {
@@ -329,7 +317,7 @@ pk_mesh *pk_mesh_create(pk_lattice_kind kind, const pk_cell *cell, pk_err *err)
 
     /* Hermite basis of the cell lattice: B1 = x*A1 + y*A2 = (g, q), B2 = (0, r). */
     long x, y;
-    long g = ext_gcd(cell->a11, cell->a21, &x, &y);
+    long g = pk_gcd_ext(cell->a11, cell->a21, &x, &y);
     long q = x * cell->a12 + y * cell->a22;
     long r = (cell->a21 / g) * cell->a12 - (cell->a11 / g) * cell->a22;
     if (r < 0)

@@ -9,17 +9,17 @@
 
 #include "geometry/mesh_internal.h"
 #include "geometry/model_internal.h"
+#include "util/util_internal.h"
 
 /* -- parameters -- */
 
+static const char *const omega0_names[] = {"linear", "exact"}; /* by pk_omega0_conv */
+
 int pk_omega0_parse(const char *name, pk_omega0_conv *conv, pk_err *err)
 {
-    if (name && strcmp(name, "linear") == 0) {
-        *conv = PK_OMEGA0_LINEAR;
-        return PK_OK;
-    }
-    if (name && strcmp(name, "exact") == 0) {
-        *conv = PK_OMEGA0_EXACT;
+    long i = pk_name_index(omega0_names, PK_N_NAMES(omega0_names), name);
+    if (i >= 0) {
+        *conv = (pk_omega0_conv)i;
         return PK_OK;
     }
     return pk_err_set(err, PK_EINVAL, "unknown Omega0 convention '%s' (expected linear or exact)",
@@ -28,7 +28,8 @@ int pk_omega0_parse(const char *name, pk_omega0_conv *conv, pk_err *err)
 
 const char *pk_omega0_name(pk_omega0_conv conv)
 {
-    return conv == PK_OMEGA0_EXACT ? "exact" : "linear";
+    const char *s = pk_name_of(omega0_names, PK_N_NAMES(omega0_names), (long)conv);
+    return s ? s : "linear"; /* as before the table: anything but exact was called linear */
 }
 
 double pk_omega0(pk_lattice_kind kind, double eps, pk_omega0_conv conv)
@@ -82,19 +83,12 @@ int pk_params_check(const pk_params *p, pk_err *err)
     return PK_OK;
 }
 
+static const char *const imp_kind_names[] = {"none", "single", "array", "sites"}; /* pk_imp_kind */
+
 const char *pk_imp_kind_name(pk_imp_kind kind)
 {
-    switch (kind) {
-    case PK_IMP_NONE:
-        return "none";
-    case PK_IMP_SINGLE:
-        return "single";
-    case PK_IMP_ARRAY:
-        return "array";
-    case PK_IMP_SITES:
-        return "sites";
-    }
-    return "unknown";
+    const char *s = pk_name_of(imp_kind_names, PK_N_NAMES(imp_kind_names), (long)kind);
+    return s ? s : "unknown";
 }
 
 /* -- impurity placement -- */
@@ -139,16 +133,7 @@ static int place_array(pk_model *md, pk_err *err)
         C[r][1] = n2 / detb;
     }
     /* Hermite basis of the cell lattice in superlattice coordinates: (p, q), (0, r) */
-    long a = C[0][0], d = C[1][0], x0 = 1, y0 = 0, x1 = 0, y1 = 1;
-    while (d != 0) {
-        long qd = a / d, t;
-        t = a - qd * d, a = d, d = t;
-        t = x0 - qd * x1, x0 = x1, x1 = t;
-        t = y0 - qd * y1, y0 = y1, y1 = t;
-    }
-    if (a < 0)
-        a = -a, x0 = -x0, y0 = -y0;
-    long p = a;
+    long p = pk_gcd(C[0][0], C[1][0]);
     long rr = (C[1][0] / p) * C[0][1] - (C[0][0] / p) * C[1][1];
     if (rr < 0)
         rr = -rr;

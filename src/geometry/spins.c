@@ -3,12 +3,13 @@
  * Appendix C laid on an impurity superlattice; shell correlations; and the up/down/flat
  * classification of relaxed impurities. */
 #include "pucker/spins.h"
-#include "geometry/supercell_internal.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "geometry/supercell_internal.h"
 
 /* -- the superlattice of a model (supercell.h knows no model) -- */
 

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "pucker/dense.h"
+#include "util/util_internal.h"
 
 /* -- patterns: period cell (rows of P, in impurity-lattice coordinates) and a spin basis -- */
 
@@ -68,9 +69,8 @@ static const char *const pattern_names[] = {"ferro", "striped", "zigzag", "check
 
 const char *pk_fourier_pattern_name(pk_fourier_pattern pattern)
 {
-    if ((unsigned)pattern < sizeof pattern_names / sizeof pattern_names[0])
-        return pattern_names[pattern];
-    return "unknown";
+    const char *s = pk_name_of(pattern_names, PK_N_NAMES(pattern_names), (long)pattern);
+    return s ? s : "unknown";
 }
 
 int pk_fourier_pattern_parse(const char *name, pk_lattice_kind lattice, pk_fourier_pattern *pattern,
@@ -80,9 +80,8 @@ int pk_fourier_pattern_parse(const char *name, pk_lattice_kind lattice, pk_fouri
         lattice == PK_LATTICE_TRI ? "ferro, striped or zigzag" : "ferro, striped or checkerboard";
     if (!name || !pattern)
         return pk_err_set(err, PK_EINVAL, "pattern name must not be NULL");
-    for (size_t i = 0; i < sizeof pattern_names / sizeof pattern_names[0]; i++) {
-        if (strcmp(name, pattern_names[i]) != 0)
-            continue;
+    long i = pk_name_index(pattern_names, PK_N_NAMES(pattern_names), name);
+    if (i >= 0) {
         if (!pattern_of(lattice, (pk_fourier_pattern)i))
             return pk_err_set(err, PK_EINVAL,
                               "pattern '%s' is not a state of the %s host lattice (use %s)", name,

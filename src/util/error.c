@@ -4,6 +4,8 @@
 #include <stdarg.h>
 #include <stdio.h>
 
+#include "util/util_internal.h"
+
 int pk_err_set(pk_err *err, int code, const char *fmt, ...)
 {
     if (err) {
@@ -24,24 +26,17 @@ void pk_err_clear(pk_err *err)
     }
 }
 
+/* by -code: PK_OK, PK_EINVAL, ..., PK_ELIB */
+static const char *const err_names[] = {"ok",
+                                        "invalid argument",
+                                        "out of memory",
+                                        "numerical failure",
+                                        "input/output error",
+                                        "bad file format",
+                                        "library failure"};
+
 const char *pk_err_name(int code)
 {
-    switch (code) {
-    case PK_OK:
-        return "ok";
-    case PK_EINVAL:
-        return "invalid argument";
-    case PK_ENOMEM:
-        return "out of memory";
-    case PK_ENUMERIC:
-        return "numerical failure";
-    case PK_EIO:
-        return "input/output error";
-    case PK_EFORMAT:
-        return "bad file format";
-    case PK_ELIB:
-        return "library failure";
-    default:
-        return "unknown error";
-    }
+    const char *s = pk_name_of(err_names, PK_N_NAMES(err_names), -(long)code);
+    return s ? s : "unknown error";
 }
