@@ -136,16 +136,16 @@ static pk_fourier *make(pk_lattice_kind lat, pk_fourier_pattern pat, int n, doub
 typedef struct {
     pk_lattice_kind lat;
     pk_fourier_pattern pat;
-    double paper; /* the paper's gamma_c(inf), Secs. IV.B and V.B */
+    const char *paper; /* the paper's gamma_c(inf), Secs. IV.B and V.B (pucker/paper.h) */
 } state_case;
 
 static const state_case cases[] = {
-    {PK_LATTICE_TRI, PK_PATTERN_FERRO, 16.3},
-    {PK_LATTICE_TRI, PK_PATTERN_STRIPED, 16.2},
-    {PK_LATTICE_TRI, PK_PATTERN_ZIGZAG, 16.0},
-    {PK_LATTICE_SQUARE, PK_PATTERN_FERRO, 16.4},
-    {PK_LATTICE_SQUARE, PK_PATTERN_STRIPED, 16.2},
-    {PK_LATTICE_SQUARE, PK_PATTERN_CHECKERBOARD, 16.1},
+    {PK_LATTICE_TRI, PK_PATTERN_FERRO, "fourier.tri.ferro.gamma_inf"},
+    {PK_LATTICE_TRI, PK_PATTERN_STRIPED, "fourier.tri.striped.gamma_inf"},
+    {PK_LATTICE_TRI, PK_PATTERN_ZIGZAG, "fourier.tri.zigzag.gamma_inf"},
+    {PK_LATTICE_SQUARE, PK_PATTERN_FERRO, "fourier.square.ferro.gamma_inf"},
+    {PK_LATTICE_SQUARE, PK_PATTERN_STRIPED, "fourier.square.striped.gamma_inf"},
+    {PK_LATTICE_SQUARE, PK_PATTERN_CHECKERBOARD, "fourier.square.checkerboard.gamma_inf"},
 };
 #define N_CASES (sizeof cases / sizeof cases[0])
 
@@ -710,7 +710,8 @@ static void test_fit_synthetic(void **state)
 }
 
 /* Figs. compare and comparesq: the extrapolations agree with the paper's one-decimal values
- * (half a unit of the last digit: 0.05), and the order of the states. */
+ * (tolerance: half a unit of the last printed digit, 0.05, from the table), and the order of the
+ * states. */
 static void test_paper_extrapolations(void **state)
 {
     (void)state;
@@ -727,7 +728,9 @@ static void test_paper_extrapolations(void **state)
             assert_true(rows[i].gamma_c < rows[i - 1].gamma_c); /* decreasing in n */
         assert_int_equal(pk_fourier_fit_threshold(rows, 7, 2, &fit, &err), PK_OK);
         got[c] = fit.intercept;
-        assert_close(got[c], cases[c].paper, 0, 0.05);
+        const pk_paper_value *pv = pk_paper_value_find(cases[c].paper);
+        assert_non_null(pv);
+        assert_close(got[c], pv->value, 0, pv->half_unit);
     }
     assert_true(got[2] < got[1] && got[1] < got[0]); /* tri: zigzag < striped < ferro */
     assert_true(got[5] < got[4] && got[4] < got[3]); /* square: checker < striped < ferro */

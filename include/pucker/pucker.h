@@ -17,6 +17,7 @@
 #include "pucker/lattice.h"
 #include "pucker/model.h"
 #include "pucker/observe.h"
+#include "pucker/paper.h"
 #include "pucker/relax.h"
 #include "pucker/render.h"
 #include "pucker/scan.h"
