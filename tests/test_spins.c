@@ -493,6 +493,85 @@ static void test_classify_relaxed(void **state)
     pk_model_destroy(m);
 }
 
+/* Issue 17 item 4: just below gamma_c a FIRE relaxation to the default max |grad| < 1e-9 stops
+ * on the flat state's soft mode with a residual height (4e-3 at gamma = 13.745 < gamma_c =
+ * 13.747, R = 15, exact Omega0), above the 1e-3 floor, so the plain rule called it buckled. With
+ * the residual bound of the proven minimum (pk_spins_resid_height) it is flat; above gamma_c the
+ * buckled state keeps its sign. Heights, gradient and eigenvalue come from the library's own
+ * relaxation, observation and Hessian test, as the explorer has them. */
+static void test_classify_near_threshold(void **state)
+{
+    (void)state;
+    const double eps = 0.1;
+    pk_err err;
+    pk_model *m0 = tu_model(PK_LATTICE_TRI, pk_cell_hex(15), SINGLE, eps, 1.0, 0.0);
+    pk_threshold_opts to = pk_threshold_opts_default();
+    to.omega0 = PK_OMEGA0_EXACT;
+    pk_threshold_result tr;
+    assert_int_equal(pk_threshold_linear(m0, &to, &tr, NULL, NULL, NULL, &err), PK_OK);
+    pk_model_destroy(m0);
+    /* the test data: one gamma 2e-4 relative below the linear-stability gamma_c, one above */
+    const struct {
+        double gamma;
+        int want; /* final sign of the single impurity */
+    } cases[] = {{13.745, 0}, {14.2, 1}};
+    assert_true(cases[0].gamma < tr.gamma_lo && tr.gamma_hi < cases[1].gamma);
+    for (size_t c = 0; c < 2; c++) {
+        double kt =
+            pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, eps, 1.0, cases[c].gamma, PK_OMEGA0_EXACT);
+        pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(15), SINGLE, eps, 1.0, kt);
+        double *x = malloc(pk_model_n_dof(m) * sizeof *x);
+        assert_non_null(x);
+        signed char init[1] = {1}, fin[1];
+        pk_model_reference_state(m, x);
+        pk_spins_apply(m, init, 0.1, x);
+        pk_relax_opts ro = pk_relax_opts_default(); /* FIRE, grad_tol 1e-9: the explorer's */
+        pk_relax_result rr;
+        assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
+        assert_true(rr.converged);
+        pk_ws_cells *ws = pk_ws_cells_create(m, &err);
+        assert_non_null(ws);
+        pk_observables obs;
+        double h[1];
+        assert_int_equal(pk_observe(m, ws, x, &obs, h, NULL, NULL, &err), PK_OK);
+        pk_hessian *hs = pk_hessian_create(m, &err);
+        assert_non_null(hs);
+        pk_hessian_opts ho = pk_hessian_opts_default();
+        pk_hessian_result hr;
+        assert_int_equal(pk_hessian_check(hs, x, &ho, &hr, NULL, NULL, &err), PK_OK);
+        assert_true(hr.is_minimum);
+        pk_classify_result res;
+        pk_classify_opts co = pk_classify_opts_default();
+        assert_int_equal(pk_spins_classify(m, h, init, &co, fin, NULL, NULL, 0, &res, &err), PK_OK);
+        assert_int_equal(fin[0], 1); /* the plain rule: a sign in both cases */
+        co.resid_height = pk_spins_resid_height(rr.max_grad, hr.eigen[0]);
+        assert_int_equal(pk_spins_classify(m, h, init, &co, fin, NULL, NULL, 0, &res, &err), PK_OK);
+        if (cases[c].want == 0)
+            assert_true(fabs(h[0]) > 1e-3 && fabs(h[0]) < co.resid_height);
+        else
+            assert_true(fabs(h[0]) > 0.05 && co.resid_height < 1e-3 * fabs(h[0]));
+        assert_int_equal(fin[0], cases[c].want);
+        pk_hessian_destroy(hs);
+        pk_ws_cells_destroy(ws);
+        free(x);
+        pk_model_destroy(m);
+    }
+    /* the bound itself: 2 max|g| / lambda, nothing for a saddle or bad input */
+    assert_close(pk_spins_resid_height(1e-9, 2.5e-7), 8e-3, 1e-15, 0);
+    assert_close(pk_spins_resid_height(1e-9, -1e-7), 0.0, 0, 0);
+    assert_close(pk_spins_resid_height(1e-9, 0.0), 0.0, 0, 0);
+    assert_close(pk_spins_resid_height(NAN, 1.0), 0.0, 0, 0);
+    pk_classify_opts bad = pk_classify_opts_default();
+    bad.resid_height = -1;
+    signed char s0[1] = {1}, s1[1];
+    double h0[1] = {0.1};
+    pk_classify_result res;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4), SINGLE, eps, 1.0, 1.0);
+    assert_int_equal(pk_spins_classify(m, h0, s0, &bad, s1, NULL, NULL, 0, &res, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "resid_height"));
+    pk_model_destroy(m);
+}
+
 /* The CLI: pucker patterns lists the states with their fit and correlations, --enumerate prints
  * the counts, bad input exits 2; relax accepts a state name or refuses it with the fitting
  * cells. */
@@ -546,6 +625,7 @@ int main(void)
         cmocka_unit_test(test_shell_corr_models),
         cmocka_unit_test(test_classify),
         cmocka_unit_test(test_classify_relaxed),
+        cmocka_unit_test(test_classify_near_threshold),
         cmocka_unit_test(test_cli),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

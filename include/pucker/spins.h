@@ -103,13 +103,25 @@ int pk_spins_shell_corr(const pk_model *m, const signed char *spins, int n_shell
 /* -- classification of a relaxed state -- */
 
 typedef struct {
-    /* An impurity counts as flat when |h| < max(abs_flat, rel_flat * rms), rms the root mean
-     * square of all the impurities' heights (docs/spins.md argues the values). */
-    double rel_flat; /* fraction of the RMS height; default 0.25 */
-    double abs_flat; /* absolute floor, a0; default 1e-3 */
+    /* An impurity counts as flat when |h| < max(abs_flat, resid_height, rel_flat * rms), rms the
+     * root mean square of all the impurities' heights (docs/spins.md argues the values). */
+    double rel_flat;     /* fraction of the RMS height; default 0.25 */
+    double abs_flat;     /* absolute floor, a0; default 1e-3 */
+    double resid_height; /* heights the relaxation's remaining gradient can leave along the
+                            state's softest mode, a0 (pk_spins_resid_height of this state; set
+                            it per state); default 0 (none known) */
 } pk_classify_opts;
 
 pk_classify_opts pk_classify_opts_default(void);
+
+/* The largest impurity height (relative to the boundary points) that a relaxed state can owe to
+ * its remaining gradient alone: 2 * max_grad / lambda_min, with max_grad the final max |dE/dx|
+ * and lambda_min > 0 the lowest eigenvalue of the Hessian of the state, proven a minimum
+ * (pk_hessian_check). Near gamma_c the flat state's soft mode makes lambda_min small and a
+ * first-order relaxation stops with a residual height of this size, which is not buckling
+ * (docs/spins.md, "Just below gamma_c"). Returns 0 when lambda_min is not > 0 or an argument is
+ * not finite (no bound: a saddle or an unchecked state keeps the plain thresholds). */
+double pk_spins_resid_height(double max_grad, double lambda_min);
 
 typedef struct {
     double rms;       /* RMS of the heights given */

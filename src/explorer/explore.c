@@ -222,6 +222,17 @@ static void run_one(const pk_explore_opts *o, const pk_work_item *it, pk_method 
         r->rec.is_minimum = hr.is_minimum;
         r->rec.n_negative = hr.index;
         r->rec.lowest_eigenvalue = hr.n_eigen > 0 ? hr.eigen[0] : NAN;
+        /* a proven minimum near gamma_c: heights its gradient can leave are flat (spins.h) */
+        pk_classify_opts co = o->classify;
+        co.resid_height = hr.is_minimum && hr.n_eigen > 0
+                              ? pk_spins_resid_height(r->rec.relax.max_grad, hr.eigen[0])
+                              : 0.0;
+        if (co.resid_height > cr.threshold &&
+            pk_spins_classify(m, r->heights, s0, &co, s1, NULL, r->final_key,
+                              pk_pattern_key_cap(ni), &cr, &err) == PK_OK) {
+            pk_spins_format(s1, ni, r->final);
+            r->flipped = !cr.same_pattern;
+        }
     }
     r->rec.status = PK_REC_OK;
 done:

@@ -432,8 +432,19 @@ int pk_spins_shell_corr(const pk_model *m, const signed char *spins, int n_shell
 
 pk_classify_opts pk_classify_opts_default(void)
 {
-    pk_classify_opts o = {0.25, 1e-3};
+    pk_classify_opts o = {0.25, 1e-3, 0.0};
     return o;
+}
+
+/* Near a minimum x* with Hessian H, x - x* = H^-1 g. At the end of a first-order relaxation
+ * near gamma_c the remaining gradient lies along the softest mode phi (|phi| = 1, eigenvalue
+ * lambda): g = lambda * a * phi, so max|g| = lambda * |a| * max|phi_i|, and the impurity height
+ * a * (phi_imp - mean phi_boundary) is at most 2 |a| max|phi_i| = 2 max|g| / lambda. */
+double pk_spins_resid_height(double max_grad, double lambda_min)
+{
+    if (!(lambda_min > 0.0) || !isfinite(lambda_min) || !(max_grad >= 0.0) || !isfinite(max_grad))
+        return 0.0;
+    return 2.0 * max_grad / lambda_min;
 }
 
 int pk_spins_classify(const pk_model *m, const double *heights, const signed char *initial,
@@ -445,6 +456,9 @@ int pk_spins_classify(const pk_model *m, const double *heights, const signed cha
         return pk_err_set(err, PK_EINVAL, "rel_flat must be finite and >= 0 (got %g)", o.rel_flat);
     if (!(o.abs_flat >= 0.0) || !isfinite(o.abs_flat))
         return pk_err_set(err, PK_EINVAL, "abs_flat must be finite and >= 0 (got %g)", o.abs_flat);
+    if (!(o.resid_height >= 0.0) || !isfinite(o.resid_height))
+        return pk_err_set(err, PK_EINVAL, "resid_height must be finite and >= 0 (got %g)",
+                          o.resid_height);
     size_t n = pk_model_n_impurities(m);
     memset(res, 0, sizeof *res);
     double ss = 0.0;
@@ -455,7 +469,7 @@ int pk_spins_classify(const pk_model *m, const double *heights, const signed cha
         ss += heights[q] * heights[q];
     }
     res->rms = n ? sqrt(ss / (double)n) : 0.0;
-    res->threshold = fmax(o.abs_flat, o.rel_flat * res->rms);
+    res->threshold = fmax(fmax(o.abs_flat, o.resid_height), o.rel_flat * res->rms);
     for (size_t q = 0; q < n; q++) {
         double h = heights[q];
         final[q] = h > res->threshold ? 1 : h < -res->threshold ? -1 : 0;
