@@ -10,6 +10,7 @@
 
 #include "pucker/dense.h"
 #include "pucker/fourier.h"
+#include "pucker/paper.h"
 #include "testutil.h"
 
 /* Most tolerances below are 1e-10 to 1e-12 relative: these are dense problems of order <= 300

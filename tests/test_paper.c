@@ -2,6 +2,8 @@
  * entries that restate an analytic result agree with that result to the printed digits. */
 #include "testutil.h"
 
+#include "pucker/paper.h"
+
 #include <string.h>
 
 static void test_table(void **state)

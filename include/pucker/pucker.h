@@ -17,7 +17,6 @@
 #include "pucker/lattice.h"
 #include "pucker/model.h"
 #include "pucker/observe.h"
-#include "pucker/paper.h"
 #include "pucker/relax.h"
 #include "pucker/render.h"
 #include "pucker/scan.h"

@@ -1,7 +1,6 @@
 /* Ising view of a catalog: shell correlations of each minimum's final pattern (from its canonical
- * key: the correlations depend on the pattern only, not on the cell it was relaxed in), the
- * coupling fit, and the fitted model's ground states over the enumerated patterns and named states.
- */
+ * key: the correlations depend on the pattern only, not on the cell it was relaxed in), the coupling
+ * fit, and the fitted model's ground states over the enumerated patterns and named states. */
 #include "pucker/ising.h"
 
 #include <math.h>
@@ -83,7 +82,8 @@ static int flat_energy(pk_catalog *c, size_t i, double *e_flat, pk_err *err)
     return rc;
 }
 
-int pk_ising_data_from_catalog(pk_catalog *c, const pk_ising_opts *o, pk_ising_data *d, pk_err *err)
+int pk_ising_data_from_catalog(pk_catalog *c, const pk_ising_opts *o, pk_ising_data *d,
+                               pk_err *err)
 {
     memset(d, 0, sizeof *d);
     const pk_catalog_params *p = pk_catalog_get_params(c);
@@ -156,30 +156,26 @@ int pk_ising_fit(const pk_ising_data *d, pk_fit_result *res, double *residuals, 
     return pk_fit_couplings(d->n, d->phi, d->e, d->w, &fo, res, residuals, loo, outlier, err);
 }
 
-/* Canonical key of named state i of `kind` on superlattice sl (its own period cell). */
-static int state_key(const pk_superlattice *sl, pk_lattice_kind kind, size_t i, char *key,
-                     size_t cap)
-{
-    signed char s[64]; /* pk_spins_state_period: N <= 64 */
-    pk_hnf h = pk_spins_state_period(pk_spins_state(kind, i), s);
-    return pk_pattern_canonical(sl, h, s, NULL, NULL, key, cap, NULL);
-}
-
 const char *pk_ising_state_name(pk_lattice_kind kind, long n, long m, const char *key)
 {
     pk_superlattice sl;
     if (pk_superlattice_init(kind, n, m, &sl, NULL) != PK_OK)
         return NULL;
     for (size_t i = 0; i < pk_spins_n_states(kind); i++) {
+        const pk_spin_state *st = pk_spins_state(kind, i);
+        signed char s[64];
         char k[256];
-        if (state_key(&sl, kind, i, k, sizeof k) == PK_OK && strcmp(k, key) == 0)
-            return pk_spins_state(kind, i)->name;
+        pk_hnf h = pk_spins_state_period(st, s);
+        if (pk_pattern_canonical(&sl, h, s, NULL, NULL, k, sizeof k, NULL) == PK_OK &&
+            strcmp(k, key) == 0)
+            return st->name;
     }
     return NULL;
 }
 
 /* Insert (key, e) into the sorted list best[0..*nb) of capacity cap. */
-static void consider(pk_ising_prediction *best, size_t cap, size_t *nb, const char *key, double e)
+static void consider(pk_ising_prediction *best, size_t cap, size_t *nb, const char *key,
+                     double e)
 {
     for (size_t i = 0; i < *nb; i++)
         if (strcmp(best[i].key, key) == 0)
@@ -199,7 +195,8 @@ static void consider(pk_ising_prediction *best, size_t cap, size_t *nb, const ch
 }
 
 long pk_ising_ground_states(pk_lattice_kind kind, long n, long m, const pk_fit_result *fit,
-                            size_t max_sites, pk_ising_prediction *best, size_t n_best, pk_err *err)
+                            size_t max_sites, pk_ising_prediction *best, size_t n_best,
+                            pk_err *err)
 {
     if (n_best == 0)
         return 0;
@@ -222,8 +219,11 @@ long pk_ising_ground_states(pk_lattice_kind kind, long n, long m, const pk_fit_r
     }
     pk_enum_destroy(e);
     for (size_t i = 0; i < pk_spins_n_states(kind); i++) {
+        const pk_spin_state *st = pk_spins_state(kind, i);
+        signed char s[64];
         char k[256];
-        if (state_key(&sl, kind, i, k, sizeof k) == PK_OK &&
+        pk_hnf h = pk_spins_state_period(st, s);
+        if (pk_pattern_canonical(&sl, h, s, NULL, NULL, k, sizeof k, NULL) == PK_OK &&
             key_phi(kind, k, ns, phi, &flat, NULL) == PK_OK)
             consider(best, n_best, &nb, k, pk_fit_predict(fit, phi));
     }

@@ -11,6 +11,11 @@
 #include "pucker/explore.h"
 #include "pucker/supercell.h"
 
+/* OpenBLAS (under CHOLMOD) runs its own threads; with one relaxation per thread they would
+ * oversubscribe the cores (measured: 1.26x throughput from 2 threads instead of 1.86x). The
+ * process-wide BLAS policy is the command's decision, so it is set here, not in the library. */
+void openblas_set_num_threads(int n_threads);
+
 enum {
     OPT_CATALOG = CLI_OPT_RELAX_END,
     OPT_RESUME,
@@ -405,6 +410,8 @@ static int run(explore_args *a)
         goto done;
     }
     a->eo.resume = a->resume;
+    if (a->eo.n_threads > 1)
+        openblas_set_num_threads(1);
     progress_state ps = {a->cmd, wall(), a->quiet};
     a->eo.progress = progress;
     a->eo.progress_data = &ps;

@@ -18,7 +18,6 @@
 
 #include "geometry/mesh_internal.h"
 #include "geometry/model_internal.h"
-#include "util/threads_internal.h"
 
 typedef SuiteSparse_long sslong;
 
@@ -170,31 +169,36 @@ static int cc_error(const cholmod_common *cc, const char *what, pk_err *err)
  * is in the BLAS. So every
  * CHOLMOD call runs with OpenMP parallel regions disabled for the calling thread (libgomp's
  * max-active-levels is a per-thread setting), restored afterwards; the loops are plain copies,
- * so the factors are the same (util/threads_internal.h). */
+ * so the factors are the same. Declared here to need no omp.h. */
+int omp_get_max_active_levels(void);
+void omp_set_max_active_levels(int max_levels);
 
 static cholmod_factor *cm_analyze(cholmod_sparse *A, cholmod_common *cc)
 {
-    int lv = pk_omp_levels_off();
+    int lv = omp_get_max_active_levels();
+    omp_set_max_active_levels(0);
     cholmod_factor *L = cholmod_l_analyze(A, cc);
-    pk_omp_levels_restore(lv);
+    omp_set_max_active_levels(lv);
     return L;
 }
 
 static void cm_factorize(cholmod_sparse *A, double beta[2], cholmod_factor *L, cholmod_common *cc)
 {
-    int lv = pk_omp_levels_off();
+    int lv = omp_get_max_active_levels();
+    omp_set_max_active_levels(0);
     if (beta)
         cholmod_l_factorize_p(A, beta, NULL, 0, L, cc);
     else
         cholmod_l_factorize(A, L, cc);
-    pk_omp_levels_restore(lv);
+    omp_set_max_active_levels(lv);
 }
 
 static cholmod_dense *cm_solve(int sys, cholmod_factor *L, cholmod_dense *B, cholmod_common *cc)
 {
-    int lv = pk_omp_levels_off();
+    int lv = omp_get_max_active_levels();
+    omp_set_max_active_levels(0);
     cholmod_dense *X = cholmod_l_solve(sys, L, B, cc);
-    pk_omp_levels_restore(lv);
+    omp_set_max_active_levels(lv);
     return X;
 }
 
