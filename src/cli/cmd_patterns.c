@@ -7,7 +7,7 @@
 #include <time.h>
 
 #include "cli.h"
-#include "pucker/spins.h"
+#include "pucker/supercell.h"
 
 enum {
     OPT_ENUMERATE = CLI_OPT_MODEL_END,
