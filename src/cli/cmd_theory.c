@@ -8,7 +8,6 @@
 
 #include "cli.h"
 #include "pucker/fourier.h"
-#include "pucker/paper.h"
 
 enum {
     OPT_LATTICE = 256,
@@ -76,14 +75,12 @@ static void theory_help(void)
         NMAX_LIMIT);
 }
 
-/* The paper's extrapolations (Sec. IV.B and V.B, pucker/paper.h), for the comparison line. */
+/* The paper's extrapolations (Sec. IV.B and V.B), for the comparison line. */
 static double paper_value(pk_lattice_kind lat, pk_fourier_pattern pat)
 {
-    char name[64];
-    snprintf(name, sizeof name, "fourier.%s.%s.gamma_inf", pk_lattice_name(lat),
-             pk_fourier_pattern_name(pat));
-    const pk_paper_value *v = pk_paper_value_find(name);
-    return v ? v->value : NAN;
+    if (lat == PK_LATTICE_TRI)
+        return pat == PK_PATTERN_FERRO ? 16.3 : pat == PK_PATTERN_STRIPED ? 16.2 : 16.0;
+    return pat == PK_PATTERN_FERRO ? 16.4 : pat == PK_PATTERN_STRIPED ? 16.2 : 16.1;
 }
 
 typedef struct {
