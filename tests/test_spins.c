@@ -452,47 +452,6 @@ static void test_classify(void **state)
     pk_model_destroy(m);
 }
 
-/* A real relaxation above threshold, started in the zigzag state, classified from pk_observe's
- * heights: every impurity buckles (none flat) and the state keeps its key. */
-static void test_classify_relaxed(void **state)
-{
-    (void)state;
-    double eps = 0.1,
-           kt = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, eps, 1.0, 60.0, PK_OMEGA0_LINEAR);
-    pk_model *m = tu_model(PK_LATTICE_TRI, (pk_cell){8, 8, -4, 20}, array(4, 4), eps, 1.0, kt);
-    size_t n = pk_model_n_impurities(m);
-    assert_int_equal(n, 4);
-    signed char init[4], fin[4];
-    pk_err err;
-    assert_int_equal(pk_spins_parse(m, "zigzag", init, &err), PK_OK);
-    double *x = malloc(pk_model_n_dof(m) * sizeof *x);
-    pk_model_reference_state(m, x);
-    pk_spins_apply(m, init, 0.1, x);
-    pk_relax_opts ro = pk_relax_opts_default();
-    ro.grad_tol = 1e-7; /* enough to fix the signs; the classification needs no more */
-    pk_relax_result rr;
-    assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
-    assert_true(rr.converged);
-    pk_ws_cells *ws = pk_ws_cells_create(m, &err);
-    assert_non_null(ws);
-    pk_observables obs;
-    double h[4];
-    assert_int_equal(pk_observe(m, ws, x, &obs, h, NULL, NULL, &err), PK_OK);
-    pk_classify_result res;
-    char key[128];
-    assert_int_equal(pk_spins_classify(m, h, init, NULL, fin, NULL, key, sizeof key, &res, &err),
-                     PK_OK);
-    assert_int_equal(res.n_flat, 0);
-    assert_true(res.rms > 0.05);
-    /* in its own cell zigzag is a minimum at this gamma (heights +-0.67): it stays zigzag */
-    assert_string_equal(key, "4:1,1,4:++--");
-    assert_true(res.same_pattern);
-    assert_int_equal(res.n_flipped, 0);
-    pk_ws_cells_destroy(ws);
-    free(x);
-    pk_model_destroy(m);
-}
-
 /* Issue 17 item 4: just below gamma_c a FIRE relaxation to the default max |grad| < 1e-9 stops
  * on the flat state's soft mode with a residual height (4e-3 at gamma = 13.745 < gamma_c =
  * 13.747, R = 15, exact Omega0), above the 1e-3 floor, so the plain rule called it buckled. With
@@ -569,6 +528,47 @@ static void test_classify_near_threshold(void **state)
     pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4), SINGLE, eps, 1.0, 1.0);
     assert_int_equal(pk_spins_classify(m, h0, s0, &bad, s1, NULL, NULL, 0, &res, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "resid_height"));
+    pk_model_destroy(m);
+}
+
+/* A real relaxation above threshold, started in the zigzag state, classified from pk_observe's
+ * heights: every impurity buckles (none flat) and the state keeps its key. */
+static void test_classify_relaxed(void **state)
+{
+    (void)state;
+    double eps = 0.1,
+           kt = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, eps, 1.0, 60.0, PK_OMEGA0_LINEAR);
+    pk_model *m = tu_model(PK_LATTICE_TRI, (pk_cell){8, 8, -4, 20}, array(4, 4), eps, 1.0, kt);
+    size_t n = pk_model_n_impurities(m);
+    assert_int_equal(n, 4);
+    signed char init[4], fin[4];
+    pk_err err;
+    assert_int_equal(pk_spins_parse(m, "zigzag", init, &err), PK_OK);
+    double *x = malloc(pk_model_n_dof(m) * sizeof *x);
+    pk_model_reference_state(m, x);
+    pk_spins_apply(m, init, 0.1, x);
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.grad_tol = 1e-7; /* enough to fix the signs; the classification needs no more */
+    pk_relax_result rr;
+    assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
+    assert_true(rr.converged);
+    pk_ws_cells *ws = pk_ws_cells_create(m, &err);
+    assert_non_null(ws);
+    pk_observables obs;
+    double h[4];
+    assert_int_equal(pk_observe(m, ws, x, &obs, h, NULL, NULL, &err), PK_OK);
+    pk_classify_result res;
+    char key[128];
+    assert_int_equal(pk_spins_classify(m, h, init, NULL, fin, NULL, key, sizeof key, &res, &err),
+                     PK_OK);
+    assert_int_equal(res.n_flat, 0);
+    assert_true(res.rms > 0.05);
+    /* in its own cell zigzag is a minimum at this gamma (heights +-0.67): it stays zigzag */
+    assert_string_equal(key, "4:1,1,4:++--");
+    assert_true(res.same_pattern);
+    assert_int_equal(res.n_flipped, 0);
+    pk_ws_cells_destroy(ws);
+    free(x);
     pk_model_destroy(m);
 }
 
