@@ -8,10 +8,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "pucker/dense.h"
 #include "pucker/fourier.h"
 #include "pucker/paper.h"
 #include "testutil.h"
+#include "theory/fourier_internal.h"
+#include "util/dense_internal.h"
 
 /* Most tolerances below are 1e-10 to 1e-12 relative: these are dense problems of order <= 300
  * in double precision, so rounding is ~1e-14 times the matrix norm; the margin absorbs LAPACK's

@@ -2,8 +2,8 @@
  * quantitative): E/M = E0 + sum_s J_s phi_s, where phi_s = (z_s / 2) c_s is the number of pairs
  * per impurity in neighbour shell s (z_s neighbours) times that shell's mean correlation c_s, so
  * J_s is the coupling of one pair (H = sum_pairs J s_i s_j; J > 0 antiferromagnetic).
- * Least squares through dense.h (SVD, rank-revealing), with standard errors, leave-one-out
- * cross-validation, the design's condition number and outliers. */
+ * Least squares through src/util/dense_internal.h (SVD, rank-revealing), with standard errors,
+ * leave-one-out cross-validation, the design's condition number and outliers. */
 #ifndef PUCKER_FIT_H
 #define PUCKER_FIT_H
 
@@ -18,20 +18,20 @@ extern "C" {
 #define PK_FIT_MAX_SHELLS 6
 
 typedef struct {
-    size_t n_shells;   /* couplings J_1..J_n_shells to fit (1..PK_FIT_MAX_SHELLS) */
+    size_t n_shells;      /* couplings J_1..J_n_shells to fit (1..PK_FIT_MAX_SHELLS) */
     double outlier_sigma; /* a point is an outlier when |LOO residual| > this * LOO RMS; 3 */
 } pk_fit_opts;
 
 pk_fit_opts pk_fit_opts_default(void);
 
 typedef struct {
-    size_t n_data, n_params; /* n_params = 1 + n_shells (E0 first) */
-    size_t rank;             /* rank of the (weighted) design */
-    double coef[1 + PK_FIT_MAX_SHELLS];   /* E0, J_1, ..., J_n */
+    size_t n_data, n_params;               /* n_params = 1 + n_shells (E0 first) */
+    size_t rank;                           /* rank of the (weighted) design */
+    double coef[1 + PK_FIT_MAX_SHELLS];    /* E0, J_1, ..., J_n */
     double stderr_[1 + PK_FIT_MAX_SHELLS]; /* standard errors (NaN when n_data <= n_params) */
-    double rms_residual;     /* sqrt(sum w r^2 / sum w) */
-    double loo_rms;          /* leave-one-out CV error, same weighting (NaN if undefined) */
-    double condition;        /* 2-norm condition number of the weighted design */
+    double rms_residual;                   /* sqrt(sum w r^2 / sum w) */
+    double loo_rms;   /* leave-one-out CV error, same weighting (NaN if undefined) */
+    double condition; /* 2-norm condition number of the weighted design */
     size_t n_outliers;
 } pk_fit_result;
 

@@ -94,30 +94,13 @@ int pk_fourier_pair(const pk_fourier *f, size_t p, pk_fourier_vec *out);
  * polygon; with truncate_couplings == 0, those that occur as the sum of two non-collinear modes,
  * i.e. with a nonzero weight in Eq. (quad)). */
 size_t pk_fourier_n_couplings(const pk_fourier *f);
-/* Coupling vector i (ordered by |G|, then angle). Returns PK_OK or PK_EINVAL. */
-int pk_fourier_coupling(const pk_fourier *f, size_t i, pk_fourier_vec *out);
 
-/* The quadratic form, per unit area and per kappa, in a0^-4: D (n_modes doubles, the diagonal
- * |K|^4 of the bending term) and C (n_modes^2 doubles, row-major, symmetric: the dilation term of
- * Eq. (quad) divided by Y*Omega0). Owned by f. */
-const double *pk_fourier_bending(const pk_fourier *f);
-const double *pk_fourier_coupling_matrix(const pk_fourier *f);
-/* Generalised eigenvalues mu of C x = mu D x, ascending (n_modes doubles, a0^-4 / a0^-4 =
- * dimensionless per gamma). Owned by f. */
-const double *pk_fourier_mu(const pk_fourier *f);
-/* gamma at which the j-th lowest eigenvalue of D + gamma C crosses zero: -1/mu_j, or INFINITY if
+/* gamma at which the j-th lowest eigenvalue of D + gamma C (Eq. (quad): bending D, dilation C)
+ * crosses zero: -1/mu_j (mu: the generalised eigenvalues of C x = mu D x), or INFINITY if
  * mu_j >= 0 or j >= n_modes. j = 0 is gamma_c. */
 double pk_fourier_threshold(const pk_fourier *f, size_t j);
 /* Number of generalised eigenvalues degenerate with the lowest (>= 1; see degeneracy_rtol). */
 size_t pk_fourier_degeneracy(const pk_fourier *f);
-
-/* Eigenvalues of D + gamma C (per kappa, a0^-4) at the given gamma, ascending, into w (n_modes
- * doubles). Returns PK_OK, PK_EINVAL (non-finite gamma, NULL w) or the LAPACK errors. */
-int pk_fourier_eigenvalues_at(const pk_fourier *f, double gamma, double *w, pk_err *err);
-
-/* Generalised eigenvectors, n_modes^2 doubles, row-major: column j (Z[i*n_modes + j]) belongs to
- * mu_j and Z^T D Z = I. Owned by f. */
-const double *pk_fourier_eigenvectors(const pk_fourier *f);
 
 /* The first unstable mode in the real basis, n_modes doubles, owned by f, Euclidean norm 1 (so
  * its amplitude is the paper's m1). It is the member of the lowest eigenspace whose heights at the
@@ -136,13 +119,6 @@ size_t pk_fourier_n_sites(const pk_fourier *f);
 /* Site i (< n_sites) of the period cell: Cartesian position r (a0) and its spin (+1 up, -1 down)
  * in the pattern. Returns PK_OK or PK_EINVAL. */
 int pk_fourier_site(const pk_fourier *f, size_t i, double r[2], int *spin);
-
-/* Quartic stretching energy of the amplitudes x (n_modes doubles, a0): E4/(A*Y) in a0^-4 (the
- * paper's E4 of Sec. III.A), with the phonon wavevectors q = K' + K'' != 0 limited to the
- * polygon (*e4_poly) and with every q kept (*e4_all); either pointer may be NULL. Returns PK_OK,
- * PK_EINVAL (NULL x) or PK_ENOMEM. */
-int pk_fourier_quartic(const pk_fourier *f, const double *x, double *e4_poly, double *e4_all,
-                       pk_err *err);
 
 /* Landau expansion of Sec. III.A for the first unstable mode e (pk_fourier_lowest_mode) with
  * amplitude m1, f = m1*e: E/A = kappa*quad*(1 - gamma/gamma_c)*m1^2 + Y*quartic*m1^4. */

@@ -5,7 +5,6 @@
 
 #include "pucker/catalog.h"
 #include "pucker/cylinder.h"
-#include "pucker/dense.h"
 #include "pucker/energy.h"
 #include "pucker/error.h"
 #include "pucker/explore.h"

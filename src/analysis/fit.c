@@ -1,13 +1,14 @@
-/* Coupling fits: weighted least squares E/M = E0 + sum_s J_s phi_s solved by SVD (dense.h), the
- * covariance from the eigen-decomposition of the small normal matrix, and leave-one-out
- * residuals from the hat matrix, r_i / (1 - h_ii), exact for linear least squares. */
+/* Coupling fits: weighted least squares E/M = E0 + sum_s J_s phi_s solved by SVD
+ * (util/dense_internal.h), the covariance from the eigen-decomposition of the small normal matrix,
+ * and leave-one-out residuals from the hat matrix, r_i / (1 - h_ii), exact for linear least
+ * squares. */
 #include "pucker/fit.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "pucker/dense.h"
+#include "util/dense_internal.h"
 
 pk_fit_opts pk_fit_opts_default(void)
 {
@@ -41,8 +42,7 @@ int pk_fit_couplings(size_t n_data, const double *phi, const double *e, const do
             return pk_err_set(err, PK_EINVAL, "weight of data point %zu must be > 0", i);
         for (size_t s = 0; s < ns; s++)
             if (!isfinite(phi[i * ns + s]))
-                return pk_err_set(err, PK_EINVAL, "correlation of data point %zu is not finite",
-                                  i);
+                return pk_err_set(err, PK_EINVAL, "correlation of data point %zu is not finite", i);
     }
     double *a = malloc(n_data * p * sizeof *a), *b = malloc(n_data * sizeof *b);
     double *sv = malloc(p * sizeof *sv), *h = malloc(n_data * sizeof *h);

@@ -1,9 +1,10 @@
 /* Continuum Fourier theory of the buckling threshold (paper Sec. III.A-B, IV.B, V.B): the
  * quadratic form of Eq. (quad) on the structure-factor-allowed reciprocal vectors of a height
  * pattern, truncated to the polygon of radius n*g0, its threshold as the generalised eigenproblem
- * C x = mu D x (via dense.h), the Landau quartic coefficient of the first unstable mode, and the
- * linear extrapolation of gamma_c in 1/Gmax. Wavevectors are exact integer pairs (h, k) on the
- * impurity reciprocal basis over a common denominator, so every truncation test is exact. */
+ * C x = mu D x (via util/dense_internal.h), the Landau quartic coefficient of the first unstable
+ * mode, and the linear extrapolation of gamma_c in 1/Gmax. Wavevectors are exact integer pairs
+ * (h, k) on the impurity reciprocal basis over a common denominator, so every truncation test is
+ * exact. */
 #include "pucker/fourier.h"
 
 #include <complex.h>
@@ -12,7 +13,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "pucker/dense.h"
+#include "theory/fourier_internal.h"
+#include "util/dense_internal.h"
 #include "util/util_internal.h"
 
 /* -- patterns: period cell (rows of P, in impurity-lattice coordinates) and a spin basis -- */

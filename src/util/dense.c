@@ -1,8 +1,8 @@
 /* Dense linear algebra over LAPACKE: symmetric eigenvalues (dsyevr), the generalised
  * symmetric-definite eigenproblem (dsygvd) and SVD least squares (dgelsd). See
- * include/pucker/dense.h. This is the only file of the library that includes lapacke.h: LAPACK's
+ * src/util/dense_internal.h. This is the only file of the library that includes lapacke.h: LAPACK's
  * integer type, its info codes and its in-place conventions stop here. */
-#include "pucker/dense.h"
+#include "util/dense_internal.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -1,19 +1,16 @@
-/* Dense linear algebra: thin wrappers over LAPACK (through LAPACKE) for the continuum Fourier
+/* Dense linear algebra (library-private): thin wrappers over LAPACK (through LAPACKE) for the
+ * continuum Fourier
  * theory (Sec. III.B: symmetric and generalised symmetric-definite eigenproblems) and for linear
  * fits (least squares with rank detection). This is the only module that talks to LAPACK; it
  * copies its inputs, so callers keep theirs, and translates LAPACK's info codes into pk_err.
  *
  * Layout: every matrix is row-major, a[i*n_cols + j] is row i, column j. */
-#ifndef PUCKER_DENSE_H
-#define PUCKER_DENSE_H
+#ifndef PUCKER_DENSE_INTERNAL_H
+#define PUCKER_DENSE_INTERNAL_H
 
 #include <stddef.h>
 
 #include "pucker/error.h"
-
-#ifdef __cplusplus
-extern "C" {
-#endif
 
 /* Largest matrix dimension accepted: LAPACK indexes with a 32-bit int, and n*n must fit too. */
 #define PK_DENSE_MAX_DIM 46340
@@ -50,7 +47,4 @@ typedef struct {
 int pk_dense_lstsq(size_t m, size_t n, const double *a, const double *b, double rcond, double *x,
                    double *sv, pk_dense_lstsq_info *info, pk_err *err);
 
-#ifdef __cplusplus
-}
-#endif
 #endif
