@@ -5,6 +5,7 @@
 #   make bench      benchmarks (see docs/performance.md); side by side with LAMMPS when lmp is
 #                   installed (make bench-deps installs Debian's lammps, as root)
 #   make demo       the main job on a default: relax a single impurity and a (4,4) array
+#   make architecture  layering check of the parts' includes, and their graph (docs/architecture.md)
 #   make reproduce  the paper's measurements (data in results/, figures in docs/figures/);
 #                   make reproduce-quick is the same on smaller systems
 #   make catalog    regenerate the catalogs under catalog/ and their reports
@@ -105,6 +106,12 @@ reproduce-quick: all
 # The catalogs committed under catalog/ and their reports in docs/reports/ (catalog/README.md).
 catalog: all
 	sh scripts/make-catalog.sh
+
+# The parts and their includes (docs/architecture.md): fails naming any include of a part above
+# the file's own, and draws docs/figures/architecture.png with graphviz dot.
+.PHONY: architecture
+architecture:
+	sh scripts/architecture.sh
 
 # libFuzzer harnesses (fuzz/*.c) built with clang + ASan/UBSan, each run for FUZZ_SECONDS from the
 # committed seed corpus fuzz/corpus/<harness>/ (new inputs go to build-fuzz/corpus/, not the repo).
