@@ -6,8 +6,8 @@
 # belongs to the part whose folder holds NAME.c, or else the one that defines its functions, or
 # util when it declares none), and
 #   - fails (exit 1, one line per offending include) when a file includes a part above its own in
-#     PARTS, when the CLI includes a library-private header, or when a folder or a header cannot
-#     be placed;
+#     PARTS, when a module includes one it must not see (NOT_INCLUDES), when the CLI includes a
+#     library-private header, or when a folder or a header cannot be placed;
 #   - draws the part graph with graphviz dot into docs/figures/architecture.png (edge labels:
 #     number of include lines; an edge that points up is red), unless --check is given.
 #
@@ -17,6 +17,10 @@ set -u
 
 # Lowest first: a part may include itself and the parts before it. The CLI sits on top.
 PARTS="util geometry theory mechanics stability analysis explorer landscape distributed cli"
+# Inside a part, modules that must not see another (A>B: module A includes nothing of module B;
+# a module is a file's name without .c, .h or _internal.h). Symmetry and lattice code knows no
+# physical model.
+NOT_INCLUDES="lattice>model lattice>supercell lattice>spins supercell>model supercell>spins"
 
 out=docs/figures/architecture.png
 draw=1
@@ -83,10 +87,14 @@ for f in src/*/*.c src/*/*.h include/pucker/*.h; do
 done >"$tmp/edges"
 
 # -- the checks --
-awk -v parts="$PARTS" '
+awk -v parts="$PARTS" -v rules="$NOT_INCLUDES" '
+    function module(path) { sub(/.*\//, "", path); sub(/\.[ch]$/, "", path); sub(/_internal$/, "", path); return path }
+    BEGIN { n_rules = split(rules, r, " "); for (i = 1; i <= n_rules; i++) not_inc[r[i]] = 1 }
     FNR == NR { rank[$1] = $2; next }
     {
         file = $1; part = $2; inc = $3; t = $4; kind = $5
+        if ((module(file) ">" module(inc)) in not_inc)
+            bad[file ": #include \"" inc "\": module " module(file) " must not include " module(inc) " (NOT_INCLUDES)"]
         if (!(part in rank)) { bad[file ": part \"" part "\" is not in the part list (PARTS in scripts/architecture.sh)"]; next }
         if (t == "?") { bad[file ": #include \"" inc "\": no part holds this header"]; next }
         if (!(t in rank)) { bad[file ": #include \"" inc "\": \"" t "\" is not a part"]; next }
