@@ -3,8 +3,10 @@
  * that must give the caller's settings back. */
 #include "testutil.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "util/threads_internal.h"
 #include "util/util_internal.h"
@@ -117,11 +119,57 @@ static void test_threads(void **state)
     assert_int_equal(pk_omp_levels_off(), 3);
 }
 
+/* The BLAS thread count seen from inside a run (the progress callback): read by setting and
+ * setting back. */
+static void blas_seen(size_t done, size_t total, const char *what, void *data)
+{
+    (void)done;
+    (void)total;
+    (void)what;
+    int n = pk_blas_threads_set(1);
+    pk_blas_threads_set(n);
+    *(int *)data = n;
+}
+
+/* A multi-threaded explorer run uses one BLAS thread per worker (seen is 3 if the run leaves
+ * the caller's count in place) and gives the caller's count back. */
+static void test_explore_restores_blas(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/pucker-util-XXXXXX", path[64];
+    assert_non_null(mkdtemp(dir));
+    snprintf(path, sizeof path, "%s/c.h5", dir);
+    pk_explore_opts eo = pk_explore_opts_default();
+    eo.n_threads = 2;
+    eo.methods = PK_EXPLORE_FIRE;
+    eo.params.kappa_tilde = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, eo.params.eps, eo.params.k,
+                                                     30.0, PK_OMEGA0_LINEAR);
+    pk_work_item item = {"ferro", {4, 4, -8, 4}, "1:1,0,1:+"}; /* the (4,4) array's own cell */
+    pk_catalog_params cp = pk_explore_catalog_params(&eo, "candidates", "", PK_OMEGA0_LINEAR);
+    pk_err err;
+    pk_catalog *cat = pk_catalog_open(path, &cp, PK_CATALOG_CREATE, NULL, &err);
+    if (!cat)
+        fail_msg("pk_catalog_open: %s", err.msg);
+    int seen = 0;
+    eo.progress = blas_seen;
+    eo.progress_data = &seen;
+    int b0 = pk_blas_threads_set(3);
+    pk_explore_stats st;
+    assert_int_equal(pk_explore_run(&eo, &item, 1, cat, &st, &err), PK_OK);
+    assert_int_equal(st.n_failed, 0);
+    assert_int_equal(seen, 1);
+    assert_int_equal(pk_blas_threads_set(b0), 3);
+    assert_int_equal(pk_catalog_close(cat, &err), PK_OK);
+    assert_int_equal(remove(path), 0);
+    assert_int_equal(rmdir(dir), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_gcd),   cmocka_unit_test(test_cross),   cmocka_unit_test(test_rng),
-        cmocka_unit_test(test_names), cmocka_unit_test(test_threads),
+        cmocka_unit_test(test_gcd),     cmocka_unit_test(test_cross),
+        cmocka_unit_test(test_rng),     cmocka_unit_test(test_names),
+        cmocka_unit_test(test_threads), cmocka_unit_test(test_explore_restores_blas),
     };
     return cmocka_run_group_tests_name("util", tests, NULL, NULL);
 }
