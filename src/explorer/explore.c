@@ -13,6 +13,7 @@
 
 #include "pucker/observe.h"
 #include "pucker/supercell.h"
+#include "util/threads_internal.h"
 
 pk_explore_opts pk_explore_opts_default(void)
 {
@@ -220,6 +221,17 @@ static void run_one(const pk_explore_opts *o, const pk_work_item *it, pk_method 
         r->rec.is_minimum = hr.is_minimum;
         r->rec.n_negative = hr.index;
         r->rec.lowest_eigenvalue = hr.n_eigen > 0 ? hr.eigen[0] : NAN;
+        /* a proven minimum near gamma_c: heights its gradient can leave are flat (spins.h) */
+        pk_classify_opts co = o->classify;
+        co.resid_height = hr.is_minimum && hr.n_eigen > 0
+                              ? pk_spins_resid_height(r->rec.relax.max_grad, hr.eigen[0])
+                              : 0.0;
+        if (co.resid_height > cr.threshold &&
+            pk_spins_classify(m, r->heights, s0, &co, s1, NULL, r->final_key,
+                              pk_pattern_key_cap(ni), &cr, &err) == PK_OK) {
+            pk_spins_format(s1, ni, r->final);
+            r->flipped = !cr.same_pattern;
+        }
     }
     r->rec.status = PK_REC_OK;
 done:
@@ -381,6 +393,10 @@ int pk_explore_run(const pk_explore_opts *o, const pk_work_item *items, size_t n
     q.st = st;
     pthread_mutex_init(&q.lock, NULL);
     pthread_cond_init(&q.cond, NULL);
+    /* OpenBLAS (under CHOLMOD) runs its own threads; with one relaxation per worker they would
+     * oversubscribe the cores (measured: 1.26x throughput from 2 threads instead of 1.86x). The
+     * caller's count is restored after the run. */
+    int blas0 = o->n_threads > 1 ? pk_blas_threads_set(1) : 0;
     pthread_t th[64];
     int started = 0;
     for (int t = 1; t < o->n_threads; t++)
@@ -389,6 +405,8 @@ int pk_explore_run(const pk_explore_opts *o, const pk_work_item *items, size_t n
     worker(&q);
     for (int t = 0; t < started; t++)
         pthread_join(th[t], NULL);
+    if (o->n_threads > 1)
+        pk_blas_threads_set(blas0);
     pthread_mutex_destroy(&q.lock);
     pthread_cond_destroy(&q.cond);
     for (size_t i = 0; i < n_runs; i++)

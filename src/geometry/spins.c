@@ -9,6 +9,67 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "geometry/supercell_internal.h"
+
+/* -- the superlattice of a model (supercell.h knows no model) -- */
+
+pk_impurities pk_superlattice_impurities(const pk_superlattice *sl)
+{
+    pk_impurities imp = {PK_IMP_ARRAY, sl->n, sl->m, 0, NULL};
+    return imp;
+}
+
+int pk_superlattice_of_model(const pk_model *m, pk_superlattice *sl, pk_hnf *cell, pk_err *err)
+{
+    const pk_impurities *imp = pk_model_impurities(m);
+    const pk_mesh *mesh = pk_model_mesh(m);
+    pk_lattice_kind kind = pk_mesh_lattice(mesh);
+    pk_cell c = pk_mesh_cell(mesh);
+    pk_hnf h = {1, 0, 1};
+    int rc;
+    if (imp->kind == PK_IMP_ARRAY) {
+        if ((rc = pk_superlattice_init(kind, imp->n, imp->m, sl, err)) != PK_OK)
+            return rc;
+        if ((rc = pk_superlattice_hnf_of_cell(sl, &c, &h, err)) != PK_OK)
+            return rc;
+        long b[4], nu, nv;
+        if (!pk_model_array_shape(m, b, &nu, &nv) || nu != h.p || nv != h.r)
+            return pk_err_set(err, PK_EINVAL,
+                              "impurity numbering of the model (%ld x %ld) differs from the "
+                              "supercell's (%ld x %ld)",
+                              nu, nv, h.p, h.r);
+    } else if (imp->kind == PK_IMP_SINGLE) {
+        long n, mm;
+        if (!pk_superlattice_array_of_cell(kind, &c, &n, &mm))
+            return pk_err_set(err, PK_EINVAL,
+                              "the cell (%ld,%ld;%ld,%ld) of this single impurity is not a %s "
+                              "superlattice; spin patterns need an --array or a --%s domain",
+                              c.a11, c.a12, c.a21, c.a22,
+                              kind == PK_LATTICE_TRI ? "triangular" : "square",
+                              kind == PK_LATTICE_TRI ? "hex" : "square");
+        if ((rc = pk_superlattice_init(kind, n, mm, sl, err)) != PK_OK)
+            return rc;
+    } else {
+        return pk_err_set(err, PK_EINVAL,
+                          "spin patterns on a superlattice need an --array or --single model "
+                          "(this one has %s impurities)",
+                          imp->kind == PK_IMP_NONE ? "no" : "explicitly listed");
+    }
+    if (cell)
+        *cell = h;
+    return PK_OK;
+}
+
+int pk_pattern_key(const pk_model *m, const signed char *spins, char *key, size_t cap, pk_err *err)
+{
+    pk_superlattice sl;
+    pk_hnf h;
+    int rc = pk_superlattice_of_model(m, &sl, &h, err);
+    if (rc != PK_OK)
+        return rc;
+    return pk_pattern_canonical(&sl, h, spins, NULL, NULL, key, cap, err);
+}
+
 /* -- named states (the tables of ISING-STATES.md; the tests recompute every entry) -- */
 
 enum {
@@ -371,8 +432,19 @@ int pk_spins_shell_corr(const pk_model *m, const signed char *spins, int n_shell
 
 pk_classify_opts pk_classify_opts_default(void)
 {
-    pk_classify_opts o = {0.25, 1e-3};
+    pk_classify_opts o = {0.25, 1e-3, 0.0};
     return o;
+}
+
+/* Near a minimum x* with Hessian H, x - x* = H^-1 g. At the end of a first-order relaxation
+ * near gamma_c the remaining gradient lies along the softest mode phi (|phi| = 1, eigenvalue
+ * lambda): g = lambda * a * phi, so max|g| = lambda * |a| * max|phi_i|, and the impurity height
+ * a * (phi_imp - mean phi_boundary) is at most 2 |a| max|phi_i| = 2 max|g| / lambda. */
+double pk_spins_resid_height(double max_grad, double lambda_min)
+{
+    if (!(lambda_min > 0.0) || !isfinite(lambda_min) || !(max_grad >= 0.0) || !isfinite(max_grad))
+        return 0.0;
+    return 2.0 * max_grad / lambda_min;
 }
 
 int pk_spins_classify(const pk_model *m, const double *heights, const signed char *initial,
@@ -384,6 +456,9 @@ int pk_spins_classify(const pk_model *m, const double *heights, const signed cha
         return pk_err_set(err, PK_EINVAL, "rel_flat must be finite and >= 0 (got %g)", o.rel_flat);
     if (!(o.abs_flat >= 0.0) || !isfinite(o.abs_flat))
         return pk_err_set(err, PK_EINVAL, "abs_flat must be finite and >= 0 (got %g)", o.abs_flat);
+    if (!(o.resid_height >= 0.0) || !isfinite(o.resid_height))
+        return pk_err_set(err, PK_EINVAL, "resid_height must be finite and >= 0 (got %g)",
+                          o.resid_height);
     size_t n = pk_model_n_impurities(m);
     memset(res, 0, sizeof *res);
     double ss = 0.0;
@@ -394,7 +469,7 @@ int pk_spins_classify(const pk_model *m, const double *heights, const signed cha
         ss += heights[q] * heights[q];
     }
     res->rms = n ? sqrt(ss / (double)n) : 0.0;
-    res->threshold = fmax(o.abs_flat, o.rel_flat * res->rms);
+    res->threshold = fmax(fmax(o.abs_flat, o.resid_height), o.rel_flat * res->rms);
     for (size_t q = 0; q < n; q++) {
         double h = heights[q];
         final[q] = h > res->threshold ? 1 : h < -res->threshold ? -1 : 0;

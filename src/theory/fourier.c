@@ -1,9 +1,10 @@
 /* Continuum Fourier theory of the buckling threshold (paper Sec. III.A-B, IV.B, V.B): the
  * quadratic form of Eq. (quad) on the structure-factor-allowed reciprocal vectors of a height
  * pattern, truncated to the polygon of radius n*g0, its threshold as the generalised eigenproblem
- * C x = mu D x (via dense.h), the Landau quartic coefficient of the first unstable mode, and the
- * linear extrapolation of gamma_c in 1/Gmax. Wavevectors are exact integer pairs (h, k) on the
- * impurity reciprocal basis over a common denominator, so every truncation test is exact. */
+ * C x = mu D x (via util/dense_internal.h), the Landau quartic coefficient of the first unstable
+ * mode, and the linear extrapolation of gamma_c in 1/Gmax. Wavevectors are exact integer pairs
+ * (h, k) on the impurity reciprocal basis over a common denominator, so every truncation test is
+ * exact. */
 #include "pucker/fourier.h"
 
 #include <complex.h>
@@ -12,7 +13,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "pucker/dense.h"
+#include "theory/fourier_internal.h"
+#include "util/dense_internal.h"
+#include "util/util_internal.h"
 
 /* -- patterns: period cell (rows of P, in impurity-lattice coordinates) and a spin basis -- */
 
@@ -68,9 +71,8 @@ static const char *const pattern_names[] = {"ferro", "striped", "zigzag", "check
 
 const char *pk_fourier_pattern_name(pk_fourier_pattern pattern)
 {
-    if ((unsigned)pattern < sizeof pattern_names / sizeof pattern_names[0])
-        return pattern_names[pattern];
-    return "unknown";
+    const char *s = pk_name_of(pattern_names, PK_N_NAMES(pattern_names), (long)pattern);
+    return s ? s : "unknown";
 }
 
 int pk_fourier_pattern_parse(const char *name, pk_lattice_kind lattice, pk_fourier_pattern *pattern,
@@ -80,9 +82,8 @@ int pk_fourier_pattern_parse(const char *name, pk_lattice_kind lattice, pk_fouri
         lattice == PK_LATTICE_TRI ? "ferro, striped or zigzag" : "ferro, striped or checkerboard";
     if (!name || !pattern)
         return pk_err_set(err, PK_EINVAL, "pattern name must not be NULL");
-    for (size_t i = 0; i < sizeof pattern_names / sizeof pattern_names[0]; i++) {
-        if (strcmp(name, pattern_names[i]) != 0)
-            continue;
+    long i = pk_name_index(pattern_names, PK_N_NAMES(pattern_names), name);
+    if (i >= 0) {
         if (!pattern_of(lattice, (pk_fourier_pattern)i))
             return pk_err_set(err, PK_EINVAL,
                               "pattern '%s' is not a state of the %s host lattice (use %s)", name,
