@@ -23,7 +23,7 @@ PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS := $(shell pkg-config --libs nlopt lapacke hdf5 jansson 2>/dev/null) -lhdf5_hl
 CHOLMOD_CFLAGS := -I/usr/include/suitesparse
 CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
-# libgomp (CHOLMOD's own OpenMP runtime): src/stability/chol.c switches CHOLMOD's OpenMP loops off
+# libgomp (CHOLMOD's own OpenMP runtime): src/util/threads.c switches its loops off around CHOLMOD calls
 CHOLMOD_LIBS += -lgomp
 override CFLAGS += $(PKG_CFLAGS) $(CHOLMOD_CFLAGS)
 LDLIBS := $(PKG_LIBS) $(CHOLMOD_LIBS) -lopenblas -lpthread -lm

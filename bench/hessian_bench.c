@@ -17,14 +17,10 @@
 
 #include "pucker/pucker.h"
 #include "stability/hessian_internal.h"
+#include "util/threads_internal.h"
 
 #include "bench_util.h"
 
-/* OpenBLAS' thread count (from libopenblas, which CHOLMOD's BLAS calls end up in) */
-void openblas_set_num_threads(int n_threads);
-/* libgomp's per-thread switch for CHOLMOD's OpenMP loops (see src/stability/chol.c) */
-int omp_get_max_active_levels(void);
-void omp_set_max_active_levels(int max_levels);
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -163,14 +159,13 @@ static void bare_start(bare_solver *b, cholmod_sparse *A, int ordering)
  * does. */
 static void bare_factor(bare_solver *b, cholmod_sparse *A, int omp_off, double *wall, double *cpu)
 {
-    int lv = omp_get_max_active_levels();
-    if (omp_off)
-        omp_set_max_active_levels(0);
+    int lv = omp_off ? pk_omp_levels_off() : 0;
     double t0 = now(), c0 = cpu_now();
     cholmod_l_factorize(A, b->L, &b->cc);
     *cpu = cpu_now() - c0;
     *wall = now() - t0;
-    omp_set_max_active_levels(lv);
+    if (omp_off)
+        pk_omp_levels_restore(lv);
     if (b->cc.status != CHOLMOD_OK) {
         fprintf(stderr, "hessian_bench: bare factorisation: status %d\n", b->cc.status);
         exit(1);
@@ -262,7 +257,7 @@ static void proof_cost(long R, const int *threads, int n_threads)
     bare_start(&bd, A, -1);
     enum { R5 = 5 };
     for (int t = 0; t < n_threads; t++) {
-        openblas_set_num_threads(threads[t]);
+        pk_blas_threads_set(threads[t]);
         /* interleaved rounds, so that all three see the same load */
         double pw[R5], pc[R5], pa[R5], dw[R5], dc[R5], sw[R5], sc[R5];
         int min2 = 1;
@@ -292,7 +287,7 @@ static void proof_cost(long R, const int *threads, int n_threads)
     }
     /* the orderings CHOLMOD can choose from, on the same matrix (OpenBLAS 1 thread, OpenMP
      * off; one factorisation each, after the analysis) */
-    openblas_set_num_threads(1);
+    pk_blas_threads_set(1);
     static const int ord[3] = {CHOLMOD_METIS, CHOLMOD_AMD, CHOLMOD_NESDIS};
     for (int v = 0; v < 4; v++) {
         bare_solver bv;
@@ -309,7 +304,7 @@ static void proof_cost(long R, const int *threads, int n_threads)
         "GFlop: |%s%s%s%s\n",
         R, orderings[0], orderings[1], orderings[2], orderings[3]);
     bare_finish(&bd);
-    openblas_set_num_threads(2);
+    pk_blas_threads_set(2);
     free(colp);
     free(rowi);
     cholmod_l_free_sparse(&A, &cc);

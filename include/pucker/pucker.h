@@ -19,6 +19,7 @@
 #include "pucker/lattice.h"
 #include "pucker/model.h"
 #include "pucker/observe.h"
+#include "pucker/paper.h"
 #include "pucker/profile.h"
 #include "pucker/relax.h"
 #include "pucker/render.h"

@@ -10,11 +10,6 @@
 #include "pucker/catalog.h"
 #include "pucker/explore.h"
 
-/* OpenBLAS (under CHOLMOD) runs its own threads; with one relaxation per thread they would
- * oversubscribe the cores (measured: 1.26x throughput from 2 threads instead of 1.86x). The
- * process-wide BLAS policy is the command's decision, so it is set here, not in the library. */
-void openblas_set_num_threads(int n_threads);
-
 typedef struct {
     const char *cmd;
     int is_enumerate;
@@ -236,8 +231,6 @@ static int run(explore_args *a)
         goto done;
     }
     a->eo.resume = a->resume;
-    if (a->eo.n_threads > 1)
-        openblas_set_num_threads(1);
     progress_state ps = {a->cmd, cli_wall(), a->quiet};
     a->eo.progress = progress;
     a->eo.progress_data = &ps;

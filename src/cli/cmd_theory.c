@@ -26,12 +26,19 @@ static const cli_spec theory_help = {
         "and quartic in units of g0^4, m1_coeff with m1^2 = Omega0 m1_coeff (gamma/gamma_c -\n"
         "1)/gamma. See docs/fourier.md.\n"};
 
-/* The paper's extrapolations (Sec. IV.B and V.B), for the comparison line. */
+/* The paper's extrapolations (Sec. IV.B and V.B), for the comparison line: from the one table of
+ * the paper's numbers (pucker/paper.h). */
 static double paper_value(pk_lattice_kind lat, pk_fourier_pattern pat)
 {
-    if (lat == PK_LATTICE_TRI)
-        return pat == PK_PATTERN_FERRO ? 16.3 : pat == PK_PATTERN_STRIPED ? 16.2 : 16.0;
-    return pat == PK_PATTERN_FERRO ? 16.4 : pat == PK_PATTERN_STRIPED ? 16.2 : 16.1;
+    const char *state = pat == PK_PATTERN_FERRO     ? "ferro"
+                        : pat == PK_PATTERN_STRIPED ? "striped"
+                        : lat == PK_LATTICE_TRI     ? "zigzag"
+                                                    : "checkerboard";
+    char name[64];
+    snprintf(name, sizeof name, "fourier.%s.%s.gamma_inf", lat == PK_LATTICE_TRI ? "tri" : "square",
+             state);
+    const pk_paper_value *v = pk_paper_value_find(name);
+    return v ? v->value : NAN;
 }
 
 typedef struct {

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "stability/hessian_internal.h"
+#include "util/threads_internal.h"
 
 typedef SuiteSparse_long sslong;
 /* the pattern is handed out as long: the same type */
@@ -29,9 +30,7 @@ struct hs_chol {
  * 0.9-1.5 s without (OpenBLAS 1 or 2 threads; docs/hessian.md). The parallel work that matters
  * is in the BLAS. So every CHOLMOD call runs with OpenMP parallel regions disabled for the
  * calling thread (libgomp's max-active-levels is a per-thread setting), restored afterwards; the
- * loops are plain copies, so the factors are the same. Declared here to need no omp.h. */
-int omp_get_max_active_levels(void);
-void omp_set_max_active_levels(int max_levels);
+ * loops are plain copies, so the factors are the same (the switch: src/util/threads.c). */
 
 static int cc_error(const cholmod_common *cc, const char *what, pk_err *err)
 {
@@ -143,8 +142,7 @@ int hs_chol_factor(hs_chol *c, int kind, double shift, hs_chol_info *info, pk_er
     cholmod_factor **L = &c->L[kind];
     c->cc.supernodal = kind == HS_LDL ? CHOLMOD_SIMPLICIAL : CHOLMOD_SUPERNODAL;
     c->cc.final_ll = kind == HS_LDL ? 0 : 1;
-    int lv = omp_get_max_active_levels();
-    omp_set_max_active_levels(0);
+    int lv = pk_omp_levels_off();
     if (!*L)
         *L = cholmod_l_analyze(c->A, &c->cc);
     if (*L) {
@@ -152,7 +150,7 @@ int hs_chol_factor(hs_chol *c, int kind, double shift, hs_chol_info *info, pk_er
         double beta[2] = {shift, 0.0};
         cholmod_l_factorize_p(c->A, beta, NULL, 0, *L, &c->cc);
     }
-    omp_set_max_active_levels(lv);
+    pk_omp_levels_restore(lv);
     if (!*L)
         return cc_error(&c->cc, "symbolic analysis", err);
     /* cholmod_factorize returns TRUE on a non-positive pivot: read the status */
@@ -220,10 +218,9 @@ int hs_chol_solve(hs_chol *c, int kind, const double *B, size_t ncol, double *X,
 {
     size_t n = c->A->nrow;
     cholmod_dense bv = dense_view((double *)B, n, ncol); /* read only */
-    int lv = omp_get_max_active_levels();
-    omp_set_max_active_levels(0);
+    int lv = pk_omp_levels_off();
     cholmod_dense *Xd = cholmod_l_solve(CHOLMOD_A, c->L[kind], &bv, &c->cc);
-    omp_set_max_active_levels(lv);
+    pk_omp_levels_restore(lv);
     if (!Xd)
         return cc_error(&c->cc, "solve", err);
     memcpy(X, Xd->x, n * ncol * sizeof *X);
@@ -234,12 +231,11 @@ int hs_chol_solve(hs_chol *c, int kind, const double *B, size_t ncol, double *X,
 int hs_chol_solve1(hs_chol *c, int kind, double *b, const double **x, pk_err *err)
 {
     cholmod_dense bv = dense_view(b, c->A->nrow, 1);
-    int lv = omp_get_max_active_levels();
-    omp_set_max_active_levels(0);
+    int lv = pk_omp_levels_off();
     /* cholmod_l_solve is this with fresh handles */
     int ok =
         cholmod_l_solve2(CHOLMOD_A, c->L[kind], &bv, NULL, &c->wX, NULL, &c->wY, &c->wE, &c->cc);
-    omp_set_max_active_levels(lv);
+    pk_omp_levels_restore(lv);
     if (!ok)
         return cc_error(&c->cc, "solve", err);
     *x = c->wX->x;

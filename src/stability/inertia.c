@@ -2,7 +2,7 @@
  * with a border of dofs removed is proved positive definite by a supernodal Cholesky, and the
  * border (with the strains) is a dense Schur complement whose eigenvalues give the rest of the
  * inertia (Haynsworth); ln |det|, solves and products with K. docs/hessian.md, Exact inertia. */
-#include "pucker/dense.h"
+#include "util/dense_internal.h"
 #include <float.h>
 #include <math.h>
 #include <stdint.h>

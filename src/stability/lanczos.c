@@ -1,7 +1,7 @@
 /* Lanczos with full reorthogonalisation on a symmetric operator (the shift-inverted Hessian or
  * pencil): the largest Ritz values and their vectors; the tridiagonal eigenproblem of each step is
  * solved by LAPACK (pk_dense_eig_sym). */
-#include "pucker/dense.h"
+#include "util/dense_internal.h"
 #include <float.h>
 #include <math.h>
 #include <stdint.h>
