@@ -14,6 +14,7 @@
 #include "pucker/freesheet.h"
 #include "pucker/hessian.h"
 #include "pucker/ising.h"
+#include "pucker/landscape.h"
 #include "pucker/lattice.h"
 #include "pucker/model.h"
 #include "pucker/observe.h"

@@ -158,6 +158,25 @@ void cli_check_json(cli_json *j, const char *key, const cli_check *c);
 void cli_polish_print(const cli_polish *p);
 void cli_check_print(const cli_check *c);
 
+/* -- saddles and paths (cmd_path.c), shared by path and saddle -- */
+struct json_t;
+/* spec names a state file (ends in .h5). */
+int cli_is_state_file(const char *s);
+/* One endpoint or start: a state file (its model becomes *model, or must equal it), or a pattern
+ * relaxed on *model (built from mo when NULL) by FIRE and Newton. *x_out is malloc'ed. CLI_OK,
+ * CLI_USAGE (bad input, message printed) or CLI_FAILED. */
+int cli_landscape_endpoint(const char *cmd, const char *flag, const char *spec, pk_model **model,
+                           const cli_model_opts *mo, double dz, int threads, double **x_out);
+/* The '+-0' signs of the impurities of x (n_impurities + 1 bytes). CLI_OK or CLI_FAILED. */
+int cli_landscape_signs(const char *cmd, const pk_model *m, const double *x, char *out);
+/* jansson values: a number (null when not finite), a proved point, the model's members. */
+struct json_t *cli_json_number(double v);
+struct json_t *cli_landscape_point_json(const pk_point_info *p);
+void cli_landscape_model_json(struct json_t *o, const cli_model_opts *mo, const pk_model *m,
+                              int from_file);
+/* Print o (one line, 17 digits) and release it. CLI_OK or CLI_FAILED. */
+int cli_json_print(struct json_t *o);
+
 /* Subcommands */
 int cmd_relax(int argc, char **argv);
 int cmd_hessian(int argc, char **argv);
@@ -176,5 +195,7 @@ int cmd_structure(int argc, char **argv);
 int cmd_profile(int argc, char **argv);
 int cmd_catalog(int argc, char **argv);
 int cmd_anneal(int argc, char **argv);
+int cmd_path(int argc, char **argv);
+int cmd_saddle(int argc, char **argv);
 
 #endif

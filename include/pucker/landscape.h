@@ -1,0 +1,213 @@
+/* The energy landscape between minima: index-1 saddles and minimum-energy paths of the model of
+ * energy.h, on exactly the variables of the minima (model.h: scaled node coordinates and the
+ * three tension-free cell strains). Two searches and one proof:
+ *   - pk_neb: double-ended, climbing-image nudged elastic band with the improved tangent
+ *     (Henkelman & Jonsson, J. Chem. Phys. 113, 9978 (2000)); the strains are path coordinates
+ *     weighted as in the generalized solid-state NEB (Sheppard et al., J. Chem. Phys. 136,
+ *     074103 (2012));
+ *   - pk_saddle: single-ended, from a minimum and a displacement that starts a spin flip, by
+ *     min-mode following with the lowest eigenvector of the exact Hessian (Lanczos);
+ *   - both end in Newton steps with the exact Hessian to max |grad| <= 1e-10 and an exact count
+ *     of the negative eigenvalues (pk_hessian_factor): a saddle is reported only with its proof.
+ * Method, metric and tolerances: docs/landscape.md. */
+#ifndef PUCKER_LANDSCAPE_H
+#define PUCKER_LANDSCAPE_H
+
+#include <stddef.h>
+
+#include "pucker/energy.h"
+#include "pucker/error.h"
+#include "pucker/model.h"
+#include "pucker/stop.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* -- a proved stationary point -- */
+
+/* What the Newton refinement and the proof found at one stationary point. */
+typedef struct {
+    double energy;           /* k*a0^2 */
+    pk_energy_parts parts;
+    double max_grad;         /* max |dE/dx| over nodes and strains, k*a0 */
+    long index;              /* number of negative Hessian eigenvalues (translations removed by
+                                fixing one node; the strain border included); -1 if unknown */
+    long n_zero;             /* zero pivots beyond the translations (a singular Hessian) */
+    int index_exact;         /* 1 when index is a proof (pk_hessian_factor's is_exact) */
+    double lowest_eigenvalue; /* lowest eigenvalue on the complement of the translations,
+                                 k (energy per unit of x squared); NAN if not computed */
+    double ln_prod_positive; /* ln of the product of the positive eigenvalues (HTST), NAN if not
+                                available; docs/landscape.md says which modes are left out */
+} pk_point_info;
+
+/* Newton refinement of a stationary point of any index (shared by both searches). */
+typedef struct {
+    double grad_tol;  /* stop when max |dE/dx| <= grad_tol, k*a0; default 1e-10 (issue 13) */
+    int max_iter;     /* Newton steps; default 50 */
+    double max_step;  /* largest change of one variable per step (a0, or strain); default 0.05 */
+    size_t fixed_node; /* node whose coordinates are fixed to remove the translations; 0 */
+} pk_refine_opts;
+
+pk_refine_opts pk_refine_opts_default(void);
+
+/* -- double-ended: climbing-image NEB -- */
+
+typedef struct {
+    int n_images;        /* images including the two endpoints, >= 3; default 9 */
+    double spring;       /* spring constant between images, k (energy per a0^2); default 0.05 */
+    double strain_weight; /* metric length J: a strain e counts as a displacement J*e; 0 = auto,
+                            J = sqrt(A) * n_nodes^(1/4), A the reference cell area (the 2D
+                            analogue of Sheppard et al.'s V^(1/3) N^(1/6)); default 0 */
+    double climb_tol;    /* the climbing image is switched on when the max NEB force is below
+                            climb_tol, k*a0; default 0.02 */
+    double tol;          /* the band is converged when the max NEB force (climbing image
+                            included) is below tol, k*a0; default 1e-3 (Newton goes on) */
+    long max_evals;      /* energy + gradient evaluations of the band (all images); default
+                            200000 */
+    double fire_dt;      /* FIRE time step of the band; 0 = auto 0.05/sqrt(k + kt) as relax.h */
+    double fire_max_step; /* largest move of one coordinate per step, a0; default 0.05 */
+    double endpoint_tol; /* an endpoint must have max |grad| <= endpoint_tol (k*a0) and be a
+                            proved minimum; default 1e-6 */
+    double same_tol;     /* endpoints closer than same_tol (max |dx|, after removing the mean
+                            translation) are the same minimum; default 1e-4 */
+    int refine;          /* refine the climbing image with Newton and prove it; default 1 */
+    pk_refine_opts newton;
+    int threads;         /* threads per energy evaluation (pk_evaluator_set_threads); 1 */
+} pk_neb_opts;
+
+pk_neb_opts pk_neb_opts_default(void);
+/* PK_OK or PK_EINVAL naming the bad field. */
+int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err);
+
+typedef enum {
+    PK_LANDSCAPE_SADDLE = 0,       /* a proved index-1 saddle */
+    PK_LANDSCAPE_HIGHER_INDEX = 1, /* converged to a stationary point of index != 1 */
+    PK_LANDSCAPE_NOT_CONVERGED = 2, /* the band, the mode following or Newton did not converge */
+    PK_LANDSCAPE_UNPROVED = 3,     /* converged, index 1 but the count is not exact */
+} pk_landscape_status;
+
+/* "saddle", "higher-index", "not-converged", "unproved". */
+const char *pk_landscape_status_name(pk_landscape_status s);
+
+typedef struct {
+    pk_landscape_status status;
+    int band_converged;     /* the NEB force met tol */
+    long band_iterations;   /* FIRE steps of the band */
+    int i_climb;            /* index of the climbing image (its highest-energy image) */
+    double band_max_force;  /* max NEB force at the end, k*a0 */
+    pk_point_info saddle;   /* the refined climbing image (refine = 1) or the image as is */
+    int newton_iterations;
+    double energy_from, energy_to; /* the endpoints */
+    double barrier_forward, barrier_backward; /* saddle.energy - energy_from, - energy_to */
+    pk_point_info from, to; /* proofs of the endpoints */
+    long evaluations;       /* energy + gradient evaluations, band and Newton */
+    long factorizations;    /* Hessian factorisations (Newton, proofs) */
+    double seconds;
+} pk_neb_result;
+
+typedef struct pk_neb pk_neb; /* opaque: band, evaluator, Hessian, workspace */
+
+/* Create a band for model m (borrowed: m must outlive the object) with options o (copied).
+ * NULL with err set: PK_EINVAL (bad options), PK_ENOMEM, PK_ELIB. */
+pk_neb *pk_neb_create(const pk_model *m, const pk_neb_opts *o, pk_err *err);
+void pk_neb_destroy(pk_neb *b);
+
+/* Run the band from minimum x_from to minimum x_to (pk_model_n_dof doubles each, model.h
+ * layout; not modified): check the endpoints (stationary to endpoint_tol, proved minima, not the
+ * same), align x_to's mean node position with x_from's, interpolate linearly, relax the plain
+ * band to climb_tol, climb to tol, then refine the climbing image with Newton and prove its
+ * index. Returns PK_OK (res->status says what was found: not converging is a result),
+ * PK_EINVAL (bad endpoints: the message names which and why), PK_ENOMEM, PK_ENUMERIC, PK_ELIB. */
+int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_result *res,
+               pk_err *err);
+
+/* After pk_neb_run: the number of images, image i (n_dof doubles, borrowed, valid until the next
+ * run or destroy; the climbing image is the band's, before Newton), its energy, and its distance
+ * along the path in the metric above (0 at x_from). */
+int pk_neb_n_images(const pk_neb *b);
+const double *pk_neb_image(const pk_neb *b, int i);
+double pk_neb_image_energy(const pk_neb *b, int i);
+double pk_neb_image_arc(const pk_neb *b, int i);
+/* The refined saddle (n_dof doubles, borrowed as above). */
+const double *pk_neb_saddle(const pk_neb *b);
+
+/* The NEB force on interior image i of a band of n images y[0..n-1] (each n_dof doubles, the
+ * metric coordinates: nodes as x, strains times J), from their energies e and gradients g (with
+ * respect to y): the improved tangent, the spring force along it, the true force across it;
+ * climb = 1 gives the climbing-image force -g + 2 (g.t) t instead. f and tangent (n_dof doubles,
+ * tangent may be NULL) are the caller's. Exposed for tests. */
+void pk_neb_force(size_t n_dof, const double *const *y, const double *e, const double *const *g,
+                  int i, double spring, int climb, double *f, double *tangent);
+
+/* -- single-ended: min-mode following from a minimum -- */
+
+typedef struct {
+    double flip_scale;  /* heights near the flipped impurities are multiplied by flip_scale to
+                           start the flip (0 = to the flat state, < 0 past it); default 0 */
+    double flip_radius; /* radius of the scaled region, a0; 0 = auto: half the distance from
+                           the flipped impurity to the nearest other impurity image; default 0 */
+    double newton_switch; /* hand over to Newton when max |grad| < newton_switch (k*a0) with
+                             exactly one negative Ritz value; default 1e-4 */
+    long max_evals;     /* energy + gradient evaluations of the mode following; default 100000 */
+    int lanczos_steps;  /* Krylov dimension for the lowest mode; default 30 */
+    double fire_dt;     /* FIRE step of the mode following; 0 = auto as relax.h */
+    double fire_max_step; /* a0; default 0.05 */
+    double endpoint_tol; /* the start must have max |grad| <= endpoint_tol and be a proved
+                            minimum; default 1e-6 */
+    double same_tol;    /* a minimum reached from the saddle is the start when max |dx| < same_tol
+                           (translation removed); default 1e-4 */
+    double descent_step; /* the saddle is left along +/- its negative mode by this much (max
+                            |dx|, a0) before relaxing to the two minima; default 0.05 */
+    double relax_tol;   /* max |grad| of the relaxed minima (then Newton); default 1e-9 */
+    pk_refine_opts newton;
+    int threads;        /* threads per energy evaluation; 1 */
+} pk_saddle_opts;
+
+pk_saddle_opts pk_saddle_opts_default(void);
+int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err);
+
+typedef struct {
+    pk_landscape_status status;
+    int follow_converged;    /* the mode following reached newton_switch */
+    long follow_iterations;
+    int newton_iterations;
+    pk_point_info saddle;
+    pk_point_info start;     /* the proved starting minimum */
+    pk_point_info minus, plus; /* the minima reached along -/+ the negative mode */
+    int minus_converged, plus_converged;
+    int minus_is_start, plus_is_start; /* that minimum is the starting one (same state within
+                                          same_tol after removing translations) */
+    const signed char *spins_start, *spins_minus, *spins_plus; /* impurity signs of the three
+                                          minima (pk_spins_classify), borrowed like the states */
+    const signed char *mode_signs; /* signs of the negative mode at the impurities */
+    double energy_from, energy_to; /* the start and the other minimum the saddle joins (if
+                                      neither side is the start: the minus and plus minima) */
+    double barrier_forward, barrier_backward;
+    long evaluations;
+    long factorizations;
+    double seconds;
+} pk_saddle_result;
+
+typedef struct pk_saddle pk_saddle; /* opaque */
+
+pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *err);
+void pk_saddle_destroy(pk_saddle *s);
+
+/* Search an index-1 saddle from minimum x_min (n_dof doubles, not modified) that starts flipping
+ * impurities flips[0..n_flips) (distinct, < n_impurities): scale the heights near them, follow
+ * the lowest mode up, refine with Newton, prove the index, descend along -/+ the negative mode
+ * and relax to the two minima it joins, prove and classify them. Returns PK_OK (res->status),
+ * PK_EINVAL (x_min not a minimum, impossible flips: named in the message), PK_ENOMEM,
+ * PK_ENUMERIC, PK_ELIB. */
+int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t n_flips,
+                  pk_saddle_result *res, pk_err *err);
+
+/* After pk_saddle_run: the saddle and the two minima (n_dof doubles each, borrowed, valid until
+ * the next run or destroy). which: 0 saddle, -1 minus side, +1 plus side. */
+const double *pk_saddle_state(const pk_saddle *s, int which);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

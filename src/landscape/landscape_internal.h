@@ -1,0 +1,69 @@
+/* Library-private pieces shared by the two saddle searches (neb.c, saddle.c) and their common
+ * end, refine.c: evaluation with counting, removal of the translations, Newton refinement of a
+ * stationary point of any index and its proof (docs/landscape.md). */
+#ifndef PUCKER_LANDSCAPE_INTERNAL_H
+#define PUCKER_LANDSCAPE_INTERNAL_H
+
+#include <stddef.h>
+
+#include "pucker/energy.h"
+#include "pucker/hessian.h"
+#include "pucker/landscape.h"
+#include "pucker/model.h"
+
+typedef struct {
+    const pk_model *m;
+    pk_evaluator *ev; /* owned */
+    pk_hessian *h;    /* owned */
+    size_t n_dof, n_nodes;
+    double *g, *p, *r, *xt; /* n_dof each: workspace of refine.c */
+    double *q;              /* q_cap * n_dof: Lanczos basis (lsc_lowest_mode), grown on demand */
+    int q_cap;
+    double *t, *tw, *tz;    /* q_cap^2, q_cap, q_cap^2: the tridiagonal problem */
+    long evaluations;
+    long factorizations;
+} lsc_core;
+
+/* Set up evaluator (threads), Hessian and workspace. PK_OK, PK_ENOMEM, PK_EINVAL, PK_ELIB. */
+int lsc_core_init(lsc_core *c, const pk_model *m, int threads, pk_err *err);
+void lsc_core_free(lsc_core *c);
+
+/* Energy and gradient (g may be NULL), counted in c->evaluations. */
+double lsc_eval(lsc_core *c, const double *x, double *g);
+
+/* max |v_i| over n entries (+inf if one is not finite). */
+double lsc_max_abs(size_t n, const double *v);
+double lsc_dot(size_t n, const double *a, const double *b);
+
+/* Subtract from the node part of v (3 * n_nodes entries) its mean per component: removes the
+ * rigid translations from a direction or force (the strains are left alone). */
+void lsc_remove_mean(size_t n_nodes, double *v);
+/* Shift the nodes of x by a constant so that their mean equals that of ref. */
+void lsc_align(size_t n_nodes, const double *ref, double *x);
+/* max |a_i - b_i| after removing the mean node translation between them. */
+double lsc_distance(size_t n_nodes, const double *a, const double *b);
+
+/* Newton steps x <- x - K^-1 g with the exact Hessian (pk_hessian_factor / solve, node
+ * o->fixed_node fixed), whatever the inertia of K, each step capped at o->max_step; stops at
+ * max |g| <= o->grad_tol. *converged and *iterations are set. PK_OK or a library error. */
+int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, int *iterations,
+               pk_err *err);
+
+/* The proof at a stationary point x: energy, max |grad|, exact inertia (pk_hessian_factor),
+ * lowest eigenvalue and mode (n_dof doubles, may be NULL; translations projected out, unit
+ * length), ln of the product of the positive eigenvalues. PK_OK or a library error. */
+int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *info, double *mode,
+              pk_err *err);
+
+/* Check that x is a proved minimum, stationary to tol: PK_OK with info filled, or PK_EINVAL
+ * naming `what` ("--from", "the start", ...) and why. */
+int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_node,
+                      const char *what, pk_point_info *info, pk_err *err);
+
+/* The lowest eigenpair of the Hessian at x on the complement of the translations, by Lanczos with
+ * full reorthogonalisation from the start vector v (n_dof, unit length on exit: the Ritz
+ * vector). n_steps: Krylov dimension. PK_OK or a library error. */
+int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double *lambda,
+                    pk_err *err);
+
+#endif

@@ -1,0 +1,489 @@
+/* Climbing-image nudged elastic band between two minima of the model (landscape.h): images on the
+ * variables of model.h with the strains weighted by a length J (generalized solid-state NEB,
+ * Sheppard et al., J. Chem. Phys. 136, 074103 (2012)), the improved tangent of Henkelman & Jonsson
+ * (J. Chem. Phys. 113, 9978 (2000), Eqs. 8-11), FIRE 2.0 on the band, then Newton on the climbing
+ * image and the proof of its index (refine.c). docs/landscape.md. */
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "landscape/landscape_internal.h"
+#include "mechanics/fire_internal.h"
+
+static double now_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+pk_refine_opts pk_refine_opts_default(void)
+{
+    pk_refine_opts o;
+    o.grad_tol = 1e-10;
+    o.max_iter = 50;
+    o.max_step = 0.05;
+    o.fixed_node = 0;
+    return o;
+}
+
+static int refine_opts_check(const pk_refine_opts *o, pk_err *err)
+{
+    if (!(o->grad_tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "Newton grad_tol must be > 0 (got %g)", o->grad_tol);
+    if (o->max_iter < 1)
+        return pk_err_set(err, PK_EINVAL, "Newton max_iter must be >= 1 (got %d)", o->max_iter);
+    if (!(o->max_step > 0.0))
+        return pk_err_set(err, PK_EINVAL, "Newton max_step must be > 0 (got %g)", o->max_step);
+    return PK_OK;
+}
+
+const char *pk_landscape_status_name(pk_landscape_status s)
+{
+    static const char *const names[] = {"saddle", "higher-index", "not-converged", "unproved"};
+    return (unsigned)s < sizeof names / sizeof names[0] ? names[s] : "unknown";
+}
+
+pk_neb_opts pk_neb_opts_default(void)
+{
+    pk_neb_opts o;
+    o.n_images = 9;
+    o.spring = 0.05;
+    o.strain_weight = 0.0;
+    o.climb_tol = 0.02;
+    o.tol = 1e-3;
+    o.max_evals = 200000;
+    o.fire_dt = 0.0;
+    o.fire_max_step = 0.05;
+    o.endpoint_tol = 1e-6;
+    o.same_tol = 1e-4;
+    o.refine = 1;
+    o.newton = pk_refine_opts_default();
+    o.threads = 1;
+    return o;
+}
+
+int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
+{
+    if (o->n_images < 3 || o->n_images > 1000)
+        return pk_err_set(err, PK_EINVAL,
+                          "images must be in 3..1000 (the two endpoints and at least one movable "
+                          "image; got %d)",
+                          o->n_images);
+    if (!(o->spring >= 0.0) || !isfinite(o->spring))
+        return pk_err_set(err, PK_EINVAL, "spring constant must be >= 0 (got %g)", o->spring);
+    if (!(o->strain_weight >= 0.0) || !isfinite(o->strain_weight))
+        return pk_err_set(err, PK_EINVAL, "strain weight must be >= 0 (got %g)",
+                          o->strain_weight);
+    if (!(o->tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "band tolerance must be > 0 (got %g)", o->tol);
+    if (!(o->climb_tol >= o->tol))
+        return pk_err_set(err, PK_EINVAL, "climb_tol (%g) must be >= the band tolerance (%g)",
+                          o->climb_tol, o->tol);
+    if (o->max_evals < 1)
+        return pk_err_set(err, PK_EINVAL, "max_evals must be >= 1 (got %ld)", o->max_evals);
+    if (!(o->fire_dt >= 0.0) || !isfinite(o->fire_dt))
+        return pk_err_set(err, PK_EINVAL, "fire_dt must be >= 0 (got %g)", o->fire_dt);
+    if (!(o->fire_max_step > 0.0))
+        return pk_err_set(err, PK_EINVAL, "fire_max_step must be > 0 (got %g)",
+                          o->fire_max_step);
+    if (!(o->endpoint_tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "endpoint_tol must be > 0 (got %g)", o->endpoint_tol);
+    if (!(o->same_tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "same_tol must be > 0 (got %g)", o->same_tol);
+    if (o->threads < 1 || o->threads > 64)
+        return pk_err_set(err, PK_EINVAL, "threads must be in 1..64 (got %d)", o->threads);
+    return refine_opts_check(&o->newton, err);
+}
+
+struct pk_neb {
+    pk_neb_opts o;
+    lsc_core core;
+    size_t n_dof, n_nodes;
+    int n_img;
+    double J;       /* metric length of the strains */
+    double *y;      /* n_img * n_dof: images in metric coordinates */
+    double *g;      /* n_img * n_dof: gradients with respect to y */
+    double *e;      /* n_img energies */
+    double *arc;    /* n_img */
+    double *f;      /* (n_img - 2) * n_dof: minus the NEB force of the interior (FIRE's "g") */
+    double *v;      /* (n_img - 2) * n_dof: FIRE velocities */
+    double *x_out;  /* n_img * n_dof: images in model variables (pk_neb_image) */
+    double *saddle; /* n_dof */
+    double *xt;     /* n_dof */
+    const double **yp, **gp; /* n_img pointers into y and g (pk_neb_force's arguments) */
+    int ran;
+};
+
+void pk_neb_destroy(pk_neb *b)
+{
+    if (!b)
+        return;
+    lsc_core_free(&b->core);
+    free(b->y);
+    free(b->g);
+    free(b->e);
+    free(b->arc);
+    free(b->f);
+    free(b->v);
+    free(b->x_out);
+    free(b->saddle);
+    free(b->xt);
+    free(b->yp);
+    free(b->gp);
+    free(b);
+}
+
+pk_neb *pk_neb_create(const pk_model *m, const pk_neb_opts *o, pk_err *err)
+{
+    if (!m || !o) {
+        pk_err_set(err, PK_EINVAL, "pk_neb_create: model and options must not be NULL");
+        return NULL;
+    }
+    if (pk_neb_opts_check(o, err) != PK_OK)
+        return NULL;
+    if (o->newton.fixed_node >= pk_model_n_nodes(m)) {
+        pk_err_set(err, PK_EINVAL, "fixed node %zu is out of range (the model has %zu nodes)",
+                   o->newton.fixed_node, pk_model_n_nodes(m));
+        return NULL;
+    }
+    pk_neb *b = calloc(1, sizeof *b);
+    if (!b)
+        goto oom;
+    b->o = *o;
+    int rc = lsc_core_init(&b->core, m, o->threads, err);
+    if (rc != PK_OK) {
+        pk_neb_destroy(b);
+        return NULL;
+    }
+    b->n_dof = pk_model_n_dof(m);
+    b->n_nodes = pk_model_n_nodes(m);
+    b->n_img = o->n_images;
+    size_t n = b->n_dof, ni = (size_t)b->n_img;
+    if (n > SIZE_MAX / sizeof(double) / ni)
+        goto oom;
+    b->y = malloc(ni * n * sizeof *b->y);
+    b->g = malloc(ni * n * sizeof *b->g);
+    b->x_out = malloc(ni * n * sizeof *b->x_out);
+    b->f = calloc((ni - 2) * n, sizeof *b->f);
+    b->v = calloc((ni - 2) * n, sizeof *b->v);
+    b->e = calloc(ni, sizeof *b->e);
+    b->arc = calloc(ni, sizeof *b->arc);
+    b->saddle = malloc(n * sizeof *b->saddle);
+    b->xt = malloc(n * sizeof *b->xt);
+    b->yp = malloc(ni * sizeof *b->yp);
+    b->gp = malloc(ni * sizeof *b->gp);
+    if (!b->y || !b->g || !b->x_out || !b->f || !b->v || !b->e || !b->arc || !b->saddle ||
+        !b->xt || !b->yp || !b->gp)
+        goto oom;
+    for (size_t i = 0; i < ni; i++) {
+        b->yp[i] = b->y + i * n;
+        b->gp[i] = b->g + i * n;
+    }
+    if (o->strain_weight > 0.0) {
+        b->J = o->strain_weight;
+    } else {
+        /* Sheppard et al.'s J = V^(1/3) N^(1/6), in two dimensions sqrt(A) N^(1/4) */
+        double A = pk_mesh_cell_area(pk_model_mesh(m));
+        b->J = sqrt(A) * pow((double)b->n_nodes, 0.25);
+    }
+    return b;
+oom:
+    pk_err_set(err, PK_ENOMEM, "out of memory creating the elastic band (%d images)",
+               o->n_images);
+    pk_neb_destroy(b);
+    return NULL;
+}
+
+/* -- the band's force -- */
+
+void pk_neb_force(size_t n_dof, const double *const *y, const double *e, const double *const *g,
+                  int i, double spring, int climb, double *f, double *tangent)
+{
+    const double *yp = y[i + 1], *y0 = y[i], *ym = y[i - 1], *gi = g[i];
+    /* tau+ = y[i+1] - y[i], tau- = y[i] - y[i-1]; tau = a tau+ + b tau- (Eqs. 8-11 of
+     * Henkelman & Jonsson 2000): the uphill neighbour, or at an extremum an energy-weighted mix */
+    double pp = 0.0, mm = 0.0, pm = 0.0, gp = 0.0, gm = 0.0;
+    for (size_t k = 0; k < n_dof; k++) {
+        double tp = yp[k] - y0[k], tm = y0[k] - ym[k];
+        pp += tp * tp;
+        mm += tm * tm;
+        pm += tp * tm;
+        gp += gi[k] * tp;
+        gm += gi[k] * tm;
+    }
+    double ep = e[i + 1], e0 = e[i], em = e[i - 1], a, bb;
+    if (ep > e0 && e0 > em) {
+        a = 1.0, bb = 0.0;
+    } else if (ep < e0 && e0 < em) {
+        a = 0.0, bb = 1.0;
+    } else {
+        double dmax = fmax(fabs(ep - e0), fabs(em - e0)), dmin = fmin(fabs(ep - e0), fabs(em - e0));
+        if (ep > em)
+            a = dmax, bb = dmin;
+        else
+            a = dmin, bb = dmax;
+        if (!(dmax > 0.0)) /* all three equal: the bisector */
+            a = bb = 1.0;
+    }
+    double tt = a * a * pp + 2.0 * a * bb * pm + bb * bb * mm;
+    double norm = tt > 0.0 ? sqrt(tt) : 1.0;
+    double gt = (a * gp + bb * gm) / norm; /* g . tau (tau unit) */
+    double c = climb ? 2.0 * gt : gt + spring * (sqrt(pp) - sqrt(mm));
+    for (size_t k = 0; k < n_dof; k++) {
+        double tk = (a * (yp[k] - y0[k]) + bb * (y0[k] - ym[k])) / norm;
+        f[k] = -gi[k] + c * tk;
+        if (tangent)
+            tangent[k] = tk;
+    }
+}
+
+/* -- metric coordinates: y = x on the nodes, J*e on the strains -- */
+
+static void to_metric(const pk_neb *b, const double *x, double *y)
+{
+    size_t n3 = 3 * b->n_nodes;
+    memcpy(y, x, n3 * sizeof *y);
+    for (int c = 0; c < 3; c++)
+        y[n3 + c] = b->J * x[n3 + c];
+}
+
+static void from_metric(const pk_neb *b, const double *y, double *x)
+{
+    size_t n3 = 3 * b->n_nodes;
+    memcpy(x, y, n3 * sizeof *x);
+    for (int c = 0; c < 3; c++)
+        x[n3 + c] = y[n3 + c] / b->J;
+}
+
+/* Energy and metric gradient of image i; 0 if not finite. */
+static int eval_image(pk_neb *b, int i)
+{
+    size_t n = b->n_dof, n3 = 3 * b->n_nodes;
+    double *yi = b->y + (size_t)i * n, *gi = b->g + (size_t)i * n;
+    from_metric(b, yi, b->xt);
+    double e = lsc_eval(&b->core, b->xt, gi);
+    for (int c = 0; c < 3; c++)
+        gi[n3 + c] /= b->J; /* dE/d(J e) */
+    b->e[i] = e;
+    return isfinite(e) && isfinite(lsc_max_abs(n, gi));
+}
+
+/* Minus the NEB force of every interior image into b->f (translations removed); returns the
+ * largest |component| of the force. */
+static double band_forces(pk_neb *b, int climb, int i_climb)
+{
+    size_t n = b->n_dof;
+    int ni = b->n_img;
+    double fbig = 0.0;
+    for (int i = 1; i < ni - 1; i++) {
+        double *fi = b->f + (size_t)(i - 1) * n;
+        pk_neb_force(n, b->yp, b->e, b->gp, i, b->o.spring, climb && i == i_climb, fi, NULL);
+        lsc_remove_mean(b->n_nodes, fi);
+        for (size_t k = 0; k < n; k++)
+            fi[k] = -fi[k];
+        fbig = fmax(fbig, lsc_max_abs(n, fi));
+    }
+    return fbig;
+}
+
+static int highest_interior(const pk_neb *b)
+{
+    int best = 1;
+    for (int i = 2; i < b->n_img - 1; i++)
+        if (b->e[i] > b->e[best])
+            best = i;
+    return best;
+}
+
+/* FIRE 2.0 on the interior images (LAMMPS' parameters, as relax.h's defaults). Returns 1 when the
+ * band met the tolerance, 0 otherwise; *nonfinite on a non-finite image. */
+static int band_relax(pk_neb *b, long *iters, int *i_climb, double *fmax_out, int *nonfinite)
+{
+    size_t n = b->n_dof, nb = (size_t)(b->n_img - 2) * n;
+    double *x = b->y + n; /* the interior images are contiguous */
+    pk_params p = pk_model_params(b->core.m);
+    fire_ctl ctl;
+    double dt0 = b->o.fire_dt > 0.0 ? b->o.fire_dt : 0.05 / sqrt(p.k + p.kappa_tilde);
+    fire_ctl_init(&ctl, dt0, 10.0, 0.02, 0.25, 0.99, 1.1, 0.5, 20);
+    memset(b->v, 0, nb * sizeof *b->v);
+    int climb = 0, ic = highest_interior(b), converged = 0;
+    *nonfinite = 0;
+    double fmax = band_forces(b, climb, ic);
+    long evals0 = b->core.evaluations;
+    while (1) {
+        if (!climb && fmax < b->o.climb_tol) {
+            /* plain band partly converged: switch the climbing image on, restart FIRE */
+            climb = 1;
+            fire_ctl_init(&ctl, dt0, 10.0, 0.02, 0.25, 0.99, 1.1, 0.5, 20);
+            memset(b->v, 0, nb * sizeof *b->v);
+            ic = highest_interior(b);
+            fmax = band_forces(b, climb, ic);
+            continue;
+        }
+        if (climb && fmax < b->o.tol) {
+            converged = 1;
+            break;
+        }
+        if (b->core.evaluations - evals0 >= b->o.max_evals)
+            break;
+        fire_sums s = fire_sum_pass(b->f, b->v, nb);
+        if (fire_ctl_power(&ctl, -s.gv)) {
+            fire_axpy(x, b->v, -0.5 * ctl.dt, nb);
+            memset(b->v, 0, nb * sizeof *b->v);
+            s.gv = s.vv = 0.0;
+        }
+        double cv, cg, dt = ctl.dt;
+        fire_ctl_coeffs(&ctl, &s, &cv, &cg);
+        double v_max = fire_move_pass(x, b->v, b->f, cv, cg, dt, nb);
+        double step = dt * v_max;
+        if (step > b->o.fire_max_step && isfinite(step))
+            fire_axpy(x, b->v, -(1.0 - b->o.fire_max_step / step) * dt, nb);
+        for (int i = 1; i < b->n_img - 1; i++)
+            if (!eval_image(b, i)) {
+                *nonfinite = 1;
+                goto out;
+            }
+        if (climb)
+            ic = highest_interior(b);
+        fmax = band_forces(b, climb, ic);
+    }
+out:
+    *iters = ctl.steps;
+    *i_climb = ic;
+    *fmax_out = fmax;
+    return converged;
+}
+
+/* -- run -- */
+
+int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_result *res,
+               pk_err *err)
+{
+    if (!b || !x_from || !x_to || !res)
+        return pk_err_set(err, PK_EINVAL, "pk_neb_run: NULL argument");
+    double t0 = now_seconds();
+    memset(res, 0, sizeof *res);
+    b->ran = 0;
+    b->core.evaluations = 0;
+    b->core.factorizations = 0;
+    size_t n = b->n_dof;
+    int ni = b->n_img;
+    size_t fixed = b->o.newton.fixed_node;
+    /* -- endpoints: proved minima, not the same one -- */
+    int rc = lsc_check_minimum(&b->core, x_from, b->o.endpoint_tol, fixed, "endpoint 'from'",
+                               &res->from, err);
+    if (rc != PK_OK)
+        return rc;
+    rc = lsc_check_minimum(&b->core, x_to, b->o.endpoint_tol, fixed, "endpoint 'to'", &res->to,
+                           err);
+    if (rc != PK_OK)
+        return rc;
+    double d = lsc_distance(b->n_nodes, x_from, x_to);
+    if (!(d >= b->o.same_tol))
+        return pk_err_set(err, PK_EINVAL,
+                          "the endpoints are the same minimum (max |dx| %.3g < %.3g after removing "
+                          "the translation)",
+                          d, b->o.same_tol);
+    res->energy_from = res->from.energy;
+    res->energy_to = res->to.energy;
+    /* -- initial band: linear interpolation, x_to aligned on x_from's mean node position -- */
+    double *y0 = b->y, *y1 = b->y + (size_t)(ni - 1) * n;
+    to_metric(b, x_from, y0);
+    memcpy(b->xt, x_to, n * sizeof *b->xt);
+    lsc_align(b->n_nodes, x_from, b->xt);
+    to_metric(b, b->xt, y1);
+    for (int i = 1; i < ni - 1; i++) {
+        double t = (double)i / (double)(ni - 1);
+        double *yi = b->y + (size_t)i * n;
+        for (size_t k = 0; k < n; k++)
+            yi[k] = (1.0 - t) * y0[k] + t * y1[k];
+    }
+    for (int i = 0; i < ni; i++)
+        if (!eval_image(b, i)) {
+            res->status = PK_LANDSCAPE_NOT_CONVERGED;
+            return pk_err_set(err, PK_ENUMERIC,
+                              "image %d of the linear interpolation has a non-finite energy "
+                              "(degenerate faces): the endpoints are too far apart",
+                              i);
+        }
+    /* -- the band: plain, then climbing -- */
+    int nonfinite = 0;
+    res->band_converged =
+        band_relax(b, &res->band_iterations, &res->i_climb, &res->band_max_force, &nonfinite);
+    if (nonfinite)
+        return pk_err_set(err, PK_ENUMERIC, "an image of the band reached a non-finite energy");
+    for (int i = 0; i < ni; i++) {
+        from_metric(b, b->y + (size_t)i * n, b->x_out + (size_t)i * n);
+        b->arc[i] = 0.0;
+        if (i > 0) {
+            double s = 0.0;
+            const double *a = b->y + (size_t)i * n, *c = a - n;
+            for (size_t k = 0; k < n; k++)
+                s += (a[k] - c[k]) * (a[k] - c[k]);
+            b->arc[i] = b->arc[i - 1] + sqrt(s);
+        }
+    }
+    b->ran = 1;
+    /* -- the climbing image: Newton, proof -- */
+    memcpy(b->saddle, b->x_out + (size_t)res->i_climb * n, n * sizeof *b->saddle);
+    int newton_ok = 1;
+    if (b->o.refine) {
+        rc = lsc_refine(&b->core, b->saddle, &b->o.newton, &newton_ok, &res->newton_iterations,
+                        err);
+        if (rc != PK_OK)
+            return rc;
+    }
+    rc = lsc_prove(&b->core, b->saddle, fixed, &res->saddle, NULL, err);
+    if (rc != PK_OK)
+        return rc;
+    int stationary = b->o.refine ? newton_ok && res->saddle.max_grad <= b->o.newton.grad_tol
+                                 : res->band_converged;
+    if (!stationary)
+        res->status = PK_LANDSCAPE_NOT_CONVERGED;
+    else if (res->saddle.index != 1)
+        res->status = PK_LANDSCAPE_HIGHER_INDEX;
+    else if (!res->saddle.index_exact)
+        res->status = PK_LANDSCAPE_UNPROVED;
+    else
+        res->status = PK_LANDSCAPE_SADDLE;
+    res->barrier_forward = res->saddle.energy - res->energy_from;
+    res->barrier_backward = res->saddle.energy - res->energy_to;
+    res->evaluations = b->core.evaluations;
+    res->factorizations = b->core.factorizations;
+    res->seconds = now_seconds() - t0;
+    return PK_OK;
+}
+
+int pk_neb_n_images(const pk_neb *b)
+{
+    return b ? b->n_img : 0;
+}
+
+const double *pk_neb_image(const pk_neb *b, int i)
+{
+    if (!b || !b->ran || i < 0 || i >= b->n_img)
+        return NULL;
+    return b->x_out + (size_t)i * b->n_dof;
+}
+
+double pk_neb_image_energy(const pk_neb *b, int i)
+{
+    if (!b || !b->ran || i < 0 || i >= b->n_img)
+        return NAN;
+    return b->e[i];
+}
+
+double pk_neb_image_arc(const pk_neb *b, int i)
+{
+    if (!b || !b->ran || i < 0 || i >= b->n_img)
+        return NAN;
+    return b->arc[i];
+}
+
+const double *pk_neb_saddle(const pk_neb *b)
+{
+    return b && b->ran ? b->saddle : NULL;
+}

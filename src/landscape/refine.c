@@ -1,0 +1,192 @@
+/* The common end of both saddle searches (landscape_internal.h): Newton steps with the exact
+ * Hessian to a stationary point of any index, its proof (an exact inertia count of the Hessian
+ * with one node fixed, pk_hessian_factor; the lowest eigenpair and the HTST log-product from
+ * pk_hessian_check), and the lowest mode by Lanczos on Hessian-vector products (the min-mode of
+ * saddle.c). docs/landscape.md. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "landscape/landscape_internal.h"
+#include "pucker/dense.h"
+
+static pk_hessian_opts hess_opts(size_t fixed_node)
+{
+    pk_hessian_opts ho = pk_hessian_opts_default();
+    ho.fixed_node = fixed_node;
+    ho.n_eigen = 2;
+    return ho;
+}
+
+int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, int *iterations,
+               pk_err *err)
+{
+    size_t n = c->n_dof;
+    pk_hessian_opts ho = hess_opts(o->fixed_node);
+    *converged = 0;
+    *iterations = 0;
+    for (int it = 0;; it++) {
+        double e = lsc_eval(c, x, c->g);
+        double gmax = lsc_max_abs(n, c->g);
+        if (!isfinite(e) || !isfinite(gmax))
+            return PK_OK; /* not converged: reported by the caller's proof */
+        if (gmax <= o->grad_tol) {
+            *converged = 1;
+            return PK_OK;
+        }
+        if (it >= o->max_iter)
+            return PK_OK;
+        /* K p = g whatever the inertia of K: the Newton step to the nearest stationary point */
+        pk_hessian_inertia in;
+        int rc = pk_hessian_factor(c->h, x, &ho, NULL, 0, &in, err);
+        c->factorizations++;
+        if (rc != PK_OK)
+            return rc;
+        rc = pk_hessian_solve(c->h, c->g, c->p, err);
+        if (rc != PK_OK)
+            return rc;
+        double pmax = lsc_max_abs(n, c->p);
+        if (!isfinite(pmax))
+            return PK_OK;
+        double scale = pmax > o->max_step ? o->max_step / pmax : 1.0;
+        for (size_t k = 0; k < n; k++)
+            x[k] -= scale * c->p[k];
+        *iterations = it + 1;
+    }
+}
+
+int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *info, double *mode,
+              pk_err *err)
+{
+    size_t n = c->n_dof;
+    memset(info, 0, sizeof *info);
+    pk_energy_parts parts;
+    c->evaluations++;
+    info->energy = pk_energy_eval(c->ev, x, c->g, &parts);
+    info->parts = parts;
+    info->max_grad = lsc_max_abs(n, c->g);
+    info->index = -1;
+    info->lowest_eigenvalue = NAN;
+    info->ln_prod_positive = NAN;
+    /* the lowest eigenpair (shift-invert Lanczos), then the exact count with it as the hint */
+    pk_hessian_opts ho = hess_opts(fixed_node);
+    pk_hessian_result hr;
+    double *m = mode ? mode : c->r;
+    int rc = pk_hessian_check(c->h, x, &ho, &hr, m, NULL, err);
+    c->factorizations += hr.factorizations;
+    if (rc != PK_OK)
+        return rc;
+    if (hr.n_eigen > 0)
+        info->lowest_eigenvalue = hr.eigen[0];
+    info->ln_prod_positive = hr.ln_prod_positive;
+    pk_hessian_inertia in;
+    rc = pk_hessian_factor(c->h, x, &ho, hr.n_eigen > 0 ? m : NULL, hr.n_eigen > 0, &in, err);
+    c->factorizations++;
+    if (rc != PK_OK)
+        return rc;
+    info->index = in.n_negative;
+    info->n_zero = in.n_zero;
+    info->index_exact = in.is_exact;
+    return PK_OK;
+}
+
+/* -- the lowest mode by Lanczos on K v -- */
+
+static int grow_basis(lsc_core *c, int m, pk_err *err)
+{
+    if (m <= c->q_cap)
+        return PK_OK;
+    free(c->q);
+    free(c->t);
+    free(c->tw);
+    free(c->tz);
+    c->q_cap = 0;
+    c->q = malloc((size_t)m * c->n_dof * sizeof *c->q);
+    c->t = malloc((size_t)m * (size_t)m * sizeof *c->t);
+    c->tw = malloc((size_t)m * sizeof *c->tw);
+    c->tz = malloc((size_t)m * (size_t)m * sizeof *c->tz);
+    if (!c->q || !c->t || !c->tw || !c->tz)
+        return pk_err_set(err, PK_ENOMEM, "out of memory for a Lanczos basis of %d vectors", m);
+    c->q_cap = m;
+    return PK_OK;
+}
+
+int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double *lambda,
+                    pk_err *err)
+{
+    size_t n = c->n_dof, nn = c->n_nodes;
+    int m = n_steps;
+    if ((size_t)m > n - 3)
+        m = (int)(n - 3);
+    int rc = grow_basis(c, m, err);
+    if (rc != PK_OK)
+        return rc;
+    pk_hessian_opts ho = hess_opts(0);
+    rc = pk_hessian_assemble(c->h, x, &ho, err);
+    if (rc != PK_OK)
+        return rc;
+    /* start vector: v without its translations, or a fixed pattern if that vanishes */
+    double *q0 = c->q;
+    memcpy(q0, v, n * sizeof *q0);
+    lsc_remove_mean(nn, q0);
+    double nq = sqrt(lsc_dot(n, q0, q0));
+    if (!(nq > 0.0)) {
+        for (size_t k = 0; k < n; k++)
+            q0[k] = (k % 3 == 2 ? 1.0 : 0.1) * (double)(1 + (k * 7919) % 13);
+        lsc_remove_mean(nn, q0);
+        nq = sqrt(lsc_dot(n, q0, q0));
+    }
+    for (size_t k = 0; k < n; k++)
+        q0[k] /= nq;
+    memset(c->t, 0, (size_t)m * (size_t)m * sizeof *c->t);
+    int k_used = 0;
+    for (int j = 0; j < m; j++) {
+        double *qj = c->q + (size_t)j * n, *w = c->p;
+        rc = pk_hessian_apply(c->h, qj, w, err);
+        if (rc != PK_OK)
+            return rc;
+        lsc_remove_mean(nn, w);
+        k_used = j + 1;
+        c->t[(size_t)j * (size_t)m + (size_t)j] = lsc_dot(n, qj, w);
+        if (j + 1 == m)
+            break;
+        /* full reorthogonalisation, twice (Kahan's "twice is enough") */
+        double wn0 = sqrt(lsc_dot(n, w, w));
+        for (int pass = 0; pass < 2; pass++)
+            for (int i = 0; i <= j; i++) {
+                const double *qi = c->q + (size_t)i * n;
+                double h = lsc_dot(n, qi, w);
+                for (size_t k = 0; k < n; k++)
+                    w[k] -= h * qi[k];
+            }
+        double beta = sqrt(lsc_dot(n, w, w));
+        if (!(beta > 1e-12 * wn0)) /* an invariant subspace: the Ritz values are exact */
+            break;
+        c->t[(size_t)j * (size_t)m + (size_t)j + 1] = beta;
+        c->t[(size_t)(j + 1) * (size_t)m + (size_t)j] = beta;
+        double *qn = c->q + (size_t)(j + 1) * n;
+        for (size_t k = 0; k < n; k++)
+            qn[k] = w[k] / beta;
+    }
+    /* the k_used x k_used leading block of T */
+    int k = k_used;
+    for (int i = 0; i < k; i++)
+        for (int jj = 0; jj < k; jj++)
+            c->tz[(size_t)i * (size_t)k + (size_t)jj] = c->t[(size_t)i * (size_t)m + (size_t)jj];
+    memcpy(c->t, c->tz, (size_t)k * (size_t)k * sizeof *c->t);
+    rc = pk_dense_eig_sym((size_t)k, c->t, c->tw, c->tz, err);
+    if (rc != PK_OK)
+        return rc;
+    *lambda = c->tw[0];
+    memset(v, 0, n * sizeof *v);
+    for (int i = 0; i < k; i++) {
+        double z = c->tz[(size_t)i * (size_t)k];
+        const double *qi = c->q + (size_t)i * n;
+        for (size_t kk = 0; kk < n; kk++)
+            v[kk] += z * qi[kk];
+    }
+    double nv = sqrt(lsc_dot(n, v, v));
+    for (size_t kk = 0; kk < n; kk++)
+        v[kk] /= nv;
+    return PK_OK;
+}

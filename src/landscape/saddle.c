@@ -1,0 +1,463 @@
+/* Single-ended saddle search from a minimum (landscape.h): a displacement that starts the flip of
+ * chosen impurities (their neighbourhood's heights scaled towards the flat state), min-mode
+ * following with the lowest eigenvector of the exact Hessian (Lanczos, refine.c) and the
+ * modified force of the dimer method (Henkelman & Jonsson, J. Chem. Phys. 111, 7010 (1999)),
+ * Newton refinement and the proof of index 1, then the descent along -/+ the negative mode to
+ * the two minima the saddle joins, each relaxed, proved and classified by its spins.
+ * docs/landscape.md. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "landscape/landscape_internal.h"
+#include "mechanics/fire_internal.h"
+#include "pucker/observe.h"
+#include "pucker/relax.h"
+#include "pucker/spins.h"
+
+static double now_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+pk_saddle_opts pk_saddle_opts_default(void)
+{
+    pk_saddle_opts o;
+    o.flip_scale = 0.0;
+    o.flip_radius = 0.0;
+    o.newton_switch = 1e-4;
+    o.max_evals = 100000;
+    o.lanczos_steps = 30;
+    o.fire_dt = 0.0;
+    o.fire_max_step = 0.05;
+    o.endpoint_tol = 1e-6;
+    o.same_tol = 1e-4;
+    o.descent_step = 0.05;
+    o.relax_tol = 1e-9;
+    o.newton = pk_refine_opts_default();
+    o.threads = 1;
+    return o;
+}
+
+int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err)
+{
+    if (!isfinite(o->flip_scale) || !(o->flip_scale < 1.0))
+        return pk_err_set(err, PK_EINVAL,
+                          "flip scale must be finite and < 1 (1 would not move; got %g)",
+                          o->flip_scale);
+    if (!(o->flip_radius >= 0.0) || !isfinite(o->flip_radius))
+        return pk_err_set(err, PK_EINVAL, "flip radius must be >= 0 (got %g)", o->flip_radius);
+    if (!(o->newton_switch > 0.0))
+        return pk_err_set(err, PK_EINVAL, "newton_switch must be > 0 (got %g)", o->newton_switch);
+    if (o->max_evals < 1)
+        return pk_err_set(err, PK_EINVAL, "max_evals must be >= 1 (got %ld)", o->max_evals);
+    if (o->lanczos_steps < 2 || o->lanczos_steps > 500)
+        return pk_err_set(err, PK_EINVAL, "lanczos_steps must be in 2..500 (got %d)",
+                          o->lanczos_steps);
+    if (!(o->fire_dt >= 0.0) || !isfinite(o->fire_dt))
+        return pk_err_set(err, PK_EINVAL, "fire_dt must be >= 0 (got %g)", o->fire_dt);
+    if (!(o->fire_max_step > 0.0))
+        return pk_err_set(err, PK_EINVAL, "fire_max_step must be > 0 (got %g)", o->fire_max_step);
+    if (!(o->endpoint_tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "endpoint_tol must be > 0 (got %g)", o->endpoint_tol);
+    if (!(o->same_tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "same_tol must be > 0 (got %g)", o->same_tol);
+    if (!(o->descent_step > 0.0))
+        return pk_err_set(err, PK_EINVAL, "descent_step must be > 0 (got %g)", o->descent_step);
+    if (!(o->relax_tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "relax_tol must be > 0 (got %g)", o->relax_tol);
+    if (o->threads < 1 || o->threads > 64)
+        return pk_err_set(err, PK_EINVAL, "threads must be in 1..64 (got %d)", o->threads);
+    if (!(o->newton.grad_tol > 0.0) || o->newton.max_iter < 1 || !(o->newton.max_step > 0.0))
+        return pk_err_set(err, PK_EINVAL, "Newton options: grad_tol %g, max_iter %d, max_step %g",
+                          o->newton.grad_tol, o->newton.max_iter, o->newton.max_step);
+    return PK_OK;
+}
+
+struct pk_saddle {
+    pk_saddle_opts o;
+    lsc_core core;
+    size_t n_dof, n_nodes, n_imp;
+    pk_ws_cells *ws;
+    double *x, *g, *f, *v, *mode; /* n_dof each: state, gradient, minus modified force, FIRE
+                                     velocity, lowest mode */
+    double *xs, *xm, *xp;         /* the saddle, the minus and plus minima */
+    double *w;                    /* n_nodes: weights of the flip displacement */
+    double *heights;              /* n_imp */
+    signed char *sp_start, *sp_minus, *sp_plus, *sp_mode;
+    unsigned char *is_flip;       /* n_imp */
+    int ran;
+};
+
+void pk_saddle_destroy(pk_saddle *s)
+{
+    if (!s)
+        return;
+    lsc_core_free(&s->core);
+    pk_ws_cells_destroy(s->ws);
+    free(s->x);
+    free(s->g);
+    free(s->f);
+    free(s->v);
+    free(s->mode);
+    free(s->xs);
+    free(s->xm);
+    free(s->xp);
+    free(s->w);
+    free(s->heights);
+    free(s->sp_start);
+    free(s->sp_minus);
+    free(s->sp_plus);
+    free(s->sp_mode);
+    free(s->is_flip);
+    free(s);
+}
+
+pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *err)
+{
+    if (!m || !o) {
+        pk_err_set(err, PK_EINVAL, "pk_saddle_create: model and options must not be NULL");
+        return NULL;
+    }
+    if (pk_saddle_opts_check(o, err) != PK_OK)
+        return NULL;
+    if (o->newton.fixed_node >= pk_model_n_nodes(m)) {
+        pk_err_set(err, PK_EINVAL, "fixed node %zu is out of range (the model has %zu nodes)",
+                   o->newton.fixed_node, pk_model_n_nodes(m));
+        return NULL;
+    }
+    pk_saddle *s = calloc(1, sizeof *s);
+    if (!s)
+        goto oom;
+    s->o = *o;
+    if (lsc_core_init(&s->core, m, o->threads, err) != PK_OK) {
+        pk_saddle_destroy(s);
+        return NULL;
+    }
+    s->ws = pk_ws_cells_create(m, err);
+    if (!s->ws) {
+        pk_saddle_destroy(s);
+        return NULL;
+    }
+    size_t n = s->n_dof = pk_model_n_dof(m);
+    s->n_nodes = pk_model_n_nodes(m);
+    size_t ni = s->n_imp = pk_model_n_impurities(m);
+    s->x = malloc(n * sizeof *s->x);
+    s->g = malloc(n * sizeof *s->g);
+    s->f = malloc(n * sizeof *s->f);
+    s->v = malloc(n * sizeof *s->v);
+    s->mode = malloc(n * sizeof *s->mode);
+    s->xs = malloc(n * sizeof *s->xs);
+    s->xm = malloc(n * sizeof *s->xm);
+    s->xp = malloc(n * sizeof *s->xp);
+    s->w = malloc(s->n_nodes * sizeof *s->w);
+    s->heights = malloc((ni + 1) * sizeof *s->heights);
+    s->sp_start = calloc(ni + 1, 1);
+    s->sp_minus = calloc(ni + 1, 1);
+    s->sp_plus = calloc(ni + 1, 1);
+    s->sp_mode = calloc(ni + 1, 1);
+    s->is_flip = calloc(ni + 1, 1);
+    if (!s->x || !s->g || !s->f || !s->v || !s->mode || !s->xs || !s->xm || !s->xp || !s->w ||
+        !s->heights || !s->sp_start || !s->sp_minus || !s->sp_plus || !s->sp_mode || !s->is_flip)
+        goto oom;
+    return s;
+oom:
+    pk_err_set(err, PK_ENOMEM, "out of memory creating the saddle searcher");
+    pk_saddle_destroy(s);
+    return NULL;
+}
+
+/* -- the flip displacement -- */
+
+/* Length of the shortest non-zero vector of the reference cell lattice. */
+static double shortest_period(const pk_mesh *mesh)
+{
+    double A1[2], A2[2], best = INFINITY;
+    pk_mesh_cell_vectors(mesh, A1, A2);
+    for (int i = -3; i <= 3; i++)
+        for (int j = -3; j <= 3; j++) {
+            if (i == 0 && j == 0)
+                continue;
+            double x = i * A1[0] + j * A2[0], y = i * A1[1] + j * A2[1];
+            best = fmin(best, sqrt(x * x + y * y));
+        }
+    return best;
+}
+
+/* Scale the heights of x near the flipped impurities towards their local reference (the mean z of
+ * the nodes outside every flipped region): z <- z_ref + (z - z_ref) (1 - (1 - f) w), w = 1 within
+ * r/2 of a flipped impurity, a cos^2 taper to 0 at r. */
+static void flip_displace(pk_saddle *s, double *x)
+{
+    const pk_model *m = s->core.m;
+    const pk_mesh *mesh = pk_model_mesh(m);
+    size_t nn = s->n_nodes;
+    double r = s->o.flip_radius;
+    if (!(r > 0.0)) {
+        /* half the distance from a flipped impurity to the nearest other impurity or image */
+        double dmin = shortest_period(mesh);
+        for (size_t q = 0; q < s->n_imp; q++) {
+            if (!s->is_flip[q])
+                continue;
+            size_t nq = pk_model_impurity_node(m, q);
+            for (size_t p = 0; p < s->n_imp; p++) {
+                if (p == q)
+                    continue;
+                double d[2];
+                pk_mesh_min_image(mesh, nq, pk_model_impurity_node(m, p), d);
+                dmin = fmin(dmin, sqrt(d[0] * d[0] + d[1] * d[1]));
+            }
+        }
+        r = 0.5 * dmin;
+    }
+    for (size_t j = 0; j < nn; j++)
+        s->w[j] = 0.0;
+    for (size_t q = 0; q < s->n_imp; q++) {
+        if (!s->is_flip[q])
+            continue;
+        size_t nq = pk_model_impurity_node(m, q);
+        for (size_t j = 0; j < nn; j++) {
+            double d[2];
+            pk_mesh_min_image(mesh, nq, j, d);
+            double dist = sqrt(d[0] * d[0] + d[1] * d[1]), w;
+            if (dist <= 0.5 * r)
+                w = 1.0;
+            else if (dist < r) {
+                double c = cos(M_PI * (dist - 0.5 * r) / r);
+                w = c * c;
+            } else
+                w = 0.0;
+            s->w[j] = fmax(s->w[j], w);
+        }
+    }
+    double zref = 0.0, cnt = 0.0, zall = 0.0;
+    for (size_t j = 0; j < nn; j++) {
+        zall += x[3 * j + 2];
+        if (s->w[j] == 0.0) {
+            zref += x[3 * j + 2];
+            cnt += 1.0;
+        }
+    }
+    zref = cnt > 0.0 ? zref / cnt : zall / (double)nn;
+    double f = s->o.flip_scale;
+    for (size_t j = 0; j < nn; j++) {
+        double z = x[3 * j + 2];
+        x[3 * j + 2] = zref + (z - zref) * (1.0 - (1.0 - f) * s->w[j]);
+    }
+}
+
+/* -- min-mode following -- */
+
+/* Follow the lowest mode up from x: the modified force F = -g + 2 (g.v) v where the lowest
+ * eigenvalue is negative, F = (g.v) v where it is positive (only up along the mode), on FIRE.
+ * Returns 1 when max |g| < newton_switch with a negative lowest eigenvalue. */
+static int follow(pk_saddle *s, double *x, long *iters, int *nonfinite, pk_err *err, int *rc_out)
+{
+    lsc_core *c = &s->core;
+    size_t n = s->n_dof, nn = s->n_nodes;
+    pk_params p = pk_model_params(c->m);
+    double dt0 = s->o.fire_dt > 0.0 ? s->o.fire_dt : 0.05 / sqrt(p.k + p.kappa_tilde);
+    fire_ctl ctl;
+    fire_ctl_init(&ctl, dt0, 10.0, 0.02, 0.25, 0.99, 1.1, 0.5, 20);
+    memset(s->v, 0, n * sizeof *s->v);
+    long evals0 = c->evaluations;
+    int done = 0;
+    *nonfinite = 0;
+    *rc_out = PK_OK;
+    while (1) {
+        double e = lsc_eval(c, x, s->g);
+        double gmax = lsc_max_abs(n, s->g);
+        if (!isfinite(e) || !isfinite(gmax)) {
+            *nonfinite = 1;
+            break;
+        }
+        double lambda;
+        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, s->mode, &lambda, err);
+        if (rc != PK_OK) {
+            *rc_out = rc;
+            break;
+        }
+        if (lambda < 0.0 && gmax < s->o.newton_switch) {
+            done = 1;
+            break;
+        }
+        if (c->evaluations - evals0 >= s->o.max_evals)
+            break;
+        double gv = lsc_dot(n, s->g, s->mode);
+        /* f = minus the modified force (FIRE's "gradient") */
+        if (lambda < 0.0)
+            for (size_t k = 0; k < n; k++)
+                s->f[k] = s->g[k] - 2.0 * gv * s->mode[k];
+        else
+            for (size_t k = 0; k < n; k++)
+                s->f[k] = -gv * s->mode[k];
+        lsc_remove_mean(nn, s->f);
+        fire_sums fs = fire_sum_pass(s->f, s->v, n);
+        if (fire_ctl_power(&ctl, -fs.gv)) {
+            fire_axpy(x, s->v, -0.5 * ctl.dt, n);
+            memset(s->v, 0, n * sizeof *s->v);
+            fs.gv = fs.vv = 0.0;
+        }
+        double cv, cg, dt = ctl.dt;
+        fire_ctl_coeffs(&ctl, &fs, &cv, &cg);
+        double v_max = fire_move_pass(x, s->v, s->f, cv, cg, dt, n);
+        double step = dt * v_max;
+        if (step > s->o.fire_max_step && isfinite(step))
+            fire_axpy(x, s->v, -(1.0 - s->o.fire_max_step / step) * dt, n);
+    }
+    *iters = ctl.steps;
+    return done;
+}
+
+/* -- the two minima -- */
+
+/* Relax x (Newton to the refine tolerance after FIRE), prove it, classify its spins. */
+static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
+                   signed char *spins, pk_err *err)
+{
+    lsc_core *c = &s->core;
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.grad_tol = s->o.relax_tol;
+    ro.threads = s->o.threads;
+    pk_relax_result rr;
+    int rc = pk_relax(c->m, x, &ro, &rr, err);
+    if (rc != PK_OK)
+        return rc;
+    c->evaluations += rr.evaluations;
+    int nc = 0, it = 0;
+    rc = lsc_refine(c, x, &s->o.newton, &nc, &it, err);
+    if (rc != PK_OK)
+        return rc;
+    rc = lsc_prove(c, x, s->o.newton.fixed_node, info, NULL, err);
+    if (rc != PK_OK)
+        return rc;
+    *converged = nc && info->index == 0 && info->n_zero == 0;
+    pk_observables obs;
+    rc = pk_observe(c->m, s->ws, x, &obs, s->heights, NULL, NULL, err);
+    if (rc != PK_OK)
+        return rc;
+    pk_classify_opts co = pk_classify_opts_default();
+    pk_classify_result cr;
+    return pk_spins_classify(c->m, s->heights, NULL, &co, spins, NULL, NULL, 0, &cr, err);
+}
+
+int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t n_flips,
+                  pk_saddle_result *res, pk_err *err)
+{
+    if (!s || !x_min || !res || (n_flips && !flips))
+        return pk_err_set(err, PK_EINVAL, "pk_saddle_run: NULL argument");
+    double t0 = now_seconds();
+    memset(res, 0, sizeof *res);
+    s->ran = 0;
+    lsc_core *c = &s->core;
+    c->evaluations = 0;
+    c->factorizations = 0;
+    size_t n = s->n_dof, fixed = s->o.newton.fixed_node;
+    /* -- the flips -- */
+    if (n_flips == 0)
+        return pk_err_set(err, PK_EINVAL, "no impurity to flip");
+    memset(s->is_flip, 0, s->n_imp + 1);
+    for (size_t i = 0; i < n_flips; i++) {
+        if (flips[i] >= s->n_imp)
+            return pk_err_set(err, PK_EINVAL,
+                              "flip: impurity %zu does not exist (the model has %zu impurities, "
+                              "0..%zu)",
+                              flips[i], s->n_imp, s->n_imp ? s->n_imp - 1 : 0);
+        if (s->is_flip[flips[i]])
+            return pk_err_set(err, PK_EINVAL, "flip: impurity %zu is given twice", flips[i]);
+        s->is_flip[flips[i]] = 1;
+    }
+    /* -- the start: a proved minimum -- */
+    int rc = lsc_check_minimum(c, x_min, s->o.endpoint_tol, fixed, "the start", &res->start,
+                               err);
+    if (rc != PK_OK)
+        return rc;
+    {
+        pk_observables obs;
+        pk_classify_opts co = pk_classify_opts_default();
+        pk_classify_result cr;
+        rc = pk_observe(c->m, s->ws, x_min, &obs, s->heights, NULL, NULL, err);
+        if (rc == PK_OK)
+            rc = pk_spins_classify(c->m, s->heights, NULL, &co, s->sp_start, NULL, NULL, 0, &cr,
+                                   err);
+        if (rc != PK_OK)
+            return rc;
+    }
+    /* -- displacement, then the mode following from it -- */
+    memcpy(s->x, x_min, n * sizeof *s->x);
+    flip_displace(s, s->x);
+    for (size_t k = 0; k < n; k++)
+        s->mode[k] = s->x[k] - x_min[k]; /* the first guess of the mode: the displacement */
+    int nonfinite = 0, rc_f = PK_OK;
+    res->follow_converged = follow(s, s->x, &res->follow_iterations, &nonfinite, err, &rc_f);
+    if (rc_f != PK_OK)
+        return rc_f;
+    if (nonfinite)
+        return pk_err_set(err, PK_ENUMERIC, "the mode following reached a non-finite energy");
+    /* -- Newton and the proof -- */
+    memcpy(s->xs, s->x, n * sizeof *s->xs);
+    int newton_ok = 0;
+    rc = lsc_refine(c, s->xs, &s->o.newton, &newton_ok, &res->newton_iterations, err);
+    if (rc != PK_OK)
+        return rc;
+    rc = lsc_prove(c, s->xs, fixed, &res->saddle, s->mode, err);
+    if (rc != PK_OK)
+        return rc;
+    s->ran = 1;
+    pk_hessian_mode_signs(c->m, s->mode + 2, 3, 1e-3, s->sp_mode);
+    res->spins_start = s->sp_start;
+    res->spins_minus = s->sp_minus;
+    res->spins_plus = s->sp_plus;
+    res->mode_signs = s->sp_mode;
+    res->energy_from = res->start.energy;
+    res->energy_to = NAN;
+    int stationary = newton_ok && res->saddle.max_grad <= s->o.newton.grad_tol;
+    if (!stationary)
+        res->status = PK_LANDSCAPE_NOT_CONVERGED;
+    else if (res->saddle.index != 1)
+        res->status = PK_LANDSCAPE_HIGHER_INDEX;
+    else if (!res->saddle.index_exact)
+        res->status = PK_LANDSCAPE_UNPROVED;
+    else
+        res->status = PK_LANDSCAPE_SADDLE;
+    if (res->status == PK_LANDSCAPE_SADDLE) {
+        /* -- descend along -/+ the negative mode -- */
+        double mmax = lsc_max_abs(n, s->mode), h = s->o.descent_step / mmax;
+        for (size_t k = 0; k < n; k++) {
+            s->xm[k] = s->xs[k] - h * s->mode[k];
+            s->xp[k] = s->xs[k] + h * s->mode[k];
+        }
+        rc = descend(s, s->xm, &res->minus, &res->minus_converged, s->sp_minus, err);
+        if (rc != PK_OK)
+            return rc;
+        rc = descend(s, s->xp, &res->plus, &res->plus_converged, s->sp_plus, err);
+        if (rc != PK_OK)
+            return rc;
+        res->minus_is_start = lsc_distance(s->n_nodes, s->xm, x_min) < s->o.same_tol;
+        res->plus_is_start = lsc_distance(s->n_nodes, s->xp, x_min) < s->o.same_tol;
+        if (res->minus_is_start && !res->plus_is_start) {
+            res->energy_to = res->plus.energy;
+        } else if (res->plus_is_start && !res->minus_is_start) {
+            res->energy_to = res->minus.energy;
+        } else {
+            res->energy_from = res->minus.energy;
+            res->energy_to = res->plus.energy;
+        }
+    }
+    res->barrier_forward = res->saddle.energy - res->energy_from;
+    res->barrier_backward = res->saddle.energy - res->energy_to;
+    res->evaluations = c->evaluations;
+    res->factorizations = c->factorizations;
+    res->seconds = now_seconds() - t0;
+    return PK_OK;
+}
+
+const double *pk_saddle_state(const pk_saddle *s, int which)
+{
+    if (!s || !s->ran)
+        return NULL;
+    return which < 0 ? s->xm : which > 0 ? s->xp : s->xs;
+}
