@@ -39,7 +39,11 @@ int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, 
         /* K p = g whatever the inertia of K: the Newton step to the nearest stationary point */
         pk_hessian_inertia in;
         int rc = pk_hessian_factor(c->h, x, &ho, NULL, 0, &in, err);
-        c->factorizations++;
+        c->factorizations += in.factorizations;
+        if (rc == PK_ENUMERIC) { /* singular K: no Newton step; not converged */
+            pk_err_clear(err);
+            return PK_OK;
+        }
         if (rc != PK_OK)
             return rc;
         rc = pk_hessian_solve(c->h, c->g, c->p, err);
@@ -81,7 +85,11 @@ int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *in
     info->ln_prod_positive = hr.ln_prod_positive;
     pk_hessian_inertia in;
     rc = pk_hessian_factor(c->h, x, &ho, hr.n_eigen > 0 ? m : NULL, hr.n_eigen > 0, &in, err);
-    c->factorizations++;
+    c->factorizations += in.factorizations;
+    if (rc == PK_ENUMERIC) { /* singular within the proof's margin: a result (n_zero > 0) */
+        pk_err_clear(err);
+        rc = PK_OK;
+    }
     if (rc != PK_OK)
         return rc;
     info->index = in.n_negative;

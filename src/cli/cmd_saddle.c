@@ -1,0 +1,507 @@
+/* pucker saddle: the index-1 saddle that flips chosen impurities of a minimum, by min-mode
+ * following from a displacement (landscape.h), refined by Newton and proved; the two minima it
+ * joins, barriers both ways, HTST log-products, --json (jansson) and --save-path. */
+#include <jansson.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "pucker/landscape.h"
+#include "pucker/store.h"
+
+enum {
+    OPT_PATTERN = CLI_OPT_MODEL_END,
+    OPT_FLIP,
+    OPT_FLIP_SCALE,
+    OPT_FLIP_RADIUS,
+    OPT_TOL,
+    OPT_SWITCH_TOL,
+    OPT_MAX_EVALS,
+    OPT_DZ,
+    OPT_JSON,
+    OPT_SAVE_PATH,
+    OPT_THREADS,
+    OPT_QUIET,
+    OPT_HELP,
+};
+
+static const struct option saddle_options[] = {
+    {"pattern", required_argument, NULL, OPT_PATTERN},
+    {"flip", required_argument, NULL, OPT_FLIP},
+    {"flip-scale", required_argument, NULL, OPT_FLIP_SCALE},
+    {"flip-radius", required_argument, NULL, OPT_FLIP_RADIUS},
+    {"tol", required_argument, NULL, OPT_TOL},
+    {"switch-tol", required_argument, NULL, OPT_SWITCH_TOL},
+    {"max-evals", required_argument, NULL, OPT_MAX_EVALS},
+    {"dz", required_argument, NULL, OPT_DZ},
+    {"json", no_argument, NULL, OPT_JSON},
+    {"save-path", required_argument, NULL, OPT_SAVE_PATH},
+    {"threads", required_argument, NULL, OPT_THREADS},
+    {"quiet", no_argument, NULL, OPT_QUIET},
+    {"help", no_argument, NULL, OPT_HELP},
+    {NULL, 0, NULL, 0},
+};
+
+static void saddle_help(void)
+{
+    printf("usage: pucker saddle [model flags] --pattern P [--flip i[,j...]] [options]\n\n"
+           "From a minimum, start flipping the chosen impurities (their neighbourhood's heights\n"
+           "scaled towards the flat state), follow the lowest Hessian mode up to a saddle, refine\n"
+           "it by Newton steps with the exact Hessian and prove that it has exactly one negative\n"
+           "eigenvalue; then descend along -/+ that mode to the two minima it joins\n"
+           "(docs/landscape.md).\n\n%s"
+           "Start:\n"
+           "  --pattern P            a pattern, named state, up|down, or a state file FILE.h5\n"
+           "                         (relaxed here by FIRE, then Newton; default up)\n"
+           "  --dz D                 initial height of the impurities of a pattern (default 0.1)\n"
+           "  --flip i[,j...]        impurities to flip together (0-based, model order); default:\n"
+           "                         each impurity in turn, one run per flipped pattern's\n"
+           "                         canonical key (docs/landscape.md)\n"
+           "  --flip-scale F         heights near them times F (0 flat, < 0 past it; default 0)\n"
+           "  --flip-radius R        radius of the scaled region (a0; default half the distance\n"
+           "                         to the nearest other impurity)\n"
+           "Search:\n"
+           "  --switch-tol T         hand over to Newton below this max |grad| (default 1e-4)\n"
+           "  --tol T                Newton target for the saddle: max |grad| (default 1e-10)\n"
+           "  --max-evals N          evaluation budget of the mode following (default 100000)\n"
+           "Output:\n"
+           "  --json                 one JSON object on stdout (several flips: the lowest barrier\n"
+           "                         at the top level, every run under \"saddles\")\n"
+           "  --save-path FILE.h5    the saddle as FILE.saddle.h5, the minima as FILE.minus.h5\n"
+           "                         and FILE.plus.h5 (one flip only)\n"
+           "  --quiet                no progress lines on stderr\n"
+           "  --threads N            threads per energy evaluation (1..64; same bits)\n"
+           "Exit status: 0 every run found a proved index-1 saddle, 1 a search failed or found\n"
+           "another index (reported), 2 bad usage or input (no file written).\n",
+           cli_model_help);
+}
+
+/* "i,j,k" -> list of distinct indices < n_imp (checked by the library too; here for the flag). */
+static int parse_flips(const char *cmd, const char *s, size_t n_imp, size_t *out, size_t *n_out)
+{
+    size_t k = 0;
+    const char *p = s;
+    while (*p) {
+        char *end;
+        long v = strtol(p, &end, 10);
+        if (end == p || (*end != ',' && *end != '\0') || v < 0) {
+            cli_error(cmd, "--flip: '%s' is not a list of impurity indices i[,j...]", s);
+            return CLI_USAGE;
+        }
+        if ((size_t)v >= n_imp) {
+            cli_error(cmd, "--flip: impurity %ld does not exist (the model has %zu impurities, "
+                           "0..%zu)",
+                      v, n_imp, n_imp - 1);
+            return CLI_USAGE;
+        }
+        for (size_t i = 0; i < k; i++)
+            if (out[i] == (size_t)v) {
+                cli_error(cmd, "--flip: impurity %ld is given twice", v);
+                return CLI_USAGE;
+            }
+        if (k >= n_imp) {
+            cli_error(cmd, "--flip: more indices than impurities");
+            return CLI_USAGE;
+        }
+        out[k++] = (size_t)v;
+        p = *end ? end + 1 : end;
+    }
+    if (k == 0) {
+        cli_error(cmd, "--flip: no impurity given");
+        return CLI_USAGE;
+    }
+    *n_out = k;
+    return CLI_OK;
+}
+
+static char *fmt_signs(const signed char *s, size_t n)
+{
+    char *o = malloc(n + 1);
+    if (o)
+        pk_spins_format(s, n, o);
+    return o;
+}
+
+static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n_flips,
+                        size_t ni)
+{
+    json_t *o = json_object();
+    json_t *fl = json_array();
+    for (size_t i = 0; i < n_flips; i++)
+        json_array_append_new(fl, json_integer((json_int_t)flips[i]));
+    json_object_set_new(o, "flip", fl);
+    json_object_set_new(o, "status", json_string(pk_landscape_status_name(r->status)));
+    char *ps = fmt_signs(r->spins_start, ni), *pm = fmt_signs(r->spins_minus, ni),
+         *pp = fmt_signs(r->spins_plus, ni), *md = fmt_signs(r->mode_signs, ni);
+    int found = r->status == PK_LANDSCAPE_SADDLE;
+    const char *pf = ps, *pt = NULL;
+    if (found) {
+        if (r->minus_is_start && !r->plus_is_start)
+            pt = pp;
+        else if (r->plus_is_start && !r->minus_is_start)
+            pt = pm;
+        else
+            pf = pm, pt = pp;
+    }
+    json_object_set_new(o, "pattern_start", json_string(ps ? ps : ""));
+    json_object_set_new(o, "pattern_from", json_string(pf ? pf : ""));
+    json_object_set_new(o, "pattern_to", pt ? json_string(pt) : json_null());
+    json_object_set_new(o, "energy_saddle", cli_json_number(r->saddle.energy));
+    json_object_set_new(o, "energy_from", cli_json_number(r->energy_from));
+    json_object_set_new(o, "energy_to", cli_json_number(r->energy_to));
+    json_object_set_new(o, "barrier_forward", cli_json_number(r->barrier_forward));
+    json_object_set_new(o, "barrier_backward", cli_json_number(r->barrier_backward));
+    json_object_set_new(o, "index", r->saddle.index >= 0 ? json_integer(r->saddle.index)
+                                                         : json_null());
+    json_object_set_new(o, "index_exact", json_boolean(r->saddle.index_exact));
+    json_object_set_new(o, "lowest_eigenvalue", cli_json_number(r->saddle.lowest_eigenvalue));
+    json_object_set_new(o, "lowest_mode_signs", json_string(md ? md : ""));
+    json_object_set_new(o, "max_grad", cli_json_number(r->saddle.max_grad));
+    json_object_set_new(o, "ln_prod_positive_saddle", cli_json_number(r->saddle.ln_prod_positive));
+    json_object_set_new(o, "ln_prod_positive_from",
+                        cli_json_number(found && !r->minus_is_start && !r->plus_is_start
+                                            ? r->minus.ln_prod_positive
+                                            : r->start.ln_prod_positive));
+    json_object_set_new(o, "ln_prod_positive_to",
+                        cli_json_number(!found                ? NAN
+                                        : r->minus_is_start && !r->plus_is_start
+                                            ? r->plus.ln_prod_positive
+                                        : r->plus_is_start && !r->minus_is_start
+                                            ? r->minus.ln_prod_positive
+                                            : r->plus.ln_prod_positive));
+    json_object_set_new(o, "saddle", cli_landscape_point_json(&r->saddle));
+    json_object_set_new(o, "minimum_start", cli_landscape_point_json(&r->start));
+    if (found) {
+        json_t *mm = cli_landscape_point_json(&r->minus), *mp = cli_landscape_point_json(&r->plus);
+        json_object_set_new(mm, "pattern", json_string(pm ? pm : ""));
+        json_object_set_new(mm, "converged", json_boolean(r->minus_converged));
+        json_object_set_new(mm, "is_start", json_boolean(r->minus_is_start));
+        json_object_set_new(mp, "pattern", json_string(pp ? pp : ""));
+        json_object_set_new(mp, "converged", json_boolean(r->plus_converged));
+        json_object_set_new(mp, "is_start", json_boolean(r->plus_is_start));
+        json_object_set_new(o, "minimum_minus", mm);
+        json_object_set_new(o, "minimum_plus", mp);
+    }
+    json_object_set_new(o, "follow_converged", json_boolean(r->follow_converged));
+    json_object_set_new(o, "follow_iterations", json_integer(r->follow_iterations));
+    json_object_set_new(o, "newton_iterations", json_integer(r->newton_iterations));
+    json_object_set_new(o, "evaluations", json_integer(r->evaluations));
+    json_object_set_new(o, "factorizations", json_integer(r->factorizations));
+    json_object_set_new(o, "seconds", cli_json_number(r->seconds));
+    free(ps);
+    free(pm);
+    free(pp);
+    free(md);
+    return o;
+}
+
+static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_flips, size_t ni)
+{
+    char *ps = fmt_signs(r->spins_start, ni), *pm = fmt_signs(r->spins_minus, ni),
+         *pp = fmt_signs(r->spins_plus, ni), *md = fmt_signs(r->mode_signs, ni);
+    printf("flip");
+    for (size_t i = 0; i < n_flips; i++)
+        printf("%s%zu", i ? "," : " ", flips[i]);
+    printf(" of %s: %s; energy %.15g, max |grad| %.3g (%ld following steps, %d Newton)\n",
+           ps ? ps : "", pk_landscape_status_name(r->status), r->saddle.energy,
+           r->saddle.max_grad, r->follow_iterations, r->newton_iterations);
+    printf("  index %ld (%s), lowest eigenvalue %.10g, mode signs %s\n", r->saddle.index,
+           r->saddle.index_exact ? "exact inertia count" : "not proved",
+           r->saddle.lowest_eigenvalue, md ? md : "");
+    if (r->status == PK_LANDSCAPE_SADDLE)
+        printf("  joins %s (E %.15g%s) and %s (E %.15g%s)\n", pm ? pm : "", r->minus.energy,
+               r->minus_is_start ? ", the start" : "", pp ? pp : "", r->plus.energy,
+               r->plus_is_start ? ", the start" : "");
+    printf("  barrier forward %.15g, backward %.15g; %ld evaluations, %ld factorisations, "
+           "%.3f s\n",
+           r->barrier_forward, r->barrier_backward, r->evaluations, r->factorizations,
+           r->seconds);
+    free(ps);
+    free(pm);
+    free(pp);
+    free(md);
+}
+
+static int save_states(const char *cmd, const char *base, const pk_model *m, const pk_saddle *s,
+                       int quiet)
+{
+    static const char *const tags[3] = {"minus", "saddle", "plus"};
+    size_t stem = strlen(base) - 3;
+    for (int w = -1; w <= 1; w++) {
+        const double *x = pk_saddle_state(s, w);
+        if (!x)
+            continue;
+        char *name = malloc(stem + 16);
+        if (!name)
+            return CLI_FAILED;
+        sprintf(name, "%.*s.%s.h5", (int)stem, base, tags[w + 1]);
+        pk_state_info info = pk_state_info_default();
+        snprintf(info.method, sizeof info.method, "%s", w == 0 ? "saddle" : "newton");
+        pk_err err = {0, ""};
+        int rc = pk_state_save(name, m, x, &info, &err);
+        if (rc != PK_OK) {
+            cli_error(cmd, "--save-path %s: %s", name, err.msg);
+            free(name);
+            return CLI_FAILED;
+        }
+        if (!quiet)
+            cli_info(cmd, "wrote %s", name);
+        free(name);
+    }
+    return CLI_OK;
+}
+
+int cmd_saddle(int argc, char **argv)
+{
+    const char *cmd = "saddle";
+    cli_model_opts mo;
+    cli_model_opts_init(&mo);
+    pk_saddle_opts so = pk_saddle_opts_default();
+    const char *pattern = "up", *flip = NULL, *save = NULL;
+    double dz = 0.1;
+    int json = 0, quiet = 0, model_flags = 0, rc = CLI_USAGE;
+    struct option opts[64];
+    cli_options_join(opts, 64, cli_model_options, saddle_options);
+    pk_model *m = NULL;
+    pk_saddle *s = NULL;
+    double *x = NULL;
+    size_t *flips = NULL, *runs = NULL;
+    signed char *sp = NULL;
+    char *key = NULL;
+    char **keys = NULL;
+    size_t n_keys = 0;
+    json_t *arr = NULL;
+    optind = 1;
+    opterr = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
+        int r = CLI_OK;
+        long v;
+        switch (c) {
+        case OPT_HELP:
+            saddle_help();
+            rc = CLI_OK;
+            goto done;
+        case '?':
+        case ':':
+            cli_option_error(cmd, c, argv[optind - 1]);
+            goto done;
+        case OPT_PATTERN:
+            pattern = optarg;
+            break;
+        case OPT_FLIP:
+            flip = optarg;
+            break;
+        case OPT_FLIP_SCALE:
+            r = cli_parse_double(cmd, "--flip-scale", optarg, &so.flip_scale);
+            break;
+        case OPT_FLIP_RADIUS:
+            r = cli_parse_double(cmd, "--flip-radius", optarg, &so.flip_radius);
+            break;
+        case OPT_TOL:
+            r = cli_parse_double(cmd, "--tol", optarg, &so.newton.grad_tol);
+            break;
+        case OPT_SWITCH_TOL:
+            r = cli_parse_double(cmd, "--switch-tol", optarg, &so.newton_switch);
+            break;
+        case OPT_MAX_EVALS:
+            r = cli_parse_long(cmd, "--max-evals", optarg, 1, 2000000000L, &so.max_evals);
+            break;
+        case OPT_DZ:
+            r = cli_parse_double(cmd, "--dz", optarg, &dz);
+            break;
+        case OPT_JSON:
+            json = 1;
+            break;
+        case OPT_SAVE_PATH:
+            save = optarg;
+            break;
+        case OPT_QUIET:
+            quiet = 1;
+            break;
+        case OPT_THREADS:
+            r = cli_parse_long(cmd, "--threads", optarg, 1, 64, &v);
+            so.threads = (int)v;
+            break;
+        default:
+            r = cli_model_opt(cmd, &mo, c, optarg);
+            model_flags = 1;
+            break;
+        }
+        if (r != CLI_OK)
+            goto done;
+    }
+    if (optind < argc) {
+        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
+        goto done;
+    }
+    pk_err err = {0, ""};
+    if (pk_saddle_opts_check(&so, &err) != PK_OK) {
+        cli_error(cmd, "%s", err.msg);
+        goto done;
+    }
+    if (save && !cli_is_state_file(save)) {
+        cli_error(cmd, "--save-path: '%s' must end in .h5", save);
+        goto done;
+    }
+    if (model_flags && cli_is_state_file(pattern)) {
+        cli_error(cmd, "a state file carries its model; model flags cannot be combined with it");
+        goto done;
+    }
+    /* the model first (flags or file), so that --flip is checked before any relaxation */
+    if (!cli_is_state_file(pattern)) {
+        m = cli_model_build(cmd, &mo);
+        if (!m)
+            goto done;
+    }
+    if (m && pk_model_n_impurities(m) == 0) {
+        cli_error(cmd, "the model has no impurity to flip");
+        goto done;
+    }
+    size_t ni = m ? pk_model_n_impurities(m) : 0;
+    if (m && flip) {
+        flips = malloc((ni + 1) * sizeof *flips);
+        size_t nf;
+        if (!flips || parse_flips(cmd, flip, ni, flips, &nf) != CLI_OK)
+            goto done;
+    }
+    if (!quiet)
+        cli_info(cmd, "relaxing the start '%s'...", pattern);
+    int r = cli_landscape_endpoint(cmd, "--pattern", pattern, &m, &mo, dz, so.threads, &x);
+    if (r != CLI_OK) {
+        rc = r;
+        goto done;
+    }
+    ni = pk_model_n_impurities(m);
+    if (ni == 0) {
+        cli_error(cmd, "the model has no impurity to flip");
+        goto done;
+    }
+    /* -- which flips: the given set, or each impurity once per canonical flipped key -- */
+    size_t n_flip_set = 0, n_runs = 0;
+    free(flips);
+    flips = malloc((ni + 1) * sizeof *flips);
+    runs = malloc((ni + 1) * sizeof *runs);
+    sp = malloc(ni + 1);
+    keys = calloc(ni + 1, sizeof *keys);
+    char *pat = malloc(ni + 1);
+    if (!flips || !runs || !sp || !keys || !pat) {
+        free(pat);
+        cli_error(cmd, "out of memory");
+        rc = CLI_FAILED;
+        goto done;
+    }
+    if (cli_landscape_signs(cmd, m, x, pat) != CLI_OK) {
+        free(pat);
+        rc = CLI_FAILED;
+        goto done;
+    }
+    if (flip) {
+        if (parse_flips(cmd, flip, ni, flips, &n_flip_set) != CLI_OK) {
+            free(pat);
+            goto done;
+        }
+        n_runs = 1;
+    } else {
+        size_t cap = pk_pattern_key_cap(ni);
+        for (size_t q = 0; q < ni; q++) {
+            if (pk_spins_parse(m, pat, sp, &err) != PK_OK) {
+                /* a flat impurity ('0') parses; anything else cannot fail here */
+                cli_error(cmd, "%s", err.msg);
+                free(pat);
+                rc = CLI_FAILED;
+                goto done;
+            }
+            sp[q] = (signed char)(sp[q] == 0 ? -1 : -sp[q]);
+            free(key);
+            key = malloc(cap);
+            int has_key = key && pk_pattern_key(m, sp, key, cap, &err) == PK_OK;
+            int seen = 0;
+            for (size_t k = 0; has_key && k < n_keys; k++)
+                seen |= strcmp(keys[k], key) == 0;
+            if (seen)
+                continue;
+            if (has_key) {
+                keys[n_keys++] = key;
+                key = NULL;
+            }
+            runs[n_runs++] = q;
+        }
+    }
+    free(pat);
+    s = pk_saddle_create(m, &so, &err);
+    if (!s) {
+        cli_error(cmd, "%s", err.msg);
+        rc = err.code == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
+        goto done;
+    }
+    if (save && n_runs != 1) {
+        cli_error(cmd, "--save-path needs a single --flip (%zu runs)", n_runs);
+        goto done;
+    }
+    arr = json_array();
+    int all_found = 1, best = -1;
+    double best_barrier = INFINITY;
+    json_t *best_obj = NULL;
+    for (size_t k = 0; k < n_runs; k++) {
+        const size_t *fl = flip ? flips : &runs[k];
+        size_t nf = flip ? n_flip_set : 1;
+        if (!quiet)
+            cli_info(cmd, "saddle search %zu of %zu (flip %zu%s)...", k + 1, n_runs, fl[0],
+                     nf > 1 ? ", ..." : "");
+        pk_saddle_result res;
+        int lr = pk_saddle_run(s, x, fl, nf, &res, &err);
+        if (lr != PK_OK) {
+            cli_error(cmd, "%s", err.msg);
+            rc = lr == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
+            goto done;
+        }
+        if (res.status != PK_LANDSCAPE_SADDLE) {
+            all_found = 0;
+            cli_error(cmd, "flip %zu%s: no proved index-1 saddle: %s (index %ld%s, max |grad| "
+                           "%.3g)",
+                      fl[0], nf > 1 ? ", ..." : "", pk_landscape_status_name(res.status),
+                      res.saddle.index, res.saddle.index_exact ? ", exact" : "",
+                      res.saddle.max_grad);
+        }
+        json_t *o = run_json(&res, fl, nf, ni);
+        json_array_append_new(arr, o);
+        if (res.status == PK_LANDSCAPE_SADDLE && res.barrier_forward < best_barrier) {
+            best_barrier = res.barrier_forward;
+            best = (int)k;
+            best_obj = o;
+        }
+        if (!json)
+            run_print(&res, fl, nf, ni);
+        if (save && save_states(cmd, save, m, s, quiet) != CLI_OK)
+            all_found = 0;
+    }
+    rc = all_found ? CLI_OK : CLI_FAILED;
+    if (json) {
+        json_t *top = best_obj ? json_deep_copy(best_obj)
+                               : json_deep_copy(json_array_get(arr, 0));
+        json_object_set_new(top, "command", json_string("saddle"));
+        cli_landscape_model_json(top, &mo, m, cli_is_state_file(pattern));
+        json_object_set_new(top, "start", json_string(pattern));
+        json_object_set_new(top, "n_runs", json_integer((json_int_t)n_runs));
+        json_object_set_new(top, "i_lowest", best >= 0 ? json_integer(best) : json_null());
+        json_object_set(top, "saddles", arr);
+        if (cli_json_print(top) != CLI_OK)
+            rc = CLI_FAILED;
+    }
+done:
+    json_decref(arr);
+    pk_saddle_destroy(s);
+    for (size_t k = 0; keys && k < n_keys; k++)
+        free(keys[k]);
+    free(keys);
+    free(key);
+    free(x);
+    free(flips);
+    free(runs);
+    free(sp);
+    pk_model_destroy(m);
+    cli_model_opts_free(&mo);
+    return rc;
+}
