@@ -28,24 +28,24 @@ extern "C" {
 
 /* What the Newton refinement and the proof found at one stationary point. */
 typedef struct {
-    double energy;           /* k*a0^2 */
+    double energy; /* k*a0^2 */
     pk_energy_parts parts;
-    double max_grad;         /* max |dE/dx| over nodes and strains, k*a0 */
-    long index;              /* number of negative Hessian eigenvalues (translations removed by
-                                fixing one node; the strain border included); -1 if unknown */
-    long n_zero;             /* zero pivots beyond the translations (a singular Hessian) */
-    int index_exact;         /* 1 when index is a proof (pk_hessian_factor's is_exact) */
+    double max_grad;          /* max |dE/dx| over nodes and strains, k*a0 */
+    long index;               /* number of negative Hessian eigenvalues (translations removed by
+                                 fixing one node; the strain border included); -1 if unknown */
+    long n_zero;              /* zero pivots beyond the translations (a singular Hessian) */
+    int index_exact;          /* 1 when index is a proof (pk_hessian_factor's is_exact) */
     double lowest_eigenvalue; /* lowest eigenvalue on the complement of the translations,
                                  k (energy per unit of x squared); NAN if not computed */
-    double ln_prod_positive; /* ln of the product of the positive eigenvalues (HTST), NAN if not
-                                available; docs/landscape.md says which modes are left out */
+    double ln_prod_positive;  /* ln of the product of the positive eigenvalues (HTST), NAN if not
+                                 available; docs/landscape.md says which modes are left out */
 } pk_point_info;
 
 /* Newton refinement of a stationary point of any index (shared by both searches). */
 typedef struct {
-    double grad_tol;  /* stop when max |dE/dx| <= grad_tol, k*a0; default 1e-10 (issue 13) */
-    int max_iter;     /* Newton steps; default 50 */
-    double max_step;  /* largest change of one variable per step (a0, or strain); default 0.05 */
+    double grad_tol;   /* stop when max |dE/dx| <= grad_tol, k*a0; default 1e-10 (issue 13) */
+    int max_iter;      /* Newton steps; default 50 */
+    double max_step;   /* largest change of one variable per step (a0, or strain); default 0.05 */
     size_t fixed_node; /* node whose coordinates are fixed to remove the translations; 0 */
 } pk_refine_opts;
 
@@ -54,26 +54,26 @@ pk_refine_opts pk_refine_opts_default(void);
 /* -- double-ended: climbing-image NEB -- */
 
 typedef struct {
-    int n_images;        /* images including the two endpoints, >= 3; default 9 */
-    double spring;       /* spring constant between images, k (energy per a0^2); default 0.05 */
+    int n_images;         /* images including the two endpoints, >= 3; default 9 */
+    double spring;        /* spring constant between images, k (energy per a0^2); default 0.05 */
     double strain_weight; /* metric length J: a strain e counts as a displacement J*e; 0 = auto,
                             J = sqrt(A) * n_nodes^(1/4), A the reference cell area (the 2D
                             analogue of Sheppard et al.'s V^(1/3) N^(1/6)); default 0 */
-    double climb_tol;    /* the climbing image is switched on when the max NEB force is below
-                            climb_tol, k*a0; default 0.02 */
-    double tol;          /* the band is converged when the max NEB force (climbing image
-                            included) is below tol, k*a0; default 1e-3 (Newton goes on) */
-    long max_evals;      /* energy + gradient evaluations of the band (all images); default
-                            200000 */
-    double fire_dt;      /* FIRE time step of the band; 0 = auto 0.05/sqrt(k + kt) as relax.h */
+    double climb_tol;     /* the climbing image is switched on when the max NEB force is below
+                             climb_tol, k*a0; default 0.02 */
+    double tol;           /* the band is converged when the max NEB force (climbing image
+                             included) is below tol, k*a0; default 1e-3 (Newton goes on) */
+    long max_evals;       /* energy + gradient evaluations of the band (all images); default
+                             200000 */
+    double fire_dt;       /* FIRE time step of the band; 0 = auto 0.05/sqrt(k + kt) as relax.h */
     double fire_max_step; /* largest move of one coordinate per step, a0; default 0.05 */
-    double endpoint_tol; /* an endpoint must have max |grad| <= endpoint_tol (k*a0) and be a
-                            proved minimum; default 1e-6 */
-    double same_tol;     /* endpoints closer than same_tol (max |dx|, after removing the mean
-                            translation) are the same minimum; default 1e-4 */
-    int refine;          /* refine the climbing image with Newton and prove it; default 1 */
+    double endpoint_tol;  /* an endpoint must have max |grad| <= endpoint_tol (k*a0) and be a
+                             proved minimum; default 1e-6 */
+    double same_tol;      /* endpoints closer than same_tol (max |dx|, after removing the mean
+                             translation) are the same minimum; default 1e-4 */
+    int refine;           /* refine the climbing image with Newton and prove it; default 1 */
     pk_refine_opts newton;
-    int threads;         /* threads per energy evaluation (pk_evaluator_set_threads); 1 */
+    int threads; /* threads per energy evaluation (pk_evaluator_set_threads); 1 */
 } pk_neb_opts;
 
 pk_neb_opts pk_neb_opts_default(void);
@@ -81,10 +81,10 @@ pk_neb_opts pk_neb_opts_default(void);
 int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err);
 
 typedef enum {
-    PK_LANDSCAPE_SADDLE = 0,       /* a proved index-1 saddle */
-    PK_LANDSCAPE_HIGHER_INDEX = 1, /* converged to a stationary point of index != 1 */
+    PK_LANDSCAPE_SADDLE = 0,        /* a proved index-1 saddle */
+    PK_LANDSCAPE_HIGHER_INDEX = 1,  /* converged to a stationary point of index != 1 */
     PK_LANDSCAPE_NOT_CONVERGED = 2, /* the band, the mode following or Newton did not converge */
-    PK_LANDSCAPE_UNPROVED = 3,     /* converged, index 1 but the count is not exact */
+    PK_LANDSCAPE_UNPROVED = 3,      /* converged, index 1 but the count is not exact */
 } pk_landscape_status;
 
 /* "saddle", "higher-index", "not-converged", "unproved". */
@@ -92,17 +92,17 @@ const char *pk_landscape_status_name(pk_landscape_status s);
 
 typedef struct {
     pk_landscape_status status;
-    int band_converged;     /* the NEB force met tol */
-    long band_iterations;   /* FIRE steps of the band */
-    int i_climb;            /* index of the climbing image (its highest-energy image) */
-    double band_max_force;  /* max NEB force at the end, k*a0 */
-    pk_point_info saddle;   /* the refined climbing image (refine = 1) or the image as is */
+    int band_converged;    /* the NEB force met tol */
+    long band_iterations;  /* FIRE steps of the band */
+    int i_climb;           /* index of the climbing image (its highest-energy image) */
+    double band_max_force; /* max NEB force at the end, k*a0 */
+    pk_point_info saddle;  /* the refined climbing image (refine = 1) or the image as is */
     int newton_iterations;
-    double energy_from, energy_to; /* the endpoints */
+    double energy_from, energy_to;            /* the endpoints */
     double barrier_forward, barrier_backward; /* saddle.energy - energy_from, - energy_to */
-    pk_point_info from, to; /* proofs of the endpoints */
-    long evaluations;       /* energy + gradient evaluations, band and Newton */
-    long factorizations;    /* Hessian factorisations (Newton, proofs) */
+    pk_point_info from, to;                   /* proofs of the endpoints */
+    long evaluations;                         /* energy + gradient evaluations, band and Newton */
+    long factorizations;                      /* Hessian factorisations (Newton, proofs) */
     double seconds;
 } pk_neb_result;
 
@@ -143,25 +143,27 @@ void pk_neb_force(size_t n_dof, const double *const *y, const double *e, const d
 /* -- single-ended: min-mode following from a minimum -- */
 
 typedef struct {
-    double flip_scale;  /* heights near the flipped impurities are multiplied by flip_scale to
-                           start the flip (0 = to the flat state, < 0 past it); default 0 */
-    double flip_radius; /* radius of the scaled region, a0; 0 = auto: half the distance from
-                           the flipped impurity to the nearest other impurity image; default 0 */
-    double newton_switch; /* hand over to Newton when max |grad| < newton_switch (k*a0) with
-                             exactly one negative Ritz value; default 1e-4 */
-    long max_evals;     /* energy + gradient evaluations of the mode following; default 100000 */
-    int lanczos_steps;  /* Krylov dimension for the lowest mode; default 30 */
-    double fire_dt;     /* FIRE step of the mode following; 0 = auto as relax.h */
+    double flip_scale;    /* heights near the flipped impurities are multiplied by flip_scale to
+                             start the flip (0 = to the flat state, < 0 past it); default 0 */
+    double flip_radius;   /* radius of the scaled region, a0; 0 = auto: half the distance from
+                             the flipped impurity to the nearest other impurity image; default 0 */
+    double newton_try;    /* first Newton attempt when max |grad| < newton_try (k*a0) with exactly
+                             one negative Ritz value; if Newton does not end on a converged index-1
+                             point, the following goes on to a tenth of it, and so on; 1e-2 */
+    double newton_switch; /* the last such attempt, k*a0; default 1e-4 */
+    long max_evals;       /* energy + gradient evaluations of the mode following; default 20000 */
+    int lanczos_steps;    /* Krylov dimension for the lowest mode; default 30 */
+    double fire_dt;       /* FIRE step of the mode following; 0 = auto as relax.h */
     double fire_max_step; /* a0; default 0.05 */
-    double endpoint_tol; /* the start must have max |grad| <= endpoint_tol and be a proved
-                            minimum; default 1e-6 */
-    double same_tol;    /* a minimum reached from the saddle is the start when max |dx| < same_tol
-                           (translation removed); default 1e-4 */
-    double descent_step; /* the saddle is left along +/- its negative mode by this much (max
-                            |dx|, a0) before relaxing to the two minima; default 0.05 */
-    double relax_tol;   /* max |grad| of the relaxed minima (then Newton); default 1e-9 */
+    double endpoint_tol;  /* the start must have max |grad| <= endpoint_tol and be a proved
+                             minimum; default 1e-6 */
+    double same_tol;      /* a minimum reached from the saddle is the start when max |dx| < same_tol
+                             (translation removed); default 1e-4 */
+    double descent_step;  /* the saddle is left along +/- its negative mode by this much (max
+                             |dx|, a0) before relaxing to the two minima; default 0.05 */
+    double relax_tol;     /* max |grad| of the relaxed minima (then Newton); default 1e-9 */
     pk_refine_opts newton;
-    int threads;        /* threads per energy evaluation; 1 */
+    int threads; /* threads per energy evaluation; 1 */
 } pk_saddle_opts;
 
 pk_saddle_opts pk_saddle_opts_default(void);
@@ -169,11 +171,12 @@ int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err);
 
 typedef struct {
     pk_landscape_status status;
-    int follow_converged;    /* the mode following reached newton_switch */
+    int follow_converged; /* the mode following reached newton_switch */
     long follow_iterations;
     int newton_iterations;
+    int n_newton_restarts; /* Newton attempts that did not end on an index-1 point */
     pk_point_info saddle;
-    pk_point_info start;     /* the proved starting minimum */
+    pk_point_info start;       /* the proved starting minimum */
     pk_point_info minus, plus; /* the minima reached along -/+ the negative mode */
     int minus_converged, plus_converged;
     int minus_is_start, plus_is_start; /* that minimum is the starting one (same state within

@@ -53,8 +53,9 @@ int cli_landscape_endpoint(const char *cmd, const char *flag, const char *spec, 
             return CLI_USAGE;
         }
         if (*model && !same_model(*model, m)) {
-            cli_error(cmd, "%s %s: a different model (lattice, cell, impurities or parameters) "
-                           "than the other endpoint",
+            cli_error(cmd,
+                      "%s %s: a different model (lattice, cell, impurities or parameters) "
+                      "than the other endpoint",
                       flag, spec);
             pk_model_destroy(m);
             free(x);
@@ -164,7 +165,8 @@ void cli_landscape_model_json(struct json_t *o, const cli_model_opts *mo, const 
 {
     pk_cell c = pk_mesh_cell(pk_model_mesh(m));
     pk_params p = pk_model_params(m);
-    json_object_set_new(o, "lattice", json_string(pk_lattice_name(pk_mesh_lattice(pk_model_mesh(m)))));
+    json_object_set_new(o, "lattice",
+                        json_string(pk_lattice_name(pk_mesh_lattice(pk_model_mesh(m)))));
     json_t *cell = json_array();
     json_array_append_new(cell, json_integer(c.a11));
     json_array_append_new(cell, json_integer(c.a12));
@@ -177,10 +179,10 @@ void cli_landscape_model_json(struct json_t *o, const cli_model_opts *mo, const 
     json_object_set_new(o, "k", cli_json_number(p.k));
     json_object_set_new(o, "kappa_tilde", cli_json_number(p.kappa_tilde));
     json_object_set_new(o, "gamma",
-                        cli_json_number(from_file ? pk_gamma_of(pk_mesh_lattice(pk_model_mesh(m)),
-                                                                p.eps, p.k, p.kappa_tilde,
-                                                                PK_OMEGA0_LINEAR)
-                                                  : cli_model_gamma(mo)));
+                        cli_json_number(from_file
+                                            ? pk_gamma_of(pk_mesh_lattice(pk_model_mesh(m)), p.eps,
+                                                          p.k, p.kappa_tilde, PK_OMEGA0_LINEAR)
+                                            : cli_model_gamma(mo)));
 }
 
 int cli_json_print(struct json_t *o)
@@ -350,8 +352,9 @@ int cmd_path(int argc, char **argv)
         case OPT_IMAGES:
             r = cli_parse_long(cmd, "--images", optarg, -1000000, 1000000, &v);
             if (r == CLI_OK && (v < 3 || v > 1000)) {
-                cli_error(cmd, "--images must be in 3..1000 (the two endpoints and at least one "
-                               "movable image; got %ld)",
+                cli_error(cmd,
+                          "--images must be in 3..1000 (the two endpoints and at least one "
+                          "movable image; got %ld)",
                           v);
                 r = CLI_USAGE;
             }
@@ -434,8 +437,7 @@ int cmd_path(int argc, char **argv)
         cli_info(cmd, "preparing the endpoints...");
     int r = cli_landscape_endpoint(cmd, swap ? "--to" : "--from", s1, &m, &mo, dz, no.threads, x1);
     if (r == CLI_OK)
-        r = cli_landscape_endpoint(cmd, swap ? "--from" : "--to", s2, &m, &mo, dz, no.threads,
-                                   x2);
+        r = cli_landscape_endpoint(cmd, swap ? "--from" : "--to", s2, &m, &mo, dz, no.threads, x2);
     if (r != CLI_OK) {
         rc = r;
         goto done;
@@ -531,8 +533,8 @@ int cmd_path(int argc, char **argv)
                res.saddle.lowest_eigenvalue);
         printf("barrier forward %.15g (from %.15g), backward %.15g (to %.15g)\n",
                res.barrier_forward, res.energy_from, res.barrier_backward, res.energy_to);
-        printf("evaluations %ld, factorisations %ld, %.3f s\n", res.evaluations,
-               res.factorizations, res.seconds);
+        printf("evaluations %ld, factorisations %ld, %.3f s\n", res.evaluations, res.factorizations,
+               res.seconds);
     }
     if (rc != CLI_OK)
         cli_error(cmd, "no proved index-1 saddle: %s (index %ld%s, max |grad| %.3g)",

@@ -64,7 +64,7 @@ static void saddle_help(void)
            "Search:\n"
            "  --switch-tol T         hand over to Newton below this max |grad| (default 1e-4)\n"
            "  --tol T                Newton target for the saddle: max |grad| (default 1e-10)\n"
-           "  --max-evals N          evaluation budget of the mode following (default 100000)\n"
+           "  --max-evals N          evaluation budget of the mode following (default 20000)\n"
            "Output:\n"
            "  --json                 one JSON object on stdout (several flips: the lowest barrier\n"
            "                         at the top level, every run under \"saddles\")\n"
@@ -90,8 +90,9 @@ static int parse_flips(const char *cmd, const char *s, size_t n_imp, size_t *out
             return CLI_USAGE;
         }
         if ((size_t)v >= n_imp) {
-            cli_error(cmd, "--flip: impurity %ld does not exist (the model has %zu impurities, "
-                           "0..%zu)",
+            cli_error(cmd,
+                      "--flip: impurity %ld does not exist (the model has %zu impurities, "
+                      "0..%zu)",
                       v, n_imp, n_imp - 1);
             return CLI_USAGE;
         }
@@ -123,8 +124,7 @@ static char *fmt_signs(const signed char *s, size_t n)
     return o;
 }
 
-static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n_flips,
-                        size_t ni)
+static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n_flips, size_t ni)
 {
     json_t *o = json_object();
     json_t *fl = json_array();
@@ -152,8 +152,8 @@ static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n
     json_object_set_new(o, "energy_to", cli_json_number(r->energy_to));
     json_object_set_new(o, "barrier_forward", cli_json_number(r->barrier_forward));
     json_object_set_new(o, "barrier_backward", cli_json_number(r->barrier_backward));
-    json_object_set_new(o, "index", r->saddle.index >= 0 ? json_integer(r->saddle.index)
-                                                         : json_null());
+    json_object_set_new(o, "index",
+                        r->saddle.index >= 0 ? json_integer(r->saddle.index) : json_null());
     json_object_set_new(o, "index_exact", json_boolean(r->saddle.index_exact));
     json_object_set_new(o, "lowest_eigenvalue", cli_json_number(r->saddle.lowest_eigenvalue));
     json_object_set_new(o, "lowest_mode_signs", json_string(md ? md : ""));
@@ -163,13 +163,12 @@ static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n
                         cli_json_number(found && !r->minus_is_start && !r->plus_is_start
                                             ? r->minus.ln_prod_positive
                                             : r->start.ln_prod_positive));
-    json_object_set_new(o, "ln_prod_positive_to",
-                        cli_json_number(!found                ? NAN
-                                        : r->minus_is_start && !r->plus_is_start
-                                            ? r->plus.ln_prod_positive
-                                        : r->plus_is_start && !r->minus_is_start
-                                            ? r->minus.ln_prod_positive
-                                            : r->plus.ln_prod_positive));
+    json_object_set_new(
+        o, "ln_prod_positive_to",
+        cli_json_number(!found                                   ? NAN
+                        : r->minus_is_start && !r->plus_is_start ? r->plus.ln_prod_positive
+                        : r->plus_is_start && !r->minus_is_start ? r->minus.ln_prod_positive
+                                                                 : r->plus.ln_prod_positive));
     json_object_set_new(o, "saddle", cli_landscape_point_json(&r->saddle));
     json_object_set_new(o, "minimum_start", cli_landscape_point_json(&r->start));
     if (found) {
@@ -204,8 +203,8 @@ static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_f
     for (size_t i = 0; i < n_flips; i++)
         printf("%s%zu", i ? "," : " ", flips[i]);
     printf(" of %s: %s; energy %.15g, max |grad| %.3g (%ld following steps, %d Newton)\n",
-           ps ? ps : "", pk_landscape_status_name(r->status), r->saddle.energy,
-           r->saddle.max_grad, r->follow_iterations, r->newton_iterations);
+           ps ? ps : "", pk_landscape_status_name(r->status), r->saddle.energy, r->saddle.max_grad,
+           r->follow_iterations, r->newton_iterations);
     printf("  index %ld (%s), lowest eigenvalue %.10g, mode signs %s\n", r->saddle.index,
            r->saddle.index_exact ? "exact inertia count" : "not proved",
            r->saddle.lowest_eigenvalue, md ? md : "");
@@ -215,8 +214,7 @@ static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_f
                r->plus_is_start ? ", the start" : "");
     printf("  barrier forward %.15g, backward %.15g; %ld evaluations, %ld factorisations, "
            "%.3f s\n",
-           r->barrier_forward, r->barrier_backward, r->evaluations, r->factorizations,
-           r->seconds);
+           r->barrier_forward, r->barrier_backward, r->evaluations, r->factorizations, r->seconds);
     free(ps);
     free(pm);
     free(pp);
@@ -459,8 +457,9 @@ int cmd_saddle(int argc, char **argv)
         }
         if (res.status != PK_LANDSCAPE_SADDLE) {
             all_found = 0;
-            cli_error(cmd, "flip %zu%s: no proved index-1 saddle: %s (index %ld%s, max |grad| "
-                           "%.3g)",
+            cli_error(cmd,
+                      "flip %zu%s: no proved index-1 saddle: %s (index %ld%s, max |grad| "
+                      "%.3g)",
                       fl[0], nf > 1 ? ", ..." : "", pk_landscape_status_name(res.status),
                       res.saddle.index, res.saddle.index_exact ? ", exact" : "",
                       res.saddle.max_grad);
@@ -479,8 +478,7 @@ int cmd_saddle(int argc, char **argv)
     }
     rc = all_found ? CLI_OK : CLI_FAILED;
     if (json) {
-        json_t *top = best_obj ? json_deep_copy(best_obj)
-                               : json_deep_copy(json_array_get(arr, 0));
+        json_t *top = best_obj ? json_deep_copy(best_obj) : json_deep_copy(json_array_get(arr, 0));
         json_object_set_new(top, "command", json_string("saddle"));
         cli_landscape_model_json(top, &mo, m, cli_is_state_file(pattern));
         json_object_set_new(top, "start", json_string(pattern));

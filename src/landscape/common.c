@@ -117,8 +117,8 @@ double lsc_distance(size_t n_nodes, const double *a, const double *b)
     return d;
 }
 
-int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_node,
-                      const char *what, pk_point_info *info, pk_err *err)
+int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_node, const char *what,
+                      pk_point_info *info, pk_err *err)
 {
     double e = lsc_eval(c, x, c->g);
     double gmax = lsc_max_abs(c->n_dof, c->g);

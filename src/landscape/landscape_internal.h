@@ -19,7 +19,7 @@ typedef struct {
     double *g, *p, *r, *xt; /* n_dof each: workspace of refine.c */
     double *q;              /* q_cap * n_dof: Lanczos basis (lsc_lowest_mode), grown on demand */
     int q_cap;
-    double *t, *tw, *tz;    /* q_cap^2, q_cap, q_cap^2: the tridiagonal problem */
+    double *t, *tw, *tz; /* q_cap^2, q_cap, q_cap^2: the tridiagonal problem */
     long evaluations;
     long factorizations;
 } lsc_core;
@@ -57,13 +57,14 @@ int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *in
 
 /* Check that x is a proved minimum, stationary to tol: PK_OK with info filled, or PK_EINVAL
  * naming `what` ("--from", "the start", ...) and why. */
-int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_node,
-                      const char *what, pk_point_info *info, pk_err *err);
+int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_node, const char *what,
+                      pk_point_info *info, pk_err *err);
 
 /* The lowest eigenpair of the Hessian at x on the complement of the translations, by Lanczos with
  * full reorthogonalisation from the start vector v (n_dof, unit length on exit: the Ritz
- * vector). n_steps: Krylov dimension. PK_OK or a library error. */
+ * vector). lambda2 (may be NULL) receives the second Ritz value. n_steps: Krylov dimension. PK_OK
+ * or a library error. */
 int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double *lambda,
-                    pk_err *err);
+                    double *lambda2, pk_err *err);
 
 #endif

@@ -75,8 +75,7 @@ int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
     if (!(o->spring >= 0.0) || !isfinite(o->spring))
         return pk_err_set(err, PK_EINVAL, "spring constant must be >= 0 (got %g)", o->spring);
     if (!(o->strain_weight >= 0.0) || !isfinite(o->strain_weight))
-        return pk_err_set(err, PK_EINVAL, "strain weight must be >= 0 (got %g)",
-                          o->strain_weight);
+        return pk_err_set(err, PK_EINVAL, "strain weight must be >= 0 (got %g)", o->strain_weight);
     if (!(o->tol > 0.0))
         return pk_err_set(err, PK_EINVAL, "band tolerance must be > 0 (got %g)", o->tol);
     if (!(o->climb_tol >= o->tol))
@@ -87,8 +86,7 @@ int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
     if (!(o->fire_dt >= 0.0) || !isfinite(o->fire_dt))
         return pk_err_set(err, PK_EINVAL, "fire_dt must be >= 0 (got %g)", o->fire_dt);
     if (!(o->fire_max_step > 0.0))
-        return pk_err_set(err, PK_EINVAL, "fire_max_step must be > 0 (got %g)",
-                          o->fire_max_step);
+        return pk_err_set(err, PK_EINVAL, "fire_max_step must be > 0 (got %g)", o->fire_max_step);
     if (!(o->endpoint_tol > 0.0))
         return pk_err_set(err, PK_EINVAL, "endpoint_tol must be > 0 (got %g)", o->endpoint_tol);
     if (!(o->same_tol > 0.0))
@@ -175,8 +173,8 @@ pk_neb *pk_neb_create(const pk_model *m, const pk_neb_opts *o, pk_err *err)
     b->xt = malloc(n * sizeof *b->xt);
     b->yp = malloc(ni * sizeof *b->yp);
     b->gp = malloc(ni * sizeof *b->gp);
-    if (!b->y || !b->g || !b->x_out || !b->f || !b->v || !b->e || !b->arc || !b->saddle ||
-        !b->xt || !b->yp || !b->gp)
+    if (!b->y || !b->g || !b->x_out || !b->f || !b->v || !b->e || !b->arc || !b->saddle || !b->xt ||
+        !b->yp || !b->gp)
         goto oom;
     for (size_t i = 0; i < ni; i++) {
         b->yp[i] = b->y + i * n;
@@ -191,8 +189,7 @@ pk_neb *pk_neb_create(const pk_model *m, const pk_neb_opts *o, pk_err *err)
     }
     return b;
 oom:
-    pk_err_set(err, PK_ENOMEM, "out of memory creating the elastic band (%d images)",
-               o->n_images);
+    pk_err_set(err, PK_ENOMEM, "out of memory creating the elastic band (%d images)", o->n_images);
     pk_neb_destroy(b);
     return NULL;
 }
@@ -359,8 +356,7 @@ out:
 
 /* -- run -- */
 
-int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_result *res,
-               pk_err *err)
+int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_result *res, pk_err *err)
 {
     if (!b || !x_from || !x_to || !res)
         return pk_err_set(err, PK_EINVAL, "pk_neb_run: NULL argument");
@@ -377,8 +373,8 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
                                &res->from, err);
     if (rc != PK_OK)
         return rc;
-    rc = lsc_check_minimum(&b->core, x_to, b->o.endpoint_tol, fixed, "endpoint 'to'", &res->to,
-                           err);
+    rc =
+        lsc_check_minimum(&b->core, x_to, b->o.endpoint_tol, fixed, "endpoint 'to'", &res->to, err);
     if (rc != PK_OK)
         return rc;
     double d = lsc_distance(b->n_nodes, x_from, x_to);
@@ -431,8 +427,8 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
     memcpy(b->saddle, b->x_out + (size_t)res->i_climb * n, n * sizeof *b->saddle);
     int newton_ok = 1;
     if (b->o.refine) {
-        rc = lsc_refine(&b->core, b->saddle, &b->o.newton, &newton_ok, &res->newton_iterations,
-                        err);
+        rc =
+            lsc_refine(&b->core, b->saddle, &b->o.newton, &newton_ok, &res->newton_iterations, err);
         if (rc != PK_OK)
             return rc;
     }

@@ -120,7 +120,7 @@ static int grow_basis(lsc_core *c, int m, pk_err *err)
 }
 
 int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double *lambda,
-                    pk_err *err)
+                    double *lambda2, pk_err *err)
 {
     size_t n = c->n_dof, nn = c->n_nodes;
     int m = n_steps;
@@ -186,6 +186,8 @@ int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double
     if (rc != PK_OK)
         return rc;
     *lambda = c->tw[0];
+    if (lambda2)
+        *lambda2 = k > 1 ? c->tw[1] : INFINITY;
     memset(v, 0, n * sizeof *v);
     for (int i = 0; i < k; i++) {
         double z = c->tz[(size_t)i * (size_t)k];

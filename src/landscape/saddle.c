@@ -28,8 +28,9 @@ pk_saddle_opts pk_saddle_opts_default(void)
     pk_saddle_opts o;
     o.flip_scale = 0.0;
     o.flip_radius = 0.0;
+    o.newton_try = 1e-2;
     o.newton_switch = 1e-4;
-    o.max_evals = 100000;
+    o.max_evals = 20000;
     o.lanczos_steps = 30;
     o.fire_dt = 0.0;
     o.fire_max_step = 0.05;
@@ -50,6 +51,8 @@ int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err)
                           o->flip_scale);
     if (!(o->flip_radius >= 0.0) || !isfinite(o->flip_radius))
         return pk_err_set(err, PK_EINVAL, "flip radius must be >= 0 (got %g)", o->flip_radius);
+    if (!(o->newton_try > 0.0))
+        return pk_err_set(err, PK_EINVAL, "newton_try must be > 0 (got %g)", o->newton_try);
     if (!(o->newton_switch > 0.0))
         return pk_err_set(err, PK_EINVAL, "newton_switch must be > 0 (got %g)", o->newton_switch);
     if (o->max_evals < 1)
@@ -88,7 +91,8 @@ struct pk_saddle {
     double *w;                    /* n_nodes: weights of the flip displacement */
     double *heights;              /* n_imp */
     signed char *sp_start, *sp_minus, *sp_plus, *sp_mode;
-    unsigned char *is_flip;       /* n_imp */
+    unsigned char *is_flip; /* n_imp */
+    long evals_follow0;     /* evaluations when the following began */
     int ran;
 };
 
@@ -253,8 +257,10 @@ static void flip_displace(pk_saddle *s, double *x)
 
 /* Follow the lowest mode up from x: the modified force F = -g + 2 (g.v) v where the lowest
  * eigenvalue is negative, F = (g.v) v where it is positive (only up along the mode), on FIRE.
- * Returns 1 when max |g| < newton_switch with a negative lowest eigenvalue. */
-static int follow(pk_saddle *s, double *x, long *iters, int *nonfinite, pk_err *err, int *rc_out)
+ * Returns 1 when max |g| < tol with exactly one negative Ritz value (lowest two Ritz values of
+ * opposite sign), 0 when the budget is spent; *nonfinite / *rc_out report failures. */
+static int follow(pk_saddle *s, double *x, double tol, long *iters, int *nonfinite, pk_err *err,
+                  int *rc_out)
 {
     lsc_core *c = &s->core;
     size_t n = s->n_dof, nn = s->n_nodes;
@@ -263,7 +269,6 @@ static int follow(pk_saddle *s, double *x, long *iters, int *nonfinite, pk_err *
     fire_ctl ctl;
     fire_ctl_init(&ctl, dt0, 10.0, 0.02, 0.25, 0.99, 1.1, 0.5, 20);
     memset(s->v, 0, n * sizeof *s->v);
-    long evals0 = c->evaluations;
     int done = 0;
     *nonfinite = 0;
     *rc_out = PK_OK;
@@ -274,17 +279,17 @@ static int follow(pk_saddle *s, double *x, long *iters, int *nonfinite, pk_err *
             *nonfinite = 1;
             break;
         }
-        double lambda;
-        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, s->mode, &lambda, err);
+        double lambda, lambda2;
+        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, s->mode, &lambda, &lambda2, err);
         if (rc != PK_OK) {
             *rc_out = rc;
             break;
         }
-        if (lambda < 0.0 && gmax < s->o.newton_switch) {
+        if (lambda < 0.0 && lambda2 > 0.0 && gmax < tol) {
             done = 1;
             break;
         }
-        if (c->evaluations - evals0 >= s->o.max_evals)
+        if (c->evaluations - s->evals_follow0 >= s->o.max_evals)
             break;
         double gv = lsc_dot(n, s->g, s->mode);
         /* f = minus the modified force (FIRE's "gradient") */
@@ -308,15 +313,15 @@ static int follow(pk_saddle *s, double *x, long *iters, int *nonfinite, pk_err *
         if (step > s->o.fire_max_step && isfinite(step))
             fire_axpy(x, s->v, -(1.0 - s->o.fire_max_step / step) * dt, n);
     }
-    *iters = ctl.steps;
+    *iters += ctl.steps;
     return done;
 }
 
 /* -- the two minima -- */
 
 /* Relax x (Newton to the refine tolerance after FIRE), prove it, classify its spins. */
-static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
-                   signed char *spins, pk_err *err)
+static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged, signed char *spins,
+                   pk_err *err)
 {
     lsc_core *c = &s->core;
     pk_relax_opts ro = pk_relax_opts_default();
@@ -371,8 +376,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
         s->is_flip[flips[i]] = 1;
     }
     /* -- the start: a proved minimum -- */
-    int rc = lsc_check_minimum(c, x_min, s->o.endpoint_tol, fixed, "the start", &res->start,
-                               err);
+    int rc = lsc_check_minimum(c, x_min, s->o.endpoint_tol, fixed, "the start", &res->start, err);
     if (rc != PK_OK)
         return rc;
     {
@@ -391,21 +395,34 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
     flip_displace(s, s->x);
     for (size_t k = 0; k < n; k++)
         s->mode[k] = s->x[k] - x_min[k]; /* the first guess of the mode: the displacement */
-    int nonfinite = 0, rc_f = PK_OK;
-    res->follow_converged = follow(s, s->x, &res->follow_iterations, &nonfinite, err, &rc_f);
-    if (rc_f != PK_OK)
-        return rc_f;
-    if (nonfinite)
-        return pk_err_set(err, PK_ENUMERIC, "the mode following reached a non-finite energy");
-    /* -- Newton and the proof -- */
-    memcpy(s->xs, s->x, n * sizeof *s->xs);
-    int newton_ok = 0;
-    rc = lsc_refine(c, s->xs, &s->o.newton, &newton_ok, &res->newton_iterations, err);
-    if (rc != PK_OK)
-        return rc;
-    rc = lsc_prove(c, s->xs, fixed, &res->saddle, s->mode, err);
-    if (rc != PK_OK)
-        return rc;
+    /* Newton is tried first at max |grad| < newton_try, then at every tenth of it down to
+     * newton_switch; a Newton end that is not a converged index-1 point sends the following on
+     * from where it stopped */
+    int nonfinite = 0, rc_f = PK_OK, newton_ok = 0;
+    s->evals_follow0 = c->evaluations;
+    double tol = fmax(s->o.newton_try, s->o.newton_switch);
+    while (1) {
+        res->follow_converged =
+            follow(s, s->x, tol, &res->follow_iterations, &nonfinite, err, &rc_f);
+        if (rc_f != PK_OK)
+            return rc_f;
+        if (nonfinite)
+            return pk_err_set(err, PK_ENUMERIC, "the mode following reached a non-finite energy");
+        memcpy(s->xs, s->x, n * sizeof *s->xs);
+        int it = 0;
+        rc = lsc_refine(c, s->xs, &s->o.newton, &newton_ok, &it, err);
+        if (rc != PK_OK)
+            return rc;
+        res->newton_iterations += it;
+        rc = lsc_prove(c, s->xs, fixed, &res->saddle, s->mode, err);
+        if (rc != PK_OK)
+            return rc;
+        int good = newton_ok && res->saddle.index == 1;
+        if (good || !res->follow_converged || tol <= s->o.newton_switch)
+            break;
+        tol = fmax(0.1 * tol, s->o.newton_switch);
+        res->n_newton_restarts++;
+    }
     s->ran = 1;
     pk_hessian_mode_signs(c->m, s->mode + 2, 3, 1e-3, s->sp_mode);
     res->spins_start = s->sp_start;

@@ -1,0 +1,346 @@
+/* Tests of the saddle searches (landscape.h): the NEB force with the improved tangent against a
+ * hand computation of Henkelman & Jonsson's formulas; the single impurity on the triangular host
+ * just above threshold (R = 6, eps = 0.1, k = 1, kt = 0.015169399110511), where both the band
+ * (up -> down) and the min-mode following (flip 0) must find the flat state, whose energy comes
+ * independently from a relaxation in the plane; determinism over thread counts; bad input in the
+ * library and through the CLI (exit 2, no file written); the --json output parsed by jansson. */
+#include <jansson.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "pucker/landscape.h"
+#include "testutil.h"
+
+#define KT_R6 0.015169399110511
+#define CLI_R6 "--hex 6 --eps 0.1 --k 1 --kappa-tilde 0.015169399110511"
+
+/* -- the NEB force on a three-image band in two dimensions, by hand -- */
+
+static void test_neb_force_by_hand(void **state)
+{
+    (void)state;
+    double y0[2] = {0, 0}, y1[2] = {1, 1}, y2[2] = {2, 0};
+    double g0[2] = {0, 0}, g1[2] = {0.3, -0.7}, g2[2] = {0, 0};
+    const double *y[3] = {y0, y1, y2}, *g[3] = {g0, g1, g2};
+    double f[2], t[2];
+    /* image 1 a maximum (e = 0, 1, 0.5): dVmax = 1, dVmin = 0.5, V+ > V-, so
+     * tau = tau+ * 1 + tau- * 0.5 = (1, -1) + (0.5, 0.5) = (1.5, -0.5), |tau| = sqrt(2.5) */
+    double e_max[3] = {0.0, 1.0, 0.5};
+    double tn = sqrt(2.5), tx = 1.5 / tn, ty = -0.5 / tn;
+    double gt = 0.3 * tx - 0.7 * ty;
+    /* equal spacings: the spring term vanishes; f = -g + (g.t) t */
+    pk_neb_force(2, y, e_max, g, 1, 2.0, 0, f, t);
+    assert_close(t[0], tx, 1e-15, 0.0); /* a few operations on O(1) numbers: round-off */
+    assert_close(t[1], ty, 1e-15, 0.0);
+    assert_close(f[0], -0.3 + gt * tx, 1e-14, 1e-15);
+    assert_close(f[1], 0.7 + gt * ty, 1e-14, 1e-15);
+    /* climbing: f = -g + 2 (g.t) t */
+    pk_neb_force(2, y, e_max, g, 1, 2.0, 1, f, NULL);
+    assert_close(f[0], -0.3 + 2.0 * gt * tx, 1e-14, 1e-15);
+    assert_close(f[1], 0.7 + 2.0 * gt * ty, 1e-14, 1e-15);
+    /* monotonic uphill (e = 0, 1, 2): tau = tau+ = (2, -2)/|.| with y2 = (3, -1); the spring
+     * pulls along tau with k (|tau+| - |tau-|) = k (2 sqrt2 - sqrt2) = k sqrt2 */
+    double y2b[2] = {3, -1}, e_up[3] = {0.0, 1.0, 2.0};
+    const double *yb[3] = {y0, y1, y2b};
+    pk_neb_force(2, yb, e_up, g, 1, 2.0, 0, f, t);
+    double ux = 1.0 / sqrt(2.0), uy = -1.0 / sqrt(2.0), gu = 0.3 * ux - 0.7 * uy;
+    assert_close(t[0], ux, 1e-15, 0.0);
+    assert_close(t[1], uy, 1e-15, 0.0);
+    assert_close(f[0], -0.3 + (gu + 2.0 * sqrt(2.0)) * ux, 1e-14, 1e-15);
+    assert_close(f[1], 0.7 + (gu + 2.0 * sqrt(2.0)) * uy, 1e-14, 1e-15);
+    /* monotonic downhill (e = 2, 1, 0): tau = tau- = (1, 1)/sqrt2 */
+    double e_dn[3] = {2.0, 1.0, 0.0};
+    pk_neb_force(2, yb, e_dn, g, 1, 0.0, 0, f, t);
+    assert_close(t[0], 1.0 / sqrt(2.0), 1e-15, 0.0);
+    assert_close(t[1], 1.0 / sqrt(2.0), 1e-15, 0.0);
+}
+
+/* -- the single impurity at R = 6 -- */
+
+static pk_model *model_r6(void)
+{
+    pk_impurities imp = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    return tu_model(PK_LATTICE_TRI, pk_cell_hex(6), imp, 0.1, 1.0, KT_R6);
+}
+
+/* Relax from the reference state with the impurity at z = dz (flat: in the plane first). */
+static double *relaxed(const pk_model *m, double dz, int flat_first, double *energy)
+{
+    size_t n = pk_model_n_dof(m);
+    double *x = malloc(n * sizeof *x);
+    assert_non_null(x);
+    pk_model_reference_state(m, x);
+    signed char s = 1;
+    pk_spins_apply(m, &s, dz, x);
+    pk_err err = {0, ""};
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.grad_tol = 1e-11; /* energy error ~ g^2 / lambda_min ~ 1e-22 / 1e-3: far below 1e-9 */
+    pk_relax_result rr;
+    if (flat_first) {
+        ro.flat = 1;
+        assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
+        assert_true(rr.converged);
+        ro.flat = 0;
+    }
+    assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
+    assert_true(rr.converged);
+    *energy = rr.energy;
+    return x;
+}
+
+static void test_r6_path_and_saddle(void **state)
+{
+    (void)state;
+    pk_model *m = model_r6();
+    pk_err err = {0, ""};
+    double e_up, e_down, e_flat;
+    double *x_up = relaxed(m, 0.1, 0, &e_up);
+    double *x_down = relaxed(m, -0.1, 0, &e_down);
+    double *x_flat = relaxed(m, 0.0, 1, &e_flat);
+    /* the test data first: up and down are mirror images, the flat state lies above them */
+    assert_close(e_down, e_up, 1e-12, 0.0);
+    assert_true(e_flat > e_up + 1e-3);
+
+    pk_neb_opts no = pk_neb_opts_default();
+    pk_neb *b = pk_neb_create(m, &no, &err);
+    assert_non_null(b);
+    pk_neb_result nr;
+    if (pk_neb_run(b, x_up, x_down, &nr, &err) != PK_OK)
+        fail_msg("neb: %s", err.msg);
+    assert_int_equal(nr.status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(nr.saddle.index, 1);
+    assert_true(nr.saddle.index_exact);
+    assert_true(nr.saddle.max_grad <= 1e-10); /* issue 13's convergence criterion */
+    assert_true(nr.saddle.lowest_eigenvalue < 0.0);
+    /* the energies to 1e-9 relative (issue 13); the barrier E_flat - E_up likewise */
+    assert_close(nr.saddle.energy, e_flat, 1e-9, 0.0);
+    assert_close(nr.barrier_forward, e_flat - e_up, 1e-9, 0.0);
+    assert_close(nr.barrier_backward, e_flat - e_down, 1e-9, 0.0);
+    /* the band's images: endpoints unchanged, the climbing image the highest */
+    assert_int_equal(pk_neb_n_images(b), no.n_images);
+    assert_close(pk_neb_image_energy(b, 0), e_up, 1e-12, 0.0);
+    for (int i = 0; i < no.n_images; i++)
+        assert_true(pk_neb_image_energy(b, i) <= pk_neb_image_energy(b, nr.i_climb));
+
+    pk_saddle_opts so = pk_saddle_opts_default();
+    pk_saddle *s = pk_saddle_create(m, &so, &err);
+    assert_non_null(s);
+    size_t flip = 0;
+    pk_saddle_result sr;
+    if (pk_saddle_run(s, x_up, &flip, 1, &sr, &err) != PK_OK)
+        fail_msg("saddle: %s", err.msg);
+    assert_int_equal(sr.status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(sr.saddle.index, 1);
+    assert_true(sr.saddle.index_exact);
+    assert_true(sr.saddle.max_grad <= 1e-10);
+    assert_close(sr.saddle.energy, e_flat, 1e-9, 0.0);
+    assert_close(sr.saddle.energy, nr.saddle.energy, 1e-9, 0.0); /* path and saddle agree */
+    assert_close(sr.barrier_forward, e_flat - e_up, 1e-9, 0.0);
+    /* it joins the start and the down state */
+    assert_true(sr.minus_is_start != sr.plus_is_start);
+    const signed char *other = sr.minus_is_start ? sr.spins_plus : sr.spins_minus;
+    assert_int_equal(sr.spins_start[0], 1);
+    assert_int_equal(other[0], -1);
+    assert_close(sr.energy_to, e_down, 1e-9, 0.0);
+    /* the saddle is the flat state: z = 0 at every node, to the Newton tolerance */
+    const double *xs = pk_saddle_state(s, 0);
+    double zmax = 0.0;
+    for (size_t i = 0; i < pk_model_n_nodes(m); i++)
+        zmax = fmax(zmax, fabs(xs[3 * i + 2] - xs[2]));
+    assert_true(zmax < 1e-6); /* |dz| <= |grad| / lambda_min(z block) ~ 1e-10 / 1e-3 */
+    (void)x_flat;
+
+    pk_saddle_destroy(s);
+    pk_neb_destroy(b);
+    free(x_up);
+    free(x_down);
+    free(x_flat);
+    pk_model_destroy(m);
+}
+
+/* -- determinism: the same bits for one and two threads -- */
+
+static void test_threads_same_bits(void **state)
+{
+    (void)state;
+    pk_model *m = model_r6();
+    pk_err err = {0, ""};
+    double e_up, e_down;
+    double *x_up = relaxed(m, 0.1, 0, &e_up);
+    double *x_down = relaxed(m, -0.1, 0, &e_down);
+    size_t n = pk_model_n_dof(m);
+    double *keep_s = malloc(n * sizeof *keep_s), *keep_b = malloc(n * sizeof *keep_b);
+    assert_non_null(keep_s);
+    assert_non_null(keep_b);
+    double es[2], eb[2];
+    for (int t = 1; t <= 2; t++) {
+        pk_saddle_opts so = pk_saddle_opts_default();
+        so.threads = t;
+        pk_saddle *s = pk_saddle_create(m, &so, &err);
+        assert_non_null(s);
+        size_t flip = 0;
+        pk_saddle_result sr;
+        assert_int_equal(pk_saddle_run(s, x_up, &flip, 1, &sr, &err), PK_OK);
+        es[t - 1] = sr.saddle.energy;
+        pk_neb_opts no = pk_neb_opts_default();
+        no.threads = t;
+        pk_neb *b = pk_neb_create(m, &no, &err);
+        assert_non_null(b);
+        pk_neb_result nr;
+        assert_int_equal(pk_neb_run(b, x_up, x_down, &nr, &err), PK_OK);
+        eb[t - 1] = nr.saddle.energy;
+        if (t == 1) {
+            memcpy(keep_s, pk_saddle_state(s, 0), n * sizeof *keep_s);
+            memcpy(keep_b, pk_neb_saddle(b), n * sizeof *keep_b);
+        } else {
+            assert_memory_equal(keep_s, pk_saddle_state(s, 0), n * sizeof *keep_s);
+            assert_memory_equal(keep_b, pk_neb_saddle(b), n * sizeof *keep_b);
+        }
+        pk_neb_destroy(b);
+        pk_saddle_destroy(s);
+    }
+    assert_memory_equal(&es[0], &es[1], sizeof es[0]);
+    assert_memory_equal(&eb[0], &eb[1], sizeof eb[0]);
+    free(keep_s);
+    free(keep_b);
+    free(x_up);
+    free(x_down);
+    pk_model_destroy(m);
+}
+
+/* -- bad input in the library -- */
+
+static void test_bad_input_library(void **state)
+{
+    (void)state;
+    pk_err err = {0, ""};
+    pk_neb_opts no = pk_neb_opts_default();
+    no.n_images = 2;
+    assert_int_equal(pk_neb_opts_check(&no, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "images"));
+    no = pk_neb_opts_default();
+    no.spring = -1.0;
+    assert_int_equal(pk_neb_opts_check(&no, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "spring"));
+
+    pk_model *m = model_r6();
+    double e_up, e_flat;
+    double *x_up = relaxed(m, 0.1, 0, &e_up);
+    double *x_flat = relaxed(m, 0.0, 1, &e_flat);
+    no = pk_neb_opts_default();
+    pk_neb *b = pk_neb_create(m, &no, &err);
+    assert_non_null(b);
+    pk_neb_result nr;
+    assert_int_equal(pk_neb_run(b, x_up, x_up, &nr, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "same minimum"));
+    assert_int_equal(pk_neb_run(b, x_flat, x_up, &nr, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "not a minimum"));
+    pk_saddle_opts so = pk_saddle_opts_default();
+    pk_saddle *s = pk_saddle_create(m, &so, &err);
+    assert_non_null(s);
+    pk_saddle_result sr;
+    size_t bad = 1;
+    assert_int_equal(pk_saddle_run(s, x_up, &bad, 1, &sr, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "impurity 1"));
+    size_t zero = 0;
+    assert_int_equal(pk_saddle_run(s, x_flat, &zero, 1, &sr, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "not a minimum"));
+    pk_saddle_destroy(s);
+    pk_neb_destroy(b);
+    free(x_up);
+    free(x_flat);
+    pk_model_destroy(m);
+}
+
+/* -- the CLI -- */
+
+static void test_cli_bad_input(void **state)
+{
+    (void)state;
+    char out[8192], dir[] = "/tmp/pucker-landscape-XXXXXX";
+    assert_non_null(mkdtemp(dir));
+    char file[256];
+    snprintf(file, sizeof file, "%s/p.h5", dir);
+    const char *cases[][2] = {
+        {"path " CLI_R6 " --from up --to down --images 2", "--images"},
+        {"path " CLI_R6 " --from up --to down --spring -1", "--spring"},
+        {"path " CLI_R6 " --from up --to up", "same minimum"},
+        {"path " CLI_R6 " --from flat --to down", "not a minimum"},
+        {"path " CLI_R6 " --from up", "--to"},
+        {"path " CLI_R6 " --from up --to sideways", "--to"},
+        {"saddle " CLI_R6 " --pattern up --flip 3", "impurity 3"},
+        {"saddle " CLI_R6 " --pattern up --flip 0,0", "twice"},
+        {"saddle " CLI_R6 " --pattern flat --flip 0", "not a minimum"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char args[1024];
+        snprintf(args, sizeof args, "%s --quiet --save-path %s", cases[i][0], file);
+        int st = tu_run_cli(args, out, sizeof out);
+        if (st != 2 || !strstr(out, cases[i][1]))
+            fail_msg("'%s': exit %d, want 2 and a message naming '%s'; got: %s", args, st,
+                     cases[i][1], out);
+        if (access(file, F_OK) == 0)
+            fail_msg("'%s' wrote %s on bad input", args, file);
+        char f0[300];
+        snprintf(f0, sizeof f0, "%s/p.saddle.h5", dir);
+        assert_int_not_equal(access(f0, F_OK), 0);
+    }
+    rmdir(dir);
+}
+
+static void test_cli_json(void **state)
+{
+    (void)state;
+    static char out[1 << 16];
+    const char *cmds[] = {"path " CLI_R6 " --from up --to down --json --quiet",
+                          "saddle " CLI_R6 " --pattern up --flip 0 --json --quiet"};
+    double e[2];
+    for (int k = 0; k < 2; k++) {
+        int st = tu_run_cli(cmds[k], out, sizeof out);
+        if (st != 0)
+            fail_msg("'%s': exit %d: %s", cmds[k], st, out);
+        json_error_t je;
+        json_t *o = json_loads(out, 0, &je);
+        if (!o)
+            fail_msg("'%s': not JSON (%s at %d): %s", cmds[k], je.text, je.position, out);
+        const char *keys[] = {"energy_saddle",
+                              "energy_from",
+                              "energy_to",
+                              "barrier_forward",
+                              "barrier_backward",
+                              "lowest_eigenvalue",
+                              "max_grad",
+                              "seconds",
+                              "ln_prod_positive_saddle",
+                              "ln_prod_positive_from",
+                              "ln_prod_positive_to"};
+        for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
+            if (!json_is_number(json_object_get(o, keys[i])))
+                fail_msg("'%s': %s is not a number", cmds[k], keys[i]);
+        assert_int_equal(json_integer_value(json_object_get(o, "index")), 1);
+        assert_true(json_is_true(json_object_get(o, "index_exact")));
+        assert_true(json_integer_value(json_object_get(o, "evaluations")) > 0);
+        assert_string_equal(json_string_value(json_object_get(o, "pattern_from")), "+");
+        assert_string_equal(json_string_value(json_object_get(o, "pattern_to")), "-");
+        double es = json_number_value(json_object_get(o, "energy_saddle"));
+        double ef = json_number_value(json_object_get(o, "energy_from"));
+        double bf = json_number_value(json_object_get(o, "barrier_forward"));
+        assert_close(bf, es - ef, 1e-12, 0.0); /* 17 printed digits: round trip exact-ish */
+        assert_true(json_number_value(json_object_get(o, "max_grad")) <= 1e-10);
+        e[k] = es;
+        json_decref(o);
+    }
+    assert_close(e[0], e[1], 1e-9, 0.0); /* path and saddle agree (issue 13) */
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_neb_force_by_hand), cmocka_unit_test(test_r6_path_and_saddle),
+        cmocka_unit_test(test_threads_same_bits), cmocka_unit_test(test_bad_input_library),
+        cmocka_unit_test(test_cli_bad_input),     cmocka_unit_test(test_cli_json),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
