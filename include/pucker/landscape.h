@@ -162,6 +162,9 @@ typedef struct {
     double descent_step;  /* the saddle is left along +/- its negative mode by this much (max
                              |dx|, a0) before relaxing to the two minima; default 0.05 */
     double relax_tol;     /* max |grad| of the relaxed minima (then Newton); default 1e-9 */
+    int escape;           /* when the search ends on a proved point of index >= 2, restart it from
+                             there displaced by descent_step along +, then -, its negative mode
+                             closest to zero; default 1 */
     pk_refine_opts newton;
     int threads; /* threads per energy evaluation; 1 */
 } pk_saddle_opts;
@@ -175,6 +178,8 @@ typedef struct {
     long follow_iterations;
     int newton_iterations;
     int n_newton_restarts; /* Newton attempts that did not end on an index-1 point */
+    long escaped_index;    /* 0, or the index of the point the search escaped from */
+    double escaped_energy; /* its energy (NAN when escaped_index is 0) */
     pk_point_info saddle;
     pk_point_info start;       /* the proved starting minimum */
     pk_point_info minus, plus; /* the minima reached along -/+ the negative mode */

@@ -182,6 +182,8 @@ static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n
         json_object_set_new(o, "minimum_minus", mm);
         json_object_set_new(o, "minimum_plus", mp);
     }
+    json_object_set_new(o, "escaped_index", json_integer(r->escaped_index));
+    json_object_set_new(o, "escaped_energy", cli_json_number(r->escaped_energy));
     json_object_set_new(o, "follow_converged", json_boolean(r->follow_converged));
     json_object_set_new(o, "follow_iterations", json_integer(r->follow_iterations));
     json_object_set_new(o, "newton_iterations", json_integer(r->newton_iterations));
@@ -208,6 +210,10 @@ static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_f
     printf("  index %ld (%s), lowest eigenvalue %.10g, mode signs %s\n", r->saddle.index,
            r->saddle.index_exact ? "exact inertia count" : "not proved",
            r->saddle.lowest_eigenvalue, md ? md : "");
+    if (r->escaped_index)
+        printf("  escaped from a stationary point of index %ld (E %.15g) along its softest "
+               "negative mode\n",
+               r->escaped_index, r->escaped_energy);
     if (r->status == PK_LANDSCAPE_SADDLE)
         printf("  joins %s (E %.15g%s) and %s (E %.15g%s)\n", pm ? pm : "", r->minus.energy,
                r->minus_is_start ? ", the start" : "", pp ? pp : "", r->plus.energy,

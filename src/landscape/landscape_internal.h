@@ -60,11 +60,17 @@ int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *in
 int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_node, const char *what,
                       pk_point_info *info, pk_err *err);
 
+/* Number of negative eigenvalues of K at x (pk_hessian_factor, hint: one vector or NULL); -1 when
+ * K is singular within the count's margin. PK_OK or a library error. */
+int lsc_count_negative(lsc_core *c, const double *x, const double *hint, long *n_negative,
+                       pk_err *err);
+
 /* The lowest eigenpair of the Hessian at x on the complement of the translations, by Lanczos with
- * full reorthogonalisation from the start vector v (n_dof, unit length on exit: the Ritz
- * vector). lambda2 (may be NULL) receives the second Ritz value. n_steps: Krylov dimension. PK_OK
- * or a library error. */
-int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double *lambda,
-                    double *lambda2, pk_err *err);
+ * full reorthogonalisation (inverse = 1: of K^-1, factorised here, so that lambda is the negative
+ * eigenvalue closest to zero when there is one) from the start vector v (n_dof, unit length on
+ * exit: the Ritz vector). lambda2 and v2 (may be NULL) receive the second Ritz value and vector.
+ * n_steps: Krylov dimension. PK_OK or a library error. */
+int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, double *v,
+                    double *lambda, double *lambda2, double *v2, pk_err *err);
 
 #endif

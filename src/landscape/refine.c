@@ -98,6 +98,22 @@ int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *in
     return PK_OK;
 }
 
+int lsc_count_negative(lsc_core *c, const double *x, const double *hint, long *n_negative,
+                       pk_err *err)
+{
+    pk_hessian_opts ho = hess_opts(0);
+    pk_hessian_inertia in;
+    int rc = pk_hessian_factor(c->h, x, &ho, hint, hint != NULL, &in, err);
+    c->factorizations += in.factorizations;
+    if (rc == PK_ENUMERIC) { /* singular: not a place to hand over to Newton */
+        pk_err_clear(err);
+        *n_negative = -1;
+        return PK_OK;
+    }
+    *n_negative = in.n_negative;
+    return rc;
+}
+
 /* -- the lowest mode by Lanczos on K v -- */
 
 static int grow_basis(lsc_core *c, int m, pk_err *err)
@@ -119,8 +135,8 @@ static int grow_basis(lsc_core *c, int m, pk_err *err)
     return PK_OK;
 }
 
-int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double *lambda,
-                    double *lambda2, pk_err *err)
+int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, double *v,
+                    double *lambda, double *lambda2, double *v2, pk_err *err)
 {
     size_t n = c->n_dof, nn = c->n_nodes;
     int m = n_steps;
@@ -130,7 +146,13 @@ int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double
     if (rc != PK_OK)
         return rc;
     pk_hessian_opts ho = hess_opts(0);
-    rc = pk_hessian_assemble(c->h, x, &ho, err);
+    if (inverse) {
+        pk_hessian_inertia in;
+        rc = pk_hessian_factor(c->h, x, &ho, NULL, 0, &in, err);
+        c->factorizations += in.factorizations;
+    } else {
+        rc = pk_hessian_assemble(c->h, x, &ho, err);
+    }
     if (rc != PK_OK)
         return rc;
     /* start vector: v without its translations, or a fixed pattern if that vanishes */
@@ -150,7 +172,8 @@ int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double
     int k_used = 0;
     for (int j = 0; j < m; j++) {
         double *qj = c->q + (size_t)j * n, *w = c->p;
-        rc = pk_hessian_apply(c->h, qj, w, err);
+        /* K q, or K^-1 q in the gauge of the fixed node, then without translations */
+        rc = inverse ? pk_hessian_solve(c->h, qj, w, err) : pk_hessian_apply(c->h, qj, w, err);
         if (rc != PK_OK)
             return rc;
         lsc_remove_mean(nn, w);
@@ -185,18 +208,26 @@ int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, double *v, double
     rc = pk_dense_eig_sym((size_t)k, c->t, c->tw, c->tz, err);
     if (rc != PK_OK)
         return rc;
-    *lambda = c->tw[0];
+    *lambda = inverse ? 1.0 / c->tw[0] : c->tw[0];
     if (lambda2)
-        *lambda2 = k > 1 ? c->tw[1] : INFINITY;
-    memset(v, 0, n * sizeof *v);
-    for (int i = 0; i < k; i++) {
-        double z = c->tz[(size_t)i * (size_t)k];
-        const double *qi = c->q + (size_t)i * n;
+        *lambda2 = k > 1 ? (inverse ? 1.0 / c->tw[1] : c->tw[1]) : INFINITY;
+    /* Ritz vectors of the lowest (and second lowest) Ritz value */
+    for (int col = 0; col < 2; col++) {
+        double *out = col == 0 ? v : v2;
+        if (!out)
+            continue;
+        memset(out, 0, n * sizeof *out);
+        if (col >= k)
+            continue;
+        for (int i = 0; i < k; i++) {
+            double z = c->tz[(size_t)i * (size_t)k + (size_t)col];
+            const double *qi = c->q + (size_t)i * n;
+            for (size_t kk = 0; kk < n; kk++)
+                out[kk] += z * qi[kk];
+        }
+        double nv = sqrt(lsc_dot(n, out, out));
         for (size_t kk = 0; kk < n; kk++)
-            v[kk] += z * qi[kk];
+            out[kk] /= nv;
     }
-    double nv = sqrt(lsc_dot(n, v, v));
-    for (size_t kk = 0; kk < n; kk++)
-        v[kk] /= nv;
     return PK_OK;
 }

@@ -36,6 +36,7 @@ pk_saddle_opts pk_saddle_opts_default(void)
     o.fire_max_step = 0.05;
     o.endpoint_tol = 1e-6;
     o.same_tol = 1e-4;
+    o.escape = 1;
     o.descent_step = 0.05;
     o.relax_tol = 1e-9;
     o.newton = pk_refine_opts_default();
@@ -257,10 +258,11 @@ static void flip_displace(pk_saddle *s, double *x)
 
 /* Follow the lowest mode up from x: the modified force F = -g + 2 (g.v) v where the lowest
  * eigenvalue is negative, F = (g.v) v where it is positive (only up along the mode), on FIRE.
- * Returns 1 when max |g| < tol with exactly one negative Ritz value (lowest two Ritz values of
- * opposite sign), 0 when the budget is spent; *nonfinite / *rc_out report failures. */
-static int follow(pk_saddle *s, double *x, double tol, long *iters, int *nonfinite, pk_err *err,
-                  int *rc_out)
+ * Returns 1 when max |g| < tol with a negative lowest Ritz value (need_index1: and where the
+ * Hessian has exactly one negative eigenvalue, lsc_count_negative), 0 when the budget is spent;
+ * *nonfinite / *rc_out report failures. */
+static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *iters, int *nonfinite,
+                  pk_err *err, int *rc_out)
 {
     lsc_core *c = &s->core;
     size_t n = s->n_dof, nn = s->n_nodes;
@@ -279,15 +281,28 @@ static int follow(pk_saddle *s, double *x, double tol, long *iters, int *nonfini
             *nonfinite = 1;
             break;
         }
-        double lambda, lambda2;
-        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, s->mode, &lambda, &lambda2, err);
+        double lambda;
+        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, 0, s->mode, &lambda, NULL, NULL, err);
         if (rc != PK_OK) {
             *rc_out = rc;
             break;
         }
-        if (lambda < 0.0 && lambda2 > 0.0 && gmax < tol) {
-            done = 1;
-            break;
+        if (lambda < 0.0 && gmax < tol) {
+            if (!need_index1) {
+                done = 1;
+                break;
+            }
+            /* after an escape: hand over only where K has exactly one negative eigenvalue */
+            long nneg;
+            rc = lsc_count_negative(c, x, s->mode, &nneg, err);
+            if (rc != PK_OK) {
+                *rc_out = rc;
+                break;
+            }
+            if (nneg == 1) {
+                done = 1;
+                break;
+            }
         }
         if (c->evaluations - s->evals_follow0 >= s->o.max_evals)
             break;
@@ -349,6 +364,42 @@ static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
     return pk_spins_classify(c->m, s->heights, NULL, &co, spins, NULL, NULL, 0, &cr, err);
 }
 
+/* From s->x: the staged following and Newton into s->xs, proved into res->saddle (mode in
+ * s->mode). Newton is tried first at max |grad| < newton_try, then at every tenth of it down to
+ * newton_switch; a Newton end that is not a converged index-1 point sends the following on from
+ * where it stopped. */
+static int climb(pk_saddle *s, pk_saddle_result *res, int need_index1, int *newton_ok, pk_err *err)
+{
+    lsc_core *c = &s->core;
+    size_t n = s->n_dof;
+    int nonfinite = 0, rc_f = PK_OK;
+    s->evals_follow0 = c->evaluations;
+    double tol = fmax(s->o.newton_try, s->o.newton_switch);
+    while (1) {
+        res->follow_converged =
+            follow(s, s->x, tol, need_index1, &res->follow_iterations, &nonfinite, err, &rc_f);
+        if (rc_f != PK_OK)
+            return rc_f;
+        if (nonfinite)
+            return pk_err_set(err, PK_ENUMERIC, "the mode following reached a non-finite energy");
+        memcpy(s->xs, s->x, n * sizeof *s->xs);
+        int it = 0;
+        int rc = lsc_refine(c, s->xs, &s->o.newton, newton_ok, &it, err);
+        if (rc != PK_OK)
+            return rc;
+        res->newton_iterations += it;
+        rc = lsc_prove(c, s->xs, s->o.newton.fixed_node, &res->saddle, s->mode, err);
+        if (rc != PK_OK)
+            return rc;
+        /* done: index 1; or a converged point of higher index (the caller may escape from it) */
+        int good = *newton_ok && (res->saddle.index == 1 || res->saddle.index_exact);
+        if (good || !res->follow_converged || tol <= s->o.newton_switch)
+            return PK_OK;
+        tol = fmax(0.1 * tol, s->o.newton_switch);
+        res->n_newton_restarts++;
+    }
+}
+
 int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t n_flips,
                   pk_saddle_result *res, pk_err *err)
 {
@@ -356,6 +407,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
         return pk_err_set(err, PK_EINVAL, "pk_saddle_run: NULL argument");
     double t0 = now_seconds();
     memset(res, 0, sizeof *res);
+    res->escaped_energy = NAN;
     s->ran = 0;
     lsc_core *c = &s->core;
     c->evaluations = 0;
@@ -395,33 +447,41 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
     flip_displace(s, s->x);
     for (size_t k = 0; k < n; k++)
         s->mode[k] = s->x[k] - x_min[k]; /* the first guess of the mode: the displacement */
-    /* Newton is tried first at max |grad| < newton_try, then at every tenth of it down to
-     * newton_switch; a Newton end that is not a converged index-1 point sends the following on
-     * from where it stopped */
-    int nonfinite = 0, rc_f = PK_OK, newton_ok = 0;
-    s->evals_follow0 = c->evaluations;
-    double tol = fmax(s->o.newton_try, s->o.newton_switch);
-    while (1) {
-        res->follow_converged =
-            follow(s, s->x, tol, &res->follow_iterations, &nonfinite, err, &rc_f);
-        if (rc_f != PK_OK)
-            return rc_f;
-        if (nonfinite)
-            return pk_err_set(err, PK_ENUMERIC, "the mode following reached a non-finite energy");
-        memcpy(s->xs, s->x, n * sizeof *s->xs);
-        int it = 0;
-        rc = lsc_refine(c, s->xs, &s->o.newton, &newton_ok, &it, err);
+    int newton_ok = 0;
+    rc = climb(s, res, 0, &newton_ok, err);
+    if (rc != PK_OK)
+        return rc;
+    /* -- an index-2 (or higher) end: leave it along its negative mode closest to zero -- */
+    if (s->o.escape && newton_ok && res->saddle.index_exact && res->saddle.index >= 2) {
+        res->escaped_index = res->saddle.index;
+        res->escaped_energy = res->saddle.energy;
+        double lam, lam2;
+        memset(s->f, 0, n * sizeof *s->f); /* Lanczos from its fixed generic start */
+        rc = lsc_lowest_mode(c, s->xs, s->o.lanczos_steps, 1, s->f, &lam, &lam2, NULL, err);
         if (rc != PK_OK)
             return rc;
-        res->newton_iterations += it;
-        rc = lsc_prove(c, s->xs, fixed, &res->saddle, s->mode, err);
-        if (rc != PK_OK)
-            return rc;
-        int good = newton_ok && res->saddle.index == 1;
-        if (good || !res->follow_converged || tol <= s->o.newton_switch)
-            break;
-        tol = fmax(0.1 * tol, s->o.newton_switch);
-        res->n_newton_restarts++;
+        memcpy(s->xm, s->xs, n * sizeof *s->xm); /* the higher-index point */
+        /* the soft negative mode is flat near the higher-index point: step out along it (1, 2,
+         * 4, 8 descent steps) to the first place where K has one negative eigenvalue, then climb */
+        double fmx = lsc_max_abs(n, s->f);
+        int found = 0;
+        for (int sign = 1; sign >= -1 && !found; sign -= 2)
+            for (int k2 = 0; k2 < 4 && !found; k2++) {
+                double h = s->o.descent_step * (double)(1 << k2) / fmx;
+                for (size_t k = 0; k < n; k++)
+                    s->x[k] = s->xm[k] + sign * h * s->f[k];
+                long nneg;
+                rc = lsc_count_negative(c, s->x, NULL, &nneg, err);
+                if (rc != PK_OK)
+                    return rc;
+                if (nneg != 1)
+                    continue;
+                memcpy(s->mode, s->f, n * sizeof *s->mode);
+                rc = climb(s, res, 1, &newton_ok, err);
+                if (rc != PK_OK)
+                    return rc;
+                found = newton_ok && res->saddle.index == 1;
+            }
     }
     s->ran = 1;
     pk_hessian_mode_signs(c->m, s->mode + 2, 3, 1e-3, s->sp_mode);
