@@ -25,8 +25,8 @@ int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, 
     pk_hessian_opts ho = hess_opts(o->fixed_node);
     *converged = 0;
     *iterations = 0;
+    double e = lsc_eval(c, x, c->g);
     for (int it = 0;; it++) {
-        double e = lsc_eval(c, x, c->g);
         double gmax = lsc_max_abs(n, c->g);
         if (!isfinite(e) || !isfinite(gmax))
             return PK_OK; /* not converged: reported by the caller's proof */
@@ -52,9 +52,25 @@ int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, 
         double pmax = lsc_max_abs(n, c->p);
         if (!isfinite(pmax))
             return PK_OK;
-        double scale = pmax > o->max_step ? o->max_step / pmax : 1.0;
-        for (size_t k = 0; k < n; k++)
-            x[k] -= scale * c->p[k];
+        /* -p is a descent direction of |g|^2 / 2 (its derivative is -|g|^2): backtrack on it,
+         * from the step capped at max_step, until |g|^2 falls by the Armijo fraction 1e-4 t */
+        double t = pmax > o->max_step ? o->max_step / pmax : 1.0;
+        double gg = lsc_dot(n, c->g, c->g);
+        int accepted = 0;
+        for (int half = 0; half < 30 && !accepted; half++, t *= 0.5) {
+            for (size_t k = 0; k < n; k++)
+                c->xt[k] = x[k] - t * c->p[k];
+            double et = lsc_eval(c, c->xt, c->r);
+            double gt = lsc_dot(n, c->r, c->r);
+            if (isfinite(et) && gt <= (1.0 - 1e-4 * t) * gg) {
+                accepted = 1;
+                memcpy(x, c->xt, n * sizeof *x);
+                memcpy(c->g, c->r, n * sizeof *c->g);
+                e = et;
+            }
+        }
+        if (!accepted) /* the round-off floor of |g|, or no progress: stop here */
+            return PK_OK;
         *iterations = it + 1;
     }
 }
@@ -83,18 +99,37 @@ int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *in
     if (hr.n_eigen > 0)
         info->lowest_eigenvalue = hr.eigen[0];
     info->ln_prod_positive = hr.ln_prod_positive;
+    /* the count with the lowest mode as the hint for the border; if that does not give a proof,
+     * without a hint, then with the lowest mode of a longer Lanczos run */
     pk_hessian_inertia in;
-    rc = pk_hessian_factor(c->h, x, &ho, hr.n_eigen > 0 ? m : NULL, hr.n_eigen > 0, &in, err);
-    c->factorizations += in.factorizations;
-    if (rc == PK_ENUMERIC) { /* singular within the proof's margin: a result (n_zero > 0) */
-        pk_err_clear(err);
-        rc = PK_OK;
+    for (int attempt = 0; attempt < 3; attempt++) {
+        const double *hint = NULL;
+        if (attempt == 0 && hr.n_eigen > 0)
+            hint = m;
+        if (attempt == 2) {
+            double lam;
+            memcpy(c->xt, m, n * sizeof *c->xt);
+            rc = lsc_lowest_mode(c, x, 60, 0, c->xt, &lam, NULL, NULL, err);
+            if (rc != PK_OK)
+                return rc;
+            hint = c->xt;
+        }
+        rc = pk_hessian_factor(c->h, x, &ho, hint, hint != NULL, &in, err);
+        c->factorizations += in.factorizations;
+        if (rc == PK_ENUMERIC) { /* singular within the proof's margin: a result (n_zero > 0) */
+            pk_err_clear(err);
+            rc = PK_OK;
+        }
+        if (rc != PK_OK)
+            return rc;
+        if (in.is_exact)
+            break;
     }
-    if (rc != PK_OK)
-        return rc;
     info->index = in.n_negative;
     info->n_zero = in.n_zero;
     info->index_exact = in.is_exact;
+    if (!in.is_exact) /* the log-product rests on the same count */
+        info->ln_prod_positive = NAN;
     return PK_OK;
 }
 
