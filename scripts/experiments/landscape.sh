@@ -36,7 +36,7 @@ landscape() {
     awk -v i="$ic_hi" 'NR == i + 1' "$RES/landscape_profile_high.dat" > "$RES/landscape_climb_high.dat"
     plot landscape_profile "set title 'Flip of a single impurity, R = 6, {/Symbol e} = 0.1: CI-NEB energy profiles (11 images)';
         set xlabel 'distance along the band (metric of docs/landscape.md) / a_0';
-        set ylabel '(E - E_{up}) / (k a_0^2)'; set key left top;
+        set ylabel '(E - E_{up}) / (k a_0^2)'; set key left center; set yrange [0:0.0108];
         plot '$RES/landscape_profile_low.dat' u 1:(\$2 - $e_up_lo) w lp pt 7 lc rgb '#1f77b4' t '{/Symbol g} = 30.45: climbing image = flat state, index 1',
              '$RES/landscape_climb_low.dat' u 1:(\$2 - $e_up_lo) w p pt 6 ps 3 lc rgb '#1f77b4' notitle,
              '$RES/landscape_profile_high.dat' u 1:(\$2 - $e_up_hi) w lp pt 5 lc rgb '#d62728' t '{/Symbol g} = 55: climbing image = flat state, index 2',

@@ -187,7 +187,7 @@ void cli_landscape_model_json(struct json_t *o, const cli_model_opts *mo, const 
 
 int cli_json_print(struct json_t *o)
 {
-    int rc = json_dumpf(o, stdout, JSON_REAL_PRECISION(17) | JSON_PRESERVE_ORDER);
+    int rc = json_dumpf(o, stdout, JSON_REAL_PRECISION(17) | JSON_PRESERVE_ORDER | JSON_COMPACT);
     fputc('\n', stdout);
     json_decref(o);
     return rc == 0 ? CLI_OK : CLI_FAILED;
