@@ -1,9 +1,11 @@
 /* Exact sparse Hessian of the energy of energy.h (paper Eq. (discen)) in the variables of model.h
  * (scaled node coordinates and the three cell strains), and what rests on it: the proof that a
- * stationary point is a local minimum (Cholesky factorisation with CHOLMOD), the index of saddles
- * (LDL^T inertia), the lowest eigenvalues and their mode (shift-invert Lanczos), Newton polishing,
- * and the out-of-plane pencil kt*B + S of a flat state whose loss of positive definiteness is the
- * buckling threshold (paper Sec. II.B, III). Method and limits: docs/hessian.md. */
+ * stationary point is a local minimum (Cholesky factorisation with CHOLMOD), the proved index of
+ * saddles and solves with K of any inertia (a Cholesky with a small dense border, Haynsworth's
+ * inertia additivity), the lowest eigenvalues and their mode (shift-invert Lanczos), Newton
+ * polishing, and the out-of-plane pencil kt*B + S of a flat state whose loss of positive
+ * definiteness is the buckling threshold (paper Sec. II.B, III). Method and limits:
+ * docs/hessian.md. */
 #ifndef PUCKER_HESSIAN_H
 #define PUCKER_HESSIAN_H
 
@@ -56,7 +58,8 @@ typedef struct {
                           residual is below eig_rtol times its size; default 1e-8 */
     double sign_floor; /* mode signs: an impurity whose |z| is below sign_floor times the largest
                           impurity |z| of the mode is '0'; default 1e-3 */
-    int want_index;    /* classify non-minima by an LDL^T inertia count; default 1 */
+    int want_index;    /* count the negative eigenvalues of non-minima (pk_hessian_factor's
+                          proof); default 1 */
 } pk_hessian_opts;
 
 pk_hessian_opts pk_hessian_opts_default(void);
@@ -72,14 +75,6 @@ int pk_hessian_assemble(pk_hessian *h, const double *x, const pk_hessian_opts *o
  * For tests and small systems: O(n_dof^2) memory is the caller's. PK_OK or PK_EINVAL (nothing
  * assembled yet). */
 int pk_hessian_to_dense(const pk_hessian *h, double *H, pk_err *err);
-
-/* Copy the node block A of the last assembly out as an upper-triangular CSC matrix of 3*n_nodes
- * columns: colp (3*n_nodes + 1 entries), rowi and val (pk_hessian_nnz entries each), all the
- * caller's. reduced: node fixed_node's rows and columns replaced by the identity, the matrix that
- * pk_hessian_check factorises. For comparisons with other sparse solvers (bench/hessian_bench.c).
- * PK_OK or PK_EINVAL (nothing assembled yet, fixed_node out of range). */
-int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, size_t *colp,
-                          size_t *rowi, double *val, pk_err *err);
 
 /* -- any inertia: the bordered factorisation (docs/hessian.md, Exact inertia) -- */
 
@@ -114,8 +109,11 @@ typedef struct {
  * to choose S) and the border is handled by a dense Schur complement. Fills *in. PK_OK, PK_EINVAL,
  * PK_ENOMEM, PK_ENUMERIC (singular: a zero Schur eigenvalue; *in still filled), PK_ELIB.
  * S starts with the largest node component of each hint; each failed Cholesky adds its failing
- * column, up to PK_HESSIAN_MAX_BORDER dofs. When that is not enough, the counts come from an
- * unpivoted LDL^T (is_exact = 0) and the solves use it. */
+ * column, up to PK_HESSIAN_MAX_BORDER dofs (then once more from an empty border). When that is
+ * not enough, the counts come from an unpivoted LDL^T (is_exact = 0) and the solves use it.
+ * Cost: pass the negative modes as hints when you have them (an index-1 saddle with its mode:
+ * typically 1-3 supernodal factorisations); without hints a failed Cholesky is followed by a
+ * shift search and a 60-step Lanczos run for them (5-10 factorisations in all). */
 int pk_hessian_factor(pk_hessian *h, const double *x, const pk_hessian_opts *o, const double *hint,
                       int n_hint, pk_hessian_inertia *in, pk_err *err);
 
@@ -161,12 +159,14 @@ typedef struct {
 
 /* The local-minimum test of state x (a stationary point: the caller checks the gradient).
  * Assembles K, fixes node o->fixed_node (exact removal of the translations, docs/hessian.md),
- * factorises with CHOLMOD (supernodal LL^T; success proves positive definiteness), counts the
- * negative eigenvalues of a failure with a simplicial LDL^T, and estimates the o->n_eigen lowest
- * eigenvalues. mode (n_dof doubles, may be NULL) receives the unit eigenvector of the lowest one,
- * translations projected out; mode_signs (n_impurities, may be NULL) its sign at each impurity
- * (pk_hessian_mode_signs). Returns PK_OK (a saddle is a result: res->is_minimum = 0), PK_EINVAL,
- * PK_ENOMEM, PK_ENUMERIC or PK_ELIB (CHOLMOD failed otherwise than by a non-positive pivot). */
+ * factorises with CHOLMOD (supernodal LL^T; success proves positive definiteness), estimates the
+ * o->n_eigen lowest eigenvalues, and counts the negative eigenvalues of a failure as
+ * pk_hessian_factor does, the border started from the Ritz vectors of the negative ones (that
+ * bordered factorisation stays usable by pk_hessian_solve). mode (n_dof doubles, may be NULL)
+ * receives the unit eigenvector of the lowest one, translations projected out; mode_signs
+ * (n_impurities, may be NULL) its sign at each impurity (pk_hessian_mode_signs). Returns PK_OK (a
+ * saddle is a result: res->is_minimum = 0), PK_EINVAL, PK_ENOMEM, PK_ENUMERIC or PK_ELIB (CHOLMOD
+ * failed otherwise than by a non-positive pivot). */
 int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
                      pk_hessian_result *res, double *mode, signed char *mode_signs, pk_err *err);
 
