@@ -161,7 +161,8 @@ typedef struct {
                              (translation removed); default 1e-4 */
     double descent_step;  /* the saddle is left along +/- its negative mode by this much (max
                              |dx|, a0) before relaxing to the two minima; default 0.05 */
-    double relax_tol;     /* max |grad| of the relaxed minima (then Newton); default 1e-9 */
+    double relax_tol;     /* FIRE hands the two minima to Newton at this max |grad|; default 1e-6
+                             (as relax --method newton: FIRE slows down near a soft mode) */
     int escape;           /* when the search ends on a proved point of index >= 2, restart it from
                              there displaced by descent_step along +, then -, its negative mode
                              closest to zero; default 1 */

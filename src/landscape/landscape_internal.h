@@ -65,6 +65,11 @@ int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_nod
 int lsc_count_negative(lsc_core *c, const double *x, const double *hint, long *n_negative,
                        pk_err *err);
 
+/* The lowest eigenvalue and its unit mode (translations removed) at x by pk_hessian_check's
+ * shift-invert Lanczos: converged where plain Lanczos on K is not (a soft lowest mode under a
+ * spectrum a thousand times wider). PK_OK or a library error. */
+int lsc_check_mode(lsc_core *c, const double *x, double *mode, double *lambda, pk_err *err);
+
 /* The lowest eigenpair of the Hessian at x on the complement of the translations, by Lanczos with
  * full reorthogonalisation (inverse = 1: of K^-1, factorised here, so that lambda is the negative
  * eigenvalue closest to zero when there is one) from the start vector v (n_dof, unit length on

@@ -149,6 +149,22 @@ int lsc_count_negative(lsc_core *c, const double *x, const double *hint, long *n
     return rc;
 }
 
+int lsc_check_mode(lsc_core *c, const double *x, double *mode, double *lambda, pk_err *err)
+{
+    pk_hessian_opts ho = hess_opts(0);
+    ho.n_eigen = 1;
+    ho.want_index = 0;
+    pk_hessian_result hr;
+    int rc = pk_hessian_check(c->h, x, &ho, &hr, mode, NULL, err);
+    c->factorizations += hr.factorizations;
+    if (rc != PK_OK)
+        return rc;
+    if (hr.n_eigen < 1)
+        return pk_err_set(err, PK_ENUMERIC, "no lowest eigenvalue at this point of the search");
+    *lambda = hr.eigen[0];
+    return PK_OK;
+}
+
 /* -- the lowest mode by Lanczos on K v -- */
 
 static int grow_basis(lsc_core *c, int m, pk_err *err)

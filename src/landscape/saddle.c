@@ -38,7 +38,7 @@ pk_saddle_opts pk_saddle_opts_default(void)
     o.same_tol = 1e-4;
     o.escape = 1;
     o.descent_step = 0.05;
-    o.relax_tol = 1e-9;
+    o.relax_tol = 1e-6;
     o.newton = pk_refine_opts_default();
     o.threads = 1;
     return o;
@@ -94,6 +94,7 @@ struct pk_saddle {
     signed char *sp_start, *sp_minus, *sp_plus, *sp_mode;
     unsigned char *is_flip; /* n_imp */
     long evals_follow0;     /* evaluations when the following began */
+    double J;               /* metric length of the strains, as pk_neb's default */
     int ran;
 };
 
@@ -150,6 +151,7 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     size_t n = s->n_dof = pk_model_n_dof(m);
     s->n_nodes = pk_model_n_nodes(m);
     size_t ni = s->n_imp = pk_model_n_impurities(m);
+    s->J = sqrt(pk_mesh_cell_area(pk_model_mesh(m))) * pow((double)s->n_nodes, 0.25);
     s->x = malloc(n * sizeof *s->x);
     s->g = malloc(n * sizeof *s->g);
     s->f = malloc(n * sizeof *s->f);
@@ -282,7 +284,10 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *it
             break;
         }
         double lambda;
-        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, 0, s->mode, &lambda, NULL, NULL, err);
+        /* the lowest mode by shift-invert Lanczos (pk_hessian_check): plain Lanczos on K gives an
+         * unconverged mix of stiff modes when the lowest one is soft (R = 24 near threshold),
+         * and reversing the force along that mix drives the search up stiff directions */
+        int rc = lsc_check_mode(c, x, s->mode, &lambda, err);
         if (rc != PK_OK) {
             *rc_out = rc;
             break;
@@ -315,6 +320,10 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *it
             for (size_t k = 0; k < n; k++)
                 s->f[k] = -gv * s->mode[k];
         lsc_remove_mean(nn, s->f);
+        /* the strains move as the coordinates J e of the NEB metric (neb.c): mass J^2, or a
+         * cell of area A would move A times too fast (the virial dE/de grows with A) */
+        for (int k = 0; k < 3; k++)
+            s->f[3 * nn + k] /= s->J * s->J;
         fire_sums fs = fire_sum_pass(s->f, s->v, n);
         if (fire_ctl_power(&ctl, -fs.gv)) {
             fire_axpy(x, s->v, -0.5 * ctl.dt, n);
