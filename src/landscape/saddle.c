@@ -95,6 +95,7 @@ struct pk_saddle {
     unsigned char *is_flip; /* n_imp */
     long evals_follow0;     /* evaluations when the following began */
     double J;               /* metric length of the strains, as pk_neb's default */
+    double *w2;             /* n_dof: the plain Lanczos mode before it is accepted */
     int ran;
 };
 
@@ -105,6 +106,7 @@ void pk_saddle_destroy(pk_saddle *s)
     lsc_core_free(&s->core);
     pk_ws_cells_destroy(s->ws);
     free(s->x);
+    free(s->w2);
     free(s->g);
     free(s->f);
     free(s->v);
@@ -153,6 +155,7 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     size_t ni = s->n_imp = pk_model_n_impurities(m);
     s->J = sqrt(pk_mesh_cell_area(pk_model_mesh(m))) * pow((double)s->n_nodes, 0.25);
     s->x = malloc(n * sizeof *s->x);
+    s->w2 = malloc(n * sizeof *s->w2);
     s->g = malloc(n * sizeof *s->g);
     s->f = malloc(n * sizeof *s->f);
     s->v = malloc(n * sizeof *s->v);
@@ -167,8 +170,9 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     s->sp_plus = calloc(ni + 1, 1);
     s->sp_mode = calloc(ni + 1, 1);
     s->is_flip = calloc(ni + 1, 1);
-    if (!s->x || !s->g || !s->f || !s->v || !s->mode || !s->xs || !s->xm || !s->xp || !s->w ||
-        !s->heights || !s->sp_start || !s->sp_minus || !s->sp_plus || !s->sp_mode || !s->is_flip)
+    if (!s->x || !s->w2 || !s->g || !s->f || !s->v || !s->mode || !s->xs || !s->xm || !s->xp ||
+        !s->w || !s->heights || !s->sp_start || !s->sp_minus || !s->sp_plus || !s->sp_mode ||
+        !s->is_flip)
         goto oom;
     return s;
 oom:
@@ -283,14 +287,31 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *it
             *nonfinite = 1;
             break;
         }
+        /* the lowest mode: plain Lanczos on K (warm-started, cheap) when its Ritz pair is
+         * converged (residual below a tenth of |lambda|), else shift-invert Lanczos
+         * (pk_hessian_check): plain Lanczos gives an unconverged mix of stiff modes when the
+         * lowest one is soft (R = 24 near threshold), and reversing the force along that mix
+         * drives the search up stiff directions */
         double lambda;
-        /* the lowest mode by shift-invert Lanczos (pk_hessian_check): plain Lanczos on K gives an
-         * unconverged mix of stiff modes when the lowest one is soft (R = 24 near threshold),
-         * and reversing the force along that mix drives the search up stiff directions */
-        int rc = lsc_check_mode(c, x, s->mode, &lambda, err);
+        memcpy(s->w2, s->mode, n * sizeof *s->w2);
+        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, 0, s->w2, &lambda, NULL, NULL, err);
+        if (rc == PK_OK)
+            rc = pk_hessian_apply(c->h, s->w2, s->f, err);
         if (rc != PK_OK) {
             *rc_out = rc;
             break;
+        }
+        double r2 = 0.0;
+        for (size_t k = 0; k < n; k++)
+            r2 += (s->f[k] - lambda * s->w2[k]) * (s->f[k] - lambda * s->w2[k]);
+        if (sqrt(r2) < 0.1 * fabs(lambda)) {
+            memcpy(s->mode, s->w2, n * sizeof *s->mode);
+        } else {
+            rc = lsc_check_mode(c, x, s->mode, &lambda, err);
+            if (rc != PK_OK) {
+                *rc_out = rc;
+                break;
+            }
         }
         if (lambda < 0.0 && gmax < tol) {
             if (!need_index1) {
