@@ -287,6 +287,28 @@ static void test_cli_bad_input(void **state)
         snprintf(f0, sizeof f0, "%s/p.saddle.h5", dir);
         assert_int_not_equal(access(f0, F_OK), 0);
     }
+    /* endpoints from state files of different models (another kappa_tilde) */
+    char fa[300], fb[300], args[1024];
+    snprintf(fa, sizeof fa, "%s/a.h5", dir);
+    snprintf(fb, sizeof fb, "%s/b.h5", dir);
+    snprintf(args, sizeof args, "relax " CLI_R6 " --pattern up --quiet --save %s", fa);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    snprintf(args, sizeof args,
+             "relax --hex 6 --eps 0.1 --k 1 --kappa-tilde 0.02 --pattern down --quiet --save %s",
+             fb);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    snprintf(args, sizeof args, "path --from %s --to %s --quiet --save-path %s", fa, fb, file);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (st != 2 || !strstr(out, "different model"))
+        fail_msg("'%s': exit %d, want 2 and 'different model'; got: %s", args, st, out);
+    assert_int_not_equal(access(file, F_OK), 0);
+    /* the same file twice: the same minimum */
+    snprintf(args, sizeof args, "path --from %s --to %s --quiet", fa, fa);
+    st = tu_run_cli(args, out, sizeof out);
+    if (st != 2 || !strstr(out, "same minimum"))
+        fail_msg("'%s': exit %d, want 2 and 'same minimum'; got: %s", args, st, out);
+    unlink(fa);
+    unlink(fb);
     rmdir(dir);
 }
 
