@@ -147,12 +147,15 @@ typedef struct {
                              start the flip (0 = to the flat state, < 0 past it); default 0 */
     double flip_radius;   /* radius of the scaled region, a0; 0 = auto: half the distance from
                              the flipped impurity to the nearest other impurity image; default 0 */
-    double newton_try;    /* first Newton attempt when max |grad| < newton_try (k*a0) with exactly
-                             one negative Ritz value; if Newton does not end on a converged index-1
-                             point, the following goes on to a tenth of it, and so on; 1e-2 */
+    double newton_try;    /* first Newton attempt when max |grad| < newton_try (k*a0) with a
+                             negative lowest eigenvalue (after an escape: where the exact count is
+                             1); if Newton does not end on a converged index-1 point, the following
+                             goes on to a tenth of it, and so on; default 1e-2 */
     double newton_switch; /* the last such attempt, k*a0; default 1e-4 */
     long max_evals;       /* energy + gradient evaluations of the mode following; default 20000 */
-    int lanczos_steps;    /* Krylov dimension for the lowest mode; default 30 */
+    int lanczos_steps;    /* Krylov dimension of the warm-started Lanczos for the lowest mode
+                             (shift-invert pk_hessian_check when its residual exceeds |lambda|/10);
+                             default 30 */
     double fire_dt;       /* FIRE step of the mode following; 0 = auto as relax.h */
     double fire_max_step; /* a0; default 0.05 */
     double endpoint_tol;  /* the start must have max |grad| <= endpoint_tol and be a proved
@@ -167,7 +170,8 @@ typedef struct {
                              there displaced by descent_step along +, then -, its negative mode
                              closest to zero; default 1 */
     pk_refine_opts newton;
-    int threads; /* threads per energy evaluation; 1 */
+    int threads; /* threads per energy evaluation; 1. The strains move with mass J^2, J as
+                    pk_neb_opts' automatic strain_weight */
 } pk_saddle_opts;
 
 pk_saddle_opts pk_saddle_opts_default(void);
