@@ -217,7 +217,8 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
                   pk_saddle_result *res, pk_err *err);
 
 /* After pk_saddle_run: the saddle and the two minima (n_dof doubles each, borrowed, valid until
- * the next run or destroy). which: 0 saddle, -1 minus side, +1 plus side. */
+ * the next run or destroy). which: 0 saddle (the point the search ended on), -1 minus side, +1
+ * plus side (NULL unless the run found a proved saddle and descended from it). */
 const double *pk_saddle_state(const pk_saddle *s, int which);
 
 #ifdef __cplusplus

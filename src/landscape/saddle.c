@@ -96,6 +96,7 @@ struct pk_saddle {
     long evals_follow0;     /* evaluations when the following began */
     double J;               /* metric length of the strains, as pk_neb's default */
     double *w2;             /* n_dof: the plain Lanczos mode before it is accepted */
+    int descended;          /* xm and xp hold the two minima of the last run */
     int ran;
 };
 
@@ -439,6 +440,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
     memset(res, 0, sizeof *res);
     res->escaped_energy = NAN;
     s->ran = 0;
+    s->descended = 0;
     lsc_core *c = &s->core;
     c->evaluations = 0;
     c->factorizations = 0;
@@ -543,6 +545,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
         rc = descend(s, s->xp, &res->plus, &res->plus_converged, s->sp_plus, err);
         if (rc != PK_OK)
             return rc;
+        s->descended = 1;
         res->minus_is_start = lsc_distance(s->n_nodes, s->xm, x_min) < s->o.same_tol;
         res->plus_is_start = lsc_distance(s->n_nodes, s->xp, x_min) < s->o.same_tol;
         if (res->minus_is_start && !res->plus_is_start) {
@@ -564,7 +567,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
 
 const double *pk_saddle_state(const pk_saddle *s, int which)
 {
-    if (!s || !s->ran)
+    if (!s || !s->ran || (which != 0 && !s->descended))
         return NULL;
     return which < 0 ? s->xm : which > 0 ? s->xp : s->xs;
 }
