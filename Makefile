@@ -9,6 +9,9 @@
 #                   make reproduce-quick is the same on smaller systems
 #   make catalog    regenerate the catalogs under catalog/ and their reports
 #   make fuzz       libFuzzer harnesses, FUZZ_SECONDS each (default 60)
+#   make mutate     mutation testing: each mutant of tests/mutants.txt built and tested in a
+#                   scratch copy (build-mutate/; long: about a minute per mutant; MUTANTS="id ...")
+#   make coverage   line coverage of src/ and src/cli/ by make test (gcovr; build-cov/)
 #   make deps       install the Debian packages the build needs (as root)
 
 CC ?= cc
@@ -40,7 +43,7 @@ TESTUTIL_OBJ := $(BUILD)/tests/testutil.o
 BENCH_SRC := $(wildcard bench/*.c)
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 
-.PHONY: fuzz all pucker-bin test test-run check-asan bench bench-deps demo deps clean format reproduce reproduce-quick catalog
+.PHONY: fuzz all pucker-bin test test-run check-asan mutate coverage bench bench-deps demo deps clean format reproduce reproduce-quick catalog
 all: deps
 	@$(MAKE) --no-print-directory $(PUCKER_BIN)
 
@@ -72,11 +75,30 @@ test: deps
 	@$(MAKE) --no-print-directory test-run
 
 test-run: $(TEST_BIN) $(PUCKER_BIN)
-	@PUCKER=./$(PUCKER_BIN) sh scripts/run-tests.sh $(TEST_BIN)
+	@SANITIZER_LOG_DIR=$(SANITIZER_LOG_DIR) PUCKER=./$(PUCKER_BIN) sh scripts/run-tests.sh $(TEST_BIN)
 
+# Every process counts: sanitizer reports go to files under build-asan/sanitizer-logs/ (children
+# of the tests and of the CLI included) and any such file fails the run (scripts/run-tests.sh).
 check-asan: deps
 	$(MAKE) BUILD=build-asan CFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
-	  LDFLAGS="-fsanitize=address,undefined" PUCKER_BIN=build-asan/pucker test-run
+	  LDFLAGS="-fsanitize=address,undefined" PUCKER_BIN=build-asan/pucker \
+	  SANITIZER_LOG_DIR=build-asan/sanitizer-logs test-run
+
+# Mutation testing (scripts/mutate.sh, docs/testing.md): never in the working tree, one job.
+MUTANTS ?=
+mutate: deps
+	sh scripts/mutate.sh $(MUTANTS)
+
+# Line coverage of the library and the CLI by make test, in its own build tree (gcovr from Debian:
+# apt-get install -y gcovr). The table goes to stdout and build-cov/coverage.txt.
+coverage: deps
+	@command -v gcovr >/dev/null || { echo "make coverage needs gcovr: apt-get install -y gcovr"; exit 1; }
+	@find build-cov -name '*.gcda' -delete 2>/dev/null || true
+	-$(MAKE) --no-print-directory BUILD=build-cov CFLAGS="-O0 -g --coverage" LDFLAGS="--coverage" \
+	  PUCKER_BIN=build-cov/pucker test-run
+	gcovr --root . --object-directory build-cov --filter 'src/' --txt build-cov/coverage.txt \
+	  --print-summary build-cov
+	@cat build-cov/coverage.txt
 
 $(BUILD)/bench/%: $(BUILD)/bench/%.o $(BUILD)/libpucker.a
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(BUILD)/libpucker.a $(LDLIBS)
@@ -134,6 +156,6 @@ format:
 	clang-format -i $(LIB_SRC) $(CLI_SRC) tests/*.c include/pucker/*.h $(wildcard src/*/*.h)
 
 clean:
-	rm -rf build build-asan build-fuzz pucker
+	rm -rf build build-asan build-fuzz build-cov build-mutate pucker
 
 -include $(LIB_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_BIN:=.d) $(TESTUTIL_OBJ:.o=.d) $(BENCH_BIN:=.d)

@@ -1,10 +1,25 @@
 #!/bin/sh
 # Run each cmocka test executable given as an argument, then print one closing line that counts
 # the test cases of all of them: "tests: N passed, M failed".
+#
+# With SANITIZER_LOG_DIR set (make check-asan), every process the tests start -- the test
+# executables, the CLI they run, children forked by either -- writes its AddressSanitizer, LSan
+# and UBSan reports to files in that directory (log_path) instead of stderr, where a test that
+# tolerates a crashed child would hide them. Any such file fails the run, and its report is
+# printed under the test that produced it.
 passed=0
 failed=0
 status=0
 log=$(mktemp)
+if [ -n "${SANITIZER_LOG_DIR:-}" ]; then
+    mkdir -p "$SANITIZER_LOG_DIR" || exit 1
+    SANITIZER_LOG_DIR=$(cd "$SANITIZER_LOG_DIR" && pwd)
+    rm -f "$SANITIZER_LOG_DIR"/asan.* "$SANITIZER_LOG_DIR"/ubsan.*
+    ASAN_OPTIONS="log_path=$SANITIZER_LOG_DIR/asan:detect_leaks=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
+    UBSAN_OPTIONS="log_path=$SANITIZER_LOG_DIR/ubsan:print_stacktrace=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
+    export ASAN_OPTIONS UBSAN_OPTIONS
+fi
+n_reports=0
 for t in "$@"; do
     echo "== $t"
     "$t" >"$log" 2>&1
@@ -19,7 +34,23 @@ for t in "$@"; do
         # a crash before cmocka's summary still counts as a failure
         [ -z "$f" ] && failed=$((failed + 1))
     fi
+    if [ -n "${SANITIZER_LOG_DIR:-}" ]; then
+        reports=$(ls "$SANITIZER_LOG_DIR"/asan.* "$SANITIZER_LOG_DIR"/ubsan.* 2>/dev/null)
+        if [ -n "$reports" ]; then
+            for r in $reports; do
+                echo "sanitizer report ($(basename "$r")) during $t:"
+                cat "$r"
+                mv "$r" "$r.$(basename "$t")"
+                n_reports=$((n_reports + 1))
+            done
+            status=1
+            failed=$((failed + 1))
+        fi
+    fi
 done
 rm -f "$log"
 echo "tests: $passed passed, $failed failed"
+if [ "$n_reports" -gt 0 ]; then
+    echo "sanitizers: $n_reports report(s), kept in $SANITIZER_LOG_DIR"
+fi
 exit $status
