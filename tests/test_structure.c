@@ -220,10 +220,21 @@ static void test_cli(void **state)
     assert_non_null(strstr(out, "\"peaks\":["));
     snprintf(args, sizeof args, "structure %s --q-max 1 --min-rel 0.5 --quiet", h5);
     assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
-    assert_non_null(strstr(out, "h,k,qx,qy,q,intensity"));
     /* the strongest pair of the striped state is at |q| = g0/2 (half an impurity reciprocal
-     * vector: the doubled period) */
-    assert_non_null(strstr(out, ",0.5,"));
+     * vector: the doubled period); parsed by fields, every printed row has I >= I_max / 2 */
+    size_t n_rows = tu_csv_rows(out);
+    assert_true(n_rows >= 2);
+    int n_max = 0;
+    for (size_t r = 0; r < n_rows; r++) {
+        double rel = tu_csv_num(out, r, "rel_intensity");
+        assert_true(rel >= 0.5 && rel <= 1.0);
+        if (rel == 1.0) {
+            n_max++;
+            /* q is printed with 10 significant digits */
+            assert_close(tu_csv_num(out, r, "q"), 0.5, 1e-9, 0);
+        }
+    }
+    assert_true(n_max >= 1);
 
     /* profile along a1 through impurity 0: 4 steps to the corner of a (4,4) array's cell */
     snprintf(args, sizeof args, "profile %s --quiet", h5);

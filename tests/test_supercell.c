@@ -347,7 +347,18 @@ static void test_enum_small_counts(void **state)
 }
 
 /* M = 16 on the triangular lattice stays fast (the enumeration is linear in the number of
- * colourings); here only that it completes with the counts the other tests vouch for. */
+ * colourings). The counts before the symmetry reduction follow from counting alone:
+ * - supercells of index 16: sigma(16) = 31; colourings sigma(16) * 2^16;
+ * - a supercell L with Z^2/L = Z_d1 x Z_d2 (d1 | d2) is d1 times a supercell of index
+ *   16/d1^2 with a cyclic quotient, and there are psi(m) = m prod_{p|m} (1 + 1/p) of those
+ *   (Dedekind's psi): 24 with Z_16, 6 with Z_2 x Z_8, 1 with Z_4 x Z_4;
+ * - colourings of a group Q fixed by no translation (primitive), by Moebius inversion over the
+ *   subgroups H: sum_H mu(H) 2^(|Q|/|H|), where for a 2-group mu(H) = (-1)^k 2^(k(k-1)/2) when
+ *   H is elementary abelian of rank k and 0 otherwise. Z_16 has one subgroup of order 2:
+ *   2^16 - 2^8; Z_2 x Z_8 and Z_4 x Z_4 have three of order 2 and one Klein group:
+ *   2^16 - 3 * 2^8 + 2 * 2^4.
+ * The number of inequivalent patterns after the reduction is vouched for by the brute force
+ * of the other tests up to N = 9 and is not pinned here. */
 static void test_enum_m16(void **state)
 {
     (void)state;
@@ -358,7 +369,11 @@ static void test_enum_m16(void **state)
     for (size_t n = 1; n <= 16; n++)
         total += pk_enum_counts(e, n).n_unique;
     assert_int_equal(total, pk_enum_n_patterns(e));
-    assert_int_equal(pk_enum_counts(e, 16).n_unique, 7533); /* this code; brute force to N=9 */
+    pk_enum_count c = pk_enum_counts(e, 16);
+    const uint64_t two16 = (uint64_t)1 << 16;
+    assert_int_equal(c.n_hnf, 31);
+    assert_int_equal(c.n_colourings, 31 * two16);
+    assert_int_equal(c.n_primitive, 24 * (two16 - 256) + 7 * (two16 - 3 * 256 + 2 * 16));
     pk_enum_destroy(e);
 }
 

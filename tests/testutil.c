@@ -59,3 +59,122 @@ int tu_run_cli(const char *args, char *out, size_t cap)
         return -1;
     return WEXITSTATUS(st);
 }
+
+int tu_run_cli_stdout(const char *args, char *out, size_t cap)
+{
+    char a[4096];
+    snprintf(a, sizeof a, "%s 2>/dev/null", args);
+    return tu_run_cli(a, out, cap);
+}
+
+/* -- CSV -- */
+
+/* Start of the header line (the first line not starting with '#'). */
+static const char *csv_header(const char *csv)
+{
+    const char *p = csv;
+    while (*p == '#') {
+        p = strchr(p, '\n');
+        if (!p)
+            fail_msg("CSV without a header line:\n%s", csv);
+        p++;
+    }
+    return p;
+}
+
+/* Copy field i of the line at p (quotes removed, "" inside quotes is one quote); 0 if the line
+ * has fewer fields. */
+static int csv_field(const char *p, size_t i, char *buf, size_t cap)
+{
+    size_t f = 0;
+    while (1) {
+        size_t n = 0;
+        int quoted = *p == '"';
+        if (quoted)
+            p++;
+        while (*p && (quoted || (*p != ',' && *p != '\n'))) {
+            if (quoted && *p == '"') {
+                if (p[1] == '"')
+                    p++;
+                else {
+                    quoted = 0;
+                    p++;
+                    continue;
+                }
+            }
+            if (f == i && n + 1 < cap)
+                buf[n++] = *p;
+            p++;
+        }
+        if (f == i) {
+            buf[n] = '\0';
+            return 1;
+        }
+        if (*p != ',')
+            return 0;
+        p++;
+        f++;
+    }
+}
+
+size_t tu_csv_rows(const char *csv)
+{
+    const char *p = strchr(csv_header(csv), '\n');
+    size_t n = 0;
+    while (p && p[1]) {
+        n++;
+        p = strchr(p + 1, '\n');
+    }
+    return n;
+}
+
+const char *tu_csv_str(const char *csv, size_t row, const char *col, char *buf, size_t cap)
+{
+    const char *h = csv_header(csv);
+    size_t i = 0;
+    char name[128];
+    while (1) {
+        if (!csv_field(h, i, name, sizeof name))
+            fail_msg("CSV has no column '%s':\n%s", col, csv);
+        if (strcmp(name, col) == 0)
+            break;
+        i++;
+    }
+    const char *p = strchr(h, '\n');
+    for (size_t r = 0; p && r < row; r++)
+        p = strchr(p + 1, '\n');
+    if (!p || !p[1])
+        fail_msg("CSV has no data row %zu:\n%s", row, csv);
+    if (!csv_field(p + 1, i, buf, cap))
+        fail_msg("CSV row %zu has no field '%s':\n%s", row, col, csv);
+    return buf;
+}
+
+double tu_csv_num(const char *csv, size_t row, const char *col)
+{
+    char buf[128], *end;
+    tu_csv_str(csv, row, col, buf, sizeof buf);
+    double v = strtod(buf, &end);
+    if (end == buf || *end)
+        fail_msg("CSV field '%s' of row %zu is not a number: '%s'", col, row, buf);
+    return v;
+}
+
+/* -- JSON -- */
+
+json_t *tu_json_parse(const char *text)
+{
+    json_error_t e;
+    json_t *j = json_loads(text, 0, &e);
+    if (!j)
+        fail_msg("not valid JSON (%s at line %d, column %d):\n%s", e.text, e.line, e.column, text);
+    return j;
+}
+
+double tu_json_num(const json_t *o, const char *key)
+{
+    json_t *v = json_object_get(o, key);
+    if (!v || !json_is_number(v))
+        fail_msg("JSON member '%s' missing or not a number", key);
+    return json_number_value(v);
+}

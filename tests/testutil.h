@@ -9,6 +9,7 @@
 #include <stdint.h>
 
 #include <cmocka.h>
+#include <jansson.h>
 
 #include "pucker/pucker.h"
 
@@ -16,8 +17,8 @@
 #define assert_close(got, want, rtol, atol)                                                        \
     do {                                                                                           \
         double g_ = (got), w_ = (want);                                                            \
-        if (!(fabs(g_ - w_) <= (atol) + (rtol) * fabs(w_)))                                        \
-            fail_msg("%s = %.17g, want %.17g (rtol %g, atol %g)", #got, g_, w_, (double)(rtol),   \
+        if (!(fabs(g_ - w_) <= (atol) + (rtol)*fabs(w_)))                                          \
+            fail_msg("%s = %.17g, want %.17g (rtol %g, atol %g)", #got, g_, w_, (double)(rtol),    \
                      (double)(atol));                                                              \
     } while (0)
 
@@ -35,5 +36,24 @@ double *tu_perturbed_state(const pk_model *m, double amp, double strain, uint64_
 /* Run the CLI ($PUCKER, default ./pucker) with a shell command line suffix; capture stdout+stderr
  * into out (NUL-terminated, truncated to cap) and return the exit status (-1 if it did not run). */
 int tu_run_cli(const char *args, char *out, size_t cap);
+
+/* The same with stderr discarded: out holds stdout only (for output that is parsed). */
+int tu_run_cli_stdout(const char *args, char *out, size_t cap);
+
+/* -- parsed output: CSV by fields, JSON by jansson; each fails the test on malformed input -- */
+
+/* Data rows of CSV text: lines starting with '#' are comments, the first other line is the
+ * header. */
+size_t tu_csv_rows(const char *csv);
+/* Field `col` (a header name) of data row `row` (0-based), unquoted, into buf; fails the test
+ * when the column or row does not exist. Returns buf. */
+const char *tu_csv_str(const char *csv, size_t row, const char *col, char *buf, size_t cap);
+/* The same as a number (the whole field must parse; "nan" and "inf" are accepted). */
+double tu_csv_num(const char *csv, size_t row, const char *col);
+
+/* Parse JSON text or fail with jansson's message and position. The caller json_decref()s. */
+json_t *tu_json_parse(const char *text);
+/* Member `key` of object o as a number (integer or real), failing when absent or not a number. */
+double tu_json_num(const json_t *o, const char *key);
 
 #endif
