@@ -81,24 +81,6 @@ static void test_help(void **state)
     }
 }
 
-/* Crude JSON field check: "key": present. */
-static void expect_key(const char *json, const char *key)
-{
-    char pat[64];
-    snprintf(pat, sizeof pat, "\"%s\":", key);
-    if (!strstr(json, pat))
-        fail_msg("JSON lacks %s: %s", key, json);
-}
-
-static double json_number(const char *json, const char *key)
-{
-    char pat[64];
-    snprintf(pat, sizeof pat, "\"%s\":", key);
-    const char *p = strstr(json, pat);
-    assert_non_null(p);
-    return strtod(p + strlen(pat), NULL);
-}
-
 static void test_relax_json_and_save(void **state)
 {
     (void)state;
@@ -109,20 +91,35 @@ static void test_relax_json_and_save(void **state)
     char args[512];
     snprintf(args, sizeof args,
              "relax --hex 8 --array 4,4 --gamma 40 --pattern +-+- --json --quiet --save %s", path);
-    int st = tu_run_cli(args, out, sizeof out);
+    int st = tu_run_cli_stdout(args, out, sizeof out);
     if (st != 0)
         fail_msg("relax failed (%d): %s", st, out);
-    const char *keys[] = {"lattice", "cell", "n_nodes", "n_impurities", "eps", "k",
-                          "kappa_tilde", "gamma", "energy", "e_stretch", "e_bend", "max_grad",
-                          "converged", "iterations", "evaluations", "area", "delta_area",
-                          "heights", "rms_height", "method", "seconds", "omega0_convention"};
+    json_t *j = tu_json_parse(out);
+    const char *keys[] = {"lattice",     "cell",
+                          "n_nodes",     "n_impurities",
+                          "eps",         "k",
+                          "kappa_tilde", "gamma",
+                          "energy",      "e_stretch",
+                          "e_bend",      "max_grad",
+                          "converged",   "iterations",
+                          "evaluations", "area",
+                          "delta_area",  "heights",
+                          "rms_height",  "method",
+                          "seconds",     "omega0_convention"};
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
-        expect_key(out, keys[i]);
-    assert_non_null(strstr(out, "\"converged\":true"));
-    assert_int_equal((long)json_number(out, "n_nodes"), 192);
-    assert_int_equal((long)json_number(out, "n_impurities"), 4);
-    assert_close(json_number(out, "gamma"), 40.0, 1e-12, 0);
-    double energy = json_number(out, "energy");
+        if (!json_object_get(j, keys[i]))
+            fail_msg("relax --json lacks %s: %s", keys[i], out);
+    assert_true(json_is_true(json_object_get(j, "converged")));
+    assert_int_equal((long)tu_json_num(j, "n_nodes"), 192);
+    assert_int_equal((long)tu_json_num(j, "n_impurities"), 4);
+    assert_int_equal(json_array_size(json_object_get(j, "heights")), 4);
+    assert_close(tu_json_num(j, "gamma"), 40.0, 1e-12, 0);
+    /* kappa_tilde = 4 Omega0 k / (3 gamma), Omega0 = 2 sqrt(3) eps (the paper's convention) */
+    assert_close(tu_json_num(j, "kappa_tilde"), 8.0 * sqrt(3.0) * 0.1 / (3.0 * 40.0), 1e-14, 0);
+    assert_close(tu_json_num(j, "energy"), tu_json_num(j, "e_stretch") + tu_json_num(j, "e_bend"),
+                 1e-14, 0);
+    double energy = tu_json_num(j, "energy");
+    json_decref(j);
 
     /* the saved state reads back to the same model and energy */
     pk_model *m = NULL;

@@ -40,13 +40,15 @@ double *tu_perturbed_state(const pk_model *m, double amp, double strain, uint64_
     return x;
 }
 
-int tu_run_cli(const char *args, char *out, size_t cap)
+/* Run $PUCKER with args and the given stderr redirection; stdout (and stderr if redirected
+ * there) into out. */
+static int run_cli(const char *args, const char *redirect, char *out, size_t cap)
 {
     const char *bin = getenv("PUCKER");
     if (!bin || !*bin)
         bin = "./pucker";
     char cmd[4096];
-    snprintf(cmd, sizeof cmd, "%s %s 2>&1", bin, args);
+    snprintf(cmd, sizeof cmd, "%s %s %s", bin, args, redirect);
     FILE *p = popen(cmd, "r");
     if (!p)
         return -1;
@@ -60,11 +62,14 @@ int tu_run_cli(const char *args, char *out, size_t cap)
     return WEXITSTATUS(st);
 }
 
+int tu_run_cli(const char *args, char *out, size_t cap)
+{
+    return run_cli(args, "2>&1", out, cap);
+}
+
 int tu_run_cli_stdout(const char *args, char *out, size_t cap)
 {
-    char a[4096];
-    snprintf(a, sizeof a, "%s 2>/dev/null", args);
-    return tu_run_cli(a, out, cap);
+    return run_cli(args, "2>/dev/null", out, cap);
 }
 
 /* -- CSV -- */
