@@ -94,7 +94,7 @@ mutate: deps
 coverage: deps
 	@command -v gcovr >/dev/null || { echo "make coverage needs gcovr: apt-get install -y gcovr"; exit 1; }
 	@find build-cov -name '*.gcda' -delete 2>/dev/null || true
-	-$(MAKE) --no-print-directory BUILD=build-cov CFLAGS="-O0 -g --coverage" LDFLAGS="--coverage" \
+	-$(MAKE) --no-print-directory BUILD=build-cov CFLAGS="-O0 -g --coverage -fprofile-update=atomic" LDFLAGS="--coverage" \
 	  PUCKER_BIN=build-cov/pucker test-run
 	gcovr --root . --object-directory build-cov --filter 'src/' --txt build-cov/coverage.txt \
 	  --print-summary build-cov

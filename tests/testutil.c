@@ -57,6 +57,11 @@ static int run_cli(const char *args, const char *redirect, char *out, size_t cap
     while (fgetc(p) != EOF) {
     }
     int st = pclose(p);
+    /* a sanitizer build of the CLI reports undefined behaviour on stderr only: never let a
+     * test that expects a failure swallow it */
+    if (strstr(out, ": runtime error: ") || strstr(out, "ERROR: AddressSanitizer") ||
+        strstr(out, "ERROR: LeakSanitizer"))
+        fail_msg("sanitizer report from pucker %s:\n%s", args, out);
     if (st == -1 || !WIFEXITED(st))
         return -1;
     return WEXITSTATUS(st);
