@@ -543,6 +543,123 @@ static void test_anneal_no_drift_no_spin(void **state)
     pk_freesheet_destroy(s);
 }
 
+/* -- small pins: the cell area, an ill-conditioned least-squares solve, equipartition -- */
+
+/* The area of the deformed cell is det(F) times the reference area, F = I + [[exx, exy],
+ * [exy, eyy]]; the reference area is the number of nodes times sqrt(3)/2. */
+static void test_cell_area(void **state)
+{
+    (void)state;
+    pk_impurities one = {0};
+    one.kind = PK_IMP_SINGLE;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(3), one, 0.1, 1.0, 0.1);
+    size_t nn = pk_model_n_nodes(m);
+    double *x = tu_perturbed_state(m, 0.01, 0.0, 5);
+    x[3 * nn] = 0.03, x[3 * nn + 1] = -0.02, x[3 * nn + 2] = 0.05;
+    pk_ws_cells *w = pk_ws_cells_create(m, NULL);
+    pk_observables obs;
+    assert_int_equal(pk_observe(m, w, x, &obs, NULL, NULL, NULL, NULL), PK_OK);
+    double a0 = (double)nn * sqrt(3.0) / 2.0, det = 1.03 * 0.98 - 0.05 * 0.05;
+    assert_close(obs.ref_area, a0, 1e-14, 0); /* round-off */
+    assert_close(obs.area, det * a0, 1e-14, 0);
+    assert_close(obs.delta_area, (det - 1.0) * a0, 1e-12, 0);
+    pk_ws_cells_destroy(w);
+    free(x);
+    pk_model_destroy(m);
+}
+
+/* A full-rank but ill-conditioned least-squares problem (condition ~ 1e7: the 8 x 4
+ * Vandermonde matrix of t = 1.00 .. 1.07) with an exact solution: the default cut-off (machine
+ * epsilon) keeps every singular value and recovers it; a cut-off above 1e-7 would drop one. */
+static void test_dense_lstsq_ill_conditioned(void **state)
+{
+    (void)state;
+    double a[32], b[8], want[4] = {1.0, -2.0, 0.5, 3.0}, x[4], sv[4];
+    for (int i = 0; i < 8; i++) {
+        double t = 1.0 + 0.01 * i, p = 1.0;
+        b[i] = 0.0;
+        for (int j = 0; j < 4; j++, p *= t) {
+            a[4 * i + j] = p;
+            b[i] += p * want[j];
+        }
+    }
+    pk_dense_lstsq_info info;
+    pk_err err;
+    assert_int_equal(pk_dense_lstsq(8, 4, a, b, 0.0, x, sv, &info, &err), PK_OK);
+    assert_int_equal(info.rank, 4);
+    assert_true(sv[3] / sv[0] < 1e-6 && sv[3] / sv[0] > 1e-12); /* the test data */
+    /* error ~ condition x epsilon ~ 1e-9 */
+    for (int j = 0; j < 4; j++)
+        assert_close(x[j], want[j], 0, 1e-6);
+    assert_true(info.residual < 1e-10);
+}
+
+typedef struct {
+    long n, cap;   /* snapshots kept, room for them */
+    double *e, *t; /* energy and temperature of each */
+} equi_ctx;
+
+static void equi_progress(void *vctx, long step, long n_steps, double temperature, double energy)
+{
+    equi_ctx *c = vctx;
+    if (c->n < c->cap && step > n_steps / 5 && step <= 4 * n_steps / 5) {
+        c->e[c->n] = energy;
+        c->t[c->n] = temperature;
+        c->n++;
+    }
+}
+
+/* Equipartition during the Langevin dynamics: in the middle of the schedule the potential energy
+ * above the quenched minimum averages (n_dof - 6)/2 T (harmonic modes, the six rigid-body ones
+ * carry none); the average over 600 snapshots has a statistical error of a few percent
+ * (correlated snapshots of a quantity whose relative spread is sqrt(2/n_dof) ~ 10 %), the
+ * anharmonicity at T = 1e-3 a few more: 20 % is a wide margin. A thermostat without noise gives
+ * a cold sheet (ratio ~ 0). */
+static void test_anneal_equipartition(void **state)
+{
+    (void)state;
+    pk_impurities none = {0};
+    none.kind = PK_IMP_NONE;
+    pk_params p = {0.1, 1.0, 1.0};
+    pk_err err;
+    pk_freesheet *s = pk_freesheet_create(4, &none, &p, &err);
+    if (!s)
+        fail_msg("pk_freesheet_create: %s", err.msg);
+    size_t nn = pk_freesheet_n_nodes(s);
+    double *x = malloc(3 * nn * sizeof *x);
+    assert_non_null(x);
+    pk_freesheet_reference_state(s, x);
+    pk_freesheet_anneal_opts o = pk_freesheet_anneal_opts_default();
+    o.steps = 6000;
+    o.t0 = 2e-3;
+    o.dz0 = 0.0;
+    o.seed = 11;
+    o.progress_every = 6;
+    equi_ctx c = {0};
+    c.cap = 1000;
+    c.e = malloc((size_t)c.cap * sizeof *c.e);
+    c.t = malloc((size_t)c.cap * sizeof *c.t);
+    assert_true(c.e && c.t);
+    o.progress = equi_progress;
+    o.progress_ctx = &c;
+    pk_freesheet_anneal_result res;
+    if (pk_freesheet_anneal(s, x, &o, &res, &err) != PK_OK)
+        fail_msg("pk_freesheet_anneal: %s", err.msg);
+    /* the impurity-free sheet's minimum is the flat sheet, energy 0 */
+    assert_close(res.quench.energy, 0.0, 0, 1e-12);
+    double ratio = 0.0;
+    for (long i = 0; i < c.n; i++)
+        ratio += (c.e[i] - res.quench.energy) / (0.5 * (double)(3 * nn - 6) * c.t[i]);
+    ratio /= (double)c.n;
+    print_message("potential energy / ((n_dof - 6) T / 2) = %.3f over %ld snapshots\n", ratio, c.n);
+    assert_true(c.n >= 500);
+    assert_close(ratio, 1.0, 0, 0.2);
+    free(c.e);
+    free(c.t);
+    free(x);
+    pk_freesheet_destroy(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -552,6 +669,9 @@ int main(void)
         cmocka_unit_test(test_fit_weights_duplicated_rows),
         cmocka_unit_test(test_hessian_strain_border),
         cmocka_unit_test(test_anneal_no_drift_no_spin),
+        cmocka_unit_test(test_anneal_equipartition),
+        cmocka_unit_test(test_cell_area),
+        cmocka_unit_test(test_dense_lstsq_ill_conditioned),
         cmocka_unit_test(test_gamma_c_paper),
     };
     return cmocka_run_group_tests_name("pinned", tests, NULL, NULL);
