@@ -90,13 +90,15 @@ mutate: deps
 	sh scripts/mutate.sh $(MUTANTS)
 
 # Line coverage of the library and the CLI by make test, in its own build tree (gcovr from Debian:
-# apt-get install -y gcovr). The table goes to stdout and build-cov/coverage.txt.
+# apt-get install -y gcovr). The table goes to stdout and build-cov/coverage.txt. Counters are
+# updated atomically (the evaluation threads); objects built before that flag can still carry
+# negative branch counts, which gcovr would refuse: their lines are skipped, line counts are kept.
 coverage: deps
 	@command -v gcovr >/dev/null || { echo "make coverage needs gcovr: apt-get install -y gcovr"; exit 1; }
 	@find build-cov -name '*.gcda' -delete 2>/dev/null || true
 	-$(MAKE) --no-print-directory BUILD=build-cov CFLAGS="-O0 -g --coverage -fprofile-update=atomic" LDFLAGS="--coverage" \
 	  PUCKER_BIN=build-cov/pucker test-run
-	gcovr --root . --object-directory build-cov --filter 'src/' --txt build-cov/coverage.txt \
+	gcovr --root . --object-directory build-cov --filter 'src/' --gcov-ignore-parse-errors --txt build-cov/coverage.txt \
 	  --print-summary build-cov
 	@cat build-cov/coverage.txt
 

@@ -660,6 +660,43 @@ static void test_anneal_equipartition(void **state)
     pk_freesheet_destroy(s);
 }
 
+/* Rest lengths by the rule of docs/model.md, counted here from the impurity ends of each bond:
+ * a0 (1 + eps n) for a host bond with n impurity ends (triangular host, square short bonds),
+ * sqrt(l_i^2 + l_j^2) for a square diagonal, l = 1 + eps at an impurity end, else 1. The
+ * impurities are neighbours, so bonds with two impurity ends exist. */
+static void test_rest_lengths_adjacent_impurities(void **state)
+{
+    (void)state;
+    const long tri_sites[] = {0, 0, 1, 0}, sq_sites[] = {0, 0, 1, 1};
+    struct {
+        pk_lattice_kind kind;
+        pk_cell cell;
+        const long *sites;
+    } cases[] = {{PK_LATTICE_TRI, pk_cell_hex(3), tri_sites},
+                 {PK_LATTICE_SQUARE, pk_cell_square(2), sq_sites}};
+    double eps = 0.1;
+    for (size_t ci = 0; ci < 2; ci++) {
+        pk_impurities imp = {0};
+        imp.kind = PK_IMP_SITES;
+        imp.n_sites = 2;
+        imp.sites = cases[ci].sites;
+        pk_model *m = tu_model(cases[ci].kind, cases[ci].cell, imp, eps, 1.0, 0.1);
+        const pk_mesh *mesh = pk_model_mesh(m);
+        size_t n_two = 0;
+        for (size_t b = 0; b < pk_mesh_n_bonds(mesh); b++) {
+            pk_bond bd = pk_mesh_bond(mesh, b);
+            int ei = pk_model_impurity_of_node(m, bd.i) >= 0;
+            int ej = pk_model_impurity_of_node(m, bd.j) >= 0;
+            double li = ei ? 1.0 + eps : 1.0, lj = ej ? 1.0 + eps : 1.0;
+            double want = bd.is_diagonal ? sqrt(li * li + lj * lj) : 1.0 + eps * (ei + ej);
+            assert_close(pk_model_rest_length(m, b), want, 1e-15, 0);
+            n_two += ei && ej;
+        }
+        assert_true(n_two >= 1); /* the test data: a bond joins the two impurities */
+        pk_model_destroy(m);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -671,6 +708,7 @@ int main(void)
         cmocka_unit_test(test_anneal_no_drift_no_spin),
         cmocka_unit_test(test_anneal_equipartition),
         cmocka_unit_test(test_cell_area),
+        cmocka_unit_test(test_rest_lengths_adjacent_impurities),
         cmocka_unit_test(test_dense_lstsq_ill_conditioned),
         cmocka_unit_test(test_gamma_c_paper),
     };
