@@ -4,6 +4,7 @@
  * decides, per-impurity energies against the total, the coupling fit against brute-force refits
  * and duplicated rows, and annealing that neither drifts nor spins. */
 #include "testutil.h"
+#include "util/dense_internal.h"
 
 #include <lapacke.h>
 #include <stdio.h>
