@@ -1,32 +1,92 @@
 # pucker: build the library, the CLI and the tests.
-#   make            library (build/libpucker.a) and CLI (./pucker)
-#   make test       build and run the cmocka test suite
+#   make            library (build/libpucker.a, build/libpucker.so.*), CLI (./pucker), pkg-config
+#                   file and man pages (build/pucker.pc, build/man/); installs nothing
+#   make install    install them under PREFIX (default /usr/local; DESTDIR for staging);
+#                   make uninstall removes them again
+#   make test       install missing Debian packages (as root), build and run the test suite
 #   make check-asan the test suite under AddressSanitizer + UBSan (separate build tree)
 #   make bench      benchmarks (see docs/performance.md); side by side with LAMMPS when lmp is
 #                   installed (make bench-deps installs Debian's lammps, as root)
-#   make demo       the main job on a default: relax a single impurity and a (4,4) array
+#   make demo       install missing Debian packages (as root), build, and run the main job on a
+#                   default: relax a single impurity and a (4,4) array
 #   make reproduce  the paper's measurements (data in results/, figures in docs/figures/);
 #                   make reproduce-quick is the same on smaller systems
 #   make catalog    regenerate the catalogs under catalog/ and their reports
 #   make fuzz       libFuzzer harnesses, FUZZ_SECONDS each (default 60)
 #   make deps       install the Debian packages the build needs (as root)
+# Only deps, demo and test (and the targets that call them: check-asan, bench, fuzz) run
+# scripts/ensure-deps.sh; a plain make never installs packages.
 
 CC ?= cc
+CXX ?= c++
 CFLAGS ?= -O2 -g
 BUILD ?= build
 PUCKER_BIN ?= pucker
 override CFLAGS += -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -MMD -MP -Iinclude -Isrc
 
-PKGS := nlopt lapacke hdf5 cmocka jansson
-PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
-PKG_LIBS := $(shell pkg-config --libs nlopt lapacke hdf5 jansson 2>/dev/null) -lhdf5_hl
-CHOLMOD_CFLAGS := -I/usr/include/suitesparse
-CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
+# -- version (from include/pucker/version.h) and the shared library's names --
+VERSION := $(shell sed -n 's/^\#define PUCKER_VERSION "\(.*\)"/\1/p' include/pucker/version.h)
+VERSION_WORDS := $(subst ., ,$(VERSION))
+VERSION_MAJOR := $(word 1,$(VERSION_WORDS))
+VERSION_MINOR := $(word 2,$(VERSION_WORDS))
+SONAME := libpucker.so.$(VERSION_MAJOR)
+SO_FILE := libpucker.so.$(VERSION_MAJOR).$(VERSION_MINOR)
+
+# -- dependencies: pkg-config where a .pc exists --
+# Modules the library needs (also the Requires.private of pucker.pc), the CLI's own, the tests'.
+PKGS_LIB := nlopt lapacke hdf5 openblas
+PKGS_CLI := jansson
+PKGS_TEST := cmocka
+# The Debian package behind each module, for the error message.
+deb_nlopt := libnlopt-dev
+deb_lapacke := liblapacke-dev
+deb_hdf5 := libhdf5-dev
+deb_openblas := libopenblas-dev
+deb_jansson := libjansson-dev
+deb_cmocka := libcmocka-dev
+# SuiteSparse 5 in Debian ships no cholmod.pc: its include directory is the one fixed path.
+CHOLMOD_INCDIR ?= /usr/include/suitesparse
+CHOLMOD_CFLAGS := -I$(CHOLMOD_INCDIR)
 # libgomp (CHOLMOD's own OpenMP runtime): src/stability/hessian.c switches CHOLMOD's OpenMP loops off
-CHOLMOD_LIBS += -lgomp
+CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig -lgomp
+# hdf5.pc has no high-level library; its -L makes -lhdf5_hl resolve
+PRIVATE_LIBS := -lhdf5_hl $(CHOLMOD_LIBS) -lpthread -lm
+
+PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS_LIB) $(PKGS_CLI) $(PKGS_TEST) 2>/dev/null)
+LIB_LIBS := $(shell pkg-config --libs $(PKGS_LIB) 2>/dev/null) $(PRIVATE_LIBS)
+LDLIBS := $(shell pkg-config --libs $(PKGS_CLI) 2>/dev/null) $(LIB_LIBS)
+TEST_LIBS := $(shell pkg-config --libs $(PKGS_TEST) 2>/dev/null)
 override CFLAGS += $(PKG_CFLAGS) $(CHOLMOD_CFLAGS)
-LDLIBS := $(PKG_LIBS) $(CHOLMOD_LIBS) -lopenblas -lpthread -lm
-TEST_LIBS := $(shell pkg-config --libs cmocka 2>/dev/null)
+
+# The checks stop the build with the package to install. They are evaluated only when this make
+# builds something itself: the goals that run scripts/ensure-deps.sh first (test, demo, ...)
+# build in a sub-make, which checks after the packages were installed.
+DEPS_FIRST_GOALS := deps test demo check-asan bench bench-deps fuzz clean format uninstall
+BUILD_GOALS := $(filter-out $(DEPS_FIRST_GOALS),$(or $(MAKECMDGOALS),all))
+pkg_missing = $(if $(shell pkg-config --exists $(1) 2>/dev/null && echo y),,$(error \
+  pkg-config module '$(1)' not found: install the Debian package $(deb_$(1)) \
+  (apt-get install -y $(deb_$(1)), or make deps as root)))
+ifneq ($(BUILD_GOALS),)
+ifeq ($(shell command -v pkg-config),)
+$(error pkg-config not found: install the Debian package pkg-config (or make deps as root))
+endif
+$(foreach p,$(PKGS_LIB) $(PKGS_CLI),$(call pkg_missing,$(p)))
+ifeq ($(wildcard $(CHOLMOD_INCDIR)/cholmod.h),)
+$(error cholmod.h not found in $(CHOLMOD_INCDIR): install the Debian package libsuitesparse-dev \
+  (or set CHOLMOD_INCDIR))
+endif
+ifneq ($(filter test-run $(BUILD)/tests/%,$(BUILD_GOALS)),)
+$(foreach p,$(PKGS_TEST),$(call pkg_missing,$(p)))
+endif
+endif
+
+# -- installation directories (GNU conventions; DESTDIR is prepended to each) --
+PREFIX ?= /usr/local
+BINDIR ?= $(PREFIX)/bin
+LIBDIR ?= $(PREFIX)/lib
+INCLUDEDIR ?= $(PREFIX)/include
+MANDIR ?= $(PREFIX)/share/man
+PKGCONFIGDIR ?= $(LIBDIR)/pkgconfig
 
 # Library parts, one folder each (docs/architecture.md); the CLI sits on top in src/cli/.
 LIB_PARTS := util geometry mechanics stability explorer analysis theory landscape distributed
@@ -40,9 +100,17 @@ TESTUTIL_OBJ := $(BUILD)/tests/testutil.o
 BENCH_SRC := $(wildcard bench/*.c)
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 
-.PHONY: fuzz all pucker-bin test test-run check-asan bench bench-deps demo deps clean format reproduce reproduce-quick catalog
-all: deps
-	@$(MAKE) --no-print-directory $(PUCKER_BIN)
+EXAMPLE_SRC := $(wildcard examples/*.c)
+EXAMPLE_BIN := $(EXAMPLE_SRC:examples/%.c=$(BUILD)/examples/%)
+TEST_SCRIPTS := $(wildcard tests/test_*.sh)
+HEADERS := $(wildcard include/pucker/*.h)
+MAN_STAMP := $(BUILD)/man/.stamp
+
+.PHONY: fuzz all lib man test test-run check-asan bench bench-deps demo deps clean format \
+  reproduce reproduce-quick catalog install uninstall examples FORCE
+all: lib $(PUCKER_BIN) man
+
+lib: $(BUILD)/libpucker.a $(BUILD)/$(SO_FILE) $(BUILD)/pucker.pc
 
 # Keep the test and benchmark objects: as implicit intermediates make would delete them after
 # linking, and a later make racing that deletion has linked an empty object.
@@ -51,6 +119,22 @@ all: deps
 $(BUILD)/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@
+
+# The library's objects serve both libpucker.a and libpucker.so: position-independent, and with
+# -fno-semantic-interposition the compiler still inlines and calls the library's own global
+# functions directly, as in a non-PIC build (bench_core --quick, one thread, load 12 on 2 cores:
+# 8.71 and 7.96 ns/node at R = 16, 48 against 8.90 and 8.97 before; same evaluations and
+# energies).
+LIB_CFLAGS := -fPIC -fno-semantic-interposition
+$(LIB_OBJ): override CFLAGS += $(LIB_CFLAGS)
+
+# Objects are rebuilt when the compiler or its flags change (e.g. a tree built before the
+# library was position-independent): $(BUILD)/.flags holds the last command line.
+$(BUILD)/.flags: FORCE
+	@mkdir -p $(BUILD)
+	@echo '$(CC) $(CFLAGS) $(LIB_CFLAGS)' > $@.tmp
+	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
+$(LIB_OBJ) $(CLI_OBJ): $(BUILD)/.flags
 
 # The energy kernel's row loops are written for SIMD (src/mechanics/energy.c): let the compiler vectorise
 # them, sqrt included (-fno-math-errno only drops errno for sqrt of a negative, which never occurs
@@ -61,22 +145,72 @@ $(BUILD)/libpucker.a: $(LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
+# The shared library carries its soname (libpucker.so.MAJOR) and its own dependencies, and
+# --no-undefined makes a symbol that nothing provides a link error here rather than in a user's
+# program. The symlinks in the build tree let the tests link with -L$(BUILD) -lpucker.
+$(BUILD)/$(SO_FILE): $(LIB_OBJ)
+	$(CC) $(CFLAGS) $(LDFLAGS) -shared -Wl,-soname,$(SONAME) -Wl,--no-undefined -o $@ $^ $(LIB_LIBS)
+	ln -sf $(SO_FILE) $(BUILD)/$(SONAME)
+	ln -sf $(SONAME) $(BUILD)/libpucker.so
+
+# pucker.pc for the install prefix; rewritten only when its text changes (a new PREFIX).
+$(BUILD)/pucker.pc: pucker.pc.in FORCE
+	@mkdir -p $(BUILD)
+	@sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|g' \
+	  -e 's|@VERSION@|$(VERSION)|g' -e 's|@REQUIRES_PRIVATE@|$(PKGS_LIB)|g' \
+	  -e 's|@LIBS_PRIVATE@|$(PRIVATE_LIBS)|g' pucker.pc.in > $@.tmp
+	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; echo "wrote $@"; fi
+
 $(PUCKER_BIN): $(CLI_OBJ) $(BUILD)/libpucker.a
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(CLI_OBJ) $(BUILD)/libpucker.a $(LDLIBS)
+
+# Man pages (pucker(1), pucker-<command>(1)) from the commands' own --help text.
+man: $(MAN_STAMP)
+$(MAN_STAMP): $(PUCKER_BIN) scripts/make-man.sh
+	sh scripts/make-man.sh ./$(PUCKER_BIN) $(BUILD)/man
+	@touch $@
 
 $(BUILD)/tests/%: $(BUILD)/tests/%.o $(TESTUTIL_OBJ) $(BUILD)/libpucker.a
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(TESTUTIL_OBJ) $(BUILD)/libpucker.a $(TEST_LIBS) $(LDLIBS)
 
-# Tests run one executable after another; the CLI tests need ./pucker from the same build.
+# examples/: short programs on the public API, built and run by make test (tests/test_examples.sh)
+examples: $(EXAMPLE_BIN)
+$(BUILD)/examples/%: $(BUILD)/examples/%.o $(BUILD)/libpucker.a
+	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(BUILD)/libpucker.a $(LIB_LIBS)
+
+# Tests run one executable after another; the CLI tests need ./pucker from the same build, the
+# install test (tests/test_install.sh) the library, pucker.pc and the man pages.
 test: deps
 	@$(MAKE) --no-print-directory test-run
 
-test-run: $(TEST_BIN) $(PUCKER_BIN)
-	@PUCKER=./$(PUCKER_BIN) sh scripts/run-tests.sh $(TEST_BIN)
+test-run: $(TEST_BIN) $(EXAMPLE_BIN) all
+	@PUCKER=./$(PUCKER_BIN) PK_BUILD=$(BUILD) PK_CC="$(CC)" PK_CXX="$(CXX)" \
+	  PK_CFLAGS="$(filter -O% -g -fsanitize% -fno-%,$(CFLAGS))" PK_LDFLAGS="$(LDFLAGS)" \
+	  sh scripts/run-tests.sh $(TEST_BIN) $(TEST_SCRIPTS)
 
 check-asan: deps
 	$(MAKE) BUILD=build-asan CFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
 	  LDFLAGS="-fsanitize=address,undefined" PUCKER_BIN=build-asan/pucker test-run
+
+# -- install / uninstall (PREFIX, DESTDIR; directories above) --
+install: all
+	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(LIBDIR) $(DESTDIR)$(INCLUDEDIR)/pucker \
+	  $(DESTDIR)$(PKGCONFIGDIR) $(DESTDIR)$(MANDIR)/man1
+	install -m 755 $(PUCKER_BIN) $(DESTDIR)$(BINDIR)/pucker
+	install -m 644 $(BUILD)/libpucker.a $(DESTDIR)$(LIBDIR)/libpucker.a
+	install -m 755 $(BUILD)/$(SO_FILE) $(DESTDIR)$(LIBDIR)/$(SO_FILE)
+	ln -sf $(SO_FILE) $(DESTDIR)$(LIBDIR)/$(SONAME)
+	ln -sf $(SONAME) $(DESTDIR)$(LIBDIR)/libpucker.so
+	install -m 644 $(HEADERS) $(DESTDIR)$(INCLUDEDIR)/pucker/
+	install -m 644 $(BUILD)/pucker.pc $(DESTDIR)$(PKGCONFIGDIR)/pucker.pc
+	install -m 644 $(BUILD)/man/*.1 $(DESTDIR)$(MANDIR)/man1/
+
+uninstall:
+	rm -f $(DESTDIR)$(BINDIR)/pucker $(DESTDIR)$(LIBDIR)/libpucker.a $(DESTDIR)$(LIBDIR)/libpucker.so \
+	  $(DESTDIR)$(LIBDIR)/$(SONAME) $(DESTDIR)$(LIBDIR)/$(SO_FILE) $(DESTDIR)$(PKGCONFIGDIR)/pucker.pc \
+	  $(DESTDIR)$(MANDIR)/man1/pucker.1 $(DESTDIR)$(MANDIR)/man1/pucker-*.1
+	rm -f $(HEADERS:include/pucker/%=$(DESTDIR)$(INCLUDEDIR)/pucker/%)
+	-rmdir $(DESTDIR)$(INCLUDEDIR)/pucker 2>/dev/null
 
 $(BUILD)/bench/%: $(BUILD)/bench/%.o $(BUILD)/libpucker.a
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(BUILD)/libpucker.a $(LDLIBS)
@@ -92,8 +226,9 @@ bench-deps:
 	  { if [ "$$(id -u)" -eq 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq lammps; \
 	    else echo "run as root: apt-get install -y lammps"; exit 1; fi; }
 
-demo: all
-	./pucker demo
+demo: deps
+	@$(MAKE) --no-print-directory all
+	./$(PUCKER_BIN) demo
 
 # The paper's measurements: data in results/, figures in docs/figures/ (docs/reproduction.md).
 reproduce: all
@@ -136,4 +271,5 @@ format:
 clean:
 	rm -rf build build-asan build-fuzz pucker
 
--include $(LIB_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_BIN:=.d) $(TESTUTIL_OBJ:.o=.d) $(BENCH_BIN:=.d)
+-include $(LIB_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_BIN:=.d) $(TESTUTIL_OBJ:.o=.d) $(BENCH_BIN:=.d) \
+  $(EXAMPLE_BIN:=.d)
