@@ -25,6 +25,33 @@ pk_state_info pk_state_info_default(void)
 
 /* -- writing -- */
 
+/* A numeric attribute as an HDF5 scalar (docs/state-file.md: h5py reads it as a number). The
+ * H5LTset_attribute_* calls write 1-element arrays instead; the reader accepts both. file_type
+ * is the type stored (H5T_IEEE_F64LE, H5T_STD_I32LE), value is in mem_type. Returns 1 or 0. */
+static int set_scalar_attr(hid_t f, const char *obj, const char *name, hid_t file_type,
+                           hid_t mem_type, const void *value)
+{
+    hid_t sp = H5Screate(H5S_SCALAR);
+    if (sp < 0)
+        return 0;
+    hid_t a = H5Acreate_by_name(f, obj, name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    int ok = a >= 0 && H5Awrite(a, mem_type, value) >= 0;
+    if (a >= 0)
+        ok &= H5Aclose(a) >= 0;
+    H5Sclose(sp);
+    return ok;
+}
+
+static int set_double(hid_t f, const char *obj, const char *name, double v)
+{
+    return set_scalar_attr(f, obj, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &v);
+}
+
+static int set_int(hid_t f, const char *obj, const char *name, int v)
+{
+    return set_scalar_attr(f, obj, name, H5T_STD_I32LE, H5T_NATIVE_INT, &v);
+}
+
 static int write_all(hid_t f, const pk_model *m, const double *x, const pk_state_info *info)
 {
     const pk_mesh *mesh = pk_model_mesh(m);
@@ -34,8 +61,7 @@ static int write_all(hid_t f, const pk_model *m, const double *x, const pk_state
     const pk_impurities *imp = pk_model_impurities(m);
     int ok = 1;
     ok &= H5LTset_attribute_string(f, "/", "format", PK_STATE_FORMAT) >= 0;
-    int schema = PK_STATE_SCHEMA;
-    ok &= H5LTset_attribute_int(f, "/", "schema_version", &schema, 1) >= 0;
+    ok &= set_int(f, "/", "schema_version", PK_STATE_SCHEMA);
     ok &= H5LTset_attribute_string(f, "/", "pucker_version", PUCKER_VERSION) >= 0;
 
     hid_t g = H5Gcreate2(f, "/model", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
@@ -43,10 +69,10 @@ static int write_all(hid_t f, const pk_model *m, const double *x, const pk_state
     H5Gclose(g);
     ok &= H5LTset_attribute_string(f, "/model", "lattice",
                                    pk_lattice_name(pk_mesh_lattice(mesh))) >= 0;
-    ok &= H5LTset_attribute_double(f, "/model", "eps", &p.eps, 1) >= 0;
-    ok &= H5LTset_attribute_double(f, "/model", "k", &p.k, 1) >= 0;
-    ok &= H5LTset_attribute_double(f, "/model", "kappa_tilde", &p.kappa_tilde, 1) >= 0;
-    ok &= H5LTset_attribute_double(f, "/model", "gamma", &info->gamma, 1) >= 0;
+    ok &= set_double(f, "/model", "eps", p.eps);
+    ok &= set_double(f, "/model", "k", p.k);
+    ok &= set_double(f, "/model", "kappa_tilde", p.kappa_tilde);
+    ok &= set_double(f, "/model", "gamma", info->gamma);
     ok &= H5LTset_attribute_string(f, "/model", "omega0_convention",
                                    pk_omega0_name(info->omega0)) >= 0;
     ok &= H5LTset_attribute_string(f, "/model", "impurity_kind", pk_imp_kind_name(imp->kind)) >= 0;
@@ -95,12 +121,12 @@ static int write_all(hid_t f, const pk_model *m, const double *x, const pk_state
     for (size_t n = 0; n < nn; n++)
         pk_model_node_cartesian(m, x, n, &dbuf[3 * n]);
     ok &= H5LTmake_dataset_double(f, "/state/positions", 2, dx, dbuf) >= 0;
-    ok &= H5LTset_attribute_double(f, "/state", "energy", &info->energy.total, 1) >= 0;
-    ok &= H5LTset_attribute_double(f, "/state", "e_stretch", &info->energy.stretch, 1) >= 0;
-    ok &= H5LTset_attribute_double(f, "/state", "e_bend", &info->energy.bend, 1) >= 0;
-    ok &= H5LTset_attribute_double(f, "/state", "max_grad", &info->max_grad, 1) >= 0;
+    ok &= set_double(f, "/state", "energy", info->energy.total);
+    ok &= set_double(f, "/state", "e_stretch", info->energy.stretch);
+    ok &= set_double(f, "/state", "e_bend", info->energy.bend);
+    ok &= set_double(f, "/state", "max_grad", info->max_grad);
     ok &= H5LTset_attribute_string(f, "/state", "method", info->method) >= 0;
-    ok &= H5LTset_attribute_int(f, "/state", "converged", &info->converged, 1) >= 0;
+    ok &= set_int(f, "/state", "converged", info->converged);
     free(buf);
     free(dbuf);
     return ok;
