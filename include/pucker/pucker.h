@@ -9,6 +9,7 @@
 #include "pucker/energy.h"
 #include "pucker/error.h"
 #include "pucker/explore.h"
+#include "pucker/export.h"
 #include "pucker/fit.h"
 #include "pucker/fourier.h"
 #include "pucker/freesheet.h"

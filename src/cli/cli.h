@@ -179,5 +179,6 @@ int cmd_structure(int argc, char **argv);
 int cmd_profile(int argc, char **argv);
 int cmd_catalog(int argc, char **argv);
 int cmd_anneal(int argc, char **argv);
+int cmd_export(int argc, char **argv);
 
 #endif

@@ -17,6 +17,7 @@ static const command commands[] = {
     {"candidates", cmd_candidates, "relax the named candidate states into a catalog"},
     {"cylinder", cmd_cylinder, "bending energy of lattice cylinders vs the continuum (App. B)"},
     {"demo", cmd_demo, "the main job on a sensible default (single impurity, (4,4) array)"},
+    {"export", cmd_export, "a state or catalog minima as XYZ (ASE, OVITO), VTP (ParaView), CSV"},
     {"enumerate", cmd_enumerate, "relax every inequivalent pattern up to M impurities per cell"},
     {"fit", cmd_fit, "fit pairwise Ising couplings J1..Jn to a catalog's minima"},
     {"hessian", cmd_hessian, "prove a state is a local minimum (CHOLMOD), saddle index, soft modes"},
