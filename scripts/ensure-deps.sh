@@ -1,7 +1,14 @@
 #!/bin/sh
 # Check that the Debian packages pucker builds with are installed; install them when run as root,
 # otherwise print the exact apt-get line and fail.
+#   sh scripts/ensure-deps.sh            what the build and make test need
+#   sh scripts/ensure-deps.sh --python   also the Python readers of tests/test_export.sh (ASE,
+#                                        VTK, h5py, matplotlib for /usr/bin/python3; CI installs
+#                                        them, make test skips those checks without them)
 PKGS="build-essential pkg-config libnlopt-dev libsuitesparse-dev liblapacke-dev libopenblas-dev libhdf5-dev libcmocka-dev libjansson-dev"
+if [ "${1:-}" = "--python" ]; then
+    PKGS="$PKGS python3-h5py python3-matplotlib python3-ase python3-vtk9"
+fi
 missing=""
 for p in $PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
