@@ -116,10 +116,6 @@ lib: $(BUILD)/libpucker.a $(BUILD)/$(SO_FILE) $(BUILD)/pucker.pc
 # linking, and a later make racing that deletion has linked an empty object.
 .SECONDARY:
 
-$(BUILD)/%.o: %.c
-	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -c $< -o $@
-
 # The library's objects serve both libpucker.a and libpucker.so: position-independent, and with
 # -fno-semantic-interposition the compiler still inlines and calls the library's own global
 # functions directly, as in a non-PIC build (bench_core --quick, one thread, load 12 on 2 cores:
@@ -135,6 +131,10 @@ $(BUILD)/.flags: FORCE
 	@echo '$(CC) $(CFLAGS) $(LIB_CFLAGS)' > $@.tmp
 	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
 $(LIB_OBJ) $(CLI_OBJ): $(BUILD)/.flags
+
+$(BUILD)/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
 
 # The energy kernel's row loops are written for SIMD (src/mechanics/energy.c): let the compiler vectorise
 # them, sqrt included (-fno-math-errno only drops errno for sqrt of a negative, which never occurs
