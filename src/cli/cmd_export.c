@@ -1,6 +1,6 @@
 /* pucker export: a saved state (relax --save) or the minima of a catalog as extended XYZ (ASE,
  * OVITO), VTK PolyData .vtp with a .pvd index for a series (ParaView), or CSV (export.h). */
-#include <math.h>
+#include <getopt.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -228,7 +228,8 @@ int cmd_export(int argc, char **argv)
                 return CLI_USAGE;
             break;
         default:
-            cli_option_error(cmd, c, argv[optind - 1]);
+            cli_error(cmd, "%s option '%s' (see pucker export --help)",
+                      c == ':' ? "missing value for" : "unknown", argv[optind - 1]);
             return CLI_USAGE;
         }
     }
