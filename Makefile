@@ -145,11 +145,13 @@ $(BUILD)/libpucker.a: $(LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-# The shared library carries its soname (libpucker.so.MAJOR) and its own dependencies, and
-# --no-undefined makes a symbol that nothing provides a link error here rather than in a user's
-# program. The symlinks in the build tree let the tests link with -L$(BUILD) -lpucker.
-$(BUILD)/$(SO_FILE): $(LIB_OBJ)
-	$(CC) $(CFLAGS) $(LDFLAGS) -shared -Wl,-soname,$(SONAME) -Wl,--no-undefined -o $@ $^ $(LIB_LIBS)
+# The shared library carries its soname (libpucker.so.MAJOR) and its own dependencies, exports
+# only pk_* (libpucker.map), and --no-undefined makes a symbol that nothing provides a link error
+# here rather than in a user's program. The symlinks in the build tree let the tests link with
+# -L$(BUILD) -lpucker.
+$(BUILD)/$(SO_FILE): $(LIB_OBJ) libpucker.map
+	$(CC) $(CFLAGS) $(LDFLAGS) -shared -Wl,-soname,$(SONAME) -Wl,--no-undefined \
+	  -Wl,--version-script=libpucker.map -o $@ $(LIB_OBJ) $(LIB_LIBS)
 	ln -sf $(SO_FILE) $(BUILD)/$(SONAME)
 	ln -sf $(SONAME) $(BUILD)/libpucker.so
 

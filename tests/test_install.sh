@@ -34,6 +34,9 @@ check "staged: libpucker.so.$MAJOR.$MINOR with links libpucker.so.$MAJOR and lib
     test \"\$(readlink $S/lib/libpucker.so)\" = libpucker.so.$MAJOR"
 check "staged: the shared library's soname is libpucker.so.$MAJOR" sh -c "
     readelf -d $S/lib/libpucker.so.$MAJOR.$MINOR | grep -q 'SONAME.*\[libpucker.so.$MAJOR\]'"
+check "staged: the shared library exports only the public pk_* API" sh -c "
+    nm -D --defined-only $S/lib/libpucker.so.$MAJOR.$MINOR | awk '{ print \$3 }' > $T/syms &&
+    grep -q '^pk_model_create\$' $T/syms && ! grep -v '^pk_' $T/syms"
 check "staged: every public header is installed under include/pucker/" sh -c "
     for h in include/pucker/*.h; do cmp \$h $S/include/pucker/\$(basename \$h) || exit 1; done"
 check "staged: pucker.pc names the real prefix, not DESTDIR" sh -c "
