@@ -119,8 +119,8 @@ lib: $(BUILD)/libpucker.a $(BUILD)/$(SO_FILE) $(BUILD)/pucker.pc
 # The library's objects serve both libpucker.a and libpucker.so: position-independent, and with
 # -fno-semantic-interposition the compiler still inlines and calls the library's own global
 # functions directly, as in a non-PIC build (bench_core --quick, one thread, load 12 on 2 cores:
-# 8.71 and 7.96 ns/node at R = 16, 48 against 8.90 and 8.97 before; same evaluations and
-# energies).
+# 8.71 and 7.96 ns/node at R = 16, 48 against 8.90 and 8.97 before; relax --json of the (4,4)
+# zigzag with FIRE and L-BFGS and threshold --hex 8 the same to the bit).
 LIB_CFLAGS := -fPIC -fno-semantic-interposition
 $(LIB_OBJ): override CFLAGS += $(LIB_CFLAGS)
 
