@@ -1,9 +1,11 @@
 /* Exact sparse Hessian of the energy of energy.h (paper Eq. (discen)) in the variables of model.h
  * (scaled node coordinates and the three cell strains), and what rests on it: the proof that a
- * stationary point is a local minimum (Cholesky factorisation with CHOLMOD), the index of saddles
- * (LDL^T inertia), the lowest eigenvalues and their mode (shift-invert Lanczos), Newton polishing,
- * and the out-of-plane pencil kt*B + S of a flat state whose loss of positive definiteness is the
- * buckling threshold (paper Sec. II.B, III). Method and limits: docs/hessian.md. */
+ * stationary point is a local minimum (Cholesky factorisation with CHOLMOD), the proved index of
+ * saddles and solves with K of any inertia (a Cholesky with a small dense border, Haynsworth's
+ * inertia additivity), the lowest eigenvalues and their mode (shift-invert Lanczos), Newton
+ * polishing, and the out-of-plane pencil kt*B + S of a flat state whose loss of positive
+ * definiteness is the buckling threshold (paper Sec. II.B, III). Method and limits:
+ * docs/hessian.md. */
 #ifndef PUCKER_HESSIAN_H
 #define PUCKER_HESSIAN_H
 
@@ -56,7 +58,8 @@ typedef struct {
                           residual is below eig_rtol times its size; default 1e-8 */
     double sign_floor; /* mode signs: an impurity whose |z| is below sign_floor times the largest
                           impurity |z| of the mode is '0'; default 1e-3 */
-    int want_index;    /* classify non-minima by an LDL^T inertia count; default 1 */
+    int want_index;    /* count the negative eigenvalues of non-minima (pk_hessian_factor's
+                          proof); default 1 */
 } pk_hessian_opts;
 
 pk_hessian_opts pk_hessian_opts_default(void);
@@ -73,25 +76,75 @@ int pk_hessian_assemble(pk_hessian *h, const double *x, const pk_hessian_opts *o
  * assembled yet). */
 int pk_hessian_to_dense(const pk_hessian *h, double *H, pk_err *err);
 
-/* Copy the node block A of the last assembly out as an upper-triangular CSC matrix of 3*n_nodes
- * columns: colp (3*n_nodes + 1 entries), rowi and val (pk_hessian_nnz entries each), all the
- * caller's. reduced: node fixed_node's rows and columns replaced by the identity, the matrix that
- * pk_hessian_check factorises. For comparisons with other sparse solvers (bench/hessian_bench.c).
- * PK_OK or PK_EINVAL (nothing assembled yet, fixed_node out of range). */
-int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, size_t *colp,
-                          size_t *rowi, double *val, pk_err *err);
+/* -- any inertia: the bordered factorisation (docs/hessian.md, Exact inertia) -- */
+
+/* Largest number of node dofs in the dense border of pk_hessian_factor (besides the strains). */
+#define PK_HESSIAN_MAX_BORDER 16
 
 typedef struct {
-    int is_minimum;        /* the Hessian with one node fixed is positive definite (a proof,
-                              together with a zero gradient, of a strict local minimum modulo
-                              translations); 0 otherwise */
-    long index;            /* number of negative eigenvalues (0 for a minimum), -1 if unknown */
-    long n_zero_pivots;    /* zero pivots of the LDL^T (a singular Hessian), 0 otherwise */
-    int index_is_estimate; /* 1 when the index came from an unpivoted LDL^T of an indefinite node
-                              block (exact in exact arithmetic, see docs/hessian.md) */
-    long failed_dof;       /* first x index (model.h layout) where Cholesky failed, n_dof - 3 .. for
-                              the strain border, -1 when it did not fail */
-    int n_eigen;           /* eigenvalues reported below */
+    long n_negative;     /* eigenvalues < 0 of K on the complement of the translations and of
+                            the frozen variables (flat / fix_cell of the opts) */
+    long n_zero;         /* eigenvalues that are zero to within the proof's margin (singular K) */
+    int is_exact;        /* 1: counts proved (Cholesky of the reduced node block + dense Schur
+                            block, every Schur eigenvalue outside the margin); 0: n_negative
+                            is a lower and n_negative + n_zero an upper bound when the Cholesky
+                            succeeded (has_border_proof), an LDL^T estimate otherwise */
+    long n_border;       /* dofs in the dense border (removed node dofs + strains not frozen) */
+    double schur_margin; /* smallest |eigenvalue| of the Schur block relative to its norm */
+    double ln_abs_det;   /* ln |product of the non-zero eigenvalues of K| (translations removed;
+                            NAN when n_zero > 0 or the count is an estimate) */
+    /* added fields */
+    int has_border_proof; /* the reduced node block with the border removed is positive definite
+                             (its supernodal LL^T succeeded) */
+    double schur_tol;     /* the margin: a Schur eigenvalue counts as zero when its |value| is
+                             <= schur_tol times the Schur block's norm (round-off model of its
+                             computation, docs/hessian.md) */
+    long factorizations;  /* numeric factorisations done by this call (one per border tried) */
+    long border_dof[PK_HESSIAN_MAX_BORDER]; /* x indices of the removed node dofs */
+} pk_hessian_inertia;
+
+/* Assemble K at x (opts as pk_hessian_assemble; fixed_node removes the translations) and factorise
+ * it for pk_hessian_solve, whatever its inertia: the node block is factorised with a border S of
+ * dofs removed (hint: n_hint vectors of n_dof doubles, e.g. the lowest modes, may be NULL/0, used
+ * to choose S) and the border is handled by a dense Schur complement. Fills *in. PK_OK, PK_EINVAL,
+ * PK_ENOMEM, PK_ENUMERIC (singular: a zero Schur eigenvalue; *in still filled), PK_ELIB.
+ * S starts with the largest node component of each hint; each failed Cholesky adds its failing
+ * column, up to PK_HESSIAN_MAX_BORDER dofs (then once more from an empty border). When that is
+ * not enough, the counts come from an unpivoted LDL^T (is_exact = 0) and the solves use it.
+ * Cost: pass the negative modes as hints when you have them (an index-1 saddle with its mode:
+ * typically 1-3 supernodal factorisations); without hints a failed Cholesky is followed by a
+ * shift search and a 60-step Lanczos run for them (5-10 factorisations in all). */
+int pk_hessian_factor(pk_hessian *h, const double *x, const pk_hessian_opts *o, const double *hint,
+                      int n_hint, pk_hessian_inertia *in, pk_err *err);
+
+/* Solve K sol = rhs with the last pk_hessian_factor (n_dof doubles each; may alias). The fixed
+ * node's three rows are dropped: sol is 0 there (the translation gauge), rhs there is ignored;
+ * frozen variables get sol = 0. PK_OK, PK_EINVAL (nothing factorised). Allocates nothing. */
+int pk_hessian_solve(pk_hessian *h, const double *rhs, double *sol, pk_err *err);
+
+/* Kv = K v with the last assembled K (full n_dof, both triangles, border included). Allocates
+ * nothing. PK_OK or PK_EINVAL (nothing assembled). */
+int pk_hessian_apply(const pk_hessian *h, const double *v, double *Kv, pk_err *err);
+
+typedef struct {
+    int is_minimum;          /* the Hessian with one node fixed is positive definite (a proof,
+                                together with a zero gradient, of a strict local minimum modulo
+                                translations); 0 otherwise */
+    long index;              /* number of negative eigenvalues (0 for a minimum), -1 if unknown */
+    long n_zero_pivots;      /* eigenvalues zero within the margin of the count (a singular
+                                Hessian): n_zero of pk_hessian_inertia; 0 otherwise */
+    int index_is_estimate;   /* 1 when the index is not proved (index_exact = 0 and index >= 0) */
+    int index_exact;         /* 1: the index is proved (Cholesky of the node block + dense Schur
+                                block, pk_hessian_factor; a minimum's Cholesky proof) */
+    long n_border;           /* dofs of the dense border of the count (strains included) */
+    double schur_margin;     /* smallest |Schur eigenvalue| relative to the Schur block's norm */
+    double ln_prod_positive; /* ln of the product of the positive eigenvalues of K on the
+                              complement of the translations (and frozen variables): ln|det| of
+                              the count minus ln|lambda| of each negative eigenvalue (those must
+                              all be among eigen[]); NAN when unknown */
+    long failed_dof; /* first x index (model.h layout) where Cholesky failed, n_dof - 3 .. for
+                        the strain border, -1 when it did not fail */
+    int n_eigen;     /* eigenvalues reported below */
     double eigen[PK_HESSIAN_MAX_EIGEN];       /* lowest eigenvalues of K on the complement of the
                                     translations (and of frozen variables), ascending, energy per
                                     (unit of x)^2 */
@@ -106,12 +159,14 @@ typedef struct {
 
 /* The local-minimum test of state x (a stationary point: the caller checks the gradient).
  * Assembles K, fixes node o->fixed_node (exact removal of the translations, docs/hessian.md),
- * factorises with CHOLMOD (supernodal LL^T; success proves positive definiteness), counts the
- * negative eigenvalues of a failure with a simplicial LDL^T, and estimates the o->n_eigen lowest
- * eigenvalues. mode (n_dof doubles, may be NULL) receives the unit eigenvector of the lowest one,
- * translations projected out; mode_signs (n_impurities, may be NULL) its sign at each impurity
- * (pk_hessian_mode_signs). Returns PK_OK (a saddle is a result: res->is_minimum = 0), PK_EINVAL,
- * PK_ENOMEM, PK_ENUMERIC or PK_ELIB (CHOLMOD failed otherwise than by a non-positive pivot). */
+ * factorises with CHOLMOD (supernodal LL^T; success proves positive definiteness), estimates the
+ * o->n_eigen lowest eigenvalues, and counts the negative eigenvalues of a failure as
+ * pk_hessian_factor does, the border started from the Ritz vectors of the negative ones (that
+ * bordered factorisation stays usable by pk_hessian_solve). mode (n_dof doubles, may be NULL)
+ * receives the unit eigenvector of the lowest one, translations projected out; mode_signs
+ * (n_impurities, may be NULL) its sign at each impurity (pk_hessian_mode_signs). Returns PK_OK (a
+ * saddle is a result: res->is_minimum = 0), PK_EINVAL, PK_ENOMEM, PK_ENUMERIC or PK_ELIB (CHOLMOD
+ * failed otherwise than by a non-positive pivot). */
 int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
                      pk_hessian_result *res, double *mode, signed char *mode_signs, pk_err *err);
 

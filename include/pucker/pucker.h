@@ -17,6 +17,7 @@
 #include "pucker/hessian.h"
 #include "pucker/fitdata.h"
 #include "pucker/ising.h"
+#include "pucker/landscape.h"
 #include "pucker/lattice.h"
 #include "pucker/model.h"
 #include "pucker/observe.h"

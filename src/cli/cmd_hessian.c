@@ -124,7 +124,10 @@ void cli_check_json(cli_json *j, const char *key, const cli_check *c)
     else
         cli_json_num(j, "index", NAN);
     cli_json_bool(j, "index_is_estimate", r->index_is_estimate);
+    cli_json_bool(j, "index_exact", r->index_exact);
     cli_json_int(j, "n_zero_pivots", r->n_zero_pivots);
+    cli_json_int(j, "n_border", r->n_border);
+    cli_json_num(j, "ln_prod_positive", r->ln_prod_positive);
     cli_json_int(j, "failed_dof", r->failed_dof);
     cli_json_num(j, "lowest_eigenvalue", r->n_eigen > 0 ? r->eigen[0] : NAN);
     cli_json_open(j, "eigenvalues", '[');
@@ -173,7 +176,7 @@ void cli_check_print(const cli_check *c)
                c->fixed_node);
     else if (r->index >= 0)
         printf("hessian: not a minimum: %ld negative eigenvalue%s%s%s\n", r->index,
-               r->index == 1 ? "" : "s", r->index_is_estimate ? " (LDL^T inertia)" : "",
+               r->index == 1 ? "" : "s", r->index_is_estimate ? " (LDL^T estimate)" : " (proved)",
                r->n_zero_pivots ? ", singular" : "");
     else
         printf("hessian: not a minimum (Cholesky failed at x[%ld])\n", r->failed_dof);
@@ -199,8 +202,11 @@ static const cli_spec hessian_help = {
         "variables of the gradient (scaled node coordinates and the three cell strains), with\n"
         "one node fixed to remove the rigid translations, is factorised by Cholesky (CHOLMOD);\n"
         "success proves positive definiteness. A failure is classified by its number of\n"
-        "negative eigenvalues (LDL^T inertia). The lowest eigenvalues come from shift-invert\n"
-        "Lanczos, with the impurity signs of the softest mode. Method: docs/hessian.md.\n\n",
+        "negative eigenvalues, proved by a Cholesky with a few dofs moved to a dense Schur\n"
+        "block (an LDL^T estimate, said so, when 16 dofs do not suffice), and\n"
+        "ln_prod_positive, ln of the product of the positive eigenvalues, is reported. The\n"
+        "lowest eigenvalues come from shift-invert Lanczos, with the impurity signs of the\n"
+        "softest mode. Method: docs/hessian.md.\n\n",
     .after = "\nExit status: 0 when the test ran (a saddle is a result), 1 when the relaxation or\n"
              "polish did not converge or the test failed, 2 for bad usage.\n"};
 
