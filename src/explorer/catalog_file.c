@@ -645,6 +645,14 @@ pk_catalog *pk_cat_open_writer(const char *path, const pk_catalog_params *p, pk_
             pk_err_set(&e, e.code, "cannot resume: %s", m);
             goto fail;
         }
+        /* schema 2 (network.h): the rewrite on close would not carry the network over */
+        if (pk_h5_path_exists(c->h.file, "/saddles")) {
+            pk_err_set(&e, PK_EINVAL,
+                       "catalog '%s' holds a saddle network (schema 2); refusing to continue "
+                       "its run (new minima would not be in the network)",
+                       path);
+            goto fail;
+        }
         char what[200];
         if (pk_catalog_params_diff(&c->params, p, PK_PARAMS_RESUME, what, sizeof what) > 0) {
             pk_err_set(&e, PK_EINVAL,

@@ -4,6 +4,7 @@
  * before it is used (docs/robustness.md). A refusal is PK_EFORMAT (or PK_EIO) naming the file
  * and what is wrong. */
 #include "explorer/catalog_internal.h"
+#include "pucker/network.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -441,11 +442,12 @@ int pk_cat_open_existing(pk_catalog *c, pk_err *err)
     if (pk_h5_read_num_attr(c->h.file, "/", "schema_version", H5T_INTEGER, H5T_NATIVE_INT, &schema,
                             1) < 0)
         return pk_err_set(err, PK_EFORMAT, "'%s': schema_version is missing or mistyped", c->path);
-    if (schema > PK_CATALOG_SCHEMA)
+    if (schema > PK_CATALOG_SCHEMA_NETWORK)
         return pk_err_set(err, PK_EFORMAT,
                           "'%s' has catalog schema %d, newer than the %d this pucker (%s) reads; "
                           "use a newer pucker",
-                          c->path, schema, PK_CATALOG_SCHEMA, PUCKER_VERSION);
+                          c->path, schema, PK_CATALOG_SCHEMA_NETWORK, PUCKER_VERSION);
+
     if (schema < 1)
         return pk_err_set(err, PK_EFORMAT, "'%s': invalid catalog schema %d", c->path, schema);
     if (pk_h5_read_string_attr(c->h.file, "/", "pucker_version", c->writer_version,
