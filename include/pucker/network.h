@@ -25,6 +25,8 @@ extern "C" {
 typedef struct {
     int64_t minimum_from; /* catalog minimum the search started from */
     int64_t move;         /* the impurity flipped (model order of that minimum's record) */
+    int64_t n_equivalent; /* single flips of minimum_from equivalent to move by symmetry (the
+                             same flipped pattern): each gives an equivalent saddle */
     int64_t status;       /* pk_landscape_status (landscape.h): 0 = a proved index-1 saddle */
     double energy, max_grad, lowest_eigenvalue, ln_prod_positive;
     int64_t index, index_exact;

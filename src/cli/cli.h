@@ -298,5 +298,7 @@ int cmd_catalog(int argc, char **argv);
 int cmd_anneal(int argc, char **argv);
 int cmd_path(int argc, char **argv);
 int cmd_saddle(int argc, char **argv);
+int cmd_connect(int argc, char **argv);
+int cmd_kinetics(int argc, char **argv);
 
 #endif

@@ -30,7 +30,7 @@ static hid_t saddle_type(void)
     H5Tset_strpad(s16, H5T_STR_NULLTERM);
 #define I64(f) H5Tinsert(t, #f, offsetof(pk_saddle_rec, f), H5T_NATIVE_INT64)
 #define F64(f) H5Tinsert(t, #f, offsetof(pk_saddle_rec, f), H5T_NATIVE_DOUBLE)
-    I64(minimum_from), I64(move), I64(status);
+    I64(minimum_from), I64(move), I64(n_equivalent), I64(status);
     F64(energy), F64(max_grad), F64(lowest_eigenvalue), F64(ln_prod_positive);
     I64(index), I64(index_exact), I64(min_a), I64(min_b);
     F64(energy_a), F64(energy_b), F64(barrier_a), F64(barrier_b), F64(ln_prod_a), F64(ln_prod_b);
@@ -277,6 +277,8 @@ static int check_row(pk_network *n, const pk_saddle_rec *r, size_t i, pk_err *er
     long nm = (long)n->n_min;
     if (r->minimum_from < 0 || r->minimum_from >= nm)
         return bad(n, err, "minimum_from out of range", i);
+    if (r->n_equivalent < 1)
+        return bad(n, err, "n_equivalent < 1", i);
     if (r->status < 0 || r->status > 3)
         return bad(n, err, "status out of range", i);
     if (r->min_a < -1 || r->min_a >= nm || r->min_b < -1 || r->min_b >= nm)
@@ -512,9 +514,13 @@ int pk_network_append(pk_network *n, const pk_saddle_rec *r, const double *x, pk
     pk_saddle_rec row = *r;
     row.coords_offset = (int64_t)n->n_coords;
     row.method[sizeof row.method - 1] = '\0';
-    int rc = check_row(n, &row, n->n_sad, err);
+    pk_err e = {0, ""};
+    size_t used = n->n_coords;
+    n->n_coords += (size_t)row.n_dof; /* the row's own coordinates count for its check */
+    int rc = check_row(n, &row, n->n_sad, &e);
+    n->n_coords = used;
     if (rc != PK_OK)
-        return pk_err_set(err, PK_EINVAL, "refusing to store it: %s", err ? err->msg : "");
+        return pk_err_set(err, PK_EINVAL, "refusing to store a bad row: %s", e.msg);
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     char why[WHY_LEN] = "";
     int ok = (row.n_dof == 0 || pk_cat_write_rows(n->d_coords, H5T_NATIVE_DOUBLE, n->n_coords,

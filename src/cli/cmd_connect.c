@@ -1,0 +1,89 @@
+/* pucker connect: the saddles of the single spin flips of every minimum of a catalog, stored in
+ * the catalog's network (connect.h, network.h; docs/landscape.md "Networks"). */
+#include <math.h>
+#include <stdlib.h>
+
+#include "cli.h"
+#include "pucker/connect.h"
+
+static const cli_spec connect_help = {
+    .before =
+        "usage: pucker connect CAT.h5 [options]\n\n"
+        "For every minimum of the catalog and each of its symmetry-inequivalent single spin\n"
+        "flips, search the index-1 saddle by min-mode following (as pucker saddle), prove it,\n"
+        "descend to the two minima it joins, identify them with catalog minima, and store one\n"
+        "row per search in the catalog (schema 2: /saddles, docs/catalog.md). A schema-1\n"
+        "catalog is upgraded in place first (on a copy renamed into place). Each row is on\n"
+        "disk when it is reported; a run started again skips what is stored.\n\n",
+    .after = "\nExit status: 0 the run finished (failed searches are rows, reported), 1 the run\n"
+             "failed (file not writable, out of memory), 2 bad usage or input (not a catalog,\n"
+             "damaged, locked by a writer).\n",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "a catalog file CAT.h5 is needed"};
+
+typedef struct {
+    const char *cmd;
+    int quiet;
+    double t0;
+} progress;
+
+static void on_row(void *ctx, size_t done, size_t total, const pk_saddle_rec *r)
+{
+    progress *p = ctx;
+    if (p->quiet)
+        return;
+    double rate, eta;
+    cli_rate(p->t0, done, total, &rate, &eta);
+    if (r->status == 0)
+        cli_info(p->cmd,
+                 "[%zu/%zu] minimum %lld flip %lld: saddle E %.12g, joins %lld and %lld, barriers "
+                 "%.6g / %.6g (ETA %.0f s)",
+                 done, total, (long long)r->minimum_from, (long long)r->move, r->energy,
+                 (long long)r->min_a, (long long)r->min_b, r->barrier_a, r->barrier_b, eta);
+    else
+        cli_info(p->cmd, "[%zu/%zu] minimum %lld flip %lld: %s (ETA %.0f s)", done, total,
+                 (long long)r->minimum_from, (long long)r->move,
+                 pk_landscape_status_name((pk_landscape_status)r->status), eta);
+}
+
+int cmd_connect(int argc, char **argv)
+{
+    const char *cmd = "connect";
+    pk_connect_opts o = pk_connect_opts_default();
+    int quiet = 0, first = 0;
+    long max_searches = 0;
+    cli_opt table[] = {
+        {.kind = CLI_SECTION, .help = "Moves and searches:"},
+        CLI_ON("rerun-failures", o.rerun_failures,
+               "search again the moves whose stored search failed"),
+        {"max-searches", CLI_INT, CLI_DEST(max_searches), CLI_CLOSED, CLI_CLOSED, 0, 1e9,
+         .arg = "N", .help = "stop after N new searches (0 = all; default 0)"},
+        {"max-evals", CLI_INT, CLI_DEST(o.saddle.max_evals), CLI_CLOSED, CLI_CLOSED, 1,
+         2000000000.0, .arg = "N",
+         .help = "evaluation budget of each mode following (default 20000)"},
+        {"threads", CLI_INT, CLI_DEST(o.saddle.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
+         .help = "threads per energy evaluation (1..64; the same rows)"},
+        CLI_ON("quiet", quiet, "no progress lines on stderr"),
+        {0},
+    };
+    int rc = cli_parse(cmd, table, argc, argv, &connect_help, &first);
+    if (rc != CLI_OK)
+        return cli_exit_code(rc);
+    const char *path = argv[first];
+    if ((rc = cli_catalog_probe(cmd, path)) != CLI_OK)
+        return rc;
+    o.max_searches = (size_t)max_searches;
+    progress p = {cmd, quiet, cli_wall()};
+    pk_connect_stats st;
+    pk_err err = {0, ""};
+    int lr = pk_connect_run(path, &o, on_row, &p, &st, &err);
+    if (lr != PK_OK) {
+        cli_error(cmd, "%s", err.msg);
+        return lr == PK_EINVAL || lr == PK_EFORMAT ? CLI_USAGE : CLI_FAILED;
+    }
+    printf("%s: %zu moves, %zu stored before, %zu searched now (%zu proved saddles, %zu sides "
+           "outside the catalog), %.1f s\n",
+           path, st.n_items, st.n_done, st.n_searched, st.n_saddles, st.n_unmatched, st.seconds);
+    return CLI_OK;
+}

@@ -1,0 +1,133 @@
+/* pucker kinetics: harmonic TST on a catalog's network at temperature T (kinetics.h): per
+ * minimum the lowest barrier out and the escape time; a mean first-passage time by the master
+ * equation between two minima. */
+#include <math.h>
+#include <stdlib.h>
+
+#include "cli.h"
+#include "pucker/kinetics.h"
+
+static const cli_spec kinetics_help = {
+    .before = "usage: pucker kinetics CAT.h5 --T T [--from I --to J] [--json]\n\n"
+              "Harmonic transition-state (Vineyard) rates of every saddle stored by pucker\n"
+              "connect, at temperature T: per minimum the number of saddles out, the lowest\n"
+              "barrier and the escape time 1/sum(rates out). Units: energy k*a0^2, time\n"
+              "sqrt(m/k) with unit node mass, T in k*a0^2/k_B. The prefactor uses the Hessian in\n"
+              "the model's variables (scaled nodes and cell strains): docs/landscape.md\n"
+              "\"Networks\" says what that approximates.\n\n",
+    .after = "\nExit status: 0 success, 1 the solve failed, 2 bad usage or input (not a catalog,\n"
+             "damaged network, T <= 0, unknown minimum, no path between --from and --to).\n",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "a catalog file CAT.h5 is needed"};
+
+int cmd_kinetics(int argc, char **argv)
+{
+    const char *cmd = "kinetics";
+    double T = NAN;
+    long from = -1, to = -1;
+    int json = 0, first = 0;
+    cli_opt table[] = {
+        {"T", CLI_DOUBLE, CLI_DEST(T), CLI_OPEN, CLI_UNBOUNDED, 0, 0, .arg = "T",
+         .help = "temperature, k*a0^2/k_B (required, > 0)"},
+        {"from", CLI_INT, CLI_DEST(from), CLI_CLOSED, CLI_UNBOUNDED, 0, 0, .arg = "I",
+         .help = "with --to: mean first-passage time from minimum I ..."},
+        {"to", CLI_INT, CLI_DEST(to), CLI_CLOSED, CLI_UNBOUNDED, 0, 0, .arg = "J",
+         .help = "... to minimum J (master equation)"},
+        CLI_ON("json", json, "one JSON object on stdout"),
+        {0},
+    };
+    int rc = cli_parse(cmd, table, argc, argv, &kinetics_help, &first);
+    if (rc != CLI_OK)
+        return cli_exit_code(rc);
+    if (!cli_given(table, "T")) {
+        cli_error(cmd, "--T is needed (see pucker kinetics --help)");
+        return CLI_USAGE;
+    }
+    if ((from >= 0) != (to >= 0)) {
+        cli_error(cmd, "--from and --to go together");
+        return CLI_USAGE;
+    }
+    const char *path = argv[first];
+    if ((rc = cli_catalog_probe(cmd, path)) != CLI_OK)
+        return rc;
+    pk_err err = {0, ""};
+    pk_network *n = pk_network_open_read(path, &err);
+    if (!n) {
+        cli_error(cmd, "%s", err.msg);
+        return err.code == PK_ENOMEM ? CLI_FAILED : CLI_USAGE;
+    }
+    size_t nm = pk_network_n_minima(n);
+    if (from >= 0 && ((size_t)from >= nm || (size_t)to >= nm)) {
+        cli_error(cmd, "--%s %ld: no such minimum (the catalog has %zu, 0..%zu)",
+                  (size_t)from >= nm ? "from" : "to", (size_t)from >= nm ? from : to, nm,
+                  nm ? nm - 1 : 0);
+        pk_network_close(n);
+        return CLI_USAGE;
+    }
+    pk_escape *esc = calloc(nm ? nm : 1, sizeof *esc);
+    rc = CLI_FAILED;
+    if (!esc) {
+        cli_error(cmd, "out of memory");
+        goto done;
+    }
+    if (pk_kinetics_escape(n, T, esc, &err) != PK_OK) {
+        cli_error(cmd, "%s", err.msg);
+        rc = CLI_USAGE;
+        goto done;
+    }
+    double tau = NAN;
+    if (from >= 0) {
+        int lr = pk_kinetics_mfpt(n, T, (size_t)from, (size_t)to, &tau, &err);
+        if (lr != PK_OK) {
+            cli_error(cmd, "%s", err.msg);
+            rc = lr == PK_ENOMEM ? CLI_FAILED : CLI_USAGE;
+            goto done;
+        }
+    }
+    if (json) {
+        cli_json j;
+        cli_json_begin(&j, stdout);
+        cli_json_str(&j, "catalog", path);
+        cli_json_num(&j, "T", T);
+        cli_json_str(&j, "units", "energy k*a0^2, time sqrt(m/k), T k*a0^2/k_B");
+        cli_json_int(&j, "n_saddles", (long)pk_network_n_saddles(n));
+        cli_json_open(&j, "minima", '[');
+        for (size_t i = 0; i < nm; i++) {
+            pk_minimum_rec mr;
+            pk_network_get_minimum(n, i, &mr, NULL);
+            cli_json_open(&j, NULL, '{');
+            cli_json_int(&j, "minimum", (long)i);
+            cli_json_num(&j, "ln_prod_positive", mr.ln_prod_positive);
+            cli_json_int(&j, "n_saddles", (long)esc[i].n_saddles);
+            cli_json_num(&j, "lowest_barrier", esc[i].lowest_barrier);
+            cli_json_int(&j, "lowest_saddle", esc[i].lowest_saddle);
+            cli_json_num(&j, "escape_rate", esc[i].escape_rate);
+            cli_json_num(&j, "escape_time", esc[i].escape_time); /* null when none */
+            cli_json_close(&j);
+        }
+        cli_json_close(&j);
+        if (from >= 0) {
+            cli_json_open(&j, "mfpt", '{');
+            cli_json_int(&j, "from", from);
+            cli_json_int(&j, "to", to);
+            cli_json_num(&j, "time", tau);
+            cli_json_close(&j);
+        }
+        rc = cli_json_end(&j);
+        goto done;
+    }
+    printf("%s: %zu saddle rows, %zu minima, T = %g k*a0^2/k_B (time unit sqrt(m/k))\n", path,
+           pk_network_n_saddles(n), nm, T);
+    printf("%8s %8s %16s %8s %16s\n", "minimum", "saddles", "lowest_barrier", "via", "escape_time");
+    for (size_t i = 0; i < nm; i++)
+        printf("%8zu %8zu %16.9g %8ld %16.9g\n", i, esc[i].n_saddles, esc[i].lowest_barrier,
+               esc[i].lowest_saddle, esc[i].escape_time);
+    if (from >= 0)
+        printf("mean first-passage time %ld -> %ld: %.9g\n", from, to, tau);
+    rc = CLI_OK;
+done:
+    free(esc);
+    pk_network_close(n);
+    return rc;
+}
