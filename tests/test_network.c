@@ -1,0 +1,384 @@
+/* The kinetic transition network of a catalog (network.h, connect.h, kinetics.h): every stored
+ * saddle checked against an independent energy evaluation, detailed balance of the HTST rates, the
+ * two-state reduction, a SIGKILLed connect resumed equals an uninterrupted one (threads 1 vs 2),
+ * and bad input (T, foreign and newer files, a corrupted /saddles table) leaving the file as it
+ * was. The catalogs are the (2,2) array at gamma 60 with up to 2 and 3 impurities per cell. */
+#include <hdf5.h>
+#include <hdf5_hl.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "testutil.h"
+
+static char dir[256], cat2[300], cat3[300], net3[300];
+
+static void sh(const char *fmt, const char *a, const char *b)
+{
+    char args[1024], out[1 << 14];
+    snprintf(args, sizeof args, fmt, a, b);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (st != 0)
+        fail_msg("'%s': exit %d: %s", args, st, out);
+}
+
+static int copy(const char *from, const char *to)
+{
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", from, to);
+    return system(cmd);
+}
+
+/* Whole-file contents, for "untouched" checks (caller frees). */
+static unsigned char *slurp(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long len = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    unsigned char *b = malloc(len > 0 ? (size_t)len : 1);
+    *n = b ? fread(b, 1, (size_t)len, f) : 0;
+    fclose(f);
+    return b;
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    snprintf(dir, sizeof dir, "/tmp/pucker_network_XXXXXX");
+    if (!mkdtemp(dir))
+        return -1;
+    snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
+    snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
+    snprintf(net3, sizeof net3, "%s/n3.h5", dir);
+    const char *en = "enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish "
+                     "--threads 1 --quiet --catalog %s";
+    sh(en, "2", cat2);
+    sh(en, "3", cat3);
+    if (copy(cat3, net3) != 0)
+        return -1;
+    sh("connect %s --threads 2 --quiet%s", net3, "");
+    sh("connect %s --quiet%s", cat2, ""); /* cat2 is connected in place */
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    char cmd[400];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
+static pk_network *open_net(const char *path)
+{
+    pk_err err = {0, ""};
+    pk_network *n = pk_network_open_read(path, &err);
+    if (!n)
+        fail_msg("%s: %s", path, err.msg);
+    return n;
+}
+
+/* Every saddle: max |grad| <= 1e-10 and its energy, recomputed from the stored coordinates on the
+ * model of its starting minimum; a proved index 1; both minima proved; barriers >= 0. */
+static void test_saddles_valid(void **state)
+{
+    (void)state;
+    pk_network *n = open_net(net3);
+    pk_err err = {0, ""};
+    pk_catalog *c = pk_catalog_open_read(net3, &err);
+    assert_non_null(c);
+    size_t n_ok = 0;
+    assert_int_equal(pk_network_n_saddles(n), 6); /* the 6 inequivalent flips of 4 minima */
+    for (size_t i = 0; i < pk_network_n_saddles(n); i++) {
+        pk_saddle_rec r;
+        assert_int_equal(pk_network_get_saddle(n, i, &r, &err), PK_OK);
+        if (r.status != 0)
+            continue;
+        n_ok++;
+        assert_int_equal(r.index, 1);
+        assert_int_equal(r.index_exact, 1);
+        assert_int_equal(r.index_exact_a, 1);
+        assert_int_equal(r.index_exact_b, 1);
+        assert_true(r.min_a >= 0 && r.min_b >= 0);
+        assert_true(r.barrier_a >= 0.0 && r.barrier_b >= 0.0);
+        assert_true(r.lowest_eigenvalue < 0.0);
+        pk_catalog_minimum mn;
+        assert_int_equal(pk_catalog_get_minimum(c, (size_t)r.minimum_from, &mn, &err), PK_OK);
+        pk_model *m = pk_catalog_record_model(c, mn.record, &err);
+        assert_non_null(m);
+        size_t nd = pk_model_n_dof(m);
+        assert_int_equal((size_t)r.n_dof, nd);
+        double *x = malloc(nd * sizeof *x), *g = malloc(nd * sizeof *g);
+        assert_int_equal(pk_network_read_coords(n, i, x, nd, &err), PK_OK);
+        pk_evaluator *ev = pk_evaluator_create(m, &err);
+        assert_non_null(ev);
+        double e = pk_energy_eval(ev, x, g, NULL), gn, gc;
+        pk_grad_max(m, g, &gn, &gc);
+        assert_true(fmax(gn, gc) <= 1e-10); /* the saddle engine's Newton target (issue 13) */
+        /* the same coordinates and kernel: equal to round-off of the sum, ~1e-15 relative */
+        assert_close(e, r.energy, 1e-13, 0.0);
+        assert_close(r.barrier_a, r.energy - r.energy_a, 0.0, 0.0);
+        pk_evaluator_destroy(ev);
+        pk_model_destroy(m);
+        free(x);
+        free(g);
+    }
+    assert_int_equal(n_ok, 6); /* every flip of this small array has a proved saddle */
+    for (size_t j = 0; j < pk_network_n_minima(n); j++) {
+        pk_minimum_rec mr;
+        assert_int_equal(pk_network_get_minimum(n, j, &mr, &err), PK_OK);
+        assert_int_equal(mr.done, 1);
+        assert_int_equal(mr.index_exact, 1);
+        assert_true(isfinite(mr.ln_prod_positive));
+    }
+    pk_catalog_destroy(c);
+    pk_network_close(n);
+}
+
+/* The Vineyard formula by hand, and detailed balance on the stored numbers: k_ab / k_ba =
+ * exp(-(F_b - F_a)/T) with F = E + (T/2) ln prod. An identity of the formula: both sides are
+ * products of the same exponentials, so they agree to a few ulps (1e-10 is the issue's bound). */
+static void test_detailed_balance(void **state)
+{
+    (void)state;
+    /* (1/2pi) sqrt(P_min / P_saddle) exp(-dE/T) with P = e^3 and e^1, dE 0.02, T 0.01 */
+    double want = sqrt(exp(3.0) / exp(1.0)) * exp(-2.0) / (2.0 * M_PI);
+    assert_close(pk_htst_rate(3.0, 1.0, 0.02, 0.01), want, 1e-15, 0.0); /* a few operations */
+    assert_true(isnan(pk_htst_rate(3.0, 1.0, 0.02, 0.0)));
+    assert_true(isnan(pk_htst_rate(3.0, 1.0, -0.02, 0.01)));
+    pk_network *n = open_net(net3);
+    const double Ts[] = {0.002, 0.01, 0.05};
+    size_t n_checked = 0;
+    for (size_t i = 0; i < pk_network_n_saddles(n); i++) {
+        pk_saddle_rec r;
+        pk_network_get_saddle(n, i, &r, NULL);
+        if (r.status != 0)
+            continue;
+        for (size_t t = 0; t < 3; t++) {
+            double T = Ts[t];
+            double kab = pk_htst_rate(r.ln_prod_a, r.ln_prod_positive, r.barrier_a, T);
+            double kba = pk_htst_rate(r.ln_prod_b, r.ln_prod_positive, r.barrier_b, T);
+            double fa = pk_htst_free_energy(r.energy_a, r.ln_prod_a, T);
+            double fb = pk_htst_free_energy(r.energy_b, r.ln_prod_b, T);
+            assert_close(kab / kba, exp(-(fb - fa) / T), 1e-10, 0.0);
+            n_checked++;
+        }
+    }
+    assert_true(n_checked >= 18);
+    pk_network_close(n);
+}
+
+/* The (2,2) array with M <= 2 has two minima (ferro on one impurity, +- on two); the flip of
+ * minimum 1 joins it to the ferro state. The network's first-passage time 1 -> 0 and the escape
+ * time of 1 equal 1 / (n_equivalent * k) of that single saddle, computed here by hand. */
+static void test_two_state(void **state)
+{
+    (void)state;
+    pk_network *n = open_net(cat2);
+    assert_int_equal(pk_network_n_minima(n), 2);
+    pk_saddle_rec r;
+    int found = 0;
+    for (size_t i = 0; i < pk_network_n_saddles(n); i++) {
+        pk_network_get_saddle(n, i, &r, NULL);
+        if (r.minimum_from == 1 && r.status == 0) {
+            found = 1;
+            break;
+        }
+    }
+    assert_true(found);
+    long other = r.min_a == 1 ? r.min_b : r.min_a;
+    assert_int_equal(other, 0);
+    double lp = r.min_a == 1 ? r.ln_prod_a : r.ln_prod_b;
+    double bar = r.min_a == 1 ? r.barrier_a : r.barrier_b;
+    const double T = 0.004;
+    double k = (double)r.n_equivalent * exp(0.5 * (lp - r.ln_prod_positive)) * exp(-bar / T) /
+               (2.0 * M_PI);
+    double tau = 0.0;
+    pk_err err = {0, ""};
+    assert_int_equal(pk_kinetics_mfpt(n, T, 1, 0, &tau, &err), PK_OK);
+    /* a 1x1 system solved by an SVD: exact up to a few roundings */
+    assert_close(tau, 1.0 / k, 1e-13, 0.0);
+    pk_escape esc[2];
+    assert_int_equal(pk_kinetics_escape(n, T, esc, &err), PK_OK);
+    assert_close(esc[1].escape_time, 1.0 / k, 1e-13, 0.0);
+    assert_close(esc[1].lowest_barrier, bar, 0.0, 0.0);
+    /* the ferro state's only saddle joins it to itself: no way to minimum 1 */
+    assert_int_equal(pk_kinetics_mfpt(n, T, 0, 1, &tau, &err), PK_ENUMERIC);
+    assert_non_null(strstr(err.msg, "no path from minimum 0 to minimum 1"));
+    assert_int_equal(pk_kinetics_mfpt(n, 0.0, 1, 0, &tau, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "temperature"));
+    pk_network_close(n);
+}
+
+/* connect killed by SIGKILL after its second row, then run again, stores the same rows, bit for
+ * bit, as the uninterrupted run with 2 threads per evaluation. */
+static void test_kill_resume(void **state)
+{
+    (void)state;
+    char path[300];
+    snprintf(path, sizeof path, "%s/k3.h5", dir);
+    assert_int_equal(copy(cat3, path), 0);
+    const char *bin = getenv("PUCKER") ? getenv("PUCKER") : "./pucker";
+    pid_t pid = fork();
+    assert_true(pid >= 0);
+    if (pid == 0) {
+        execl(bin, bin, "connect", path, "--quiet", (char *)NULL);
+        _exit(127);
+    }
+    int killed = 0;
+    for (int t = 0; t < 6000 && !killed; t++) { /* up to 60 s */
+        struct timespec ts = {0, 10000000};
+        nanosleep(&ts, NULL);
+        pk_err err = {0, ""};
+        pk_network *n = pk_network_open_read(path, &err);
+        if (n && pk_network_n_saddles(n) >= 2) {
+            kill(pid, SIGKILL);
+            killed = 1;
+        }
+        pk_network_close(n);
+        int st;
+        if (!killed && waitpid(pid, &st, WNOHANG) == pid)
+            fail_msg("connect ended before it could be killed");
+    }
+    assert_true(killed);
+    int st;
+    waitpid(pid, &st, 0);
+    assert_true(WIFSIGNALED(st));
+    pk_network *part = open_net(path);
+    size_t n_part = pk_network_n_saddles(part);
+    assert_true(n_part >= 2 && n_part < 6);
+    pk_network_close(part);
+    sh("connect %s --quiet%s", path, "");
+    pk_network *a = open_net(path), *b = open_net(net3);
+    assert_int_equal(pk_network_n_saddles(a), pk_network_n_saddles(b));
+    for (size_t i = 0; i < pk_network_n_saddles(a); i++) {
+        pk_saddle_rec ra, rb;
+        pk_network_get_saddle(a, i, &ra, NULL);
+        pk_network_get_saddle(b, i, &rb, NULL);
+        if (memcmp(&ra, &rb, sizeof ra) != 0)
+            fail_msg("row %zu differs after the kill and resume (energy %.17g vs %.17g)", i,
+                     ra.energy, rb.energy);
+        if (ra.n_dof > 0) {
+            size_t nd = (size_t)ra.n_dof;
+            double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
+            assert_int_equal(pk_network_read_coords(a, i, xa, nd, NULL), PK_OK);
+            assert_int_equal(pk_network_read_coords(b, i, xb, nd, NULL), PK_OK);
+            assert_memory_equal(xa, xb, nd * sizeof *xa);
+            free(xa);
+            free(xb);
+        }
+    }
+    for (size_t j = 0; j < pk_network_n_minima(a); j++) {
+        pk_minimum_rec ma, mb;
+        pk_network_get_minimum(a, j, &ma, NULL);
+        pk_network_get_minimum(b, j, &mb, NULL);
+        assert_memory_equal(&ma, &mb, sizeof ma);
+    }
+    pk_network_close(a);
+    pk_network_close(b);
+}
+
+/* Bad input: exit 2 with a message naming it, and the file byte for byte as it was. */
+static void test_bad_input(void **state)
+{
+    (void)state;
+    char bad[300], state_file[300], newer[300], out[1 << 14], args[1024];
+    snprintf(bad, sizeof bad, "%s/bad.h5", dir);
+    snprintf(newer, sizeof newer, "%s/newer.h5", dir);
+    snprintf(state_file, sizeof state_file, "%s/state.h5", dir);
+    /* a corrupted /saddles table: row 0 names minimum 99 of 4 */
+    assert_int_equal(copy(net3, bad), 0);
+    hid_t f = H5Fopen(bad, H5F_ACC_RDWR, H5P_DEFAULT);
+    assert_true(f >= 0);
+    hid_t d = H5Dopen2(f, "/saddles", H5P_DEFAULT);
+    hid_t t = H5Tcreate(H5T_COMPOUND, sizeof(int64_t));
+    H5Tinsert(t, "min_a", 0, H5T_NATIVE_INT64);
+    hsize_t off = 0, cnt = 1;
+    hid_t fs = H5Dget_space(d), ms = H5Screate_simple(1, &cnt, NULL);
+    H5Sselect_hyperslab(fs, H5S_SELECT_SET, &off, NULL, &cnt, NULL);
+    int64_t v = 99;
+    assert_true(H5Dwrite(d, t, ms, fs, H5P_DEFAULT, &v) >= 0);
+    H5Sclose(fs);
+    H5Sclose(ms);
+    H5Tclose(t);
+    H5Dclose(d);
+    H5Fclose(f);
+    /* a newer schema */
+    assert_int_equal(copy(cat3, newer), 0);
+    f = H5Fopen(newer, H5F_ACC_RDWR, H5P_DEFAULT);
+    int three = 3;
+    assert_true(H5LTset_attribute_int(f, "/", "schema_version", &three, 1) >= 0);
+    H5Fclose(f);
+    /* a file of another kind: a relaxed state */
+    snprintf(args, sizeof args, "relax --array 2,2 --hex 4 --quiet --save %s", state_file);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    struct {
+        const char *cmd, *file, *msg;
+    } cases[] = {
+        {"kinetics %s --T 0", net3, "--T"},
+        {"kinetics %s --T -1", net3, "--T"},
+        {"kinetics %s", net3, "--T is needed"},
+        {"kinetics %s --T 0.01 --from 0 --to 9", net3, "no such minimum"},
+        {"kinetics %s --T 0.01", bad, "row 0 is corrupted"},
+        {"connect %s --quiet", bad, "row 0 is corrupted"},
+        {"kinetics %s --T 0.01", newer, "newer"},
+        {"connect %s --quiet", newer, "newer"},
+        {"kinetics %s --T 0.01", state_file, "not a pucker catalog"},
+        {"connect %s --quiet", state_file, "not a pucker catalog"},
+        {"enumerate --array 2,2 --gamma 60 --max-impurities 3 --method lbfgs --polish "
+         "--threads 1 --quiet --resume --catalog %s",
+         net3, "saddle network"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        size_t n0 = 0, n1 = 0;
+        unsigned char *before = slurp(cases[i].file, &n0);
+        snprintf(args, sizeof args, cases[i].cmd, cases[i].file);
+        int st = tu_run_cli(args, out, sizeof out);
+        if (st != 2 || !strstr(out, cases[i].msg))
+            fail_msg("'%s': exit %d, want 2 and '%s'; got: %s", args, st, cases[i].msg, out);
+        unsigned char *after = slurp(cases[i].file, &n1);
+        if (!before || !after || n0 != n1 || memcmp(before, after, n0) != 0)
+            fail_msg("'%s' changed %s", args, cases[i].file);
+        free(before);
+        free(after);
+    }
+}
+
+/* Schema 1 stays readable (an empty network), the upgrade keeps the schema-1 tables: pucker
+ * catalog list prints the same before and after, and kinetics --json parses. */
+static void test_schema(void **state)
+{
+    (void)state;
+    pk_network *n = open_net(cat3);
+    assert_int_equal(pk_network_n_saddles(n), 0);
+    assert_int_equal(pk_network_n_minima(n), 4);
+    pk_network_close(n);
+    static char a[1 << 15], b[1 << 15];
+    char args[600];
+    snprintf(args, sizeof args, "catalog list %s | tail -n +2", cat3);
+    assert_int_equal(tu_run_cli(args, a, sizeof a), 0);
+    snprintf(args, sizeof args, "catalog list %s | tail -n +2", net3);
+    assert_int_equal(tu_run_cli(args, b, sizeof b), 0);
+    assert_string_equal(a, b);
+    snprintf(args, sizeof args, "kinetics %s --T 0.01 --json", net3);
+    assert_int_equal(tu_run_cli(args, a, sizeof a), 0);
+    assert_non_null(strstr(a, "\"escape_time\""));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_saddles_valid), cmocka_unit_test(test_detailed_balance),
+        cmocka_unit_test(test_two_state),     cmocka_unit_test(test_kill_resume),
+        cmocka_unit_test(test_bad_input),     cmocka_unit_test(test_schema),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
