@@ -1303,10 +1303,10 @@ static void test_hostile_files(void **state)
 
     /* newer schema */
     h = damage(good, bad);
-    int schema = PK_CATALOG_SCHEMA + 1;
+    int schema = PK_CATALOG_SCHEMA_NETWORK + 1;
     H5LTset_attribute_int(h, "/", "schema_version", &schema, 1);
     H5Fclose(h);
-    expect_bad(bad, PK_EFORMAT, "newer than the 1 this pucker");
+    expect_bad(bad, PK_EFORMAT, "newer than the 2 this pucker");
 
     /* missing and mistyped datasets */
     h = damage(good, bad);

@@ -373,12 +373,88 @@ static void test_schema(void **state)
     assert_non_null(strstr(a, "\"escape_time\""));
 }
 
+/* Disconnectivity graph of a random network of 12 minima and 20 saddles: two minima share a node at
+ * level L exactly when the minimax path between them (the lowest possible highest saddle, brute
+ * force by Floyd-Warshall) is below L; every node's minima are contiguous in x (a planar layout);
+ * the leaves' x are a permutation of 0..n-1. Then pucker landscape on the (2,2) network. */
+static void test_disconnectivity(void **state)
+{
+    (void)state;
+    enum { N = 12, NE = 20 };
+    uint64_t seed = 7;
+    double e[N], mm[N][N];
+    pk_dgraph_edge ed[NE];
+    for (int j = 0; j < N; j++)
+        e[j] = tu_rand(&seed);
+    for (int i = 0; i < N; i++)
+        for (int j = 0; j < N; j++)
+            mm[i][j] = i == j ? e[i] : INFINITY;
+    for (int k = 0; k < NE; k++) {
+        size_t a = (size_t)((tu_rand(&seed) + 1.0) * 0.5 * N) % N, b = (a + 1 + (size_t)k) % N;
+        double lv = fmax(e[a], e[b]) + 0.5 * (tu_rand(&seed) + 1.0);
+        ed[k] = (pk_dgraph_edge){a, b, lv};
+        mm[a][b] = mm[b][a] = fmin(mm[a][b], lv);
+    }
+    for (int k = 0; k < N; k++)
+        for (int i = 0; i < N; i++)
+            for (int j = 0; j < N; j++)
+                mm[i][j] = fmin(mm[i][j], fmax(mm[i][k], mm[k][j]));
+    pk_dgraph_opts o = pk_dgraph_opts_default();
+    o.n_levels = 15;
+    pk_err err = {0, ""};
+    pk_dgraph *g = pk_dgraph_build(N, e, NE, ed, &o, &err);
+    assert_non_null(g);
+    int seen[N] = {0};
+    for (int j = 0; j < N; j++) {
+        double x = pk_dgraph_leaf_x(g, (size_t)j);
+        assert_true(x >= 0 && x < N && x == floor(x));
+        seen[(int)x]++;
+    }
+    for (int j = 0; j < N; j++)
+        assert_int_equal(seen[j], 1);
+    for (size_t v = 0; v < pk_dgraph_n_nodes(g); v++) {
+        const pk_dgraph_node *nd = pk_dgraph_node_at(g, v);
+        double L = pk_dgraph_level(g, nd->level);
+        /* members: minima below L whose minimax to the lowest member is below L */
+        size_t cnt = 0;
+        double lo = INFINITY, hi = -INFINITY;
+        for (int j = 0; j < N; j++)
+            if (e[j] < L && mm[nd->lowest][j] < L) {
+                cnt++;
+                lo = fmin(lo, pk_dgraph_leaf_x(g, (size_t)j));
+                hi = fmax(hi, pk_dgraph_leaf_x(g, (size_t)j));
+            }
+        assert_int_equal(cnt, nd->n_minima);
+        assert_true(hi - lo + 1.0 == (double)cnt); /* contiguous: a planar drawing */
+        if (nd->parent >= 0)
+            assert_int_equal(pk_dgraph_node_at(g, (size_t)nd->parent)->level, nd->level - 1);
+    }
+    pk_dgraph_destroy(g);
+    ed[0].e = e[ed[0].a] - 1.0; /* a saddle below its minimum */
+    assert_null(pk_dgraph_build(N, e, NE, ed, &o, &err));
+    assert_int_equal(err.code, PK_EINVAL);
+    assert_non_null(strstr(err.msg, "saddle 0"));
+    char svg[300], args[700], out[4096];
+    snprintf(svg, sizeof svg, "%s/g.svg", dir);
+    snprintf(args, sizeof args, "landscape %s --out %s", net3, svg);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    size_t n = 0;
+    unsigned char *b = slurp(svg, &n);
+    assert_non_null(b);
+    assert_true(n > 100 && memcmp(b, "<svg", 4) == 0 && strstr((char *)b, "</svg>"));
+    free(b);
+    snprintf(args, sizeof args, "landscape %s --out %s/g.png", net3, dir);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 2);
+    assert_non_null(strstr(out, "only SVG"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_saddles_valid), cmocka_unit_test(test_detailed_balance),
-        cmocka_unit_test(test_two_state),     cmocka_unit_test(test_kill_resume),
-        cmocka_unit_test(test_bad_input),     cmocka_unit_test(test_schema),
+        cmocka_unit_test(test_saddles_valid),   cmocka_unit_test(test_detailed_balance),
+        cmocka_unit_test(test_two_state),       cmocka_unit_test(test_kill_resume),
+        cmocka_unit_test(test_bad_input),       cmocka_unit_test(test_schema),
+        cmocka_unit_test(test_disconnectivity),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

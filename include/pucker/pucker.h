@@ -9,6 +9,7 @@
 #include "pucker/connect.h"
 #include "pucker/cylinder.h"
 #include "pucker/dense.h"
+#include "pucker/disconnectivity.h"
 #include "pucker/energy.h"
 #include "pucker/error.h"
 #include "pucker/explore.h"

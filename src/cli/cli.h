@@ -300,5 +300,6 @@ int cmd_path(int argc, char **argv);
 int cmd_saddle(int argc, char **argv);
 int cmd_connect(int argc, char **argv);
 int cmd_kinetics(int argc, char **argv);
+int cmd_landscape(int argc, char **argv);
 
 #endif

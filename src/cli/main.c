@@ -24,6 +24,7 @@ static const command commands[] = {
      "prove a state is a local minimum (CHOLMOD), saddle index, soft modes"},
     {"path", cmd_path, "minimum-energy path and proved saddle between two minima (CI-NEB)"},
     {"kinetics", cmd_kinetics, "HTST rates of a catalog's network: barriers, escape times, MFPT"},
+    {"landscape", cmd_landscape, "disconnectivity graph of a catalog's network (SVG)"},
     {"patterns", cmd_patterns, "named spin states of an array, symmetry-reduced enumeration"},
     {"profile", cmd_profile, "node heights along a lattice line through an impurity"},
     {"relax", cmd_relax, "relax one state (FIRE or L-BFGS) and report it"},
