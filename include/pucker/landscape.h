@@ -147,12 +147,15 @@ typedef struct {
                              start the flip (0 = to the flat state, < 0 past it); default 0 */
     double flip_radius;   /* radius of the scaled region, a0; 0 = auto: half the distance from
                              the flipped impurity to the nearest other impurity image; default 0 */
-    double newton_try;    /* first Newton attempt when max |grad| < newton_try (k*a0) with exactly
-                             one negative Ritz value; if Newton does not end on a converged index-1
-                             point, the following goes on to a tenth of it, and so on; 1e-2 */
+    double newton_try;    /* first Newton attempt when max |grad| < newton_try (k*a0) with a
+                             negative lowest eigenvalue (after an escape: where the exact count is
+                             1); if Newton does not end on a converged index-1 point, the following
+                             goes on to a tenth of it, and so on; default 1e-2 */
     double newton_switch; /* the last such attempt, k*a0; default 1e-4 */
     long max_evals;       /* energy + gradient evaluations of the mode following; default 20000 */
-    int lanczos_steps;    /* Krylov dimension for the lowest mode; default 30 */
+    int lanczos_steps;    /* Krylov dimension of the warm-started Lanczos for the lowest mode
+                             (shift-invert pk_hessian_check when its residual exceeds |lambda|/10);
+                             default 30 */
     double fire_dt;       /* FIRE step of the mode following; 0 = auto as relax.h */
     double fire_max_step; /* a0; default 0.05 */
     double endpoint_tol;  /* the start must have max |grad| <= endpoint_tol and be a proved
@@ -161,12 +164,14 @@ typedef struct {
                              (translation removed); default 1e-4 */
     double descent_step;  /* the saddle is left along +/- its negative mode by this much (max
                              |dx|, a0) before relaxing to the two minima; default 0.05 */
-    double relax_tol;     /* max |grad| of the relaxed minima (then Newton); default 1e-9 */
+    double relax_tol;     /* FIRE hands the two minima to Newton at this max |grad|; default 1e-6
+                             (as relax --method newton: FIRE slows down near a soft mode) */
     int escape;           /* when the search ends on a proved point of index >= 2, restart it from
                              there displaced by descent_step along +, then -, its negative mode
                              closest to zero; default 1 */
     pk_refine_opts newton;
-    int threads; /* threads per energy evaluation; 1 */
+    int threads; /* threads per energy evaluation; 1. The strains move with mass J^2, J as
+                    pk_neb_opts' automatic strain_weight */
 } pk_saddle_opts;
 
 pk_saddle_opts pk_saddle_opts_default(void);
@@ -212,7 +217,8 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
                   pk_saddle_result *res, pk_err *err);
 
 /* After pk_saddle_run: the saddle and the two minima (n_dof doubles each, borrowed, valid until
- * the next run or destroy). which: 0 saddle, -1 minus side, +1 plus side. */
+ * the next run or destroy). which: 0 saddle (the point the search ended on), -1 minus side, +1
+ * plus side (NULL unless the run found a proved saddle and descended from it). */
 const double *pk_saddle_state(const pk_saddle *s, int which);
 
 #ifdef __cplusplus

@@ -38,7 +38,7 @@ pk_saddle_opts pk_saddle_opts_default(void)
     o.same_tol = 1e-4;
     o.escape = 1;
     o.descent_step = 0.05;
-    o.relax_tol = 1e-9;
+    o.relax_tol = 1e-6;
     o.newton = pk_refine_opts_default();
     o.threads = 1;
     return o;
@@ -94,6 +94,9 @@ struct pk_saddle {
     signed char *sp_start, *sp_minus, *sp_plus, *sp_mode;
     unsigned char *is_flip; /* n_imp */
     long evals_follow0;     /* evaluations when the following began */
+    double J;               /* metric length of the strains, as pk_neb's default */
+    double *w2;             /* n_dof: the plain Lanczos mode before it is accepted */
+    int descended;          /* xm and xp hold the two minima of the last run */
     int ran;
 };
 
@@ -104,6 +107,7 @@ void pk_saddle_destroy(pk_saddle *s)
     lsc_core_free(&s->core);
     pk_ws_cells_destroy(s->ws);
     free(s->x);
+    free(s->w2);
     free(s->g);
     free(s->f);
     free(s->v);
@@ -150,7 +154,9 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     size_t n = s->n_dof = pk_model_n_dof(m);
     s->n_nodes = pk_model_n_nodes(m);
     size_t ni = s->n_imp = pk_model_n_impurities(m);
+    s->J = sqrt(pk_mesh_cell_area(pk_model_mesh(m))) * pow((double)s->n_nodes, 0.25);
     s->x = malloc(n * sizeof *s->x);
+    s->w2 = malloc(n * sizeof *s->w2);
     s->g = malloc(n * sizeof *s->g);
     s->f = malloc(n * sizeof *s->f);
     s->v = malloc(n * sizeof *s->v);
@@ -165,8 +171,9 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     s->sp_plus = calloc(ni + 1, 1);
     s->sp_mode = calloc(ni + 1, 1);
     s->is_flip = calloc(ni + 1, 1);
-    if (!s->x || !s->g || !s->f || !s->v || !s->mode || !s->xs || !s->xm || !s->xp || !s->w ||
-        !s->heights || !s->sp_start || !s->sp_minus || !s->sp_plus || !s->sp_mode || !s->is_flip)
+    if (!s->x || !s->w2 || !s->g || !s->f || !s->v || !s->mode || !s->xs || !s->xm || !s->xp ||
+        !s->w || !s->heights || !s->sp_start || !s->sp_minus || !s->sp_plus || !s->sp_mode ||
+        !s->is_flip)
         goto oom;
     return s;
 oom:
@@ -281,11 +288,31 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *it
             *nonfinite = 1;
             break;
         }
+        /* the lowest mode: plain Lanczos on K (warm-started, cheap) when its Ritz pair is
+         * converged (residual below a tenth of |lambda|), else shift-invert Lanczos
+         * (pk_hessian_check): plain Lanczos gives an unconverged mix of stiff modes when the
+         * lowest one is soft (R = 24 near threshold), and reversing the force along that mix
+         * drives the search up stiff directions */
         double lambda;
-        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, 0, s->mode, &lambda, NULL, NULL, err);
+        memcpy(s->w2, s->mode, n * sizeof *s->w2);
+        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, 0, s->w2, &lambda, NULL, NULL, err);
+        if (rc == PK_OK)
+            rc = pk_hessian_apply(c->h, s->w2, s->f, err);
         if (rc != PK_OK) {
             *rc_out = rc;
             break;
+        }
+        double r2 = 0.0;
+        for (size_t k = 0; k < n; k++)
+            r2 += (s->f[k] - lambda * s->w2[k]) * (s->f[k] - lambda * s->w2[k]);
+        if (sqrt(r2) < 0.1 * fabs(lambda)) {
+            memcpy(s->mode, s->w2, n * sizeof *s->mode);
+        } else {
+            rc = lsc_check_mode(c, x, s->mode, &lambda, err);
+            if (rc != PK_OK) {
+                *rc_out = rc;
+                break;
+            }
         }
         if (lambda < 0.0 && gmax < tol) {
             if (!need_index1) {
@@ -315,6 +342,10 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *it
             for (size_t k = 0; k < n; k++)
                 s->f[k] = -gv * s->mode[k];
         lsc_remove_mean(nn, s->f);
+        /* the strains move as the coordinates J e of the NEB metric (neb.c): mass J^2, or a
+         * cell of area A would move A times too fast (the virial dE/de grows with A) */
+        for (int k = 0; k < 3; k++)
+            s->f[3 * nn + k] /= s->J * s->J;
         fire_sums fs = fire_sum_pass(s->f, s->v, n);
         if (fire_ctl_power(&ctl, -fs.gv)) {
             fire_axpy(x, s->v, -0.5 * ctl.dt, n);
@@ -409,6 +440,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
     memset(res, 0, sizeof *res);
     res->escaped_energy = NAN;
     s->ran = 0;
+    s->descended = 0;
     lsc_core *c = &s->core;
     c->evaluations = 0;
     c->factorizations = 0;
@@ -513,6 +545,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
         rc = descend(s, s->xp, &res->plus, &res->plus_converged, s->sp_plus, err);
         if (rc != PK_OK)
             return rc;
+        s->descended = 1;
         res->minus_is_start = lsc_distance(s->n_nodes, s->xm, x_min) < s->o.same_tol;
         res->plus_is_start = lsc_distance(s->n_nodes, s->xp, x_min) < s->o.same_tol;
         if (res->minus_is_start && !res->plus_is_start) {
@@ -534,7 +567,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
 
 const double *pk_saddle_state(const pk_saddle *s, int which)
 {
-    if (!s || !s->ran)
+    if (!s || !s->ran || (which != 0 && !s->descended))
         return NULL;
     return which < 0 ? s->xm : which > 0 ? s->xp : s->xs;
 }
