@@ -218,6 +218,36 @@ static void test_two_state(void **state)
     pk_network_close(n);
 }
 
+/* Master equation against kinetic Monte Carlo on the (2,2) M <= 3 network: 1 -> 0 and 3 -> 0 at
+ * two temperatures, 20000 trajectories each; agreement within 4 standard errors (a fixed seed: the
+ * statistical test is deterministic; 4 sigma fails for a correct solver with probability 6e-5). */
+static void test_mfpt_vs_kmc(void **state)
+{
+    (void)state;
+    pk_network *n = open_net(net3);
+    const double Ts[] = {0.002, 0.004};
+    const size_t from[] = {1, 3};
+    pk_err err = {0, ""};
+    for (int t = 0; t < 2; t++)
+        for (int f = 0; f < 2; f++) {
+            double tau, mean, se;
+            assert_int_equal(pk_kinetics_mfpt(n, Ts[t], from[f], 0, &tau, &err), PK_OK);
+            assert_int_equal(
+                pk_kinetics_kmc(n, Ts[t], from[f], 0, 20000, 100000, 11, &mean, &se, &err), PK_OK);
+            if (!(fabs(tau - mean) <= 4.0 * se))
+                fail_msg("T %g, %zu -> 0: master equation %.10g, KMC %.10g +- %.3g", Ts[t], from[f],
+                         tau, mean, se);
+            assert_true(se < 0.05 * mean); /* the test has power: a 5% error would be seen */
+        }
+    /* minimum 0 is a sink (its only flip leads to its own global flip): no way out of it */
+    double tau, mean, se;
+    assert_int_equal(pk_kinetics_mfpt(n, 0.002, 0, 1, &tau, &err), PK_ENUMERIC);
+    assert_non_null(strstr(err.msg, "no path"));
+    assert_int_equal(pk_kinetics_kmc(n, 0.002, 0, 1, 10, 1000, 1, &mean, &se, &err), PK_ENUMERIC);
+    assert_non_null(strstr(err.msg, "no rates out"));
+    pk_network_close(n);
+}
+
 /* connect killed by SIGKILL after its second row, then run again, stores the same rows, bit for
  * bit, as the uninterrupted run with 2 threads per evaluation. */
 static void test_kill_resume(void **state)
@@ -454,7 +484,7 @@ int main(void)
         cmocka_unit_test(test_saddles_valid),   cmocka_unit_test(test_detailed_balance),
         cmocka_unit_test(test_two_state),       cmocka_unit_test(test_kill_resume),
         cmocka_unit_test(test_bad_input),       cmocka_unit_test(test_schema),
-        cmocka_unit_test(test_disconnectivity),
+        cmocka_unit_test(test_disconnectivity), cmocka_unit_test(test_mfpt_vs_kmc),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

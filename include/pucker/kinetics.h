@@ -57,6 +57,16 @@ int pk_kinetics_rate_matrix(const pk_network *n, double T, double *rate, pk_err 
 int pk_kinetics_mfpt(const pk_network *n, double T, size_t from, size_t to, double *tau,
                      pk_err *err);
 
+/* The same first-passage time by kinetic Monte Carlo on the same rate matrix (Gillespie: an
+ * exponential waiting time of the total rate out, the next minimum chosen by its rate):
+ * n_traj trajectories from `from` until `to`, each at most max_steps hops, the RNG seeded by
+ * seed (xorshift64*; the same seed, the same numbers). *mean and *stderr_mean (its standard
+ * error) are the caller's. PK_OK, PK_EINVAL (T, ids, n_traj < 2), PK_ENUMERIC when a
+ * trajectory reaches a minimum without rates out or runs out of steps (named). */
+int pk_kinetics_kmc(const pk_network *n, double T, size_t from, size_t to, size_t n_traj,
+                    long max_steps, unsigned long seed, double *mean, double *stderr_mean,
+                    pk_err *err);
+
 #ifdef __cplusplus
 }
 #endif

@@ -8,7 +8,7 @@
 #include "pucker/kinetics.h"
 
 static const cli_spec kinetics_help = {
-    .before = "usage: pucker kinetics CAT.h5 --T T [--from I --to J] [--json]\n\n"
+    .before = "usage: pucker kinetics CAT.h5 --T T [--from I --to J [--kmc N]] [--json]\n\n"
               "Harmonic transition-state (Vineyard) rates of every saddle stored by pucker\n"
               "connect, at temperature T: per minimum the number of saddles out, the lowest\n"
               "barrier and the escape time 1/sum(rates out). Units: energy k*a0^2, time\n"
@@ -27,6 +27,7 @@ int cmd_kinetics(int argc, char **argv)
     double T = NAN;
     long from = -1, to = -1;
     int json = 0, first = 0;
+    long n_kmc = 0;
     cli_opt table[] = {
         {"T", CLI_DOUBLE, CLI_DEST(T), CLI_OPEN, CLI_UNBOUNDED, 0, 0, .arg = "T",
          .help = "temperature, k*a0^2/k_B (required, > 0)"},
@@ -34,6 +35,9 @@ int cmd_kinetics(int argc, char **argv)
          .help = "with --to: mean first-passage time from minimum I ..."},
         {"to", CLI_INT, CLI_DEST(to), CLI_CLOSED, CLI_UNBOUNDED, 0, 0, .arg = "J",
          .help = "... to minimum J (master equation)"},
+        {"kmc", CLI_INT, CLI_DEST(n_kmc), CLI_CLOSED, CLI_CLOSED, 2, 1e8, .arg = "N",
+         .help = "with --from/--to: also N kinetic Monte Carlo trajectories\n"
+                 "(seed 1), their mean and standard error"},
         CLI_ON("json", json, "one JSON object on stdout"),
         {0},
     };
@@ -76,9 +80,17 @@ int cmd_kinetics(int argc, char **argv)
         rc = CLI_USAGE;
         goto done;
     }
-    double tau = NAN;
+    double tau = NAN, kmc = NAN, kmc_se = NAN;
+    if (n_kmc && from < 0) {
+        cli_error(cmd, "--kmc needs --from and --to");
+        rc = CLI_USAGE;
+        goto done;
+    }
     if (from >= 0) {
         int lr = pk_kinetics_mfpt(n, T, (size_t)from, (size_t)to, &tau, &err);
+        if (lr == PK_OK && n_kmc)
+            lr = pk_kinetics_kmc(n, T, (size_t)from, (size_t)to, (size_t)n_kmc, 100000000L, 1, &kmc,
+                                 &kmc_se, &err);
         if (lr != PK_OK) {
             cli_error(cmd, "%s", err.msg);
             rc = lr == PK_ENOMEM ? CLI_FAILED : CLI_USAGE;
@@ -112,6 +124,11 @@ int cmd_kinetics(int argc, char **argv)
             cli_json_int(&j, "from", from);
             cli_json_int(&j, "to", to);
             cli_json_num(&j, "time", tau);
+            if (n_kmc) {
+                cli_json_num(&j, "kmc_time", kmc);
+                cli_json_num(&j, "kmc_stderr", kmc_se);
+                cli_json_int(&j, "kmc_trajectories", n_kmc);
+            }
             cli_json_close(&j);
         }
         rc = cli_json_end(&j);
@@ -125,6 +142,8 @@ int cmd_kinetics(int argc, char **argv)
                esc[i].lowest_saddle, esc[i].escape_time);
     if (from >= 0)
         printf("mean first-passage time %ld -> %ld: %.9g\n", from, to, tau);
+    if (n_kmc)
+        printf("kinetic Monte Carlo, %ld trajectories: %.9g +- %.3g\n", n_kmc, kmc, kmc_se);
     rc = CLI_OK;
 done:
     free(esc);
