@@ -447,7 +447,6 @@ int pk_cat_open_existing(pk_catalog *c, pk_err *err)
                           "'%s' has catalog schema %d, newer than the %d this pucker (%s) reads; "
                           "use a newer pucker",
                           c->path, schema, PK_CATALOG_SCHEMA_NETWORK, PUCKER_VERSION);
-
     if (schema < 1)
         return pk_err_set(err, PK_EFORMAT, "'%s': invalid catalog schema %d", c->path, schema);
     if (pk_h5_read_string_attr(c->h.file, "/", "pucker_version", c->writer_version,
