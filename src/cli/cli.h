@@ -298,6 +298,9 @@ int cmd_catalog(int argc, char **argv);
 int cmd_anneal(int argc, char **argv);
 int cmd_path(int argc, char **argv);
 int cmd_saddle(int argc, char **argv);
+int cmd_connect(int argc, char **argv);
 int cmd_export(int argc, char **argv);
+int cmd_kinetics(int argc, char **argv);
+int cmd_landscape(int argc, char **argv);
 
 #endif
