@@ -1,28 +1,21 @@
 /* pucker export: a saved state (relax --save) or the minima of a catalog as extended XYZ (ASE,
  * OVITO), VTK PolyData .vtp with a .pvd index for a series (ParaView), or CSV (export.h). */
-#include <getopt.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
 #include "pucker/export.h"
 
-static void export_help(void)
-{
-    printf("usage: pucker export STATE.h5|CATALOG.h5 --format xyz|vtp|csv [options]\n\n"
-           "Write a state saved by `pucker relax --save`, or the minima of a catalog (one frame\n"
-           "per minimum, in the catalog's order), for other programs. Per node: position,\n"
-           "height z - mean z, impurity index (-1 host), spin (+1/-1/0) and its share of the\n"
-           "stretching and bending energy; per face (vtp): bending energy.\n\n"
-           "  --format F             xyz: extended XYZ (ASE, OVITO), frames concatenated\n"
-           "                         vtp: VTK XML PolyData (ParaView); a catalog gives one .vtp\n"
-           "                         per minimum and a .pvd index (--out NAME.pvd)\n"
-           "                         csv: one row per node, a frame column\n"
-           "  --out FILE             output (default: standard output; required for a\n"
-           "                         catalog as vtp: NAME.pvd, frames NAME_0000.vtp, ...)\n"
-           "  --minimum J            a catalog's minimum J only (pucker catalog list ids)\n\n"
-           "exit status: 0 success; 1 a file could not be written; 2 bad usage or input\n");
-}
+static const cli_spec export_help = {
+    .before = "usage: pucker export STATE.h5|CATALOG.h5 --format xyz|vtp|csv [options]\n\n"
+              "Write a state saved by `pucker relax --save`, or the minima of a catalog (one\n"
+              "frame per minimum, in the catalog's order), for other programs. Per node:\n"
+              "position, height z - mean z, impurity index (-1 host), spin (+1/-1/0) and its\n"
+              "share of the stretching and bending energy; per face (vtp): bending energy.\n\n",
+    .after = "\nExit status: 0 success; 1 a file could not be written; 2 bad usage or input.\n",
+    .min_args = 1,
+    .max_args = 1,
+    .args_msg = "give exactly one state file or catalog (pucker export FILE.h5 --format F)"};
 
 static int ends_with(const char *s, const char *suf)
 {
@@ -200,43 +193,25 @@ done:
 int cmd_export(int argc, char **argv)
 {
     const char *cmd = "export";
-    static const struct option opts[] = {
-        {"format", required_argument, NULL, 'f'},
-        {"out", required_argument, NULL, 'o'},
-        {"minimum", required_argument, NULL, 'm'},
-        {"help", no_argument, NULL, 'h'},
-        {NULL, 0, NULL, 0},
-    };
     const char *format = NULL, *out = NULL;
     long only = -1;
-    optind = 1;
-    opterr = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        switch (c) {
-        case 'h':
-            export_help();
-            return CLI_OK;
-        case 'f':
-            format = optarg;
-            break;
-        case 'o':
-            out = optarg;
-            break;
-        case 'm':
-            if (cli_parse_long(cmd, "--minimum", optarg, 0, 1000000000L, &only) != CLI_OK)
-                return CLI_USAGE;
-            break;
-        default:
-            cli_error(cmd, "%s option '%s' (see pucker export --help)",
-                      c == ':' ? "missing value for" : "unknown", argv[optind - 1]);
-            return CLI_USAGE;
-        }
-    }
-    if (optind != argc - 1) {
-        cli_error(cmd, "give exactly one state file or catalog (pucker export FILE.h5 --format F)");
-        return CLI_USAGE;
-    }
+    cli_opt table[] = {
+        {"format", CLI_STRING, CLI_DEST(format), .arg = "F",
+         .help = "xyz: extended XYZ (ASE, OVITO), frames concatenated\n"
+                 "vtp: VTK XML PolyData (ParaView); a catalog gives one .vtp\n"
+                 "per minimum and a .pvd index (--out NAME.pvd)\n"
+                 "csv: one row per node, a frame column"},
+        {"out", CLI_STRING, CLI_DEST(out), .arg = "FILE",
+         .help = "output (default: standard output; required for a\n"
+                 "catalog as vtp: NAME.pvd, frames NAME_0000.vtp, ...)"},
+        {"minimum", CLI_INT, CLI_DEST(only), CLI_CLOSED, CLI_CLOSED, 0, 1000000000.0, .arg = "J",
+         .help = "a catalog's minimum J only (pucker catalog list ids)"},
+        {0},
+    };
+    int first = 0;
+    int prc = cli_parse(cmd, table, argc, argv, &export_help, &first);
+    if (prc != CLI_OK)
+        return cli_exit_code(prc);
     pk_export_format fmt;
     pk_err err;
     if (!format) {
@@ -247,7 +222,7 @@ int cmd_export(int argc, char **argv)
         cli_error(cmd, "--format: %s", err.msg);
         return CLI_USAGE;
     }
-    const char *in = argv[optind];
+    const char *in = argv[first];
     /* a state file or a catalog: the state reader says which by the format attribute */
     pk_model *m = NULL;
     double *x = NULL;

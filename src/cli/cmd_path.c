@@ -201,7 +201,7 @@ static const cli_spec path_help = {
               "tangent) on the node coordinates and the cell strains; the climbing image is\n"
               "refined by Newton steps with the exact Hessian and proved to have exactly one\n"
               "negative eigenvalue (docs/landscape.md).\n\n",
-    .after = "Exit status: 0 a proved index-1 saddle, 1 the search failed or found another\n"
+    .after = "\nExit status: 0 a proved index-1 saddle, 1 the search failed or found another\n"
              "index (reported), 2 bad usage or input (no file written).\n"};
 
 /* FILE.h5 -> FILE.<tag>.h5 */

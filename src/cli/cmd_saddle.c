@@ -17,7 +17,7 @@ static const cli_spec saddle_help = {
               "saddle, refine it by Newton steps with the exact Hessian and prove that it has\n"
               "exactly one negative eigenvalue; then descend along -/+ that mode to the two\n"
               "minima it joins (docs/landscape.md).\n\n",
-    .after = "Exit status: 0 every run found a proved index-1 saddle, 1 a search failed or found\n"
+    .after = "\nExit status: 0 every run found a proved index-1 saddle, 1 a search failed or found\n"
              "another index (reported), 2 bad usage or input (no file written).\n"};
 
 /* "i,j,k" -> list of distinct indices < n_imp (checked by the library too; here for the flag). */
