@@ -25,7 +25,7 @@ CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
 # libgomp (CHOLMOD's own OpenMP runtime): src/stability/hessian.c switches CHOLMOD's OpenMP loops off
 CHOLMOD_LIBS += -lgomp
 override CFLAGS += $(PKG_CFLAGS) $(CHOLMOD_CFLAGS)
-LDLIBS := $(PKG_LIBS) $(CHOLMOD_LIBS) -lopenblas -lpthread -lm
+LDLIBS := $(PKG_LIBS) $(CHOLMOD_LIBS) -lglpk -lopenblas -lpthread -lm
 TEST_LIBS := $(shell pkg-config --libs cmocka 2>/dev/null)
 
 # Library parts, one folder each (docs/architecture.md); the CLI sits on top in src/cli/.
