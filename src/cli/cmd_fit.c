@@ -7,6 +7,7 @@
 
 #include "cli.h"
 #include "pucker/catalog.h"
+#include "pucker/cluster.h"
 #include "pucker/ising.h"
 
 typedef struct {
@@ -15,6 +16,7 @@ typedef struct {
     long max_sites;
     int json, csv;
     const char *out;
+    const char *clusters; /* --clusters SPEC|auto, or NULL */
 } fit_args;
 
 static const cli_spec fit_help = {
@@ -47,6 +49,10 @@ static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
 {
     cli_opt fit_only[] = {
         CLI_ON("csv", a->csv, "one CSV row per catalog"),
+        {"clusters", CLI_STRING, CLI_DEST(a->clusters), .arg = "SPEC|auto",
+         .help = "also fit a cluster expansion: pairs=R[,quads=R]\n"
+                 "(cutoffs in impurity spacings), or auto: forward\n"
+                 "selection by leave-one-out error from pairs=4,quads=2"},
         {0},
     };
     cli_opt report_only[] = {
@@ -85,16 +91,71 @@ typedef struct {
     long n_pred;
     size_t lowest; /* row of the lowest relaxed minimum in d */
     char fit_msg[256];
+    /* --clusters */
+    pk_cluster_set *cs;
+    pk_cluster_fit cf;
+    pk_ising_prediction cpred[8];
+    long n_cpred;
+    long runner_up; /* row of the second-lowest relaxed minimum, or -1 */
+    const char *spec;
 } analysis;
 
 static void analysis_free(analysis *an)
 {
     pk_ising_data_free(&an->d);
+    pk_cluster_set_destroy(an->cs);
     free(an->res);
     free(an->loo);
     free(an->outlier);
     pk_catalog_destroy(an->cat);
     memset(an, 0, sizeof *an);
+}
+
+/* The cluster expansion of --clusters on the rows of an->d: CLI_OK, or CLI_USAGE with the
+ * message printed (bad spec, too few minima, underdetermined fit). */
+static int analyse_clusters(const fit_args *a, analysis *an)
+{
+    pk_err err;
+    const pk_ising_data *d = &an->d;
+    pk_cluster_spec spec = {4.0, 2.0}; /* auto: the candidate pool */
+    pk_cluster_fit_opts fo = pk_cluster_fit_opts_default();
+    fo.select = strcmp(a->clusters, "auto") == 0;
+    if (!fo.select && pk_cluster_spec_parse(a->clusters, &spec, &err) != PK_OK) {
+        cli_error(a->cmd, "--clusters: %s", err.msg);
+        return CLI_USAGE;
+    }
+    pk_superlattice sl;
+    if (pk_superlattice_init(d->lattice, d->array_n, d->array_m, &sl, &err) != PK_OK ||
+        !(an->cs = pk_cluster_set_create(&sl, &spec, &err))) {
+        cli_error(a->cmd, "--clusters: %s", err.msg);
+        return CLI_USAGE;
+    }
+    size_t no = pk_cluster_set_n_orbits(an->cs);
+    double *f = malloc((d->n * no + 1) * sizeof *f);
+    if (!f)
+        return CLI_FAILED;
+    for (size_t i = 0; i < d->n; i++) {
+        int flat = 0;
+        if (pk_cluster_features_key(an->cs, d->key[i], &f[i * no], &flat, &err) != PK_OK || flat) {
+            cli_error(a->cmd, "--clusters: minimum %zu (%s): %s", d->minimum[i], d->key[i],
+                      flat ? "has flat impurities" : err.msg);
+            free(f);
+            return CLI_USAGE;
+        }
+    }
+    int rc = pk_cluster_fit_run(d->n, no, f, d->e, d->w, &fo, &an->cf, &err);
+    free(f);
+    if (rc != PK_OK) {
+        cli_error(a->cmd, "--clusters: %s", err.msg);
+        return rc == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
+    }
+    an->n_cpred =
+        pk_cluster_ground_states(an->cs, &an->cf, (size_t)a->max_sites, an->cpred, 8, &err);
+    if (an->n_cpred < 0) {
+        cli_error(a->cmd, "%s", err.msg);
+        return CLI_FAILED;
+    }
+    return CLI_OK;
 }
 
 static int analyse(const fit_args *a, const char *path, analysis *an)
@@ -121,6 +182,23 @@ static int analyse(const fit_args *a, const char *path, analysis *an)
     for (size_t i = 1; i < n; i++)
         if (an->d.e[i] < an->d.e[an->lowest])
             an->lowest = i;
+    an->runner_up = -1;
+    for (size_t i = 0; i < n; i++)
+        if (i != an->lowest && (an->runner_up < 0 || an->d.e[i] < an->d.e[an->runner_up]))
+            an->runner_up = (long)i;
+    if (a->clusters) {
+        if (n < 2) {
+            cli_error(a->cmd,
+                      "--clusters: %s has %zu usable minima; a cluster fit needs more minima than "
+                      "parameters (at least 3)",
+                      path, n);
+            return CLI_USAGE;
+        }
+        an->spec = a->clusters;
+        int rc = analyse_clusters(a, an);
+        if (rc != CLI_OK)
+            return rc;
+    }
     if (n == 0) {
         snprintf(an->fit_msg, sizeof an->fit_msg, "no usable minima");
         return CLI_OK;
@@ -155,6 +233,33 @@ static int agree(const analysis *an)
 {
     return an->fitted && an->n_pred > 0 && an->d.n > 0 &&
            strcmp(an->pred[0].key, an->d.key[an->lowest]) == 0;
+}
+
+static double relaxed_gap(const analysis *an)
+{
+    return an->runner_up >= 0 ? an->d.e[an->runner_up] - an->d.e[an->lowest] : NAN;
+}
+
+static void print_clusters(const analysis *an)
+{
+    const pk_cluster_fit *f = &an->cf;
+    printf("  cluster expansion: %zu of %zu candidate orbits, E0 = %.10g +- %.2g\n", f->n_selected,
+           f->n_orbits, f->e0, f->e0_err);
+    for (size_t k = 0; k < f->n_selected; k++) {
+        const pk_cluster_orbit *o = pk_cluster_set_orbit(an->cs, f->orbit[k]);
+        printf("    %-6s d = %.4f  m = %zu  J = %+.6e +- %.2e\n", o->name, o->diameter,
+               o->multiplicity, f->eci[k], f->eci_err[k]);
+    }
+    double gap = relaxed_gap(an);
+    printf("    RMS residual %.3e, CV (leave-one-out) RMSE %.3e per impurity, condition %.3g\n",
+           f->rms_residual, f->cv_rmse, f->condition);
+    printf("    gap between the two lowest relaxed minima %.3e: CV RMSE is %s it (ratio %.3g)\n",
+           gap, f->cv_rmse < gap ? "below" : "NOT below", f->cv_rmse / gap);
+    if (an->n_cpred > 0)
+        printf("    predicted ground state: %s %s (E/M = %.10g); lowest relaxed: %s\n",
+               an->cpred[0].name[0] ? an->cpred[0].name : "pattern", an->cpred[0].key,
+               an->cpred[0].e_pred,
+               strcmp(an->cpred[0].key, an->d.key[an->lowest]) == 0 ? "the same" : "DIFFERENT");
 }
 
 static void print_text(const analysis *an, const char *path)
@@ -195,6 +300,67 @@ static void print_text(const analysis *an, const char *path)
     printf("  %s\n", agree(an) ? "the fitted model's ground state is the lowest relaxed minimum"
                                : "DISAGREEMENT: the fitted model's ground state is not the lowest "
                                  "relaxed minimum (it may lie outside the relaxed set)");
+    if (an->cs)
+        print_clusters(an);
+}
+
+static void json_state(cli_json *j, const char *key, const char *k, const char *name, double e)
+{
+    cli_json_open(j, key, '{');
+    cli_json_str(j, "key", k);
+    cli_json_str(j, "name", name);
+    cli_json_num(j, "energy_per_impurity", e);
+    cli_json_close(j);
+}
+
+static void json_clusters(cli_json *j, const analysis *an)
+{
+    const pk_cluster_fit *f = &an->cf;
+    cli_json_str(j, "cluster_spec", an->spec);
+    cli_json_num(j, "cv_rmse", f->cv_rmse);
+    cli_json_num(j, "cluster_rms_residual", f->rms_residual);
+    cli_json_num(j, "cluster_condition", f->condition);
+    cli_json_int(j, "n_candidate_clusters", (long)f->n_orbits);
+    cli_json_num(j, "e0", f->e0);
+    cli_json_num(j, "e0_err", f->e0_err);
+    cli_json_open(j, "clusters", '[');
+    for (size_t k = 0; k < f->n_selected; k++) {
+        const pk_cluster_orbit *o = pk_cluster_set_orbit(an->cs, f->orbit[k]);
+        cli_json_open(j, NULL, '{');
+        cli_json_str(j, "name", o->name);
+        cli_json_int(j, "n_body", (long)o->n_body);
+        cli_json_num(j, "diameter", o->diameter);
+        cli_json_int(j, "multiplicity", (long)o->multiplicity);
+        cli_json_open(j, "points", '[');
+        for (size_t b = 0; b < o->n_body; b++) {
+            cli_json_open(j, NULL, '[');
+            cli_json_elem_int(j, o->points[b][0]);
+            cli_json_elem_int(j, o->points[b][1]);
+            cli_json_close(j);
+        }
+        cli_json_close(j);
+        cli_json_num(j, "eci", f->eci[k]);
+        cli_json_num(j, "eci_err", f->eci_err[k]);
+        cli_json_close(j);
+    }
+    cli_json_close(j);
+    if (an->n_cpred > 0) {
+        cli_json_str(j, "predicted_ground_state", an->cpred[0].key);
+        cli_json_str(j, "predicted_ground_state_name", an->cpred[0].name);
+        cli_json_num(j, "predicted_energy", an->cpred[0].e_pred);
+        if (an->n_cpred > 1)
+            json_state(j, "predicted_runner_up", an->cpred[1].key, an->cpred[1].name,
+                       an->cpred[1].e_pred);
+    }
+    json_state(j, "lowest_relaxed", an->d.key[an->lowest], name_of(an, an->lowest),
+               an->d.e[an->lowest]);
+    if (an->runner_up >= 0)
+        json_state(j, "runner_up_relaxed", an->d.key[an->runner_up],
+                   name_of(an, (size_t)an->runner_up), an->d.e[an->runner_up]);
+    cli_json_num(j, "relaxed_gap", relaxed_gap(an));
+    cli_json_bool(j, "cv_below_gap", f->cv_rmse < relaxed_gap(an));
+    cli_json_bool(j, "cluster_agree",
+                  an->n_cpred > 0 && strcmp(an->cpred[0].key, an->d.key[an->lowest]) == 0);
 }
 
 static void json_analysis(cli_json *j, const analysis *an, const char *path)
@@ -230,9 +396,15 @@ static void json_analysis(cli_json *j, const analysis *an, const char *path)
         cli_json_int(j, "rank", (long)an->fit.rank);
         cli_json_int(j, "n_outliers", (long)an->fit.n_outliers);
         if (an->n_pred > 0) {
-            cli_json_str(j, "predicted_ground_state", an->pred[0].key);
-            cli_json_str(j, "predicted_ground_state_name", an->pred[0].name);
-            cli_json_num(j, "predicted_energy", an->pred[0].e_pred);
+            /* with --clusters the predicted_* keys are the cluster expansion's (below) */
+            const char *pre = an->cs ? "ising_" : "";
+            char k1[64], k2[64], k3[64];
+            snprintf(k1, sizeof k1, "%spredicted_ground_state", pre);
+            snprintf(k2, sizeof k2, "%spredicted_ground_state_name", pre);
+            snprintf(k3, sizeof k3, "%spredicted_energy", pre);
+            cli_json_str(j, k1, an->pred[0].key);
+            cli_json_str(j, k2, an->pred[0].name);
+            cli_json_num(j, k3, an->pred[0].e_pred);
         }
     } else {
         cli_json_str(j, "fit_error", an->fit_msg);
@@ -243,11 +415,13 @@ static void json_analysis(cli_json *j, const analysis *an, const char *path)
         cli_json_num(j, "lowest_energy", d->e[an->lowest]);
     }
     cli_json_bool(j, "agree", agree(an));
+    if (an->cs)
+        json_clusters(j, an);
 }
 
 int cmd_fit(int argc, char **argv)
 {
-    fit_args a = {"fit", pk_ising_opts_default(), 12, 0, 0, NULL};
+    fit_args a = {"fit", pk_ising_opts_default(), 12, 0, 0, NULL, NULL};
     int first, rc = parse(&a, argc, argv, 0, &first);
     if (rc != CLI_OK)
         return cli_exit_code(rc);
@@ -407,7 +581,7 @@ static void report_md(FILE *f, const analysis *an, const char *path)
 
 int cmd_report(int argc, char **argv)
 {
-    fit_args a = {"report", pk_ising_opts_default(), 12, 0, 0, NULL};
+    fit_args a = {"report", pk_ising_opts_default(), 12, 0, 0, NULL, NULL};
     int first, rc = parse(&a, argc, argv, 1, &first);
     if (rc != CLI_OK)
         return cli_exit_code(rc);
