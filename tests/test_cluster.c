@@ -396,10 +396,10 @@ static void key_of(const pk_superlattice *sl, pk_hnf h, const signed char *s, ch
 }
 
 /* For a point inside each region of the Tanaka-Uryu phase diagram (chosen where that state is
- * below the six others by ISING-STATES.md's energies e = 3 sum J_s c_s), the MIP ground state
- * over the 6 x 6 and 8 x 8 supercells (together they hold all seven states) is that state, with
- * that energy, proved optimal. */
-static void __attribute__((unused)) test_mip_tanaka(void **state)
+ * below the six others by ISING-STATES.md's energies e = 3 sum J_s c_s), the proved MIP ground
+ * state on a supercell that holds the state (all 2^N patterns of it compete: the 16-site cell of
+ * rows (4,0), (2,4) holds states 1, 2, 4-7; uud gets 6 x 6) is that state, with that energy. */
+static void test_mip_tanaka(void **state)
 {
     (void)state;
     const struct {
@@ -416,22 +416,20 @@ static void __attribute__((unused)) test_mip_tanaka(void **state)
     pk_cluster_mip_opts mo = pk_cluster_mip_opts_default();
     for (int i = 0; i < 7; i++) {
         pk_cluster_fit f = j123(pts[i].j[0], pts[i].j[1], pts[i].j[2]);
-        double best = INFINITY;
-        char best_key[256] = "";
-        for (long k = 6; k <= 8; k += 2) {
-            pk_hnf h = {k, 0, k};
-            signed char s[64];
-            double e;
-            int proved = 0;
-            pk_err err;
-            if (pk_cluster_mip_ground_state(cs, &f, h, &mo, s, &e, &proved, &err) != PK_OK)
-                fail_msg("%s", err.msg);
-            assert_true(proved);
-            if (e < best - 1e-9) {
-                best = e;
-                key_of(&sl, h, s, best_key, sizeof best_key);
-            }
-        }
+        /* uud needs 3 | the cell; the others fit the 16-site cell of rows (4,0), (2,4) */
+        pk_hnf h = {6, 0, 6};
+        const long r1[2] = {4, 0}, r2[2] = {2, 4};
+        if (i != 2)
+            assert_int_equal(pk_hnf_of_basis(r1, r2, &h, NULL), PK_OK);
+        signed char s[64];
+        double best;
+        int proved = 0;
+        pk_err err;
+        if (pk_cluster_mip_ground_state(cs, &f, h, &mo, s, &best, &proved, &err) != PK_OK)
+            fail_msg("%s", err.msg);
+        assert_true(proved);
+        char best_key[256];
+        key_of(&sl, h, s, best_key, sizeof best_key);
         const char *name = pk_ising_state_name(PK_LATTICE_TRI, 4, 4, best_key);
         if (!name || strcmp(name, pts[i].name) != 0)
             fail_msg("J = (%g, %g, %g): MIP ground state %s (%s), want %s", pts[i].j[0],
@@ -530,7 +528,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_orbits_bruteforce), cmocka_unit_test(test_pair_shells),
         cmocka_unit_test(test_named_state_corr),  cmocka_unit_test(test_features_match_ising),
-        cmocka_unit_test(test_synthetic_fit),     cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_synthetic_fit),     cmocka_unit_test(test_mip_tanaka),
+        cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests_name("cluster", tests, NULL, NULL);
 }
