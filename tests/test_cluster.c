@@ -441,7 +441,7 @@ static void test_mip_tanaka(void **state)
 
 /* Annealing meets the MIP on 8 x 8 and finds zigzag on a 48 x 48 cell (2,304 impurities) at a
  * zigzag point, energy e = 3 (J1 c1 + J2 c2 + J3 c3) of ISING-STATES.md. */
-static void __attribute__((unused)) test_anneal(void **state)
+static void test_anneal(void **state)
 {
     (void)state;
     pk_superlattice sl = sl_of(PK_LATTICE_TRI, 4, 4);
@@ -455,8 +455,12 @@ static void __attribute__((unused)) test_anneal(void **state)
     assert_close(e, e_zz, 0, 1e-12);
     const long k = 48;
     signed char *s = malloc((size_t)(k * k));
-    ao.n_sweeps = 3000;
-    ao.n_restarts = 2;
+    /* domains of the three zigzag orientations coarsen slowly: 3,000 sweeps from t = 9 left walls
+     * (E/M -0.957); 20,000 from t = 2 (about the ordering temperature of J1 = 1) anneal them out
+     * (measured: 3 s) */
+    ao.n_sweeps = 20000;
+    ao.n_restarts = 1;
+    ao.t_start = 2;
     assert_int_equal(pk_cluster_anneal(cs, &f, (pk_hnf){k, 0, k}, &ao, s, &e, NULL), PK_OK);
     assert_close(e, e_zz, 0, 1e-12);
     char key[64];
@@ -526,9 +530,13 @@ static void test_bad_input(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_orbits_bruteforce), cmocka_unit_test(test_pair_shells),
-        cmocka_unit_test(test_named_state_corr),  cmocka_unit_test(test_features_match_ising),
-        cmocka_unit_test(test_synthetic_fit),     cmocka_unit_test(test_mip_tanaka),
+        cmocka_unit_test(test_orbits_bruteforce),
+        cmocka_unit_test(test_pair_shells),
+        cmocka_unit_test(test_named_state_corr),
+        cmocka_unit_test(test_features_match_ising),
+        cmocka_unit_test(test_synthetic_fit),
+        cmocka_unit_test(test_mip_tanaka),
+        cmocka_unit_test(test_anneal),
         cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests_name("cluster", tests, NULL, NULL);
