@@ -67,9 +67,8 @@ int pk_cluster_mip_ground_state(const pk_cluster_set *cs, const pk_cluster_fit *
     size_t n = (size_t)(h.p * h.r);
     /* -- the pairs: of pair terms and of the two halves of each quad -- */
     pair *p = malloc((2 * nt + 1) * sizeof *p);
-    size_t *deg = calloc(n + 1, sizeof *deg);
-    if (!p || !deg) {
-        free(t), free(p), free(deg);
+    if (!p) {
+        free(t);
         return pk_err_set(err, PK_ENOMEM, "out of memory for the MIP of %zu terms", nt);
     }
     size_t np = 0;
@@ -113,7 +112,6 @@ int pk_cluster_mip_ground_state(const pk_cluster_set *cs, const pk_cluster_fit *
         row(lp, 3, ind, val, GLP_UP, 0);
         val[2] = 1, val[3] = 1;
         row(lp, 3, ind, val, GLP_UP, 2);
-        deg[p[k].i]++;
     }
     /* -- objective: coef (1 - 2 z) per pair term; coef (1 - 2 z1 - 2 z2 + 4 w) per quad -- */
     for (size_t k = 0; k < nt; k++) {
@@ -158,7 +156,6 @@ int pk_cluster_mip_ground_state(const pk_cluster_set *cs, const pk_cluster_fit *
             }
         }
     free(p);
-    free(deg);
     glp_iocp parm;
     glp_init_iocp(&parm);
     parm.presolve = GLP_ON;

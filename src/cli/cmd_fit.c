@@ -1,6 +1,7 @@
 /* pucker fit / pucker report: pairwise Ising couplings J1..Jn fitted to the minima of catalogs
  * (ising.h, fit.h), the ground state the fitted model predicts against the lowest relaxed
- * minimum, and a Markdown (or JSON) report of a catalog. */
+ * minimum, and a Markdown (or JSON) report of a catalog. fit --clusters adds a cluster
+ * expansion (cluster.h, docs/cluster.md) with its CV RMSE against the relaxed gap. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
