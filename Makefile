@@ -53,8 +53,10 @@ CHOLMOD_INCDIR ?= /usr/include/suitesparse
 CHOLMOD_CFLAGS := -I$(CHOLMOD_INCDIR)
 # libgomp (CHOLMOD's own OpenMP runtime): src/util/threads.c switches its loops off around CHOLMOD calls
 CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig -lgomp
+# GLPK (the cluster expansion's ground-state proofs, src/analysis/cluster_mip.c) ships no .pc
+GLPK_LIBS := -lglpk
 # hdf5.pc has no high-level library; its -L makes -lhdf5_hl resolve
-PRIVATE_LIBS := -lhdf5_hl $(CHOLMOD_LIBS) -lpthread -lm
+PRIVATE_LIBS := -lhdf5_hl $(CHOLMOD_LIBS) $(GLPK_LIBS) -lpthread -lm
 
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS_LIB) $(PKGS_CLI) $(PKGS_TEST) 2>/dev/null)
 LIB_LIBS := $(shell pkg-config --libs $(PKGS_LIB) 2>/dev/null) $(PRIVATE_LIBS)
@@ -75,6 +77,9 @@ ifeq ($(shell command -v pkg-config),)
 $(error pkg-config not found: install the Debian package pkg-config (or make deps as root))
 endif
 $(foreach p,$(PKGS_LIB) $(PKGS_CLI),$(call pkg_missing,$(p)))
+ifeq ($(wildcard /usr/include/glpk.h),)
+$(error glpk.h not found: install the Debian package libglpk-dev (or make deps as root))
+endif
 ifeq ($(wildcard $(CHOLMOD_INCDIR)/cholmod.h),)
 $(error cholmod.h not found in $(CHOLMOD_INCDIR): install the Debian package libsuitesparse-dev \
   (or set CHOLMOD_INCDIR))
