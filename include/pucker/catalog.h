@@ -20,7 +20,9 @@ extern "C" {
 #endif
 
 #define PK_CATALOG_FORMAT "pucker-catalog"
-#define PK_CATALOG_SCHEMA 1
+/* Schema 2 (this pucker): the compact layout's float tables use the shuffle filter before
+ * deflate, and a shard's /run carries its shard and campaign. Schema 1 files stay readable. */
+#define PK_CATALOG_SCHEMA 2
 
 /* -- run parameters -- */
 
@@ -46,6 +48,11 @@ typedef struct {
                               compared verbatim */
     double dedup_rtol; /* duplicates: |e_a - e_b| <= dedup_atol + dedup_rtol * max(|e_a|, |e_b|) */
     double dedup_atol; /*   on the energy per impurity (k*a0^2); defaults in docs/catalog.md */
+    /* shards of a campaign (pk_explore_set_shard): slice shard_index of shard_count of the work
+       list whose identity is campaign (16 hex digits); shard_count 0 and campaign "" for a
+       catalog that is no shard */
+    long shard_index, shard_count;
+    char campaign[24];
 } pk_catalog_params;
 
 /* Defaults: run_kind "run", triangular, no impurities, eps 0.1, k 1, kappa_tilde 0, gamma 0,
@@ -59,7 +66,8 @@ int pk_catalog_params_check(const pk_catalog_params *p, pk_err *err);
 
 typedef enum {
     PK_PARAMS_RESUME = 0, /* every field counts */
-    PK_PARAMS_MERGE = 1, /* physics and result-changing settings; run_kind, seed, methods ignored */
+    PK_PARAMS_MERGE = 1,  /* physics and result-changing settings; run_kind, seed, methods and the
+                             shard ignored (pk_catalog_merge checks shards itself) */
 } pk_params_scope;
 
 /* Compare two parameter sets. Writes "eps (0.1 vs 0.05), gamma (...)" for each difference into
@@ -276,10 +284,17 @@ typedef struct {
     size_t records_skipped; /* (start, method, physics) already present: overlapping runs */
     size_t n_minima;        /* minima of the output */
     int mixed;              /* physics differed between inputs (only with force) */
+    size_t shard_count;     /* the inputs were shards of one campaign in this many slices, or 0 */
+    size_t shards_missing;  /* of those slices, how many were not among the inputs */
 } pk_catalog_merge_stats;
 
 /* Write a new catalog out_path holding the records of the n inputs (in order, duplicates of the
- * same work item skipped, minima re-deduplicated). Inputs whose parameters differ from the first
+ * same work item skipped, minima re-deduplicated). Shards (pk_catalog_params.shard_count > 0) are
+ * taken in shard order whatever their order in inputs, so the merge of all shards of a campaign
+ * holds the records of the whole run in run order; inputs that mix shards with other catalogs,
+ * shards of different campaigns or slicings, or one shard twice are refused with PK_EINVAL
+ * naming the files (force does not override this). The output is no shard; it keeps the
+ * campaign. Inputs whose parameters differ from the first
  * input's (scope PK_PARAMS_MERGE) are refused with PK_EINVAL naming the file and every difference,
  * unless force: then physics are kept per record, records of different physics never share a
  * minimum and the output is marked mixed. out_path must not exist (PK_EINVAL). stats may be NULL.

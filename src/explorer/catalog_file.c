@@ -340,8 +340,10 @@ typedef struct {
     size_t rec, min, imp, coords, text;
 } room;
 
+/* A table of the file: compact (chunked, deflate level 4, with the byte shuffle before it for
+ * float tables: docs/catalog.md has the sizes measured) or the working layout (contiguous room). */
 static hid_t make_dataset(hid_t f, const char *name, hid_t ftype, size_t n, int compact,
-                          size_t chunk, char *why)
+                          size_t chunk, int shuffle, char *why)
 {
     hsize_t d[1] = {n}, maxd[1] = {compact ? H5S_UNLIMITED : n}, ch[1] = {chunk};
     hid_t sp = H5Screate_simple(1, d, maxd);
@@ -352,6 +354,8 @@ static hid_t make_dataset(hid_t f, const char *name, hid_t ftype, size_t n, int 
     H5Pset_obj_track_times(dcpl, 0); /* no timestamps: same content, same bytes */
     if (compact) {
         if (H5Pset_chunk(dcpl, 1, ch) < 0)
+            goto done;
+        if (shuffle && H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0 && H5Pset_shuffle(dcpl) < 0)
             goto done;
         if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0)
             H5Pset_deflate(dcpl, 4);
@@ -410,6 +414,11 @@ static int write_run_attrs(hid_t f, const pk_catalog *c, char *why)
     ok = ok && H5LTset_attribute_double(f, "/run", "dedup_rtol", &p->dedup_rtol, 1) >= 0;
     ok = ok && H5LTset_attribute_double(f, "/run", "dedup_atol", &p->dedup_atol, 1) >= 0;
     ok = ok && H5LTset_attribute_int(f, "/run", "mixed_parameters", &mixed, 1) >= 0;
+    if (p->shard_count > 0 || p->campaign[0]) { /* only shards and their merges carry these */
+        long long sh[2] = {p->shard_index, p->shard_count};
+        ok = ok && H5LTset_attribute_long_long(f, "/run", "shard", sh, 2) >= 0;
+        ok = ok && H5LTset_attribute_string(f, "/run", "campaign", p->campaign) >= 0;
+    }
     if (!ok)
         pk_cat_why_h5(why);
     return ok;
@@ -480,17 +489,17 @@ static int rewrite(pk_catalog *c, room rm, int compact, pk_err *err)
     what = "write";
     if (!write_run_attrs(n.file, c, detail))
         goto fail;
-    if ((n.rec = make_dataset(n.file, "/records", c->t_rec_file, rm.rec, compact, 64, detail)) <
+    if ((n.rec = make_dataset(n.file, "/records", c->t_rec_file, rm.rec, compact, 64, 0, detail)) <
             0 ||
-        (n.min = make_dataset(n.file, "/minima", c->t_min_file, rm.min, compact, 1024, detail)) <
+        (n.min = make_dataset(n.file, "/minima", c->t_min_file, rm.min, compact, 1024, 0, detail)) <
             0 ||
-        (n.imp = make_dataset(n.file, "/impurities", c->t_imp_file, rm.imp, compact, 1024,
+        (n.imp = make_dataset(n.file, "/impurities", c->t_imp_file, rm.imp, compact, 1024, 1,
                               detail)) < 0 ||
-        (n.coords = make_dataset(n.file, "/coords", H5T_IEEE_F64LE, rm.coords, compact, 8192,
+        (n.coords = make_dataset(n.file, "/coords", H5T_IEEE_F64LE, rm.coords, compact, 8192, 1,
                                  detail)) < 0 ||
-        (n.text = make_dataset(n.file, "/text", H5T_STD_U8LE, rm.text, compact, 16384, detail)) <
+        (n.text = make_dataset(n.file, "/text", H5T_STD_U8LE, rm.text, compact, 16384, 0, detail)) <
             0 ||
-        (n.commit = make_dataset(n.file, "/committed", H5T_STD_I32LE, 2, 0, 2, detail)) < 0)
+        (n.commit = make_dataset(n.file, "/committed", H5T_STD_I32LE, 2, 0, 2, 0, detail)) < 0)
         goto fail;
     haddr_t caddr = H5Dget_offset(n.commit);
     if (caddr == HADDR_UNDEF || caddr % 8 != 0) {

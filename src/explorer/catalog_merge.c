@@ -1,6 +1,6 @@
 /* Merging catalogs (pk_catalog_merge, include/pucker/catalog.h): the records of several runs of
- * one parameter set into a new catalog, in input order, work items already present skipped and
- * minima deduplicated anew. */
+ * one parameter set into a new catalog, in input order (shards of a campaign in shard order), work
+ * items already present skipped and minima deduplicated anew. */
 #include "explorer/catalog_internal.h"
 
 #include <stdio.h>
@@ -8,6 +8,56 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+/* -- shards -- */
+
+/* Shards are merged in shard order, so that all shards of a campaign give the records of the
+ * whole run in run order (a shard is a contiguous slice of the work list, explore.h). Writes the
+ * input order into order[n]; PK_OK, or PK_EINVAL naming the files that cannot be merged. */
+static int shard_order(pk_catalog *const *in, const char *const *inputs, size_t n, size_t *order,
+                       pk_catalog_merge_stats *st, pk_err *err)
+{
+    size_t n_shards = 0;
+    for (size_t k = 0; k < n; k++) {
+        order[k] = k;
+        n_shards += in[k]->params.shard_count > 0;
+    }
+    if (n_shards == 0)
+        return PK_OK;
+    for (size_t k = 0; k < n; k++) {
+        const pk_catalog_params *a = &in[0]->params, *b = &in[k]->params;
+        if ((a->shard_count > 0) != (b->shard_count > 0))
+            return pk_err_set(err, PK_EINVAL,
+                              "merge: '%s' is %s and '%s' is %s; shards merge only with the other "
+                              "shards of their campaign",
+                              inputs[0], a->shard_count > 0 ? "a shard" : "not a shard", inputs[k],
+                              b->shard_count > 0 ? "a shard" : "not a shard");
+        if (strcmp(a->campaign, b->campaign) != 0 || a->shard_count != b->shard_count)
+            return pk_err_set(err, PK_EINVAL,
+                              "merge: '%s' (shard %ld/%ld of campaign %s) and '%s' (shard %ld/%ld "
+                              "of campaign %s) are shards of different campaigns; refusing to "
+                              "merge them",
+                              inputs[0], a->shard_index + 1, a->shard_count, a->campaign, inputs[k],
+                              b->shard_index + 1, b->shard_count, b->campaign);
+        for (size_t q = 0; q < k; q++)
+            if (in[q]->params.shard_index == b->shard_index)
+                return pk_err_set(
+                    err, PK_EINVAL, "merge: '%s' and '%s' are both shard %ld/%ld of campaign %s",
+                    inputs[q], inputs[k], b->shard_index + 1, b->shard_count, b->campaign);
+    }
+    /* insertion sort by shard index (n is small) */
+    for (size_t k = 1; k < n; k++)
+        for (size_t q = k;
+             q > 0 && in[order[q - 1]]->params.shard_index > in[order[q]]->params.shard_index;
+             q--) {
+            size_t t = order[q];
+            order[q] = order[q - 1];
+            order[q - 1] = t;
+        }
+    st->shard_count = (size_t)in[0]->params.shard_count;
+    st->shards_missing = st->shard_count - n;
+    return PK_OK;
+}
 
 /* -- merging -- */
 
@@ -20,8 +70,12 @@ static int merge(const char *out_path, const char *const *inputs, size_t n, int 
     if (n == 0)
         return pk_err_set(err, PK_EINVAL, "merge: no input catalogs given");
     pk_catalog **in = calloc(n, sizeof *in);
-    if (!in)
+    size_t *order = calloc(n, sizeof *order);
+    if (!in || !order) {
+        free(in);
+        free(order);
         return pk_err_set(err, PK_ENOMEM, "out of memory merging");
+    }
     pk_catalog *out = NULL;
     double *x = NULL;
     size_t cap_x = 0;
@@ -63,6 +117,9 @@ static int merge(const char *out_path, const char *const *inputs, size_t n, int 
                 st.mixed = 1;
         }
     }
+    rc = shard_order(in, inputs, n, order, &st, err);
+    if (rc != PK_OK)
+        goto done;
     {
         struct stat sb;
         if (stat(out_path, &sb) == 0) {
@@ -73,8 +130,9 @@ static int merge(const char *out_path, const char *const *inputs, size_t n, int 
             goto done;
         }
     }
-    pk_catalog_params p = in[0]->params;
+    pk_catalog_params p = in[order[0]]->params;
     snprintf(p.run_kind, sizeof p.run_kind, "merge");
+    p.shard_index = p.shard_count = 0; /* the merge is no shard; it keeps the campaign */
     out = pk_cat_open_writer(out_path, &p, PK_CATALOG_CREATE, NULL, st.mixed, err);
     if (!out) {
         rc = err ? err->code : PK_EIO;
@@ -82,7 +140,7 @@ static int merge(const char *out_path, const char *const *inputs, size_t n, int 
     }
     pthread_mutex_lock(&out->mutex);
     for (size_t k = 0; k < n && rc == PK_OK; k++) {
-        pk_catalog *s = in[k];
+        pk_catalog *s = in[order[k]];
         for (size_t i = 0; i < s->ix.n_rec && rc == PK_OK; i++) {
             st.records_read++;
             rec_row r = s->ix.rec[i];
@@ -132,6 +190,7 @@ done:
     for (size_t k = 0; k < n; k++)
         pk_catalog_destroy(in[k]);
     free(in);
+    free(order);
     free(x);
     H5Eclear2(H5E_DEFAULT);
     if (stats)

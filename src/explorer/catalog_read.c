@@ -191,6 +191,11 @@ static int read_run_attrs(hid_t f, pk_catalog *c, pk_err *err)
     NUM("dedup_rtol", H5T_FLOAT, H5T_NATIVE_DOUBLE, &p->dedup_rtol, 1);
     NUM("dedup_atol", H5T_FLOAT, H5T_NATIVE_DOUBLE, &p->dedup_atol, 1);
     NUM("mixed_parameters", H5T_INTEGER, H5T_NATIVE_INT, &mixed, 1);
+    long long sh[2] = {0, 0};
+    if (H5Aexists_by_name(f, "/run", "shard", H5P_DEFAULT) > 0) { /* shards (schema 2) */
+        NUM("shard", H5T_INTEGER, H5T_NATIVE_LLONG, sh, 2);
+        STR("campaign", p->campaign);
+    }
 #undef NUM
 #undef STR
     if (bad)
@@ -202,6 +207,8 @@ static int read_run_attrs(hid_t f, pk_catalog *c, pk_err *err)
     p->array_m = (long)arr[1];
     p->max_evals = (long)me;
     p->seed = (unsigned long)seed;
+    p->shard_index = (long)sh[0];
+    p->shard_count = (long)sh[1];
     c->mixed = mixed != 0;
     pk_err e;
     if (pk_catalog_params_check(p, &e) != PK_OK)

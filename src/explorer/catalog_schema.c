@@ -122,7 +122,8 @@ int pk_catalog_params_check(const pk_catalog_params *p, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "no catalog parameters given");
     if (!pk_cat_has_nul(p->run_kind, sizeof p->run_kind) ||
         !pk_cat_has_nul(p->methods, sizeof p->methods) ||
-        !pk_cat_has_nul(p->settings, sizeof p->settings))
+        !pk_cat_has_nul(p->settings, sizeof p->settings) ||
+        !pk_cat_has_nul(p->campaign, sizeof p->campaign))
         return pk_err_set(err, PK_EINVAL, "catalog parameters: a text field is not terminated");
     if (p->lattice != PK_LATTICE_TRI && p->lattice != PK_LATTICE_SQUARE)
         return pk_err_set(err, PK_EINVAL, "catalog parameters: unknown lattice %d",
@@ -149,6 +150,15 @@ int pk_catalog_params_check(const pk_catalog_params *p, pk_err *err)
                           "catalog parameters: dedup tolerances must be finite and >= 0 (got "
                           "rtol %g, atol %g)",
                           p->dedup_rtol, p->dedup_atol);
+    if (p->shard_count < 0 ||
+        (p->shard_count > 0 && !(p->shard_index >= 0 && p->shard_index < p->shard_count)) ||
+        (p->shard_count == 0 && p->shard_index != 0))
+        return pk_err_set(err, PK_EINVAL,
+                          "catalog parameters: shard %ld/%ld out of range (0 <= i < n, or 0/0 for "
+                          "no shard)",
+                          p->shard_index, p->shard_count);
+    if (p->shard_count > 0 && !p->campaign[0])
+        return pk_err_set(err, PK_EINVAL, "catalog parameters: a shard needs its campaign");
     return PK_OK;
 }
 
@@ -227,6 +237,13 @@ int pk_catalog_params_diff(const pk_catalog_params *a, const pk_catalog_params *
             snprintf(sb, sizeof sb, "%lu", b->seed);
             diff_add(&d, "seed", sa, sb);
         }
+        if (a->shard_index != b->shard_index || a->shard_count != b->shard_count) {
+            char sa[48], sb[48];
+            snprintf(sa, sizeof sa, "%ld/%ld", a->shard_index, a->shard_count);
+            snprintf(sb, sizeof sb, "%ld/%ld", b->shard_index, b->shard_count);
+            diff_add(&d, "shard", sa, sb);
+        }
+        diff_str(&d, "campaign", a->campaign, b->campaign);
     }
     return d.n;
 }

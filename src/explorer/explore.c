@@ -5,8 +5,10 @@
  * catalog is the same for any thread count and a killed run loses at most that window. */
 #include "pucker/explore.h"
 
+#include <errno.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -56,6 +58,94 @@ pk_catalog_params pk_explore_catalog_params(const pk_explore_opts *o, const char
     snprintf(p.settings, sizeof p.settings, "%s%shessian=%d polish=%d", settings ? settings : "",
              settings && *settings ? " " : "", o->check_hessian, o->polish);
     return p;
+}
+
+/* -- shards -- */
+
+int pk_explore_parse_shard(const char *text, long *index, long *count, pk_err *err)
+{
+    char *end = NULL;
+    if (!text || !*text)
+        return pk_err_set(err, PK_EINVAL, "--shard wants i/n (got nothing)");
+    errno = 0;
+    long i = strtol(text, &end, 10);
+    long n = -1;
+    if (errno == 0 && end != text && *end == '/' && end[1] >= '0' && end[1] <= '9') {
+        const char *t = end + 1;
+        n = strtol(t, &end, 10);
+        if (errno != 0 || *end != '\0')
+            n = -1;
+    }
+    if (n < 0)
+        return pk_err_set(err, PK_EINVAL, "--shard wants i/n, e.g. 3/8 (got '%.60s')", text);
+    if (!(n >= 1 && n <= 1000000 && i >= 1 && i <= n))
+        return pk_err_set(err, PK_EINVAL,
+                          "--shard %.60s is out of range: it wants 1 <= i <= n <= 1000000", text);
+    *index = i - 1;
+    *count = n;
+    return PK_OK;
+}
+
+int pk_explore_shard_range(size_t n_items, long index, long count, size_t *first, size_t *n,
+                           pk_err *err)
+{
+    if (count == 0 && index == 0) {
+        *first = 0;
+        *n = n_items;
+        return PK_OK;
+    }
+    if (!(count >= 1 && count <= 1000000 && index >= 0 && index < count))
+        return pk_err_set(err, PK_EINVAL, "shard %ld of %ld out of range (0 <= index < count)",
+                          index, count);
+    /* n_items * index fits: n_items < 2^43 for any list in memory, count <= 10^6 < 2^20 */
+    unsigned long long a = (unsigned long long)n_items * (unsigned long long)index /
+                           (unsigned long long)count,
+                       b = (unsigned long long)n_items * (unsigned long long)(index + 1) /
+                           (unsigned long long)count;
+    *first = (size_t)a;
+    *n = (size_t)(b - a);
+    return PK_OK;
+}
+
+static uint64_t fnv1a(uint64_t h, const void *p, size_t n)
+{
+    const unsigned char *b = p;
+    for (size_t i = 0; i < n; i++) {
+        h ^= b[i];
+        h *= 1099511628211ULL; /* the 64-bit FNV prime */
+    }
+    return h;
+}
+
+void pk_explore_campaign_id(const pk_work_item *items, size_t n_items, char *id, size_t cap)
+{
+    uint64_t h = 14695981039346656037ULL; /* the 64-bit FNV offset basis */
+    unsigned long long n = n_items;
+    h = fnv1a(h, &n, sizeof n);
+    for (size_t i = 0; i < n_items; i++) {
+        long long c[4] = {items[i].cell.a11, items[i].cell.a12, items[i].cell.a21,
+                          items[i].cell.a22};
+        h = fnv1a(h, c, sizeof c);
+        h = fnv1a(h, items[i].key, strnlen(items[i].key, sizeof items[i].key));
+        h = fnv1a(h, "", 1);
+    }
+    if (cap > 0)
+        snprintf(id, cap, "%016llx", (unsigned long long)h);
+}
+
+int pk_explore_set_shard(pk_catalog_params *p, const pk_explore_opts *o, const pk_work_item *items,
+                         size_t n_items, pk_err *err)
+{
+    size_t first, n;
+    if (o->shard_count == 0 && o->shard_index == 0)
+        return PK_OK;
+    int rc = pk_explore_shard_range(n_items, o->shard_index, o->shard_count, &first, &n, err);
+    if (rc != PK_OK)
+        return rc;
+    p->shard_index = o->shard_index;
+    p->shard_count = o->shard_count;
+    pk_explore_campaign_id(items, n_items, p->campaign, sizeof p->campaign);
+    return PK_OK;
 }
 
 /* -- one run -- */
@@ -343,6 +433,11 @@ int pk_explore_run(const pk_explore_opts *o, const pk_work_item *items, size_t n
         return pk_err_set(err, PK_EINVAL, "no relaxation method selected");
     if (pk_relax_opts_check(&o->relax, err) != PK_OK || pk_params_check(&o->params, err) != PK_OK)
         return PK_EINVAL;
+    size_t first;
+    if (pk_explore_shard_range(n_items, o->shard_index, o->shard_count, &first, &n_items, err) !=
+        PK_OK)
+        return PK_EINVAL;
+    items += first; /* the shard's slice */
     size_t cap = 2 * n_items + 1;
     size_t *run_item = malloc(cap * sizeof *run_item);
     pk_method *run_method = malloc(cap * sizeof *run_method);
