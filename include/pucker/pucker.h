@@ -3,7 +3,9 @@
 #ifndef PUCKER_PUCKER_H
 #define PUCKER_PUCKER_H
 
+#include "pucker/campaign.h"
 #include "pucker/catalog.h"
+#include "pucker/catalog_groups.h"
 #include "pucker/cylinder.h"
 #include "pucker/dense.h"
 #include "pucker/energy.h"
@@ -18,6 +20,7 @@
 #include "pucker/lattice.h"
 #include "pucker/model.h"
 #include "pucker/observe.h"
+#include "pucker/profile.h"
 #include "pucker/relax.h"
 #include "pucker/render.h"
 #include "pucker/scan.h"

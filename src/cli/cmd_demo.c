@@ -68,17 +68,16 @@ done:
 
 int cmd_demo(int argc, char **argv)
 {
-    if (argc > 1 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
-        printf("usage: pucker demo\n\nRelax a single impurity (triangular host, hexagonal domain "
-               "R = 12, eps = 0.1, gamma = 30)\nand a (4,4) impurity array (R = 16, gamma = 40) "
-               "started in the zigzag, striped and\nferromagnetic patterns, and print energies, "
-               "heights and final spin signs.\n");
-        return CLI_OK;
-    }
-    if (argc > 1) {
-        cli_error("demo", "unexpected argument '%s' (pucker demo takes no options)", argv[1]);
-        return CLI_USAGE;
-    }
+    static const cli_spec help = {
+        .before =
+            "usage: pucker demo\n\nRelax a single impurity (triangular host, hexagonal domain "
+            "R = 12, eps = 0.1, gamma = 30)\nand a (4,4) impurity array (R = 16, gamma = 40) "
+            "started in the zigzag, striped and\nferromagnetic patterns, and print energies, "
+            "heights and final spin signs.\n"};
+    cli_opt table[] = {{0}}; /* no options */
+    int r = cli_parse("demo", table, argc, argv, &help, NULL);
+    if (r != CLI_OK)
+        return cli_exit_code(r);
     pk_impurities single = {PK_IMP_SINGLE, 0, 0, 0, NULL};
     pk_impurities arr = {PK_IMP_ARRAY, 4, 4, 0, NULL};
     int rc = relax_and_print("single impurity, hexagonal domain R = 12", PK_LATTICE_TRI,

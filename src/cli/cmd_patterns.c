@@ -9,45 +9,14 @@
 #include "cli.h"
 #include "pucker/supercell.h"
 
-enum {
-    OPT_ENUMERATE = CLI_OPT_MODEL_END,
-    OPT_LIST,
-    OPT_DRAW,
-    OPT_SHELLS,
-    OPT_JSON,
-    OPT_HELP,
-};
-
-static const struct option patterns_options[] = {
-    {"enumerate", required_argument, NULL, OPT_ENUMERATE},
-    {"list", no_argument, NULL, OPT_LIST},
-    {"draw", no_argument, NULL, OPT_DRAW},
-    {"shells", required_argument, NULL, OPT_SHELLS},
-    {"json", no_argument, NULL, OPT_JSON},
-    {"help", no_argument, NULL, OPT_HELP},
-    {NULL, 0, NULL, 0},
-};
-
-static void patterns_help(void)
-{
-    printf(
+static const cli_spec patterns_help = {
+    .before =
         "usage: pucker patterns [model flags] [options]\n\n"
         "Spin patterns of the impurity superlattice (docs/spins.md). Lists the named candidate\n"
         "states of the lattice (tri: the seven J1-J3 ground states; square: six), whether each\n"
         "fits the cell and in which orientation, its own period cell, and its shell\n"
-        "correlations (c1, c2, c3, ...). Only --lattice, --array/--single and the cell matter.\n\n"
-        "%s\n"
-        "Options:\n"
-        "  --enumerate M          count the inequivalent periodic patterns with 1..M impurities\n"
-        "                         per cell (M <= %d), before and after symmetry reduction\n"
-        "  --list                 with --enumerate: print every pattern (cell, key, multiplicity,\n"
-        "                         correlations)\n"
-        "  --draw                 top-down pictures of the named states ('+' up, '-' down),\n"
-        "                         b1 drawn horizontal, as laid on the cell (or in their own cell)\n"
-        "  --shells S             shell correlations to print (1..%d, default 3)\n"
-        "  --json                 one JSON object on stdout\n",
-        cli_model_help, PK_ENUM_MAX_SITES, PK_MAX_SHELLS);
-}
+        "correlations (c1, c2, c3, ...). Only --lattice, --array/--single and the cell "
+        "matter.\n\n"};
 
 typedef struct {
     const pk_spin_state *st;
@@ -189,7 +158,7 @@ static void json_cell(cli_json *j, const char *key, pk_cell c)
     cli_json_elem_int(j, c.a12);
     cli_json_elem_int(j, c.a21);
     cli_json_elem_int(j, c.a22);
-    cli_json_close(j, ']');
+    cli_json_close(j);
 }
 
 static void json_hnf(cli_json *j, const char *key, pk_hnf h)
@@ -198,7 +167,7 @@ static void json_hnf(cli_json *j, const char *key, pk_hnf h)
     cli_json_elem_int(j, h.p);
     cli_json_elem_int(j, h.q);
     cli_json_elem_int(j, h.r);
-    cli_json_close(j, ']');
+    cli_json_close(j);
 }
 
 static void json_corr(cli_json *j, const char *key, const double *c, int n)
@@ -206,7 +175,7 @@ static void json_corr(cli_json *j, const char *key, const double *c, int n)
     cli_json_open(j, key, '[');
     for (int s = 0; s < n; s++)
         cli_json_elem_num(j, c[s]);
-    cli_json_close(j, ']');
+    cli_json_close(j);
 }
 
 static int enumerate(const char *cmd, const pk_superlattice *sl, size_t max_n, pk_enum **out,
@@ -273,7 +242,7 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
     cli_json_open(&j, "array", '[');
     cli_json_elem_int(&j, sl->n);
     cli_json_elem_int(&j, sl->m);
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     cli_json_str(&j, "group", sl->group);
     cli_json_int(&j, "n_ops", (long)sl->n_ops);
     json_cell(&j, "cell", pk_mesh_cell(pk_model_mesh(m)));
@@ -308,9 +277,9 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
         json_corr(&j, "table_corr", r->st->corr, 3);
         json_cell(&j, "own_cell", r->own);
         cli_json_str(&j, "key", r->key);
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
     }
-    cli_json_close(&j, ']');
+    cli_json_close(&j);
     if (e) {
         cli_json_open(&j, "enumeration", '{');
         cli_json_int(&j, "max_sites", (long)pk_enum_max_sites(e));
@@ -325,9 +294,9 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
             cli_json_num(&j, "colourings", (double)k.n_colourings);
             cli_json_num(&j, "primitive", (double)k.n_primitive);
             cli_json_int(&j, "unique", (long)k.n_unique);
-            cli_json_close(&j, '}');
+            cli_json_close(&j);
         }
-        cli_json_close(&j, ']');
+        cli_json_close(&j);
         if (list) {
             cli_json_open(&j, "patterns", '[');
             for (size_t i = 0; i < pk_enum_n_patterns(e); i++) {
@@ -341,11 +310,11 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
                 json_cell(&j, "cell", p->cell);
                 cli_json_num(&j, "multiplicity", (double)p->multiplicity);
                 json_corr(&j, "corr", c, n_shells);
-                cli_json_close(&j, '}');
+                cli_json_close(&j);
             }
-            cli_json_close(&j, ']');
+            cli_json_close(&j);
         }
-        cli_json_close(&j, '}');
+        cli_json_close(&j);
     }
     cli_json_end(&j);
 }
@@ -355,55 +324,38 @@ int cmd_patterns(int argc, char **argv)
     const char *cmd = "patterns";
     cli_model_opts mo;
     cli_model_opts_init(&mo);
-    struct option opts[64];
-    cli_options_join(opts, 64, cli_model_options, patterns_options);
     long max_n = 0, n_shells = 3;
-    int list = 0, json = 0, do_draw = 0, rc = CLI_USAGE, c;
+    int list = 0, json = 0, do_draw = 0, rc = CLI_USAGE;
     pk_model *m = NULL;
     pk_enum *e = NULL;
     state_report rep[16];
     size_t n_states = 0;
     memset(rep, 0, sizeof rep);
-    optind = 1;
-    opterr = 0;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        if (c == OPT_HELP) {
-            patterns_help();
-            rc = CLI_OK;
-            goto done;
-        }
-        if (c == '?' || c == ':') {
-            cli_option_error(cmd, c, argv[optind - 1]);
-            goto done;
-        }
-        int r = cli_model_opt(cmd, &mo, c, optarg);
-        if (r == -1) {
-            r = CLI_OK;
-            switch (c) {
-            case OPT_ENUMERATE:
-                r = cli_parse_long(cmd, "--enumerate", optarg, 1, PK_ENUM_MAX_SITES, &max_n);
-                break;
-            case OPT_LIST:
-                list = 1;
-                break;
-            case OPT_DRAW:
-                do_draw = 1;
-                break;
-            case OPT_SHELLS:
-                r = cli_parse_long(cmd, "--shells", optarg, 1, PK_MAX_SHELLS, &n_shells);
-                break;
-            case OPT_JSON:
-                json = 1;
-                break;
-            }
-        }
-        if (r != CLI_OK)
-            goto done;
-    }
-    if (optind < argc) {
-        cli_error(cmd, "unexpected argument '%s'", argv[optind]);
+    cli_opt table[] = {
+        {.kind = CLI_INCLUDE, .sub = mo.table},
+        {.kind = CLI_SECTION, .help = "Options:"},
+        {"enumerate", CLI_INT, CLI_DEST(max_n), CLI_CLOSED, CLI_CLOSED, 1, PK_ENUM_MAX_SITES,
+         .arg = "M",
+         .help =
+             "count the inequivalent periodic patterns with 1..M impurities\n"
+             "per cell (M <= " CLI_STR(PK_ENUM_MAX_SITES) "), before and after symmetry reduction"},
+        CLI_ON("list", list,
+               "with --enumerate: print every pattern (cell, key, multiplicity,\n"
+               "correlations)"),
+        CLI_ON("draw", do_draw,
+               "top-down pictures of the named states ('+' up, '-' down),\n"
+               "b1 drawn horizontal, as laid on the cell (or in their own cell)"),
+        {"shells", CLI_INT, CLI_DEST(n_shells), CLI_CLOSED, CLI_CLOSED, 1, PK_MAX_SHELLS,
+         .arg = "S",
+         .help = "shell correlations to print (1.." CLI_STR(PK_MAX_SHELLS) ", default 3)"},
+        CLI_ON("json", json, "one JSON object on stdout"),
+        {0},
+    };
+    if ((rc = cli_parse(cmd, table, argc, argv, &patterns_help, NULL)) != CLI_OK) {
+        rc = cli_exit_code(rc);
         goto done;
     }
+    rc = CLI_USAGE;
     if (list && !max_n) {
         cli_error(cmd, "--list needs --enumerate M");
         goto done;
