@@ -622,7 +622,8 @@ static const cli_spec merge_help = {
         "Write a new catalog OUT with the records of the inputs (in order; a work item found\n"
         "in several inputs is taken once; minima are deduplicated again). Inputs must be runs\n"
         "of one parameter set (physics, tolerances, budget, settings; the seed and the kind\n"
-        "of run may differ); otherwise the merge is refused, naming what differs.\n\n",
+        "of run may differ); otherwise the merge is refused, naming what differs. Shards of\n"
+        "a campaign (--shard i/n) are taken in shard order: all of them give the single run.\n\n",
     .topic = "catalog merge",
     .min_args = 2,
     .max_args = 1 << 20,
@@ -654,6 +655,9 @@ static int do_merge(int n, char **paths, int force)
            "minima%s\n",
            st.n_inputs, outp, st.records_added, st.records_read, st.records_skipped, st.n_minima,
            st.mixed ? "; MIXED parameter sets (forced)" : "");
+    if (st.shard_count > 0)
+        printf("shards: %zu of %zu%s\n", st.shard_count - st.shards_missing, st.shard_count,
+               st.shards_missing ? " (incomplete: the missing shards' runs are not in it)" : "");
     return CLI_OK;
 }
 

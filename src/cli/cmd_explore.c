@@ -20,7 +20,7 @@ typedef struct {
     int is_enumerate;
     cli_model_opts mo;
     pk_explore_opts eo;
-    const char *catalog, *states;
+    const char *catalog, *states, *shard;
     int resume, replace, quiet, own_cells;
     long max_imp;
 } explore_args;
@@ -101,6 +101,9 @@ static int parse_args(explore_args *a, int argc, char **argv)
          .help = "skip the local-minimum proof (CHOLMOD)"},
         CLI_ON("polish", a->eo.polish, "Newton-polish each converged state before the proof"),
         CLI_ON("quiet", a->quiet, "no progress lines on stderr"),
+        {"shard", CLI_STRING, CLI_DEST(a->shard), .arg = "i/n",
+         .help = "run only the i-th of n contiguous slices of the work list into\n"
+                 "its own catalog (job arrays; pucker catalog merge joins them)"},
         {0},
     };
     int rc = cli_parse(a->cmd, table, argc, argv,
@@ -110,6 +113,14 @@ static int parse_args(explore_args *a, int argc, char **argv)
     if (!a->catalog) {
         cli_error(a->cmd, "--catalog FILE.h5 is required");
         return CLI_USAGE;
+    }
+    if (a->shard) {
+        pk_err err;
+        if (pk_explore_parse_shard(a->shard, &a->eo.shard_index, &a->eo.shard_count, &err) !=
+            PK_OK) {
+            cli_error(a->cmd, "%s", err.msg);
+            return CLI_USAGE;
+        }
     }
     if (a->resume && a->replace) {
         cli_error(a->cmd, "--resume and --replace exclude each other");
@@ -225,6 +236,11 @@ static int run(explore_args *a)
     pk_catalog_mode mode = a->resume    ? PK_CATALOG_RESUME
                            : a->replace ? PK_CATALOG_REPLACE
                                         : PK_CATALOG_CREATE;
+    if (pk_explore_set_shard(&cp, &a->eo, items, n_items, &err) != PK_OK) {
+        cli_error(a->cmd, "%s", err.msg);
+        rc = CLI_USAGE;
+        goto done;
+    }
     if (mode == PK_CATALOG_RESUME && cli_catalog_probe(a->cmd, a->catalog) != CLI_OK) {
         rc = CLI_USAGE;
         goto done;
@@ -244,6 +260,13 @@ static int run(explore_args *a)
     if (!a->quiet)
         cli_info(a->cmd, "%zu starting patterns, gamma %.6g (%s Omega0), %d threads -> %s", n_items,
                  cp.gamma, pk_omega0_name(a->mo.omega0), a->eo.n_threads, a->catalog);
+    if (!a->quiet && a->eo.shard_count > 0) {
+        size_t first, n;
+        pk_explore_shard_range(n_items, a->eo.shard_index, a->eo.shard_count, &first, &n, NULL);
+        cli_info(a->cmd, "shard %ld/%ld of campaign %s: patterns %zu..%zu of %zu",
+                 a->eo.shard_index + 1, a->eo.shard_count, cp.campaign, first + 1, first + n,
+                 n_items);
+    }
     pk_explore_stats st;
     int r = pk_explore_run(&a->eo, items, n_items, cat, &st, &err);
     if (r != PK_OK) {
