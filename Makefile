@@ -28,6 +28,21 @@ override CFLAGS += $(PKG_CFLAGS) $(CHOLMOD_CFLAGS)
 LDLIBS := $(PKG_LIBS) $(CHOLMOD_LIBS) -lopenblas -lpthread -lm
 TEST_LIBS := $(shell pkg-config --libs cmocka 2>/dev/null)
 
+# MPI (Open MPI from Debian) for src/distributed/ only (docs/scale-out.md); make MPI=0 builds
+# without it (then `pucker` runs as one process even under mpirun).
+MPI ?= 1
+ifeq ($(MPI),1)
+MPI_CFLAGS := $(shell mpicc --showme:compile 2>/dev/null)
+MPI_LIBS := $(shell mpicc --showme:link 2>/dev/null)
+ifeq ($(strip $(MPI_LIBS)),)
+$(error MPI=1 but mpicc is missing: install libopenmpi-dev openmpi-bin (make deps), or build with make MPI=0)
+endif
+$(BUILD)/src/distributed/%.o: override CFLAGS += -DPUCKER_MPI $(MPI_CFLAGS)
+LDLIBS += $(MPI_LIBS)
+else ifneq ($(MPI),0)
+$(error MPI must be 1 or 0 (got '$(MPI)'))
+endif
+
 # Library parts, one folder each (docs/architecture.md); the CLI sits on top in src/cli/.
 LIB_PARTS := util geometry mechanics stability explorer analysis theory landscape distributed
 LIB_SRC := $(wildcard $(LIB_PARTS:%=src/%/*.c))

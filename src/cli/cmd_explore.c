@@ -8,6 +8,7 @@
 #include "cli.h"
 #include "pucker/campaign.h"
 #include "pucker/catalog.h"
+#include "pucker/distributed.h"
 #include "pucker/explore.h"
 
 /* OpenBLAS (under CHOLMOD) runs its own threads; with one relaxation per thread they would
@@ -23,6 +24,7 @@ typedef struct {
     const char *catalog, *states, *shard;
     int resume, replace, quiet, own_cells;
     long max_imp;
+    pk_dist_info dist; /* rank 0 writes; under mpirun the others relax (distributed.h) */
 } explore_args;
 
 static const cli_spec enumerate_help = {
@@ -233,6 +235,7 @@ static int run(explore_args *a)
     }
     pk_catalog_params cp = pk_explore_catalog_params(
         &a->eo, a->is_enumerate ? "enumerate" : "candidates", settings, a->mo.omega0);
+    int is_writer = a->dist.rank == 0;
     pk_catalog_mode mode = a->resume    ? PK_CATALOG_RESUME
                            : a->replace ? PK_CATALOG_REPLACE
                                         : PK_CATALOG_CREATE;
@@ -241,14 +244,19 @@ static int run(explore_args *a)
         rc = CLI_USAGE;
         goto done;
     }
-    if (mode == PK_CATALOG_RESUME && cli_catalog_probe(a->cmd, a->catalog) != CLI_OK) {
-        rc = CLI_USAGE;
-        goto done;
+    int go = CLI_OK;
+    if (is_writer && mode == PK_CATALOG_RESUME && cli_catalog_probe(a->cmd, a->catalog) != CLI_OK)
+        go = CLI_USAGE;
+    if (is_writer && go == CLI_OK) {
+        cat = pk_catalog_open(a->catalog, &cp, mode, NULL, &err);
+        if (!cat) {
+            cli_error(a->cmd, "%s", err.msg);
+            go = err.code == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
+        }
     }
-    cat = pk_catalog_open(a->catalog, &cp, mode, NULL, &err);
-    if (!cat) {
-        cli_error(a->cmd, "%s", err.msg);
-        rc = err.code == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
+    go = pk_dist_agree(&a->dist, go); /* the workers wait for the writer's catalog */
+    if (go != CLI_OK) {
+        rc = is_writer ? go : CLI_FAILED;
         goto done;
     }
     a->eo.resume = a->resume;
@@ -257,7 +265,11 @@ static int run(explore_args *a)
     progress_state ps = {a->cmd, cli_wall(), a->quiet};
     a->eo.progress = progress;
     a->eo.progress_data = &ps;
-    if (!a->quiet)
+    if (!a->quiet && a->dist.size > 1)
+        cli_info(a->cmd,
+                 "%zu starting patterns, gamma %.6g (%s Omega0), %d MPI ranks (1 writer) -> %s",
+                 n_items, cp.gamma, pk_omega0_name(a->mo.omega0), a->dist.size, a->catalog);
+    else if (!a->quiet)
         cli_info(a->cmd, "%zu starting patterns, gamma %.6g (%s Omega0), %d threads -> %s", n_items,
                  cp.gamma, pk_omega0_name(a->mo.omega0), a->eo.n_threads, a->catalog);
     if (!a->quiet && a->eo.shard_count > 0) {
@@ -268,7 +280,13 @@ static int run(explore_args *a)
                  n_items);
     }
     pk_explore_stats st;
-    int r = pk_explore_run(&a->eo, items, n_items, cat, &st, &err);
+    int r = pk_dist_explore_run(&a->dist, &a->eo, items, n_items, cat, &st, &err);
+    if (!is_writer) {
+        if (r != PK_OK)
+            cli_error(a->cmd, "rank %d: %s", a->dist.rank, err.msg);
+        rc = r == PK_OK ? CLI_OK : CLI_FAILED;
+        goto done;
+    }
     if (r != PK_OK) {
         cli_error(a->cmd, "%s (everything finished before is in %s)", err.msg, a->catalog);
         rc = r == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
@@ -313,8 +331,20 @@ static int explore_main(int is_enumerate, int argc, char **argv)
     int rc = parse_args(&a, argc, argv);
     if (rc == CLI_HELP)
         rc = CLI_OK;
-    else if (rc == CLI_OK)
-        rc = run(&a);
+    else if (rc == CLI_OK) {
+        /* under mpirun (Open MPI's or Slurm's launcher variables), the job's ranks share the run */
+        int use_mpi = getenv("OMPI_COMM_WORLD_SIZE") || getenv("PMIX_RANK") || getenv("PMI_RANK");
+        pk_err err;
+        if (pk_dist_init(use_mpi, NULL, NULL, &a.dist, &err) != PK_OK) {
+            cli_error(a.cmd, "%s", err.msg);
+            rc = CLI_FAILED;
+        } else {
+            if (a.dist.rank != 0)
+                a.quiet = 1;
+            rc = run(&a);
+            pk_dist_finalize(&a.dist);
+        }
+    }
     cli_model_opts_free(&a.mo);
     return rc;
 }

@@ -5,6 +5,8 @@
  * catalog is the same for any thread count and a killed run loses at most that window. */
 #include "pucker/explore.h"
 
+#include "explorer/explore_internal.h"
+
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
@@ -150,17 +152,7 @@ int pk_explore_set_shard(pk_catalog_params *p, const pk_explore_opts *o, const p
 
 /* -- one run -- */
 
-typedef struct {
-    int ready;
-    int has_record; /* a record to append (else: an error without a model, message only) */
-    pk_model *model;
-    pk_catalog_record rec;
-    char *initial, *final, *final_key, *start_key, message[256];
-    double *x, *heights, *imp_stretch, *imp_bend;
-    int flipped;
-} run_result;
-
-static void result_free(run_result *r)
+void pk_explore_result_free(run_result *r)
 {
     pk_model_destroy(r->model);
     free(r->initial);
@@ -176,7 +168,7 @@ static void result_free(run_result *r)
 
 /* The item's model; a cell too thin for the mesh (dense arrays) is replaced by its k-fold
  * multiple, on which the pattern's key is laid the same way. */
-static pk_model *item_model(const pk_explore_opts *o, const pk_work_item *it, pk_err *err)
+pk_model *pk_explore_item_model(const pk_explore_opts *o, const pk_work_item *it, pk_err *err)
 {
     pk_impurities imp = {PK_IMP_ARRAY, o->array_n, o->array_m, 0, NULL};
     pk_model *m = NULL;
@@ -189,8 +181,8 @@ static pk_model *item_model(const pk_explore_opts *o, const pk_work_item *it, pk
     return m;
 }
 
-static void run_one(const pk_explore_opts *o, const pk_work_item *it, pk_method method,
-                    run_result *r)
+void pk_explore_run_one(const pk_explore_opts *o, const pk_work_item *it, pk_method method,
+                        run_result *r)
 {
     pk_err err = {0, ""};
     pk_hessian *h = NULL;
@@ -199,7 +191,7 @@ static void run_one(const pk_explore_opts *o, const pk_work_item *it, pk_method 
     r->rec = pk_catalog_record_default();
     r->rec.method = method;
     r->start_key = strdup(it->key);
-    r->model = item_model(o, it, &err);
+    r->model = pk_explore_item_model(o, it, &err);
     if (!r->start_key || !r->model) {
         snprintf(r->message, sizeof r->message, "%.100s: %.140s", it->key,
                  r->start_key ? err.msg : "out of memory");
@@ -319,6 +311,89 @@ done:
     free(s1);
 }
 
+/* -- committing -- */
+
+int pk_explore_commit(const pk_explore_opts *o, const pk_work_item *it, run_result *r,
+                      pk_catalog *cat, pk_explore_stats *st, size_t i, size_t n_runs, pk_err *e)
+{
+    char what[640];
+    if (r->has_record) {
+        pk_catalog_added added;
+        if (pk_catalog_append(cat, r->model, &r->rec, &added, e) != PK_OK)
+            return e->code ? e->code : PK_EIO;
+        st->n_done++;
+        if (r->rec.status != PK_REC_OK)
+            st->n_failed++;
+        else {
+            st->n_flipped += (size_t)r->flipped;
+            st->n_not_minimum += (size_t)(r->rec.is_minimum == 0);
+        }
+        st->n_disagree += (size_t)added.disagrees;
+        snprintf(what, sizeof what, "%s %s %s: %s%s%s", it->name[0] ? it->name : it->key,
+                 pk_method_name(r->rec.method), pk_rec_status_name(r->rec.status),
+                 r->rec.status == PK_REC_OK ? (r->flipped ? "flipped to " : "kept ")
+                                            : (r->rec.message ? r->rec.message : ""),
+                 r->rec.status == PK_REC_OK ? r->final : "",
+                 r->rec.status == PK_REC_OK && r->rec.is_minimum == 0 ? " (not a minimum)" : "");
+    } else {
+        st->n_failed++;
+        snprintf(what, sizeof what, "%.255s: not run: %.255s", it->key, r->message);
+    }
+    pk_explore_result_free(r);
+    if (o->progress)
+        o->progress(i + 1, n_runs, what, o->progress_data);
+    return PK_OK;
+}
+
+/* -- the run list -- */
+
+int pk_explore_check_opts(const pk_explore_opts *o, pk_err *err)
+{
+    if (o->n_threads < 1 || o->n_threads > 64)
+        return pk_err_set(err, PK_EINVAL, "thread count must be 1..64 (got %d)", o->n_threads);
+    if (!(o->methods & (PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS)))
+        return pk_err_set(err, PK_EINVAL, "no relaxation method selected");
+    if (pk_relax_opts_check(&o->relax, err) != PK_OK || pk_params_check(&o->params, err) != PK_OK)
+        return PK_EINVAL;
+    return PK_OK;
+}
+
+int pk_explore_run_list(const pk_explore_opts *o, size_t n_items, pk_catalog *cat,
+                        const pk_work_item *items, size_t **run_item, pk_method **run_method,
+                        size_t *n_runs, pk_explore_stats *st, pk_err *err)
+{
+    size_t first;
+    if (pk_explore_shard_range(n_items, o->shard_index, o->shard_count, &first, &n_items, err) !=
+        PK_OK)
+        return PK_EINVAL;
+    size_t cap = 2 * n_items + 1;
+    *run_item = malloc(cap * sizeof **run_item);
+    *run_method = malloc(cap * sizeof **run_method);
+    if (!*run_item || !*run_method) {
+        free(*run_item);
+        free(*run_method);
+        *run_item = NULL;
+        *run_method = NULL;
+        return pk_err_set(err, PK_ENOMEM, "out of memory for the run queue");
+    }
+    *n_runs = 0;
+    for (size_t i = first; i < first + n_items; i++)
+        for (int k = 0; k < 2; k++) {
+            pk_method meth = k ? PK_METHOD_LBFGS : PK_METHOD_FIRE;
+            if (!(o->methods & (k ? PK_EXPLORE_LBFGS : PK_EXPLORE_FIRE)))
+                continue;
+            st->n_runs++;
+            if (o->resume && cat && pk_catalog_has(cat, items[i].key, meth)) {
+                st->n_skipped++;
+                continue;
+            }
+            (*run_item)[*n_runs] = i;
+            (*run_method)[*n_runs] = meth;
+            (*n_runs)++;
+        }
+    return PK_OK;
+}
+
 /* -- the run queue -- */
 
 /* Workers take runs in order and fill their slots outside the lock. Finished slots are
@@ -344,35 +419,8 @@ typedef struct {
  * the lock: slot i is finished and no other thread touches it. Returns PK_OK or the error. */
 static int commit_one(queue *q, size_t i, pk_err *e)
 {
-    run_result *r = &q->slots[i];
-    const pk_work_item *it = &q->items[q->run_item[i]];
-    char what[640];
-    if (r->has_record) {
-        pk_catalog_added added;
-        if (pk_catalog_append(q->cat, r->model, &r->rec, &added, e) != PK_OK)
-            return e->code ? e->code : PK_EIO;
-        q->st->n_done++;
-        if (r->rec.status != PK_REC_OK)
-            q->st->n_failed++;
-        else {
-            q->st->n_flipped += (size_t)r->flipped;
-            q->st->n_not_minimum += (size_t)(r->rec.is_minimum == 0);
-        }
-        q->st->n_disagree += (size_t)added.disagrees;
-        snprintf(what, sizeof what, "%s %s %s: %s%s%s", it->name[0] ? it->name : it->key,
-                 pk_method_name(r->rec.method), pk_rec_status_name(r->rec.status),
-                 r->rec.status == PK_REC_OK ? (r->flipped ? "flipped to " : "kept ")
-                                            : (r->rec.message ? r->rec.message : ""),
-                 r->rec.status == PK_REC_OK ? r->final : "",
-                 r->rec.status == PK_REC_OK && r->rec.is_minimum == 0 ? " (not a minimum)" : "");
-    } else {
-        q->st->n_failed++;
-        snprintf(what, sizeof what, "%.255s: not run: %.255s", it->key, r->message);
-    }
-    result_free(r);
-    if (q->o->progress)
-        q->o->progress(i + 1, q->n_runs, what, q->o->progress_data);
-    return PK_OK;
+    return pk_explore_commit(q->o, &q->items[q->run_item[i]], &q->slots[i], q->cat, q->st, i,
+                             q->n_runs, e);
 }
 
 /* Called with the lock held after a slot became ready: unless another worker is committing,
@@ -411,7 +459,7 @@ static void *worker(void *arg)
         size_t i = q->next++;
         pthread_mutex_unlock(&q->lock);
         /* slot i is this worker's alone until it is marked ready (under the lock) */
-        run_one(q->o, &q->items[q->run_item[i]], q->run_method[i], &q->slots[i]);
+        pk_explore_run_one(q->o, &q->items[q->run_item[i]], q->run_method[i], &q->slots[i]);
         pthread_mutex_lock(&q->lock);
         q->slots[i].ready = 1;
         commit_ready(q);
@@ -427,42 +475,19 @@ int pk_explore_run(const pk_explore_opts *o, const pk_work_item *items, size_t n
     pk_explore_stats st_local;
     pk_explore_stats *st = stats ? stats : &st_local;
     memset(st, 0, sizeof *st);
-    if (o->n_threads < 1 || o->n_threads > 64)
-        return pk_err_set(err, PK_EINVAL, "thread count must be 1..64 (got %d)", o->n_threads);
-    if (!(o->methods & (PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS)))
-        return pk_err_set(err, PK_EINVAL, "no relaxation method selected");
-    if (pk_relax_opts_check(&o->relax, err) != PK_OK || pk_params_check(&o->params, err) != PK_OK)
+    if (pk_explore_check_opts(o, err) != PK_OK)
         return PK_EINVAL;
-    size_t first;
-    if (pk_explore_shard_range(n_items, o->shard_index, o->shard_count, &first, &n_items, err) !=
-        PK_OK)
-        return PK_EINVAL;
-    items += first; /* the shard's slice */
-    size_t cap = 2 * n_items + 1;
-    size_t *run_item = malloc(cap * sizeof *run_item);
-    pk_method *run_method = malloc(cap * sizeof *run_method);
-    run_result *slots = calloc(cap, sizeof *slots);
-    if (!run_item || !run_method || !slots) {
+    size_t *run_item = NULL, n_runs = 0;
+    pk_method *run_method = NULL;
+    int rc = pk_explore_run_list(o, n_items, cat, items, &run_item, &run_method, &n_runs, st, err);
+    if (rc != PK_OK)
+        return rc;
+    run_result *slots = calloc(n_runs + 1, sizeof *slots);
+    if (!slots) {
         free(run_item);
         free(run_method);
-        free(slots);
         return pk_err_set(err, PK_ENOMEM, "out of memory for the run queue");
     }
-    size_t n_runs = 0;
-    for (size_t i = 0; i < n_items; i++)
-        for (int k = 0; k < 2; k++) {
-            pk_method meth = k ? PK_METHOD_LBFGS : PK_METHOD_FIRE;
-            if (!(o->methods & (k ? PK_EXPLORE_LBFGS : PK_EXPLORE_FIRE)))
-                continue;
-            st->n_runs++;
-            if (o->resume && pk_catalog_has(cat, items[i].key, meth)) {
-                st->n_skipped++;
-                continue;
-            }
-            run_item[n_runs] = i;
-            run_method[n_runs] = meth;
-            n_runs++;
-        }
     queue q;
     memset(&q, 0, sizeof q);
     q.o = o;
@@ -487,7 +512,7 @@ int pk_explore_run(const pk_explore_opts *o, const pk_work_item *items, size_t n
     pthread_mutex_destroy(&q.lock);
     pthread_cond_destroy(&q.cond);
     for (size_t i = 0; i < n_runs; i++)
-        result_free(&slots[i]);
+        pk_explore_result_free(&slots[i]);
     free(slots);
     free(run_item);
     free(run_method);

@@ -1,0 +1,466 @@
+/* Campaigns over MPI (include/pucker/distributed.h, docs/scale-out.md): rank 0 writes the catalog
+ * and hands out the runs of the work list one at a time to free workers; results come back as one
+ * message each and are committed in run order (a window bounds how far the handed-out runs may
+ * lead the oldest uncommitted one), so the catalog equals a one-process run for any number of
+ * ranks. MPI is used in this file only; without PUCKER_MPI (make MPI=0) there is one process. */
+#include "pucker/distributed.h"
+
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "explorer/explore_internal.h"
+
+#ifdef PUCKER_MPI
+#include <mpi.h>
+#endif
+
+int pk_dist_compiled(void)
+{
+#ifdef PUCKER_MPI
+    return 1;
+#else
+    return 0;
+#endif
+}
+
+int pk_dist_init(int use_mpi, int *argc, char ***argv, pk_dist_info *info, pk_err *err)
+{
+    info->rank = 0;
+    info->size = 1;
+    info->active = 0;
+#ifdef PUCKER_MPI
+    if (!use_mpi)
+        return PK_OK;
+    int provided = 0;
+    if (MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS)
+        return pk_err_set(err, PK_EIO, "MPI failed to start (MPI_Init_thread)");
+    info->active = 1;
+    if (provided < MPI_THREAD_FUNNELED) {
+        MPI_Finalize();
+        info->active = 0;
+        return pk_err_set(err, PK_EIO,
+                          "MPI granted thread level %d, below MPI_THREAD_FUNNELED that pucker "
+                          "needs",
+                          provided);
+    }
+    MPI_Comm_rank(MPI_COMM_WORLD, &info->rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &info->size);
+    return PK_OK;
+#else
+    (void)use_mpi;
+    (void)argc;
+    (void)argv;
+    (void)err;
+    return PK_OK;
+#endif
+}
+
+void pk_dist_finalize(const pk_dist_info *info)
+{
+#ifdef PUCKER_MPI
+    if (info && info->active)
+        MPI_Finalize();
+#else
+    (void)info;
+#endif
+}
+
+void pk_dist_abort(const pk_dist_info *info, int code)
+{
+#ifdef PUCKER_MPI
+    if (info && info->active)
+        MPI_Abort(MPI_COMM_WORLD, code);
+#else
+    (void)info;
+    (void)code;
+#endif
+}
+
+int pk_dist_agree(const pk_dist_info *info, int status)
+{
+#ifdef PUCKER_MPI
+    if (info && info->active && info->size > 1)
+        MPI_Bcast(&status, 1, MPI_INT, 0, MPI_COMM_WORLD);
+#else
+    (void)info;
+#endif
+    return status;
+}
+
+#ifdef PUCKER_MPI
+
+/* -- one result as one message: a byte buffer of fixed fields, strings and arrays -- */
+
+typedef struct {
+    unsigned char *p;
+    size_t len, cap;
+    int oom;
+} wbuf;
+
+static void put(wbuf *b, const void *src, size_t n)
+{
+    if (b->oom)
+        return;
+    if (b->len + n > b->cap) {
+        size_t cap = b->cap ? 2 * b->cap : 4096;
+        while (cap < b->len + n)
+            cap *= 2;
+        unsigned char *q = realloc(b->p, cap);
+        if (!q) {
+            b->oom = 1;
+            return;
+        }
+        b->p = q;
+        b->cap = cap;
+    }
+    memcpy(b->p + b->len, src, n);
+    b->len += n;
+}
+
+static void put_i64(wbuf *b, int64_t v)
+{
+    put(b, &v, sizeof v);
+}
+
+/* A string with its length; NULL is length -1. */
+static void put_str(wbuf *b, const char *s)
+{
+    int64_t n = s ? (int64_t)strlen(s) : -1;
+    put_i64(b, n);
+    if (s)
+        put(b, s, (size_t)n);
+}
+
+static void put_doubles(wbuf *b, const double *v, size_t n)
+{
+    put_i64(b, v ? (int64_t)n : -1);
+    if (v)
+        put(b, v, n * sizeof *v);
+}
+
+typedef struct {
+    const unsigned char *p;
+    size_t len, off;
+    int bad;
+} rbuf;
+
+static void get(rbuf *b, void *dst, size_t n)
+{
+    if (b->bad || n > b->len - b->off) {
+        b->bad = 1;
+        memset(dst, 0, n);
+        return;
+    }
+    memcpy(dst, b->p + b->off, n);
+    b->off += n;
+}
+
+static int64_t get_i64(rbuf *b)
+{
+    int64_t v = 0;
+    get(b, &v, sizeof v);
+    return v;
+}
+
+/* A malloc'ed copy of a string (NULL for length -1). */
+static char *get_str(rbuf *b)
+{
+    int64_t n = get_i64(b);
+    if (b->bad || n < 0)
+        return NULL;
+    if ((uint64_t)n > b->len - b->off) {
+        b->bad = 1;
+        return NULL;
+    }
+    char *s = malloc((size_t)n + 1);
+    if (!s) {
+        b->bad = 1;
+        return NULL;
+    }
+    get(b, s, (size_t)n);
+    s[n] = '\0';
+    return s;
+}
+
+/* n doubles into a malloc'ed array (NULL when none were sent); *n_got their number. */
+static double *get_doubles(rbuf *b, size_t *n_got)
+{
+    int64_t n = get_i64(b);
+    *n_got = 0;
+    if (b->bad || n < 0)
+        return NULL;
+    if ((uint64_t)n > (b->len - b->off) / sizeof(double)) {
+        b->bad = 1;
+        return NULL;
+    }
+    double *v = malloc(((size_t)n + 1) * sizeof *v);
+    if (!v) {
+        b->bad = 1;
+        return NULL;
+    }
+    get(b, v, (size_t)n * sizeof *v);
+    *n_got = (size_t)n;
+    return v;
+}
+
+/* Run index i and result r as one message. */
+static void pack(wbuf *b, int64_t i, const run_result *r)
+{
+    const pk_catalog_record *c = &r->rec;
+    int32_t f[5] = {r->has_record, r->flipped, (int32_t)c->method, (int32_t)c->status,
+                    c->is_minimum};
+    put_i64(b, i);
+    put(b, f, sizeof f);
+    put_i64(b, c->n_negative);
+    put(b, &c->lowest_eigenvalue, sizeof(double));
+    put(b, &c->seconds, sizeof(double));
+    put(b, &c->relax, sizeof c->relax); /* plain structs: the ranks run one build of pucker */
+    put(b, &c->obs, sizeof c->obs);
+    uint64_t seed = c->seed;
+    put(b, &seed, sizeof seed);
+    put_str(b, r->message);
+    put_str(b, c->message ? "" : NULL); /* whether the record carries the message */
+    put_str(b, c->initial_pattern);
+    put_str(b, c->final_pattern);
+    put_str(b, c->final_key);
+    size_t ni = r->model ? pk_model_n_impurities(r->model) : 0;
+    size_t nd = r->model ? pk_model_n_dof(r->model) : 0;
+    put_doubles(b, c->heights, ni);
+    put_doubles(b, c->imp_stretch, ni);
+    put_doubles(b, c->imp_bend, ni);
+    put_doubles(b, c->x, nd);
+}
+
+/* Rebuild result r of item it from a message (r zeroed); its model is built anew on this rank
+ * (deterministic: the same item gives the same model). 0, or -1 when the message is damaged or
+ * memory ran out (r then holds nothing). */
+static int unpack(const pk_explore_opts *o, const pk_work_item *it, rbuf *b, run_result *r)
+{
+    int32_t f[5];
+    get(b, f, sizeof f);
+    pk_catalog_record *c = &r->rec;
+    *c = pk_catalog_record_default();
+    r->has_record = f[0];
+    r->flipped = f[1];
+    c->method = (pk_method)f[2];
+    c->status = (pk_rec_status)f[3];
+    c->is_minimum = f[4];
+    c->n_negative = (long)get_i64(b);
+    get(b, &c->lowest_eigenvalue, sizeof(double));
+    get(b, &c->seconds, sizeof(double));
+    get(b, &c->relax, sizeof c->relax);
+    get(b, &c->obs, sizeof c->obs);
+    uint64_t seed = 0;
+    get(b, &seed, sizeof seed);
+    c->seed = (unsigned long)seed;
+    char *msg = get_str(b), *has_msg = get_str(b);
+    if (msg)
+        snprintf(r->message, sizeof r->message, "%s", msg);
+    c->message = has_msg ? r->message : NULL;
+    free(msg);
+    free(has_msg);
+    r->initial = get_str(b);
+    r->final = get_str(b);
+    r->final_key = get_str(b);
+    size_t n1, n2, n3, n4;
+    r->heights = get_doubles(b, &n1);
+    r->imp_stretch = get_doubles(b, &n2);
+    r->imp_bend = get_doubles(b, &n3);
+    r->x = get_doubles(b, &n4);
+    r->start_key = strdup(it->key);
+    if (!r->start_key)
+        b->bad = 1;
+    if (!b->bad && r->has_record) {
+        pk_err e;
+        r->model = pk_explore_item_model(o, it, &e);
+        if (!r->model || (r->x && n4 != pk_model_n_dof(r->model)) ||
+            (r->heights && n1 != pk_model_n_impurities(r->model)))
+            b->bad = 1;
+    }
+    if (b->bad) {
+        pk_explore_result_free(r);
+        return -1;
+    }
+    c->start_key = r->start_key;
+    c->initial_pattern = r->initial;
+    c->final_pattern = r->final;
+    c->final_key = r->final_key;
+    c->heights = r->heights;
+    c->imp_stretch = r->imp_stretch;
+    c->imp_bend = r->imp_bend;
+    c->x = r->x;
+    (void)n2;
+    (void)n3;
+    return 0;
+}
+
+enum { TAG_TASK = 11, TAG_RESULT = 12 };
+
+/* -- a worker: runs until rank 0 says stop -- */
+
+static int worker(const pk_explore_opts *o, const pk_work_item *items, size_t n_items, pk_err *err)
+{
+    wbuf b = {NULL, 0, 0, 0};
+    int rc = PK_OK;
+    while (1) {
+        int64_t task[3];
+        if (MPI_Recv(task, 3, MPI_INT64_T, 0, TAG_TASK, MPI_COMM_WORLD, MPI_STATUS_IGNORE) !=
+            MPI_SUCCESS) {
+            rc = pk_err_set(err, PK_EIO, "worker: cannot receive a task from rank 0");
+            break;
+        }
+        if (task[0] < 0)
+            break;
+        if (task[1] < 0 || (uint64_t)task[1] >= n_items) {
+            rc = pk_err_set(err, PK_EIO, "worker: task for item %lld of %zu", (long long)task[1],
+                            n_items);
+            break;
+        }
+        run_result r;
+        memset(&r, 0, sizeof r);
+        pk_explore_run_one(o, &items[task[1]], (pk_method)task[2], &r);
+        b.len = 0;
+        pack(&b, task[0], &r);
+        pk_explore_result_free(&r);
+        if (b.oom) {
+            rc = pk_err_set(err, PK_ENOMEM, "worker: out of memory packing a result");
+            break;
+        }
+        if (MPI_Send(b.p, (int)b.len, MPI_BYTE, 0, TAG_RESULT, MPI_COMM_WORLD) != MPI_SUCCESS) {
+            rc = pk_err_set(err, PK_EIO, "worker: cannot send a result to rank 0");
+            break;
+        }
+    }
+    free(b.p);
+    return rc;
+}
+
+/* -- rank 0: hand out, collect, commit in order -- */
+
+static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_work_item *items,
+                  size_t n_items, pk_catalog *cat, pk_explore_stats *st, pk_err *err)
+{
+    size_t *run_item = NULL, n_runs = 0;
+    pk_method *run_method = NULL;
+    int rc = pk_explore_run_list(o, n_items, cat, items, &run_item, &run_method, &n_runs, st, err);
+    int n_workers = info->size - 1;
+    run_result *slots = rc == PK_OK ? calloc(n_runs + 1, sizeof *slots) : NULL;
+    int *idle = calloc((size_t)info->size, sizeof *idle);
+    unsigned char *msg = NULL;
+    size_t msg_cap = 0;
+    if (rc == PK_OK && (!slots || !idle))
+        rc = pk_err_set(err, PK_ENOMEM, "out of memory for the run queue");
+    /* the handed-out runs lead the oldest uncommitted one by at most this many */
+    size_t window = 4 * (size_t)n_workers, next = 0, commit = 0, outstanding = 0;
+    for (int w = 1; w < info->size; w++)
+        idle[w] = 1;
+    int failed = rc != PK_OK;
+    while (1) {
+        /* hand runs to idle workers */
+        for (int w = 1; w < info->size && !failed; w++)
+            if (idle[w] && next < n_runs && next < commit + window) {
+                int64_t task[3] = {(int64_t)next, (int64_t)run_item[next],
+                                   (int64_t)run_method[next]};
+                MPI_Send(task, 3, MPI_INT64_T, w, TAG_TASK, MPI_COMM_WORLD);
+                idle[w] = 0;
+                next++;
+                outstanding++;
+            }
+        /* commit what is ready, in order */
+        while (!failed && commit < n_runs && slots[commit].ready) {
+            pk_err e = {0, ""};
+            if (pk_explore_commit(o, &items[run_item[commit]], &slots[commit], cat, st, commit,
+                                  n_runs, &e) != PK_OK) {
+                failed = 1;
+                rc = e.code ? e.code : PK_EIO;
+                if (err)
+                    *err = e;
+                break;
+            }
+            commit++;
+        }
+        if (outstanding == 0 && (failed || commit >= n_runs))
+            break;
+        if (outstanding == 0 && !failed && next < n_runs && next < commit + window)
+            continue;
+        /* wait for one result */
+        MPI_Status ms;
+        int count = 0;
+        MPI_Probe(MPI_ANY_SOURCE, TAG_RESULT, MPI_COMM_WORLD, &ms);
+        MPI_Get_count(&ms, MPI_BYTE, &count);
+        if ((size_t)count > msg_cap) {
+            unsigned char *q = realloc(msg, (size_t)count);
+            if (!q) {
+                /* cannot even receive: end the job; the catalog holds what was committed */
+                pk_err_set(err, PK_ENOMEM, "out of memory receiving a result");
+                pk_dist_abort(info, 1);
+                rc = PK_ENOMEM;
+                break;
+            }
+            msg = q;
+            msg_cap = (size_t)count;
+        }
+        MPI_Recv(msg, count, MPI_BYTE, ms.MPI_SOURCE, TAG_RESULT, MPI_COMM_WORLD,
+                 MPI_STATUS_IGNORE);
+        outstanding--;
+        idle[ms.MPI_SOURCE] = 1;
+        rbuf b = {msg, (size_t)count, 0, 0};
+        int64_t i = get_i64(&b);
+        if (b.bad || i < 0 || (uint64_t)i >= next || slots[i].ready) {
+            if (!failed)
+                rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result", ms.MPI_SOURCE);
+            failed = 1;
+            continue;
+        }
+        if (failed)
+            continue;
+        if (unpack(o, &items[run_item[i]], &b, &slots[i]) != 0) {
+            rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result for run %lld",
+                            ms.MPI_SOURCE, (long long)i);
+            failed = 1;
+            continue;
+        }
+        slots[i].ready = 1;
+    }
+    /* every worker is idle now: tell them to stop */
+    for (int w = 1; w < info->size; w++) {
+        int64_t stop[3] = {-1, -1, -1};
+        MPI_Send(stop, 3, MPI_INT64_T, w, TAG_TASK, MPI_COMM_WORLD);
+    }
+    for (size_t i = 0; slots && i < n_runs; i++)
+        pk_explore_result_free(&slots[i]);
+    free(slots);
+    free(idle);
+    free(msg);
+    free(run_item);
+    free(run_method);
+    return rc;
+}
+
+#endif /* PUCKER_MPI */
+
+int pk_dist_explore_run(const pk_dist_info *info, const pk_explore_opts *o,
+                        const pk_work_item *items, size_t n_items, pk_catalog *cat,
+                        pk_explore_stats *stats, pk_err *err)
+{
+    pk_explore_stats st_local;
+    pk_explore_stats *st = stats ? stats : &st_local;
+    if (!info || !info->active || info->size <= 1)
+        return pk_explore_run(o, items, n_items, cat, st, err);
+#ifdef PUCKER_MPI
+    memset(st, 0, sizeof *st);
+    pk_explore_opts one = *o;
+    one.n_threads = 1;
+    if (pk_explore_check_opts(&one, err) != PK_OK)
+        return PK_EINVAL;
+    if (info->rank != 0)
+        return worker(&one, items, n_items, err);
+    if (!cat)
+        return pk_err_set(err, PK_EINVAL, "rank 0 needs the catalog");
+    return writer(info, &one, items, n_items, cat, st, err);
+#else
+    return pk_err_set(err, PK_EINVAL, "pucker was built without MPI (make MPI=0)");
+#endif
+}

@@ -1,0 +1,48 @@
+/* Library-private: the explorer's pieces that the distributed runner (src/distributed/) shares
+ * with the threaded one (explore.c): one (item, method) run into a result, the run list of a
+ * campaign (shard and resume applied), and the in-order commit of a result to the catalog. */
+#ifndef PUCKER_EXPLORE_INTERNAL_H
+#define PUCKER_EXPLORE_INTERNAL_H
+
+#include "pucker/explore.h"
+
+/* The outcome of one run: the record to append (its pointers point into the buffers below) and
+ * the model it was relaxed on. */
+typedef struct {
+    int ready;
+    int has_record; /* a record to append (else: an error without a model, message only) */
+    pk_model *model;
+    pk_catalog_record rec;
+    char *initial, *final, *final_key, *start_key, message[256];
+    double *x, *heights, *imp_stretch, *imp_bend;
+    int flipped;
+} run_result;
+
+/* Free what r holds and zero it. */
+void pk_explore_result_free(run_result *r);
+
+/* The model of item it (its cell, or a 2- or 3-fold multiple where the cell is too thin for the
+ * mesh); NULL with err set. */
+pk_model *pk_explore_item_model(const pk_explore_opts *o, const pk_work_item *it, pk_err *err);
+
+/* Run item it with method into r (zeroed before): relax, polish, observe, classify, prove. */
+void pk_explore_run_one(const pk_explore_opts *o, const pk_work_item *it, pk_method method,
+                        run_result *r);
+
+/* PK_OK or PK_EINVAL naming the bad option (threads, methods, relaxation, parameters). */
+int pk_explore_check_opts(const pk_explore_opts *o, pk_err *err);
+
+/* The runs of the campaign items[0 .. n_items): the shard's items (o->shard_*), each with the
+ * selected methods, without those cat already holds when o->resume (cat may be NULL: nothing
+ * skipped). *run_item (indices into items) and *run_method are malloc'ed, *n_runs long; st's
+ * n_runs and n_skipped are counted. PK_OK, PK_EINVAL (shard), PK_ENOMEM. */
+int pk_explore_run_list(const pk_explore_opts *o, size_t n_items, pk_catalog *cat,
+                        const pk_work_item *items, size_t **run_item, pk_method **run_method,
+                        size_t *n_runs, pk_explore_stats *st, pk_err *err);
+
+/* Append finished run i (of n_runs) of item it to cat, count it in st, call o->progress, free r.
+ * PK_OK or the append's error. */
+int pk_explore_commit(const pk_explore_opts *o, const pk_work_item *it, run_result *r,
+                      pk_catalog *cat, pk_explore_stats *st, size_t i, size_t n_runs, pk_err *e);
+
+#endif
