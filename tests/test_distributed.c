@@ -1,15 +1,21 @@
 /* Scale-out (docs/scale-out.md): shards of a campaign merged equal the single run record for
  * record; bad --shard input and merges of shards of different campaigns are refused with exit 2
- * and nothing written; the shard slices cover the work list exactly once, in order. */
+ * and nothing written; the shard slices cover the work list exactly once, in order. Under mpirun
+ * (1, 2 and 3 ranks, oversubscribed) the catalog equals the one-process run, and a job killed
+ * as a whole (SIGKILL to mpirun and every rank) is completed by --resume to the same catalog. */
 #include "testutil.h"
 
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "pucker/catalog.h"
+#include "pucker/distributed.h"
 #include "pucker/explore.h"
 
 static char dir[64];
@@ -266,12 +272,121 @@ static void test_shard_bad_input(void **state)
     run_refused(cmd, "exists");
 }
 
+/* -- MPI -- */
+
+/* mpirun of this machine, with the flags every test run needs: as root Open MPI refuses to start
+ * without the two variables, and 3 ranks on 2 cores need --oversubscribe. */
+#define MPIENV "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+#define MPIRUN MPIENV "mpirun --oversubscribe "
+
+static int have_mpi(void)
+{
+    return pk_dist_compiled() && system("command -v mpirun >/dev/null 2>&1") == 0;
+}
+
+static const char *pucker_bin(void)
+{
+    const char *bin = getenv("PUCKER");
+    return bin && *bin ? bin : "./pucker";
+}
+
+/* The catalog of 1, 2 and 3 ranks equals the one-process run record for record. Both use
+ * --threads 2: then OpenBLAS runs single-threaded, as it does on every rank of an MPI job (the
+ * last bits of the Hessian's lowest eigenvalue depend on OpenBLAS's thread count). */
+static void test_mpi_ranks(void **state)
+{
+    (void)state;
+    if (!have_mpi())
+        skip();
+    char cmd[1024], ref[128], out[8192], cat[128];
+    snprintf(ref, sizeof ref, "%s/mpi-ref.h5", dir);
+    snprintf(cmd, sizeof cmd,
+             "enumerate --array 2,2 --gamma 40 --max-impurities 4 --threads 2 --quiet "
+             "--catalog %s",
+             ref);
+    run_ok(cmd);
+    for (int np = 1; np <= 3; np++) {
+        snprintf(cat, sizeof cat, "%s/mpi-%d.h5", dir, np);
+        snprintf(cmd, sizeof cmd,
+                 MPIRUN "-np %d %s enumerate --array 2,2 --gamma 40 --max-impurities 4 "
+                        "--threads 2 --quiet --catalog %s 2>&1",
+                 np, pucker_bin(), cat);
+        FILE *p = popen(cmd, "r");
+        assert_non_null(p);
+        size_t n = fread(out, 1, sizeof out - 1, p);
+        out[n] = '\0';
+        int st = pclose(p);
+        if (!WIFEXITED(st) || WEXITSTATUS(st) != 0)
+            fail_msg("%s: status %d: %s", cmd, st, out);
+        assert_same_catalog(ref, cat);
+    }
+}
+
+/* Records committed so far in path (0 if it cannot be read yet). */
+static size_t n_committed(const char *path)
+{
+    pk_catalog *c = access(path, F_OK) == 0 ? pk_catalog_open_read(path, NULL) : NULL;
+    size_t n = c ? pk_catalog_n_records(c) : 0;
+    pk_catalog_destroy(c);
+    return n;
+}
+
+/* mpirun -np 3 killed as a whole (its process group: mpirun and every rank) once some records are
+ * committed, then --resume'd on 2 ranks: the catalog equals the one-process run. */
+static void test_mpi_kill_resume(void **state)
+{
+    (void)state;
+    if (!have_mpi())
+        skip();
+    /* (4,4) array, M = 6: 60 runs, several seconds on the loaded machine, so the kill lands
+     * in the middle of the run */
+    const char *args = "enumerate --array 4,4 --gamma 40 --max-impurities 6 --threads 2 --quiet";
+    char cmd[1024], ref[128], cut[128];
+    snprintf(ref, sizeof ref, "%s/kill-ref.h5", dir);
+    snprintf(cut, sizeof cut, "%s/kill-cut.h5", dir);
+    snprintf(cmd, sizeof cmd, "%s --catalog %s", args, ref);
+    run_ok(cmd);
+    size_t total = n_committed(ref);
+    assert_int_equal(total, 60);
+    snprintf(cmd, sizeof cmd,
+             MPIENV "exec mpirun --oversubscribe -np 3 %s %s --catalog %s >/dev/null 2>&1",
+             pucker_bin(), args, cut);
+    pid_t pid = fork();
+    assert_true(pid >= 0);
+    if (pid == 0) {
+        setpgid(0, 0); /* mpirun and its ranks in one group, killed together */
+        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+        _exit(127);
+    }
+    setpgid(pid, pid);
+    size_t seen = 0;
+    for (int t = 0; t < 1200 && seen < 4; t++) { /* poll every 50 ms, at most a minute */
+        struct timespec ts = {0, 50000000};
+        nanosleep(&ts, NULL);
+        seen = n_committed(cut);
+        int ws;
+        if (waitpid(pid, &ws, WNOHANG) == pid)
+            fail_msg("the job ended before it was killed (%zu records)", seen);
+    }
+    kill(-pid, SIGKILL);
+    int ws;
+    waitpid(pid, &ws, 0);
+    assert_true(WIFSIGNALED(ws));
+    size_t kept = n_committed(cut);
+    if (!(kept >= 4 && kept < total))
+        fail_msg("killed with %zu of %zu records committed: not in the middle", kept, total);
+    snprintf(cmd, sizeof cmd, MPIRUN "-np 2 %s %s --resume --catalog %s >/dev/null 2>&1",
+             pucker_bin(), args, cut);
+    assert_int_equal(system(cmd), 0);
+    assert_same_catalog(ref, cut);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_shard_range),
-        cmocka_unit_test(test_shards_merge),
-        cmocka_unit_test(test_shard_bad_input),
+        cmocka_unit_test(test_shard_range),     cmocka_unit_test(test_shards_merge),
+        cmocka_unit_test(test_shard_bad_input), cmocka_unit_test(test_mpi_ranks),
+        cmocka_unit_test(test_mpi_kill_resume),
     };
     return cmocka_run_group_tests_name("distributed", tests, setup, teardown);
 }

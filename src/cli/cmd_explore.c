@@ -260,7 +260,7 @@ static int run(explore_args *a)
         goto done;
     }
     a->eo.resume = a->resume;
-    if (a->eo.n_threads > 1)
+    if (a->eo.n_threads > 1 || a->dist.size > 1) /* ranks share the cores too */
         openblas_set_num_threads(1);
     progress_state ps = {a->cmd, cli_wall(), a->quiet};
     a->eo.progress = progress;
