@@ -1306,7 +1306,9 @@ static void test_hostile_files(void **state)
     int schema = PK_CATALOG_SCHEMA + 1;
     H5LTset_attribute_int(h, "/", "schema_version", &schema, 1);
     H5Fclose(h);
-    expect_bad(bad, PK_EFORMAT, "newer than the 1 this pucker");
+    char newer[64];
+    snprintf(newer, sizeof newer, "newer than the %d this pucker", PK_CATALOG_SCHEMA);
+    expect_bad(bad, PK_EFORMAT, newer);
 
     /* missing and mistyped datasets */
     h = damage(good, bad);

@@ -272,6 +272,29 @@ static void test_shard_bad_input(void **state)
     run_refused(cmd, "exists");
 }
 
+/* A schema-1 catalog (committed under catalog/, written before shards and the shuffle filter)
+ * opens, is no shard, and gives its minima's coordinates. */
+static void test_schema1_readable(void **state)
+{
+    (void)state;
+    pk_err err;
+    pk_catalog *c = pk_catalog_open_read("catalog/tri_2_2_g23_cand.h5", &err);
+    if (!c)
+        fail_msg("%s", err.msg);
+    assert_int_equal(pk_catalog_get_params(c)->shard_count, 0);
+    assert_string_equal(pk_catalog_get_params(c)->campaign, "");
+    assert_true(pk_catalog_n_minima(c) > 0);
+    pk_catalog_minimum mn;
+    assert_int_equal(pk_catalog_get_minimum(c, 0, &mn, NULL), PK_OK);
+    pk_catalog_entry e;
+    assert_int_equal(pk_catalog_get_record(c, mn.record, &e, NULL), PK_OK);
+    double *x = malloc(e.n_dof * sizeof *x);
+    assert_non_null(x);
+    assert_int_equal(pk_catalog_read_coords(c, mn.record, x, e.n_dof, NULL), PK_OK);
+    free(x);
+    pk_catalog_destroy(c);
+}
+
 /* -- MPI -- */
 
 /* mpirun of this machine, with the flags every test run needs: as root Open MPI refuses to start
@@ -384,8 +407,11 @@ static void test_mpi_kill_resume(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_shard_range),     cmocka_unit_test(test_shards_merge),
-        cmocka_unit_test(test_shard_bad_input), cmocka_unit_test(test_mpi_ranks),
+        cmocka_unit_test(test_shard_range),
+        cmocka_unit_test(test_shards_merge),
+        cmocka_unit_test(test_shard_bad_input),
+        cmocka_unit_test(test_schema1_readable),
+        cmocka_unit_test(test_mpi_ranks),
         cmocka_unit_test(test_mpi_kill_resume),
     };
     return cmocka_run_group_tests_name("distributed", tests, setup, teardown);
