@@ -34,9 +34,6 @@ MPI ?= 1
 ifeq ($(MPI),1)
 MPI_CFLAGS := $(shell mpicc --showme:compile 2>/dev/null)
 MPI_LIBS := $(shell mpicc --showme:link 2>/dev/null)
-ifeq ($(strip $(MPI_LIBS)),)
-$(error MPI=1 but mpicc is missing: install libopenmpi-dev openmpi-bin (make deps), or build with make MPI=0)
-endif
 $(BUILD)/src/distributed/%.o: override CFLAGS += -DPUCKER_MPI $(MPI_CFLAGS)
 LDLIBS += $(MPI_LIBS)
 else ifneq ($(MPI),0)
@@ -54,6 +51,20 @@ TEST_BIN := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 TESTUTIL_OBJ := $(BUILD)/tests/testutil.o
 BENCH_SRC := $(wildcard bench/*.c)
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
+
+# The MPI switch is checked when an object is built, not when the Makefile is read (`make all`
+# runs the deps step, which installs Open MPI, before the build reads the Makefile again), and a
+# change of MPI= rebuilds src/distributed/ (the stamp file holds the setting; rewritten, so newer
+# than the objects, when the setting changes).
+DIST_OBJ := $(filter $(BUILD)/src/distributed/%,$(LIB_OBJ))
+MPI_STAMP := $(BUILD)/mpi-setting
+ifneq ($(shell cat $(MPI_STAMP) 2>/dev/null),$(MPI))
+$(shell mkdir -p $(BUILD) && echo $(MPI) > $(MPI_STAMP))
+endif
+$(DIST_OBJ): $(MPI_STAMP) | mpi-check
+.PHONY: mpi-check
+mpi-check:
+	@[ "$(MPI)" = 0 ] || [ -n "$(strip $(MPI_LIBS))" ] || { echo "MPI=1 but mpicc is missing: install libopenmpi-dev openmpi-bin (make deps), or build with make MPI=0" >&2; exit 1; }
 
 .PHONY: fuzz all pucker-bin test test-run check-asan bench bench-deps demo deps clean format reproduce reproduce-quick catalog
 all: deps

@@ -1,7 +1,7 @@
 #!/bin/sh
 # Check that the Debian packages pucker builds with are installed; install them when run as root,
 # otherwise print the exact apt-get line and fail.
-PKGS="build-essential pkg-config libnlopt-dev libsuitesparse-dev liblapacke-dev libopenblas-dev libhdf5-dev libcmocka-dev libjansson-dev"
+PKGS="build-essential pkg-config libnlopt-dev libsuitesparse-dev liblapacke-dev libopenblas-dev libhdf5-dev libcmocka-dev libjansson-dev libopenmpi-dev openmpi-bin"
 missing=""
 for p in $PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -5,6 +5,7 @@
  * as a whole (SIGKILL to mpirun and every rank) is completed by --resume to the same catalog. */
 #include "testutil.h"
 
+#include <dirent.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -354,6 +355,96 @@ static size_t n_committed(const char *path)
     return n;
 }
 
+/* (4,4) array, M = 6: 60 runs, several seconds on the loaded machine, so the kills land in the
+ * middle of the run */
+#define KILL_ARGS "enumerate --array 4,4 --gamma 40 --max-impurities 6 --threads 2 --quiet"
+
+/* The one-process catalog of KILL_ARGS, made once for the kill tests. */
+static const char *kill_ref(void)
+{
+    static char ref[128];
+    if (!ref[0]) {
+        char cmd[1024];
+        snprintf(ref, sizeof ref, "%s/kill-ref.h5", dir);
+        snprintf(cmd, sizeof cmd, KILL_ARGS " --catalog %s", ref);
+        run_ok(cmd);
+        assert_int_equal(n_committed(ref), 60);
+    }
+    return ref;
+}
+
+/* Start `sh -c cmd` in a process group of its own (mpirun and its ranks); its pid. */
+static pid_t start_group(const char *cmd)
+{
+    pid_t pid = fork();
+    assert_true(pid >= 0);
+    if (pid == 0) {
+        setpgid(0, 0);
+        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+        _exit(127);
+    }
+    setpgid(pid, pid);
+    return pid;
+}
+
+/* Wait (50 ms polls, at most a minute) until path holds at least n records; fails if the job
+ * ends first. */
+static void wait_records(pid_t pid, const char *path, size_t n)
+{
+    for (int t = 0; t < 1200; t++) {
+        if (n_committed(path) >= n)
+            return;
+        struct timespec ts = {0, 50000000};
+        nanosleep(&ts, NULL);
+        int ws;
+        if (waitpid(pid, &ws, WNOHANG) == pid)
+            fail_msg("the job ended before it was killed (%zu records)", n_committed(path));
+    }
+    fail_msg("no %zu records in %s within a minute", n, path);
+}
+
+/* The pid of the child of parent whose environment says it is MPI rank `rank`, or -1. */
+static pid_t rank_pid(pid_t parent, int rank)
+{
+    char want[48];
+    snprintf(want, sizeof want, "OMPI_COMM_WORLD_RANK=%d", rank);
+    DIR *d = opendir("/proc");
+    pid_t found = -1;
+    struct dirent *e;
+    while (d && found < 0 && (e = readdir(d))) {
+        pid_t p = (pid_t)atol(e->d_name);
+        if (p <= 0)
+            continue;
+        char path[64], buf[4096];
+        snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
+        FILE *f = fopen(path, "r");
+        int ppid = -1;
+        if (f) {
+            if (fgets(buf, sizeof buf, f)) {
+                char *rp = strrchr(buf, ')'); /* after the command name */
+                if (rp)
+                    sscanf(rp + 2, "%*c %d", &ppid);
+            }
+            fclose(f);
+        }
+        if (ppid != (int)parent)
+            continue;
+        snprintf(path, sizeof path, "/proc/%d/environ", (int)p);
+        f = fopen(path, "r");
+        if (!f)
+            continue;
+        size_t n = fread(buf, 1, sizeof buf - 1, f);
+        fclose(f);
+        buf[n] = '\0';
+        for (size_t k = 0; k < n; k += strlen(buf + k) + 1)
+            if (strcmp(buf + k, want) == 0)
+                found = p;
+    }
+    if (d)
+        closedir(d);
+    return found;
+}
+
 /* mpirun -np 3 killed as a whole (its process group: mpirun and every rank) once some records are
  * committed, then --resume'd on 2 ranks: the catalog equals the one-process run. */
 static void test_mpi_kill_resume(void **state)
@@ -361,58 +452,84 @@ static void test_mpi_kill_resume(void **state)
     (void)state;
     if (!have_mpi())
         skip();
-    /* (4,4) array, M = 6: 60 runs, several seconds on the loaded machine, so the kill lands
-     * in the middle of the run */
-    const char *args = "enumerate --array 4,4 --gamma 40 --max-impurities 6 --threads 2 --quiet";
-    char cmd[1024], ref[128], cut[128];
-    snprintf(ref, sizeof ref, "%s/kill-ref.h5", dir);
+    const char *ref = kill_ref();
+    char cmd[1024], cut[128];
     snprintf(cut, sizeof cut, "%s/kill-cut.h5", dir);
-    snprintf(cmd, sizeof cmd, "%s --catalog %s", args, ref);
-    run_ok(cmd);
-    size_t total = n_committed(ref);
-    assert_int_equal(total, 60);
     snprintf(cmd, sizeof cmd,
-             MPIENV "exec mpirun --oversubscribe -np 3 %s %s --catalog %s >/dev/null 2>&1",
-             pucker_bin(), args, cut);
-    pid_t pid = fork();
-    assert_true(pid >= 0);
-    if (pid == 0) {
-        setpgid(0, 0); /* mpirun and its ranks in one group, killed together */
-        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
-        _exit(127);
-    }
-    setpgid(pid, pid);
-    size_t seen = 0;
-    for (int t = 0; t < 1200 && seen < 4; t++) { /* poll every 50 ms, at most a minute */
-        struct timespec ts = {0, 50000000};
-        nanosleep(&ts, NULL);
-        seen = n_committed(cut);
-        int ws;
-        if (waitpid(pid, &ws, WNOHANG) == pid)
-            fail_msg("the job ended before it was killed (%zu records)", seen);
-    }
+             MPIENV "exec mpirun --oversubscribe -np 3 %s " KILL_ARGS
+                    " --catalog %s >/dev/null 2>&1",
+             pucker_bin(), cut);
+    pid_t pid = start_group(cmd);
+    wait_records(pid, cut, 4);
     kill(-pid, SIGKILL);
     int ws;
     waitpid(pid, &ws, 0);
     assert_true(WIFSIGNALED(ws));
     size_t kept = n_committed(cut);
-    if (!(kept >= 4 && kept < total))
-        fail_msg("killed with %zu of %zu records committed: not in the middle", kept, total);
-    snprintf(cmd, sizeof cmd, MPIRUN "-np 2 %s %s --resume --catalog %s >/dev/null 2>&1",
-             pucker_bin(), args, cut);
+    if (!(kept >= 4 && kept < 60))
+        fail_msg("killed with %zu of 60 records committed: not in the middle", kept);
+    snprintf(cmd, sizeof cmd, MPIRUN "-np 2 %s " KILL_ARGS " --resume --catalog %s >/dev/null 2>&1",
+             pucker_bin(), cut);
     assert_int_equal(system(cmd), 0);
+    assert_same_catalog(ref, cut);
+}
+
+/* One worker rank SIGKILLed mid-run: the job ends (non-zero exit) with the writer's message
+ * naming the catalog and --resume, and a one-process --resume completes it to the same catalog. */
+static void test_mpi_dead_worker(void **state)
+{
+    (void)state;
+    if (!have_mpi())
+        skip();
+    const char *ref = kill_ref();
+    char cmd[1024], cut[128], log[128];
+    snprintf(cut, sizeof cut, "%s/dead-cut.h5", dir);
+    snprintf(log, sizeof log, "%s/dead.log", dir);
+    snprintf(cmd, sizeof cmd,
+             MPIENV "exec mpirun --oversubscribe -np 3 %s " KILL_ARGS " --catalog %s >%s 2>&1",
+             pucker_bin(), cut, log);
+    pid_t pid = start_group(cmd);
+    wait_records(pid, cut, 2);
+    pid_t w = rank_pid(pid, 1);
+    if (w <= 0) {
+        kill(-pid, SIGKILL);
+        waitpid(pid, NULL, 0);
+        fail_msg("rank 1 of mpirun %d not found", (int)pid);
+    }
+    kill(w, SIGKILL);
+    int ws = 0, ended = 0;
+    for (int t = 0; t < 1200 && !ended; t++) { /* mpirun ends the job: at most a minute */
+        struct timespec ts = {0, 50000000};
+        nanosleep(&ts, NULL);
+        ended = waitpid(pid, &ws, WNOHANG) == pid;
+    }
+    if (!ended) {
+        kill(-pid, SIGKILL);
+        waitpid(pid, NULL, 0);
+        fail_msg("the job did not end within a minute of its worker's death");
+    }
+    assert_true(WIFEXITED(ws) && WEXITSTATUS(ws) != 0);
+    FILE *f = fopen(log, "r");
+    assert_non_null(f);
+    char out[8192];
+    size_t n = fread(out, 1, sizeof out - 1, f);
+    out[n] = '\0';
+    fclose(f);
+    if (!strstr(out, "every committed record is in") || !strstr(out, "--resume"))
+        fail_msg("no message from the writer: '%s'", out);
+    assert_true(n_committed(cut) < 60);
+    snprintf(cmd, sizeof cmd, KILL_ARGS " --resume --catalog %s", cut);
+    run_ok(cmd);
     assert_same_catalog(ref, cut);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_shard_range),
-        cmocka_unit_test(test_shards_merge),
-        cmocka_unit_test(test_shard_bad_input),
-        cmocka_unit_test(test_schema1_readable),
-        cmocka_unit_test(test_mpi_ranks),
-        cmocka_unit_test(test_mpi_kill_resume),
+        cmocka_unit_test(test_shard_range),     cmocka_unit_test(test_shards_merge),
+        cmocka_unit_test(test_shard_bad_input), cmocka_unit_test(test_schema1_readable),
+        cmocka_unit_test(test_mpi_ranks),       cmocka_unit_test(test_mpi_kill_resume),
+        cmocka_unit_test(test_mpi_dead_worker),
     };
     return cmocka_run_group_tests_name("distributed", tests, setup, teardown);
 }
