@@ -2,7 +2,7 @@
  * ten a new minimum with its coordinates, the others join one) written through the library's
  * append API, then opened, listed (every minimum and record read) and one minimum's coordinates
  * read back, with the times, the file size, bytes per minimum and the peak memory.
- *   catalog_scale [N] [DIR]   (DIR default /tmp; the file is removed afterwards) */
+ *   catalog_scale [N] [DIR] [keep]   (DIR default /tmp; the file is removed unless "keep") */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,7 +26,8 @@ int main(int argc, char **argv)
     char path[512];
     snprintf(path, sizeof path, "%s/pucker-scale-%ld.h5", dir, (long)getpid());
     pk_err err;
-    /* the (4,4) array on its primitive cell (4,4; -4,8) of the triangular host: 48 nodes, one impurity */
+    /* the (4,4) array on its primitive cell (4,4; -4,8) of the triangular host: 48 nodes, one
+     * impurity */
     pk_cell cell = {4, 4, -4, 8};
     pk_impurities imp = {PK_IMP_ARRAY, 4, 4, 0, NULL};
     pk_params prm = {0.1, 1.0, 0.05};
@@ -134,7 +135,10 @@ int main(int argc, char **argv)
            "(%s), peak RSS %ld KiB; check %g\n",
            t_open, t_list, t_coords, rc == PK_OK ? "ok" : err.msg, peak_rss_kib(), sum);
     printf("machine load %.2f\n", load_average());
-    unlink(path);
+    if (argc > 3 && strcmp(argv[3], "keep") == 0)
+        printf("kept %s\n", path);
+    else
+        unlink(path);
     free(x);
     pk_model_destroy(m);
     return 0;

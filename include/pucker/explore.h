@@ -54,13 +54,15 @@ typedef struct {
 pk_explore_opts pk_explore_opts_default(void);
 
 typedef struct {
-    size_t n_runs;        /* (item, method) pairs */
-    size_t n_skipped;     /* already in the catalog (resume) */
-    size_t n_done;        /* committed now */
-    size_t n_failed;      /* failure records among them */
-    size_t n_flipped;     /* converged runs whose final pattern differs from the initial one */
-    size_t n_not_minimum; /* converged runs the Hessian did not prove minima */
-    size_t n_disagree;    /* FIRE and L-BFGS of the same start disagree */
+    size_t n_runs;         /* (item, method) pairs */
+    size_t n_skipped;      /* already in the catalog (resume) */
+    size_t n_done;         /* committed now */
+    size_t n_failed;       /* failure records among them */
+    size_t n_flipped;      /* converged runs whose final pattern differs from the initial one */
+    size_t n_not_minimum;  /* converged runs the Hessian did not prove minima */
+    size_t n_disagree;     /* FIRE and L-BFGS of the same start disagree */
+    double writer_seconds; /* over MPI (distributed.h): wall time rank 0 spent unpacking and
+                              committing results (the single writer's load); else 0 */
 } pk_explore_stats;
 
 /* Relax every item (of the shard, when opts->shard_count > 0: items is the whole work list) with

@@ -333,6 +333,11 @@ static int run(explore_args *a)
            st.n_not_minimum, st.n_disagree);
     printf("catalog: %zu records, %zu distinct minima; see pucker catalog list %s\n", n_rec, n_min,
            a->catalog);
+    if (a->dist.size > 1 && !a->quiet)
+        cli_info(a->cmd,
+                 "%d ranks, %.2f s wall; the writer (rank 0) was busy %.3f s (%.2f ms per record)",
+                 a->dist.size, cli_wall() - ps.t0, st.writer_seconds,
+                 st.n_done ? 1e3 * st.writer_seconds / (double)st.n_done : 0.0);
     if (pk_catalog_close(cat, &err) != PK_OK) {
         cli_error(a->cmd, "%s", err.msg);
         cat = NULL;

@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "explorer/explore_internal.h"
 
@@ -298,6 +299,13 @@ static int unpack(const pk_explore_opts *o, const pk_work_item *it, rbuf *b, run
 
 enum { TAG_TASK = 11, TAG_RESULT = 12 };
 
+static double wall(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 /* -- a worker: runs until rank 0 says stop -- */
 
 static int worker(const pk_explore_opts *o, const pk_work_item *items, size_t n_items, pk_err *err)
@@ -306,6 +314,14 @@ static int worker(const pk_explore_opts *o, const pk_work_item *items, size_t n_
     int rc = PK_OK;
     while (1) {
         int64_t task[3];
+        int arrived = 0; /* poll, not spin: an idle worker leaves its core to the busy ones */
+        while (!arrived) {
+            MPI_Iprobe(0, TAG_TASK, MPI_COMM_WORLD, &arrived, MPI_STATUS_IGNORE);
+            if (!arrived) {
+                struct timespec ts = {0, 1000000};
+                nanosleep(&ts, NULL);
+            }
+        }
         if (MPI_Recv(task, 3, MPI_INT64_T, 0, TAG_TASK, MPI_COMM_WORLD, MPI_STATUS_IGNORE) !=
             MPI_SUCCESS) {
             rc = pk_err_set(err, PK_EIO, "worker: cannot receive a task from rank 0");
@@ -352,8 +368,10 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
     size_t msg_cap = 0;
     if (rc == PK_OK && (!slots || !idle))
         rc = pk_err_set(err, PK_ENOMEM, "out of memory for the run queue");
-    /* the handed-out runs lead the oldest uncommitted one by at most this many */
-    size_t window = 4 * (size_t)n_workers, next = 0, commit = 0, outstanding = 0;
+    /* the handed-out runs lead the oldest uncommitted one by at most this many: a run 10x the
+       mean cost holds up the commits while the other workers finish ~10 runs each, so that
+       many results are kept (each a few doubles per node) rather than workers left idle */
+    size_t window = 16 * (size_t)n_workers + 16, next = 0, commit = 0, outstanding = 0;
     for (int w = 1; w < info->size; w++)
         idle[w] = 1;
     int failed = rc != PK_OK;
@@ -371,8 +389,11 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
         /* commit what is ready, in order */
         while (!failed && commit < n_runs && slots[commit].ready) {
             pk_err e = {0, ""};
-            if (pk_explore_commit(o, &items[run_item[commit]], &slots[commit], cat, st, commit,
-                                  n_runs, &e) != PK_OK) {
+            double t0 = wall();
+            int crc = pk_explore_commit(o, &items[run_item[commit]], &slots[commit], cat, st,
+                                        commit, n_runs, &e);
+            st->writer_seconds += wall() - t0;
+            if (crc != PK_OK) {
                 failed = 1;
                 rc = e.code ? e.code : PK_EIO;
                 if (err)
@@ -385,10 +406,17 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
             break;
         if (outstanding == 0 && !failed && next < n_runs && next < commit + window)
             continue;
-        /* wait for one result */
+        /* wait for one result: Open MPI's blocking probe spins on a core, which the workers
+           need (ranks share the cores); runs take 0.1-10 s, so a 1 ms poll costs nothing */
         MPI_Status ms;
-        int count = 0;
-        MPI_Probe(MPI_ANY_SOURCE, TAG_RESULT, MPI_COMM_WORLD, &ms);
+        int count = 0, arrived = 0;
+        while (1) {
+            MPI_Iprobe(MPI_ANY_SOURCE, TAG_RESULT, MPI_COMM_WORLD, &arrived, &ms);
+            if (arrived)
+                break;
+            struct timespec ts = {0, 1000000};
+            nanosleep(&ts, NULL);
+        }
         MPI_Get_count(&ms, MPI_BYTE, &count);
         if ((size_t)count > msg_cap) {
             unsigned char *q = realloc(msg, (size_t)count);
@@ -416,7 +444,10 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
         }
         if (failed)
             continue;
-        if (unpack(o, &items[run_item[i]], &b, &slots[i]) != 0) {
+        double t0 = wall();
+        int urc = unpack(o, &items[run_item[i]], &b, &slots[i]);
+        st->writer_seconds += wall() - t0;
+        if (urc != 0) {
             rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result for run %lld",
                             ms.MPI_SOURCE, (long long)i);
             failed = 1;

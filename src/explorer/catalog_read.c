@@ -383,6 +383,13 @@ static int load_tables(pk_catalog *c, pk_err *err)
         return pk_err_set(err, PK_ENOMEM, "out of memory reading '%s'", c->path);
     }
     size_t n_imp = 0;
+    int64_t *file_imp_off = malloc((nr + 1) * sizeof *file_imp_off);
+    if (!file_imp_off) {
+        free(text);
+        return pk_err_set(err, PK_ENOMEM, "out of memory reading '%s'", c->path);
+    }
+    for (size_t i = 0; i < nr; i++)
+        file_imp_off[i] = c->ix.rec[i].impurity_offset;
     for (size_t i = 0; i < nr; i++) {
         rec_row *r = &c->ix.rec[i];
         int64_t *offs[5] = {&r->start_key, &r->initial_pattern, &r->final_pattern, &r->final_key,
@@ -391,19 +398,33 @@ static int load_tables(pk_catalog *c, pk_err *err)
             int64_t o = pk_cat_text_put(&c->ix, &len, text + *offs[q]);
             if (o < 0) {
                 free(text);
+                free(file_imp_off);
                 return pk_err_set(err, PK_ENOMEM, "out of memory reading '%s'", c->path);
             }
             *offs[q] = o;
         }
-        size_t ni = (size_t)r->n_impurities;
-        if (pk_cat_read_rows(c->h.imp, c->t_imp_mem, (size_t)r->impurity_offset, ni,
-                             c->ix.imp + n_imp, NULL)) {
+        r->impurity_offset = (int64_t)n_imp; /* its rows' new place; read below */
+        n_imp += (size_t)r->n_impurities;
+    }
+    /* impurity rows: one read per run of records whose rows follow each other in the file
+     * (normally one for the whole table: 10^5 reads of a few rows each took seconds) */
+    for (size_t i = 0; i < nr;) {
+        size_t j = i + 1, from = (size_t)c->ix.rec[i].impurity_offset;
+        size_t n = (size_t)c->ix.rec[i].n_impurities;
+        int64_t src0 = file_imp_off[i];
+        while (j < nr && file_imp_off[j] == src0 + (int64_t)n) {
+            n += (size_t)c->ix.rec[j].n_impurities;
+            j++;
+        }
+        if (n > 0 &&
+            pk_cat_read_rows(c->h.imp, c->t_imp_mem, (size_t)src0, n, c->ix.imp + from, NULL)) {
             free(text);
+            free(file_imp_off);
             return pk_err_set(err, PK_EFORMAT, "'%s': cannot read /impurities", c->path);
         }
-        r->impurity_offset = (int64_t)n_imp;
-        n_imp += ni;
+        i = j;
     }
+    free(file_imp_off);
     free(text);
     c->ix.n_text = len;
     c->ix.n_imp = n_imp;
