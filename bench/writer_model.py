@@ -9,8 +9,12 @@ commits in run order, t_w seconds per record (receive, rebuild the model, append
 Efficiency = (sum of task costs) / (P * makespan). Message latency and the writer's dispatch work
 are left out (both are small against t_w).
 
-    writer_model.py COSTS.csv T_W [P ...]
+    writer_model.py COSTS.csv T_W N_TASKS [P ...]
 COSTS.csv: `pucker catalog export CATALOG --records` (its `seconds` column). T_W in seconds.
+N_TASKS: runs of the campaign (e.g. 28584: the 14,292 patterns with <= 16 impurities per cell
+of the triangular (4,4) array, two methods each). The column t_w = 0 is the same campaign with
+a writer that costs nothing: what is lost there is the tail (the last long runs), not the
+writer.
 """
 import csv
 import heapq
@@ -41,15 +45,17 @@ def main():
     with open(sys.argv[1]) as f:
         costs = [float(r["seconds"]) for r in csv.DictReader(f)]
     t_w = float(sys.argv[2])
-    ps = [int(a) for a in sys.argv[3:]] or [1, 2, 8, 64, 1024, 16384]
+    n = int(sys.argv[3])
+    ps = [int(a) for a in sys.argv[4:]] or [1, 2, 8, 64, 1024, 16384]
     mean = sum(costs) / len(costs)
     print(f"{len(costs)} task costs: mean {mean:.4f} s, max {max(costs):.3f} s; "
           f"t_w {1e3 * t_w:.3f} ms; writer saturates at P* = mean / t_w = {mean / t_w:.0f}")
-    print("workers  efficiency(simulated)  min(1, P*/P)")
+    print(f"{n} runs; efficiency of P workers (simulated), with t_w = 0, and the bound min(1, P*/P)")
+    print("workers  efficiency  (t_w = 0)  min(1, P*/P)")
     for p in ps:
-        n = max(20 * p, 2000)
         e = simulate(costs, p, t_w, n)
-        print(f"{p:7d}  {e:21.3f}  {min(1.0, mean / t_w / p):12.3f}")
+        e0 = simulate(costs, p, 0.0, n)
+        print(f"{p:7d}  {e:10.3f}  {e0:9.3f}  {min(1.0, mean / t_w / p):12.3f}")
 
 
 if __name__ == "__main__":
