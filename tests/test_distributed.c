@@ -314,9 +314,10 @@ static const char *pucker_bin(void)
     return bin && *bin ? bin : "./pucker";
 }
 
-/* The catalog of 1, 2 and 3 ranks equals the one-process run record for record. Both use
- * --threads 2: then OpenBLAS runs single-threaded, as it does on every rank of an MPI job (the
- * last bits of the Hessian's lowest eigenvalue depend on OpenBLAS's thread count). */
+/* The catalog of 1, 2 and 3 ranks (2 threads per worker, and 1) equals the one-process run
+ * record for record. The reference uses --threads 2: then OpenBLAS runs single-threaded, as it
+ * does on every rank of an MPI job (the last bits of the Hessian's lowest eigenvalue depend on
+ * OpenBLAS's thread count). */
 static void test_mpi_ranks(void **state)
 {
     (void)state;
@@ -329,12 +330,14 @@ static void test_mpi_ranks(void **state)
              "--catalog %s",
              ref);
     run_ok(cmd);
-    for (int np = 1; np <= 3; np++) {
-        snprintf(cat, sizeof cat, "%s/mpi-%d.h5", dir, np);
+    /* ranks x threads per worker: 1 x 2 is the threaded run; 3 x 1 one run per worker */
+    const int np[] = {1, 2, 3, 3}, nt[] = {2, 2, 2, 1};
+    for (int k = 0; k < 4; k++) {
+        snprintf(cat, sizeof cat, "%s/mpi-%d-%d.h5", dir, np[k], nt[k]);
         snprintf(cmd, sizeof cmd,
                  MPIRUN "-np %d %s enumerate --array 2,2 --gamma 40 --max-impurities 4 "
-                        "--threads 2 --quiet --catalog %s 2>&1",
-                 np, pucker_bin(), cat);
+                        "--threads %d --quiet --catalog %s 2>&1",
+                 np[k], pucker_bin(), nt[k], cat);
         FILE *p = popen(cmd, "r");
         assert_non_null(p);
         size_t n = fread(out, 1, sizeof out - 1, p);

@@ -46,8 +46,8 @@ int pk_dist_agree(const pk_dist_info *info, int status);
 
 /* pk_explore_run over the job's ranks. Every rank calls it with the same opts and items (the
  * whole work list, as pk_explore_run takes it); rank 0 passes the catalog (opened for writing),
- * the others NULL. With one process it is pk_explore_run. Workers relax one run at a time
- * (opts->n_threads applies with a single process only). progress is called on rank 0 in run
+ * the others NULL. With one process it is pk_explore_run. Each worker runs opts->n_threads runs
+ * at once (compute threads; MPI only from the calling thread). progress is called on rank 0 in run
  * order. Returns on every rank: PK_OK, or the error (rank 0: as pk_explore_run; a worker:
  * PK_EIO when a message could not be sent or read, PK_ENOMEM). stats (may be NULL) are counted
  * on rank 0. */

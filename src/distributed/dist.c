@@ -5,6 +5,7 @@
  * ranks. MPI is used in this file only; without PUCKER_MPI (make MPI=0) there is one process. */
 #include "pucker/distributed.h"
 
+#include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -308,47 +309,152 @@ static double wall(void)
 
 /* -- a worker: runs until rank 0 says stop -- */
 
+/* A worker rank runs o->n_threads runs at once: the main thread talks to rank 0 (MPI is used
+ * from it only: MPI_THREAD_FUNNELED), compute threads take the slots it fills. Rank 0 never has
+ * more than n_threads runs out at one worker, so a received task always finds an empty slot. */
+enum { SLOT_EMPTY = 0, SLOT_TODO, SLOT_RUNNING, SLOT_DONE };
+
+typedef struct {
+    int state;
+    int64_t task[3]; /* run index, item index, method */
+    run_result r;
+} wslot;
+
+typedef struct {
+    const pk_explore_opts *o;
+    const pk_work_item *items;
+    wslot *slots;
+    int n_slots, stop;
+    pthread_mutex_t lock;
+    pthread_cond_t cond;
+} wpool;
+
+static void *compute(void *arg)
+{
+    wpool *w = arg;
+    pthread_mutex_lock(&w->lock);
+    while (1) {
+        int k = -1;
+        for (int q = 0; q < w->n_slots && k < 0; q++)
+            if (w->slots[q].state == SLOT_TODO)
+                k = q;
+        if (k < 0) {
+            if (w->stop)
+                break;
+            pthread_cond_wait(&w->cond, &w->lock);
+            continue;
+        }
+        wslot *sl = &w->slots[k];
+        sl->state = SLOT_RUNNING;
+        pthread_mutex_unlock(&w->lock);
+        memset(&sl->r, 0, sizeof sl->r); /* the slot is this thread's until it is DONE */
+        pk_explore_run_one(w->o, &w->items[sl->task[1]], (pk_method)sl->task[2], &sl->r);
+        pthread_mutex_lock(&w->lock);
+        sl->state = SLOT_DONE;
+    }
+    pthread_mutex_unlock(&w->lock);
+    return NULL;
+}
+
 static int worker(const pk_explore_opts *o, const pk_work_item *items, size_t n_items, pk_err *err)
 {
     wbuf b = {NULL, 0, 0, 0};
-    int rc = PK_OK;
-    while (1) {
-        int64_t task[3];
-        int arrived = 0; /* poll, not spin: an idle worker leaves its core to the busy ones */
-        while (!arrived) {
-            MPI_Iprobe(0, TAG_TASK, MPI_COMM_WORLD, &arrived, MPI_STATUS_IGNORE);
-            if (!arrived) {
-                struct timespec ts = {0, 1000000};
-                nanosleep(&ts, NULL);
+    int rc = PK_OK, stopping = 0;
+    wpool w;
+    memset(&w, 0, sizeof w);
+    w.o = o;
+    w.items = items;
+    w.n_slots = o->n_threads;
+    w.slots = calloc((size_t)w.n_slots, sizeof *w.slots);
+    if (!w.slots)
+        return pk_err_set(err, PK_ENOMEM, "worker: out of memory");
+    pthread_mutex_init(&w.lock, NULL);
+    pthread_cond_init(&w.cond, NULL);
+    pthread_t th[64];
+    int started = 0;
+    for (int t = 0; t < w.n_slots; t++)
+        if (pthread_create(&th[started], NULL, compute, &w) == 0)
+            started++;
+    if (started == 0)
+        rc = pk_err_set(err, PK_ENOMEM, "worker: cannot start a thread");
+    while (rc == PK_OK) {
+        int busy = 0, did = 0;
+        /* -- send what is done (in any order: rank 0 puts results in run order) -- */
+        for (int k = 0; k < w.n_slots && rc == PK_OK; k++) {
+            pthread_mutex_lock(&w.lock);
+            int st = w.slots[k].state;
+            pthread_mutex_unlock(&w.lock);
+            if (st != SLOT_DONE) {
+                busy += st != SLOT_EMPTY;
+                continue;
             }
+            b.len = 0;
+            pack(&b, w.slots[k].task[0], &w.slots[k].r);
+            pk_explore_result_free(&w.slots[k].r);
+            if (b.oom)
+                rc = pk_err_set(err, PK_ENOMEM, "worker: out of memory packing a result");
+            else if (MPI_Send(b.p, (int)b.len, MPI_BYTE, 0, TAG_RESULT, MPI_COMM_WORLD) !=
+                     MPI_SUCCESS)
+                rc = pk_err_set(err, PK_EIO, "worker: cannot send a result to rank 0");
+            pthread_mutex_lock(&w.lock);
+            w.slots[k].state = SLOT_EMPTY;
+            pthread_mutex_unlock(&w.lock);
+            did = 1;
         }
-        if (MPI_Recv(task, 3, MPI_INT64_T, 0, TAG_TASK, MPI_COMM_WORLD, MPI_STATUS_IGNORE) !=
-            MPI_SUCCESS) {
-            rc = pk_err_set(err, PK_EIO, "worker: cannot receive a task from rank 0");
+        if (rc != PK_OK || (stopping && busy == 0))
             break;
+        /* -- take a task (poll, not spin: an idle worker leaves its core to the busy ones) -- */
+        int arrived = 0;
+        if (!stopping)
+            MPI_Iprobe(0, TAG_TASK, MPI_COMM_WORLD, &arrived, MPI_STATUS_IGNORE);
+        if (arrived) {
+            int64_t task[3];
+            if (MPI_Recv(task, 3, MPI_INT64_T, 0, TAG_TASK, MPI_COMM_WORLD, MPI_STATUS_IGNORE) !=
+                MPI_SUCCESS) {
+                rc = pk_err_set(err, PK_EIO, "worker: cannot receive a task from rank 0");
+                break;
+            }
+            if (task[0] < 0) {
+                stopping = 1;
+                continue;
+            }
+            if (task[1] < 0 || (uint64_t)task[1] >= n_items) {
+                rc = pk_err_set(err, PK_EIO, "worker: task for item %lld of %zu",
+                                (long long)task[1], n_items);
+                break;
+            }
+            pthread_mutex_lock(&w.lock);
+            int k = 0;
+            while (k < w.n_slots && w.slots[k].state != SLOT_EMPTY)
+                k++;
+            if (k < w.n_slots) {
+                memcpy(w.slots[k].task, task, sizeof task);
+                w.slots[k].state = SLOT_TODO;
+                pthread_cond_broadcast(&w.cond);
+            }
+            pthread_mutex_unlock(&w.lock);
+            if (k == w.n_slots) {
+                rc = pk_err_set(err, PK_EIO, "worker: more tasks than its %d threads", w.n_slots);
+                break;
+            }
+            did = 1;
         }
-        if (task[0] < 0)
-            break;
-        if (task[1] < 0 || (uint64_t)task[1] >= n_items) {
-            rc = pk_err_set(err, PK_EIO, "worker: task for item %lld of %zu", (long long)task[1],
-                            n_items);
-            break;
-        }
-        run_result r;
-        memset(&r, 0, sizeof r);
-        pk_explore_run_one(o, &items[task[1]], (pk_method)task[2], &r);
-        b.len = 0;
-        pack(&b, task[0], &r);
-        pk_explore_result_free(&r);
-        if (b.oom) {
-            rc = pk_err_set(err, PK_ENOMEM, "worker: out of memory packing a result");
-            break;
-        }
-        if (MPI_Send(b.p, (int)b.len, MPI_BYTE, 0, TAG_RESULT, MPI_COMM_WORLD) != MPI_SUCCESS) {
-            rc = pk_err_set(err, PK_EIO, "worker: cannot send a result to rank 0");
-            break;
+        if (!did) {
+            struct timespec ts = {0, 1000000};
+            nanosleep(&ts, NULL);
         }
     }
+    pthread_mutex_lock(&w.lock);
+    w.stop = 1;
+    pthread_cond_broadcast(&w.cond);
+    pthread_mutex_unlock(&w.lock);
+    for (int t = 0; t < started; t++)
+        pthread_join(th[t], NULL);
+    for (int k = 0; k < w.n_slots; k++)
+        pk_explore_result_free(&w.slots[k].r);
+    pthread_mutex_destroy(&w.lock);
+    pthread_cond_destroy(&w.cond);
+    free(w.slots);
     free(b.p);
     return rc;
 }
@@ -371,18 +477,19 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
     /* the handed-out runs lead the oldest uncommitted one by at most this many: a run 10x the
        mean cost holds up the commits while the other workers finish ~10 runs each, so that
        many results are kept (each a few doubles per node) rather than workers left idle */
-    size_t window = 16 * (size_t)n_workers + 16, next = 0, commit = 0, outstanding = 0;
+    size_t window = 16 * (size_t)n_workers * (size_t)o->n_threads + 16, next = 0, commit = 0,
+           outstanding = 0;
     for (int w = 1; w < info->size; w++)
-        idle[w] = 1;
+        idle[w] = o->n_threads; /* free threads of worker w */
     int failed = rc != PK_OK;
     while (1) {
         /* hand runs to idle workers */
         for (int w = 1; w < info->size && !failed; w++)
-            if (idle[w] && next < n_runs && next < commit + window) {
+            while (idle[w] > 0 && next < n_runs && next < commit + window) {
                 int64_t task[3] = {(int64_t)next, (int64_t)run_item[next],
                                    (int64_t)run_method[next]};
                 MPI_Send(task, 3, MPI_INT64_T, w, TAG_TASK, MPI_COMM_WORLD);
-                idle[w] = 0;
+                idle[w]--;
                 next++;
                 outstanding++;
             }
@@ -433,7 +540,7 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
         MPI_Recv(msg, count, MPI_BYTE, ms.MPI_SOURCE, TAG_RESULT, MPI_COMM_WORLD,
                  MPI_STATUS_IGNORE);
         outstanding--;
-        idle[ms.MPI_SOURCE] = 1;
+        idle[ms.MPI_SOURCE]++;
         rbuf b = {msg, (size_t)count, 0, 0};
         int64_t i = get_i64(&b);
         if (b.bad || i < 0 || (uint64_t)i >= next || slots[i].ready) {
@@ -482,8 +589,7 @@ int pk_dist_explore_run(const pk_dist_info *info, const pk_explore_opts *o,
         return pk_explore_run(o, items, n_items, cat, st, err);
 #ifdef PUCKER_MPI
     memset(st, 0, sizeof *st);
-    pk_explore_opts one = *o;
-    one.n_threads = 1;
+    pk_explore_opts one = *o; /* n_threads: runs at once on each worker */
     if (pk_explore_check_opts(&one, err) != PK_OK)
         return PK_EINVAL;
     if (info->rank != 0)
