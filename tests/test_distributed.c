@@ -300,7 +300,13 @@ static void test_schema1_readable(void **state)
 
 /* mpirun of this machine, with the flags every test run needs: as root Open MPI refuses to start
  * without the two variables, and 3 ranks on 2 cores need --oversubscribe. */
-#define MPIENV "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+/* Under AddressSanitizer (make check-asan) Open MPI's own allocations that outlive MPI_Finalize
+ * are suppressed (tests/lsan-mpi.supp names its libraries only); the full unwinder is needed for
+ * their stacks to reach those libraries. No effect on a build without sanitizers. */
+#define MPIENV                                                                                     \
+    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "                                   \
+    "ASAN_OPTIONS=fast_unwind_on_malloc=0 "                                                        \
+    "LSAN_OPTIONS=suppressions=tests/lsan-mpi.supp:fast_unwind_on_malloc=0 "
 #define MPIRUN MPIENV "mpirun --oversubscribe "
 
 static int have_mpi(void)
