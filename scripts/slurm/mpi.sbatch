@@ -3,7 +3,8 @@
 # and prove; the catalog equals a one-process run for any number of ranks.
 #   sbatch --ntasks=64 scripts/slurm/mpi.sbatch
 # A job that was killed (time limit, node failure, a dead rank) is continued by submitting it
-# again: it runs with --resume. One rank per core: ranks relax one run at a time.
+# again: it runs with --resume. One rank per core as here, or one rank per node with
+# --cpus-per-task=CORES and --threads CORES added to CAMPAIGN: the catalog is the same.
 #SBATCH --job-name=pucker-mpi
 #SBATCH --ntasks=64
 #SBATCH --cpus-per-task=1
