@@ -1,9 +1,9 @@
-/* The kinetic transition network of a catalog of minima (catalog schema 2, docs/catalog.md):
+/* The kinetic transition network of a catalog of minima (catalog schema 3, docs/catalog.md):
  * the index-1 saddles found from its minima, the two minima each joins, and ln of the product of
  * the positive Hessian eigenvalues of every saddle and minimum (for harmonic transition-state
  * rates, kinetics.h). Stored in the catalog file itself as new datasets beside the schema-1 ones
  * (/saddles, /saddle_coords, /minima_ln_prod, /network_committed); the records and minima of
- * schema 1 are not changed. A saddle is durable once pk_network_append returns. */
+ * schemas 1 and 2 are not changed. A saddle is durable once pk_network_append returns. */
 #ifndef PUCKER_NETWORK_H
 #define PUCKER_NETWORK_H
 
@@ -16,7 +16,7 @@
 extern "C" {
 #endif
 
-#define PK_CATALOG_SCHEMA_NETWORK 2 /* the catalog schema with a network */
+#define PK_CATALOG_SCHEMA_NETWORK 3 /* the catalog schema with a network */
 
 /* One search of the network: a saddle (status 0) or a failed search (its row records that the
  * work item was tried, so a resumed run skips it). Energies in k*a0^2, gradients in k*a0,

@@ -12,7 +12,7 @@ static const cli_spec connect_help = {
         "For every minimum of the catalog and each of its symmetry-inequivalent single spin\n"
         "flips, search the index-1 saddle by min-mode following (as pucker saddle), prove it,\n"
         "descend to the two minima it joins, identify them with catalog minima, and store one\n"
-        "row per search in the catalog (schema 2: /saddles, docs/catalog.md). A schema-1\n"
+        "row per search in the catalog (schema 3: /saddles, docs/catalog.md). A schema-1/2\n"
         "catalog is upgraded in place first (on a copy renamed into place). Each row is on\n"
         "disk when it is reported; a run started again skips what is stored.\n\n",
     .after = "\nExit status: 0 the run finished (failed searches are rows, reported), 1 the run\n"

@@ -2,12 +2,16 @@
  * up to M impurities per cell, or the named candidate states of the lattice), relax each with
  * FIRE and L-BFGS, prove minima with the Hessian, and append everything to an HDF5 catalog
  * (docs/catalog.md), with progress on stderr and --resume after an interruption. */
+#include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "pucker/campaign.h"
 #include "pucker/catalog.h"
+#include "pucker/distributed.h"
 #include "pucker/explore.h"
 
 typedef struct {
@@ -15,9 +19,10 @@ typedef struct {
     int is_enumerate;
     cli_model_opts mo;
     pk_explore_opts eo;
-    const char *catalog, *states;
+    const char *catalog, *states, *shard;
     int resume, replace, quiet, own_cells;
     long max_imp;
+    pk_dist_info dist; /* rank 0 writes; under mpirun the others relax (distributed.h) */
 } explore_args;
 
 static const cli_spec enumerate_help = {
@@ -96,6 +101,9 @@ static int parse_args(explore_args *a, int argc, char **argv)
          .help = "skip the local-minimum proof (CHOLMOD)"},
         CLI_ON("polish", a->eo.polish, "Newton-polish each converged state before the proof"),
         CLI_ON("quiet", a->quiet, "no progress lines on stderr"),
+        {"shard", CLI_STRING, CLI_DEST(a->shard), .arg = "i/n",
+         .help = "run only the i-th of n contiguous slices of the work list into\n"
+                 "its own catalog (job arrays; pucker catalog merge joins them)"},
         {0},
     };
     int rc = cli_parse(a->cmd, table, argc, argv,
@@ -105,6 +113,14 @@ static int parse_args(explore_args *a, int argc, char **argv)
     if (!a->catalog) {
         cli_error(a->cmd, "--catalog FILE.h5 is required");
         return CLI_USAGE;
+    }
+    if (a->shard) {
+        pk_err err;
+        if (pk_explore_parse_shard(a->shard, &a->eo.shard_index, &a->eo.shard_count, &err) !=
+            PK_OK) {
+            cli_error(a->cmd, "%s", err.msg);
+            return CLI_USAGE;
+        }
     }
     if (a->resume && a->replace) {
         cli_error(a->cmd, "--resume and --replace exclude each other");
@@ -167,6 +183,33 @@ static int work_list(explore_args *a, pk_campaign *cp)
     return CLI_OK;
 }
 
+/* -- an MPI job ended from outside -- */
+
+/* When a rank dies, mpirun ends the others with SIGTERM. The writer then says where the run
+ * stands before it goes (what it committed is on disk: an end at any moment is like a kill). */
+static char term_msg[768];
+
+static void on_term(int sig)
+{
+    (void)sig;
+    ssize_t w = write(2, term_msg, strlen(term_msg));
+    (void)w;
+    _exit(1);
+}
+
+static void catch_job_end(const explore_args *a)
+{
+    snprintf(term_msg, sizeof term_msg,
+             "pucker %s: error: the MPI job is being ended (a rank died or the job was "
+             "cancelled); every committed record is in %.400s: run the same command with "
+             "--resume to complete it\n",
+             a->cmd, a->catalog);
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_term;
+    sigaction(SIGTERM, &sa, NULL);
+}
+
 /* -- running -- */
 
 typedef struct {
@@ -217,28 +260,58 @@ static int run(explore_args *a)
     }
     pk_catalog_params cp = pk_explore_catalog_params(
         &a->eo, a->is_enumerate ? "enumerate" : "candidates", settings, a->mo.omega0);
+    int is_writer = a->dist.rank == 0;
     pk_catalog_mode mode = a->resume    ? PK_CATALOG_RESUME
                            : a->replace ? PK_CATALOG_REPLACE
                                         : PK_CATALOG_CREATE;
-    if (mode == PK_CATALOG_RESUME && cli_catalog_probe(a->cmd, a->catalog) != CLI_OK) {
+    if (pk_explore_set_shard(&cp, &a->eo, items, n_items, &err) != PK_OK) {
+        cli_error(a->cmd, "%s", err.msg);
         rc = CLI_USAGE;
         goto done;
     }
-    cat = pk_catalog_open(a->catalog, &cp, mode, NULL, &err);
-    if (!cat) {
-        cli_error(a->cmd, "%s", err.msg);
-        rc = err.code == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
+    int go = CLI_OK;
+    if (is_writer && mode == PK_CATALOG_RESUME && cli_catalog_probe(a->cmd, a->catalog) != CLI_OK)
+        go = CLI_USAGE;
+    if (is_writer && go == CLI_OK) {
+        cat = pk_catalog_open(a->catalog, &cp, mode, NULL, &err);
+        if (!cat) {
+            cli_error(a->cmd, "%s", err.msg);
+            go = err.code == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
+        }
+    }
+    go = pk_dist_agree(&a->dist, go); /* the workers wait for the writer's catalog */
+    if (go == CLI_OK && is_writer && a->dist.size > 1)
+        catch_job_end(a);
+    if (go != CLI_OK) {
+        rc = is_writer ? go : CLI_FAILED;
         goto done;
     }
     a->eo.resume = a->resume;
     progress_state ps = {a->cmd, cli_wall(), a->quiet};
     a->eo.progress = progress;
     a->eo.progress_data = &ps;
-    if (!a->quiet)
+    if (!a->quiet && a->dist.size > 1)
+        cli_info(a->cmd,
+                 "%zu starting patterns, gamma %.6g (%s Omega0), %d MPI ranks (1 writer) -> %s",
+                 n_items, cp.gamma, pk_omega0_name(a->mo.omega0), a->dist.size, a->catalog);
+    else if (!a->quiet)
         cli_info(a->cmd, "%zu starting patterns, gamma %.6g (%s Omega0), %d threads -> %s", n_items,
                  cp.gamma, pk_omega0_name(a->mo.omega0), a->eo.n_threads, a->catalog);
+    if (!a->quiet && a->eo.shard_count > 0) {
+        size_t first, n;
+        pk_explore_shard_range(n_items, a->eo.shard_index, a->eo.shard_count, &first, &n, NULL);
+        cli_info(a->cmd, "shard %ld/%ld of campaign %s: patterns %zu..%zu of %zu",
+                 a->eo.shard_index + 1, a->eo.shard_count, cp.campaign, first + 1, first + n,
+                 n_items);
+    }
     pk_explore_stats st;
-    int r = pk_explore_run(&a->eo, items, n_items, cat, &st, &err);
+    int r = pk_dist_explore_run(&a->dist, &a->eo, items, n_items, cat, &st, &err);
+    if (!is_writer) {
+        if (r != PK_OK)
+            cli_error(a->cmd, "rank %d: %s", a->dist.rank, err.msg);
+        rc = r == PK_OK ? CLI_OK : CLI_FAILED;
+        goto done;
+    }
     if (r != PK_OK) {
         cli_error(a->cmd, "%s (everything finished before is in %s)", err.msg, a->catalog);
         rc = r == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
@@ -253,6 +326,11 @@ static int run(explore_args *a)
            st.n_not_minimum, st.n_disagree);
     printf("catalog: %zu records, %zu distinct minima; see pucker catalog list %s\n", n_rec, n_min,
            a->catalog);
+    if (a->dist.size > 1 && !a->quiet)
+        cli_info(a->cmd,
+                 "%d ranks, %.2f s wall; the writer (rank 0) was busy %.3f s (%.2f ms per record)",
+                 a->dist.size, cli_wall() - ps.t0, st.writer_seconds,
+                 st.n_done ? 1e3 * st.writer_seconds / (double)st.n_done : 0.0);
     if (pk_catalog_close(cat, &err) != PK_OK) {
         cli_error(a->cmd, "%s", err.msg);
         cat = NULL;
@@ -283,8 +361,20 @@ static int explore_main(int is_enumerate, int argc, char **argv)
     int rc = parse_args(&a, argc, argv);
     if (rc == CLI_HELP)
         rc = CLI_OK;
-    else if (rc == CLI_OK)
-        rc = run(&a);
+    else if (rc == CLI_OK) {
+        /* under mpirun (Open MPI's or Slurm's launcher variables), the job's ranks share the run */
+        int use_mpi = getenv("OMPI_COMM_WORLD_SIZE") || getenv("PMIX_RANK") || getenv("PMI_RANK");
+        pk_err err;
+        if (pk_dist_init(use_mpi, NULL, NULL, &a.dist, &err) != PK_OK) {
+            cli_error(a.cmd, "%s", err.msg);
+            rc = CLI_FAILED;
+        } else {
+            if (a.dist.rank != 0)
+                a.quiet = 1;
+            rc = run(&a);
+            pk_dist_finalize(&a.dist);
+        }
+    }
     cli_model_opts_free(&a.mo);
     return rc;
 }

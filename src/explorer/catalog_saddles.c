@@ -1,9 +1,9 @@
-/* The network tables of a catalog (schema 2, docs/catalog.md "Networks"): /saddles (one row per
+/* The network tables of a catalog (schema 3, docs/catalog.md "Networks"): /saddles (one row per
  * saddle search), /saddle_coords (the saddles' coordinates), /minima_ln_prod (one row per
  * minimum) and /network_committed (rows and doubles valid). The same durable protocol as the
  * records: the tables are contiguous with their room reserved when they are created, a row and
  * its coordinates are written into that room and flushed, and only then the two committed counts
- * (one aligned 16-byte write). The upgrade from schema 1 works on a copy renamed into place. */
+ * (one aligned 16-byte write). The upgrade from schema 1 or 2 works on a copy renamed into place. */
 #include <math.h>
 #include <sys/file.h>
 #include <sys/stat.h>
@@ -127,7 +127,7 @@ static int take_lock(pk_network *n, pk_err *err)
     return PK_OK;
 }
 
-/* -- upgrade from schema 1: on a copy, renamed into place -- */
+/* -- upgrade from schema 1 or 2: on a copy, renamed into place -- */
 
 static int copy_file(const char *from, const char *to, char *why, size_t cap)
 {
@@ -307,7 +307,7 @@ static int load(pk_network *n, pk_err *err)
         dims1(f, "/minima_ln_prod", &lm) != 0 || dims1(f, "/network_committed", &lk) != 0 ||
         lk != 2)
         return pk_err_set(err, PK_EFORMAT,
-                          "'%s' has catalog schema 2 but its network tables are missing or of "
+                          "'%s' has catalog schema 3 but its network tables are missing or of "
                           "the wrong shape",
                           n->path);
     n->t_sad = saddle_type();
@@ -386,7 +386,7 @@ pk_network *pk_network_open_read(const char *path, pk_err *err)
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     int has_net = 0;
     int rc = open_common(n, 0, &has_net, err);
-    if (rc == PK_OK && !has_net) { /* schema 1: an empty network */
+    if (rc == PK_OK && !has_net) { /* schema 1 or 2: an empty network */
         n->mins = calloc(n->n_min ? n->n_min : 1, sizeof *n->mins);
         if (!n->mins)
             rc = pk_err_set(err, PK_ENOMEM, "out of memory opening '%s'", path);
