@@ -442,12 +442,21 @@ static pid_t rank_pid(pid_t parent, int rank)
         f = fopen(path, "r");
         if (!f)
             continue;
-        size_t n = fread(buf, 1, sizeof buf - 1, f);
+        /* the whole environment: under CI and the sanitizers it is longer than a page, and
+         * mpirun puts its OMPI_ variables after the inherited ones */
+        size_t cap = 1 << 20, n = 0;
+        char *env = malloc(cap + 1);
+        if (env) {
+            size_t got;
+            while (n < cap && (got = fread(env + n, 1, cap - n, f)) > 0)
+                n += got;
+            env[n] = '\0';
+            for (size_t k = 0; k < n; k += strlen(env + k) + 1)
+                if (strcmp(env + k, want) == 0)
+                    found = p;
+            free(env);
+        }
         fclose(f);
-        buf[n] = '\0';
-        for (size_t k = 0; k < n; k += strlen(buf + k) + 1)
-            if (strcmp(buf + k, want) == 0)
-                found = p;
     }
     if (d)
         closedir(d);
