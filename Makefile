@@ -227,12 +227,6 @@ test-run: $(TEST_BIN) $(EXAMPLE_BIN) all
 	  PK_CFLAGS="$(filter -O% -g -fsanitize% -fno-%,$(CFLAGS))" PK_LDFLAGS="$(LDFLAGS)" \
 	  sh scripts/run-tests.sh $(TEST_BIN) $(TEST_SCRIPTS)
 
-# The MPI kill tests (a SIGKILLed job resumed, a SIGKILLed worker), apart from make test: their
-# resumed run now and then finds the killed writer's catalog lock still held (docs/scale-out.md).
-.PHONY: test-mpi-kill
-test-mpi-kill: all $(BUILD)/tests/test_distributed
-	PUCKER_TEST_MPI_KILL=1 PUCKER=./$(PUCKER_BIN) $(BUILD)/tests/test_distributed
-
 # Every process counts: sanitizer reports go to files under build-asan/sanitizer-logs/ (children
 # of the tests and of the CLI included) and any such file fails the run (scripts/run-tests.sh).
 check-asan: deps

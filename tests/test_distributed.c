@@ -309,16 +309,6 @@ static void test_schema1_readable(void **state)
     "LSAN_OPTIONS=suppressions=tests/lsan-mpi.supp:fast_unwind_on_malloc=0 "
 #define MPIRUN MPIENV "mpirun --oversubscribe "
 
-/* The two kill tests (a SIGKILLed job, a SIGKILLed worker) run only with PUCKER_TEST_MPI_KILL=1
- * (make test-mpi-kill): on this 2-core machine the resumed run now and then still finds the
- * catalog's lock held by the killed writer rank (docs/scale-out.md), which would make make test
- * fail at random. */
-static int kill_tests_enabled(void)
-{
-    const char *v = getenv("PUCKER_TEST_MPI_KILL");
-    return v && strcmp(v, "1") == 0;
-}
-
 static int have_mpi(void)
 {
     return pk_dist_compiled() && system("command -v mpirun >/dev/null 2>&1") == 0;
@@ -432,6 +422,21 @@ static void wait_group_gone(pid_t pgid)
     }
 }
 
+/* Whether process p has exited (gone, or a zombie that nobody reaped: its files are closed). */
+static int pid_exited(pid_t p)
+{
+    char path[64], buf[512];
+    snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return 1;
+    char *rp = NULL;
+    if (fgets(buf, sizeof buf, f))
+        rp = strrchr(buf, ')');
+    fclose(f);
+    return rp && rp[1] == ' ' && rp[2] == 'Z';
+}
+
 /* The pid of the child of parent whose environment says it is MPI rank `rank`, or -1. */
 static pid_t rank_pid(pid_t parent, int rank)
 {
@@ -488,7 +493,7 @@ static pid_t rank_pid(pid_t parent, int rank)
 static void test_mpi_kill_resume(void **state)
 {
     (void)state;
-    if (!have_mpi() || !kill_tests_enabled())
+    if (!have_mpi())
         skip();
     const char *ref = kill_ref();
     char cmd[1024], cut[128];
@@ -499,11 +504,24 @@ static void test_mpi_kill_resume(void **state)
              pucker_bin(), cut);
     pid_t pid = start_group(cmd);
     wait_records(pid, cut, 4);
+    /* Open MPI's mpirun puts every rank in a process group of its own: killing mpirun's group
+     * leaves the ranks running (the writer keeps the catalog's lock), so each rank is killed */
+    pid_t ranks[3];
+    for (int r = 0; r < 3; r++)
+        ranks[r] = rank_pid(pid, r);
+    for (int r = 0; r < 3; r++)
+        if (ranks[r] > 0)
+            kill(ranks[r], SIGKILL);
     kill(-pid, SIGKILL);
     int ws;
     waitpid(pid, &ws, 0);
     assert_true(WIFSIGNALED(ws));
     wait_group_gone(pid);
+    for (int r = 0; r < 3; r++)
+        for (int t = 0; ranks[r] > 0 && t < 400 && !pid_exited(ranks[r]); t++) {
+            struct timespec ts = {0, 50000000};
+            nanosleep(&ts, NULL);
+        }
     size_t kept = n_committed(cut);
     if (!(kept >= 4 && kept < 60))
         fail_msg("killed with %zu of 60 records committed: not in the middle", kept);
@@ -530,7 +548,7 @@ static void test_mpi_kill_resume(void **state)
 static void test_mpi_dead_worker(void **state)
 {
     (void)state;
-    if (!have_mpi() || !kill_tests_enabled())
+    if (!have_mpi())
         skip();
     const char *ref = kill_ref();
     char cmd[1024], cut[128], log[128];
