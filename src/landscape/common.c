@@ -136,3 +136,15 @@ int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_nod
                           what, info->index, info->n_zero, info->lowest_eigenvalue);
     return PK_OK;
 }
+
+int lsc_check_create(const pk_model *m, const void *opts, size_t fixed_node, const char *who,
+                     pk_err *err)
+{
+    if (!m || !opts)
+        return pk_err_set(err, PK_EINVAL, "%s: model and options must not be NULL", who);
+    if (fixed_node >= pk_model_n_nodes(m))
+        return pk_err_set(err, PK_EINVAL,
+                          "fixed node %zu is out of range (the model has %zu nodes)", fixed_node,
+                          pk_model_n_nodes(m));
+    return PK_OK;
+}

@@ -27,6 +27,11 @@ typedef struct {
 /* Set up evaluator (threads), Hessian and workspace. PK_OK, PK_ENOMEM, PK_EINVAL, PK_ELIB. */
 int lsc_core_init(lsc_core *c, const pk_model *m, int threads, pk_err *err);
 void lsc_core_free(lsc_core *c);
+/* The checks shared by pk_neb_create and pk_saddle_create: model and options given, and the
+ * fixed node (the translation gauge of the Newton refinement) inside the model. PK_OK or
+ * PK_EINVAL naming what is wrong (who: the calling function, for the message). */
+int lsc_check_create(const pk_model *m, const void *opts, size_t fixed_node, const char *who,
+                     pk_err *err);
 
 /* Energy and gradient (g may be NULL), counted in c->evaluations. */
 double lsc_eval(lsc_core *c, const double *x, double *g);

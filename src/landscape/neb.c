@@ -136,17 +136,9 @@ void pk_neb_destroy(pk_neb *b)
 
 pk_neb *pk_neb_create(const pk_model *m, const pk_neb_opts *o, pk_err *err)
 {
-    if (!m || !o) {
-        pk_err_set(err, PK_EINVAL, "pk_neb_create: model and options must not be NULL");
+    if (lsc_check_create(m, o, o ? o->newton.fixed_node : 0, "pk_neb_create", err) != PK_OK ||
+        pk_neb_opts_check(o, err) != PK_OK)
         return NULL;
-    }
-    if (pk_neb_opts_check(o, err) != PK_OK)
-        return NULL;
-    if (o->newton.fixed_node >= pk_model_n_nodes(m)) {
-        pk_err_set(err, PK_EINVAL, "fixed node %zu is out of range (the model has %zu nodes)",
-                   o->newton.fixed_node, pk_model_n_nodes(m));
-        return NULL;
-    }
     pk_neb *b = calloc(1, sizeof *b);
     if (!b)
         goto oom;

@@ -127,17 +127,9 @@ void pk_saddle_destroy(pk_saddle *s)
 
 pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *err)
 {
-    if (!m || !o) {
-        pk_err_set(err, PK_EINVAL, "pk_saddle_create: model and options must not be NULL");
+    if (lsc_check_create(m, o, o ? o->newton.fixed_node : 0, "pk_saddle_create", err) != PK_OK ||
+        pk_saddle_opts_check(o, err) != PK_OK)
         return NULL;
-    }
-    if (pk_saddle_opts_check(o, err) != PK_OK)
-        return NULL;
-    if (o->newton.fixed_node >= pk_model_n_nodes(m)) {
-        pk_err_set(err, PK_EINVAL, "fixed node %zu is out of range (the model has %zu nodes)",
-                   o->newton.fixed_node, pk_model_n_nodes(m));
-        return NULL;
-    }
     pk_saddle *s = calloc(1, sizeof *s);
     if (!s)
         goto oom;
