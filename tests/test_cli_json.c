@@ -6,6 +6,7 @@
 #include "testutil.h"
 
 #include <jansson.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -353,6 +354,31 @@ static void test_catalog_fit_report(void **state)
     json_decref(r);
 }
 
+/* fit --clusters on a committed catalog: pairs within distance 2 of the triangular superlattice
+ * are its three shells at 1, sqrt(3) and 2 lattice units, 3 bond directions each; that pair model
+ * is J1-J3, so its predicted ground state must be the one the Ising fit (other code) predicts. */
+static void test_fit_clusters(void **state)
+{
+    (void)state;
+    json_t *r = run_json("fit catalog/tri_4_4_g20_enum.h5 --clusters pairs=2 --json", 0);
+    json_t *f = json_array_get(array(r, "fits", 1), 0);
+    json_t *cl = array(f, "clusters", 3);
+    const double diameter[3] = {1.0, sqrt(3.0), 2.0};
+    for (size_t i = 0; i < 3; i++) {
+        json_t *c = json_array_get(cl, i);
+        assert_int_equal(integer(c, "n_body"), 2);
+        assert_int_equal(integer(c, "multiplicity"), 3);
+        assert_close(num(c, "diameter"), diameter[i], 1e-12, 0); /* exact lattice distances */
+        assert_true(isfinite(num(c, "eci")) && num(c, "eci_err") > 0.0);
+    }
+    double cv = num(f, "cv_rmse");
+    assert_true(isfinite(cv) && cv > 0.0);
+    assert_string_equal(str(f, "predicted_ground_state"), str(f, "ising_predicted_ground_state"));
+    member(f, "lowest_relaxed", JSON_OBJECT);
+    boolean(f, "cv_below_gap");
+    json_decref(r);
+}
+
 /* The free sheet: a hexagon of radius 4 has 3R^2 + 3R + 1 = 61 nodes. */
 static void test_anneal(void **state)
 {
@@ -373,6 +399,7 @@ int main(void)
         cmocka_unit_test(test_cylinder),       cmocka_unit_test(test_theory),
         cmocka_unit_test(test_threshold),      cmocka_unit_test(test_patterns),
         cmocka_unit_test(test_state_commands), cmocka_unit_test(test_catalog_fit_report),
+        cmocka_unit_test(test_fit_clusters),
         cmocka_unit_test(test_anneal),
     };
     return cmocka_run_group_tests_name("cli_json", tests, setup, teardown);
