@@ -10,11 +10,14 @@ Efficiency = (sum of task costs) / (P * makespan). Message latency and the write
 are left out (both are small against t_w).
 
     writer_model.py COSTS.csv T_W N_TASKS [P ...]
+    writer_model.py --plot OUT.png COSTS.csv N_TASKS [P ...]
 COSTS.csv: `pucker catalog export CATALOG --records` (its `seconds` column). T_W in seconds.
 N_TASKS: runs of the campaign (e.g. 28584: the 14,292 patterns with <= 16 impurities per cell
 of the triangular (4,4) array, two methods each). The column t_w = 0 is the same campaign with
 a writer that costs nothing: what is lost there is the tail (the last long runs), not the
-writer.
+writer. --plot draws the simulated efficiency against P for t_w = 6 ms (append + two fsyncs),
+0.3 ms (batched commits) and 0 (the tail alone), with the bound min(1, P*/P) of each, into OUT.png
+(matplotlib).
 """
 import csv
 import heapq
@@ -39,11 +42,46 @@ def simulate(costs, p, t_w, n_tasks, seed=1):
     return total / (p * commit[-1])
 
 
+def read_costs(path):
+    with open(path) as f:
+        return [float(r["seconds"]) for r in csv.DictReader(f)]
+
+
+def plot(out, costs, n, ps):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    mean = sum(costs) / len(costs)
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    for t_w, colour in ((6e-3, "C3"), (3e-4, "C0"), (0.0, "C2")):
+        eff = [simulate(costs, p, t_w, n) for p in ps]
+        label = f"t_w = {1e3 * t_w:g} ms" if t_w > 0 else "t_w = 0 (tail only)"
+        ax.plot(ps, eff, "o-", color=colour, label=label)
+        if t_w > 0:
+            ax.plot(ps, [min(1.0, mean / t_w / p) for p in ps], ":", color=colour,
+                    label=f"bound min(1, P*/P), P* = {mean / t_w:.0f}")
+    ax.set_xscale("log", base=2)
+    ax.set_ylim(0.0, 1.05)
+    ax.set_xlabel("worker ranks P")
+    ax.set_ylabel("efficiency (sum of task costs) / (P x makespan)")
+    ax.set_title(f"single writer, {n} runs, mean task {mean:.3f} s")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+
+
 def main():
-    if len(sys.argv) < 3:
+    if len(sys.argv) >= 5 and sys.argv[1] == "--plot":
+        costs = read_costs(sys.argv[3])
+        n = int(sys.argv[4])
+        ps = [int(a) for a in sys.argv[5:]] or [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024,
+                                                 2048, 4096, 8192, 16384]
+        plot(sys.argv[2], costs, n, ps)
+        return
+    if len(sys.argv) < 4:
         sys.exit(__doc__)
-    with open(sys.argv[1]) as f:
-        costs = [float(r["seconds"]) for r in csv.DictReader(f)]
+    costs = read_costs(sys.argv[1])
     t_w = float(sys.argv[2])
     n = int(sys.argv[3])
     ps = [int(a) for a in sys.argv[4:]] or [1, 2, 8, 64, 1024, 16384]
