@@ -6,31 +6,46 @@
 # touched), rebuilds, and runs the test executables one after another, stopping at the first that
 # fails. A mutant some test fails on is killed; one all tests pass on survived.
 #
-#   scripts/mutate.sh [-f LIST] [-t SECONDS] [ID ...]
+#   scripts/mutate.sh [-f LIST] [-t SECONDS] [-n] [-B] [ID ...]
 #     -f LIST      mutant list (default tests/mutants.txt)
 #     -t SECONDS   time limit per test executable (default 300; a test that runs out kills)
 #     -n           only check the list: print stale mutants, build and run nothing
+#     -B           run the baseline (unmutated tree, every test) even if it passed on these sources
 #     ID ...       run only these mutants (default: all)
 #
 # List format (tests/mutants.txt): blocks separated by blank lines, '#' lines are comments.
 #   id: short-name
 #   file: src/part/module.c
+#   tests: test_a test_b (optional: the test executables most likely to kill it, run first)
 #   from: the exact original text (one line, may be part of a line)
 #   to: its replacement
 #   desc: what the mutation means
 #   equivalent: why it cannot change any result (optional; such mutants are listed, not run)
 # The closing summary counts killed / survived / equivalent / stale / not built and the score,
 # killed / (killed + survived).
+#
+# Cost. Every mutant still runs against the whole suite, fail-fast, but in its own order: the
+# executables named by its tests: line first, then test_pinned, then the others fastest first
+# (their times are measured by the baseline run). A killed mutant stops at its first failing test,
+# so only a survivor runs everything. Only what changed is built: the scratch copy and its build
+# directory are kept between mutants and between runs (the copy is synchronised file by file, so
+# unchanged files keep their times; a first run seeds it from ./build when that exists), the
+# library and ./pucker are relinked after each mutation, and each test executable is linked just
+# before it runs. The original object of the mutated file is kept aside and put back afterwards,
+# so the next mutant does not recompile it. The baseline (every test on the unmutated tree) runs
+# once per state of the sources: its stamp is a checksum of the copied files.
 set -u
 list=tests/mutants.txt
 tlimit=300
 check_only=0
-while getopts f:t:n opt; do
+force_baseline=0
+while getopts f:t:nB opt; do
     case $opt in
     f) list=$OPTARG ;;
     t) tlimit=$OPTARG ;;
     n) check_only=1 ;;
-    *) echo "usage: scripts/mutate.sh [-f LIST] [-t SECONDS] [-n] [ID ...]" >&2; exit 2 ;;
+    B) force_baseline=1 ;;
+    *) echo "usage: scripts/mutate.sh [-f LIST] [-t SECONDS] [-n] [-B] [ID ...]" >&2; exit 2 ;;
     esac
 done
 shift $((OPTIND - 1))
@@ -43,56 +58,110 @@ log=$scratch/log
 mkdir -p "$scratch"
 
 # -- the scratch copy: tracked and new (not ignored) files of the working tree --
-rm -rf "$tree"
+# Synchronised file by file: a file is copied (with its time) only when it differs, so the kept
+# build directory rebuilds only what changed since the last run (or what a killed run left
+# mutated). Files no longer in the tree are removed from the copy.
+git ls-files -z --cached --others --exclude-standard | tr '\0' '\n' | grep -v '^build-mutate/' \
+    >"$scratch/files" || { echo "mutate: git ls-files failed" >&2; exit 1; }
+fresh=0
+[ -d "$tree" ] || fresh=1
 mkdir -p "$tree"
-git ls-files -z --cached --others --exclude-standard | tar --null -T - -cf - | tar -xf - -C "$tree" ||
-    { echo "mutate: cannot copy the tree into $tree" >&2; exit 1; }
+if [ "$fresh" = 1 ]; then
+    tr '\n' '\0' <"$scratch/files" | tar --null -T - -cf - | tar -xf - -C "$tree" ||
+        { echo "mutate: cannot copy the tree into $tree" >&2; exit 1; }
+    # seed the build directory from the working tree's: objects newer than their sources stay
+    if [ -d build ] && [ "$check_only" = 0 ]; then
+        cp -a build "$tree/build" 2>/dev/null || rm -rf "$tree/build"
+    fi
+else
+    while IFS= read -r f; do
+        [ -f "$f" ] || continue
+        if ! cmp -s "$f" "$tree/$f"; then
+            mkdir -p "$tree/$(dirname "$f")" && cp -p "$f" "$tree/$f" && touch "$tree/$f"
+        fi
+    done <"$scratch/files"
+    (cd "$tree" && find src include tests scripts -type f 2>/dev/null) | sort >"$scratch/copied"
+    sort "$scratch/files" | comm -23 "$scratch/copied" - | while IFS= read -r f; do rm -f "$tree/$f"; done
+fi
 cd "$tree" || exit 1
 
-# Test executables, the physics pins first (they are fast and aimed at these mutations).
+all_tests() { ls tests/test_*.c | sed 's|^tests/\(.*\)\.c$|\1|'; }
+
+# Test executables in the order for a mutant whose preferred tests are $1: those first, then
+# test_pinned (fast and aimed at the physics), then the others by their baseline time.
 tests_in_order() {
-    ls build/tests/test_* 2>/dev/null | grep -v '\.[od]$' | awk '
-        /test_pinned$/ { print; next } { rest = rest $0 "\n" } END { printf "%s", rest }'
+    {
+        for t in $1; do echo "$t"; done
+        echo test_pinned
+        if [ -f "$scratch/times" ]; then
+            sort -n "$scratch/times" | awk '{ print $2 }'
+        fi
+        all_tests
+    } | awk -v known="$(all_tests | tr '\n' ' ')" '
+        BEGIN { n = split(known, k, " "); for (i = 1; i <= n; i++) ok[k[i]] = 1 }
+        ok[$0] && !seen[$0]++'
 }
 
+# The library and the CLI (the test executables are linked as they run).
 build() {
-    make -j1 --no-print-directory all >"$log" 2>&1 &&
-        make -j1 --no-print-directory $(ls tests/test_*.c | sed 's|^tests/\(.*\)\.c$|build/tests/\1|') \
-            >>"$log" 2>&1
+    make -j1 --no-print-directory build/libpucker.a pucker >"$log" 2>&1
 }
 
 # Run the tests until the first failure; print the name of the failing one (nothing if all pass).
+# With $2 = times, record each test's seconds in $scratch/times.
 run_tests() {
-    for t in $(tests_in_order); do
-        if ! PUCKER=./pucker timeout "$tlimit" "$t" >"$log.test" 2>&1; then
-            basename "$t"
+    [ "${2:-}" = times ] && : >"$scratch/times"
+    for t in $(tests_in_order "$1"); do
+        if ! make -j1 --no-print-directory "build/tests/$t" >>"$log" 2>&1; then
+            echo "$t (does not build)"
             return
         fi
+        t0=$(date +%s)
+        if ! PUCKER=./pucker timeout "$tlimit" "build/tests/$t" >"$log.test" 2>&1; then
+            echo "$t"
+            return
+        fi
+        [ "${2:-}" = times ] && echo "$(($(date +%s) - t0)) $t" >>"$scratch/times"
     done
+    : # every test passed
 }
 
-if [ "$check_only" = 1 ]; then
-    :
-elif ! { echo "mutate: baseline build and tests in $tree" >&2; build; }; then
-    echo "mutate: the unmutated tree does not build (see $log)" >&2
-    exit 1
-fi
-[ "$check_only" = 1 ] || first=$(run_tests)
-if [ "$check_only" = 0 ] && [ -n "$first" ]; then
-    echo "mutate: the unmutated tree fails $first; fix the tests first" >&2
-    exit 1
+# (the list, this script and the documents cannot change a test's result: not in the stamp)
+stamp=$(sort "$scratch/files" | grep -v -E '^docs/|\.md$|^tests/mutants\.txt$|^scripts/mutate\.sh$' |
+    while IFS= read -r f; do [ -f "$f" ] && echo "$f"; done |
+    tr '\n' '\0' | xargs -0 cat | cksum | awk '{ print $1 "-" $2 }')
+if [ "$check_only" = 0 ]; then
+    echo "mutate: build in $tree" >&2
+    if ! build; then
+        echo "mutate: the unmutated tree does not build (see $log)" >&2
+        exit 1
+    fi
+    if [ "$force_baseline" = 0 ] && [ "$(cat "$scratch/baseline-ok" 2>/dev/null)" = "$stamp" ]; then
+        echo "mutate: baseline passed on these sources before (-B runs it again)" >&2
+    else
+        echo "mutate: baseline: every test on the unmutated tree" >&2
+        rm -f "$scratch/baseline-ok"
+        first=$(run_tests "" times)
+        if [ -n "$first" ]; then
+            echo "mutate: the unmutated tree fails $first; fix the tests first (see $log.test)" >&2
+            exit 1
+        fi
+        echo "$stamp" >"$scratch/baseline-ok"
+    fi
 fi
 
-# -- the mutants, one record per line: id, file, from, to, desc, equivalent (tab-separated) --
+# -- the mutants, one record per line: id, file, from, to, desc, equivalent, tests, separated by
+# the unit separator (a tab would do, but read collapses consecutive tabs: empty fields vanish)
 records=$(awk '
-    function flush() { if (id != "") print id "\t" file "\t" from "\t" to "\t" desc "\t" eq;
-                       id = file = from = to = desc = eq = "" }
+    function flush() { us = "\037"
+                       if (id != "") print id us file us from us to us desc us eq us tests;
+                       id = file = from = to = desc = eq = tests = "" }
     /^#/ { next }
     /^[ \t]*$/ { flush(); next }
     { key = $0; sub(/:.*/, "", key); val = $0; sub(/^[^:]*: ?/, "", val)
       if (key == "id") id = val; else if (key == "file") file = val; else if (key == "from") from = val
       else if (key == "to") to = val; else if (key == "desc") desc = val
-      else if (key == "equivalent") eq = val
+      else if (key == "equivalent") eq = val; else if (key == "tests") tests = val
       else { print "mutate: unknown key " key " in line " NR > "/dev/stderr" } }
     END { flush() }' "$list")
 
@@ -104,9 +173,9 @@ want() { # is mutant $1 selected?
 selected="$*"
 killed=0 survived=0 equivalent=0 stale=0 unbuilt=0
 survivors="" stales=""
-tab=$(printf '\t')
+us=$(printf '\037')
 printf "%s\n" "$records" >"$scratch/records"
-while IFS="$tab" read -r id file from to desc eq; do
+while IFS="$us" read -r id file from to desc eq tests; do
     [ -n "$id" ] || continue
     want "$id" || continue
     if [ -n "$eq" ]; then
@@ -126,11 +195,18 @@ while IFS="$tab" read -r id file from to desc eq; do
         echo "STALE      $id: the snippet occurs $n times in $file"
         continue
     fi
+    for t in $tests; do
+        [ -f "tests/$t.c" ] || echo "mutate: $id names $t, which is not a test executable" >&2
+    done
     if [ "$check_only" = 1 ]; then
         echo "OK         $id ($file)"
         continue
     fi
+    t0=$(date +%s)
+    obj=build/${file%.c}.o
     cp -p "$file" "$scratch/original"
+    keep_obj=0
+    case $file in *.c) [ -f "$obj" ] && cp -p "$obj" "$scratch/original.o" && keep_obj=1 ;; esac
     FROM=$from TO=$to awk '{ s = s $0 "\n" } END { i = index(s, ENVIRON["FROM"])
             printf "%s%s%s", substr(s, 1, i - 1), ENVIRON["TO"],
                    substr(s, i + length(ENVIRON["FROM"])) }' "$scratch/original" >"$file"
@@ -139,16 +215,25 @@ while IFS="$tab" read -r id file from to desc eq; do
         echo "NOT BUILT  $id ($file): the mutant does not compile (see the mutant list)"
         tail -n 5 "$log" | sed 's/^/    /'
     else
-        first=$(run_tests)
+        first=$(run_tests "$tests")
+        secs=$(($(date +%s) - t0))
         if [ -n "$first" ]; then
             killed=$((killed + 1))
-            echo "KILLED     $id ($file) by $first: $desc"
+            echo "KILLED     $id ($file) by $first [${secs} s]: $desc"
         else
             survived=$((survived + 1)); survivors="$survivors $id"
-            echo "SURVIVED   $id ($file): $desc"
+            echo "SURVIVED   $id ($file) [${secs} s]: $desc"
         fi
     fi
-    cp "$scratch/original" "$file" # a new mtime: the next build recompiles the original
+    # Put the original back. With its object kept aside, the source gets its old time and the
+    # object a new one (the library is relinked, nothing recompiled); otherwise the source gets a
+    # new time and the next build recompiles it.
+    if [ "$keep_obj" = 1 ]; then
+        cp -p "$scratch/original" "$file"
+        cp -p "$scratch/original.o" "$obj" && touch "$obj"
+    else
+        cp "$scratch/original" "$file"
+    fi
 done <"$scratch/records"
 
 total=$((killed + survived))
@@ -156,5 +241,4 @@ score=$(awk -v k=$killed -v t=$total 'BEGIN { if (t) printf "%.1f %%", 100 * k /
 echo "mutate: $killed killed, $survived survived, $equivalent equivalent, $stale stale, $unbuilt not built; score $score (killed / (killed + survived))"
 [ -n "$survivors" ] && echo "mutate: survived:$survivors"
 [ -n "$stales" ] && echo "mutate: stale (update tests/mutants.txt):$stales"
-cd "$root" && rm -rf "$tree"
 [ "$survived" -eq 0 ] && [ "$stale" -eq 0 ]
