@@ -1,0 +1,201 @@
+/* Contracts make mutate showed no other test checking. The threshold's bracket (threshold.h): a
+ * wide bracket (rtol 1e-2) proved by a dense eigen-solve of the flat state's height Hessian at
+ * both ends, and kappa_tilde_c its geometric mean, gamma_c = 4 Omega0 k / (3 kappa_tilde_c) with
+ * the linear Omega0 = 2 sqrt(3) eps written out. The network's row checks (network.h): rows a
+ * writer must refuse (n_equivalent < 1, an id or status out of range, a negative barrier) are
+ * refused with PK_EINVAL naming the field, and nothing is stored; a valid row next to them is. */
+#include <lapacke.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "pucker/network.h"
+#include "pucker/threshold.h"
+#include "testutil.h"
+
+/* -- the threshold's bracket -- */
+
+/* Lowest eigenvalue of the height block of the Hessian at the flat state x of model m, without
+ * the uniform translation (node 0's height fixed), by central differences of the gradient. */
+static double lowest_height_eigenvalue(const pk_model *m, double *x)
+{
+    size_t nn = pk_model_n_nodes(m), nd = pk_model_n_dof(m);
+    int n = (int)nn - 1;
+    double *gp = malloc(nd * sizeof *gp), *gm = malloc(nd * sizeof *gm);
+    double *H = malloc((size_t)n * (size_t)n * sizeof *H), *w = malloc((size_t)n * sizeof *w);
+    assert_true(gp && gm && H && w);
+    pk_evaluator *ev = pk_evaluator_create(m, NULL);
+    assert_non_null(ev);
+    const double h = 1e-5; /* O(h^2) = 1e-10 truncation error of the differences */
+    for (int j = 0; j < n; j++) {
+        size_t c = 3 * (size_t)(j + 1) + 2;
+        double v = x[c];
+        x[c] = v + h;
+        pk_energy_eval(ev, x, gp, NULL);
+        x[c] = v - h;
+        pk_energy_eval(ev, x, gm, NULL);
+        x[c] = v;
+        for (int i = 0; i < n; i++)
+            H[(size_t)i * (size_t)n + (size_t)j] =
+                (gp[3 * (size_t)(i + 1) + 2] - gm[3 * (size_t)(i + 1) + 2]) / (2.0 * h);
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < i; j++) {
+            size_t a = (size_t)i * (size_t)n + (size_t)j, b = (size_t)j * (size_t)n + (size_t)i;
+            H[a] = H[b] = 0.5 * (H[a] + H[b]);
+        }
+    assert_int_equal(LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', n, H, n, w), 0);
+    double lo = w[0];
+    pk_evaluator_destroy(ev);
+    free(gp);
+    free(gm);
+    free(H);
+    free(w);
+    return lo;
+}
+
+static void test_threshold_bracket_mean(void **state)
+{
+    (void)state;
+    const double eps = 0.1, k = 1.0;
+    pk_impurities one = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4), one, eps, k, 1.0);
+    pk_threshold_opts o = pk_threshold_opts_default();
+    o.rtol = 1e-2; /* a bracket wide enough that its ends and its middle are far apart */
+    pk_threshold_result res;
+    pk_err err = {0, ""};
+    double *x = malloc(pk_model_n_dof(m) * sizeof *x);
+    assert_non_null(x);
+    if (pk_threshold_linear(m, &o, &res, x, NULL, NULL, &err) != PK_OK)
+        fail_msg("pk_threshold_linear: %s", err.msg);
+    assert_true(res.has_threshold);
+    assert_true(res.kt_lo < res.kt_hi);
+    assert_true(res.kt_hi / res.kt_lo - 1.0 <= o.rtol);
+    /* both ends proved by the dense solve: the flat state does not bend, so the same x serves
+     * every kappa_tilde; eigenvalues here are ~1e-4 and more, the differences' error 1e-10 */
+    double ends[2] = {res.kt_lo, res.kt_hi};
+    for (int e = 0; e < 2; e++) {
+        pk_model *me = tu_model(PK_LATTICE_TRI, pk_cell_hex(4), one, eps, k, ends[e]);
+        double lo = lowest_height_eigenvalue(me, x);
+        if (e == 0)
+            assert_true(lo < -1e-8);
+        else
+            assert_true(lo > 1e-8);
+        pk_model_destroy(me);
+    }
+    /* the reported threshold: the geometric mean, to round-off */
+    assert_close(res.kappa_tilde_c, sqrt(res.kt_lo * res.kt_hi), 1e-15, 0.0);
+    double omega0 = 2.0 * sqrt(3.0) * eps; /* the linear convention, docs/model.md */
+    assert_close(res.gamma_c, 4.0 * omega0 * k / (3.0 * res.kappa_tilde_c), 1e-14, 0.0);
+    assert_close(res.gamma_lo, 4.0 * omega0 * k / (3.0 * res.kt_hi), 1e-14, 0.0);
+    assert_close(res.gamma_hi, 4.0 * omega0 * k / (3.0 * res.kt_lo), 1e-14, 0.0);
+    free(x);
+    pk_model_destroy(m);
+}
+
+/* -- the network's row checks -- */
+
+static char dir[256], cat[300];
+
+static int setup(void **state)
+{
+    (void)state;
+    snprintf(dir, sizeof dir, "/tmp/pucker_mutants_XXXXXX");
+    if (!mkdtemp(dir))
+        return -1;
+    snprintf(cat, sizeof cat, "%s/c.h5", dir);
+    char args[600], out[4096];
+    snprintf(args, sizeof args,
+             "enumerate --array 2,2 --gamma 60 --max-impurities 1 --method lbfgs --threads 1 "
+             "--quiet --catalog %s",
+             cat);
+    return tu_run_cli(args, out, sizeof out) == 0 ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    char cmd[400];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
+/* A failed search of minimum 0's move 0: the least a valid row holds. */
+static pk_saddle_rec failed_row(void)
+{
+    pk_saddle_rec r;
+    memset(&r, 0, sizeof r);
+    r.minimum_from = 0;
+    r.move = 0;
+    r.n_equivalent = 1;
+    r.status = 2; /* not converged */
+    r.energy = r.max_grad = r.lowest_eigenvalue = r.ln_prod_positive = NAN;
+    r.energy_a = r.energy_b = r.barrier_a = r.barrier_b = r.ln_prod_a = r.ln_prod_b = NAN;
+    r.index = -1;
+    r.min_a = r.min_b = -1;
+    snprintf(r.method, sizeof r.method, "min-mode");
+    return r;
+}
+
+static void test_network_refuses_bad_rows(void **state)
+{
+    (void)state;
+    pk_err err = {0, ""};
+    pk_network *n = pk_network_open(cat, 8, 0, &err);
+    if (!n)
+        fail_msg("pk_network_open: %s", err.msg);
+    assert_int_equal(pk_network_n_minima(n), 1); /* the test data: one minimum, id 0 */
+    struct {
+        const char *field; /* a word the message must hold */
+        pk_saddle_rec r;
+    } bad[5];
+    for (int i = 0; i < 5; i++)
+        bad[i].r = failed_row();
+    bad[0].field = "n_equivalent";
+    bad[0].r.n_equivalent = 0;
+    bad[1].field = "minimum_from";
+    bad[1].r.minimum_from = 1;
+    bad[2].field = "status";
+    bad[2].r.status = 4;
+    bad[3].field = "minimum id";
+    bad[3].r.min_b = 1;
+    /* a proved saddle whose side a goes uphill but keeps its minimum id */
+    bad[4].field = "negative barrier";
+    bad[4].r.status = 0;
+    bad[4].r.energy = 1.0;
+    bad[4].r.max_grad = 1e-12;
+    bad[4].r.index = 1;
+    bad[4].r.index_exact = 1;
+    bad[4].r.min_a = 0;
+    bad[4].r.energy_a = 1.5;
+    bad[4].r.barrier_a = -0.5;
+    for (int i = 0; i < 5; i++) {
+        err = (pk_err){0, ""};
+        assert_int_equal(pk_network_append(n, &bad[i].r, NULL, &err), PK_EINVAL);
+        if (!strstr(err.msg, bad[i].field))
+            fail_msg("row %d: the message does not name '%s': %s", i, bad[i].field, err.msg);
+        assert_int_equal(pk_network_n_saddles(n), 0);
+    }
+    pk_saddle_rec ok = failed_row();
+    assert_int_equal(pk_network_append(n, &ok, NULL, &err), PK_OK);
+    assert_int_equal(pk_network_n_saddles(n), 1);
+    pk_network_close(n);
+    /* what a reader sees: the one valid row */
+    n = pk_network_open_read(cat, &err);
+    assert_non_null(n);
+    assert_int_equal(pk_network_n_saddles(n), 1);
+    pk_saddle_rec got;
+    assert_int_equal(pk_network_get_saddle(n, 0, &got, &err), PK_OK);
+    assert_int_equal(got.n_equivalent, 1);
+    assert_int_equal(got.status, 2);
+    pk_network_close(n);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_threshold_bracket_mean),
+        cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
