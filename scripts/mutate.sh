@@ -11,7 +11,7 @@
 #     -t SECONDS   time limit per test executable (default 300; a test that runs out kills)
 #     -n           only check the list: print stale mutants, build and run nothing
 #     -B           run the baseline (unmutated tree, every test) even if it passed on these sources
-#     ID ...       run only these mutants (default: all)
+#     ID ...       run only these mutants, in this order (default: all, in the list's order)
 #
 # List format (tests/mutants.txt): blocks separated by blank lines, '#' lines are comments.
 #   id: short-name
@@ -30,10 +30,10 @@
 # so only a survivor runs everything. Only what changed is built: the scratch copy and its build
 # directory are kept between mutants and between runs (the copy is synchronised file by file, so
 # unchanged files keep their times; a first run seeds it from ./build when that exists), the
-# library and ./pucker are relinked after each mutation, and each test executable is linked just
-# before it runs. The original object of the mutated file is kept aside and put back afterwards,
-# so the next mutant does not recompile it. The baseline (every test on the unmutated tree) runs
-# once per state of the sources: its stamp is a checksum of the copied files.
+# library is relinked after each mutation, and ./pucker and each test executable are linked just
+# before a test needs them. The original object of the mutated file is kept aside and put back
+# afterwards, so the next mutant does not recompile it. The baseline (each test on the unmutated
+# tree) runs once per state of the sources that test depends on.
 set -u
 list=tests/mutants.txt
 tlimit=300
@@ -102,17 +102,23 @@ tests_in_order() {
         ok[$0] && !seen[$0]++'
 }
 
-# The library and the CLI (the test executables are linked as they run).
+# The library (./pucker and the test executables are linked as they are needed).
 build() {
-    make -j1 --no-print-directory build/libpucker.a pucker >"$log" 2>&1
+    make -j1 --no-print-directory build/libpucker.a >"$log" 2>&1
 }
 
+# Does test $1 run the CLI? Then ./pucker is linked before it runs.
+uses_cli() { grep -q -E 'tu_run_cli|PUCKER|mpirun' "tests/$1.c"; }
+
 # Run the tests until the first failure; print the name of the failing one (nothing if all pass).
-# With $2 = times, record each test's seconds in $scratch/times.
+# With $2 = baseline, record each test's seconds in $scratch/times and its stamp as passed.
 run_tests() {
-    [ "${2:-}" = times ] && : >"$scratch/times"
     for t in $(tests_in_order "$1"); do
-        if ! make -j1 --no-print-directory "build/tests/$t" >>"$log" 2>&1; then
+        if [ "${2:-}" = baseline ] && grep -q -x "$t $(test_stamp "$t")" "$scratch/baseline-ok" 2>/dev/null; then
+            continue
+        fi
+        if ! { ! uses_cli "$t" || make -j1 --no-print-directory pucker >>"$log" 2>&1; } ||
+            ! make -j1 --no-print-directory "build/tests/$t" >>"$log" 2>&1; then
             echo "$t (does not build)"
             return
         fi
@@ -121,32 +127,43 @@ run_tests() {
             echo "$t"
             return
         fi
-        [ "${2:-}" = times ] && echo "$(($(date +%s) - t0)) $t" >>"$scratch/times"
+        if [ "${2:-}" = baseline ]; then
+            { grep -v "^$t " "$scratch/times" 2>/dev/null; echo "$(($(date +%s) - t0)) $t"; } >"$scratch/times.new"
+            mv "$scratch/times.new" "$scratch/times"
+            echo "$t $(test_stamp "$t")" >>"$scratch/baseline-ok"
+        fi
     done
     : # every test passed
 }
 
-# (the list, this script and the documents cannot change a test's result: not in the stamp)
-stamp=$(sort "$scratch/files" | grep -v -E '^docs/|\.md$|^tests/mutants\.txt$|^scripts/mutate\.sh$' |
+# The baseline (every test on the unmutated tree) is kept per test: its stamp is a checksum of
+# the sources every test depends on (the library, the CLI, the test helpers, the Makefile: all
+# copied files but the test sources, the documents, the mutant list and this script) and of the
+# test's own source. A test is run again when its stamp changes.
+lib_stamp=$(sort "$scratch/files" |
+    grep -v -E '^docs/|\.md$|^tests/mutants\.txt$|^scripts/mutate\.sh$|^tests/test_[^/]*\.c$' |
     while IFS= read -r f; do [ -f "$f" ] && echo "$f"; done |
     tr '\n' '\0' | xargs -0 cat | cksum | awk '{ print $1 "-" $2 }')
+test_stamp() { echo "$lib_stamp-$(cksum <"tests/$1.c" | awk '{ print $1 "-" $2 }')"; }
+
 if [ "$check_only" = 0 ]; then
     echo "mutate: build in $tree" >&2
     if ! build; then
         echo "mutate: the unmutated tree does not build (see $log)" >&2
         exit 1
     fi
-    if [ "$force_baseline" = 0 ] && [ "$(cat "$scratch/baseline-ok" 2>/dev/null)" = "$stamp" ]; then
-        echo "mutate: baseline passed on these sources before (-B runs it again)" >&2
-    else
-        echo "mutate: baseline: every test on the unmutated tree" >&2
-        rm -f "$scratch/baseline-ok"
-        first=$(run_tests "" times)
-        if [ -n "$first" ]; then
-            echo "mutate: the unmutated tree fails $first; fix the tests first (see $log.test)" >&2
-            exit 1
-        fi
-        echo "$stamp" >"$scratch/baseline-ok"
+    [ "$force_baseline" = 1 ] && rm -f "$scratch/baseline-ok"
+    # keep only the stamps of the current sources
+    if [ -f "$scratch/baseline-ok" ]; then
+        for t in $(all_tests); do grep -x "$t $(test_stamp "$t")" "$scratch/baseline-ok"; done \
+            >"$scratch/baseline-ok.new"
+        mv "$scratch/baseline-ok.new" "$scratch/baseline-ok"
+    fi
+    echo "mutate: baseline: the tests not yet passed on these sources (-B: all of them)" >&2
+    first=$(run_tests "" baseline)
+    if [ -n "$first" ]; then
+        echo "mutate: the unmutated tree fails $first; fix the tests first (see $log.test)" >&2
+        exit 1
     fi
 fi
 
@@ -174,7 +191,14 @@ selected="$*"
 killed=0 survived=0 equivalent=0 stale=0 unbuilt=0
 survivors="" stales=""
 us=$(printf '\037')
-printf "%s\n" "$records" >"$scratch/records"
+# in the order of the IDs given (all: the list's order)
+if [ -n "$selected" ]; then
+    for s in $selected; do
+        printf "%s\n" "$records" | awk -F "$(printf '\037')" -v id="$s" '$1 == id'
+    done >"$scratch/records"
+else
+    printf "%s\n" "$records" >"$scratch/records"
+fi
 while IFS="$us" read -r id file from to desc eq tests; do
     [ -n "$id" ] || continue
     want "$id" || continue
