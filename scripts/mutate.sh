@@ -57,33 +57,47 @@ tree=$scratch/tree
 log=$scratch/log
 mkdir -p "$scratch"
 
+# One run at a time: a second one would synchronise the copy under the first one's mutant.
+if [ "$check_only" = 0 ]; then
+    mkdir "$scratch/running" 2>/dev/null || {
+        echo "mutate: another run is using $scratch (if none is, remove $scratch/running)" >&2
+        exit 2
+    }
+    trap 'rmdir "$scratch/running" 2>/dev/null' EXIT
+    trap 'exit 130' INT TERM HUP
+fi
+
 # -- the scratch copy: tracked and new (not ignored) files of the working tree --
 # Synchronised file by file: a file is copied (with its time) only when it differs, so the kept
 # build directory rebuilds only what changed since the last run (or what a killed run left
 # mutated). Files no longer in the tree are removed from the copy.
 git ls-files -z --cached --others --exclude-standard | tr '\0' '\n' | grep -v '^build-mutate/' \
     >"$scratch/files" || { echo "mutate: git ls-files failed" >&2; exit 1; }
-fresh=0
-[ -d "$tree" ] || fresh=1
-mkdir -p "$tree"
-if [ "$fresh" = 1 ]; then
-    tr '\n' '\0' <"$scratch/files" | tar --null -T - -cf - | tar -xf - -C "$tree" ||
-        { echo "mutate: cannot copy the tree into $tree" >&2; exit 1; }
-    # seed the build directory from the working tree's: objects newer than their sources stay
-    if [ -d build ] && [ "$check_only" = 0 ]; then
-        cp -a build "$tree/build" 2>/dev/null || rm -rf "$tree/build"
-    fi
+if [ "$check_only" = 1 ]; then
+    : # the list is checked against the working tree itself (below); the copy is not touched
 else
-    while IFS= read -r f; do
-        [ -f "$f" ] || continue
-        if ! cmp -s "$f" "$tree/$f"; then
-            mkdir -p "$tree/$(dirname "$f")" && cp -p "$f" "$tree/$f" && touch "$tree/$f"
+    fresh=0
+    [ -d "$tree" ] || fresh=1
+    mkdir -p "$tree"
+    if [ "$fresh" = 1 ]; then
+        tr '\n' '\0' <"$scratch/files" | tar --null -T - -cf - | tar -xf - -C "$tree" ||
+            { echo "mutate: cannot copy the tree into $tree" >&2; exit 1; }
+        # seed the build directory from the working tree's: objects newer than their sources stay
+        if [ -d build ]; then
+            cp -a build "$tree/build" 2>/dev/null || rm -rf "$tree/build"
         fi
-    done <"$scratch/files"
-    (cd "$tree" && find src include tests scripts -type f 2>/dev/null) | sort >"$scratch/copied"
-    sort "$scratch/files" | comm -23 "$scratch/copied" - | while IFS= read -r f; do rm -f "$tree/$f"; done
+    else
+        while IFS= read -r f; do
+            [ -f "$f" ] || continue
+            if ! cmp -s "$f" "$tree/$f"; then
+                mkdir -p "$tree/$(dirname "$f")" && cp -p "$f" "$tree/$f" && touch "$tree/$f"
+            fi
+        done <"$scratch/files"
+        (cd "$tree" && find src include tests scripts -type f 2>/dev/null) | sort >"$scratch/copied"
+        sort "$scratch/files" | comm -23 "$scratch/copied" - | while IFS= read -r f; do rm -f "$tree/$f"; done
+    fi
+    cd "$tree" || exit 1
 fi
-cd "$tree" || exit 1
 
 all_tests() { ls tests/test_*.c | sed 's|^tests/\(.*\)\.c$|\1|'; }
 
