@@ -57,22 +57,28 @@ tree=$scratch/tree
 log=$scratch/log
 mkdir -p "$scratch"
 
-# One run at a time: a second one would synchronise the copy under the first one's mutant.
+# One run at a time: a second one would synchronise the copy under the first one's mutant. The
+# lists a run reads as it goes (files, records) are its own, so that a check (-n) beside it
+# cannot change them.
+files_list=$scratch/files.$$
+records_list=$scratch/records.$$
 if [ "$check_only" = 0 ]; then
     mkdir "$scratch/running" 2>/dev/null || {
         echo "mutate: another run is using $scratch (if none is, remove $scratch/running)" >&2
         exit 2
     }
-    trap 'rmdir "$scratch/running" 2>/dev/null' EXIT
-    trap 'exit 130' INT TERM HUP
+    trap 'rmdir "$scratch/running" 2>/dev/null; rm -f "$files_list" "$records_list"' EXIT
+else
+    trap 'rm -f "$files_list" "$records_list"' EXIT
 fi
+trap 'exit 130' INT TERM HUP
 
 # -- the scratch copy: tracked and new (not ignored) files of the working tree --
 # Synchronised file by file: a file is copied (with its time) only when it differs, so the kept
 # build directory rebuilds only what changed since the last run (or what a killed run left
 # mutated). Files no longer in the tree are removed from the copy.
 git ls-files -z --cached --others --exclude-standard | tr '\0' '\n' | grep -v '^build-mutate/' \
-    >"$scratch/files" || { echo "mutate: git ls-files failed" >&2; exit 1; }
+    >"$files_list" || { echo "mutate: git ls-files failed" >&2; exit 1; }
 if [ "$check_only" = 1 ]; then
     : # the list is checked against the working tree itself (below); the copy is not touched
 else
@@ -80,7 +86,7 @@ else
     [ -d "$tree" ] || fresh=1
     mkdir -p "$tree"
     if [ "$fresh" = 1 ]; then
-        tr '\n' '\0' <"$scratch/files" | tar --null -T - -cf - | tar -xf - -C "$tree" ||
+        tr '\n' '\0' <"$files_list" | tar --null -T - -cf - | tar -xf - -C "$tree" ||
             { echo "mutate: cannot copy the tree into $tree" >&2; exit 1; }
         # seed the build directory from the working tree's: objects newer than their sources stay
         if [ -d build ]; then
@@ -92,9 +98,9 @@ else
             if ! cmp -s "$f" "$tree/$f"; then
                 mkdir -p "$tree/$(dirname "$f")" && cp -p "$f" "$tree/$f" && touch "$tree/$f"
             fi
-        done <"$scratch/files"
+        done <"$files_list"
         (cd "$tree" && find src include tests scripts -type f 2>/dev/null) | sort >"$scratch/copied"
-        sort "$scratch/files" | comm -23 "$scratch/copied" - | while IFS= read -r f; do rm -f "$tree/$f"; done
+        sort "$files_list" | comm -23 "$scratch/copied" - | while IFS= read -r f; do rm -f "$tree/$f"; done
     fi
     cd "$tree" || exit 1
 fi
@@ -154,7 +160,7 @@ run_tests() {
 # the sources every test depends on (the library, the CLI, the test helpers, the Makefile: all
 # copied files but the test sources, the documents, the mutant list and this script) and of the
 # test's own source. A test is run again when its stamp changes.
-lib_stamp=$(sort "$scratch/files" |
+lib_stamp=$(sort "$files_list" |
     grep -v -E '^docs/|\.md$|^tests/mutants\.txt$|^scripts/mutate\.sh$|^tests/test_[^/]*\.c$' |
     while IFS= read -r f; do [ -f "$f" ] && echo "$f"; done |
     tr '\n' '\0' | xargs -0 cat | cksum | awk '{ print $1 "-" $2 }')
@@ -209,9 +215,9 @@ us=$(printf '\037')
 if [ -n "$selected" ]; then
     for s in $selected; do
         printf "%s\n" "$records" | awk -F "$(printf '\037')" -v id="$s" '$1 == id'
-    done >"$scratch/records"
+    done >"$records_list"
 else
-    printf "%s\n" "$records" >"$scratch/records"
+    printf "%s\n" "$records" >"$records_list"
 fi
 while IFS="$us" read -r id file from to desc eq tests; do
     [ -n "$id" ] || continue
@@ -272,7 +278,7 @@ while IFS="$us" read -r id file from to desc eq tests; do
     else
         cp "$scratch/original" "$file"
     fi
-done <"$scratch/records"
+done <"$records_list"
 
 total=$((killed + survived))
 score=$(awk -v k=$killed -v t=$total 'BEGIN { if (t) printf "%.1f %%", 100 * k / t; else print "n/a" }')
