@@ -30,6 +30,7 @@
 #include "pucker/relax.h"
 #include "pucker/render.h"
 #include "pucker/scan.h"
+#include "pucker/search.h"
 #include "pucker/spins.h"
 #include "pucker/stop.h"
 #include "pucker/store.h"

@@ -5,6 +5,8 @@
 
 #include "cli.h"
 
+int cmd_search(int argc, char **argv); /* cmd_search.c */
+
 typedef struct {
     const char *name;
     cli_command_fn fn;
@@ -32,6 +34,7 @@ static const command commands[] = {
     {"render", cmd_render, "draw a saved state: top-down impurity map or perspective view"},
     {"report", cmd_report, "Markdown/JSON report of a catalog: minima, couplings, ground state"},
     {"saddle", cmd_saddle, "index-1 saddle of a spin flip from a minimum (min-mode following)"},
+    {"search", cmd_search, "basin hopping for the lowest relaxed state of a large cell"},
     {"scan", cmd_scan, "relax at a range of gamma (or eps) values, one row per point"},
     {"structure", cmd_structure, "scattering intensity I(q) of a saved state (Eq. verify)"},
     {"threshold", cmd_threshold,

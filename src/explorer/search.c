@@ -1,0 +1,1131 @@
+/* Basin hopping in spin space on one periodic cell of an impurity array (issue 16, item 3; the
+ * Monte-Carlo-minimisation of Li & Scheraga and Wales & Doye's basin hopping, with the moves in
+ * the space of Ising patterns of paper Sec. IV.A): proposals from the current pattern, each
+ * relaxed from the flat sheet with the impurities displaced by s*dz (the explorer's initial
+ * state, so the minima are those `enumerate` finds), proved with the Hessian and appended to the
+ * catalog; Metropolis acceptance on the relaxed cell energy; a cluster expansion (cluster.h)
+ * refitted to the minima found proposes states of its own. docs/ground-state.md. */
+#include "pucker/search.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "pucker/hessian.h"
+#include "pucker/ising.h"
+#include "pucker/observe.h"
+#include "pucker/supercell.h"
+#include "util/threads_internal.h"
+
+pk_search_opts pk_search_opts_default(void)
+{
+    pk_search_opts o;
+    memset(&o, 0, sizeof o);
+    o.lattice = PK_LATTICE_TRI;
+    o.array_n = o.array_m = 4;
+    o.params = (pk_params){0.1, 1.0, 0.0};
+    o.relax = pk_relax_opts_default();
+    o.relax.method = PK_METHOD_FIRE;
+    o.dz = 0.1;
+    o.budget = 200;
+    o.seed = 1;
+    o.temperature = 1e-4;
+    o.batch = 2;
+    o.n_threads = 1;
+    o.use_model = 1;
+    o.model_spec = (pk_cluster_spec){4.0, 2.0};
+    o.model_min = 12;
+    o.refit_every = 8;
+    o.model_top = 4;
+    o.classify = pk_classify_opts_default();
+    return o;
+}
+
+/* The model of the cell (NULL with err set); the caller destroys it. */
+static pk_model *cell_model(const pk_search_opts *o, pk_err *err)
+{
+    pk_impurities imp = {PK_IMP_ARRAY, o->array_n, o->array_m, 0, NULL};
+    return pk_model_create(o->lattice, &o->cell, &imp, &o->params, err);
+}
+
+int pk_search_opts_check(const pk_search_opts *o, pk_err *err)
+{
+    if (o->budget < 1)
+        return pk_err_set(err, PK_EINVAL, "search budget must be at least 1 relaxation (got 0)");
+    if (o->batch < 1 || o->batch > 64)
+        return pk_err_set(err, PK_EINVAL, "search batch must be 1..64 proposals (got %zu)",
+                          o->batch);
+    if (o->n_threads < 1 || o->n_threads > 64)
+        return pk_err_set(err, PK_EINVAL, "thread count must be 1..64 (got %d)", o->n_threads);
+    if (!(o->temperature >= 0.0) || !isfinite(o->temperature))
+        return pk_err_set(err, PK_EINVAL, "search temperature must be finite and >= 0 (got %g)",
+                          o->temperature);
+    if (!(o->dz != 0.0) || !isfinite(o->dz))
+        return pk_err_set(err, PK_EINVAL, "dz must be finite and not 0 (got %g)", o->dz);
+    if (o->refit_every < 1)
+        return pk_err_set(err, PK_EINVAL, "refit interval must be at least 1 minimum (got 0)");
+    if (pk_relax_opts_check(&o->relax, err) != PK_OK || pk_params_check(&o->params, err) != PK_OK)
+        return PK_EINVAL;
+    pk_superlattice sl;
+    pk_hnf h;
+    if (pk_superlattice_init(o->lattice, o->array_n, o->array_m, &sl, err) != PK_OK)
+        return PK_EINVAL;
+    if (pk_superlattice_hnf_of_cell(&sl, &o->cell, &h, err) != PK_OK)
+        return pk_err_set(err, PK_EINVAL,
+                          "the search cell (%ld,%ld,%ld,%ld) is not a supercell of the (%ld,%ld) "
+                          "array: %.120s",
+                          o->cell.a11, o->cell.a12, o->cell.a21, o->cell.a22, o->array_n,
+                          o->array_m, err ? err->msg : "");
+    if (h.p * h.r < 2)
+        return pk_err_set(err, PK_EINVAL,
+                          "the search cell (%ld,%ld,%ld,%ld) holds %ld impurity: a search "
+                          "needs at least 2",
+                          o->cell.a11, o->cell.a12, o->cell.a21, o->cell.a22, h.p * h.r);
+    return PK_OK;
+}
+
+pk_catalog_params pk_search_catalog_params(const pk_search_opts *o, pk_omega0_conv omega0)
+{
+    pk_catalog_params p = pk_catalog_params_default();
+    snprintf(p.run_kind, sizeof p.run_kind, "search");
+    p.lattice = o->lattice;
+    p.imp_kind = PK_IMP_ARRAY;
+    p.array_n = o->array_n;
+    p.array_m = o->array_m;
+    p.eps = o->params.eps;
+    p.k = o->params.k;
+    p.kappa_tilde = o->params.kappa_tilde;
+    p.gamma = pk_gamma_of(o->lattice, o->params.eps, o->params.k, o->params.kappa_tilde, omega0);
+    p.omega0 = omega0;
+    p.grad_tol = o->relax.grad_tol;
+    p.max_evals = o->relax.max_evals;
+    p.dz = o->dz;
+    p.seed = o->seed;
+    snprintf(p.methods, sizeof p.methods, "%s", pk_method_name(o->relax.method));
+    snprintf(p.settings, sizeof p.settings,
+             "cell=%ld,%ld,%ld,%ld T=%.9g batch=%zu model=%d pairs=%g quads=%g min=%zu "
+             "refit=%zu top=%zu start=%.60s",
+             o->cell.a11, o->cell.a12, o->cell.a21, o->cell.a22, o->temperature, o->batch,
+             o->use_model, o->model_spec.pair_cutoff, o->model_spec.quad_cutoff, o->model_min,
+             o->refit_every, o->model_top, o->start ? o->start : "random");
+    return p;
+}
+
+/* -- small tools: random numbers, a string map, time -- */
+
+/* splitmix64 (Steele, Lea & Flood, OOPSLA 2014): a fixed, portable generator */
+static uint64_t rng_next(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+}
+
+static double rng_uniform(uint64_t *s) /* [0, 1) with 53 random bits */
+{
+    return (double)(rng_next(s) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static size_t rng_below(uint64_t *s, size_t n) /* 0..n-1 (n >= 1); the bias is below 2^-40 */
+{
+    return (size_t)(rng_next(s) % (uint64_t)n);
+}
+
+/* Open-addressing map from owned strings to size_t values. */
+typedef struct {
+    char **keys;
+    size_t *vals;
+    size_t cap, n;
+} strmap;
+
+static uint64_t str_hash(const char *k)
+{
+    uint64_t h = 14695981039346656037ULL; /* FNV-1a 64 */
+    for (; *k; k++) {
+        h ^= (unsigned char)*k;
+        h *= 1099511628211ULL;
+    }
+    return h;
+}
+
+static void strmap_free(strmap *m)
+{
+    for (size_t i = 0; i < m->cap; i++)
+        free(m->keys[i]);
+    free(m->keys);
+    free(m->vals);
+    memset(m, 0, sizeof *m);
+}
+
+/* Value of k, or (size_t)-1. */
+static size_t strmap_get(const strmap *m, const char *k)
+{
+    if (!m->cap)
+        return (size_t)-1;
+    for (size_t i = str_hash(k) & (m->cap - 1);; i = (i + 1) & (m->cap - 1)) {
+        if (!m->keys[i])
+            return (size_t)-1;
+        if (strcmp(m->keys[i], k) == 0)
+            return m->vals[i];
+    }
+}
+
+/* Insert (k, v) unless k is present; PK_OK or PK_ENOMEM. */
+static int strmap_put(strmap *m, const char *k, size_t v)
+{
+    if (2 * (m->n + 1) > m->cap) {
+        size_t cap = m->cap ? 2 * m->cap : 64;
+        strmap g = {calloc(cap, sizeof(char *)), calloc(cap, sizeof(size_t)), cap, 0};
+        if (!g.keys || !g.vals) {
+            free(g.keys);
+            free(g.vals);
+            return PK_ENOMEM;
+        }
+        for (size_t i = 0; i < m->cap; i++)
+            if (m->keys[i]) {
+                size_t j = str_hash(m->keys[i]) & (cap - 1);
+                while (g.keys[j])
+                    j = (j + 1) & (cap - 1);
+                g.keys[j] = m->keys[i];
+                g.vals[j] = m->vals[i];
+                g.n++;
+            }
+        free(m->keys);
+        free(m->vals);
+        *m = g;
+    }
+    size_t i = str_hash(k) & (m->cap - 1);
+    for (; m->keys[i]; i = (i + 1) & (m->cap - 1))
+        if (strcmp(m->keys[i], k) == 0)
+            return PK_OK;
+    if (!(m->keys[i] = strdup(k)))
+        return PK_ENOMEM;
+    m->vals[i] = v;
+    m->n++;
+    return PK_OK;
+}
+
+static double wall(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* -- the search object -- */
+
+/* Where a relaxation ended (for every start relaxed or replayed). */
+typedef struct {
+    int usable;         /* converged, proved a minimum */
+    double energy;      /* of the cell */
+    signed char *final; /* N signs (usable only) */
+    char *final_key;    /* (usable only) */
+} outcome;
+
+/* A proposal kind, for messages and the statistics. */
+enum { P_START, P_SINGLE, P_ROW, P_BLOCK, P_MODEL_MC, P_MODEL_TOP, P_MODEL_ANNEAL, P_N_KINDS };
+static const char *const kind_names[P_N_KINDS] = {"start",    "flip",      "row",         "block",
+                                                  "model-mc", "model-top", "model-anneal"};
+
+/* One relaxation slot of a worker thread: objects made once. */
+typedef struct {
+    pk_relaxer *relaxer;
+    pk_hessian *hessian;
+    pk_ws_cells *ws;
+} worker;
+
+/* One relaxation to do: the start and everything the catalog record points to. */
+typedef struct {
+    const signed char *spins; /* the start (borrowed from the proposal) */
+    const char *start_key;
+    pk_catalog_record rec;
+    char *initial, *final, *final_key, message[256];
+    double *x, *heights, *imp_stretch, *imp_bend;
+    signed char *s1;
+    int failed_setup; /* out of memory before a record could be made */
+} job;
+
+/* One term of a site's model energy: J times the product of the spins at the offsets. */
+typedef struct {
+    double j;
+    int n_off;
+    long off[PK_CLUSTER_MAX_BODY - 1][2];
+} mterm;
+
+struct pk_search {
+    pk_search_opts o;
+    char *start_text;
+    pk_catalog *cat;
+    pk_model *model;
+    pk_superlattice sl;
+    pk_hnf h;
+    size_t n;        /* impurities of the cell */
+    size_t key_cap;  /* pk_pattern_key_cap(n) */
+    worker *workers; /* o.n_threads */
+    uint64_t rng;
+    /* starts relaxed (or replayed): canonical key of the start -> outcome index */
+    strmap started;
+    outcome *outs;
+    size_t n_outs, cap_outs;
+    strmap replay; /* start key -> catalog record (resume) */
+    /* distinct proved minima (and training data) for the model */
+    strmap minima_seen;
+    char **min_key;
+    double *min_e;
+    int *min_train; /* 1: training datum, not found by the search */
+    size_t n_min, cap_min, n_usable_at_fit;
+    /* the model */
+    pk_cluster_set *cs;
+    pk_cluster_fit fit;
+    int has_fit, has_terms;
+    mterm *terms;
+    size_t n_terms;
+    /* pending model proposals (spins, N each) */
+    signed char *queue;
+    int *queue_kind;
+    size_t n_queue, cap_queue;
+    /* the current state */
+    signed char *cur;
+    char *cur_key;
+    double cur_e;
+    /* the best */
+    int has_best;
+    double best_e;
+    char *best_pattern, *best_key, best_name[48];
+    size_t best_at;
+    double best_seconds;
+    pk_search_stats st;
+    double t0;
+};
+
+static void job_free(job *j)
+{
+    free(j->initial);
+    free(j->final);
+    free(j->final_key);
+    free(j->x);
+    free(j->heights);
+    free(j->imp_stretch);
+    free(j->imp_bend);
+    free(j->s1);
+    memset(j, 0, sizeof *j);
+}
+
+void pk_search_destroy(pk_search *s)
+{
+    if (!s)
+        return;
+    if (s->workers)
+        for (int t = 0; t < s->o.n_threads; t++) {
+            pk_relaxer_destroy(s->workers[t].relaxer);
+            pk_hessian_destroy(s->workers[t].hessian);
+            pk_ws_cells_destroy(s->workers[t].ws);
+        }
+    free(s->workers);
+    for (size_t i = 0; i < s->n_outs; i++) {
+        free(s->outs[i].final);
+        free(s->outs[i].final_key);
+    }
+    free(s->outs);
+    strmap_free(&s->started);
+    strmap_free(&s->replay);
+    strmap_free(&s->minima_seen);
+    for (size_t i = 0; i < s->n_min; i++)
+        free(s->min_key[i]);
+    free(s->min_key);
+    free(s->min_e);
+    free(s->min_train);
+    pk_cluster_set_destroy(s->cs);
+    free(s->terms);
+    free(s->queue);
+    free(s->queue_kind);
+    free(s->cur);
+    free(s->cur_key);
+    free(s->best_pattern);
+    free(s->best_key);
+    free(s->start_text);
+    pk_model_destroy(s->model);
+    free(s);
+}
+
+pk_search *pk_search_create(const pk_search_opts *o, pk_catalog *cat, pk_err *err)
+{
+    if (pk_search_opts_check(o, err) != PK_OK)
+        return NULL;
+    pk_search *s = calloc(1, sizeof *s);
+    if (!s)
+        goto oom;
+    s->o = *o;
+    s->o.start = NULL;
+    s->cat = cat;
+    if (o->start && !(s->start_text = strdup(o->start)))
+        goto oom;
+    s->model = cell_model(o, err);
+    if (!s->model)
+        goto fail;
+    if (pk_superlattice_of_model(s->model, &s->sl, &s->h, err) != PK_OK)
+        goto fail;
+    s->n = pk_model_n_impurities(s->model);
+    s->key_cap = pk_pattern_key_cap(s->n);
+    s->rng = (uint64_t)o->seed * 0x2545F4914F6CDD1DULL + 1; /* distinct streams per seed */
+    s->cur = malloc(s->n + 1);
+    s->cur_key = malloc(s->key_cap);
+    s->best_pattern = calloc(s->n + 1, 1);
+    s->best_key = calloc(s->key_cap, 1);
+    s->workers = calloc((size_t)o->n_threads, sizeof *s->workers);
+    if (!s->cur || !s->cur_key || !s->best_pattern || !s->best_key || !s->workers)
+        goto oom;
+    for (int t = 0; t < o->n_threads; t++) {
+        worker *w = &s->workers[t];
+        if (!(w->relaxer = pk_relaxer_create(s->model, &o->relax, err)) ||
+            !(w->hessian = pk_hessian_create(s->model, err)) ||
+            !(w->ws = pk_ws_cells_create(s->model, err)))
+            goto fail;
+    }
+    if (o->use_model && !(s->cs = pk_cluster_set_create(&s->sl, &o->model_spec, err)))
+        goto fail;
+    if (s->start_text) {
+        if (pk_spins_parse(s->model, s->start_text, s->cur, err) != PK_OK)
+            goto fail;
+        for (size_t i = 0; i < s->n; i++)
+            if (s->cur[i] == 0) {
+                pk_err_set(err, PK_EINVAL,
+                           "start pattern '%.60s' has a flat impurity (%zu): a search starts "
+                           "from +- signs",
+                           s->start_text, i);
+                goto fail;
+            }
+    } else
+        for (size_t i = 0; i < s->n; i++)
+            s->cur[i] = (rng_next(&s->rng) >> 63) ? 1 : -1;
+    s->cur_key[0] = '\0';
+    s->cur_e = INFINITY;
+    s->st.model_cv_rmse = NAN;
+    return s;
+oom:
+    pk_err_set(err, PK_ENOMEM, "out of memory creating a search");
+fail:
+    pk_search_destroy(s);
+    return NULL;
+}
+
+/* -- minima and the model -- */
+
+/* Record a distinct minimum (training or found); PK_OK or PK_ENOMEM. */
+static int add_minimum(pk_search *s, const char *key, double e, int train)
+{
+    if (strmap_get(&s->minima_seen, key) != (size_t)-1)
+        return PK_OK;
+    if (s->n_min == s->cap_min) {
+        size_t cap = s->cap_min ? 2 * s->cap_min : 64;
+        char **k = realloc(s->min_key, cap * sizeof *k);
+        if (!k)
+            return PK_ENOMEM;
+        s->min_key = k;
+        double *ee = realloc(s->min_e, cap * sizeof *ee);
+        if (!ee)
+            return PK_ENOMEM;
+        s->min_e = ee;
+        int *tr = realloc(s->min_train, cap * sizeof *tr);
+        if (!tr)
+            return PK_ENOMEM;
+        s->min_train = tr;
+        s->cap_min = cap;
+    }
+    if (!(s->min_key[s->n_min] = strdup(key)))
+        return PK_ENOMEM;
+    if (strmap_put(&s->minima_seen, key, s->n_min) != PK_OK) {
+        free(s->min_key[s->n_min]);
+        return PK_ENOMEM;
+    }
+    s->min_e[s->n_min] = e;
+    s->min_train[s->n_min] = train;
+    s->n_min++;
+    if (!train)
+        s->st.n_minima++;
+    return PK_OK;
+}
+
+int pk_search_add_training(pk_search *s, const char *key, double e_per_impurity, pk_err *err)
+{
+    if (!isfinite(e_per_impurity))
+        return pk_err_set(err, PK_EINVAL, "training energy of %.60s is not finite", key);
+    if (!s->cs)
+        return PK_OK; /* no model: nothing to train */
+    double f[PK_CLUSTER_MAX_ORBITS];
+    int flat = 0;
+    if (pk_cluster_features_key(s->cs, key, f, &flat, err) != PK_OK)
+        return PK_EINVAL;
+    if (flat)
+        return PK_OK;
+    return add_minimum(s, key, e_per_impurity, 1) == PK_OK
+               ? PK_OK
+               : pk_err_set(err, PK_ENOMEM, "out of memory adding training data");
+}
+
+/* Site (u, v) of impurity i of the cell and the index of (u, v) + d. */
+static size_t site_plus(pk_hnf h, size_t i, long du, long dv)
+{
+    long u = (long)i / h.r, v = (long)i % h.r;
+    return pk_hnf_index(h, u + du, v + dv);
+}
+
+/* The per-site terms of the fitted model: for each selected orbit, each image c and each point
+ * x_k of c, the offsets x_j - x_k of the other points. A flip of site q changes the cell's model
+ * energy by -2 s_q sum_terms J prod_j s(q + off_j). PK_OK, PK_ENOMEM. */
+static int build_terms(pk_search *s)
+{
+    free(s->terms);
+    s->terms = NULL;
+    s->n_terms = 0;
+    size_t cap = 0;
+    for (size_t k = 0; k < s->fit.n_selected; k++) {
+        const pk_cluster_orbit *orb = pk_cluster_set_orbit(s->cs, s->fit.orbit[k]);
+        cap += orb->multiplicity * orb->n_body;
+    }
+    s->terms = calloc(cap + 1, sizeof *s->terms);
+    if (!s->terms)
+        return PK_ENOMEM;
+    for (size_t k = 0; k < s->fit.n_selected; k++) {
+        const pk_cluster_orbit *orb = pk_cluster_set_orbit(s->cs, s->fit.orbit[k]);
+        size_t nm = orb->multiplicity;
+        long(*pts)[PK_CLUSTER_MAX_BODY][2] = malloc((nm + 1) * sizeof *pts);
+        if (!pts)
+            return PK_ENOMEM;
+        nm = pk_cluster_set_members(s->cs, s->fit.orbit[k], pts, nm);
+        for (size_t c = 0; c < nm; c++)
+            for (size_t a = 0; a < orb->n_body; a++) {
+                mterm *t = &s->terms[s->n_terms++];
+                t->j = s->fit.eci[k];
+                for (size_t b = 0; b < orb->n_body; b++)
+                    if (b != a) {
+                        t->off[t->n_off][0] = pts[c][b][0] - pts[c][a][0];
+                        t->off[t->n_off][1] = pts[c][b][1] - pts[c][a][1];
+                        t->n_off++;
+                    }
+            }
+        free(pts);
+    }
+    return PK_OK;
+}
+
+/* Change of the model's cell energy when site q of sp flips. */
+static double model_delta(const pk_search *s, const signed char *sp, size_t q)
+{
+    double sum = 0.0;
+    for (size_t t = 0; t < s->n_terms; t++) {
+        const mterm *m = &s->terms[t];
+        double p = m->j;
+        for (int k = 0; k < m->n_off; k++)
+            p *= sp[site_plus(s->h, q, m->off[k][0], m->off[k][1])];
+        sum += p;
+    }
+    return -2.0 * sp[q] * sum;
+}
+
+/* Queue a model proposal (copied); PK_OK or PK_ENOMEM. */
+static int queue_push(pk_search *s, const signed char *sp, int kind)
+{
+    if (s->n_queue == s->cap_queue) {
+        size_t cap = s->cap_queue ? 2 * s->cap_queue : 16;
+        signed char *q = realloc(s->queue, cap * s->n);
+        if (!q)
+            return PK_ENOMEM;
+        s->queue = q;
+        int *k = realloc(s->queue_kind, cap * sizeof *k);
+        if (!k)
+            return PK_ENOMEM;
+        s->queue_kind = k;
+        s->cap_queue = cap;
+    }
+    memcpy(s->queue + s->n_queue * s->n, sp, s->n);
+    s->queue_kind[s->n_queue++] = kind;
+    return PK_OK;
+}
+
+/* Fit the model to the usable minima when enough new ones accrued, and queue its proposals: its
+ * lowest periodic patterns (<= 12 sites) that fit the cell and its annealed state on the cell. A
+ * fit that the data do not determine is skipped (the search goes on without it). */
+static int maybe_refit(pk_search *s)
+{
+    if (!s->cs || s->n_min < s->o.model_min ||
+        (s->has_fit && s->n_min < s->n_usable_at_fit + s->o.refit_every))
+        return PK_OK;
+    size_t no = pk_cluster_set_n_orbits(s->cs), nd = s->n_min;
+    double *f = malloc((nd * no + 1) * sizeof *f), *e = malloc((nd + 1) * sizeof *e);
+    if (!f || !e) {
+        free(f);
+        free(e);
+        return PK_ENOMEM;
+    }
+    size_t m = 0;
+    for (size_t i = 0; i < nd; i++) {
+        int flat = 0;
+        if (pk_cluster_features_key(s->cs, s->min_key[i], &f[m * no], &flat, NULL) == PK_OK &&
+            !flat)
+            e[m++] = s->min_e[i];
+    }
+    s->n_usable_at_fit = s->n_min;
+    pk_cluster_fit_opts fo = pk_cluster_fit_opts_default();
+    fo.select = 1;
+    pk_cluster_fit fit;
+    int rc = pk_cluster_fit_run(m, no, f, e, NULL, &fo, &fit, NULL);
+    free(f);
+    free(e);
+    if (rc != PK_OK)
+        return rc == PK_ENOMEM ? PK_ENOMEM : PK_OK;
+    s->fit = fit;
+    s->has_fit = 1;
+    s->st.n_fits++;
+    s->st.model_cv_rmse = fit.cv_rmse;
+    /* the selected clusters must fit the cell for the site terms and the anneal */
+    double e_cell;
+    s->has_terms = pk_cluster_energy(s->cs, &s->fit, s->h, s->cur, &e_cell, NULL) == PK_OK;
+    if (s->has_terms && build_terms(s) != PK_OK)
+        return PK_ENOMEM;
+    if (s->o.model_top > 0) {
+        size_t want = 4 * s->o.model_top;
+        pk_ising_prediction *pred = calloc(want, sizeof *pred);
+        signed char *sp = malloc(s->n + 1), *ps = malloc(PK_ENUM_MAX_SITES + 1);
+        if (!pred || !sp || !ps) {
+            free(pred);
+            free(sp);
+            free(ps);
+            return PK_ENOMEM;
+        }
+        size_t max_sites = s->n < 12 ? s->n : 12;
+        long np = pk_cluster_ground_states(s->cs, &s->fit, max_sites, pred, want, NULL);
+        size_t queued = 0;
+        for (long i = 0; i < np && queued < s->o.model_top; i++) {
+            pk_hnf ph;
+            if (pk_pattern_parse_key(pred[i].key, &ph, ps, PK_ENUM_MAX_SITES, NULL) != PK_OK)
+                continue;
+            if (pk_pattern_lay(ph, ps, s->h, s->sl.ops, s->sl.n_ops, sp) < 0)
+                continue;
+            if (queue_push(s, sp, P_MODEL_TOP) != PK_OK) {
+                rc = PK_ENOMEM;
+                break;
+            }
+            queued++;
+        }
+        if (rc == PK_OK && s->has_terms) {
+            pk_cluster_anneal_opts ao = pk_cluster_anneal_opts_default();
+            ao.seed = (unsigned long)(rng_next(&s->rng) >> 1);
+            double ea;
+            if (pk_cluster_anneal(s->cs, &s->fit, s->h, &ao, sp, &ea, NULL) == PK_OK &&
+                queue_push(s, sp, P_MODEL_ANNEAL) != PK_OK)
+                rc = PK_ENOMEM;
+        }
+        free(pred);
+        free(sp);
+        free(ps);
+    }
+    return rc;
+}
+
+/* -- proposals -- */
+
+static const long tri_nn[3][2] = {{1, 0}, {0, 1}, {-1, 1}};
+static const long sq_nn[2][2] = {{1, 0}, {0, 1}};
+
+static size_t n_dirs(const pk_search *s)
+{
+    return s->sl.kind == PK_LATTICE_TRI ? 3 : 2;
+}
+
+static const long *dir(const pk_search *s, size_t k)
+{
+    return s->sl.kind == PK_LATTICE_TRI ? tri_nn[k] : sq_nn[k];
+}
+
+/* Metropolis on the fitted model from sp at a temperature drawn around the mean |flip change|,
+ * a few sweeps, then a zero-temperature quench to a local minimum of the model. */
+static void model_mc(pk_search *s, signed char *sp)
+{
+    double scale = 0.0;
+    for (size_t q = 0; q < s->n; q++)
+        scale += fabs(model_delta(s, sp, q));
+    scale /= (double)s->n;
+    double t = (0.2 + 0.8 * rng_uniform(&s->rng)) * scale;
+    size_t sweeps = 1 + rng_below(&s->rng, 3);
+    for (size_t k = 0; k < sweeps * s->n; k++) {
+        size_t q = rng_below(&s->rng, s->n);
+        double d = model_delta(s, sp, q);
+        if (d <= 0.0 || (t > 0.0 && rng_uniform(&s->rng) < exp(-d / t)))
+            sp[q] = (signed char)-sp[q];
+    }
+    for (int pass = 0, changed = 1; changed && pass < 100; pass++) {
+        changed = 0;
+        for (size_t q = 0; q < s->n; q++)
+            if (model_delta(s, sp, q) < -1e-14 * (scale > 0 ? scale : 1.0)) {
+                sp[q] = (signed char)-sp[q];
+                changed = 1;
+            }
+    }
+}
+
+/* A new proposal from the current state into sp; returns its kind. */
+static int propose(pk_search *s, signed char *sp)
+{
+    if (s->n_queue > 0) { /* model proposals first, oldest first */
+        memcpy(sp, s->queue, s->n);
+        int kind = s->queue_kind[0];
+        memmove(s->queue, s->queue + s->n, (s->n_queue - 1) * s->n);
+        memmove(s->queue_kind, s->queue_kind + 1, (s->n_queue - 1) * sizeof *s->queue_kind);
+        s->n_queue--;
+        return kind;
+    }
+    memcpy(sp, s->cur, s->n);
+    double u = rng_uniform(&s->rng);
+    int with_model = s->has_fit && s->has_terms;
+    /* the mix: single flips, domain-wall moves along a row, flipped blocks, and with a model
+       Metropolis on it (a third of the proposals) */
+    int kind = with_model ? (u < 0.25   ? P_SINGLE
+                             : u < 0.5  ? P_ROW
+                             : u < 0.65 ? P_BLOCK
+                                        : P_MODEL_MC)
+                          : (u < 0.4    ? P_SINGLE
+                             : u < 0.75 ? P_ROW
+                                        : P_BLOCK);
+    size_t q = rng_below(&s->rng, s->n);
+    switch (kind) {
+    case P_SINGLE:
+        sp[q] = (signed char)-sp[q];
+        break;
+    case P_ROW: { /* flip a segment of 2 .. L sites of the closed row through q */
+        const long *d = dir(s, rng_below(&s->rng, n_dirs(s)));
+        size_t len = 1;
+        for (size_t i = site_plus(s->h, q, d[0], d[1]); i != q && len <= s->n; len++)
+            i = site_plus(s->h, i, d[0], d[1]);
+        size_t L = len < 2 ? 1 : 2 + rng_below(&s->rng, len - 1);
+        for (size_t k = 0, i = q; k < L; k++, i = site_plus(s->h, i, d[0], d[1]))
+            sp[i] = (signed char)-s->cur[i];
+        break;
+    }
+    case P_BLOCK: /* q and its nearest neighbours */
+        sp[q] = (signed char)-s->cur[q];
+        for (size_t k = 0; k < n_dirs(s); k++)
+            for (int sg = -1; sg <= 1; sg += 2) {
+                size_t i = site_plus(s->h, q, sg * dir(s, k)[0], sg * dir(s, k)[1]);
+                sp[i] = (signed char)-s->cur[i];
+            }
+        break;
+    default:
+        model_mc(s, sp);
+        break;
+    }
+    return kind;
+}
+
+/* -- relaxing -- */
+
+/* Relax job j with worker w: the explorer's steps (explore.c) with objects made once. */
+static void run_job(pk_search *s, worker *w, job *j)
+{
+    const pk_model *m = s->model;
+    size_t ni = s->n, nd = pk_model_n_dof(m);
+    pk_err err = {0, ""};
+    j->rec = pk_catalog_record_default();
+    j->rec.method = s->o.relax.method;
+    j->rec.seed = s->o.seed;
+    j->initial = malloc(ni + 1);
+    j->final = malloc(ni + 1);
+    j->final_key = malloc(s->key_cap);
+    j->x = malloc(nd * sizeof *j->x);
+    j->heights = malloc((ni + 1) * sizeof(double));
+    j->imp_stretch = malloc((ni + 1) * sizeof(double));
+    j->imp_bend = malloc((ni + 1) * sizeof(double));
+    j->s1 = malloc(ni + 1);
+    if (!j->initial || !j->final || !j->final_key || !j->x || !j->heights || !j->imp_stretch ||
+        !j->imp_bend || !j->s1) {
+        j->failed_setup = 1;
+        return;
+    }
+    j->rec.start_key = j->start_key;
+    j->rec.initial_pattern = j->initial;
+    pk_spins_format(j->spins, ni, j->initial);
+    pk_model_reference_state(m, j->x);
+    pk_spins_apply(m, j->spins, s->o.dz, j->x);
+    j->rec.x = j->x;
+    if (pk_relaxer_run(w->relaxer, j->x, &j->rec.relax, &err) != PK_OK) {
+        j->rec.status = PK_REC_ERROR;
+        goto fail;
+    }
+    if (j->rec.relax.stop != PK_STOP_CONVERGED) {
+        j->rec.status =
+            j->rec.relax.stop == PK_STOP_NONFINITE ? PK_REC_NONFINITE : PK_REC_NOT_CONVERGED;
+        snprintf(err.msg, sizeof err.msg, "%s after %ld evaluations, max |grad| %.3g",
+                 pk_stop_name(j->rec.relax.stop), j->rec.relax.evaluations, j->rec.relax.max_grad);
+        goto fail;
+    }
+    if (pk_observe(m, w->ws, j->x, &j->rec.obs, j->heights, j->imp_stretch, j->imp_bend, &err) !=
+        PK_OK) {
+        j->rec.status = PK_REC_ERROR;
+        goto fail;
+    }
+    j->rec.heights = j->heights;
+    j->rec.imp_stretch = j->imp_stretch;
+    j->rec.imp_bend = j->imp_bend;
+    pk_classify_result cr;
+    if (pk_spins_classify(m, j->heights, j->spins, &s->o.classify, j->s1, NULL, j->final_key,
+                          s->key_cap, &cr, &err) != PK_OK) {
+        j->rec.status = PK_REC_ERROR;
+        goto fail;
+    }
+    pk_hessian_opts ho = pk_hessian_opts_default();
+    pk_hessian_result hr;
+    if (pk_hessian_check(w->hessian, j->x, &ho, &hr, NULL, NULL, &err) != PK_OK) {
+        j->rec.status = PK_REC_HESSIAN_FAILED;
+        goto fail;
+    }
+    j->rec.is_minimum = hr.is_minimum;
+    j->rec.n_negative = hr.index;
+    j->rec.lowest_eigenvalue = hr.n_eigen > 0 ? hr.eigen[0] : NAN;
+    /* a proven minimum near gamma_c: heights its gradient can leave are flat (spins.h) */
+    pk_classify_opts co = s->o.classify;
+    co.resid_height = hr.is_minimum && hr.n_eigen > 0
+                          ? pk_spins_resid_height(j->rec.relax.max_grad, hr.eigen[0])
+                          : 0.0;
+    if (co.resid_height > cr.threshold)
+        pk_spins_classify(m, j->heights, j->spins, &co, j->s1, NULL, j->final_key, s->key_cap, &cr,
+                          &err);
+    pk_spins_format(j->s1, ni, j->final);
+    j->rec.final_pattern = j->final;
+    j->rec.final_key = j->final_key;
+    j->rec.status = PK_REC_OK;
+    return;
+fail:
+    snprintf(j->message, sizeof j->message, "%s", err.msg);
+    j->rec.message = j->message;
+}
+
+typedef struct {
+    pk_search *s;
+    job *jobs;
+    size_t n_jobs;
+    int t;
+} thread_arg;
+
+static void *thread_main(void *arg)
+{
+    thread_arg *a = arg;
+    for (size_t i = (size_t)a->t; i < a->n_jobs; i += (size_t)a->s->o.n_threads)
+        run_job(a->s, &a->s->workers[a->t], &a->jobs[i]);
+    return NULL;
+}
+
+/* Relax jobs[0 .. n) on the workers; job i goes to worker i mod n_threads. */
+static void run_jobs(pk_search *s, job *jobs, size_t n)
+{
+    if (n == 0)
+        return;
+    int nt = s->o.n_threads < (int)n ? s->o.n_threads : (int)n;
+    nt = nt < 1 ? 1 : nt > 64 ? 64 : nt;
+    pthread_t th[64];
+    thread_arg args[64];
+    int started[64] = {0};
+    args[0] = (thread_arg){s, jobs, n, 0};
+    for (int t = 1; t < nt; t++)
+        args[t] = (thread_arg){s, jobs, n, t};
+    for (int t = 1; t < nt; t++)
+        started[t] = pthread_create(&th[t], NULL, thread_main, &args[t]) == 0;
+    thread_main(&args[0]);
+    for (int t = 1; t < nt; t++) {
+        if (started[t])
+            pthread_join(th[t], NULL);
+        else
+            thread_main(&args[t]); /* no thread: run its share here */
+    }
+}
+
+/* -- outcomes -- */
+
+/* Store an outcome for start key `start` (copied); PK_OK or PK_ENOMEM. */
+static int add_outcome(pk_search *s, const char *start, int usable, double energy,
+                       const signed char *final, const char *final_key)
+{
+    if (s->n_outs == s->cap_outs) {
+        size_t cap = s->cap_outs ? 2 * s->cap_outs : 64;
+        outcome *o = realloc(s->outs, cap * sizeof *o);
+        if (!o)
+            return PK_ENOMEM;
+        s->outs = o;
+        s->cap_outs = cap;
+    }
+    outcome *o = &s->outs[s->n_outs];
+    memset(o, 0, sizeof *o);
+    o->usable = usable;
+    o->energy = energy;
+    if (usable) {
+        o->final = malloc(s->n + 1);
+        o->final_key = strdup(final_key);
+        if (!o->final || !o->final_key) {
+            free(o->final);
+            free(o->final_key);
+            return PK_ENOMEM;
+        }
+        memcpy(o->final, final, s->n);
+    }
+    if (strmap_put(&s->started, start, s->n_outs) != PK_OK) {
+        free(o->final);
+        free(o->final_key);
+        return PK_ENOMEM;
+    }
+    s->n_outs++;
+    if (usable) {
+        if (add_minimum(s, final_key, energy / (double)s->n, 0) != PK_OK)
+            return PK_ENOMEM;
+        if (!s->has_best || energy < s->best_e) {
+            s->has_best = 1;
+            s->best_e = energy;
+            pk_spins_format(final, s->n, s->best_pattern);
+            snprintf(s->best_key, s->key_cap, "%s", final_key);
+            const char *nm = pk_ising_state_name(s->sl.kind, s->sl.n, s->sl.m, final_key);
+            snprintf(s->best_name, sizeof s->best_name, "%s", nm ? nm : "");
+            s->best_at = s->st.n_relaxations;
+            s->best_seconds = wall() - s->t0;
+        }
+    }
+    return PK_OK;
+}
+
+/* The catalog's records (resume): start key -> record, for the replay. */
+static int load_replay(pk_search *s, pk_err *err)
+{
+    if (!s->cat || s->replay.n > 0)
+        return PK_OK;
+    size_t nr = pk_catalog_n_records(s->cat);
+    for (size_t i = 0; i < nr; i++) {
+        pk_catalog_entry en;
+        if (pk_catalog_get_record(s->cat, i, &en, err) != PK_OK)
+            return err ? err->code : PK_EINVAL;
+        if (strmap_put(&s->replay, en.start_key, i) != PK_OK)
+            return pk_err_set(err, PK_ENOMEM, "out of memory reading the catalog");
+    }
+    return PK_OK;
+}
+
+/* Outcome of catalog record i replayed for start key `start`. */
+static int replay_outcome(pk_search *s, const char *start, size_t i, pk_err *err)
+{
+    pk_catalog_entry en;
+    if (pk_catalog_get_record(s->cat, i, &en, err) != PK_OK)
+        return err ? err->code : PK_EINVAL;
+    int usable = en.status == PK_REC_OK && en.is_minimum == 1 && en.final_pattern && en.final_key &&
+                 en.n_impurities == s->n;
+    signed char *fin = malloc(s->n + 1);
+    if (!fin)
+        return pk_err_set(err, PK_ENOMEM, "out of memory replaying the catalog");
+    for (size_t q = 0; usable && q < s->n; q++)
+        fin[q] = en.final_pattern[q] == '+' ? 1 : en.final_pattern[q] == '-' ? -1 : 0;
+    s->st.n_relaxations++;
+    s->st.n_replayed++;
+    if (en.status != PK_REC_OK)
+        s->st.n_failed++;
+    else if (en.is_minimum == 0)
+        s->st.n_not_minimum++;
+    int rc = add_outcome(s, start, usable, en.energy, fin, en.final_key);
+    free(fin);
+    return rc == PK_OK ? PK_OK : pk_err_set(err, PK_ENOMEM, "out of memory replaying the catalog");
+}
+
+/* -- the run -- */
+
+typedef struct {
+    signed char *spins;
+    char *key;
+    int kind;
+    size_t out; /* outcome index, or (size_t)-1: dropped (budget spent) */
+    long i_job; /* index into the step's jobs, or -1 */
+} proposal;
+
+int pk_search_run(pk_search *s, pk_err *err)
+{
+    s->t0 = wall();
+    int rc = load_replay(s, err);
+    if (rc != PK_OK)
+        return rc;
+    size_t B = s->o.batch, n = s->n;
+    proposal *props = calloc(B, sizeof *props);
+    job *jobs = calloc(B, sizeof *jobs);
+    char *what = malloc(2 * s->key_cap + 160);
+    if (!props || !jobs || !what)
+        rc = pk_err_set(err, PK_ENOMEM, "out of memory for the search");
+    for (size_t b = 0; rc == PK_OK && b < B; b++)
+        if (!(props[b].spins = malloc(n + 1)) || !(props[b].key = malloc(s->key_cap)))
+            rc = pk_err_set(err, PK_ENOMEM, "out of memory for the search");
+    int blas0 = s->o.n_threads > 1 ? pk_blas_threads_set(1) : 0;
+    size_t repeats_in_a_row = 0, repeat_limit = 1000 + 20 * n;
+    int first = s->st.n_steps == 0;
+    while (rc == PK_OK && s->st.n_relaxations < s->o.budget) {
+        /* -- propose (the first step relaxes the start alone) -- */
+        size_t nb = first ? 1 : B, n_jobs = 0;
+        for (size_t b = 0; b < nb && rc == PK_OK; b++) {
+            proposal *p = &props[b];
+            p->i_job = -1;
+            p->out = (size_t)-1;
+            for (int tries = 0;; tries++) {
+                if (first) {
+                    memcpy(p->spins, s->cur, n);
+                    p->kind = P_START;
+                } else
+                    p->kind = propose(s, p->spins);
+                rc = pk_pattern_canonical(&s->sl, s->h, p->spins, NULL, NULL, p->key, s->key_cap,
+                                          err);
+                if (rc != PK_OK || first || strcmp(p->key, s->cur_key) != 0 || tries >= 20)
+                    break;
+            }
+            if (rc != PK_OK)
+                break;
+            s->st.n_proposals++;
+            size_t o = strmap_get(&s->started, p->key);
+            int dup = 0;
+            for (size_t c = 0; c < b && !dup; c++)
+                dup = strcmp(props[c].key, p->key) == 0 && props[c].out == (size_t)-1 &&
+                      props[c].i_job >= 0;
+            if (o != (size_t)-1 || dup) {
+                s->st.n_repeats++;
+                p->out = o; /* a duplicate within the batch is resolved after the relaxations */
+                if (dup)
+                    p->i_job = -2;
+                continue;
+            }
+            size_t r = strmap_get(&s->replay, p->key);
+            if (s->st.n_relaxations + n_jobs >= s->o.budget)
+                continue; /* budget spent: dropped */
+            if (r != (size_t)-1) {
+                rc = replay_outcome(s, p->key, r, err);
+                p->out = s->n_outs - 1;
+                continue;
+            }
+            job *j = &jobs[n_jobs];
+            memset(j, 0, sizeof *j);
+            j->spins = p->spins;
+            j->start_key = p->key;
+            p->i_job = (long)n_jobs++;
+        }
+        if (rc != PK_OK)
+            break;
+        s->st.n_steps++;
+        /* -- relax (in parallel) and commit in proposal order -- */
+        run_jobs(s, jobs, n_jobs);
+        for (size_t b = 0; b < nb; b++) {
+            proposal *p = &props[b];
+            if (p->i_job < 0)
+                continue;
+            job *j = &jobs[p->i_job];
+            if (rc == PK_OK && j->failed_setup)
+                rc = pk_err_set(err, PK_ENOMEM, "out of memory for a relaxation");
+            if (rc == PK_OK && s->cat &&
+                pk_catalog_append(s->cat, s->model, &j->rec, NULL, err) != PK_OK)
+                rc = err && err->code ? err->code : PK_EIO;
+            if (rc == PK_OK) {
+                s->st.n_relaxations++;
+                if (p->kind >= P_MODEL_MC)
+                    s->st.n_from_model++;
+                if (j->rec.status != PK_REC_OK)
+                    s->st.n_failed++;
+                else if (j->rec.is_minimum == 0)
+                    s->st.n_not_minimum++;
+                int usable = j->rec.status == PK_REC_OK && j->rec.is_minimum == 1;
+                rc = add_outcome(s, p->key, usable, j->rec.relax.energy, j->s1, j->final_key);
+                if (rc != PK_OK)
+                    pk_err_set(err, PK_ENOMEM, "out of memory for the search");
+                p->out = s->n_outs - 1;
+            }
+        }
+        for (size_t b = 0; b < n_jobs; b++)
+            job_free(&jobs[b]);
+        if (rc != PK_OK)
+            break;
+        /* -- accept (Metropolis, in proposal order) -- */
+        int any_new = 0;
+        for (size_t b = 0; b < nb; b++) {
+            proposal *p = &props[b];
+            if (p->i_job == -2)
+                p->out = strmap_get(&s->started, p->key);
+            else if (p->i_job >= 0)
+                any_new = 1;
+            if (p->out == (size_t)-1)
+                continue;
+            const outcome *oc = &s->outs[p->out];
+            double u = rng_uniform(&s->rng);
+            if (!oc->usable)
+                continue;
+            double de = oc->energy - s->cur_e;
+            if (first || de <= 0.0 || (s->o.temperature > 0.0 && u < exp(-de / s->o.temperature))) {
+                for (size_t q = 0; q < n; q++) /* a flat impurity keeps the proposed sign */
+                    s->cur[q] = oc->final[q] ? oc->final[q] : p->spins[q];
+                snprintf(s->cur_key, s->key_cap, "%s", oc->final_key);
+                s->cur_e = oc->energy;
+                s->st.n_accepted += !first;
+            }
+        }
+        repeats_in_a_row = any_new ? 0 : repeats_in_a_row + nb;
+        if (s->o.progress) {
+            const proposal *p = &props[0];
+            const outcome *oc = p->out != (size_t)-1 ? &s->outs[p->out] : NULL;
+            snprintf(what, 2 * s->key_cap + 160, "%s -> %s%s, current %.10g per impurity",
+                     kind_names[p->kind], oc && oc->usable ? oc->final_key : "(no minimum)",
+                     p->i_job < 0 ? " (known)" : "", s->cur_e / (double)n);
+            s->o.progress(s->st.n_relaxations, s->o.budget,
+                          s->has_best ? s->best_e / (double)n : NAN, what, s->o.progress_data);
+        }
+        first = 0;
+        if ((rc = maybe_refit(s)) != PK_OK) {
+            pk_err_set(err, PK_ENOMEM, "out of memory fitting the model");
+            break;
+        }
+        if (repeats_in_a_row > repeat_limit) {
+            s->st.exhausted = 1;
+            break;
+        }
+    }
+    if (s->o.n_threads > 1)
+        pk_blas_threads_set(blas0);
+    for (size_t b = 0; props && b < B; b++) {
+        free(props[b].spins);
+        free(props[b].key);
+    }
+    free(props);
+    free(jobs);
+    free(what);
+    s->st.seconds += wall() - s->t0;
+    return rc;
+}
+
+void pk_search_get_best(const pk_search *s, pk_search_best *b)
+{
+    memset(b, 0, sizeof *b);
+    b->found = s->has_best;
+    b->energy = s->has_best ? s->best_e : NAN;
+    b->energy_per_impurity = s->has_best ? s->best_e / (double)s->n : NAN;
+    b->pattern = s->best_pattern;
+    b->key = s->best_key;
+    b->state_name = s->best_name;
+    b->found_at = s->best_at;
+    b->seconds_at = s->best_seconds;
+}
+
+void pk_search_get_stats(const pk_search *s, pk_search_stats *st)
+{
+    *st = s->st;
+}
+
+int pk_search_minimum(const pk_search *s, size_t i, const char **key, double *e, pk_err *err)
+{
+    size_t k = 0;
+    for (size_t j = 0; j < s->n_min; j++)
+        if (!s->min_train[j] && k++ == i) {
+            *key = s->min_key[j];
+            *e = s->min_e[j];
+            return PK_OK;
+        }
+    return pk_err_set(err, PK_EINVAL, "search minimum %zu out of range (%zu found)", i,
+                      s->st.n_minima);
+}
