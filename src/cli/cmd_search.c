@@ -134,7 +134,7 @@ static int load_training(search_args *a, pk_search *s)
     pk_catalog *c = pk_catalog_open_read(a->train, &err);
     if (!c) {
         cli_error(a->cmd, "--train: %s", err.msg);
-        return err.code == PK_EIO ? CLI_FAILED : CLI_USAGE;
+        return CLI_USAGE; /* a missing or unreadable input is bad input, as in pucker catalog */
     }
     const pk_catalog_params *p = pk_catalog_get_params(c);
     int rc = CLI_OK;

@@ -959,7 +959,10 @@ int pk_search_run(pk_search *s, pk_err *err)
     for (size_t b = 0; rc == PK_OK && b < B; b++)
         if (!(props[b].spins = malloc(n + 1)) || !(props[b].key = malloc(s->key_cap)))
             rc = pk_err_set(err, PK_ENOMEM, "out of memory for the search");
-    int blas0 = s->o.n_threads > 1 ? pk_blas_threads_set(1) : 0;
+    /* OpenBLAS (under CHOLMOD and the fit's LAPACK) on one thread: its threaded kernels sum in
+     * another order (measured: the model's CV RMSE differed in the 16th digit between --threads 1
+     * and 2), and with relaxations in parallel they would oversubscribe the cores. Restored after. */
+    int blas0 = pk_blas_threads_set(1);
     size_t repeats_in_a_row = 0, repeat_limit = 1000 + 20 * n;
     int first = s->st.n_steps == 0;
     while (rc == PK_OK && s->st.n_relaxations < s->o.budget) {
@@ -1086,8 +1089,7 @@ int pk_search_run(pk_search *s, pk_err *err)
             break;
         }
     }
-    if (s->o.n_threads > 1)
-        pk_blas_threads_set(blas0);
+    pk_blas_threads_set(blas0);
     for (size_t b = 0; props && b < B; b++) {
         free(props[b].spins);
         free(props[b].key);
