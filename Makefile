@@ -297,6 +297,15 @@ reproduce: all
 reproduce-quick: all
 	sh scripts/reproduce.sh --quick
 
+# The ground state of large cells against gamma by pucker search (docs/ground-state.md); long:
+# one search at a time under nice, resumable. ground-state-quick: 36-impurity cells.
+.PHONY: ground-state ground-state-quick
+ground-state: all
+	sh scripts/ground-state.sh
+
+ground-state-quick: all
+	sh scripts/ground-state.sh --quick
+
 # The catalogs committed under catalog/ and their reports in docs/reports/ (catalog/README.md).
 catalog: all
 	sh scripts/make-catalog.sh

@@ -42,6 +42,8 @@ typedef struct {
     int n_threads;         /* relaxations in parallel, 1..64; default 1 */
     const char *start;     /* initial pattern (pk_spins_parse text), or NULL: random signs from
                               the seed; borrowed for pk_search_create */
+    int named;             /* propose the named states of the lattice that fit the cell first
+                              (spins.h: the J1-J3 ground states); default 0 */
     int use_model;         /* propose states of the fitted cluster model; default 1 */
     pk_cluster_spec model_spec; /* candidate clusters of the model (forward selection by LOO);
                                    default pairs=4,quads=2 (docs/cluster.md) */

@@ -54,6 +54,8 @@ static int parse_args(search_args *a, int argc, char **argv)
         {"start", CLI_STRING, CLI_DEST(a->start), .arg = "P",
          .help = "initial pattern (a state name, a canonical key or one sign per\n"
                  "impurity; default random signs from the seed)"},
+        CLI_ON("named", a->so.named,
+               "propose the named states that fit the cell first (pucker patterns)"),
         {"dz", CLI_DOUBLE, CLI_DEST(a->so.dz), .arg = "D",
          .help = "initial displacement of the impurities (default 0.1)"},
         {"threads", CLI_INT, CLI_DEST(a->so.n_threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
@@ -252,7 +254,9 @@ static int report(search_args *a, const pk_search *s, double gamma, size_t n_imp
             double e;
             pk_search_minimum(s, idx[i], &key, &e, NULL);
             cli_json_open(&j, NULL, '{');
+            const char *nm = pk_ising_state_name(a->so.lattice, a->so.array_n, a->so.array_m, key);
             cli_json_str(&j, "key", key);
+            cli_json_str(&j, "state_name", nm ? nm : "");
             cli_json_num(&j, "energy_per_impurity", e);
             cli_json_close(&j);
         }

@@ -108,10 +108,10 @@ pk_catalog_params pk_search_catalog_params(const pk_search_opts *o, pk_omega0_co
     snprintf(p.methods, sizeof p.methods, "%s", pk_method_name(o->relax.method));
     snprintf(p.settings, sizeof p.settings,
              "cell=%ld,%ld,%ld,%ld T=%.9g batch=%zu model=%d pairs=%g quads=%g min=%zu "
-             "refit=%zu top=%zu start=%.60s",
+             "refit=%zu top=%zu named=%d start=%.60s",
              o->cell.a11, o->cell.a12, o->cell.a21, o->cell.a22, o->temperature, o->batch,
              o->use_model, o->model_spec.pair_cutoff, o->model_spec.quad_cutoff, o->model_min,
-             o->refit_every, o->model_top, o->start ? o->start : "random");
+             o->refit_every, o->model_top, o->named, o->start ? o->start : "random");
     return p;
 }
 
@@ -228,9 +228,19 @@ typedef struct {
 } outcome;
 
 /* A proposal kind, for messages and the statistics. */
-enum { P_START, P_SINGLE, P_ROW, P_BLOCK, P_MODEL_MC, P_MODEL_TOP, P_MODEL_ANNEAL, P_N_KINDS };
-static const char *const kind_names[P_N_KINDS] = {"start",    "flip",      "row",         "block",
-                                                  "model-mc", "model-top", "model-anneal"};
+enum {
+    P_START,
+    P_NAMED,
+    P_SINGLE,
+    P_ROW,
+    P_BLOCK,
+    P_MODEL_MC,
+    P_MODEL_TOP,
+    P_MODEL_ANNEAL,
+    P_N_KINDS
+};
+static const char *const kind_names[P_N_KINDS] = {"start", "named",    "flip",      "row",
+                                                  "block", "model-mc", "model-top", "model-anneal"};
 
 /* One relaxation slot of a worker thread: objects made once. */
 typedef struct {
@@ -353,6 +363,8 @@ void pk_search_destroy(pk_search *s)
     free(s);
 }
 
+static int queue_push(pk_search *s, const signed char *sp, int kind);
+
 pk_search *pk_search_create(const pk_search_opts *o, pk_catalog *cat, pk_err *err)
 {
     if (pk_search_opts_check(o, err) != PK_OK)
@@ -403,6 +415,19 @@ pk_search *pk_search_create(const pk_search_opts *o, pk_catalog *cat, pk_err *er
     } else
         for (size_t i = 0; i < s->n; i++)
             s->cur[i] = (rng_next(&s->rng) >> 63) ? 1 : -1;
+    if (o->named) { /* the named states that fit the cell, in the table's order */
+        signed char *sp = malloc(s->n + 1);
+        if (!sp)
+            goto oom;
+        for (size_t i = 0; i < pk_spins_n_states(o->lattice); i++)
+            if (pk_spins_state_fill(s->model, pk_spins_state(o->lattice, i), sp, NULL, NULL) ==
+                    PK_OK &&
+                queue_push(s, sp, P_NAMED) != PK_OK) {
+                free(sp);
+                goto oom;
+            }
+        free(sp);
+    }
     s->cur_key[0] = '\0';
     s->cur_e = INFINITY;
     s->st.model_cv_rmse = NAN;
@@ -961,7 +986,8 @@ int pk_search_run(pk_search *s, pk_err *err)
             rc = pk_err_set(err, PK_ENOMEM, "out of memory for the search");
     /* OpenBLAS (under CHOLMOD and the fit's LAPACK) on one thread: its threaded kernels sum in
      * another order (measured: the model's CV RMSE differed in the 16th digit between --threads 1
-     * and 2), and with relaxations in parallel they would oversubscribe the cores. Restored after. */
+     * and 2), and with relaxations in parallel they would oversubscribe the cores. Restored after.
+     */
     int blas0 = pk_blas_threads_set(1);
     size_t repeats_in_a_row = 0, repeat_limit = 1000 + 20 * n;
     int first = s->st.n_steps == 0;

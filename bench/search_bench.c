@@ -1,0 +1,251 @@
+/* The basin-hopping search (search.h, docs/ground-state.md) against exhaustive enumeration and on
+ * a large cell:
+ *   1. validation: on cells of 4..16 impurities of an enumerated array, the success rate of the
+ *      search over seeds (found the lowest enumerated minimum that fits the cell, or lower) and
+ *      its cost (relaxations until the ground state was found) against the exhaustive count of
+ *      the cell (its distinct sign patterns, each one relaxation);
+ *   2. the cluster model fitted to the enumeration catalog: how many of its predicted 10 lowest
+ *      periodic patterns (<= 8 sites) are the 10 lowest relaxed minima;
+ *   3. performance: relaxations per accepted state and wall time to the ground state on the
+ *      144-impurity cell of the triangular (4,4) array (hexagon R = 48) at gamma = 20.
+ * Usage: search_bench [validate CATALOG...] [large BUDGET]; default: both on the committed
+ * catalogs (the four catalog/ enumerations) and budget 40. */
+#include <string.h>
+
+#include "bench_util.h"
+
+/* -- cells -- */
+
+/* The k1 x k2 supercell (k1 b1, k2 b2) of the array, host components. */
+static pk_cell supercell(const pk_superlattice *sl, long k1, long k2)
+{
+    return (pk_cell){k1 * sl->b[0], k1 * sl->b[1], k2 * sl->b[2], k2 * sl->b[3]};
+}
+
+/* Distinct sign patterns of the cell up to symmetry (the exhaustive cost of the cell). */
+static size_t n_distinct(const pk_superlattice *sl, pk_hnf h)
+{
+    size_t n = (size_t)(h.p * h.r), cap = pk_pattern_key_cap(n), n_keys = 0, cap_keys = 1024;
+    char **keys = malloc(cap_keys * sizeof *keys);
+    signed char s[64];
+    char *k = malloc(cap);
+    for (unsigned long bits = 0; bits < (1ul << (n - 1)); bits++) {
+        s[0] = 1;
+        for (size_t q = 1; q < n; q++)
+            s[q] = (bits >> (q - 1)) & 1 ? -1 : 1;
+        pk_pattern_canonical(sl, h, s, NULL, NULL, k, cap, NULL);
+        size_t i = 0;
+        while (i < n_keys && strcmp(keys[i], k) != 0)
+            i++;
+        if (i < n_keys)
+            continue;
+        if (n_keys == cap_keys)
+            keys = realloc(keys, (cap_keys *= 2) * sizeof *keys);
+        keys[n_keys++] = strdup(k);
+    }
+    for (size_t i = 0; i < n_keys; i++)
+        free(keys[i]);
+    free(keys);
+    free(k);
+    return n_keys;
+}
+
+/* The lowest minimum of d whose pattern can be laid on cell h (index into d, or -1). */
+static long target(const pk_superlattice *sl, pk_hnf h, const pk_ising_data *d)
+{
+    long best = -1;
+    signed char ps[64], out[64];
+    for (size_t i = 0; i < d->n; i++) {
+        pk_hnf ph;
+        if (pk_pattern_parse_key(d->key[i], &ph, ps, sizeof ps, NULL) != PK_OK)
+            continue;
+        if (pk_pattern_lay(ph, ps, h, sl->ops, sl->n_ops, out) < 0)
+            continue;
+        if (best < 0 || d->e[i] < d->e[best])
+            best = (long)i;
+    }
+    return best;
+}
+
+/* -- 1 and 2: validation on one enumeration catalog -- */
+
+static void validate(const char *path, int n_seeds)
+{
+    pk_err err;
+    pk_catalog *c = pk_catalog_open_read(path, &err);
+    if (!c) {
+        fprintf(stderr, "search_bench: %s\n", err.msg);
+        exit(1);
+    }
+    const pk_catalog_params *p = pk_catalog_get_params(c);
+    pk_ising_opts io = pk_ising_opts_default();
+    pk_ising_data d;
+    if (pk_ising_data_from_catalog(c, &io, &d, &err) != PK_OK) {
+        fprintf(stderr, "search_bench: %s: %s\n", path, err.msg);
+        exit(1);
+    }
+    pk_superlattice sl;
+    pk_superlattice_init(p->lattice, p->array_n, p->array_m, &sl, NULL);
+    printf("#### %s: %s (%ld,%ld), gamma %.4g, %zu minima from %zu relaxations\n\n", path,
+           p->lattice == PK_LATTICE_TRI ? "tri" : "square", p->array_n, p->array_m, p->gamma, d.n,
+           pk_catalog_n_records(c));
+    printf("| cell | impurities | distinct patterns | enumerated ground state | found | "
+           "relaxations to it (mean, max) | budget |\n|---|---|---|---|---|---|---|\n");
+    const long cells[][2] = {{2, 2}, {2, 4}, {3, 3}, {4, 4}};
+    for (size_t ci = 0; ci < sizeof cells / sizeof cells[0]; ci++) {
+        pk_search_opts o = pk_search_opts_default();
+        o.lattice = p->lattice;
+        o.array_n = p->array_n;
+        o.array_m = p->array_m;
+        o.params = (pk_params){p->eps, p->k, p->kappa_tilde};
+        o.cell = supercell(&sl, cells[ci][0], cells[ci][1]);
+        pk_hnf h;
+        pk_superlattice_hnf_of_cell(&sl, &o.cell, &h, NULL);
+        size_t nd = n_distinct(&sl, h);
+        long t = target(&sl, h, &d);
+        /* the budget: half the exhaustive count, at least 8 and at most 60 */
+        o.budget = nd / 2 > 8 ? nd / 2 : 8;
+        o.budget = o.budget < 60 ? o.budget : 60;
+        int ok = 0;
+        double sum_at = 0, max_at = 0;
+        for (int seed = 1; seed <= n_seeds; seed++) {
+            o.seed = (unsigned long)seed;
+            pk_search *s = pk_search_create(&o, NULL, &err);
+            if (!s || pk_search_run(s, &err) != PK_OK) {
+                fprintf(stderr, "search_bench: %s\n", err.msg);
+                exit(1);
+            }
+            pk_search_best b;
+            pk_search_get_best(s, &b);
+            /* the same minimum relaxed from two starts agrees to ~1e-15 per impurity (test_search);
+               1e-12 is far below the gaps (>= 1e-7) */
+            if (b.found && t >= 0 && b.energy_per_impurity <= d.e[t] + 1e-12) {
+                ok++;
+                sum_at += (double)b.found_at;
+                max_at = (double)b.found_at > max_at ? (double)b.found_at : max_at;
+            }
+            pk_search_destroy(s);
+        }
+        const char *nm =
+            t >= 0 ? pk_ising_state_name(p->lattice, p->array_n, p->array_m, d.key[t]) : NULL;
+        printf("| %ldx%ld | %ld | %zu | %s | %d/%d | %.1f, %.0f | %zu |\n", cells[ci][0],
+               cells[ci][1], h.p * h.r, nd,
+               nm       ? nm
+               : t >= 0 ? d.key[t]
+                        : "-",
+               ok, n_seeds, ok ? sum_at / ok : NAN, max_at, o.budget);
+        fflush(stdout);
+    }
+    /* -- the model's top 10 against the relaxed top 10 -- */
+    pk_cluster_spec spec = {4.0, 2.0};
+    pk_cluster_set *cs = pk_cluster_set_create(&sl, &spec, &err);
+    size_t no = pk_cluster_set_n_orbits(cs);
+    double *f = malloc(d.n * no * sizeof *f);
+    for (size_t i = 0; i < d.n; i++)
+        pk_cluster_features_key(cs, d.key[i], &f[i * no], NULL, NULL);
+    pk_cluster_fit_opts fo = pk_cluster_fit_opts_default();
+    fo.select = 1;
+    pk_cluster_fit fit;
+    if (pk_cluster_fit_run(d.n, no, f, d.e, NULL, &fo, &fit, &err) == PK_OK) {
+        pk_ising_prediction pred[10];
+        long np = pk_cluster_ground_states(cs, &fit, 8, pred, 10, NULL);
+        size_t order[10], nr = 0;
+        for (size_t i = 0; i < d.n; i++) { /* the 10 lowest relaxed, insertion */
+            size_t pos = nr < 10 ? nr : 10;
+            while (pos > 0 && d.e[order[pos - 1]] > d.e[i])
+                pos--;
+            if (pos >= 10)
+                continue;
+            size_t end = nr < 10 ? nr : 9;
+            memmove(order + pos + 1, order + pos, (end - pos) * sizeof *order);
+            order[pos] = i;
+            if (nr < 10)
+                nr++;
+        }
+        int match = 0;
+        for (long k = 0; k < np; k++)
+            for (size_t r = 0; r < nr; r++)
+                match += strcmp(pred[k].key, d.key[order[r]]) == 0;
+        printf("\nmodel (auto from pairs=4,quads=2: %zu clusters, CV RMSE %.3g): %d of its 10 "
+               "lowest patterns are among the 10 lowest relaxed; predicted lowest %s, relaxed "
+               "lowest %s\n\n",
+               fit.n_selected, fit.cv_rmse, match, pred[0].name[0] ? pred[0].name : pred[0].key,
+               d.key[order[0]]);
+    }
+    free(f);
+    pk_cluster_set_destroy(cs);
+    pk_ising_data_free(&d);
+    pk_catalog_destroy(c);
+}
+
+/* -- 3: the 144-impurity cell -- */
+
+static void large(size_t budget, const char *train)
+{
+    pk_err err;
+    pk_search_opts o = pk_search_opts_default();
+    o.params.kappa_tilde =
+        pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 20.0, PK_OMEGA0_LINEAR);
+    pk_superlattice sl;
+    pk_superlattice_init(PK_LATTICE_TRI, 4, 4, &sl, NULL);
+    o.cell = supercell(&sl, 12, 12); /* the hexagon R = 48 */
+    o.budget = budget;
+    o.named = 0; /* from random signs: the named states are not handed to it */
+    double t0 = now(), c0 = cpu_now();
+    pk_search *s = pk_search_create(&o, NULL, &err);
+    if (!s) {
+        fprintf(stderr, "search_bench: %s\n", err.msg);
+        exit(1);
+    }
+    pk_catalog *c = train ? pk_catalog_open_read(train, &err) : NULL;
+    for (size_t j = 0; c && j < pk_catalog_n_minima(c); j++) {
+        pk_catalog_minimum mn;
+        pk_catalog_entry en;
+        if (pk_catalog_get_minimum(c, j, &mn, NULL) == PK_OK && mn.is_minimum == 1 &&
+            pk_catalog_get_record(c, mn.record, &en, NULL) == PK_OK && en.final_key)
+            pk_search_add_training(s, en.final_key, mn.energy_per_impurity, NULL);
+    }
+    pk_catalog_destroy(c);
+    if (pk_search_run(s, &err) != PK_OK) {
+        fprintf(stderr, "search_bench: %s\n", err.msg);
+        exit(1);
+    }
+    pk_search_best b;
+    pk_search_stats st;
+    pk_search_get_best(s, &b);
+    pk_search_get_stats(s, &st);
+    printf("| cell | training | budget | lowest found | E/N | found at | wall to it, s | "
+           "relaxations per accepted | wall, s | CPU, s | load |\n"
+           "|---|---|---|---|---|---|---|---|---|---|---|\n");
+    printf("| tri (4,4) hexagon R = 48, 144 impurities, gamma 20 | %s | %zu | %s | %.12g | %zu | "
+           "%.1f | %.2f | %.1f | %.1f | %.1f |\n\n",
+           train ? "<= 8 enumeration" : "none", budget, b.state_name[0] ? b.state_name : b.key,
+           b.energy_per_impurity, b.found_at, b.seconds_at,
+           st.n_accepted ? (double)st.n_relaxations / (double)st.n_accepted : NAN, now() - t0,
+           cpu_now() - c0, load_average());
+    pk_search_destroy(s);
+}
+
+int main(int argc, char **argv)
+{
+    int did = 0;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "validate") == 0) {
+            for (i++; i < argc && strcmp(argv[i], "large") != 0; i++)
+                validate(argv[i], 5);
+            i--;
+            did = 1;
+        } else if (strcmp(argv[i], "large") == 0 && i + 1 < argc) {
+            large((size_t)atol(argv[++i]), "catalog/tri_4_4_g20_enum.h5");
+            did = 1;
+        }
+    }
+    if (!did) {
+        const char *cats[] = {"catalog/tri_4_4_g20_enum.h5", "catalog/tri_4_4_g40_enum.h5",
+                              "catalog/square_0_4_g19_enum.h5", "catalog/square_0_4_g38_enum.h5"};
+        for (size_t i = 0; i < 4; i++)
+            validate(cats[i], 5);
+        large(40, "catalog/tri_4_4_g20_enum.h5");
+    }
+    return 0;
+}
