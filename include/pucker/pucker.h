@@ -26,6 +26,7 @@
 #include "pucker/network.h"
 #include "pucker/observe.h"
 #include "pucker/paper.h"
+#include "pucker/precond.h"
 #include "pucker/profile.h"
 #include "pucker/relax.h"
 #include "pucker/render.h"

@@ -1,7 +1,9 @@
 /* Relaxation of a state to a stationary point of the energy (energy.h), nodes and periodic cell
- * together: FIRE 2.0 (Guenole et al., Comput. Mater. Sci. 175, 109584 (2020)) and NLopt's
- * L-BFGS (NLOPT_LD_LBFGS). Both stop on pucker's own criterion: the largest |component| of dE/dx
- * over all node coordinates and the three cell strains (model.h layout) below grad_tol. */
+ * together: FIRE 2.0 (Guenole et al., Comput. Mater. Sci. 175, 109584 (2020)), NLopt's
+ * L-BFGS (NLOPT_LD_LBFGS), and preconditioned L-BFGS and FIRE (methods plbfgs and pfire), which
+ * take a preconditioner through pk_relaxer_set_precond (precond.h builds one). All stop on pucker's
+ * own criterion: the largest |component| of dE/dx over all node coordinates and the three cell
+ * strains (model.h layout) below grad_tol. */
 #ifndef PUCKER_RELAX_H
 #define PUCKER_RELAX_H
 
@@ -37,6 +39,12 @@ typedef struct {
     /* L-BFGS */
     int lbfgs_storage;  /* stored correction pairs; 20 */
     int lbfgs_restarts; /* restarts from the best point after NLopt stops early; 50 */
+    /* preconditioned methods (plbfgs, pfire; docs/relaxation.md) */
+    int plbfgs_storage;     /* stored correction pairs of plbfgs; 5 (each pair costs two passes
+                               over the state per iteration; the preconditioner does the rest) */
+    double plbfgs_max_step; /* largest node displacement of a line search's first trial, a0; 1 */
+    double pfire_dt;        /* initial time step of pfire (the preconditioned dynamics has
+                               frequencies of order 1); 0 = auto: 0.1 */
 } pk_relax_opts;
 
 pk_relax_opts pk_relax_opts_default(void);
@@ -74,8 +82,24 @@ pk_relaxer *pk_relaxer_create(const pk_model *m, const pk_relax_opts *opts, pk_e
  * (NLopt failed: res->stop is PK_STOP_OUT_OF_MEMORY or PK_STOP_INVALID_ARGS). Allocates nothing
  * itself (NLopt allocates its L-BFGS memory per run). */
 int pk_relaxer_run(pk_relaxer *r, double *x, pk_relax_result *res, pk_err *err);
-/* Free the relaxer; NULL is ignored. */
+/* Free the relaxer (and a preconditioner it owns); NULL is ignored. */
 void pk_relaxer_destroy(pk_relaxer *r);
+
+/* A preconditioner of the methods plbfgs and pfire: a symmetric positive definite P close to the
+ * Hessian, applied as out = P^-1 in over all pk_model_n_dof variables (model layout; in and out
+ * do not overlap). solve returns PK_OK, or an error code with err set (the run then stops with
+ * that code). The masks of the options (flat, fix_cell) are applied by the relaxer, before and
+ * after the solve. precond.h builds one from the model (CHOLMOD). */
+typedef struct {
+    int (*solve)(void *ctx, const double *in, double *out, pk_err *err);
+    void (*destroy)(void *ctx); /* non-NULL: the relaxer owns ctx and frees it with this */
+    void *ctx;
+} pk_precond_ops;
+
+/* Give relaxer r the preconditioner p (copied; replaces, and frees if owned, an earlier one).
+ * PK_OK, or PK_EINVAL (NULL r, p or p->solve). A relaxer of method plbfgs or pfire refuses to run
+ * without one. */
+int pk_relaxer_set_precond(pk_relaxer *r, const pk_precond_ops *p, pk_err *err);
 
 /* One relaxation: pk_relaxer_create, pk_relaxer_run, pk_relaxer_destroy. Returns PK_OK (then
  * res->stop says why it stopped), PK_EINVAL (bad options; res untouched), PK_ENOMEM, or PK_ELIB

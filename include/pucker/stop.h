@@ -13,6 +13,8 @@ extern "C" {
 typedef enum {
     PK_METHOD_FIRE = 0,
     PK_METHOD_LBFGS = 1,
+    PK_METHOD_PLBFGS = 2, /* preconditioned L-BFGS (relax_precond.c; needs a preconditioner) */
+    PK_METHOD_PFIRE = 3,  /* preconditioned FIRE (idem) */
 } pk_method;
 
 int pk_method_parse(const char *name, pk_method *method, pk_err *err);

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "pucker/precond.h"
 #include "pucker/store.h"
 
 static const cli_spec relax_help = {
@@ -12,6 +13,16 @@ static const cli_spec relax_help = {
         "usage: pucker relax [model flags] [options]\n\n"
         "Relax one state of the membrane (nodes and the tension-free periodic cell together)\n"
         "from an initial spin pattern and report it.\n\n"};
+
+static int parse_precond(const char *cmd, const cli_opt *o, const char *arg)
+{
+    pk_err err;
+    if (pk_precond_kind_parse(arg, (pk_precond_kind *)o->dest, &err) != PK_OK) {
+        cli_error(cmd, "--precond: %s", err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
 
 /* --method: the relaxers, and newton (FIRE hand-over, then Newton: cmd_hessian.c), which is not
  * a pk_method */
@@ -160,13 +171,30 @@ int cmd_relax(int argc, char **argv)
     cli_opt *method = cli_find(rf.table, "method");
     method->parse = parse_method;
     method->ctx = &newton;
-    method->arg = "fire|lbfgs|newton";
-    method->help = "FIRE 2.0 or NLopt L-BFGS (default fire); newton: FIRE to\n"
+    method->arg = "fire|lbfgs|plbfgs|pfire|newton";
+    method->help = "FIRE 2.0 or NLopt L-BFGS (default fire); plbfgs, pfire:\n"
+                   "L-BFGS and FIRE preconditioned by the flat sheet's Hessian\n"
+                   "(--precond; docs/relaxation.md); newton: FIRE to\n"
                    "max |grad| < 1e-6, then Newton steps with the exact Hessian\n"
                    "(CHOLMOD) to --tol (default 1e-12 for newton; docs/hessian.md)";
+    pk_precond_opts po = pk_precond_opts_default();
     cli_opt table[] = {
         {.kind = CLI_INCLUDE, .sub = mo.table},
         {.kind = CLI_INCLUDE, .sub = rf.table},
+        {.kind = CLI_SECTION, .help = "Preconditioned methods (plbfgs, pfire):"},
+        {"precond", CLI_CUSTOM, CLI_DEST(po.kind), .parse = parse_precond, .arg = "flat|laplace",
+         .help = "the preconditioner: the flat sheet's stretching and bending\n"
+                 "Hessians (flat, default) or spring graph Laplacians (laplace)"},
+        {"precond-shift", CLI_DOUBLE, CLI_DEST(po.shift), CLI_OPEN, 0, 0.0, 0, .arg = "C",
+         .help = "diagonal shift of its node blocks, relative to k (default 1e-3)"},
+        {"plbfgs-m", CLI_INT, CLI_DEST(ro.plbfgs_storage), CLI_CLOSED, CLI_CLOSED, 1, 1000,
+         .arg = "M", .help = "plbfgs stored corrections (default 5)"},
+        {"plbfgs-max-step", CLI_DOUBLE, CLI_DEST(ro.plbfgs_max_step), CLI_OPEN, 0, 0.0, 0,
+         .arg = "S",
+         .help = "largest node displacement of a first line-search trial, a0\n"
+                 "(default 1)"},
+        {"pfire-dt", CLI_DOUBLE, CLI_DEST(ro.pfire_dt), CLI_CLOSED, 0, 0.0, 0, .arg = "DT",
+         .help = "pfire initial time step (default 0 = auto: 0.1)"},
         {.kind = CLI_SECTION, .help = "Initial state:"},
         {"pattern", CLI_STRING, CLI_DEST(pattern), .arg = "P",
          .help = "initial signs, one '+', '-' or '0' per impurity in the\n"
@@ -204,7 +232,7 @@ int cmd_relax(int argc, char **argv)
         polish = 1;
     }
     pk_err err;
-    if (pk_relax_opts_check(&ro, &err) != PK_OK) {
+    if (pk_relax_opts_check(&ro, &err) != PK_OK || pk_precond_opts_check(&po, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
         goto done;
     }
@@ -227,7 +255,7 @@ int cmd_relax(int argc, char **argv)
         cli_info(cmd, "relaxing %zu nodes, %zu impurities with %s...", pk_model_n_nodes(m), ni,
                  pk_method_name(ro.method));
     pk_relax_result res;
-    if (pk_relax(m, x, &ro, &res, &err) != PK_OK) {
+    if (pk_relax_precond(m, x, &ro, &po, &res, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
         rc = CLI_FAILED;
         goto done;

@@ -15,6 +15,7 @@
 
 #include "mechanics/energy_internal.h"
 #include "mechanics/fire_internal.h"
+#include "mechanics/relax_internal.h"
 
 int pk_method_parse(const char *name, pk_method *method, pk_err *err)
 {
@@ -26,13 +27,30 @@ int pk_method_parse(const char *name, pk_method *method, pk_err *err)
         *method = PK_METHOD_LBFGS;
         return PK_OK;
     }
-    return pk_err_set(err, PK_EINVAL, "unknown method '%s' (expected fire or lbfgs)",
+    if (name && strcmp(name, "plbfgs") == 0) {
+        *method = PK_METHOD_PLBFGS;
+        return PK_OK;
+    }
+    if (name && strcmp(name, "pfire") == 0) {
+        *method = PK_METHOD_PFIRE;
+        return PK_OK;
+    }
+    return pk_err_set(err, PK_EINVAL, "unknown method '%s' (expected fire, lbfgs, plbfgs or pfire)",
                       name ? name : "(null)");
 }
 
 const char *pk_method_name(pk_method method)
 {
-    return method == PK_METHOD_LBFGS ? "lbfgs" : "fire";
+    switch (method) {
+    case PK_METHOD_LBFGS:
+        return "lbfgs";
+    case PK_METHOD_PLBFGS:
+        return "plbfgs";
+    case PK_METHOD_PFIRE:
+        return "pfire";
+    default:
+        return "fire";
+    }
 }
 
 static const char *const stop_names[PK_STOP_N_REASONS] = {
@@ -109,12 +127,16 @@ pk_relax_opts pk_relax_opts_default(void)
     o.fire_max_step = 0.1;
     o.lbfgs_storage = 20;
     o.lbfgs_restarts = 50;
+    o.plbfgs_storage = 5;
+    o.plbfgs_max_step = 1.0;
+    o.pfire_dt = 0.0; /* auto: 0.1 */
     return o;
 }
 
 int pk_relax_opts_check(const pk_relax_opts *o, pk_err *err)
 {
-    if (o->method != PK_METHOD_FIRE && o->method != PK_METHOD_LBFGS)
+    if (o->method != PK_METHOD_FIRE && o->method != PK_METHOD_LBFGS &&
+        o->method != PK_METHOD_PLBFGS && o->method != PK_METHOD_PFIRE)
         return pk_err_set(err, PK_EINVAL, "unknown relaxation method %d", (int)o->method);
     if (!(o->grad_tol > 0.0) || !isfinite(o->grad_tol))
         return pk_err_set(err, PK_EINVAL, "gradient tolerance must be finite and > 0 (got %g)",
@@ -132,42 +154,20 @@ int pk_relax_opts_check(const pk_relax_opts *o, pk_err *err)
                           o->threads);
     if (o->lbfgs_storage < 1 || o->lbfgs_restarts < 0)
         return pk_err_set(err, PK_EINVAL, "invalid L-BFGS parameters");
+    if (o->plbfgs_storage < 1 || o->plbfgs_storage > 1000)
+        return pk_err_set(err, PK_EINVAL, "plbfgs_storage must be 1..1000 (got %d)",
+                          o->plbfgs_storage);
+    if (!(o->plbfgs_max_step > 0.0) || !isfinite(o->plbfgs_max_step))
+        return pk_err_set(err, PK_EINVAL, "plbfgs_max_step must be finite and > 0 (got %g)",
+                          o->plbfgs_max_step);
+    if (!(o->pfire_dt >= 0.0) || !isfinite(o->pfire_dt))
+        return pk_err_set(err, PK_EINVAL, "pfire_dt must be finite and >= 0 (got %g)", o->pfire_dt);
     return PK_OK;
 }
 
 /* -- the relaxer: the objective in internal variables, and everything a run needs -- */
 
-struct pk_relaxer {
-    const pk_model *model;
-    pk_relax_opts opts_copy;
-    const pk_relax_opts *opts; /* &opts_copy */
-    pk_evaluator *ev;
-    size_t n_dof, n_nodes;
-    double cell_scale; /* y_cell = e * cell_scale */
-    double *x, *gx;    /* workspace in model variables */
-    long evals;
-    int converged, nonfinite;
-    /* FIRE */
-    double *v, *g, *checkpoint;
-    fire_sums *part; /* per row */
-    double *v_max;   /* per row */
-    long n_rows;
-    /* L-BFGS */
-    nlopt_opt opt;
-    double *x_conv;   /* first state found with max|gx| < tol */
-    double *x_best;   /* lowest-energy state seen (L-BFGS fallback) */
-    double e_best;    /* its energy, relative to x_ref */
-    double *x_ref;    /* start of the current NLopt run (pk_energy_delta) */
-    double *y, *z;    /* internal variables, and NLopt's: z = y * z_scale */
-    double z_scale;   /* a power of two (see run_lbfgs) */
-    double *ls_start; /* iteration count: start of the current line search (y) */
-    double *ls_dir;   /* its first trial minus its start */
-    double *ls_last;  /* the last point evaluated */
-    double f_start, f_last;
-    int ls_state;   /* 0: no point yet in this run, 1: start only, 2: start and direction */
-    long run_evals; /* evaluations of the current NLopt run */
-    long accepted;  /* points NLopt accepted so far: the L-BFGS iterations */
-};
+/* struct pk_relaxer: relax_internal.h (shared with the preconditioned methods, relax_precond.c) */
 
 static void y_to_x(const pk_relaxer *ob, const double *y, double *x)
 {
@@ -545,6 +545,9 @@ void pk_relaxer_destroy(pk_relaxer *r)
     if (!r)
         return;
     pk_evaluator_destroy(r->ev);
+    relax_precond_free(r);
+    if (r->has_pc && r->pc.destroy)
+        r->pc.destroy(r->pc.ctx);
     if (r->opt)
         nlopt_destroy(r->opt);
     double *bufs[] = {r->x,      r->gx,    r->v, r->g, r->checkpoint, r->v_max,  r->x_conv,
@@ -605,6 +608,12 @@ static pk_relaxer *relaxer_new(const pk_model *m, const pk_relax_opts *opts, int
         *rc = PK_OK;
         return r;
     }
+    if (opts->method == PK_METHOD_PLBFGS || opts->method == PK_METHOD_PFIRE) {
+        if (relax_precond_alloc(r) != PK_OK)
+            goto oom;
+        *rc = PK_OK;
+        return r;
+    }
     /* L-BFGS works on its own variables and keeps the converged, best and reference states */
     double **lb[] = {&r->x, &r->x_conv,   &r->x_best, &r->x_ref,  &r->y,
                      &r->z, &r->ls_start, &r->ls_dir, &r->ls_last};
@@ -637,6 +646,19 @@ fail:
     return NULL;
 }
 
+int pk_relaxer_set_precond(pk_relaxer *r, const pk_precond_ops *p, pk_err *err)
+{
+    if (!r || !p || !p->solve)
+        return pk_err_set(err, PK_EINVAL,
+                          "relaxer preconditioner: NULL relaxer, preconditioner or "
+                          "solve function");
+    if (r->has_pc && r->pc.destroy && r->pc.ctx != p->ctx)
+        r->pc.destroy(r->pc.ctx);
+    r->pc = *p;
+    r->has_pc = 1;
+    return PK_OK;
+}
+
 pk_relaxer *pk_relaxer_create(const pk_model *m, const pk_relax_opts *opts, pk_err *err)
 {
     int rc;
@@ -658,7 +680,23 @@ int pk_relaxer_run(pk_relaxer *r, double *x, pk_relax_result *res, pk_err *err)
     long iterations = 0;
     pk_stop stop = PK_STOP_STALLED;
     int lbfgs = opts->method == PK_METHOD_LBFGS;
-    if (!lbfgs) {
+    int precond = opts->method == PK_METHOD_PLBFGS || opts->method == PK_METHOD_PFIRE;
+    if (precond && !r->has_pc) {
+        rc = pk_err_set(err, PK_EINVAL,
+                        "method %s needs a preconditioner (pk_relaxer_set_precond; "
+                        "pk_precond_relaxer_create builds one)",
+                        pk_method_name(opts->method));
+        res->stop = PK_STOP_INVALID_ARGS;
+        goto done;
+    }
+    if (precond) {
+        stop = opts->method == PK_METHOD_PLBFGS ? relax_run_plbfgs(r, x, &iterations, &rc, err)
+                                                : relax_run_pfire(r, x, &iterations, &rc, err);
+        if (rc != PK_OK) {
+            res->stop = stop;
+            goto done;
+        }
+    } else if (!lbfgs) {
         stop = run_fire(r, x, &iterations);
     } else {
         memcpy(r->x, x, r->n_dof * sizeof *x); /* fix_cell reads the fixed strain from here */

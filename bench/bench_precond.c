@@ -1,0 +1,188 @@
+/* Preconditioned relaxation against today's FIRE and L-BFGS, side by side in one run (issue 18):
+ * ferro, striped and zigzag (4,4) arrays, eps = 0.1, at gamma = 18 and at 1.02 gamma_c (gamma_c
+ * the zigzag pattern's threshold at R = 48, docs/performance.md; --gamma-c G), hexagonal domains
+ * of radius R, from the patterns at dz = 0.1, nodes and cell to max |dE/dx| <= 1e-10, one thread.
+ * Per run: evaluations, iterations, wall and CPU seconds (the preconditioned methods' include
+ * building and factorising the preconditioner, shown apart as "setup s"), the final max gradient
+ * and the energy relative to FIRE's. Then the exponent p of evaluations ~ N^p per method and
+ * state (least squares over the sizes). NLopt's L-BFGS runs up to R = 48 only (run time).
+ * Usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G]. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "pucker/pucker.h"
+
+#include "bench_util.h"
+#include "util/threads_internal.h" /* OpenBLAS on one thread: a comparison per core */
+
+#define EPS 0.1
+#define DZ 0.1
+#define TOL 1e-10
+#define LBFGS_MAX_R 48
+#define GAMMA_C_48 15.0556 /* pucker threshold --hex 48 --array 4,4 --eps 0.1 --pattern zigzag */
+#define MAX_SIZES 8
+
+static const char *states[3] = {"ferro", "striped", "zigzag"};
+static const pk_method methods[4] = {PK_METHOD_FIRE, PK_METHOD_LBFGS, PK_METHOD_PLBFGS,
+                                     PK_METHOD_PFIRE};
+
+typedef struct {
+    int ok;
+    long evals, iters;
+    double wall, cpu, setup, grad, energy;
+} run_out;
+
+static run_out run(const pk_model *m, const double *x0, pk_method method)
+{
+    run_out o;
+    memset(&o, 0, sizeof o);
+    size_t n = pk_model_n_dof(m);
+    double *x = malloc(n * sizeof *x);
+    memcpy(x, x0, n * sizeof *x);
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.method = method;
+    ro.grad_tol = TOL;
+    pk_err err;
+    pk_relax_result res;
+    if (method == PK_METHOD_PLBFGS || method == PK_METHOD_PFIRE) {
+        double t0 = now();
+        pk_precond *p = pk_precond_create(m, NULL, &err);
+        o.setup = now() - t0;
+        pk_precond_destroy(p);
+    }
+    double c0 = cpu_now(), t0 = now();
+    int rc = pk_relax_precond(m, x, &ro, NULL, &res, &err);
+    o.cpu = cpu_now() - c0;
+    o.wall = now() - t0;
+    if (rc != PK_OK) {
+        fprintf(stderr, "bench_precond: %s: %s\n", pk_method_name(method), err.msg);
+    } else {
+        o.ok = res.converged;
+        o.evals = res.evaluations;
+        o.iters = res.iterations;
+        o.grad = res.max_grad;
+        o.energy = res.energy;
+    }
+    free(x);
+    return o;
+}
+
+int main(int argc, char **argv)
+{
+    long sizes[MAX_SIZES] = {32, 48, 96};
+    int n_sizes = 3;
+    double gamma_c = GAMMA_C_48;
+    for (int a = 1; a < argc; a++) {
+        if (strcmp(argv[a], "--quick") == 0) {
+            sizes[0] = 32, sizes[1] = 48, n_sizes = 2;
+        } else if (strcmp(argv[a], "--sizes") == 0 && a + 1 < argc) {
+            n_sizes = 0;
+            for (char *s = argv[++a]; *s && n_sizes < MAX_SIZES;) {
+                char *end;
+                long R = strtol(s, &end, 10);
+                if (end == s || R < 16 || R % 16) {
+                    fprintf(stderr, "bench_precond: sizes must be multiples of 16 (zigzag)\n");
+                    return 2;
+                }
+                sizes[n_sizes++] = R;
+                s = *end == ',' ? end + 1 : end;
+            }
+        } else if (strcmp(argv[a], "--gamma-c") == 0 && a + 1 < argc) {
+            gamma_c = strtod(argv[++a], NULL);
+            if (!(gamma_c > 0.0)) {
+                fprintf(stderr, "bench_precond: --gamma-c must be > 0\n");
+                return 2;
+            }
+        } else {
+            fprintf(stderr, "usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G]\n");
+            return 2;
+        }
+    }
+    pk_blas_threads_set(1);
+    double gammas[2] = {18.0, 1.02 * gamma_c};
+    printf("## Preconditioned relaxation: (4,4) arrays, eps = %g, nodes and cell to max |dE/dx| "
+           "<= %g, one thread (OpenBLAS too)\n\n",
+           EPS, TOL);
+    printf("Load average at the start: %.2f. Setup s: building and factorising the "
+           "preconditioner (included in s and CPU s). rel dE: |E - E_fire| / E_fire.\n\n",
+           load_average());
+    printf(
+        "| gamma | state | R | nodes | method | evals | iters | s | CPU s | setup s | max grad | "
+        "rel dE | evals / fire | CPU / fire |\n");
+    printf("|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    static long evals[2][3][4][MAX_SIZES];
+    static double nodes[MAX_SIZES];
+    int rc = 0;
+    for (int gi = 0; gi < 2; gi++)
+        for (int si = 0; si < n_sizes; si++)
+            for (int st = 0; st < 3; st++) {
+                long R = sizes[si];
+                pk_model *m = bench_model(R, EPS, gammas[gi]);
+                size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
+                nodes[si] = (double)pk_model_n_nodes(m);
+                double *x0 = malloc(n * sizeof *x0);
+                signed char *sp = malloc(ni);
+                pk_err err;
+                pk_model_reference_state(m, x0);
+                if (pk_spins_parse(m, states[st], sp, &err) != PK_OK) {
+                    fprintf(stderr, "bench_precond: %s\n", err.msg);
+                    return 1;
+                }
+                pk_spins_apply(m, sp, DZ, x0);
+                run_out fire = {0};
+                for (int k = 0; k < 4; k++) {
+                    evals[gi][st][k][si] = 0;
+                    if (methods[k] == PK_METHOD_LBFGS && R > LBFGS_MAX_R)
+                        continue;
+                    run_out o = run(m, x0, methods[k]);
+                    if (k == 0)
+                        fire = o;
+                    if (!o.ok) {
+                        printf("| %.4g | %s | %ld | %zu | %s | NOT CONVERGED |\n", gammas[gi],
+                               states[st], R, pk_model_n_nodes(m), pk_method_name(methods[k]));
+                        rc = 1;
+                        continue;
+                    }
+                    evals[gi][st][k][si] = o.evals;
+                    double rel = fabs(o.energy - fire.energy) / fabs(fire.energy);
+                    printf("| %.4g | %s | %ld | %zu | %s | %ld | %ld | %.3f | %.3f | %.3f | %.1e | "
+                           "%.1e | %.2f | %.2f |\n",
+                           gammas[gi], states[st], R, pk_model_n_nodes(m),
+                           pk_method_name(methods[k]), o.evals, o.iters, o.wall, o.cpu, o.setup,
+                           o.grad, rel, (double)o.evals / (double)fire.evals, o.cpu / fire.cpu);
+                    fflush(stdout);
+                }
+                free(x0);
+                free(sp);
+                pk_model_destroy(m);
+            }
+    printf("\nExponent p of evaluations ~ N^p (least squares over R = ");
+    for (int si = 0; si < n_sizes; si++)
+        printf("%s%ld", si ? ", " : "", sizes[si]);
+    printf("):\n\n| gamma | state | fire | plbfgs | pfire |\n|---:|---|---:|---:|---:|\n");
+    for (int gi = 0; gi < 2; gi++)
+        for (int st = 0; st < 3; st++) {
+            printf("| %.4g | %s |", gammas[gi], states[st]);
+            int ks[3] = {0, 2, 3};
+            for (int q = 0; q < 3; q++) {
+                double sx = 0, sy = 0, sxx = 0, sxy = 0;
+                int c = 0;
+                for (int si = 0; si < n_sizes; si++) {
+                    long e = evals[gi][st][ks[q]][si];
+                    if (e <= 0)
+                        continue;
+                    double lx = log(nodes[si]), ly = log((double)e);
+                    sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly, c++;
+                }
+                if (c >= 2)
+                    printf(" %.3f |", (c * sxy - sx * sy) / (c * sxx - sx * sx));
+                else
+                    printf(" - |");
+            }
+            printf("\n");
+        }
+    printf("\nLoad average at the end: %.2f.\n", load_average());
+    return rc;
+}

@@ -1,0 +1,386 @@
+/* Preconditioners of the relaxation (precond.h): the flat sheet's stretching and bending Hessians
+ * at the reference cell as scalar node blocks, factorised once by CHOLMOD (chol.c), and the
+ * relaxer that owns one. docs/relaxation.md. */
+#include "pucker/precond.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "stability/hessian_internal.h"
+
+pk_precond_opts pk_precond_opts_default(void)
+{
+    pk_precond_opts o;
+    memset(&o, 0, sizeof o);
+    o.kind = PK_PRECOND_FLAT;
+    o.shift = 1e-3;
+    return o;
+}
+
+int pk_precond_opts_check(const pk_precond_opts *o, pk_err *err)
+{
+    if (!o)
+        return pk_err_set(err, PK_EINVAL, "preconditioner: NULL options");
+    if (o->kind != PK_PRECOND_FLAT && o->kind != PK_PRECOND_LAPLACE)
+        return pk_err_set(err, PK_EINVAL, "unknown preconditioner kind %d", (int)o->kind);
+    if (!(o->shift > 0.0) || !isfinite(o->shift))
+        return pk_err_set(err, PK_EINVAL, "preconditioner shift must be finite and > 0 (got %g)",
+                          o->shift);
+    return PK_OK;
+}
+
+int pk_precond_kind_parse(const char *name, pk_precond_kind *kind, pk_err *err)
+{
+    if (name && strcmp(name, "flat") == 0) {
+        *kind = PK_PRECOND_FLAT;
+        return PK_OK;
+    }
+    if (name && strcmp(name, "laplace") == 0) {
+        *kind = PK_PRECOND_LAPLACE;
+        return PK_OK;
+    }
+    return pk_err_set(err, PK_EINVAL, "unknown preconditioner '%s' (expected flat or laplace)",
+                      name ? name : "(null)");
+}
+
+const char *pk_precond_kind_name(pk_precond_kind kind)
+{
+    return kind == PK_PRECOND_LAPLACE ? "laplace" : "flat";
+}
+
+struct pk_precond {
+    const pk_model *model;
+    pk_precond_opts o;
+    size_t nn;
+    node_graph gl; /* bonds only: the springs' Laplacian */
+    node_graph gb; /* the Hessian's node graph (bonds, faces, hinge corners): bending */
+    hs_chol *cl;   /* k/2 L + c I, for x and y (and z with kind laplace: kt L + c I in cz) */
+    hs_chol *cz;   /* the z block */
+    double C[3][3], Cinv[3][3]; /* strain block and its inverse */
+    double *w;                  /* nn workspace */
+    long factorizations;
+};
+
+static int pair_cmp(const void *pa, const void *pb)
+{
+    const size_t *a = pa, *b = pb;
+    if (a[0] != b[0])
+        return a[0] < b[0] ? -1 : 1;
+    if (a[1] != b[1])
+        return a[1] < b[1] ? -1 : 1;
+    return 0;
+}
+
+/* The graph of the bonds alone (the node_graph layout of hessian_internal.h). */
+static int bond_graph(const pk_mesh *mesh, node_graph *g)
+{
+    size_t nb = mesh->n_bonds, np = 0;
+    g->n = mesh->n_nodes;
+    g->lower = NULL;
+    g->start = calloc(g->n + 1, sizeof *g->start);
+    size_t *pairs = malloc(2 * (nb ? nb : 1) * sizeof *pairs);
+    if (!pairs || !g->start) {
+        free(pairs);
+        hs_graph_free(g);
+        return PK_ENOMEM;
+    }
+    for (size_t b = 0; b < nb; b++) {
+        size_t i = mesh->bonds[b].i, j = mesh->bonds[b].j;
+        if (i == j)
+            continue;
+        pairs[2 * np] = i > j ? i : j;
+        pairs[2 * np + 1] = i > j ? j : i;
+        np++;
+    }
+    qsort(pairs, np, 2 * sizeof *pairs, pair_cmp);
+    size_t nu = 0;
+    for (size_t k = 0; k < np; k++) {
+        if (nu > 0 && pairs[2 * k] == pairs[2 * (nu - 1)] &&
+            pairs[2 * k + 1] == pairs[2 * (nu - 1) + 1])
+            continue;
+        pairs[2 * nu] = pairs[2 * k];
+        pairs[2 * nu + 1] = pairs[2 * k + 1];
+        nu++;
+    }
+    g->lower = malloc((nu ? nu : 1) * sizeof *g->lower);
+    if (!g->lower) {
+        free(pairs);
+        hs_graph_free(g);
+        return PK_ENOMEM;
+    }
+    for (size_t k = 0; k < nu; k++) {
+        g->start[pairs[2 * k] + 1]++;
+        g->lower[k] = pairs[2 * k + 1];
+    }
+    for (size_t j = 0; j < g->n; j++)
+        g->start[j + 1] += g->start[j];
+    free(pairs);
+    return PK_OK;
+}
+
+/* The position of entry (i, j), i <= j, in the scalar pattern of graph g (chol_internal.h: the
+ * lower neighbours of column j, then its diagonal). */
+static size_t entry_pos(const node_graph *g, const long *colp, size_t i, size_t j)
+{
+    return (size_t)colp[j] + (i == j ? graph_n_lower(g, j) : graph_rank(g, j, i));
+}
+
+/* Load w * (graph Laplacian of the bonds) + c I into c's values. */
+static void load_laplacian(const pk_model *m, const node_graph *g, hs_chol *ch, double w, double c)
+{
+    const pk_mesh *mesh = m->mesh;
+    const long *colp = hs_chol_colp(ch);
+    double *val = hs_chol_values(ch);
+    memset(val, 0, hs_chol_nnz(ch) * sizeof *val);
+    for (size_t b = 0; b < mesh->n_bonds; b++) {
+        size_t i = mesh->bonds[b].i, j = mesh->bonds[b].j;
+        if (i == j)
+            continue;
+        size_t lo = i < j ? i : j, hi = i < j ? j : i;
+        val[entry_pos(g, colp, lo, lo)] += w;
+        val[entry_pos(g, colp, hi, hi)] += w;
+        val[entry_pos(g, colp, lo, hi)] -= w;
+    }
+    for (size_t j = 0; j < g->n; j++)
+        val[entry_pos(g, colp, j, j)] += c;
+}
+
+static int factor(pk_precond *p, hs_chol *ch, const char *what, pk_err *err)
+{
+    hs_chol_info ci;
+    int rc = hs_chol_factor(ch, HS_LL, 0.0, &ci, err);
+    if (rc != PK_OK)
+        return rc;
+    p->factorizations++;
+    if (!ci.posdef)
+        return pk_err_set(err, PK_ENUMERIC,
+                          "preconditioner: the %s block is not positive definite (column %ld)",
+                          what, ci.minor_dof);
+    return PK_OK;
+}
+
+/* The pure lattice's strain stiffness: E = k/2 sum_b (|F d_b| - |d_b|)^2 has, at F = I, the
+ * Hessian k sum_b a_b a_b^T in (e_xx, e_yy, e_xy), a_b = (dx^2, dy^2, 2 dx dy) / |d_b|. */
+static int strain_block(pk_precond *p, pk_err *err)
+{
+    const pk_mesh *mesh = p->model->mesh;
+    double k = p->model->params.k, C[3][3] = {{0}};
+    for (size_t b = 0; b < mesh->n_bonds; b++) {
+        const pk_bond *bd = &mesh->bonds[b];
+        const double *v = mesh->shift_xy[bd->shift];
+        double dx = mesh->ref_xy[2 * bd->j] - mesh->ref_xy[2 * bd->i] + v[0];
+        double dy = mesh->ref_xy[2 * bd->j + 1] - mesh->ref_xy[2 * bd->i + 1] + v[1];
+        double l = hypot(dx, dy);
+        if (!(l > 0.0))
+            continue;
+        double a[3] = {dx * dx / l, dy * dy / l, 2.0 * dx * dy / l};
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++)
+                C[r][c] += k * a[r] * a[c];
+    }
+    /* the shift as in the node blocks, per node, keeps a degenerate lattice invertible */
+    for (int r = 0; r < 3; r++)
+        C[r][r] += p->o.shift * k;
+    memcpy(p->C, C, sizeof C);
+    double det = C[0][0] * (C[1][1] * C[2][2] - C[1][2] * C[2][1]) -
+                 C[0][1] * (C[1][0] * C[2][2] - C[1][2] * C[2][0]) +
+                 C[0][2] * (C[1][0] * C[2][1] - C[1][1] * C[2][0]);
+    if (!(det > 0.0) || !isfinite(det))
+        return pk_err_set(err, PK_ENUMERIC, "preconditioner: strain block singular (det %g)", det);
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            int r1 = (c + 1) % 3, r2 = (c + 2) % 3, c1 = (r + 1) % 3, c2 = (r + 2) % 3;
+            p->Cinv[r][c] = (C[r1][c1] * C[r2][c2] - C[r1][c2] * C[r2][c1]) / det;
+        }
+    return PK_OK;
+}
+
+pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_err *err)
+{
+    if (!m) {
+        pk_err_set(err, PK_EINVAL, "preconditioner: NULL model");
+        return NULL;
+    }
+    pk_precond_opts def = pk_precond_opts_default();
+    if (!o)
+        o = &def;
+    if (pk_precond_opts_check(o, err) != PK_OK)
+        return NULL;
+    face_ws fw;
+    memset(&fw, 0, sizeof fw);
+    double *x = NULL;
+    pk_precond *p = calloc(1, sizeof *p);
+    if (!p)
+        goto oom;
+    p->model = m;
+    p->o = *o;
+    p->nn = pk_model_n_nodes(m);
+    pk_params par = pk_model_params(m);
+    double c = o->shift * par.k;
+    if (!(p->w = malloc(p->nn * sizeof *p->w)) || bond_graph(m->mesh, &p->gl) != PK_OK)
+        goto oom;
+    if (!(p->cl = hs_chol_create(&p->gl, 0, err)))
+        goto fail;
+    load_laplacian(m, &p->gl, p->cl, 0.5 * par.k, c);
+    if (factor(p, p->cl, "in-plane", err) != PK_OK)
+        goto fail;
+    if (o->kind == PK_PRECOND_LAPLACE) {
+        if (!(p->cz = hs_chol_create(&p->gl, 0, err)))
+            goto fail;
+        load_laplacian(m, &p->gl, p->cz, par.kappa_tilde, c);
+    } else {
+        /* kt B: the bending Hessian's z block at the flat reference state (as the pencil's) */
+        if (hs_graph_build(m->mesh, &p->gb) != PK_OK ||
+            hs_face_ws_alloc(&fw, m->mesh->n_faces) != PK_OK)
+            goto oom;
+        if (!(p->cz = hs_chol_create(&p->gb, 0, err)))
+            goto fail;
+        if (!(x = malloc(pk_model_n_dof(m) * sizeof *x)))
+            goto oom;
+        pk_model_reference_state(m, x);
+        sink s;
+        memset(&s, 0, sizeof s);
+        s.g = &p->gb;
+        s.colp = hs_chol_colp(p->cz);
+        s.zz = 1;
+        s.val = hs_chol_values(p->cz);
+        memset(s.val, 0, hs_chol_nnz(p->cz) * sizeof *s.val);
+        hs_assemble_terms(m, x, 0.0, par.kappa_tilde, &fw, &s);
+        for (size_t j = 0; j < p->nn; j++)
+            s.val[entry_pos(&p->gb, s.colp, j, j)] += c;
+        for (size_t i = 0; i < hs_chol_nnz(p->cz); i++)
+            if (!isfinite(s.val[i])) {
+                pk_err_set(err, PK_ENUMERIC, "preconditioner: non-finite bending entries");
+                goto fail;
+            }
+    }
+    if (factor(p, p->cz, "out-of-plane", err) != PK_OK || strain_block(p, err) != PK_OK)
+        goto fail;
+    hs_face_ws_free(&fw);
+    free(x);
+    return p;
+oom:
+    pk_err_set(err, PK_ENOMEM, "out of memory creating the preconditioner");
+fail:
+    hs_face_ws_free(&fw);
+    free(x);
+    pk_precond_destroy(p);
+    return NULL;
+}
+
+void pk_precond_destroy(pk_precond *p)
+{
+    if (!p)
+        return;
+    hs_chol_destroy(p->cl);
+    hs_chol_destroy(p->cz);
+    hs_graph_free(&p->gl);
+    hs_graph_free(&p->gb);
+    free(p->w);
+    free(p);
+}
+
+int pk_precond_solve(pk_precond *p, const double *in, double *out, pk_err *err)
+{
+    size_t nn = p->nn;
+    for (int a = 0; a < 3; a++) {
+        for (size_t i = 0; i < nn; i++)
+            p->w[i] = in[3 * i + a];
+        const double *sol;
+        int rc = hs_chol_solve1(a < 2 ? p->cl : p->cz, HS_LL, p->w, &sol, err);
+        if (rc != PK_OK)
+            return rc;
+        for (size_t i = 0; i < nn; i++)
+            out[3 * i + a] = sol[i];
+    }
+    const double *gc = in + 3 * nn;
+    for (int r = 0; r < 3; r++)
+        out[3 * nn + r] = p->Cinv[r][0] * gc[0] + p->Cinv[r][1] * gc[1] + p->Cinv[r][2] * gc[2];
+    return PK_OK;
+}
+
+/* y_a = A x_a for one scalar block (upper-triangular CSC, symmetric) on component a */
+static void mult_block(hs_chol *ch, const double *in, double *out, int a)
+{
+    size_t n = hs_chol_n(ch);
+    const long *colp = hs_chol_colp(ch), *ri = hs_chol_rowi(ch);
+    const double *val = hs_chol_values(ch);
+    for (size_t j = 0; j < n; j++)
+        out[3 * j + a] = 0.0;
+    for (size_t j = 0; j < n; j++)
+        for (long k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            out[3 * i + a] += val[k] * in[3 * j + a];
+            if (i != j)
+                out[3 * j + a] += val[k] * in[3 * i + a];
+        }
+}
+
+void pk_precond_mult(const pk_precond *p, const double *in, double *out)
+{
+    size_t nn = p->nn;
+    for (int a = 0; a < 3; a++)
+        mult_block(a < 2 ? p->cl : p->cz, in, out, a);
+    const double *xc = in + 3 * nn;
+    for (int r = 0; r < 3; r++)
+        out[3 * nn + r] = p->C[r][0] * xc[0] + p->C[r][1] * xc[1] + p->C[r][2] * xc[2];
+}
+
+long pk_precond_factorizations(const pk_precond *p)
+{
+    return p->factorizations;
+}
+
+size_t pk_precond_factor_nnz(const pk_precond *p)
+{
+    return hs_chol_factor_nnz(p->cl) + hs_chol_factor_nnz(p->cz);
+}
+
+/* -- the relaxer that owns one -- */
+
+static int pc_solve(void *ctx, const double *in, double *out, pk_err *err)
+{
+    return pk_precond_solve(ctx, in, out, err);
+}
+
+static void pc_destroy(void *ctx)
+{
+    pk_precond_destroy(ctx);
+}
+
+pk_relaxer *pk_precond_relaxer_create(const pk_model *m, const pk_relax_opts *ro,
+                                      const pk_precond_opts *po, pk_err *err)
+{
+    pk_relaxer *r = pk_relaxer_create(m, ro, err);
+    if (!r || (ro->method != PK_METHOD_PLBFGS && ro->method != PK_METHOD_PFIRE))
+        return r;
+    pk_precond *p = pk_precond_create(m, po, err);
+    if (!p) {
+        pk_relaxer_destroy(r);
+        return NULL;
+    }
+    pk_precond_ops pc = {pc_solve, pc_destroy, p};
+    if (pk_relaxer_set_precond(r, &pc, err) != PK_OK) {
+        pk_precond_destroy(p);
+        pk_relaxer_destroy(r);
+        return NULL;
+    }
+    return r;
+}
+
+int pk_relax_precond(const pk_model *m, double *x, const pk_relax_opts *ro,
+                     const pk_precond_opts *po, pk_relax_result *res, pk_err *err)
+{
+    double t0 = now_seconds();
+    pk_err e2;
+    pk_err *ep = err ? err : &e2;
+    pk_relaxer *r = pk_precond_relaxer_create(m, ro, po, ep);
+    if (!r)
+        return ep->code;
+    int rc = pk_relaxer_run(r, x, res, err);
+    pk_relaxer_destroy(r);
+    res->seconds = now_seconds() - t0;
+    return rc;
+}

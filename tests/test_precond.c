@@ -1,0 +1,457 @@
+/* Preconditioned relaxation (precond.h, relax.h methods plbfgs and pfire): the preconditioner is
+ * symmetric positive definite and its blocks are the flat sheet's Hessians (against finite
+ * differences of the energy); the preconditioned runs reach FIRE's and L-BFGS's minima; the line
+ * search meets its conditions; same bits on any thread count; bad input is named. */
+#include "testutil.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "mechanics/relax_internal.h"
+
+static pk_model *array_model(long R, double eps, double gamma)
+{
+    double kt = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, eps, 1.0, gamma, PK_OMEGA0_LINEAR);
+    return tu_model(PK_LATTICE_TRI, pk_cell_hex(R), (pk_impurities){PK_IMP_ARRAY, 4, 4, 0, NULL},
+                    eps, 1.0, kt);
+}
+
+static double dotp(const double *a, const double *b, size_t n)
+{
+    double s = 0.0;
+    for (size_t i = 0; i < n; i++)
+        s += a[i] * b[i];
+    return s;
+}
+
+static double max_abs(const double *a, size_t n)
+{
+    double m = 0.0;
+    for (size_t i = 0; i < n; i++)
+        m = fmax(m, fabs(a[i]));
+    return m;
+}
+
+/* P is symmetric (u.Pv = v.Pu), positive (v.Pv > 0, v.P^-1 v > 0) and the solve inverts the
+ * matrix (P P^-1 v = v), for both kinds, on random vectors. Tolerances: the sums have ~n = 2e3
+ * terms of O(1), round-off ~1e-13 relative; the factorisation's backward error on matrices of
+ * condition ~k/(shift k) = 1e3 gives P P^-1 v = v to ~1e-12 of max |v|; 1e-9 leaves a margin. */
+static void test_spd(void **state)
+{
+    (void)state;
+    pk_model *m = array_model(16, 0.1, 18.0);
+    size_t n = pk_model_n_dof(m);
+    double *u = malloc(n * sizeof *u), *v = malloc(n * sizeof *v), *a = malloc(n * sizeof *a),
+           *b = malloc(n * sizeof *b);
+    uint64_t seed = 7;
+    pk_err err;
+    for (int kind = 0; kind < 2; kind++) {
+        pk_precond_opts po = pk_precond_opts_default();
+        po.kind = (pk_precond_kind)kind;
+        pk_precond *p = pk_precond_create(m, &po, &err);
+        if (!p)
+            fail_msg("pk_precond_create: %s", err.msg);
+        assert_int_equal(pk_precond_factorizations(p), 2);
+        for (int t = 0; t < 5; t++) {
+            for (size_t i = 0; i < n; i++) {
+                u[i] = tu_rand(&seed);
+                v[i] = tu_rand(&seed);
+            }
+            pk_precond_mult(p, v, a);
+            pk_precond_mult(p, u, b);
+            double uPv = dotp(u, a, n), vPu = dotp(v, b, n);
+            assert_close(uPv, vPu, 1e-12, 1e-12 * fabs(dotp(v, a, n)));
+            assert_true(dotp(v, a, n) > 0.0);
+            assert_int_equal(pk_precond_solve(p, v, a, &err), PK_OK);
+            assert_int_equal(pk_precond_solve(p, u, b, &err), PK_OK);
+            assert_close(dotp(u, a, n), dotp(v, b, n), 1e-10, 1e-12 * dotp(v, a, n));
+            assert_true(dotp(v, a, n) > 0.0);
+            pk_precond_mult(p, a, b); /* P (P^-1 v) */
+            for (size_t i = 0; i < n; i++)
+                b[i] -= v[i];
+            assert_true(max_abs(b, n) < 1e-9 * max_abs(v, n));
+        }
+        pk_precond_destroy(p);
+    }
+    free(u);
+    free(v);
+    free(a);
+    free(b);
+    pk_model_destroy(m);
+}
+
+/* The z block minus its shift is the bending Hessian of the flat sheet and the strain block minus
+ * its shift the lattice's elastic stiffness: on the pure host (eps = 0, every spring at rest, so
+ * the flat reference state is a minimum without prestress) central differences of the energy
+ * gradient at the reference state along a random z field and along a random strain give the same
+ * products. The error of a central difference with h = 1e-4 is ~h^2/6 times the energy's fourth
+ * derivatives, O(1) here: ~2e-9 relative, plus the gradient's round-off 1e-16 / h = 1e-12; 1e-6
+ * leaves a margin (measured: 2.6e-8 for z, 3.3e-10 for the strains). */
+static void test_blocks_are_flat_hessians(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(8), (pk_impurities){PK_IMP_NONE, 0, 0, 0, 0},
+                           0.0, 1.0, 0.05);
+    size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
+    pk_err err;
+    pk_precond_opts po = pk_precond_opts_default();
+    pk_precond *p = pk_precond_create(m, &po, &err);
+    assert_non_null(p);
+    pk_evaluator *ev = pk_evaluator_create(m, &err);
+    double *x0 = malloc(n * sizeof *x0), *x = malloc(n * sizeof *x), *v = calloc(n, sizeof *v),
+           *pv = malloc(n * sizeof *pv), *gp = malloc(n * sizeof *gp), *gm = malloc(n * sizeof *gm);
+    pk_model_reference_state(m, x0);
+    uint64_t seed = 11;
+    const double h = 1e-4;
+    for (int which = 0; which < 2; which++) {
+        memset(v, 0, n * sizeof *v);
+        if (which == 0)
+            for (size_t i = 0; i < nn; i++)
+                v[3 * i + 2] = tu_rand(&seed);
+        else
+            for (int c = 0; c < 3; c++)
+                v[3 * nn + c] = tu_rand(&seed);
+        for (size_t i = 0; i < n; i++)
+            x[i] = x0[i] + h * v[i];
+        pk_energy_eval(ev, x, gp, NULL);
+        for (size_t i = 0; i < n; i++)
+            x[i] = x0[i] - h * v[i];
+        pk_energy_eval(ev, x, gm, NULL);
+        pk_precond_mult(p, v, pv);
+        double c = po.shift * 1.0; /* shift * k */
+        double scale = 0.0, dmax = 0.0;
+        size_t lo = which == 0 ? 0 : 3 * nn, hi = which == 0 ? 3 * nn : n;
+        for (size_t i = lo; i < hi; i++) {
+            if (which == 0 && i % 3 != 2)
+                continue;
+            double fd = (gp[i] - gm[i]) / (2 * h), mine = pv[i] - c * v[i];
+            scale = fmax(scale, fabs(fd));
+            dmax = fmax(dmax, fabs(fd - mine));
+        }
+        assert_true(scale > 0.0);
+        assert_true(dmax < 1e-6 * scale);
+    }
+    free(x0);
+    free(x);
+    free(v);
+    free(pv);
+    free(gp);
+    free(gm);
+    pk_evaluator_destroy(ev);
+    pk_precond_destroy(p);
+    pk_model_destroy(m);
+}
+
+/* Relax model m from pattern with method to 1e-10 (preconditioner defaults). */
+static double *relax_pattern(const pk_model *m, const char *pattern, pk_method method, int threads,
+                             pk_relax_result *res)
+{
+    size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
+    double *x = malloc(n * sizeof *x);
+    signed char *s = malloc(ni);
+    pk_err err;
+    pk_model_reference_state(m, x);
+    if (pk_spins_parse(m, pattern, s, &err) != PK_OK)
+        fail_msg("pattern %s: %s", pattern, err.msg);
+    pk_spins_apply(m, s, 0.1, x);
+    free(s);
+    pk_relax_opts o = pk_relax_opts_default();
+    o.method = method;
+    o.grad_tol = 1e-10;
+    o.threads = threads;
+    if (pk_relax_precond(m, x, &o, NULL, res, &err) != PK_OK)
+        fail_msg("pk_relax_precond %s: %s", pk_method_name(method), err.msg);
+    if (!res->converged)
+        fail_msg("%s on %s: %s after %ld evaluations", pk_method_name(method), pattern,
+                 pk_stop_name(res->stop), res->evaluations);
+    return x;
+}
+
+/* The four methods reach the same minimum from the same start: energies to 1e-12 relative (at
+ * max |grad| 1e-10 each state is within ~1e-10 / lambda_min of the minimum, lambda_min >= ~1e-4
+ * here, so the energy differs by ~g^2/lambda = 1e-16 of E ~ 1, far below 1e-12) and every node
+ * within 1e-5 a0 (g / lambda_min = 1e-6, with a factor 10). Ferro, striped (R = 24) and zigzag
+ * (R = 32: the zigzag pattern needs R divisible by 16) at gamma = 18, and at 1.02 gamma_c of the
+ * zigzag pattern at R = 32 (gamma_c = 15.0703, measured with pucker threshold --hex 32 --array 4,4
+ * --eps 0.1 --pattern zigzag). */
+static void test_same_minimum(void **state)
+{
+    (void)state;
+    struct {
+        long R;
+        const char *pattern;
+        double gamma;
+    } cases[] = {{24, "ferro", 18.0},
+                 {24, "striped", 18.0},
+                 {32, "zigzag", 18.0},
+                 {32, "zigzag", 1.02 * 15.0703}};
+    pk_method methods[4] = {PK_METHOD_FIRE, PK_METHOD_LBFGS, PK_METHOD_PLBFGS, PK_METHOD_PFIRE};
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        pk_model *m = array_model(cases[c].R, 0.1, cases[c].gamma);
+        size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
+        pk_relax_result r0, r;
+        double *x0 = relax_pattern(m, cases[c].pattern, methods[0], 1, &r0);
+        for (int k = 1; k < 4; k++) {
+            double *x = relax_pattern(m, cases[c].pattern, methods[k], 1, &r);
+            assert_close(r.energy, r0.energy, 1e-12, 0.0);
+            double dz = 0.0;
+            for (size_t i = 0; i < 3 * nn; i++)
+                dz = fmax(dz, fabs(x[i] - x0[i]));
+            if (!(dz < 1e-5))
+                fail_msg("%s %s R %ld: states differ by %g", pk_method_name(methods[k]),
+                         cases[c].pattern, cases[c].R, dz);
+            (void)n;
+            free(x);
+        }
+        free(x0);
+        pk_model_destroy(m);
+    }
+}
+
+/* --threads 1 and 2 give the same bits (the evaluator's sums are per strip in a fixed order; the
+ * preconditioned methods' own vector work and CHOLMOD's solves run on the calling thread). */
+static void test_threads_same_bits(void **state)
+{
+    (void)state;
+    pk_model *m = array_model(24, 0.1, 18.0);
+    size_t n = pk_model_n_dof(m);
+    pk_method methods[2] = {PK_METHOD_PLBFGS, PK_METHOD_PFIRE};
+    for (int k = 0; k < 2; k++) {
+        pk_relax_result r1, r2;
+        double *x1 = relax_pattern(m, "striped", methods[k], 1, &r1);
+        double *x2 = relax_pattern(m, "striped", methods[k], 2, &r2);
+        assert_int_equal(r1.evaluations, r2.evaluations);
+        assert_memory_equal(x1, x2, n * sizeof *x1);
+        assert_true(r1.energy == r2.energy);
+        free(x1);
+        free(x2);
+    }
+    pk_model_destroy(m);
+}
+
+/* A reused relaxer gives the same bits as a fresh one (the factor is kept between runs). */
+static void test_reuse(void **state)
+{
+    (void)state;
+    pk_model *m = array_model(16, 0.1, 18.0);
+    size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
+    pk_relax_opts o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
+    pk_err err;
+    pk_relaxer *r = pk_precond_relaxer_create(m, &o, NULL, &err);
+    assert_non_null(r);
+    double *x = malloc(n * sizeof *x), *y = malloc(n * sizeof *y);
+    signed char *s = malloc(ni);
+    const char *pats[3] = {"ferro", "striped", "ferro"};
+    pk_relax_result a, b;
+    for (int t = 0; t < 3; t++) {
+        pk_model_reference_state(m, x);
+        assert_int_equal(pk_spins_parse(m, pats[t], s, &err), PK_OK);
+        pk_spins_apply(m, s, 0.1, x);
+        memcpy(y, x, n * sizeof *x);
+        assert_int_equal(pk_relaxer_run(r, x, &a, &err), PK_OK);
+        assert_int_equal(pk_relax_precond(m, y, &o, NULL, &b, &err), PK_OK);
+        assert_true(a.converged);
+        assert_memory_equal(x, y, n * sizeof *x);
+        assert_int_equal(a.evaluations, b.evaluations);
+    }
+    free(x);
+    free(y);
+    free(s);
+    pk_relaxer_destroy(r);
+    pk_model_destroy(m);
+}
+
+/* The line search's accepted point satisfies its conditions, checked with energies and gradients
+ * formed here: weak Wolfe (e(a) - e0 <= c1 a d0, or the approximate form, and g(a).d >= c2 d0),
+ * along -P^-1 g from a buckled start, and along steepest descent with a first trial far too long
+ * (1e3 times the node displacement limit of FIRE's step: the search must shorten it) and far too
+ * short (1e-6: it must lengthen it). */
+static void test_line_search(void **state)
+{
+    (void)state;
+    pk_model *m = array_model(16, 0.1, 18.0);
+    size_t n = pk_model_n_dof(m);
+    pk_relax_opts o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
+    pk_err err;
+    pk_relaxer *r = pk_precond_relaxer_create(m, &o, NULL, &err);
+    assert_non_null(r);
+    pk_precond *p = pk_precond_create(m, NULL, &err);
+    pk_evaluator *ev = pk_evaluator_create(m, &err);
+    double *x = tu_perturbed_state(m, 0.05, 0.01, 3);
+    double *g = malloc(n * sizeof *g), *d = malloc(n * sizeof *d), *xt = malloc(n * sizeof *xt),
+           *gt = malloc(n * sizeof *gt), *g2 = malloc(n * sizeof *g2);
+    double e0 = pk_energy_eval(ev, x, g, NULL);
+    for (int t = 0; t < 3; t++) {
+        double a0 = 1.0;
+        if (t == 0) {
+            assert_int_equal(pk_precond_solve(p, g, d, &err), PK_OK);
+            for (size_t i = 0; i < n; i++)
+                d[i] = -d[i];
+        } else {
+            double gmax = max_abs(g, n);
+            for (size_t i = 0; i < n; i++)
+                d[i] = -g[i] / gmax;
+            a0 = t == 1 ? 100.0 : 1e-6;
+        }
+        double d0 = dotp(g, d, n), et, alpha;
+        assert_true(d0 < 0.0);
+        r->evals = 0;
+        int ls = relax_line_search(r, x, e0, d, d0, a0, xt, gt, &et, &alpha);
+        assert_int_equal(ls, LS_OK);
+        for (size_t i = 0; i < n; i++)
+            assert_true(xt[i] == x[i] + alpha * d[i]);
+        double e = pk_energy_eval(ev, xt, g2, NULL);
+        assert_true(e == et);
+        double da = dotp(g2, d, n);
+        int armijo = e - e0 <= LS_C1 * alpha * d0 ||
+                     (e - e0 <= LS_EPS_F * fabs(e0) && da <= (1.0 - 2.0 * LS_C1) * -d0);
+        assert_true(armijo);
+        assert_true(da >= LS_C2 * d0);
+        assert_true(e < e0);
+        if (t == 1)
+            assert_true(alpha < a0);
+        if (t == 2)
+            assert_true(alpha > a0);
+    }
+    free(x);
+    free(g);
+    free(d);
+    free(xt);
+    free(gt);
+    free(g2);
+    pk_evaluator_destroy(ev);
+    pk_precond_destroy(p);
+    pk_relaxer_destroy(r);
+    pk_model_destroy(m);
+}
+
+/* A caller's preconditioner through the interface: a failing solve stops the run with its error;
+ * a diagonal P (k per node coordinate, the cell's stiffness ~k N per strain) still converges. */
+typedef struct {
+    int fail;
+    size_t nn;
+} diag_ctx;
+
+static int diag_solve(void *ctx, const double *in, double *out, pk_err *err)
+{
+    diag_ctx *c = ctx;
+    if (c->fail)
+        return pk_err_set(err, PK_ENUMERIC, "test preconditioner failed");
+    for (size_t i = 0; i < 3 * c->nn; i++)
+        out[i] = in[i];
+    for (size_t i = 3 * c->nn; i < 3 * c->nn + 3; i++)
+        out[i] = in[i] / (double)c->nn;
+    return PK_OK;
+}
+
+static void test_interface_and_errors(void **state)
+{
+    (void)state;
+    pk_model *m = array_model(16, 0.1, 18.0);
+    size_t n = pk_model_n_dof(m);
+    pk_err err;
+    pk_relax_opts o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
+    double *x = tu_perturbed_state(m, 0.05, 0.0, 5);
+    pk_relax_result res;
+    /* no preconditioner */
+    assert_int_equal(pk_relax(m, x, &o, &res, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "needs a preconditioner"));
+    pk_relaxer *r = pk_relaxer_create(m, &o, &err);
+    assert_non_null(r);
+    assert_int_equal(pk_relaxer_set_precond(r, NULL, &err), PK_EINVAL);
+    pk_precond_ops bad = {NULL, NULL, NULL};
+    assert_int_equal(pk_relaxer_set_precond(r, &bad, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "solve"));
+    diag_ctx dc = {1, pk_model_n_nodes(m)};
+    pk_precond_ops ops = {diag_solve, NULL, &dc};
+    assert_int_equal(pk_relaxer_set_precond(r, &ops, &err), PK_OK);
+    assert_int_equal(pk_relaxer_run(r, x, &res, &err), PK_ENUMERIC);
+    assert_non_null(strstr(err.msg, "test preconditioner failed"));
+    dc.fail = 0;
+    assert_int_equal(pk_relaxer_run(r, x, &res, &err), PK_OK);
+    assert_true(res.converged);
+    assert_true(res.max_grad < 1e-9); /* the default tolerance of the relaxer */
+    pk_relaxer_destroy(r);
+    /* options */
+    pk_precond_opts po = pk_precond_opts_default();
+    double shifts[3] = {0.0, -1.0, NAN};
+    for (int i = 0; i < 3; i++) {
+        po.shift = shifts[i];
+        assert_int_equal(pk_precond_opts_check(&po, &err), PK_EINVAL);
+        assert_non_null(strstr(err.msg, "shift"));
+        assert_null(pk_precond_create(m, &po, &err));
+    }
+    po = pk_precond_opts_default();
+    po.kind = (pk_precond_kind)7;
+    assert_int_equal(pk_precond_opts_check(&po, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "kind 7"));
+    assert_null(pk_precond_create(NULL, NULL, &err));
+    assert_non_null(strstr(err.msg, "NULL model"));
+    pk_precond_kind kind;
+    assert_int_equal(pk_precond_kind_parse("bogus", &kind, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "'bogus'"));
+    assert_int_equal(pk_precond_kind_parse("laplace", &kind, &err), PK_OK);
+    assert_int_equal(kind, PK_PRECOND_LAPLACE);
+    assert_string_equal(pk_precond_kind_name(PK_PRECOND_FLAT), "flat");
+    pk_method meth;
+    assert_int_equal(pk_method_parse("pfire", &meth, &err), PK_OK);
+    assert_int_equal(meth, PK_METHOD_PFIRE);
+    assert_string_equal(pk_method_name(PK_METHOD_PLBFGS), "plbfgs");
+    assert_int_equal(pk_method_parse("plbgfs", &meth, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "plbfgs or pfire"));
+    o = pk_relax_opts_default();
+    o.plbfgs_storage = 0;
+    assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "plbfgs_storage"));
+    o = pk_relax_opts_default();
+    o.plbfgs_max_step = 0.0;
+    assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "plbfgs_max_step"));
+    o = pk_relax_opts_default();
+    o.pfire_dt = -1.0;
+    assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "pfire_dt"));
+    free(x);
+    (void)n;
+    pk_model_destroy(m);
+}
+
+/* The CLI: --method plbfgs converges and reports its method; a bad --precond is named. */
+static void test_cli(void **state)
+{
+    (void)state;
+    char out[65536];
+    int rc = tu_run_cli_stdout("relax --hex 16 --array 4,4 --gamma 18 --pattern striped --tol "
+                               "1e-10 --method plbfgs --json --quiet",
+                               out, sizeof out);
+    assert_int_equal(rc, 0);
+    json_t *j = tu_json_parse(out);
+    assert_string_equal(json_string_value(json_object_get(j, "method")), "plbfgs");
+    assert_true(tu_json_num(j, "max_grad") < 1e-10);
+    json_decref(j);
+    rc = tu_run_cli("relax --hex 16 --array 4,4 --method plbfgs --precond bogus", out, sizeof out);
+    assert_int_equal(rc, 2);
+    assert_non_null(strstr(out, "--precond: unknown preconditioner 'bogus'"));
+    rc =
+        tu_run_cli("relax --hex 16 --array 4,4 --method plbfgs --precond-shift 0", out, sizeof out);
+    assert_int_equal(rc, 2);
+    assert_non_null(strstr(out, "precond-shift"));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_spd),
+        cmocka_unit_test(test_blocks_are_flat_hessians),
+        cmocka_unit_test(test_same_minimum),
+        cmocka_unit_test(test_threads_same_bits),
+        cmocka_unit_test(test_reuse),
+        cmocka_unit_test(test_line_search),
+        cmocka_unit_test(test_interface_and_errors),
+        cmocka_unit_test(test_cli),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
