@@ -228,9 +228,9 @@ int hs_chol_solve(hs_chol *c, int kind, const double *B, size_t ncol, double *X,
     return PK_OK;
 }
 
-int hs_chol_solve1(hs_chol *c, int kind, double *b, const double **x, pk_err *err)
+int hs_chol_solve_cols(hs_chol *c, int kind, double *b, size_t ncol, const double **x, pk_err *err)
 {
-    cholmod_dense bv = dense_view(b, c->A->nrow, 1);
+    cholmod_dense bv = dense_view(b, c->A->nrow, ncol);
     int lv = pk_omp_levels_off();
     /* cholmod_l_solve is this with fresh handles */
     int ok =
@@ -240,4 +240,9 @@ int hs_chol_solve1(hs_chol *c, int kind, double *b, const double **x, pk_err *er
         return cc_error(&c->cc, "solve", err);
     *x = c->wX->x;
     return PK_OK;
+}
+
+int hs_chol_solve1(hs_chol *c, int kind, double *b, const double **x, pk_err *err)
+{
+    return hs_chol_solve_cols(c, kind, b, 1, x, err);
 }

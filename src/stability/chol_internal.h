@@ -53,5 +53,7 @@ int hs_chol_solve(hs_chol *c, int kind, const double *B, size_t ncol, double *X,
 /* One column, into workspace kept in c: *x points to the solution until the next call. After
  * the first call with a factor, nothing is allocated. PK_OK, PK_ENOMEM, PK_ELIB. */
 int hs_chol_solve1(hs_chol *c, int kind, double *b, const double **x, pk_err *err);
+/* The same for ncol columns of n (column-major); the workspace is reallocated when ncol changes. */
+int hs_chol_solve_cols(hs_chol *c, int kind, double *b, size_t ncol, const double **x, pk_err *err);
 
 #endif

@@ -59,7 +59,7 @@ struct pk_precond {
     hs_chol *cl;   /* k/2 L + c I, for x and y (and z with kind laplace: kt L + c I in cz) */
     hs_chol *cz;   /* the z block */
     double C[3][3], Cinv[3][3]; /* strain block and its inverse */
-    double *w;                  /* nn workspace */
+    double *w;                  /* 2 nn workspace */
     long factorizations;
 };
 
@@ -219,7 +219,7 @@ pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_er
     p->nn = pk_model_n_nodes(m);
     pk_params par = pk_model_params(m);
     double c = o->shift * par.k;
-    if (!(p->w = malloc(p->nn * sizeof *p->w)) || bond_graph(m->mesh, &p->gl) != PK_OK)
+    if (!(p->w = malloc(2 * p->nn * sizeof *p->w)) || bond_graph(m->mesh, &p->gl) != PK_OK)
         goto oom;
     if (!(p->cl = hs_chol_create(&p->gl, 0, err)))
         goto fail;
@@ -285,16 +285,26 @@ void pk_precond_destroy(pk_precond *p)
 int pk_precond_solve(pk_precond *p, const double *in, double *out, pk_err *err)
 {
     size_t nn = p->nn;
-    for (int a = 0; a < 3; a++) {
-        for (size_t i = 0; i < nn; i++)
-            p->w[i] = in[3 * i + a];
-        const double *sol;
-        int rc = hs_chol_solve1(a < 2 ? p->cl : p->cz, HS_LL, p->w, &sol, err);
-        if (rc != PK_OK)
-            return rc;
-        for (size_t i = 0; i < nn; i++)
-            out[3 * i + a] = sol[i];
+    double *w = p->w;
+    const double *sol;
+    /* x and y: two columns through the one Laplacian factor */
+    for (size_t i = 0; i < nn; i++) {
+        w[i] = in[3 * i];
+        w[nn + i] = in[3 * i + 1];
     }
+    int rc = hs_chol_solve_cols(p->cl, HS_LL, w, 2, &sol, err);
+    if (rc != PK_OK)
+        return rc;
+    for (size_t i = 0; i < nn; i++) {
+        out[3 * i] = sol[i];
+        out[3 * i + 1] = sol[nn + i];
+    }
+    for (size_t i = 0; i < nn; i++)
+        w[i] = in[3 * i + 2];
+    if ((rc = hs_chol_solve_cols(p->cz, HS_LL, w, 1, &sol, err)) != PK_OK)
+        return rc;
+    for (size_t i = 0; i < nn; i++)
+        out[3 * i + 2] = sol[i];
     const double *gc = in + 3 * nn;
     for (int r = 0; r < 3; r++)
         out[3 * nn + r] = p->Cinv[r][0] * gc[0] + p->Cinv[r][1] * gc[1] + p->Cinv[r][2] * gc[2];
