@@ -1,6 +1,7 @@
 /* Side-by-side benchmark against LAMMPS on the same membrane (paper Eq. (discen)): ferromagnetic,
  * striped and zigzag (4,4) arrays on hexagonal domains, gamma = 18, eps = 0.1. pucker relaxes
- * nodes and cell (FIRE) to max gradient 1e-10; this program then writes the same membrane as a
+ * nodes and cell (FIRE, and the preconditioned plbfgs and pfire) to max gradient 1e-10; this
+ * program then writes the same membrane as a
  * LAMMPS data file (one bond type per rest length, bond_style harmonic with K = k/2, one
  * dihedral_style harmonic term per edge with E = kt (1 - n_a.n_b), the periodic cell as a
  * triclinic box) and input scripts, runs LAMMPS to max force 1e-8 three ways: fire and cg in
@@ -9,7 +10,7 @@
  * energy (relative 1e-9) and only then prints the times. A second table: the zigzag array near
  * its buckling threshold (gamma = 1.02 gamma_c, R = 48, gamma_c the pattern threshold measured
  * here), pucker by FIRE + Newton and by FIRE alone against the same three LAMMPS runs, capped.
- * Usage: bench_lammps [--quick] [--lmp PATH] [--near-only | --no-near] [--gamma-c G]. */
+ * Usage: bench_lammps [--quick] [--lmp PATH] [--near-only | --no-near] [--no-box] [--gamma-c G]. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -304,6 +305,18 @@ static lmp_result run_lammps(const char *lmp, const char *in, const char *log)
 
 /* -- one case -- */
 
+static int no_box; /* --no-box: skip the tension-free fire+box runs (minutes each) */
+
+/* pucker's runs of one case: FIRE (also on two threads), and the preconditioned methods */
+#define N_PK 3
+static const pk_method pk_methods[N_PK] = {PK_METHOD_FIRE, PK_METHOD_PLBFGS, PK_METHOD_PFIRE};
+typedef struct {
+    pk_method method;
+    double wall, cpu, setup, wall2; /* best of PK_REPEAT; setup: making the relaxer (CPU) */
+    long evals;
+    double grad, energy;
+} pk_run;
+
 static int run_case(long R, state_kind st, const char *lmp)
 {
     pk_model *m = bench_model(R, EPS, GAMMA);
@@ -351,12 +364,51 @@ static int run_case(long R, state_kind st, const char *lmp)
     }
     free(x2);
     res.seconds = pk_wall;
+    /* the preconditioned methods, one thread, the fastest of PK_REPEAT runs of one relaxer (made
+     * once: its setup, the preconditioner's factorisation, is shown apart) */
+    pk_run pr[N_PK] = {{PK_METHOD_FIRE, pk_wall, pk_cpu, 0.0, pk_wall2, res.evaluations,
+                        res.max_grad, res.energy}};
+    for (int k = 1; k < N_PK; k++) {
+        pk_relax_opts po = o;
+        po.method = pk_methods[k];
+        po.threads = 1;
+        pk_run *q = &pr[k];
+        q->method = pk_methods[k];
+        q->wall = q->cpu = HUGE_VAL;
+        q->wall2 = NAN;
+        double c0 = cpu_now();
+        pk_relaxer *rx = pk_precond_relaxer_create(m, &po, NULL, &err);
+        q->setup = cpu_now() - c0;
+        if (!rx) {
+            fprintf(stderr, "bench_lammps: %s\n", err.msg);
+            exit(1);
+        }
+        double *xp = malloc(n * sizeof *xp);
+        for (int rep = 0; rep < PK_REPEAT; rep++) {
+            pk_relax_result r;
+            memcpy(xp, x0, n * sizeof *xp);
+            double c1 = cpu_now();
+            if (pk_relaxer_run(rx, xp, &r, &err) != PK_OK || !r.converged) {
+                fprintf(stderr, "bench_lammps: pucker %s did not converge\n",
+                        pk_method_name(po.method));
+                exit(1);
+            }
+            q->cpu = fmin(q->cpu, cpu_now() - c1);
+            q->wall = fmin(q->wall, r.seconds);
+            q->evals = r.evaluations;
+            q->grad = r.max_grad;
+            q->energy = r.energy;
+        }
+        free(xp);
+        pk_relaxer_destroy(rx);
+    }
     int rc = 0;
     if (!lmp) {
-        printf("| %-7s | %3ld | %6zu | %7.3f | %7.3f | %7.3f | %5ld | %7.1e | (LAMMPS skipped) | | "
-               "| | | | | |\n",
-               state_name[st], R, nn, res.seconds, pk_cpu, pk_wall2, res.evaluations,
-               res.max_grad);
+        for (int k = 0; k < N_PK; k++)
+            printf("| %-7s | %3ld | %6zu | %-6s | %7.3f | %7.3f | %6.3f | %7.3f | %5ld | %7.1e | "
+                   "(LAMMPS skipped) | | | | | | | | |\n",
+                   state_name[st], R, nn, pk_method_name(pr[k].method), pr[k].wall, pr[k].cpu,
+                   pr[k].setup, pr[k].wall2, pr[k].evals, pr[k].grad);
         goto done;
     }
     /* the tension-free scheme starts where pucker did; fire and cg get the same initial nodes
@@ -372,7 +424,7 @@ static int run_case(long R, state_kind st, const char *lmp)
     write_data(m, x0, data, rest_of);
     const char *styles[3] = {"fire", "cg", "fire+box"};
     /* the tension-free scheme takes minutes per state at R = 48 already: R = 48 only */
-    int n_styles = R <= LMP_BOX_MAX_R ? 3 : 2;
+    int n_styles = R <= LMP_BOX_MAX_R && !no_box ? 3 : 2;
     for (int s = 0; s < n_styles; s++) {
         int tension_free = s == 2;
         snprintf(in, sizeof in, WORKDIR "/%s-R%ld-%d.in", state_name[st], R, s);
@@ -396,11 +448,16 @@ static int run_case(long R, state_kind st, const char *lmp)
             continue;
         }
         double lmp_cpu = lr.cpu_seconds;
-        printf("| %-7s | %3ld | %6zu | %7.3f | %7.3f | %7.3f | %5ld | %7.1e | %-8s | %7.2f | "
-               "%7.2f | %6ld | %7.1e | %5.1f | %5.1f | %5.1f | %.1e |\n",
-               state_name[st], R, nn, res.seconds, pk_cpu, pk_wall2, res.evaluations,
-               res.max_grad, styles[s], lr.seconds, lmp_cpu, lr.evaluations, lr.fmax,
-               lr.seconds / res.seconds, lmp_cpu / pk_cpu, lr.seconds / pk_wall2, rel);
+        for (int k = 0; k < N_PK; k++) {
+            const pk_run *q = &pr[k];
+            double relk = fabs(lr.energy - q->energy) / fabs(q->energy);
+            printf("| %-7s | %3ld | %6zu | %-6s | %7.3f | %7.3f | %6.3f | %7.3f | %5ld | %7.1e | "
+                   "%-8s | %7.2f | %7.2f | %6ld | %7.1e | %5.1f | %5.1f | %5.1f | %5.1f | %.1e |\n",
+                   state_name[st], R, nn, pk_method_name(q->method), q->wall, q->cpu, q->setup,
+                   q->wall2, q->evals, q->grad, styles[s], lr.seconds, lmp_cpu, lr.evaluations,
+                   lr.fmax, lr.seconds / q->wall, lmp_cpu / q->cpu, lmp_cpu / (q->cpu + q->setup),
+                   lr.seconds / q->wall2, relk);
+        }
     }
 done:
     fflush(stdout);
@@ -676,6 +733,8 @@ int main(int argc, char **argv)
             main_table = 0;
         else if (strcmp(argv[a], "--no-near") == 0)
             near = 0;
+        else if (strcmp(argv[a], "--no-box") == 0)
+            no_box = 1;
         else if (strcmp(argv[a], "--gamma-c") == 0 && a + 1 < argc) {
             char *end;
             gamma_c = strtod(argv[++a], &end);
@@ -685,7 +744,7 @@ int main(int argc, char **argv)
             }
         } else {
             fprintf(stderr, "usage: bench_lammps [--quick] [--lmp PATH] [--near-only | --no-near] "
-                            "[--gamma-c G]\n");
+                            "[--no-box] [--gamma-c G]\n");
             return 2;
         }
     }
@@ -718,12 +777,14 @@ int main(int argc, char **argv)
            "times its CPU use); pucker's are the fastest of %d runs, on one thread and (2 thr s) "
            "with each evaluation split over two threads; the ratios are LAMMPS over pucker. Load "
            "average at the start: %.2f on %ld cores.\n\n",
-           PK_REPEAT,
-           load_average(), sysconf(_SC_NPROCESSORS_ONLN));
-    printf("| state   |   R |  nodes | pucker s |  CPU s | 2 thr s | evals | max grad | LAMMPS   |  "
-           "    s |  CPU s |  evals | max force | wall x | CPU x | wall x 2 thr | rel dE |\n");
-    printf("|---------|----:|-------:|---------:|-------:|--------:|------:|---------:|----------|--"
-           "-----:|-------:|-------:|----------:|-------:|------:|-------------:|-------:|\n");
+           PK_REPEAT, load_average(), sysconf(_SC_NPROCESSORS_ONLN));
+    printf(
+        "| state   |   R |  nodes | pucker | pucker s |  CPU s | setup CPU s | 2 thr s | evals | "
+        "max grad | LAMMPS   |      s |  CPU s |  evals | max force | wall x | CPU x | CPU x "
+        "with setup | wall x 2 thr | rel dE |\n");
+    printf("|---------|----:|-------:|--------|---------:|-------:|------:|--------:|------:|------"
+           "---:|----------|-------:|-------:|-------:|----------:|-------:|------:|------:|------"
+           "-------:|-------:|\n");
     long Rs[2] = {48, 96};
     for (int i = 0; i < (quick ? 1 : 2); i++)
         for (int s = 0; s < 3; s++)

@@ -2,9 +2,10 @@
  * ferro, striped and zigzag (4,4) arrays, eps = 0.1, at gamma = 18 and at 1.02 gamma_c (gamma_c
  * the zigzag pattern's threshold at R = 48, docs/performance.md; --gamma-c G), hexagonal domains
  * of radius R, from the patterns at dz = 0.1, nodes and cell to max |dE/dx| <= 1e-10, one thread.
- * Per run: evaluations, iterations, wall and CPU seconds (the preconditioned methods' include
- * building and factorising the preconditioner, shown apart as "setup s"), the final max gradient
- * and the energy relative to FIRE's. Then the exponent p of evaluations ~ N^p per method and
+ * Per run: evaluations, iterations, wall and CPU seconds of the run, the CPU seconds of making
+ * the relaxer ("setup": for plbfgs and pfire building and factorising the preconditioner; a
+ * relaxer is made once per model and run many times), the final max gradient and the energy
+ * relative to FIRE's. Then the exponent p of evaluations ~ N^p per method and
  * state (least squares over the sizes). NLopt's L-BFGS runs up to R = 48 only (run time).
  * Usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G]. */
 #include <math.h>
@@ -46,16 +47,19 @@ static run_out run(const pk_model *m, const double *x0, pk_method method)
     ro.grad_tol = TOL;
     pk_err err;
     pk_relax_result res;
-    if (method == PK_METHOD_PLBFGS || method == PK_METHOD_PFIRE) {
-        double t0 = now();
-        pk_precond *p = pk_precond_create(m, NULL, &err);
-        o.setup = now() - t0;
-        pk_precond_destroy(p);
+    /* the relaxer is made once and may run many times: its setup (for plbfgs and pfire the
+     * preconditioner's assembly, CHOLMOD analysis and factorisation) is timed apart */
+    double c0 = cpu_now();
+    pk_relaxer *r = pk_precond_relaxer_create(m, &ro, NULL, &err);
+    o.setup = cpu_now() - c0;
+    int rc = PK_ENOMEM;
+    if (r) {
+        double c1 = cpu_now(), t1 = now();
+        rc = pk_relaxer_run(r, x, &res, &err);
+        o.cpu = cpu_now() - c1;
+        o.wall = now() - t1;
+        pk_relaxer_destroy(r);
     }
-    double c0 = cpu_now(), t0 = now();
-    int rc = pk_relax_precond(m, x, &ro, NULL, &res, &err);
-    o.cpu = cpu_now() - c0;
-    o.wall = now() - t0;
     if (rc != PK_OK) {
         fprintf(stderr, "bench_precond: %s: %s\n", pk_method_name(method), err.msg);
     } else {
@@ -105,13 +109,14 @@ int main(int argc, char **argv)
     printf("## Preconditioned relaxation: (4,4) arrays, eps = %g, nodes and cell to max |dE/dx| "
            "<= %g, one thread (OpenBLAS too)\n\n",
            EPS, TOL);
-    printf("Load average at the start: %.2f. Setup s: building and factorising the "
-           "preconditioner (included in s and CPU s). rel dE: |E - E_fire| / E_fire.\n\n",
+    printf("Load average at the start: %.2f. s, CPU s: the run; setup CPU s: making the relaxer "
+           "(plbfgs, pfire: the preconditioner's assembly, analysis and factorisation), once per "
+           "model. rel dE: |E - E_fire| / E_fire. / fire: CPU of the run, and of run + setup, "
+           "over FIRE's run.\n\n",
            load_average());
-    printf(
-        "| gamma | state | R | nodes | method | evals | iters | s | CPU s | setup s | max grad | "
-        "rel dE | evals / fire | CPU / fire |\n");
-    printf("|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    printf("| gamma | state | R | nodes | method | evals | iters | s | CPU s | setup CPU s | max "
+           "grad | rel dE | evals / fire | CPU / fire | CPU+setup / fire |\n");
+    printf("|---:|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     static long evals[2][3][4][MAX_SIZES];
     static double nodes[MAX_SIZES];
     int rc = 0;
@@ -148,10 +153,11 @@ int main(int argc, char **argv)
                     evals[gi][st][k][si] = o.evals;
                     double rel = fabs(o.energy - fire.energy) / fabs(fire.energy);
                     printf("| %.4g | %s | %ld | %zu | %s | %ld | %ld | %.3f | %.3f | %.3f | %.1e | "
-                           "%.1e | %.2f | %.2f |\n",
+                           "%.1e | %.3f | %.2f | %.2f |\n",
                            gammas[gi], states[st], R, pk_model_n_nodes(m),
                            pk_method_name(methods[k]), o.evals, o.iters, o.wall, o.cpu, o.setup,
-                           o.grad, rel, (double)o.evals / (double)fire.evals, o.cpu / fire.cpu);
+                           o.grad, rel, (double)o.evals / (double)fire.evals, o.cpu / fire.cpu,
+                           (o.cpu + o.setup) / fire.cpu);
                     fflush(stdout);
                 }
                 free(x0);
