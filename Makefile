@@ -18,6 +18,7 @@
 #                   scratch copy (build-mutate/; long: about a minute per mutant; MUTANTS="id ...")
 #   make coverage   line coverage of src/ and src/cli/ by make test (gcovr; build-cov/)
 #   make deps       install the Debian packages the build needs (as root)
+#   WERROR=1        (with any build target) warnings are errors, as in CI (.ci/run)
 # Only deps, demo and test (and the targets that call them: check-asan, bench, fuzz) run
 # scripts/ensure-deps.sh; a plain make never installs packages.
 
@@ -26,7 +27,15 @@ CXX ?= c++
 CFLAGS ?= -O2 -g
 BUILD ?= build
 PUCKER_BIN ?= pucker
-override CFLAGS += -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -MMD -MP -Iinclude -Isrc
+# Warnings: -Wall -Wextra plus the stricter set below; WERROR=1 (CI, .ci/run) makes them errors.
+WARNINGS := -Wall -Wextra -Wshadow -Wcast-qual -Wstrict-prototypes -Wmissing-prototypes -Wformat=2
+WERROR ?= 0
+ifeq ($(WERROR),1)
+WARNINGS += -Werror
+else ifneq ($(WERROR),0)
+$(error WERROR must be 1 or 0 (got '$(WERROR)'))
+endif
+override CFLAGS += -std=c11 $(WARNINGS) -D_DEFAULT_SOURCE -MMD -MP -Iinclude -Isrc
 
 # -- version (from include/pucker/version.h) and the shared library's names --
 VERSION := $(shell sed -n 's/^\#define PUCKER_VERSION "\(.*\)"/\1/p' include/pucker/version.h)
@@ -162,10 +171,11 @@ LIB_CFLAGS := -fPIC -fno-semantic-interposition
 $(LIB_OBJ): override CFLAGS += $(LIB_CFLAGS)
 
 # Objects are rebuilt when the compiler or its flags change (e.g. a tree built before the
-# library was position-independent): $(BUILD)/.flags holds the last command line.
+# library was position-independent): $(BUILD)/.flags holds the last command line. -Werror
+# changes no object, so WERROR=1 and a plain make share one build.
 $(BUILD)/.flags: FORCE
 	@mkdir -p $(BUILD)
-	@echo '$(CC) $(CFLAGS) $(LIB_CFLAGS)' > $@.tmp
+	@echo '$(CC) $(filter-out -Werror,$(CFLAGS)) $(LIB_CFLAGS)' > $@.tmp
 	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
 $(LIB_OBJ) $(CLI_OBJ): $(BUILD)/.flags
 

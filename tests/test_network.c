@@ -6,6 +6,7 @@
 #include <hdf5.h>
 #include <hdf5_hl.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,10 +19,25 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300];
 
-static void sh(const char *fmt, const char *a, const char *b)
+/* dst = tmpl with its one "%s" replaced by arg (the tables' command templates are data, not
+ * format strings). */
+static void subst(char *dst, size_t cap, const char *tmpl, const char *arg)
+{
+    const char *at = strstr(tmpl, "%s");
+    if (!at)
+        snprintf(dst, cap, "%s", tmpl);
+    else
+        snprintf(dst, cap, "%.*s%s%s", (int)(at - tmpl), tmpl, arg, at + 2);
+}
+
+static void sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static void sh(const char *fmt, ...)
 {
     char args[1024], out[1 << 14];
-    snprintf(args, sizeof args, fmt, a, b);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(args, sizeof args, fmt, ap);
+    va_end(ap);
     int st = tu_run_cli(args, out, sizeof out);
     if (st != 0)
         fail_msg("'%s': exit %d: %s", args, st, out);
@@ -58,10 +74,12 @@ static int setup(void **state)
     snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
     snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
     snprintf(net3, sizeof net3, "%s/n3.h5", dir);
-    const char *en = "enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish "
-                     "--threads 1 --quiet --catalog %s";
-    sh(en, "2", cat2);
-    sh(en, "3", cat3);
+#define ENUMERATE_FMT                                                                              \
+    "enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish "                \
+    "--threads 1 --quiet --catalog %s"
+    sh(ENUMERATE_FMT, "2", cat2);
+    sh(ENUMERATE_FMT, "3", cat3);
+#undef ENUMERATE_FMT
     if (copy(cat3, net3) != 0)
         return -1;
     sh("connect %s --threads 2 --quiet%s", net3, "");
@@ -370,7 +388,7 @@ static void test_bad_input(void **state)
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         size_t n0 = 0, n1 = 0;
         unsigned char *before = slurp(cases[i].file, &n0);
-        snprintf(args, sizeof args, cases[i].cmd, cases[i].file);
+        subst(args, sizeof args, cases[i].cmd, cases[i].file);
         int st = tu_run_cli(args, out, sizeof out);
         if (st != 2 || !strstr(out, cases[i].msg))
             fail_msg("'%s': exit %d, want 2 and '%s'; got: %s", args, st, cases[i].msg, out);

@@ -173,7 +173,7 @@ void cli_model_opts_init(cli_model_opts *o);
 void cli_model_opts_free(cli_model_opts *o);
 /* Build the model the flags describe (defaults filled in). Prints the error and returns NULL on
  * failure. */
-pk_model *cli_model_build(const char *cmd, cli_model_opts *o);
+pk_model *cli_model_build(const char *cmd, const cli_model_opts *o);
 /* gamma and kappa_tilde actually used (after defaults), for reports. */
 double cli_model_gamma(const cli_model_opts *o);
 double cli_model_kappa_tilde(const cli_model_opts *o);

@@ -391,7 +391,7 @@ double cli_model_gamma(const cli_model_opts *o)
     return o->default_gamma;
 }
 
-pk_model *cli_model_build(const char *cmd, cli_model_opts *o)
+pk_model *cli_model_build(const char *cmd, const cli_model_opts *o)
 {
     if (o->hex_R && o->lattice != PK_LATTICE_TRI) {
         cli_error(cmd, "--hex is the hexagonal domain of the triangular host; with --lattice "

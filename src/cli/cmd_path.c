@@ -70,7 +70,7 @@ int cli_landscape_endpoint(const char *cmd, const char *flag, const char *spec, 
         return CLI_OK;
     }
     if (!*model) {
-        *model = cli_model_build(cmd, (cli_model_opts *)mo);
+        *model = cli_model_build(cmd, mo);
         if (!*model)
             return CLI_USAGE;
     }

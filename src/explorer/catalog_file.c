@@ -277,8 +277,10 @@ static hid_t xfer_plist(void)
     return dx;
 }
 
-/* Read or write rows [off, off + n) of the 1-D table d with memory type mtype. */
-static int rows_io(hid_t d, hid_t mtype, size_t off, size_t n, void *buf, int writing, char *why)
+/* Write (writing) rows [off, off + n) of the 1-D table d with memory type mtype from wbuf, or
+ * read them into rbuf. */
+static int rows_io(hid_t d, hid_t mtype, size_t off, size_t n, const void *wbuf, void *rbuf,
+                   int writing, char *why)
 {
     if (n == 0)
         return 0;
@@ -291,7 +293,7 @@ static int rows_io(hid_t d, hid_t mtype, size_t off, size_t n, void *buf, int wr
     hid_t ms = H5Screate_simple(1, cnt, NULL), dx = xfer_plist();
     int rc = -1;
     if (ms >= 0 && dx >= 0 && H5Sselect_hyperslab(fs, H5S_SELECT_SET, o, NULL, cnt, NULL) >= 0 &&
-        (writing ? H5Dwrite(d, mtype, ms, fs, dx, buf) : H5Dread(d, mtype, ms, fs, dx, buf)) >= 0)
+        (writing ? H5Dwrite(d, mtype, ms, fs, dx, wbuf) : H5Dread(d, mtype, ms, fs, dx, rbuf)) >= 0)
         rc = 0;
     else
         pk_cat_why_h5(why);
@@ -305,12 +307,12 @@ static int rows_io(hid_t d, hid_t mtype, size_t off, size_t n, void *buf, int wr
 
 int pk_cat_write_rows(hid_t d, hid_t mtype, size_t off, size_t n, const void *buf, char *why)
 {
-    return rows_io(d, mtype, off, n, (void *)buf, 1, why); /* H5Dwrite does not modify buf */
+    return rows_io(d, mtype, off, n, buf, NULL, 1, why);
 }
 
 int pk_cat_read_rows(hid_t d, hid_t mtype, size_t off, size_t n, void *buf, char *why)
 {
-    return rows_io(d, mtype, off, n, buf, 0, why);
+    return rows_io(d, mtype, off, n, NULL, buf, 0, why);
 }
 
 /* Push everything written so far to the kernel, and with sync to the disk. */

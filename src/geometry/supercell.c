@@ -275,9 +275,9 @@ pk_cell pk_superlattice_cell_of_hnf(const pk_superlattice *sl, pk_hnf h)
                        {-A2[0], -A2[1], A1[0], A1[1]}};
     int best = 0;
     for (int k = 1; k < 4; k++) {
-        long *a = cand[k], *b = cand[best];
-        int qa = a[0] > 0 && a[1] >= 0, qb = b[0] > 0 && b[1] >= 0;
-        long na = host_dot2(sl->kind, a, a), nb = host_dot2(sl->kind, b, b);
+        long *a = cand[k], *c_best = cand[best];
+        int qa = a[0] > 0 && a[1] >= 0, qb = c_best[0] > 0 && c_best[1] >= 0;
+        long na = host_dot2(sl->kind, a, a), nb = host_dot2(sl->kind, c_best, c_best);
         if (qa != qb ? qa > qb : na < nb)
             best = k;
     }

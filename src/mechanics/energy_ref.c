@@ -104,8 +104,8 @@ static ALWAYS_INLINE double kernel_body(const pk_energy_topology *t, pk_energy_w
     double k = t->k, kt = t->kt;
     double *restrict normal = ws->normal, *restrict gn = ws->gnorm;
     const double *restrict rest = t->rest;
-    const pk_deformation dl = *dp; /* a local copy: the stores to gp cannot alias it */
-    const pk_deformation *d = &dl;
+    const pk_deformation d_copy = *dp; /* a local copy: the stores to gp cannot alias it */
+    const pk_deformation *d = &d_copy;
     if (want_grad) {
         memset(gp, 0, 3 * nn * sizeof *gp);
         V[0][0] = V[0][1] = V[1][0] = V[1][1] = 0.0;

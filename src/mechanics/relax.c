@@ -275,7 +275,7 @@ static void fire_move_rows(void *ctx, long r0, long r1)
 
 /* Evaluate at x into g, mask g as the options say, scale its cell part, and form FIRE's sums. */
 static double fire_eval(pk_relaxer *ob, fire_rows *fr, long n_rows, const double *x, double *g,
-                        const double *v, fire_sums *s)
+                        double *v, fire_sums *s)
 {
     size_t nn3 = 3 * ob->n_nodes;
     double e = pk_energy_eval(ob->ev, x, g, NULL);
@@ -283,7 +283,7 @@ static double fire_eval(pk_relaxer *ob, fire_rows *fr, long n_rows, const double
     if (ob->opts->fix_cell)
         g[nn3] = g[nn3 + 1] = g[nn3 + 2] = 0.0;
     fr->g = g;
-    fr->v = (double *)v;
+    fr->v = v;
     pk_evaluator_parallel_rows(ob->ev, fire_sum_rows, fr);
     *s = fr->part[0];
     for (long r = 1; r < n_rows; r++) {

@@ -5,6 +5,7 @@
 
 #include <cholmod.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -217,7 +218,8 @@ size_t hs_chol_factor_nnz(const hs_chol *c)
 int hs_chol_solve(hs_chol *c, int kind, const double *B, size_t ncol, double *X, pk_err *err)
 {
     size_t n = c->A->nrow;
-    cholmod_dense bv = dense_view((double *)B, n, ncol); /* read only */
+    /* read only: cholmod_l_solve takes a non-const view (through uintptr_t, as -Wcast-qual asks) */
+    cholmod_dense bv = dense_view((double *)(uintptr_t)B, n, ncol);
     int lv = pk_omp_levels_off();
     cholmod_dense *Xd = cholmod_l_solve(CHOLMOD_A, c->L[kind], &bv, &c->cc);
     pk_omp_levels_restore(lv);
