@@ -160,6 +160,88 @@ static void test_r6_path_and_saddle(void **state)
     pk_model_destroy(m);
 }
 
+/* -- the fixed-cell problem (fix_cell): the cell of the up minimum kept, as LAMMPS' neb does --
+ * The down state on that cell is the mirror image z -> -z of up (the energy is even in z), and
+ * the saddle is the flat state relaxed in the plane on that cell, an independent relaxation. */
+static void test_r6_fixed_cell(void **state)
+{
+    (void)state;
+    pk_model *m = model_r6();
+    pk_err err = {0, ""};
+    size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
+    double e_up, e_flat_free;
+    double *x_up = relaxed(m, 0.1, 0, &e_up);
+    double *x_flat_free = relaxed(m, 0.0, 1, &e_flat_free);
+    double *x_down = malloc(n * sizeof *x_down), *x_flat = malloc(n * sizeof *x_flat);
+    assert_non_null(x_down);
+    assert_non_null(x_flat);
+    memcpy(x_down, x_up, n * sizeof *x_down);
+    memcpy(x_flat, x_up, n * sizeof *x_flat);
+    for (size_t i = 0; i < nn; i++) {
+        x_down[3 * i + 2] = -x_up[3 * i + 2];
+        x_flat[3 * i + 2] = 0.0;
+    }
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.flat = 1;
+    ro.fix_cell = 1;
+    ro.grad_tol = 1e-11; /* as relaxed(): energy error far below 1e-9 */
+    pk_relax_result rr;
+    assert_int_equal(pk_relax(m, x_flat, &ro, &rr, &err), PK_OK);
+    assert_true(rr.converged);
+    double e_flat = rr.energy;
+    /* the test data: the up cell is not the flat state's tension-free cell, so the fixed-cell
+     * barrier differs from the tension-free one (E_flat by 2.6e-2 relative here) */
+    assert_true(e_flat > e_flat_free * (1.0 + 1e-3));
+
+    pk_neb_opts no = pk_neb_opts_default();
+    no.fix_cell = 1;
+    pk_neb *b = pk_neb_create(m, &no, &err);
+    assert_non_null(b);
+    pk_neb_result nr;
+    if (pk_neb_run(b, x_up, x_down, &nr, &err) != PK_OK)
+        fail_msg("neb: %s", err.msg);
+    assert_int_equal(nr.status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(nr.saddle.index, 1);
+    assert_true(nr.saddle.index_exact);
+    assert_true(nr.saddle.max_grad <= 1e-10);          /* issue 13 */
+    assert_close(nr.saddle.energy, e_flat, 1e-9, 0.0); /* issue 13's 1e-9 */
+    assert_close(nr.barrier_forward, e_flat - e_up, 1e-9, 0.0);
+    /* the cell is the up state's, bit for bit */
+    assert_memory_equal(pk_neb_saddle(b) + 3 * nn, x_up + 3 * nn, 3 * sizeof(double));
+
+    pk_saddle_opts so = pk_saddle_opts_default();
+    so.fix_cell = 1;
+    pk_saddle *s = pk_saddle_create(m, &so, &err);
+    assert_non_null(s);
+    size_t flip = 0;
+    pk_saddle_result sr;
+    if (pk_saddle_run(s, x_up, &flip, 1, &sr, &err) != PK_OK)
+        fail_msg("saddle: %s", err.msg);
+    assert_int_equal(sr.status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(sr.saddle.index, 1);
+    assert_true(sr.saddle.index_exact);
+    assert_true(sr.saddle.max_grad <= 1e-10);
+    assert_close(sr.saddle.energy, e_flat, 1e-9, 0.0);
+    assert_close(sr.saddle.energy, nr.saddle.energy, 1e-9, 0.0);
+    for (int w = -1; w <= 1; w++)
+        assert_memory_equal(pk_saddle_state(s, w) + 3 * nn, x_up + 3 * nn, 3 * sizeof(double));
+    /* the other minimum is the mirror image of up: same energy */
+    assert_close(sr.energy_to, e_up, 1e-9, 0.0);
+
+    /* endpoints on different cells are refused */
+    x_down[3 * nn] += 1e-3;
+    assert_int_equal(pk_neb_run(b, x_up, x_down, &nr, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "different cells"));
+
+    pk_saddle_destroy(s);
+    pk_neb_destroy(b);
+    free(x_up);
+    free(x_down);
+    free(x_flat);
+    free(x_flat_free);
+    pk_model_destroy(m);
+}
+
 /* -- determinism: the same bits for one and two threads -- */
 
 static void test_threads_same_bits(void **state)
@@ -361,8 +443,9 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_neb_force_by_hand), cmocka_unit_test(test_r6_path_and_saddle),
-        cmocka_unit_test(test_threads_same_bits), cmocka_unit_test(test_bad_input_library),
-        cmocka_unit_test(test_cli_bad_input),     cmocka_unit_test(test_cli_json),
+        cmocka_unit_test(test_r6_fixed_cell),     cmocka_unit_test(test_threads_same_bits),
+        cmocka_unit_test(test_bad_input_library), cmocka_unit_test(test_cli_bad_input),
+        cmocka_unit_test(test_cli_json),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

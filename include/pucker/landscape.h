@@ -73,7 +73,10 @@ typedef struct {
                              translation) are the same minimum; default 1e-4 */
     int refine;           /* refine the climbing image with Newton and prove it; default 1 */
     pk_refine_opts newton;
-    int threads; /* threads per energy evaluation (pk_evaluator_set_threads); 1 */
+    int threads;  /* threads per energy evaluation (pk_evaluator_set_threads); 1 */
+    int fix_cell; /* 1: the strains stay at the endpoints' (which must be equal): the fixed-cell
+                     problem (LAMMPS' neb), every gradient, step and proof on the nodes only
+                     (pk_hessian_opts' fix_cell); default 0 (tension-free cell) */
 } pk_neb_opts;
 
 pk_neb_opts pk_neb_opts_default(void);
@@ -170,8 +173,10 @@ typedef struct {
                              there displaced by descent_step along +, then -, its negative mode
                              closest to zero; default 1 */
     pk_refine_opts newton;
-    int threads; /* threads per energy evaluation; 1. The strains move with mass J^2, J as
-                    pk_neb_opts' automatic strain_weight */
+    int threads;  /* threads per energy evaluation; 1. The strains move with mass J^2, J as
+                     pk_neb_opts' automatic strain_weight */
+    int fix_cell; /* 1: the strains stay at the start's (the fixed-cell problem), the saddle and
+                     both minima on the nodes only, as pk_neb_opts' fix_cell; default 0 */
 } pk_saddle_opts;
 
 pk_saddle_opts pk_saddle_opts_default(void);

@@ -17,8 +17,9 @@ static const cli_spec saddle_help = {
               "saddle, refine it by Newton steps with the exact Hessian and prove that it has\n"
               "exactly one negative eigenvalue; then descend along -/+ that mode to the two\n"
               "minima it joins (docs/landscape.md).\n\n",
-    .after = "\nExit status: 0 every run found a proved index-1 saddle, 1 a search failed or found\n"
-             "another index (reported), 2 bad usage or input (no file written).\n"};
+    .after =
+        "\nExit status: 0 every run found a proved index-1 saddle, 1 a search failed or found\n"
+        "another index (reported), 2 bad usage or input (no file written).\n"};
 
 /* "i,j,k" -> list of distinct indices < n_imp (checked by the library too; here for the flag). */
 static int parse_flips(const char *cmd, const char *s, size_t n_imp, size_t *out, size_t *n_out)
@@ -241,6 +242,9 @@ int cmd_saddle(int argc, char **argv)
          .help = "Newton target for the saddle: max |grad| (default 1e-10)"},
         {"max-evals", CLI_INT, CLI_DEST(so.max_evals), CLI_CLOSED, CLI_CLOSED, 1, 2000000000.0,
          .arg = "N", .help = "evaluation budget of the mode following (default 20000)"},
+        CLI_ON("fix-cell", so.fix_cell,
+               "keep the start's cell: saddle and minima on the nodes only\n"
+               "(the fixed-cell problem; default: tension-free cell)"),
         {.kind = CLI_SECTION, .help = "Output:"},
         CLI_ON("json", json,
                "one JSON object on stdout (several flips: the lowest barrier\n"

@@ -52,7 +52,11 @@ void lsc_core_free(lsc_core *c)
 double lsc_eval(lsc_core *c, const double *x, double *g)
 {
     c->evaluations++;
-    return pk_energy_eval(c->ev, x, g, NULL);
+    double e = pk_energy_eval(c->ev, x, g, NULL);
+    if (g && c->fix_cell)
+        for (int k = 0; k < 3; k++)
+            g[3 * c->n_nodes + k] = 0.0;
+    return e;
 }
 
 double lsc_max_abs(size_t n, const double *v)

@@ -22,6 +22,8 @@ typedef struct {
     double *t, *tw, *tz; /* q_cap^2, q_cap, q_cap^2: the tridiagonal problem */
     long evaluations;
     long factorizations;
+    int fix_cell; /* strains frozen: lsc_eval zeroes their gradient, every Hessian operation
+                     uses pk_hessian_opts' fix_cell; set by the run functions */
 } lsc_core;
 
 /* Set up evaluator (threads), Hessian and workspace. PK_OK, PK_ENOMEM, PK_EINVAL, PK_ELIB. */
@@ -33,7 +35,8 @@ void lsc_core_free(lsc_core *c);
 int lsc_check_create(const pk_model *m, const void *opts, size_t fixed_node, const char *who,
                      pk_err *err);
 
-/* Energy and gradient (g may be NULL), counted in c->evaluations. */
+/* Energy and gradient (g may be NULL; its strain components are 0 when c->fix_cell), counted
+ * in c->evaluations. */
 double lsc_eval(lsc_core *c, const double *x, double *g);
 
 /* max |v_i| over n entries (+inf if one is not finite). */

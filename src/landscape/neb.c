@@ -62,6 +62,7 @@ pk_neb_opts pk_neb_opts_default(void)
     o.refine = 1;
     o.newton = pk_refine_opts_default();
     o.threads = 1;
+    o.fix_cell = 0;
     return o;
 }
 
@@ -93,6 +94,8 @@ int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "same_tol must be > 0 (got %g)", o->same_tol);
     if (o->threads < 1 || o->threads > 64)
         return pk_err_set(err, PK_EINVAL, "threads must be in 1..64 (got %d)", o->threads);
+    if (o->fix_cell != 0 && o->fix_cell != 1)
+        return pk_err_set(err, PK_EINVAL, "fix_cell must be 0 or 1 (got %d)", o->fix_cell);
     return refine_opts_check(&o->newton, err);
 }
 
@@ -360,6 +363,17 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
     size_t n = b->n_dof;
     int ni = b->n_img;
     size_t fixed = b->o.newton.fixed_node;
+    b->core.fix_cell = b->o.fix_cell;
+    if (b->o.fix_cell) {
+        /* one cell for the whole band: the strains are not path variables */
+        size_t n3 = 3 * b->n_nodes;
+        for (int k = 0; k < 3; k++)
+            if (x_from[n3 + k] != x_to[n3 + k])
+                return pk_err_set(err, PK_EINVAL,
+                                  "fix_cell: the endpoints have different cells (strain %d: %.17g "
+                                  "and %.17g)",
+                                  k, x_from[n3 + k], x_to[n3 + k]);
+    }
     /* -- endpoints: proved minima, not the same one -- */
     int rc = lsc_check_minimum(&b->core, x_from, b->o.endpoint_tol, fixed, "endpoint 'from'",
                                &res->from, err);

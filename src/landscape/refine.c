@@ -10,11 +10,12 @@
 #include "landscape/landscape_internal.h"
 #include "util/dense_internal.h"
 
-static pk_hessian_opts hess_opts(size_t fixed_node)
+static pk_hessian_opts hess_opts(const lsc_core *c, size_t fixed_node)
 {
     pk_hessian_opts ho = pk_hessian_opts_default();
     ho.fixed_node = fixed_node;
     ho.n_eigen = 2;
+    ho.fix_cell = c->fix_cell;
     return ho;
 }
 
@@ -22,7 +23,7 @@ int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, 
                pk_err *err)
 {
     size_t n = c->n_dof;
-    pk_hessian_opts ho = hess_opts(o->fixed_node);
+    pk_hessian_opts ho = hess_opts(c, o->fixed_node);
     *converged = 0;
     *iterations = 0;
     double e = lsc_eval(c, x, c->g);
@@ -83,13 +84,16 @@ int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *in
     pk_energy_parts parts;
     c->evaluations++;
     info->energy = pk_energy_eval(c->ev, x, c->g, &parts);
+    if (c->fix_cell)
+        for (int k = 0; k < 3; k++)
+            c->g[3 * c->n_nodes + k] = 0.0;
     info->parts = parts;
     info->max_grad = lsc_max_abs(n, c->g);
     info->index = -1;
     info->lowest_eigenvalue = NAN;
     info->ln_prod_positive = NAN;
     /* the lowest eigenpair (shift-invert Lanczos), then the exact count with it as the hint */
-    pk_hessian_opts ho = hess_opts(fixed_node);
+    pk_hessian_opts ho = hess_opts(c, fixed_node);
     pk_hessian_result hr;
     double *m = mode ? mode : c->r;
     int rc = pk_hessian_check(c->h, x, &ho, &hr, m, NULL, err);
@@ -136,7 +140,7 @@ int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *in
 int lsc_count_negative(lsc_core *c, const double *x, const double *hint, long *n_negative,
                        pk_err *err)
 {
-    pk_hessian_opts ho = hess_opts(0);
+    pk_hessian_opts ho = hess_opts(c, 0);
     pk_hessian_inertia in;
     int rc = pk_hessian_factor(c->h, x, &ho, hint, hint != NULL, &in, err);
     c->factorizations += in.factorizations;
@@ -151,7 +155,7 @@ int lsc_count_negative(lsc_core *c, const double *x, const double *hint, long *n
 
 int lsc_check_mode(lsc_core *c, const double *x, double *mode, double *lambda, pk_err *err)
 {
-    pk_hessian_opts ho = hess_opts(0);
+    pk_hessian_opts ho = hess_opts(c, 0);
     ho.n_eigen = 1;
     ho.want_index = 0;
     pk_hessian_result hr;
@@ -196,7 +200,7 @@ int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, doub
     int rc = grow_basis(c, m, err);
     if (rc != PK_OK)
         return rc;
-    pk_hessian_opts ho = hess_opts(0);
+    pk_hessian_opts ho = hess_opts(c, 0);
     if (inverse) {
         pk_hessian_inertia in;
         rc = pk_hessian_factor(c->h, x, &ho, NULL, 0, &in, err);
@@ -210,11 +214,15 @@ int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, doub
     double *q0 = c->q;
     memcpy(q0, v, n * sizeof *q0);
     lsc_remove_mean(nn, q0);
+    if (c->fix_cell) /* frozen strains: the Krylov space stays on the nodes */
+        memset(q0 + 3 * nn, 0, 3 * sizeof *q0);
     double nq = sqrt(lsc_dot(n, q0, q0));
     if (!(nq > 0.0)) {
         for (size_t k = 0; k < n; k++)
             q0[k] = (k % 3 == 2 ? 1.0 : 0.1) * (double)(1 + (k * 7919) % 13);
         lsc_remove_mean(nn, q0);
+        if (c->fix_cell)
+            memset(q0 + 3 * nn, 0, 3 * sizeof *q0);
         nq = sqrt(lsc_dot(n, q0, q0));
     }
     for (size_t k = 0; k < n; k++)

@@ -41,6 +41,7 @@ pk_saddle_opts pk_saddle_opts_default(void)
     o.relax_tol = 1e-6;
     o.newton = pk_refine_opts_default();
     o.threads = 1;
+    o.fix_cell = 0;
     return o;
 }
 
@@ -75,6 +76,8 @@ int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "relax_tol must be > 0 (got %g)", o->relax_tol);
     if (o->threads < 1 || o->threads > 64)
         return pk_err_set(err, PK_EINVAL, "threads must be in 1..64 (got %d)", o->threads);
+    if (o->fix_cell != 0 && o->fix_cell != 1)
+        return pk_err_set(err, PK_EINVAL, "fix_cell must be 0 or 1 (got %d)", o->fix_cell);
     if (!(o->newton.grad_tol > 0.0) || o->newton.max_iter < 1 || !(o->newton.max_step > 0.0))
         return pk_err_set(err, PK_EINVAL, "Newton options: grad_tol %g, max_iter %d, max_step %g",
                           o->newton.grad_tol, o->newton.max_iter, o->newton.max_step);
@@ -365,6 +368,7 @@ static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
     pk_relax_opts ro = pk_relax_opts_default();
     ro.grad_tol = s->o.relax_tol;
     ro.threads = s->o.threads;
+    ro.fix_cell = s->o.fix_cell;
     pk_relax_result rr;
     int rc = pk_relax(c->m, x, &ro, &rr, err);
     if (rc != PK_OK)
@@ -436,6 +440,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
     lsc_core *c = &s->core;
     c->evaluations = 0;
     c->factorizations = 0;
+    c->fix_cell = s->o.fix_cell;
     size_t n = s->n_dof, fixed = s->o.newton.fixed_node;
     /* -- the flips -- */
     if (n_flips == 0)
