@@ -302,5 +302,6 @@ int cmd_connect(int argc, char **argv);
 int cmd_export(int argc, char **argv);
 int cmd_kinetics(int argc, char **argv);
 int cmd_landscape(int argc, char **argv);
+int cmd_search(int argc, char **argv);
 
 #endif

@@ -5,8 +5,6 @@
 
 #include "cli.h"
 
-int cmd_search(int argc, char **argv); /* cmd_search.c */
-
 typedef struct {
     const char *name;
     cli_command_fn fn;
