@@ -1604,16 +1604,13 @@ static void test_cli(void **state)
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/pucker-catalog-XXXXXX");
-    return mkdtemp(dir) ? 0 : -1;
+    return tu_tmpdir_create(dir, sizeof dir, "catalog");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return tu_tmpdir_remove(dir);
 }
 
 int main(void)

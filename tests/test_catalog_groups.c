@@ -12,20 +12,18 @@
 #include "pucker/campaign.h"
 #include "pucker/catalog_groups.h"
 
-static char dir[] = "/tmp/pucker-groups-XXXXXX";
+static char dir[64];
 
 static int setup(void **state)
 {
     (void)state;
-    return mkdtemp(dir) ? 0 : -1;
+    return tu_tmpdir_create(dir, sizeof dir, "groups");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return tu_tmpdir_remove(dir);
 }
 
 /* Each of the fields that define the physics makes two records different; fields that do not

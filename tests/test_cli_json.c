@@ -13,7 +13,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-static char dir[] = "/tmp/pucker-json-XXXXXX";
+static char dir[64];
 
 /* Run `pucker ARGS` with stdout captured (stderr dropped), require exit status want_status, and
  * parse stdout as one JSON object; the test fails with the text and jansson's message if not. */
@@ -93,15 +93,13 @@ static json_t *array(const json_t *o, const char *key, size_t want_len)
 static int setup(void **state)
 {
     (void)state;
-    return mkdtemp(dir) ? 0 : -1;
+    return tu_tmpdir_create(dir, sizeof dir, "json");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[256];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return tu_tmpdir_remove(dir);
 }
 
 /* A flat eps = 0 sheet is the undeformed lattice: every bond at rest length, no bending, so its

@@ -23,16 +23,13 @@ static char dir[64];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/pucker-explore-XXXXXX");
-    return mkdtemp(dir) ? 0 : -1;
+    return tu_tmpdir_create(dir, sizeof dir, "explore");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return tu_tmpdir_remove(dir);
 }
 
 /* Work items of the named states of the lattice, each in its own period cell. */

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "pucker/landscape.h"
+#include "landscape/landscape_internal.h"
 #include "testutil.h"
 
 #define KT_R6 0.015169399110511

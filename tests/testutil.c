@@ -188,3 +188,20 @@ double tu_json_num(const json_t *o, const char *key)
         fail_msg("JSON member '%s' missing or not a number", key);
     return json_number_value(v);
 }
+
+int tu_tmpdir_create(char *dir, size_t cap, const char *tag)
+{
+    int len = snprintf(dir, cap, "/tmp/pucker-%s-XXXXXX", tag);
+    if (len < 0 || (size_t)len >= cap)
+        return -1;
+    return mkdtemp(dir) ? 0 : -1;
+}
+
+int tu_tmpdir_remove(const char *dir)
+{
+    char cmd[300];
+    int len = snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (len < 0 || (size_t)len >= sizeof cmd)
+        return -1;
+    return system(cmd) == 0 ? 0 : -1;
+}

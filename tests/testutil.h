@@ -40,6 +40,15 @@ int tu_run_cli(const char *args, char *out, size_t cap);
 /* The same with stderr discarded: out holds stdout only (for output that is parsed). */
 int tu_run_cli_stdout(const char *args, char *out, size_t cap);
 
+/* -- scratch directories (cmocka group setup and teardown) -- */
+
+/* Make a fresh directory /tmp/pucker-<tag>-XXXXXX and write its name into dir (cap bytes).
+ * Returns 0, or -1 when it cannot be made or does not fit. */
+int tu_tmpdir_create(char *dir, size_t cap, const char *tag);
+
+/* Remove directory dir and everything in it (rm -rf). Returns 0, or -1. */
+int tu_tmpdir_remove(const char *dir);
+
 /* -- parsed output: CSV by fields, JSON by jansson; each fails the test on malformed input -- */
 
 /* Data rows of CSV text: lines starting with '#' are comments, the first other line is the

@@ -38,18 +38,13 @@ double pk_energy_eval(pk_evaluator *ev, const double *x, double *grad, pk_energy
 /* Split each pk_energy_eval of this evaluator over n_threads threads (1 = the calling thread
  * only, the default). Results are bit-identical for every thread count. Threads are started here
  * and kept until the evaluator is destroyed or this is called again; between evaluations they
- * spin for about a millisecond, then sleep. Only the row kernel uses them (pk_evaluator_kernel);
+ * spin for about a millisecond, then sleep. Only the row kernel uses them (energy_internal.h);
  * at most one thread per lattice row is used. Returns PK_OK, PK_EINVAL (n_threads outside
  * 1..64), PK_ENOMEM, or PK_ELIB (a thread could not be started; the evaluator then runs on one
  * thread). */
 int pk_evaluator_set_threads(pk_evaluator *ev, int n_threads, pk_err *err);
 /* The thread count last set (1 by default). */
 int pk_evaluator_threads(const pk_evaluator *ev);
-/* Rows of the evaluator's work split: with the row kernel (pk_evaluator_kernel "rows") node
- * i*r + j is in row i of n_rows = n_nodes / r; otherwise one row holds every node. */
-long pk_evaluator_n_rows(const pk_evaluator *ev);
-/* Which kernel pk_energy_eval uses for this model: "rows" or "reference". */
-const char *pk_evaluator_kernel(const pk_evaluator *ev);
 
 /* Per-node split of the energy of x (not for hot loops): a bond's energy goes half to each end,
  * a hinge's energy one sixth to each of the six corners of its two faces. e_stretch and e_bend

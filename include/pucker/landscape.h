@@ -132,14 +132,6 @@ double pk_neb_image_arc(const pk_neb *b, int i);
 /* The refined saddle (n_dof doubles, borrowed as above). */
 const double *pk_neb_saddle(const pk_neb *b);
 
-/* The NEB force on interior image i of a band of n images y[0..n-1] (each n_dof doubles, the
- * metric coordinates: nodes as x, strains times J), from their energies e and gradients g (with
- * respect to y): the improved tangent, the spring force along it, the true force across it;
- * climb = 1 gives the climbing-image force -g + 2 (g.t) t instead. f and tangent (n_dof doubles,
- * tangent may be NULL) are the caller's. Exposed for tests. */
-void pk_neb_force(size_t n_dof, const double *const *y, const double *e, const double *const *g,
-                  int i, double spring, int climb, double *f, double *tangent);
-
 /* -- single-ended: min-mode following from a minimum -- */
 
 typedef struct {

@@ -13,6 +13,7 @@
 #include "pucker/spins.h"
 
 #include "cluster_internal.h"
+#include "ising_internal.h"
 
 pk_cluster_fit_opts pk_cluster_fit_opts_default(void)
 {
@@ -233,23 +234,21 @@ double pk_cluster_fit_predict(const pk_cluster_fit *fit, const double *features)
 
 /* -- predicted ground states among enumerated patterns -- */
 
-static void consider(pk_ising_prediction *best, size_t cap, size_t *nb, const char *key, double e)
+/* The cluster expansion's prediction: keys of patterns that are not flat. */
+typedef struct {
+    const pk_cluster_set *cs;
+    const pk_cluster_fit *fit;
+} cluster_model;
+
+static int cluster_predict(void *ctx, const char *key, double *e)
 {
-    for (size_t i = 0; i < *nb; i++)
-        if (strcmp(best[i].key, key) == 0)
-            return;
-    size_t pos = *nb;
-    while (pos > 0 && e < best[pos - 1].e_pred)
-        pos--;
-    if (pos >= cap)
-        return;
-    size_t last = *nb < cap ? *nb : cap - 1;
-    memmove(&best[pos + 1], &best[pos], (last - pos) * sizeof *best);
-    snprintf(best[pos].key, sizeof best[pos].key, "%s", key);
-    best[pos].name[0] = '\0';
-    best[pos].e_pred = e;
-    if (*nb < cap)
-        (*nb)++;
+    const cluster_model *cm = ctx;
+    double f[PK_CLUSTER_MAX_ORBITS];
+    int flat;
+    if (pk_cluster_features_key(cm->cs, key, f, &flat, NULL) != PK_OK || flat)
+        return 0;
+    *e = pk_cluster_fit_predict(cm->fit, f);
+    return 1;
 }
 
 long pk_cluster_ground_states(const pk_cluster_set *cs, const pk_cluster_fit *fit, size_t max_sites,
@@ -261,30 +260,6 @@ long pk_cluster_ground_states(const pk_cluster_set *cs, const pk_cluster_fit *fi
         return pk_err_set(err, PK_EINVAL, "ground-state search: 1..16 sites per cell (got %zu)",
                           max_sites);
     const pk_superlattice sl = *cluster_set_superlattice(cs);
-    pk_enum *en = pk_enum_create(&sl, max_sites, err);
-    if (!en)
-        return err ? err->code : PK_ENOMEM;
-    size_t nb = 0;
-    double f[PK_CLUSTER_MAX_ORBITS];
-    int flat;
-    for (size_t i = 0; i < pk_enum_n_patterns(en); i++) {
-        const pk_pattern *p = pk_enum_pattern(en, i);
-        if (pk_cluster_features_key(cs, p->key, f, &flat, NULL) == PK_OK && !flat)
-            consider(best, n_best, &nb, p->key, pk_cluster_fit_predict(fit, f));
-    }
-    pk_enum_destroy(en);
-    for (size_t i = 0; i < pk_spins_n_states(sl.kind); i++) {
-        const pk_spin_state *st = pk_spins_state(sl.kind, i);
-        signed char s[64];
-        char k[256];
-        pk_hnf h = pk_spins_state_period(st, s);
-        if (pk_pattern_canonical(&sl, h, s, NULL, NULL, k, sizeof k, NULL) == PK_OK &&
-            pk_cluster_features_key(cs, k, f, &flat, NULL) == PK_OK && !flat)
-            consider(best, n_best, &nb, k, pk_cluster_fit_predict(fit, f));
-    }
-    for (size_t i = 0; i < nb; i++) {
-        const char *name = pk_ising_state_name(sl.kind, sl.n, sl.m, best[i].key);
-        snprintf(best[i].name, sizeof best[i].name, "%s", name ? name : "");
-    }
-    return (long)nb;
+    cluster_model cm = {cs, fit};
+    return ising_ground_search(&sl, max_sites, cluster_predict, &cm, best, n_best, err);
 }

@@ -12,6 +12,8 @@
 #include "pucker/spins.h"
 #include "pucker/supercell.h"
 
+#include "ising_internal.h"
+
 void pk_ising_data_free(pk_ising_data *d)
 {
     if (!d)
@@ -65,6 +67,15 @@ int pk_ising_fit(const pk_ising_data *d, pk_fit_result *res, double *residuals, 
     return pk_fit_couplings(d->n, d->phi, d->e, d->w, &fo, res, residuals, loo, outlier, err);
 }
 
+/* The canonical key of named spin state st on sl in k (cap bytes); PK_OK or the error of
+ * pk_pattern_canonical. */
+static int state_key(const pk_superlattice *sl, const pk_spin_state *st, char *k, size_t cap)
+{
+    signed char s[64];
+    pk_hnf h = pk_spins_state_period(st, s);
+    return pk_pattern_canonical(sl, h, s, NULL, NULL, k, cap, NULL);
+}
+
 const char *pk_ising_state_name(pk_lattice_kind kind, long n, long m, const char *key)
 {
     pk_superlattice sl;
@@ -72,11 +83,8 @@ const char *pk_ising_state_name(pk_lattice_kind kind, long n, long m, const char
         return NULL;
     for (size_t i = 0; i < pk_spins_n_states(kind); i++) {
         const pk_spin_state *st = pk_spins_state(kind, i);
-        signed char s[64];
         char k[256];
-        pk_hnf h = pk_spins_state_period(st, s);
-        if (pk_pattern_canonical(&sl, h, s, NULL, NULL, k, sizeof k, NULL) == PK_OK &&
-            strcmp(k, key) == 0)
+        if (state_key(&sl, st, k, sizeof k) == PK_OK && strcmp(k, key) == 0)
             return st->name;
     }
     return NULL;
@@ -102,6 +110,50 @@ static void consider(pk_ising_prediction *best, size_t cap, size_t *nb, const ch
         (*nb)++;
 }
 
+long ising_ground_search(const pk_superlattice *sl, size_t max_sites, ising_predict_fn predict,
+                         void *ctx, pk_ising_prediction *best, size_t n_best, pk_err *err)
+{
+    pk_enum *en = pk_enum_create(sl, max_sites, err);
+    if (!en)
+        return err ? err->code : PK_ENOMEM;
+    size_t nb = 0;
+    double e;
+    for (size_t i = 0; i < pk_enum_n_patterns(en); i++) {
+        const pk_pattern *p = pk_enum_pattern(en, i);
+        if (predict(ctx, p->key, &e))
+            consider(best, n_best, &nb, p->key, e);
+    }
+    pk_enum_destroy(en);
+    for (size_t i = 0; i < pk_spins_n_states(sl->kind); i++) {
+        char k[256];
+        if (state_key(sl, pk_spins_state(sl->kind, i), k, sizeof k) == PK_OK &&
+            predict(ctx, k, &e))
+            consider(best, n_best, &nb, k, e);
+    }
+    for (size_t i = 0; i < nb; i++) {
+        const char *name = pk_ising_state_name(sl->kind, sl->n, sl->m, best[i].key);
+        snprintf(best[i].name, sizeof best[i].name, "%s", name ? name : "");
+    }
+    return (long)nb;
+}
+
+/* The pair model's prediction: any key whose shell correlations can be read. */
+typedef struct {
+    pk_lattice_kind kind;
+    const pk_fit_result *fit;
+} ising_model;
+
+static int ising_predict(void *ctx, const char *key, double *e)
+{
+    const ising_model *im = ctx;
+    double phi[PK_FIT_MAX_SHELLS];
+    int flat;
+    if (pk_ising_key_phi(im->kind, key, im->fit->n_params - 1, phi, &flat, NULL) != PK_OK)
+        return 0;
+    *e = pk_fit_predict(im->fit, phi);
+    return 1;
+}
+
 long pk_ising_ground_states(pk_lattice_kind kind, long n, long m, const pk_fit_result *fit,
                             size_t max_sites, pk_ising_prediction *best, size_t n_best, pk_err *err)
 {
@@ -113,30 +165,6 @@ long pk_ising_ground_states(pk_lattice_kind kind, long n, long m, const pk_fit_r
         return rc;
     if (max_sites < 1 || max_sites > 16)
         return pk_err_set(err, PK_EINVAL, "ground-state search: 1..16 sites per cell");
-    pk_enum *e = pk_enum_create(&sl, max_sites, err);
-    if (!e)
-        return err ? err->code : PK_ENOMEM;
-    size_t ns = fit->n_params - 1, nb = 0;
-    double phi[PK_FIT_MAX_SHELLS];
-    int flat;
-    for (size_t i = 0; i < pk_enum_n_patterns(e); i++) {
-        const pk_pattern *p = pk_enum_pattern(e, i);
-        if (pk_ising_key_phi(kind, p->key, ns, phi, &flat, NULL) == PK_OK)
-            consider(best, n_best, &nb, p->key, pk_fit_predict(fit, phi));
-    }
-    pk_enum_destroy(e);
-    for (size_t i = 0; i < pk_spins_n_states(kind); i++) {
-        const pk_spin_state *st = pk_spins_state(kind, i);
-        signed char s[64];
-        char k[256];
-        pk_hnf h = pk_spins_state_period(st, s);
-        if (pk_pattern_canonical(&sl, h, s, NULL, NULL, k, sizeof k, NULL) == PK_OK &&
-            pk_ising_key_phi(kind, k, ns, phi, &flat, NULL) == PK_OK)
-            consider(best, n_best, &nb, k, pk_fit_predict(fit, phi));
-    }
-    for (size_t i = 0; i < nb; i++) {
-        const char *name = pk_ising_state_name(kind, n, m, best[i].key);
-        snprintf(best[i].name, sizeof best[i].name, "%s", name ? name : "");
-    }
-    return (long)nb;
+    ising_model im = {kind, fit};
+    return ising_ground_search(&sl, max_sites, ising_predict, &im, best, n_best, err);
 }

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "pucker/lattice.h"
+#include "util/util_internal.h"
 
 pk_render_opts pk_render_opts_default(void)
 {
@@ -35,20 +36,6 @@ static void bb_add(bbox *b, double x, double y)
     b->ymax = fmax(b->ymax, y);
 }
 
-static void xml_text(FILE *f, const char *s)
-{
-    for (; *s; s++) {
-        if (*s == '<')
-            fputs("&lt;", f);
-        else if (*s == '>')
-            fputs("&gt;", f);
-        else if (*s == '&')
-            fputs("&amp;", f);
-        else
-            fputc(*s, f);
-    }
-}
-
 /* The SVG header with its white background and the title line (with the height magnification
  * when has_magnify), the same for both views. */
 static void svg_begin(FILE *f, int W, int H, const char *title, int has_magnify, double magnify)
@@ -59,7 +46,7 @@ static void svg_begin(FILE *f, int W, int H, const char *title, int has_magnify,
             W, H, W, H);
     if (title) {
         fputs("<text x=\"10\" y=\"20\" font-family=\"sans-serif\" font-size=\"14\">", f);
-        xml_text(f, title);
+        pk_xml_text(f, title);
         if (has_magnify)
             fprintf(f, " (heights x %g)", magnify);
         fputs("</text>\n", f);

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "pucker/observe.h"
+#include "util/util_internal.h"
 
 struct pk_structure {
     pk_structure_opts opts;
@@ -66,30 +67,11 @@ void pk_structure_destroy(pk_structure *s)
     free(s);
 }
 
-double pk_structure_g0(const pk_structure *s)
-{
-    return s->g0;
-}
-
-size_t pk_structure_n_nodes(const pk_structure *s)
-{
-    return s->n_nodes;
-}
-
-size_t pk_structure_n_q(const pk_structure *s)
-{
-    return s->n_q;
-}
-
-const pk_structure_peak *pk_structure_peaks(const pk_structure *s)
-{
-    return s->peaks;
-}
-
-const signed char *pk_structure_spins(const pk_structure *s)
-{
-    return s->spins;
-}
+PK_GETTER(double, pk_structure_g0, pk_structure, g0)
+PK_GETTER(size_t, pk_structure_n_nodes, pk_structure, n_nodes)
+PK_GETTER(size_t, pk_structure_n_q, pk_structure, n_q)
+PK_GETTER(const pk_structure_peak *, pk_structure_peaks, pk_structure, peaks)
+PK_GETTER(const signed char *, pk_structure_spins, pk_structure, spins)
 
 /* -- geometry -- */
 

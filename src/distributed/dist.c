@@ -14,6 +14,7 @@
 
 #include "explorer/explore_internal.h"
 #include "util/threads_internal.h"
+#include "util/util_internal.h"
 
 #ifdef PUCKER_MPI
 #include <mpi.h>
@@ -301,13 +302,6 @@ static int unpack(const pk_explore_opts *o, const pk_work_item *it, rbuf *b, run
 
 enum { TAG_TASK = 11, TAG_RESULT = 12 };
 
-static double wall(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* -- a worker: runs until rank 0 says stop -- */
 
 /* A worker rank runs o->n_threads runs at once: the main thread talks to rank 0 (MPI is used
@@ -497,10 +491,10 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
         /* commit what is ready, in order */
         while (!failed && commit < n_runs && slots[commit].ready) {
             pk_err e = {0, ""};
-            double t0 = wall();
+            double t0 = pk_clock_seconds();
             int crc = pk_explore_commit(o, &items[run_item[commit]], &slots[commit], cat, st,
                                         commit, n_runs, &e);
-            st->writer_seconds += wall() - t0;
+            st->writer_seconds += pk_clock_seconds() - t0;
             if (crc != PK_OK) {
                 failed = 1;
                 rc = e.code ? e.code : PK_EIO;
@@ -552,9 +546,9 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
         }
         if (failed)
             continue;
-        double t0 = wall();
+        double t0 = pk_clock_seconds();
         int urc = unpack(o, &items[run_item[i]], &b, &slots[i]);
-        st->writer_seconds += wall() - t0;
+        st->writer_seconds += pk_clock_seconds() - t0;
         if (urc != 0) {
             rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result for run %lld",
                             ms.MPI_SOURCE, (long long)i);

@@ -43,21 +43,29 @@ static int members_inside(hid_t t, char *bad, size_t cap)
     return 1;
 }
 
-/* Check that dataset `name` is rank 1 of a compound type carrying every field with the expected
- * class (extra fields are allowed: later minor additions), every member inside the row. Returns
- * the open dataset or -1 with err set. */
-static hid_t open_compound(hid_t f, const char *path, const char *name, const field *fs, size_t n,
-                           hsize_t *len, pk_err *err)
+/* Open dataset `name` of file f (read from path): the open dataset, or -1 with err set naming
+ * what is missing. */
+static hid_t open_dataset(hid_t f, const char *path, const char *name, pk_err *err)
 {
     if (!pk_h5_path_exists(f, name)) {
         pk_err_set(err, PK_EFORMAT, "'%s': dataset %s is missing", path, name);
         return -1;
     }
     hid_t d = H5Dopen2(f, name, H5P_DEFAULT);
-    if (d < 0) {
+    if (d < 0)
         pk_err_set(err, PK_EFORMAT, "'%s': %s is not a dataset", path, name);
+    return d;
+}
+
+/* Check that dataset `name` is rank 1 of a compound type carrying every field with the expected
+ * class (extra fields are allowed: later minor additions), every member inside the row. Returns
+ * the open dataset or -1 with err set. */
+static hid_t open_compound(hid_t f, const char *path, const char *name, const field *fs, size_t n,
+                           hsize_t *len, pk_err *err)
+{
+    hid_t d = open_dataset(f, path, name, err);
+    if (d < 0)
         return -1;
-    }
     hid_t t = H5Dget_type(d), sp = H5Dget_space(d);
     const char *bad = NULL, *why = NULL;
     char outside[64];
@@ -122,15 +130,9 @@ static hid_t open_compound(hid_t f, const char *path, const char *name, const fi
 static hid_t open_numeric(hid_t f, const char *path, const char *name, H5T_class_t cls,
                           size_t elem_size, hsize_t *len, pk_err *err)
 {
-    if (!pk_h5_path_exists(f, name)) {
-        pk_err_set(err, PK_EFORMAT, "'%s': dataset %s is missing", path, name);
+    hid_t d = open_dataset(f, path, name, err);
+    if (d < 0)
         return -1;
-    }
-    hid_t d = H5Dopen2(f, name, H5P_DEFAULT);
-    if (d < 0) {
-        pk_err_set(err, PK_EFORMAT, "'%s': %s is not a dataset", path, name);
-        return -1;
-    }
     hid_t t = H5Dget_type(d), sp = H5Dget_space(d);
     int ok = t >= 0 && sp >= 0 && H5Sget_simple_extent_ndims(sp) == 1 && H5Tget_class(t) == cls &&
              (elem_size == 0 || H5Tget_size(t) == elem_size);

@@ -85,11 +85,15 @@ void pk_network_close(pk_network *n)
     free(n);
 }
 
-static pk_network *net_new(const char *path)
+/* A handle for the network of catalog path with nothing open yet; NULL (err set) when out of
+ * memory. */
+static pk_network *net_new(const char *path, pk_err *err)
 {
     pk_network *n = calloc(1, sizeof *n);
-    if (!n)
+    if (!n) {
+        pk_err_set(err, PK_ENOMEM, "out of memory opening '%s'", path);
         return NULL;
+    }
     n->lock_fd = -1;
     n->file = n->d_sad = n->d_coords = n->d_min = n->d_comm = n->t_sad = n->t_min = -1;
     size_t len = strlen(path);
@@ -98,6 +102,7 @@ static pk_network *net_new(const char *path)
     n->tmp_path = malloc(len + 16);
     if (!n->path || !n->lock_path || !n->tmp_path) {
         pk_network_close(n);
+        pk_err_set(err, PK_ENOMEM, "out of memory opening '%s'", path);
         return NULL;
     }
     snprintf(n->lock_path, len + 6, "%s.lock", path);
@@ -378,11 +383,9 @@ static int open_common(pk_network *n, int rdwr, int *has_net, pk_err *err)
 
 pk_network *pk_network_open_read(const char *path, pk_err *err)
 {
-    pk_network *n = net_new(path);
-    if (!n) {
-        pk_err_set(err, PK_ENOMEM, "out of memory opening '%s'", path);
+    pk_network *n = net_new(path, err);
+    if (!n)
         return NULL;
-    }
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     int has_net = 0;
     int rc = open_common(n, 0, &has_net, err);
@@ -403,11 +406,9 @@ pk_network *pk_network_open_read(const char *path, pk_err *err)
 
 pk_network *pk_network_open(const char *path, size_t cap_saddles, size_t cap_coords, pk_err *err)
 {
-    pk_network *n = net_new(path);
-    if (!n) {
-        pk_err_set(err, PK_ENOMEM, "out of memory opening '%s'", path);
+    pk_network *n = net_new(path, err);
+    if (!n)
         return NULL;
-    }
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     int has_net = 0;
     int rc = take_lock(n, err);

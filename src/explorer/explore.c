@@ -500,17 +500,15 @@ int pk_explore_run(const pk_explore_opts *o, const pk_work_item *items, size_t n
         free(run_method);
         return pk_err_set(err, PK_ENOMEM, "out of memory for the run queue");
     }
-    queue q;
-    memset(&q, 0, sizeof q);
-    q.o = o;
-    q.items = items;
-    q.run_item = run_item;
-    q.run_method = run_method;
-    q.n_runs = n_runs;
-    q.window = 2 * (size_t)o->n_threads;
-    q.slots = slots;
-    q.cat = cat;
-    q.st = st;
+    queue q = {.o = o,
+               .items = items,
+               .run_item = run_item,
+               .run_method = run_method,
+               .n_runs = n_runs,
+               .window = 2 * (size_t)o->n_threads,
+               .slots = slots,
+               .cat = cat,
+               .st = st};
     pthread_mutex_init(&q.lock, NULL);
     pthread_cond_init(&q.cond, NULL);
     /* OpenBLAS (under CHOLMOD) runs its own threads; with one relaxation per worker they would

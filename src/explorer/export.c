@@ -345,27 +345,27 @@ static int write_vtp(FILE *out, const pk_model *m, const state_data *d, const pk
             "    </FieldData>\n    <Piece NumberOfPoints=\"%zu\" NumberOfVerts=\"0\" "
             "NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"%zu\">\n",
             np, nf);
-    fputs("      <PointData Scalars=\"height\">\n"
-          "        <DataArray type=\"Float64\" Name=\"height\" format=\"ascii\">\n",
-          out);
-    for (size_t i = 0; i < np; i++)
-        fprintf(out, "%.17g\n", d->height[node_of[i]]);
-    fputs("        </DataArray>\n"
-          "        <DataArray type=\"Int64\" Name=\"impurity\" format=\"ascii\">\n",
-          out);
-    for (size_t i = 0; i < np; i++)
-        fprintf(out, "%ld\n", d->impurity[node_of[i]]);
-    fputs("        </DataArray>\n"
-          "        <DataArray type=\"Int32\" Name=\"spin\" format=\"ascii\">\n",
-          out);
-    for (size_t i = 0; i < np; i++)
-        fprintf(out, "%d\n", d->spin[node_of[i]]);
-    fputs("        </DataArray>\n"
-          "        <DataArray type=\"Int64\" Name=\"node\" format=\"ascii\">\n",
-          out);
-    for (size_t i = 0; i < np; i++)
-        fprintf(out, "%zu\n", node_of[i]);
-    fputs("        </DataArray>\n      </PointData>\n"
+    /* the point arrays, each point p the state's node node_of[p] */
+    static const char *const point_array[4][2] = {
+        {"Float64", "height"}, {"Int64", "impurity"}, {"Int32", "spin"}, {"Int64", "node"}};
+    fputs("      <PointData Scalars=\"height\">\n", out);
+    for (int a = 0; a < 4; a++) {
+        fprintf(out, "        <DataArray type=\"%s\" Name=\"%s\" format=\"ascii\">\n",
+                point_array[a][0], point_array[a][1]);
+        for (size_t i = 0; i < np; i++) {
+            size_t n = node_of[i];
+            if (a == 0)
+                fprintf(out, "%.17g\n", d->height[n]);
+            else if (a == 1)
+                fprintf(out, "%ld\n", d->impurity[n]);
+            else if (a == 2)
+                fprintf(out, "%d\n", d->spin[n]);
+            else
+                fprintf(out, "%zu\n", n);
+        }
+        fputs("        </DataArray>\n", out);
+    }
+    fputs("      </PointData>\n"
           "      <CellData Scalars=\"bending_energy\">\n"
           "        <DataArray type=\"Float64\" Name=\"bending_energy\" format=\"ascii\">\n",
           out);

@@ -374,30 +374,12 @@ void pk_mesh_destroy(pk_mesh *m)
 
 /* -- accessors -- */
 
-pk_lattice_kind pk_mesh_lattice(const pk_mesh *m)
-{
-    return m->kind;
-}
-pk_cell pk_mesh_cell(const pk_mesh *m)
-{
-    return m->cell;
-}
-size_t pk_mesh_n_nodes(const pk_mesh *m)
-{
-    return m->n_nodes;
-}
-size_t pk_mesh_n_bonds(const pk_mesh *m)
-{
-    return m->n_bonds;
-}
-size_t pk_mesh_n_faces(const pk_mesh *m)
-{
-    return m->n_faces;
-}
-size_t pk_mesh_n_hinges(const pk_mesh *m)
-{
-    return m->n_bonds;
-}
+PK_GETTER(pk_lattice_kind, pk_mesh_lattice, pk_mesh, kind)
+PK_GETTER(pk_cell, pk_mesh_cell, pk_mesh, cell)
+PK_GETTER(size_t, pk_mesh_n_nodes, pk_mesh, n_nodes)
+PK_GETTER(size_t, pk_mesh_n_bonds, pk_mesh, n_bonds)
+PK_GETTER(size_t, pk_mesh_n_faces, pk_mesh, n_faces)
+PK_GETTER(size_t, pk_mesh_n_hinges, pk_mesh, n_bonds)
 
 size_t pk_mesh_node_of_site(const pk_mesh *m, long i, long j)
 {
@@ -472,10 +454,7 @@ unsigned pk_mesh_coordination(const pk_mesh *m, size_t n)
     return m->coordination[n];
 }
 
-size_t pk_mesh_n_shifts(const pk_mesh *m)
-{
-    return m->n_shifts;
-}
+PK_GETTER(size_t, pk_mesh_n_shifts, pk_mesh, n_shifts)
 
 void pk_mesh_shift(const pk_mesh *m, unsigned s, double v[2])
 {

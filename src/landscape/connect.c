@@ -5,12 +5,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "pucker/catalog.h"
 #include "pucker/connect.h"
 #include "pucker/spins.h"
 #include "pucker/supercell.h"
+#include "util/util_internal.h"
 
 pk_connect_opts pk_connect_opts_default(void)
 {
@@ -185,17 +185,10 @@ static int stored(const pk_network *net, size_t j, size_t move, int *failed)
     return found;
 }
 
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
 int pk_connect_run(const char *path, const pk_connect_opts *o, pk_connect_progress cb, void *ctx,
                    pk_connect_stats *stats, pk_err *err)
 {
-    double t0 = now();
+    double t0 = pk_clock_seconds();
     pk_connect_stats st = {0};
     if (!o)
         return pk_err_set(err, PK_EINVAL, "connect options are NULL");
@@ -320,7 +313,7 @@ finish:
     pk_saddle_destroy(sd);
     pk_network_close(net);
     cset_free(&cs);
-    st.seconds = now() - t0;
+    st.seconds = pk_clock_seconds() - t0;
     if (stats)
         *stats = st;
     return rc;

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "pucker/disconnectivity.h"
+#include "util/util_internal.h"
 
 struct pk_dgraph {
     size_t n_min, n_nodes;
@@ -236,20 +237,6 @@ double pk_dgraph_leaf_x(const pk_dgraph *g, size_t j)
 
 /* -- SVG -- */
 
-static void put_escaped(FILE *f, const char *s)
-{
-    for (; *s; s++) {
-        if (*s == '<')
-            fputs("&lt;", f);
-        else if (*s == '>')
-            fputs("&gt;", f);
-        else if (*s == '&')
-            fputs("&amp;", f);
-        else
-            fputc(*s, f);
-    }
-}
-
 int pk_dgraph_write_svg(const pk_dgraph *g, const char *path, const char *const *labels,
                         const double *colour_value, const char *axis_label, pk_err *err)
 {
@@ -327,7 +314,7 @@ int pk_dgraph_write_svg(const pk_dgraph *g, const char *path, const char *const 
             fprintf(f, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">", XS(g->leaf_x[j]),
                     YS(g->e_min[j]) + 14);
             if (labels && labels[j])
-                put_escaped(f, labels[j]);
+                pk_xml_text(f, labels[j]);
             else
                 fprintf(f, "%zu", j);
             fprintf(f, "</text>\n");

@@ -7,6 +7,7 @@
 
 #include "util/dense_internal.h"
 #include "pucker/kinetics.h"
+#include "util/util_internal.h"
 
 double pk_htst_rate(double ln_prod_min, double ln_prod_saddle, double barrier, double T)
 {
@@ -25,6 +26,20 @@ static int check_T(double T, pk_err *err)
 {
     if (!(T > 0.0) || !isfinite(T))
         return pk_err_set(err, PK_EINVAL, "temperature T must be > 0 and finite (got %g)", T);
+    return PK_OK;
+}
+
+/* check_T, then *nm = the number of minima of n, and from and to both in 0..*nm-1. */
+static int check_T_pair(const pk_network *n, double T, size_t from, size_t to, size_t *nm,
+                        pk_err *err)
+{
+    int rc = check_T(T, err);
+    if (rc != PK_OK)
+        return rc;
+    *nm = pk_network_n_minima(n);
+    if (from >= *nm || to >= *nm)
+        return pk_err_set(err, PK_EINVAL, "minimum %zu out of range (%zu minima)",
+                          from >= *nm ? from : to, *nm);
     return PK_OK;
 }
 
@@ -95,13 +110,10 @@ int pk_kinetics_rate_matrix(const pk_network *n, double T, double *rate, pk_err 
 int pk_kinetics_mfpt(const pk_network *n, double T, size_t from, size_t to, double *tau,
                      pk_err *err)
 {
-    int rc = check_T(T, err);
+    size_t nm;
+    int rc = check_T_pair(n, T, from, to, &nm, err);
     if (rc != PK_OK)
         return rc;
-    size_t nm = pk_network_n_minima(n);
-    if (from >= nm || to >= nm)
-        return pk_err_set(err, PK_EINVAL, "minimum %zu out of range (%zu minima)",
-                          from >= nm ? from : to, nm);
     if (from == to) {
         *tau = 0.0;
         return PK_OK;
@@ -205,27 +217,14 @@ done:
 
 /* -- kinetic Monte Carlo -- */
 
-/* xorshift64* (Vigna), a uniform number in (0, 1) */
-static double uniform(uint64_t *s)
-{
-    *s ^= *s >> 12;
-    *s ^= *s << 25;
-    *s ^= *s >> 27;
-    uint64_t v = *s * 2685821657736338717ULL;
-    return ((double)(v >> 11) + 0.5) / 9007199254740992.0;
-}
-
 int pk_kinetics_kmc(const pk_network *n, double T, size_t from, size_t to, size_t n_traj,
                     long max_steps, unsigned long seed, double *mean, double *stderr_mean,
                     pk_err *err)
 {
-    int rc = check_T(T, err);
+    size_t nm;
+    int rc = check_T_pair(n, T, from, to, &nm, err);
     if (rc != PK_OK)
         return rc;
-    size_t nm = pk_network_n_minima(n);
-    if (from >= nm || to >= nm)
-        return pk_err_set(err, PK_EINVAL, "minimum %zu out of range (%zu minima)",
-                          from >= nm ? from : to, nm);
     if (n_traj < 2 || max_steps < 1)
         return pk_err_set(err, PK_EINVAL, "n_traj must be >= 2 and max_steps >= 1 (got %zu, %ld)",
                           n_traj, max_steps);
@@ -241,7 +240,7 @@ int pk_kinetics_kmc(const pk_network *n, double T, size_t from, size_t to, size_
         for (size_t q = 0; q < nm; q++)
             out[p] += q != p ? k[p * nm + q] : 0.0;
     }
-    uint64_t s = (uint64_t)seed * 0x9E3779B97F4A7C15ULL + 1; /* never the zero state */
+    pk_rng s = pk_rng_seed((uint64_t)seed * 0x9E3779B97F4A7C15ULL + 1);
     double sum = 0.0, sum2 = 0.0;
     for (size_t t = 0; rc == PK_OK && t < n_traj; t++) {
         size_t p = from;
@@ -262,8 +261,8 @@ int pk_kinetics_kmc(const pk_network *n, double T, size_t from, size_t to, size_
                                 from, to, max_steps);
                 break;
             }
-            time += -log(uniform(&s)) / out[p];
-            double r = uniform(&s) * out[p], acc = 0.0;
+            time += -log(pk_rng_uniform_open(&s)) / out[p];
+            double r = pk_rng_uniform_open(&s) * out[p], acc = 0.0;
             size_t next = p;
             for (size_t q = 0; q < nm; q++) {
                 if (q == p || !(k[p * nm + q] > 0.0))

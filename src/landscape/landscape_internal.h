@@ -83,4 +83,12 @@ int lsc_check_mode(lsc_core *c, const double *x, double *mode, double *lambda, p
 int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, double *v,
                     double *lambda, double *lambda2, double *v2, pk_err *err);
 
+/* The NEB force on interior image i of a band of n images y[0..n-1] (each n_dof doubles, the
+ * metric coordinates: nodes as x, strains times J), from their energies e and gradients g (with
+ * respect to y): the improved tangent, the spring force along it, the true force across it;
+ * climb = 1 gives the climbing-image force -g + 2 (g.t) t instead. f and tangent (n_dof doubles,
+ * tangent may be NULL) are the caller's. Defined in neb.c; the tests check it term by term. */
+void pk_neb_force(size_t n_dof, const double *const *y, const double *e, const double *const *g,
+                  int i, double spring, int climb, double *f, double *tangent);
+
 #endif

@@ -7,17 +7,10 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "landscape/landscape_internal.h"
 #include "mechanics/fire_internal.h"
-
-static double now_seconds(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
+#include "util/util_internal.h"
 
 pk_refine_opts pk_refine_opts_default(void)
 {
@@ -352,7 +345,7 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
 {
     if (!b || !x_from || !x_to || !res)
         return pk_err_set(err, PK_EINVAL, "pk_neb_run: NULL argument");
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     memset(res, 0, sizeof *res);
     b->ran = 0;
     b->core.evaluations = 0;
@@ -441,7 +434,7 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
     res->barrier_backward = res->saddle.energy - res->energy_to;
     res->evaluations = b->core.evaluations;
     res->factorizations = b->core.factorizations;
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     return PK_OK;
 }
 

@@ -8,20 +8,13 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "landscape/landscape_internal.h"
 #include "mechanics/fire_internal.h"
 #include "pucker/observe.h"
 #include "pucker/relax.h"
 #include "pucker/spins.h"
-
-static double now_seconds(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
+#include "util/util_internal.h"
 
 pk_saddle_opts pk_saddle_opts_default(void)
 {
@@ -428,7 +421,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
 {
     if (!s || !x_min || !res || (n_flips && !flips))
         return pk_err_set(err, PK_EINVAL, "pk_saddle_run: NULL argument");
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     memset(res, 0, sizeof *res);
     res->escaped_energy = NAN;
     s->ran = 0;
@@ -553,7 +546,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
     res->barrier_backward = res->saddle.energy - res->energy_to;
     res->evaluations = c->evaluations;
     res->factorizations = c->factorizations;
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     return PK_OK;
 }
 

@@ -15,6 +15,13 @@
 
 enum { ROW_MAX_THREADS = PK_POOL_MAX_THREADS }; /* threads of one evaluation */
 
+/* Rows of the evaluator's work split (the relaxers' parallel passes): with the row kernel
+ * (pk_evaluator_kernel "rows") node i*r + j is in row i of n_rows = n_nodes / r; otherwise one row
+ * holds every node. */
+long pk_evaluator_n_rows(const pk_evaluator *ev);
+/* Which kernel pk_energy_eval uses for this model: "rows" or "reference" (tests, benchmarks). */
+const char *pk_evaluator_kernel(const pk_evaluator *ev);
+
 /* -- the reference kernel's input: a list of bonds, faces and hinges --
  * E = (k/2) sum_bonds (|e_b| - rest_b)^2 + (kt/2) sum_hinges |n_a - n_b|^2, with the edge e of a
  * bond or face side from node i to node j equal to pos_j - pos_i + shift (periodic images). A

@@ -46,4 +46,26 @@ double fire_move_pass(double *restrict x, double *restrict v, const double *rest
 /* y += c v */
 void fire_axpy(double *restrict y, const double *restrict v, double c, size_t n);
 
+/* The FIRE 2.0 defaults and the range check of the fire_* fields that pk_relax_opts (relax.h) and
+ * pk_freesheet_relax_opts (freesheet.h) both carry, written once for both (o is the struct, ptr a
+ * pointer to it). The values and their reasons are in relax.h. */
+#define FIRE_OPTS_SET_DEFAULTS(o)                                                                  \
+    do {                                                                                           \
+        (o).fire_dt = 0.0; /* auto, see pk_relax_opts */                                           \
+        (o).fire_dt_max = 10.0;                                                                    \
+        (o).fire_dt_min = 0.02;                                                                    \
+        (o).fire_alpha0 = 0.25;                                                                    \
+        (o).fire_f_alpha = 0.99;                                                                   \
+        (o).fire_f_inc = 1.1;                                                                      \
+        (o).fire_f_dec = 0.5;                                                                      \
+        (o).fire_n_delay = 20;                                                                     \
+        (o).fire_max_step = 0.1;                                                                   \
+    } while (0)
+#define FIRE_OPTS_VALID(ptr)                                                                       \
+    ((ptr)->fire_dt >= 0.0 && (ptr)->fire_dt_max >= 1.0 && (ptr)->fire_dt_min > 0.0 &&            \
+     (ptr)->fire_dt_min <= 1.0 && (ptr)->fire_alpha0 > 0.0 && (ptr)->fire_alpha0 < 1.0 &&         \
+     (ptr)->fire_f_alpha > 0.0 && (ptr)->fire_f_alpha <= 1.0 && (ptr)->fire_f_inc >= 1.0 &&       \
+     (ptr)->fire_f_dec > 0.0 && (ptr)->fire_f_dec < 1.0 && (ptr)->fire_n_delay >= 0 &&            \
+     (ptr)->fire_max_step > 0.0)
+
 #endif

@@ -6,21 +6,14 @@
 #include "mechanics/freesheet_internal.h"
 
 #include "mechanics/fire_internal.h"
+#include "util/util_internal.h"
 
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 enum { MAX_RADIUS = 2000 }; /* 12 million nodes: far beyond what the dynamics can afford */
-
-double pk_fs_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* -- construction -- */
 
@@ -265,34 +258,13 @@ void pk_freesheet_destroy(pk_freesheet *s)
     free(s);
 }
 
-long pk_freesheet_radius(const pk_freesheet *s)
-{
-    return s->R;
-}
-pk_params pk_freesheet_params(const pk_freesheet *s)
-{
-    return s->p;
-}
-size_t pk_freesheet_n_nodes(const pk_freesheet *s)
-{
-    return s->n_nodes;
-}
-size_t pk_freesheet_n_bonds(const pk_freesheet *s)
-{
-    return s->n_bonds;
-}
-size_t pk_freesheet_n_faces(const pk_freesheet *s)
-{
-    return s->n_faces;
-}
-size_t pk_freesheet_n_hinges(const pk_freesheet *s)
-{
-    return s->n_hinges;
-}
-size_t pk_freesheet_n_impurities(const pk_freesheet *s)
-{
-    return s->n_imp;
-}
+PK_GETTER(long, pk_freesheet_radius, pk_freesheet, R)
+PK_GETTER(pk_params, pk_freesheet_params, pk_freesheet, p)
+PK_GETTER(size_t, pk_freesheet_n_nodes, pk_freesheet, n_nodes)
+PK_GETTER(size_t, pk_freesheet_n_bonds, pk_freesheet, n_bonds)
+PK_GETTER(size_t, pk_freesheet_n_faces, pk_freesheet, n_faces)
+PK_GETTER(size_t, pk_freesheet_n_hinges, pk_freesheet, n_hinges)
+PK_GETTER(size_t, pk_freesheet_n_impurities, pk_freesheet, n_imp)
 
 void pk_freesheet_site(const pk_freesheet *s, size_t n, long *i, long *j)
 {
@@ -371,15 +343,7 @@ pk_freesheet_relax_opts pk_freesheet_relax_opts_default(void)
     memset(&o, 0, sizeof o);
     o.grad_tol = 1e-9;
     o.max_evals = 1000000;
-    o.fire_dt = 0.0;
-    o.fire_dt_max = 10.0;
-    o.fire_dt_min = 0.02;
-    o.fire_alpha0 = 0.25;
-    o.fire_f_alpha = 0.99;
-    o.fire_f_inc = 1.1;
-    o.fire_f_dec = 0.5;
-    o.fire_n_delay = 20;
-    o.fire_max_step = 0.1;
+    FIRE_OPTS_SET_DEFAULTS(o);
     return o;
 }
 
@@ -389,11 +353,7 @@ int pk_freesheet_relax_opts_check(const pk_freesheet_relax_opts *o, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "tolerance must be finite and > 0 (got %g)", o->grad_tol);
     if (o->max_evals < 1)
         return pk_err_set(err, PK_EINVAL, "evaluation budget must be >= 1 (got %ld)", o->max_evals);
-    if (!(o->fire_dt >= 0.0) || !(o->fire_dt_max >= 1.0) || !(o->fire_dt_min > 0.0) ||
-        !(o->fire_dt_min <= 1.0) || !(o->fire_alpha0 > 0.0 && o->fire_alpha0 < 1.0) ||
-        !(o->fire_f_alpha > 0.0 && o->fire_f_alpha <= 1.0) || !(o->fire_f_inc >= 1.0) ||
-        !(o->fire_f_dec > 0.0 && o->fire_f_dec < 1.0) || o->fire_n_delay < 0 ||
-        !(o->fire_max_step > 0.0))
+    if (!FIRE_OPTS_VALID(o))
         return pk_err_set(err, PK_EINVAL, "invalid FIRE parameters");
     return PK_OK;
 }
@@ -417,7 +377,7 @@ int pk_freesheet_relax(pk_freesheet *s, double *x, const pk_freesheet_relax_opts
 {
     if (pk_freesheet_relax_opts_check(o, err) != PK_OK)
         return err ? err->code : PK_EINVAL;
-    double t_start = pk_fs_now();
+    double t_start = pk_clock_seconds();
     size_t n = 3 * s->n_nodes;
     double *v = calloc(n, sizeof *v), *g = malloc(n * sizeof *g);
     if (!v || !g) {
@@ -470,7 +430,7 @@ int pk_freesheet_relax(pk_freesheet *s, double *x, const pk_freesheet_relax_opts
     res->max_grad = sm.gmax;
     res->iterations = ctl.steps;
     res->evaluations = evals;
-    res->seconds = pk_fs_now() - t_start;
+    res->seconds = pk_clock_seconds() - t_start;
     free(v);
     free(g);
     return PK_OK;

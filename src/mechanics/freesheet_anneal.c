@@ -2,6 +2,7 @@
  * unit masses) with a falling temperature and the rigid-body modes removed, then a FIRE quench and
  * the canonical frame. */
 #include "mechanics/freesheet_internal.h"
+#include "util/util_internal.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -67,41 +68,6 @@ int pk_freesheet_anneal_opts_check(const pk_freesheet_anneal_opts *o, pk_err *er
     return pk_freesheet_relax_opts_check(&o->quench, err);
 }
 
-/* xorshift64* (Vigna), private to one run; a zero state is replaced by a fixed constant */
-typedef struct {
-    uint64_t s;
-    int has_spare;
-    double spare;
-} rng;
-
-static uint64_t rng_next(rng *r)
-{
-    r->s ^= r->s >> 12;
-    r->s ^= r->s << 25;
-    r->s ^= r->s >> 27;
-    return r->s * 0x2545F4914F6CDD1DULL;
-}
-
-/* uniform in (0, 1): 53 random bits, never 0 */
-static double rng_uniform(rng *r)
-{
-    return ((double)(rng_next(r) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
-}
-
-/* standard normal, Box-Muller in pairs */
-static double rng_normal(rng *r)
-{
-    if (r->has_spare) {
-        r->has_spare = 0;
-        return r->spare;
-    }
-    double u = rng_uniform(r), w = rng_uniform(r);
-    double rad = sqrt(-2.0 * log(u)), ang = 2.0 * M_PI * w;
-    r->spare = rad * sin(ang);
-    r->has_spare = 1;
-    return rad * cos(ang);
-}
-
 /* Remove the centre-of-mass velocity and the rigid rotation omega = I^-1 L (about the centre of
  * mass, unit masses) from v. */
 static void remove_rigid_motion(size_t nn, const double *x, double *v)
@@ -159,7 +125,7 @@ int pk_freesheet_anneal(pk_freesheet *s, double *x, const pk_freesheet_anneal_op
     if (pk_freesheet_anneal_opts_check(o, err) != PK_OK)
         return err ? err->code : PK_EINVAL;
     memset(res, 0, sizeof *res);
-    double t_start = pk_fs_now();
+    double t_start = pk_clock_seconds();
     size_t nn = s->n_nodes, n = 3 * nn;
     double *v = calloc(n, sizeof *v), *g = malloc(n * sizeof *g);
     if (!v || !g) {
@@ -167,12 +133,12 @@ int pk_freesheet_anneal(pk_freesheet *s, double *x, const pk_freesheet_anneal_op
         free(g);
         return pk_err_set(err, PK_ENOMEM, "out of memory in the annealing run");
     }
-    rng r = {o->seed ? (uint64_t)o->seed : 0x9E3779B97F4A7C15ULL, 0, 0.0};
+    pk_rng r = pk_rng_seed((uint64_t)o->seed);
     for (int k = 0; k < 8; k++) /* decorrelate nearby seeds */
-        rng_next(&r);
+        pk_rng_next(&r);
     /* -- the random initial height field -- */
     for (size_t i = 0; i < nn; i++)
-        x[3 * i + 2] += o->dz0 * (2.0 * rng_uniform(&r) - 1.0);
+        x[3 * i + 2] += o->dz0 * (2.0 * pk_rng_uniform_open(&r) - 1.0);
 
     /* -- Langevin dynamics, BAOAB: kick, drift, thermostat, drift, kick -- */
     double dt = o->dt > 0.0 ? o->dt : 0.1 / sqrt(s->p.k + s->p.kappa_tilde);
@@ -187,7 +153,7 @@ int pk_freesheet_anneal(pk_freesheet *s, double *x, const pk_freesheet_anneal_op
         for (size_t i = 0; i < n; i++) {
             v[i] -= 0.5 * dt * g[i];
             x[i] += 0.5 * dt * v[i];
-            v[i] = c1 * v[i] + sd * rng_normal(&r);
+            v[i] = c1 * v[i] + sd * pk_rng_normal(&r);
         }
         remove_rigid_motion(nn, x, v);
         for (size_t i = 0; i < n; i++)
@@ -209,7 +175,7 @@ int pk_freesheet_anneal(pk_freesheet *s, double *x, const pk_freesheet_anneal_op
     free(g);
     res->steps = o->steps;
     res->energy_dynamics_end = e;
-    res->seconds_dynamics = pk_fs_now() - t_start;
+    res->seconds_dynamics = pk_clock_seconds() - t_start;
     if (rc != PK_OK)
         return rc;
 
@@ -218,6 +184,6 @@ int pk_freesheet_anneal(pk_freesheet *s, double *x, const pk_freesheet_anneal_op
     if (rc != PK_OK)
         return rc;
     pk_freesheet_align(s, x);
-    res->seconds = pk_fs_now() - t_start;
+    res->seconds = pk_clock_seconds() - t_start;
     return PK_OK;
 }

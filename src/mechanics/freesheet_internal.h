@@ -46,7 +46,5 @@ static inline void pk_fs_cross(const double a[3], const double b[3], double c[3]
     c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-/* Monotonic wall clock, seconds. */
-double pk_fs_now(void);
 
 #endif

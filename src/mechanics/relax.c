@@ -11,10 +11,10 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "mechanics/energy_internal.h"
 #include "mechanics/fire_internal.h"
+#include "util/util_internal.h"
 
 int pk_method_parse(const char *name, pk_method *method, pk_err *err)
 {
@@ -98,15 +98,7 @@ pk_relax_opts pk_relax_opts_default(void)
     o.grad_tol = 1e-9;
     o.max_evals = 1000000;
     o.threads = 1;
-    o.fire_dt = 0.0; /* auto, see pk_relax_opts */
-    o.fire_dt_max = 10.0;
-    o.fire_dt_min = 0.02;
-    o.fire_alpha0 = 0.25;
-    o.fire_f_alpha = 0.99;
-    o.fire_f_inc = 1.1;
-    o.fire_f_dec = 0.5;
-    o.fire_n_delay = 20;
-    o.fire_max_step = 0.1;
+    FIRE_OPTS_SET_DEFAULTS(o);
     o.lbfgs_storage = 20;
     o.lbfgs_restarts = 50;
     return o;
@@ -121,11 +113,7 @@ int pk_relax_opts_check(const pk_relax_opts *o, pk_err *err)
                           o->grad_tol);
     if (o->max_evals <= 0)
         return pk_err_set(err, PK_EINVAL, "evaluation budget must be > 0 (got %ld)", o->max_evals);
-    if (!(o->fire_dt >= 0.0) || !(o->fire_dt_max >= 1.0) || !(o->fire_dt_min > 0.0) ||
-        !(o->fire_dt_min <= 1.0) || !(o->fire_alpha0 > 0.0 && o->fire_alpha0 < 1.0) ||
-        !(o->fire_f_alpha > 0.0 && o->fire_f_alpha <= 1.0) || !(o->fire_f_inc >= 1.0) ||
-        !(o->fire_f_dec > 0.0 && o->fire_f_dec < 1.0) || o->fire_n_delay < 0 ||
-        !(o->fire_max_step > 0.0))
+    if (!FIRE_OPTS_VALID(o))
         return pk_err_set(err, PK_EINVAL, "invalid FIRE parameters");
     if (o->threads < 1 || o->threads > 64)
         return pk_err_set(err, PK_EINVAL, "threads per evaluation must be 1..64 (got %d)",
@@ -533,13 +521,6 @@ static pk_stop run_lbfgs(pk_relaxer *ob, long *iterations, int *rc, pk_err *err)
 
 /* -- create, run, destroy -- */
 
-static double now_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 void pk_relaxer_destroy(pk_relaxer *r)
 {
     if (!r)
@@ -645,7 +626,7 @@ pk_relaxer *pk_relaxer_create(const pk_model *m, const pk_relax_opts *opts, pk_e
 
 int pk_relaxer_run(pk_relaxer *r, double *x, pk_relax_result *res, pk_err *err)
 {
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     const pk_relax_opts *opts = r->opts;
     int rc = PK_OK;
     memset(res, 0, sizeof *res);
@@ -688,25 +669,25 @@ int pk_relaxer_run(pk_relaxer *r, double *x, pk_relax_result *res, pk_err *err)
     res->iterations = iterations;
     res->evaluations = r->evals;
 done:
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     return rc;
 }
 
 int pk_relax(const pk_model *m, double *x, const pk_relax_opts *opts, pk_relax_result *res,
              pk_err *err)
 {
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     int rc;
     pk_relaxer *r = relaxer_new(m, opts, &rc, err);
     if (!r) {
         if (rc != PK_EINVAL) { /* bad options leave res untouched, as before */
             memset(res, 0, sizeof *res);
-            res->seconds = now_seconds() - t0;
+            res->seconds = pk_clock_seconds() - t0;
         }
         return rc;
     }
     rc = pk_relaxer_run(r, x, res, err);
     pk_relaxer_destroy(r);
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     return rc;
 }

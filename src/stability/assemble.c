@@ -192,6 +192,17 @@ static void face_edges(const pk_mesh *mesh, const double *x, const double F[2][2
     make_edge(mesh, x, F, fc->a, fc->c, fc->shift_c, &ed[1]);
 }
 
+/* The Jacobians of a face's c = e1 x e2 by its two edges: D[0] = dc/de1 = -[e2]_x,
+ * D[1] = dc/de2 = [e1]_x. */
+static void normal_edge_jacobians(const edge ed[2], double D[2][3][3])
+{
+    skew3(ed[1].e, D[0]);
+    skew3(ed[0].e, D[1]);
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++)
+            D[0][a][b] = -D[0][a][b];
+}
+
 /* Add the energy of model m (with spring constant k and bending rigidity kt, which may differ from
  * the model's) at state x to the sink. */
 void hs_assemble_terms(const pk_model *md, const double *x, double k, double kt, face_ws *fw,
@@ -235,11 +246,7 @@ void hs_assemble_terms(const pk_model *md, const double *x, double k, double kt,
             n[a] = c[a] / r;
         fw->r[f] = r;
         double D[2][3][3];
-        skew3(ed[1].e, D[0]);
-        skew3(ed[0].e, D[1]);
-        for (int a = 0; a < 3; a++)
-            for (int b = 0; b < 3; b++)
-                D[0][a][b] = -D[0][a][b];
+        normal_edge_jacobians(ed, D);
         for (int p = 0; p < 2; p++)
             for (int a = 0; a < 3; a++)
                 for (int b = 0; b < 3; b++) {
@@ -283,11 +290,7 @@ void hs_assemble_terms(const pk_model *md, const double *x, double k, double kt,
                     (r * r);
         }
         double D[2][3][3];
-        skew3(ed[1].e, D[0]);
-        skew3(ed[0].e, D[1]);
-        for (int a = 0; a < 3; a++)
-            for (int b = 0; b < 3; b++)
-                D[0][a][b] = -D[0][a][b];
+        normal_edge_jacobians(ed, D);
         double X[3][3];
         skew3(gc, X);
         double He[36];

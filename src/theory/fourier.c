@@ -500,20 +500,9 @@ fail:
 
 /* -- accessors -- */
 
-pk_fourier_opts pk_fourier_get_opts(const pk_fourier *f)
-{
-    return f->o;
-}
-
-double pk_fourier_g0(const pk_fourier *f)
-{
-    return f->g0;
-}
-
-double pk_fourier_cell_area(const pk_fourier *f)
-{
-    return f->v;
-}
+PK_GETTER(pk_fourier_opts, pk_fourier_get_opts, pk_fourier, o)
+PK_GETTER(double, pk_fourier_g0, pk_fourier, g0)
+PK_GETTER(double, pk_fourier_cell_area, pk_fourier, v)
 
 size_t pk_fourier_n_modes(const pk_fourier *f)
 {
@@ -539,10 +528,7 @@ int pk_fourier_pair(const pk_fourier *f, size_t p, pk_fourier_vec *out)
     return PK_OK;
 }
 
-size_t pk_fourier_n_couplings(const pk_fourier *f)
-{
-    return f->n_coup;
-}
+PK_GETTER(size_t, pk_fourier_n_couplings, pk_fourier, n_coup)
 
 int pk_fourier_coupling(const pk_fourier *f, size_t i, pk_fourier_vec *out)
 {
@@ -552,20 +538,9 @@ int pk_fourier_coupling(const pk_fourier *f, size_t i, pk_fourier_vec *out)
     return PK_OK;
 }
 
-const double *pk_fourier_bending(const pk_fourier *f)
-{
-    return f->D;
-}
-
-const double *pk_fourier_coupling_matrix(const pk_fourier *f)
-{
-    return f->C;
-}
-
-const double *pk_fourier_mu(const pk_fourier *f)
-{
-    return f->mu;
-}
+PK_GETTER(const double *, pk_fourier_bending, pk_fourier, D)
+PK_GETTER(const double *, pk_fourier_coupling_matrix, pk_fourier, C)
+PK_GETTER(const double *, pk_fourier_mu, pk_fourier, mu)
 
 double pk_fourier_threshold(const pk_fourier *f, size_t j)
 {
@@ -602,15 +577,8 @@ int pk_fourier_eigenvalues_at(const pk_fourier *f, double gamma, double *w, pk_e
     return rc;
 }
 
-const double *pk_fourier_eigenvectors(const pk_fourier *f)
-{
-    return f->Z;
-}
-
-const double *pk_fourier_lowest_mode(const pk_fourier *f)
-{
-    return f->low;
-}
+PK_GETTER(const double *, pk_fourier_eigenvectors, pk_fourier, Z)
+PK_GETTER(const double *, pk_fourier_lowest_mode, pk_fourier, low)
 
 double pk_fourier_eval(const pk_fourier *f, const double *x, double rx, double ry)
 {

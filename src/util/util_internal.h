@@ -1,5 +1,6 @@
 /* Small helpers that several parts of the library need, in one place: a monotonic clock, integer
- * gcd, the 3D cross product, a deterministic random number generator, and enum <-> name tables.
+ * gcd, the 3D cross product, a deterministic random number generator, enum <-> name tables, XML
+ * text escaping and the one-field getters of opaque handles.
  * All static inline: no state, no allocation, no error path. */
 #ifndef PUCKER_UTIL_INTERNAL_H
 #define PUCKER_UTIL_INTERNAL_H
@@ -7,6 +8,7 @@
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <string.h>
 #include <time.h>
 
@@ -127,6 +129,33 @@ static inline long pk_name_index(const char *const *names, size_t n_names, const
         if (strcmp(names[i], name) == 0)
             return (long)i;
     return -1;
+}
+
+/* -- getters of opaque handles -- */
+
+/* Defines `type name(const handle *h)` returning h->field: the one-field accessors that the public
+ * headers declare and document, one line each in the module's .c file. */
+#define PK_GETTER(type, name, handle, field)                                                       \
+    type name(const handle *h)                                                                     \
+    {                                                                                              \
+        return h->field;                                                                           \
+    }
+
+/* -- XML text (the SVG pictures) -- */
+
+/* s written to f with the characters that XML text gives a meaning to (<, >, &) escaped. */
+static inline void pk_xml_text(FILE *f, const char *s)
+{
+    for (; *s; s++) {
+        if (*s == '<')
+            fputs("&lt;", f);
+        else if (*s == '>')
+            fputs("&gt;", f);
+        else if (*s == '&')
+            fputs("&amp;", f);
+        else
+            fputc(*s, f);
+    }
 }
 
 #endif
