@@ -16,6 +16,7 @@
 #include "pucker/pucker.h"
 
 #include "bench_util.h"
+#include "stability/hessian_internal.h"
 
 static void die(const char *what, const pk_err *err)
 {

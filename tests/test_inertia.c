@@ -1,7 +1,8 @@
 /* Tests of the bordered factorisation of any inertia (pk_hessian_factor, pk_hessian_solve,
  * pk_hessian_apply) and of the exact index of pk_hessian_check: counts, ln|det| and solves against
  * dense LAPACKE on small systems (minima, the flat saddle above threshold, flat states of index
- * 2 and more, and the near-singular flat states just below and above gamma_c). */
+ * 2 and more, and the near-singular flat states just below and above gamma_c), and the exact
+ * count of the out-of-plane pencil (pk_hessian_zz_inertia) against the dense z block. */
 #include <lapacke.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -340,6 +341,29 @@ static void test_dense_cases(void **state)
 
 /* -- near-singular: the flat state just below and just above gamma_c -- */
 
+/* The 2D-relaxed flat state of m0 (n_dof doubles, malloc'ed) and its linear threshold in *tr. */
+static double *flat_at_threshold(const pk_model *m0, pk_threshold_result *tr)
+{
+    double *x = malloc(pk_model_n_dof(m0) * sizeof *x);
+    assert_non_null(x);
+    pk_threshold_opts to = pk_threshold_opts_default();
+    pk_err err = {0, ""};
+    assert_int_equal(pk_threshold_linear(m0, &to, tr, x, NULL, NULL, &err), PK_OK);
+    assert_true(tr->has_threshold);
+    return x;
+}
+
+/* m0 with bending rigidity kt (pk_model_destroy). */
+static pk_model *with_kt(const pk_model *m0, double kt)
+{
+    pk_params p = pk_model_params(m0);
+    p.kappa_tilde = kt;
+    pk_err err = {0, ""};
+    pk_model *m = pk_model_with_params(m0, &p, &err);
+    assert_non_null(m);
+    return m;
+}
+
 static void test_near_threshold(void **state)
 {
     (void)state;
@@ -347,24 +371,16 @@ static void test_near_threshold(void **state)
     const long Rs[2] = {6, 5};
     for (int c = 0; c < 2; c++) {
         pk_model *m0 = single_at(kinds[c], Rs[c], 30.0);
-        size_t n = pk_model_n_dof(m0);
-        double *x = malloc(n * sizeof *x);
-        assert_non_null(x);
-        pk_threshold_opts to = pk_threshold_opts_default();
         pk_threshold_result tr;
+        double *x = flat_at_threshold(m0, &tr);
         pk_err err = {0, ""};
-        assert_int_equal(pk_threshold_linear(m0, &to, &tr, x, NULL, NULL, &err), PK_OK);
-        assert_true(tr.has_threshold);
         /* kt_hi: flat state stable (gamma just below gamma_c); kt_lo: unstable, just above.
          * At the bracket itself (1e-8 apart) the lowest eigenvalue is ~5e-12, at the round-off
          * of both the dense and the sparse computation; 1e-6 beyond it, ~5e-10, well outside */
         for (int s = 0; s < 4; s++) {
             int above = s % 2;
             double off = s < 2 ? 1e-6 : 0.0;
-            pk_params p = pk_model_params(m0);
-            p.kappa_tilde = above ? tr.kt_lo * (1.0 - off) : tr.kt_hi * (1.0 + off);
-            pk_model *m = pk_model_with_params(m0, &p, &err);
-            assert_non_null(m);
+            pk_model *m = with_kt(m0, above ? tr.kt_lo * (1.0 - off) : tr.kt_hi * (1.0 + off));
             pk_hessian *h = pk_hessian_create(m, &err);
             assert_non_null(h);
             pk_hessian_opts o = pk_hessian_opts_default();
@@ -395,6 +411,101 @@ static void test_near_threshold(void **state)
         free(x);
         pk_model_destroy(m0);
     }
+}
+
+/* -- the out-of-plane pencil: pk_hessian_zz_inertia against the dense z block -- */
+
+/* Negative eigenvalues of the z block of the dense K of the last assembly at a flat state (the
+ * pencil kt*B + S; node `fixed` deleted), and the smallest |eigenvalue| relative to the largest. */
+static long dense_zz_negative(const pk_hessian *h, const pk_model *m, size_t fixed, double *gap)
+{
+    size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m), nr = nn - 1;
+    double *H = malloc(n * n * sizeof *H), *a = malloc(nr * nr * sizeof *a);
+    double *w = malloc(nr * sizeof *w);
+    assert_non_null(H);
+    assert_non_null(a);
+    assert_non_null(w);
+    pk_err err = {0, ""};
+    assert_int_equal(pk_hessian_to_dense(h, H, &err), PK_OK);
+    for (size_t i = 0, r = 0; i < nn; i++) {
+        if (i == fixed)
+            continue;
+        for (size_t j = 0, c = 0; j < nn; j++)
+            if (j != fixed)
+                a[r * nr + c++] = H[(3 * i + 2) * n + 3 * j + 2];
+        r++;
+    }
+    assert_int_equal(LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', (lapack_int)nr, a, (lapack_int)nr, w),
+                     0);
+    long neg = 0;
+    double wmin = INFINITY, wmax = fmax(fabs(w[0]), fabs(w[nr - 1]));
+    for (size_t i = 0; i < nr; i++) {
+        neg += w[i] < 0.0;
+        wmin = fmin(wmin, fabs(w[i]));
+    }
+    *gap = wmin / wmax;
+    free(H);
+    free(a);
+    free(w);
+    return neg;
+}
+
+static void test_pencil_inertia(void **state)
+{
+    (void)state;
+    /* a single impurity on both hosts, and a (2,0) array whose flat state has several soft modes */
+    const struct {
+        pk_lattice_kind kind;
+        long R, an, am;
+    } cases[3] = {{PK_LATTICE_TRI, 6, 0, 0}, {PK_LATTICE_SQUARE, 5, 0, 0}, {PK_LATTICE_TRI, 6, 2, 0}};
+    /* kt as multiples of the threshold bracket: above (stable), 1e-6 and 1e-5 below it (1e-5 =
+     * 1000 rtol: where threshold.c counts the multiplicity when the count at kt_lo itself is
+     * inside the round-off), and deeper, where more modes are unstable */
+    const double f[6] = {2.0, 1.0 + 1e-6, 1.0 - 1e-6, 1.0 - 1e-5, 0.5, 0.2};
+    int n_exact = 0, n_many = 0;
+    for (int c = 0; c < 3; c++) {
+        pk_model *m0 = array_at(cases[c].kind, cases[c].R, 30.0, cases[c].an, cases[c].am);
+        pk_threshold_result tr;
+        double *x = flat_at_threshold(m0, &tr);
+        pk_err err = {0, ""};
+        assert_true(tr.mode_multiplicity_exact);
+        pk_hessian_zz *zz = pk_hessian_zz_create(m0, x, 0, &err);
+        assert_non_null(zz);
+        for (int s = 0; s < 6; s++) {
+            double kt = f[s] >= 1.0 ? tr.kt_hi * f[s] : tr.kt_lo * f[s];
+            long neg = -1;
+            int exact = -1;
+            assert_int_equal(pk_hessian_zz_inertia(zz, kt, &neg, &exact, &err), PK_OK);
+            pk_model *m = with_kt(m0, kt);
+            pk_hessian *h = pk_hessian_create(m, &err);
+            assert_non_null(h);
+            pk_hessian_opts o = pk_hessian_opts_default();
+            assert_int_equal(pk_hessian_assemble(h, x, &o, &err), PK_OK);
+            double gap;
+            long want = dense_zz_negative(h, m, 0, &gap);
+            printf("# pencil case %d, kt = %.6g: %ld negative (exact %d), dense %ld, gap %.3g\n", c,
+                   kt, neg, exact, want, gap);
+            /* the test data first: 1e-6 from the bracket the smallest eigenvalue is ~5e-10 of the
+             * largest (test_near_threshold), far above LAPACK's ~nr eps */
+            assert_true(gap > 1e-12);
+            if (want <= PK_HESSIAN_MAX_BORDER) {
+                assert_int_equal(exact, 1); /* the border holds every negative mode */
+                assert_int_equal(neg, want);
+                n_exact++;
+            } else {
+                n_many++; /* the LDL^T estimate: not asserted, it is not a proof */
+            }
+            if (s == 2 || s == 3) /* what threshold.c reported: no other mode in between */
+                assert_int_equal(want, tr.mode_multiplicity);
+            pk_hessian_destroy(h);
+            pk_model_destroy(m);
+        }
+        pk_hessian_zz_destroy(zz);
+        free(x);
+        pk_model_destroy(m0);
+    }
+    printf("# pencil: %d exact counts, %d beyond the border\n", n_exact, n_many);
+    assert_true(n_exact >= 12); /* at least the stable and near-threshold points of each case */
 }
 
 /* -- hints, the fallback, errors -- */
@@ -562,6 +673,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_dense_cases),
         cmocka_unit_test(test_near_threshold),
+        cmocka_unit_test(test_pencil_inertia),
         cmocka_unit_test(test_hints_fallback_errors),
         cmocka_unit_test(test_solve_residual),
     };

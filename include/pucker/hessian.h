@@ -43,8 +43,6 @@ int pk_hessian_rebind(pk_hessian *h, const pk_model *m, pk_err *err);
 
 /* Number of stored entries of the node block A (upper triangle, including explicit zeros). */
 size_t pk_hessian_nnz(const pk_hessian *h);
-/* Number of stored entries of the last supernodal Cholesky factor (0 before the first). */
-size_t pk_hessian_factor_nnz(const pk_hessian *h);
 
 #define PK_HESSIAN_MAX_EIGEN 8
 
@@ -239,9 +237,16 @@ void pk_hessian_zz_destroy(pk_hessian_zz *p);
  * Cholesky). Returns PK_OK, PK_EINVAL (kt not finite), PK_ELIB. */
 int pk_hessian_zz_is_posdef(pk_hessian_zz *p, double kappa_tilde, int *is_posdef, pk_err *err);
 
-/* Number of negative eigenvalues of kt*B + S (one node fixed), from a simplicial LDL^T (the
- * estimate of docs/hessian.md). Returns PK_OK, PK_EINVAL (kt not finite), PK_ELIB. */
-int pk_hessian_zz_inertia(pk_hessian_zz *p, double kappa_tilde, long *n_negative, pk_err *err);
+/* Number of negative eigenvalues of kt*B + S (one node fixed) in *n_negative, eigenvalues within
+ * round-off of zero included (they count with the unstable side). Exact as pk_hessian_factor's
+ * count (docs/hessian.md, Exact inertia): a Cholesky of the pencil with a border of up to
+ * PK_HESSIAN_MAX_BORDER nodes removed proves the rest positive definite, and the border's dense
+ * Schur block gives the count; *is_exact (may be NULL) is then 1. With more negative eigenvalues
+ * than the border holds, or a zero Schur eigenvalue, the count is the simplicial LDL^T's estimate
+ * or includes the zero, and *is_exact is 0. Returns PK_OK, PK_EINVAL (kt not finite), PK_ENOMEM,
+ * PK_ENUMERIC (LAPACK), PK_ELIB. */
+int pk_hessian_zz_inertia(pk_hessian_zz *p, double kappa_tilde, long *n_negative, int *is_exact,
+                          pk_err *err);
 
 /* Lowest eigenvalue of kt*B + S on mean-zero height fields and its unit eigenvector mode
  * (n_nodes doubles, may be NULL), by Lanczos on the inverse; kt*B + S must be positive definite

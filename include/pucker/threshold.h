@@ -44,8 +44,14 @@ typedef struct {
     double omega0;                      /* Omega0 used in gamma, a0^2 */
     double mode_eigenvalue; /* lowest eigenvalue of kt_hi*B + S (>= 0, -> 0 at the threshold) */
     long mode_multiplicity; /* modes that go unstable inside the bracket: the negative
-                               eigenvalues of kt_lo*B + S (LDL^T). Above 1 the unstable mode is
-                               degenerate (symmetry) and its signs are one arbitrary member */
+                               eigenvalues of kt_lo*B + S (pk_hessian_zz_inertia). Above 1 the
+                               unstable mode is degenerate (symmetry) and its signs are one
+                               arbitrary member */
+    int mode_multiplicity_exact; /* 1: mode_multiplicity is proved (bordered Cholesky + Schur
+                                    block) at kt_lo, or at kt_lo (1 - 1000 rtol) when an unstable
+                                    eigenvalue is within round-off of zero at kt_lo; 0: not proved
+                                    there either (more than PK_HESSIAN_MAX_BORDER modes: the
+                                    LDL^T estimate, or a zero eigenvalue counted as unstable) */
     long factorizations;
     double flat_energy;   /* energy of the 2D-relaxed state */
     double flat_max_grad; /* its max gradient (in-plane and cell) */

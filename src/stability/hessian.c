@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "stability/hessian_internal.h"
+#include "util/util_internal.h"
 
 /* -- dense 3x3 and small symmetric eigenproblems (cyclic Jacobi) -- */
 
@@ -579,11 +580,11 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
     if (pk_hessian_opts_check(o, h->model, err) != PK_OK)
         return PK_EINVAL;
     long f0 = h->factorizations;
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     int rc = hs_assemble(h, x, o->flat, o->fix_cell, err);
     if (rc != PK_OK)
         return rc;
-    double t1 = now_seconds();
+    double t1 = pk_clock_seconds();
     res->seconds_assemble = t1 - t0;
 
     /* -- the proof: Cholesky of the reduced Hessian -- */
@@ -603,7 +604,7 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
         res->ln_prod_positive = hs_chol_logdet(h->ch, HS_LL) + (o->fix_cell ? 0.0 : fi.ln_det_S) +
                                 (o->flat ? 2.0 : 3.0) * log((double)h->n_nodes);
     }
-    double t2 = now_seconds();
+    double t2 = pk_clock_seconds();
     res->seconds_factor = t2 - t1;
 
     /* -- the lowest eigenvalues -- */
@@ -653,7 +654,7 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
     } else if (mode_signs) {
         memset(mode_signs, 0, pk_model_n_impurities(h->model));
     }
-    double t3 = now_seconds();
+    double t3 = pk_clock_seconds();
     if (!res->is_minimum && o->want_index) {
         /* -- the index: the count of pk_hessian_factor, a proof unless no border is found; the
          *    border starts from the Ritz vectors of the negative eigenvalues just found -- */
@@ -673,7 +674,7 @@ int pk_hessian_check(pk_hessian *h, const double *x, const pk_hessian_opts *o,
         res->schur_margin = in.schur_margin;
         res->ln_prod_positive = in.ln_abs_det; /* the negative eigenvalues come off below */
     }
-    res->seconds_factor += now_seconds() - t3;
+    res->seconds_factor += pk_clock_seconds() - t3;
     if (!res->is_minimum && isfinite(res->ln_prod_positive)) {
         /* ln of the positive part: every negative eigenvalue must be among the estimates */
         if (res->index <= res->n_eigen && (res->index == 0 || res->eigen[res->index - 1] < 0.0) &&

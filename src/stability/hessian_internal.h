@@ -19,13 +19,6 @@
 /* Lowest modes computed as border hints when pk_hessian_factor gets none. */
 #define BORDER_HINTS 4
 
-static inline double now_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* -- node coupling graph (pattern.c) -- */
 
 /* For each node J the sorted nodes I < J that share an energy term with it: bonds, and the corners
@@ -181,9 +174,26 @@ int hs_op_full(void *vctx, const double *in, double *out, pk_err *err);
 int pk_hessian_node_block(const pk_hessian *h, int reduced, size_t fixed_node, size_t *colp,
                           size_t *rowi, double *val, pk_err *err);
 
+/* Number of stored entries of the last supernodal Cholesky factor (0 before the first): the
+ * benchmarks' fill-in figure. */
+size_t pk_hessian_factor_nnz(const pk_hessian *h);
+
 /* -- the bordered factorisation (inertia.c) -- */
 
 int hs_bordered_factor(pk_hessian *h, size_t fixed, const double *hint, int n_hint,
                        pk_hessian_inertia *in, pk_err *err);
+
+/* The inertia of the Schur block S = R - Q^T X of an m-dof border (m <= PK_HESSIAN_MAX_BORDER + 3)
+ * of an n x n symmetric matrix whose interior block A' is proved positive definite: Q holds the m
+ * border columns restricted to the interior (column-major, n each, zero on border and fixed rows),
+ * X = A'^-1 Q, R the m x m border block (row-major), gersh >= ||A'||_2. Fills S (m*m), w (its m
+ * eigenvalues, ascending) and Z (eigenvectors, as pk_dense_eig_sym), *neg and *zero (eigenvalues
+ * below zero and within the round-off margin of zero: docs/hessian.md, Exact inertia), *margin
+ * (smallest over largest |eigenvalue|) and *tol (the margin relative to the largest). Used by the
+ * Hessian's bordered factorisation and the out-of-plane pencil. PK_OK, or the error of
+ * pk_dense_eig_sym. */
+int hs_schur_inertia(size_t n, int m, const double *R, const double *Q, const double *X,
+                     double gersh, double *S, double *w, double *Z, long *neg, long *zero,
+                     double *margin, double *tol, pk_err *err);
 
 #endif

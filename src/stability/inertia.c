@@ -77,6 +77,55 @@ static void load_bordered(pk_hessian *h)
 /* With A' = LL^T proved positive definite: the border columns Qb (K_red on the interior rows),
  * the border block R, X = A'^-1 Qb, the Schur complement R - Qb^T X and its eigenvalues (their
  * signs are the rest of the inertia, Haynsworth), its inverse for the solves, and ln |det|. */
+/* -- the Schur block of a border and its inertia (Haynsworth: with A' proved positive definite,
+ *    the negative and zero eigenvalues of the whole matrix are those of S) -- */
+
+int hs_schur_inertia(size_t n, int m, const double *R, const double *Q, const double *X,
+                     double gersh, double *S, double *w, double *Z, long *neg, long *zero,
+                     double *margin, double *tol, pk_err *err)
+{
+    /* the Schur block and the round-off model of its entries (docs/hessian.md):
+     * |dS_ab| <= c eps (||A'|| |x_a| |x_b| + |q_a| |x_b|) + eps |R_ab|, c = sqrt(n) */
+    double cn = sqrt((double)n), e2 = 0.0;
+    double xn[PK_HESSIAN_MAX_BORDER + 3], qn[PK_HESSIAN_MAX_BORDER + 3];
+    for (int a = 0; a < m; a++) {
+        xn[a] = sqrt(hs_dot(n, X + (size_t)a * n, X + (size_t)a * n));
+        qn[a] = sqrt(hs_dot(n, Q + (size_t)a * n, Q + (size_t)a * n));
+    }
+    for (int a = 0; a < m; a++)
+        for (int b = 0; b < m; b++) {
+            S[a * m + b] = R[a * m + b] - hs_dot(n, Q + (size_t)a * n, X + (size_t)b * n);
+            double e = cn * DBL_EPSILON * (gersh * xn[a] * xn[b] + qn[a] * xn[b]) +
+                       DBL_EPSILON * fabs(R[a * m + b]);
+            e2 += e * e;
+        }
+    for (int a = 0; a < m; a++) /* symmetrise round-off */
+        for (int b = a + 1; b < m; b++)
+            S[a * m + b] = S[b * m + a] = 0.5 * (S[a * m + b] + S[b * m + a]);
+    *neg = *zero = 0;
+    if (m == 0) {
+        *margin = 1.0;
+        *tol = 0.0;
+        return PK_OK;
+    }
+    int rc = pk_dense_eig_sym((size_t)m, S, w, Z, err);
+    if (rc != PK_OK)
+        return rc;
+    double wmax = fmax(fabs(w[0]), fabs(w[m - 1])), wmin = INFINITY;
+    /* the eigen solve adds m eps ||S||; a safety factor 10 on the whole model */
+    double t = 10.0 * (sqrt(e2) + (double)m * DBL_EPSILON * wmax);
+    for (int a = 0; a < m; a++) {
+        wmin = fmin(wmin, fabs(w[a]));
+        if (!(fabs(w[a]) > t))
+            (*zero)++;
+        else if (w[a] < 0.0)
+            (*neg)++;
+    }
+    *margin = wmax > 0.0 ? wmin / wmax : 0.0;
+    *tol = wmax > 0.0 ? t / wmax : INFINITY;
+    return PK_OK;
+}
+
 static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
 {
     size_t n3 = h->n3, fixed = h->bf_fixed;
@@ -141,53 +190,16 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
         if (rc != PK_OK)
             return rc;
     }
-    /* -- the Schur block and the round-off model of its entries (docs/hessian.md):
-     *    |dS_ab| <= c eps (||A'|| |x_a| |x_b| + |q_a| |x_b|) + eps |R_ab|, c = sqrt(n3) -- */
-    double cn = sqrt((double)n3), e2 = 0.0, nR = 0.0;
-    double xn[PK_HESSIAN_MAX_BORDER + 3], qn[PK_HESSIAN_MAX_BORDER + 3];
-    for (int a = 0; a < m; a++) {
-        xn[a] = sqrt(hs_dot(n3, h->Xb + (size_t)a * n3, h->Xb + (size_t)a * n3));
-        qn[a] = sqrt(hs_dot(n3, h->Qb + (size_t)a * n3, h->Qb + (size_t)a * n3));
-    }
-    for (int a = 0; a < m; a++)
-        for (int b = 0; b < m; b++) {
-            S[a * m + b] =
-                R[a * m + b] - hs_dot(n3, h->Qb + (size_t)a * n3, h->Xb + (size_t)b * n3);
-            double e = cn * DBL_EPSILON * (gersh * xn[a] * xn[b] + qn[a] * xn[b]) +
-                       DBL_EPSILON * fabs(R[a * m + b]);
-            e2 += e * e;
-            nR += R[a * m + b] * R[a * m + b];
-        }
-    for (int a = 0; a < m; a++) /* symmetrise round-off */
-        for (int b = a + 1; b < m; b++)
-            S[a * m + b] = S[b * m + a] = 0.5 * (S[a * m + b] + S[b * m + a]);
     double w[PK_HESSIAN_MAX_BORDER + 3],
         Z[(PK_HESSIAN_MAX_BORDER + 3) * (PK_HESSIAN_MAX_BORDER + 3)];
     double lnd = hs_chol_logdet(h->ch, HS_LL);
     long neg = 0, zero = 0;
-    if (m > 0) {
-        int rc = pk_dense_eig_sym((size_t)m, S, w, Z, err);
-        if (rc != PK_OK)
-            return rc;
-        double wmax = fmax(fabs(w[0]), fabs(w[m - 1])), wmin = INFINITY;
-        /* the eigen solve adds m eps ||S||; a safety factor 10 on the whole model */
-        double tol = 10.0 * (sqrt(e2) + (double)m * DBL_EPSILON * wmax);
-        for (int a = 0; a < m; a++) {
-            wmin = fmin(wmin, fabs(w[a]));
-            if (!(fabs(w[a]) > tol))
-                zero++;
-            else if (w[a] < 0.0)
-                neg++;
-        }
-        in->schur_margin = wmax > 0.0 ? wmin / wmax : 0.0;
-        in->schur_tol = wmax > 0.0 ? tol / wmax : INFINITY;
-        for (int a = 0; a < m; a++)
-            lnd += log(fabs(w[a]));
-    } else {
-        in->schur_margin = 1.0;
-        in->schur_tol = 0.0;
-    }
-    (void)nR;
+    int rc = hs_schur_inertia(n3, m, R, h->Qb, h->Xb, gersh, S, w, Z, &neg, &zero,
+                              &in->schur_margin, &in->schur_tol, err);
+    if (rc != PK_OK)
+        return rc;
+    for (int a = 0; a < m; a++)
+        lnd += log(fabs(w[a]));
     in->n_negative = neg;
     in->n_zero = zero;
     in->is_exact = zero == 0;
@@ -211,7 +223,7 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
     /* warm up the one-column solve workspace: pk_hessian_solve allocates nothing */
     memset(h->rw, 0, n3 * sizeof *h->rw);
     const double *y0;
-    int rc = hs_chol_solve1(h->ch, HS_LL, h->rw, &y0, err);
+    rc = hs_chol_solve1(h->ch, HS_LL, h->rw, &y0, err);
     if (rc != PK_OK)
         return rc;
     h->bf_state = 1;

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "stability/hessian_internal.h"
+#include "util/util_internal.h"
 
 /* -- Newton polishing -- */
 
@@ -74,7 +75,7 @@ int pk_hessian_newton(pk_hessian *h, double *x, const pk_newton_opts *o, pk_newt
     memset(res, 0, sizeof *res);
     if (pk_newton_opts_check(o, h->model, err) != PK_OK)
         return PK_EINVAL;
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     long f0 = h->factorizations;
     size_t n = h->n_dof;
     double *g = h->gr, *xt = h->xt, *gt = h->gt, *p = h->p;
@@ -198,6 +199,6 @@ int pk_hessian_newton(pk_hessian *h, double *x, const pk_newton_opts *o, pk_newt
     pk_grad_max(h->model, g, &res->max_grad_nodes, &res->max_grad_cell);
     res->max_grad = fmax(res->max_grad_nodes, res->max_grad_cell);
     res->factorizations = h->factorizations - f0;
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     return rc;
 }

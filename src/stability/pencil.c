@@ -19,6 +19,12 @@ struct pk_hessian_zz {
     double *bend, *stretch;
     double *tmp;
     long factorizations;
+    /* the border of the exact inertia (allocated on its first use): b_map[i] = the border index
+     * of node i or -1; Qb, Xb: PK_HESSIAN_MAX_BORDER columns of n; rs: n row sums */
+    long *b_map;
+    size_t b_node[PK_HESSIAN_MAX_BORDER];
+    int n_b, use_border;
+    double *Qb, *Xb, *rs;
 };
 
 pk_hessian_zz *pk_hessian_zz_create(const pk_model *m, const double *x, size_t fixed_node,
@@ -90,6 +96,10 @@ void pk_hessian_zz_destroy(pk_hessian_zz *p)
     free(p->bend);
     free(p->stretch);
     free(p->tmp);
+    free(p->b_map);
+    free(p->Qb);
+    free(p->Xb);
+    free(p->rs);
     free(p);
 }
 
@@ -98,6 +108,8 @@ long pk_hessian_zz_factorizations(const pk_hessian_zz *p)
     return p->factorizations;
 }
 
+/* kt*B + S into the factor's values, the fixed node's (and with use_border the border nodes')
+ * rows and columns replaced by the identity. */
 static void zz_load(pk_hessian_zz *p, double kt)
 {
     size_t n = p->n;
@@ -106,7 +118,8 @@ static void zz_load(pk_hessian_zz *p, double kt)
     for (size_t j = 0; j < n; j++)
         for (long k = colp[j]; k < colp[j + 1]; k++) {
             size_t i = (size_t)ri[k];
-            if (i == p->fixed || j == p->fixed)
+            if (i == p->fixed || j == p->fixed ||
+                (p->use_border && (p->b_map[i] >= 0 || p->b_map[j] >= 0)))
                 ax[k] = i == j ? 1.0 : 0.0;
             else
                 ax[k] = kt * p->bend[k] + p->stretch[k];
@@ -133,11 +146,13 @@ int pk_hessian_zz_is_posdef(pk_hessian_zz *p, double kappa_tilde, int *is_posdef
     return zz_factorize(p, kappa_tilde, is_posdef, err);
 }
 
-int pk_hessian_zz_inertia(pk_hessian_zz *p, double kappa_tilde, long *n_negative, pk_err *err)
+/* -- the inertia of kt*B + S -- */
+
+/* The number of negative eigenvalues from the simplicial LDL^T's pivots (a zero pivot counts with
+ * the unstable side): an estimate, since the unpivoted LDL^T is not backward stable. */
+static int zz_inertia_ldl(pk_hessian_zz *p, double kt, long *n_negative, pk_err *err)
 {
-    if (!isfinite(kappa_tilde))
-        return pk_err_set(err, PK_EINVAL, "kappa_tilde must be finite (got %g)", kappa_tilde);
-    zz_load(p, kappa_tilde);
+    zz_load(p, kt);
     hs_chol_info ci;
     int rc = hs_chol_factor(p->ch, HS_LDL, 0.0, &ci, err);
     if (rc != PK_OK)
@@ -146,7 +161,110 @@ int pk_hessian_zz_inertia(pk_hessian_zz *p, double kappa_tilde, long *n_negative
     long neg, zero;
     int stopped;
     hs_chol_ldl_pivots(p->ch, &neg, &zero, &stopped);
-    *n_negative = neg + zero; /* a zero pivot counts with the unstable side */
+    *n_negative = neg + zero;
+    return PK_OK;
+}
+
+/* The Schur block of the border of the last (positive definite) factorisation and its inertia:
+ * the border columns Qb and block R from the stored upper triangle, Xb = A'^-1 Qb, then
+ * hs_schur_inertia. */
+static int zz_border_schur(pk_hessian_zz *p, double kt, long *neg, long *zero, pk_err *err)
+{
+    size_t n = p->n;
+    int m = p->n_b;
+    double R[PK_HESSIAN_MAX_BORDER * PK_HESSIAN_MAX_BORDER] = {0};
+    memset(p->Qb, 0, (size_t)m * n * sizeof *p->Qb);
+    memset(p->rs, 0, n * sizeof *p->rs);
+    const long *colp = hs_chol_colp(p->ch), *ri = hs_chol_rowi(p->ch);
+    for (size_t j = 0; j < n; j++)
+        for (long k = colp[j]; k < colp[j + 1]; k++) {
+            size_t i = (size_t)ri[k];
+            if (i == p->fixed || j == p->fixed)
+                continue;
+            double v = kt * p->bend[k] + p->stretch[k];
+            long bi = p->b_map[i], bj = p->b_map[j];
+            if (bi >= 0 && bj >= 0) {
+                R[bi * m + bj] = v;
+                R[bj * m + bi] = v;
+            } else if (bj >= 0) {
+                p->Qb[(size_t)bj * n + i] += v;
+            } else if (bi >= 0) {
+                p->Qb[(size_t)bi * n + j] += v;
+            } else {
+                p->rs[i] += fabs(v);
+                if (i != j)
+                    p->rs[j] += fabs(v);
+            }
+        }
+    double gersh = 1.0; /* ||A'||_2 <= its largest absolute row sum; 1 for the identity rows */
+    for (size_t i = 0; i < n; i++)
+        gersh = fmax(gersh, p->rs[i]);
+    int rc = hs_chol_solve(p->ch, HS_LL, p->Qb, (size_t)m, p->Xb, err);
+    if (rc != PK_OK)
+        return rc;
+    double S[PK_HESSIAN_MAX_BORDER * PK_HESSIAN_MAX_BORDER], w[PK_HESSIAN_MAX_BORDER],
+        Z[PK_HESSIAN_MAX_BORDER * PK_HESSIAN_MAX_BORDER], margin, tol;
+    return hs_schur_inertia(n, m, R, p->Qb, p->Xb, gersh, S, w, Z, neg, zero, &margin, &tol, err);
+}
+
+int pk_hessian_zz_inertia(pk_hessian_zz *p, double kappa_tilde, long *n_negative, int *is_exact,
+                          pk_err *err)
+{
+    if (!isfinite(kappa_tilde))
+        return pk_err_set(err, PK_EINVAL, "kappa_tilde must be finite (got %g)", kappa_tilde);
+    if (is_exact)
+        *is_exact = 0;
+    size_t n = p->n;
+    if (!p->b_map) {
+        p->b_map = malloc(n * sizeof *p->b_map);
+        p->Qb = malloc(PK_HESSIAN_MAX_BORDER * n * sizeof *p->Qb);
+        p->Xb = malloc(PK_HESSIAN_MAX_BORDER * n * sizeof *p->Xb);
+        p->rs = malloc(n * sizeof *p->rs);
+        if (!p->b_map || !p->Qb || !p->Xb || !p->rs) {
+            free(p->b_map); /* all allocated again on the next call */
+            free(p->Qb);
+            free(p->Xb);
+            free(p->rs);
+            p->b_map = NULL;
+            p->Qb = p->Xb = p->rs = NULL;
+            return pk_err_set(err, PK_ENOMEM, "out of memory for the pencil's border (%zu nodes)",
+                              n);
+        }
+    }
+    for (size_t i = 0; i < n; i++)
+        p->b_map[i] = -1;
+    p->n_b = 0;
+    /* -- Cholesky of the interior block; each failure moves its failing node into the border -- */
+    p->use_border = 1;
+    int rc = PK_OK, proved = 0;
+    for (;;) {
+        zz_load(p, kappa_tilde);
+        hs_chol_info ci;
+        rc = hs_chol_factor(p->ch, HS_LL, 0.0, &ci, err);
+        if (rc != PK_OK)
+            break;
+        p->factorizations++;
+        if (ci.posdef) {
+            proved = 1;
+            break;
+        }
+        long d = ci.minor_dof;
+        if (d < 0 || (size_t)d == p->fixed || p->b_map[d] >= 0 || p->n_b >= PK_HESSIAN_MAX_BORDER)
+            break; /* no room: the LDL^T estimate below */
+        p->b_map[d] = p->n_b;
+        p->b_node[p->n_b++] = (size_t)d;
+    }
+    long neg = 0, zero = 0;
+    if (rc == PK_OK && proved)
+        rc = zz_border_schur(p, kappa_tilde, &neg, &zero, err);
+    p->use_border = 0; /* the other calls factorise the whole pencil */
+    if (rc != PK_OK)
+        return rc;
+    if (!proved)
+        return zz_inertia_ldl(p, kappa_tilde, n_negative, err);
+    *n_negative = neg + zero; /* an eigenvalue within round-off of zero counts as unstable */
+    if (is_exact)
+        *is_exact = zero == 0;
     return PK_OK;
 }
 

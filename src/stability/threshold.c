@@ -8,18 +8,17 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "pucker/spins.h"
-
-static double now_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+#include "util/util_internal.h"
 
 /* -- linear stability of the flat state -- */
+
+/* How far below the bracket, in units of rtol, the multiplicity is counted when the count at
+ * kt_lo is not exact: 1000 rtol = 1e-5 by default, where the unstable eigenvalues of the tests'
+ * cases are 3e-9..2e-8 of the largest (tests/test_inertia.c, test_pencil_inertia), far outside
+ * the Schur block's round-off margin (~1e-13 relative). */
+#define MULT_BELOW 1000.0
 
 pk_threshold_opts pk_threshold_opts_default(void)
 {
@@ -97,7 +96,7 @@ int pk_threshold_linear(const pk_model *m, const pk_threshold_opts *o, pk_thresh
     memset(res, 0, sizeof *res);
     if (threshold_opts_check(o, m, err) != PK_OK)
         return PK_EINVAL;
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     pk_params p = pk_model_params(m);
     pk_lattice_kind kind = pk_mesh_lattice(pk_model_mesh(m));
     res->omega0 = pk_omega0(kind, p.eps, o->omega0);
@@ -196,7 +195,14 @@ int pk_threshold_linear(const pk_model *m, const pk_threshold_opts *o, pk_thresh
         rc = pk_err_set(err, PK_ENOMEM, "out of memory for the unstable mode");
         goto done;
     }
-    rc = pk_hessian_zz_inertia(zz, kt_lo, &res->mode_multiplicity, err);
+    /* the exact count at kt_lo; the bracket can be narrower than the round-off of the count
+     * (rtol 1e-8: an unstable eigenvalue ~1e-14 there, inside the Schur block's margin), and then
+     * the count is taken MULT_BELOW * rtol lower */
+    rc = pk_hessian_zz_inertia(zz, kt_lo, &res->mode_multiplicity,
+                               &res->mode_multiplicity_exact, err);
+    if (rc == PK_OK && !res->mode_multiplicity_exact)
+        rc = pk_hessian_zz_inertia(zz, kt_lo * (1.0 - MULT_BELOW * o->rtol),
+                                   &res->mode_multiplicity, &res->mode_multiplicity_exact, err);
     if (rc == PK_OK)
         rc = pk_hessian_zz_lowest(zz, kt_hi, 0, &res->mode_eigenvalue, z, err);
     if (rc == PK_OK && signs)
@@ -210,7 +216,7 @@ finish:
     if (x_flat)
         memcpy(x_flat, x, n * sizeof *x);
 done:
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     pk_hessian_zz_destroy(zz);
     free(x);
     return rc;
@@ -357,7 +363,7 @@ int pk_threshold_pattern(const pk_model *m, const signed char *spins,
     memset(res, 0, sizeof *res);
     if (pattern_opts_check(o, m, err) != PK_OK)
         return PK_EINVAL;
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     size_t n = pk_model_n_dof(m);
     double *x = malloc(n * sizeof *x);
     if (!x)
@@ -438,7 +444,7 @@ int pk_threshold_pattern(const pk_model *m, const signed char *spins,
     res->rms_hi = rms_hi;
     res->is_minimum_hi = is_min;
 done:
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     pk_hessian_destroy(h);
     free(x);
     return rc;
