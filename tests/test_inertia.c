@@ -435,8 +435,8 @@ static long dense_zz_negative(const pk_hessian *h, const pk_model *m, size_t fix
                 a[r * nr + c++] = H[(3 * i + 2) * n + 3 * j + 2];
         r++;
     }
-    assert_int_equal(LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', (lapack_int)nr, a, (lapack_int)nr, w),
-                     0);
+    assert_int_equal(
+        LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', (lapack_int)nr, a, (lapack_int)nr, w), 0);
     long neg = 0;
     double wmin = INFINITY, wmax = fmax(fabs(w[0]), fabs(w[nr - 1]));
     for (size_t i = 0; i < nr; i++) {
@@ -457,7 +457,8 @@ static void test_pencil_inertia(void **state)
     const struct {
         pk_lattice_kind kind;
         long R, an, am;
-    } cases[3] = {{PK_LATTICE_TRI, 6, 0, 0}, {PK_LATTICE_SQUARE, 5, 0, 0}, {PK_LATTICE_TRI, 6, 2, 0}};
+    } cases[3] = {
+        {PK_LATTICE_TRI, 6, 0, 0}, {PK_LATTICE_SQUARE, 5, 0, 0}, {PK_LATTICE_TRI, 6, 2, 0}};
     /* kt as multiples of the threshold bracket: above (stable), 1e-6 and 1e-5 below it (1e-5 =
      * 1000 rtol: where threshold.c counts the multiplicity when the count at kt_lo itself is
      * inside the round-off), and deeper, where more modes are unstable */

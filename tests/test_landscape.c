@@ -10,8 +10,8 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "pucker/landscape.h"
 #include "landscape/landscape_internal.h"
+#include "pucker/landscape.h"
 #include "testutil.h"
 
 #define KT_R6 0.015169399110511

@@ -126,8 +126,7 @@ long ising_ground_search(const pk_superlattice *sl, size_t max_sites, ising_pred
     pk_enum_destroy(en);
     for (size_t i = 0; i < pk_spins_n_states(sl->kind); i++) {
         char k[256];
-        if (state_key(sl, pk_spins_state(sl->kind, i), k, sizeof k) == PK_OK &&
-            predict(ctx, k, &e))
+        if (state_key(sl, pk_spins_state(sl->kind, i), k, sizeof k) == PK_OK && predict(ctx, k, &e))
             consider(best, n_best, &nb, k, e);
     }
     for (size_t i = 0; i < nb; i++) {

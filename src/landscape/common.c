@@ -137,6 +137,31 @@ int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_nod
     return PK_OK;
 }
 
+int lsc_check_fire_tols(double fire_dt, double fire_max_step, double endpoint_tol,
+                        double same_tol, pk_err *err)
+{
+    if (!(fire_dt >= 0.0) || !isfinite(fire_dt))
+        return pk_err_set(err, PK_EINVAL, "fire_dt must be >= 0 (got %g)", fire_dt);
+    if (!(fire_max_step > 0.0))
+        return pk_err_set(err, PK_EINVAL, "fire_max_step must be > 0 (got %g)", fire_max_step);
+    if (!(endpoint_tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "endpoint_tol must be > 0 (got %g)", endpoint_tol);
+    if (!(same_tol > 0.0))
+        return pk_err_set(err, PK_EINVAL, "same_tol must be > 0 (got %g)", same_tol);
+    return PK_OK;
+}
+
+pk_landscape_status lsc_status(int stationary, const pk_point_info *sp)
+{
+    if (!stationary)
+        return PK_LANDSCAPE_NOT_CONVERGED;
+    if (sp->index != 1)
+        return PK_LANDSCAPE_HIGHER_INDEX;
+    if (!sp->index_exact)
+        return PK_LANDSCAPE_UNPROVED;
+    return PK_LANDSCAPE_SADDLE;
+}
+
 int lsc_check_create(const pk_model *m, const void *opts, size_t fixed_node, const char *who,
                      pk_err *err)
 {

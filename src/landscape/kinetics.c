@@ -5,8 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "util/dense_internal.h"
 #include "pucker/kinetics.h"
+#include "util/dense_internal.h"
 #include "util/util_internal.h"
 
 double pk_htst_rate(double ln_prod_min, double ln_prod_saddle, double barrier, double T)

@@ -76,14 +76,10 @@ int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
                           o->climb_tol, o->tol);
     if (o->max_evals < 1)
         return pk_err_set(err, PK_EINVAL, "max_evals must be >= 1 (got %ld)", o->max_evals);
-    if (!(o->fire_dt >= 0.0) || !isfinite(o->fire_dt))
-        return pk_err_set(err, PK_EINVAL, "fire_dt must be >= 0 (got %g)", o->fire_dt);
-    if (!(o->fire_max_step > 0.0))
-        return pk_err_set(err, PK_EINVAL, "fire_max_step must be > 0 (got %g)", o->fire_max_step);
-    if (!(o->endpoint_tol > 0.0))
-        return pk_err_set(err, PK_EINVAL, "endpoint_tol must be > 0 (got %g)", o->endpoint_tol);
-    if (!(o->same_tol > 0.0))
-        return pk_err_set(err, PK_EINVAL, "same_tol must be > 0 (got %g)", o->same_tol);
+    int rc =
+        lsc_check_fire_tols(o->fire_dt, o->fire_max_step, o->endpoint_tol, o->same_tol, err);
+    if (rc != PK_OK)
+        return rc;
     if (o->threads < 1 || o->threads > 64)
         return pk_err_set(err, PK_EINVAL, "threads must be in 1..64 (got %d)", o->threads);
     return refine_opts_check(&o->newton, err);
@@ -422,14 +418,7 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
         return rc;
     int stationary = b->o.refine ? newton_ok && res->saddle.max_grad <= b->o.newton.grad_tol
                                  : res->band_converged;
-    if (!stationary)
-        res->status = PK_LANDSCAPE_NOT_CONVERGED;
-    else if (res->saddle.index != 1)
-        res->status = PK_LANDSCAPE_HIGHER_INDEX;
-    else if (!res->saddle.index_exact)
-        res->status = PK_LANDSCAPE_UNPROVED;
-    else
-        res->status = PK_LANDSCAPE_SADDLE;
+    res->status = lsc_status(stationary, &res->saddle);
     res->barrier_forward = res->saddle.energy - res->energy_from;
     res->barrier_backward = res->saddle.energy - res->energy_to;
     res->evaluations = b->core.evaluations;

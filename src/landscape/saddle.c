@@ -54,14 +54,10 @@ int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err)
     if (o->lanczos_steps < 2 || o->lanczos_steps > 500)
         return pk_err_set(err, PK_EINVAL, "lanczos_steps must be in 2..500 (got %d)",
                           o->lanczos_steps);
-    if (!(o->fire_dt >= 0.0) || !isfinite(o->fire_dt))
-        return pk_err_set(err, PK_EINVAL, "fire_dt must be >= 0 (got %g)", o->fire_dt);
-    if (!(o->fire_max_step > 0.0))
-        return pk_err_set(err, PK_EINVAL, "fire_max_step must be > 0 (got %g)", o->fire_max_step);
-    if (!(o->endpoint_tol > 0.0))
-        return pk_err_set(err, PK_EINVAL, "endpoint_tol must be > 0 (got %g)", o->endpoint_tol);
-    if (!(o->same_tol > 0.0))
-        return pk_err_set(err, PK_EINVAL, "same_tol must be > 0 (got %g)", o->same_tol);
+    int rc =
+        lsc_check_fire_tols(o->fire_dt, o->fire_max_step, o->endpoint_tol, o->same_tol, err);
+    if (rc != PK_OK)
+        return rc;
     if (!(o->descent_step > 0.0))
         return pk_err_set(err, PK_EINVAL, "descent_step must be > 0 (got %g)", o->descent_step);
     if (!(o->relax_tol > 0.0))
@@ -509,14 +505,7 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
     res->energy_from = res->start.energy;
     res->energy_to = NAN;
     int stationary = newton_ok && res->saddle.max_grad <= s->o.newton.grad_tol;
-    if (!stationary)
-        res->status = PK_LANDSCAPE_NOT_CONVERGED;
-    else if (res->saddle.index != 1)
-        res->status = PK_LANDSCAPE_HIGHER_INDEX;
-    else if (!res->saddle.index_exact)
-        res->status = PK_LANDSCAPE_UNPROVED;
-    else
-        res->status = PK_LANDSCAPE_SADDLE;
+    res->status = lsc_status(stationary, &res->saddle);
     if (res->status == PK_LANDSCAPE_SADDLE) {
         /* -- descend along -/+ the negative mode -- */
         double mmax = lsc_max_abs(n, s->mode), h = s->o.descent_step / mmax;

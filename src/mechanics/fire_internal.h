@@ -62,10 +62,10 @@ void fire_axpy(double *restrict y, const double *restrict v, double c, size_t n)
         (o).fire_max_step = 0.1;                                                                   \
     } while (0)
 #define FIRE_OPTS_VALID(ptr)                                                                       \
-    ((ptr)->fire_dt >= 0.0 && (ptr)->fire_dt_max >= 1.0 && (ptr)->fire_dt_min > 0.0 &&            \
-     (ptr)->fire_dt_min <= 1.0 && (ptr)->fire_alpha0 > 0.0 && (ptr)->fire_alpha0 < 1.0 &&         \
-     (ptr)->fire_f_alpha > 0.0 && (ptr)->fire_f_alpha <= 1.0 && (ptr)->fire_f_inc >= 1.0 &&       \
-     (ptr)->fire_f_dec > 0.0 && (ptr)->fire_f_dec < 1.0 && (ptr)->fire_n_delay >= 0 &&            \
+    ((ptr)->fire_dt >= 0.0 && (ptr)->fire_dt_max >= 1.0 && (ptr)->fire_dt_min > 0.0 &&             \
+     (ptr)->fire_dt_min <= 1.0 && (ptr)->fire_alpha0 > 0.0 && (ptr)->fire_alpha0 < 1.0 &&          \
+     (ptr)->fire_f_alpha > 0.0 && (ptr)->fire_f_alpha <= 1.0 && (ptr)->fire_f_inc >= 1.0 &&        \
+     (ptr)->fire_f_dec > 0.0 && (ptr)->fire_f_dec < 1.0 && (ptr)->fire_n_delay >= 0 &&             \
      (ptr)->fire_max_step > 0.0)
 
 #endif

@@ -46,5 +46,4 @@ static inline void pk_fs_cross(const double a[3], const double b[3], double c[3]
     c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-
 #endif

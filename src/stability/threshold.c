@@ -198,8 +198,8 @@ int pk_threshold_linear(const pk_model *m, const pk_threshold_opts *o, pk_thresh
     /* the exact count at kt_lo; the bracket can be narrower than the round-off of the count
      * (rtol 1e-8: an unstable eigenvalue ~1e-14 there, inside the Schur block's margin), and then
      * the count is taken MULT_BELOW * rtol lower */
-    rc = pk_hessian_zz_inertia(zz, kt_lo, &res->mode_multiplicity,
-                               &res->mode_multiplicity_exact, err);
+    rc = pk_hessian_zz_inertia(zz, kt_lo, &res->mode_multiplicity, &res->mode_multiplicity_exact,
+                               err);
     if (rc == PK_OK && !res->mode_multiplicity_exact)
         rc = pk_hessian_zz_inertia(zz, kt_lo * (1.0 - MULT_BELOW * o->rtol),
                                    &res->mode_multiplicity, &res->mode_multiplicity_exact, err);
