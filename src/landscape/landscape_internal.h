@@ -33,21 +33,21 @@ void lsc_core_free(lsc_core *c);
 int lsc_check_create(const pk_model *m, const void *opts, size_t fixed_node, const char *who,
                      pk_err *err);
 
-/* The option checks shared by pk_neb_opts_check and pk_saddle_opts_check: the FIRE step and its
- * cap, the endpoint and same-minimum tolerances. PK_OK or PK_EINVAL naming the field. */
-int lsc_check_fire_tols(double fire_dt, double fire_max_step, double endpoint_tol,
-                        double same_tol, pk_err *err);
-
-/* The outcome of a search whose refined point sp was (stationary = 1) or was not brought to a
- * stationary point: not converged, a proved index-1 saddle, unproved, or of higher index. */
-pk_landscape_status lsc_status(int stationary, const pk_point_info *sp);
-
 /* Energy and gradient (g may be NULL), counted in c->evaluations. */
 double lsc_eval(lsc_core *c, const double *x, double *g);
 
 /* max |v_i| over n entries (+inf if one is not finite). */
 double lsc_max_abs(size_t n, const double *v);
 double lsc_dot(size_t n, const double *a, const double *b);
+
+/* The option checks shared by pk_neb_opts_check and pk_saddle_opts_check: the FIRE step and its
+ * cap, the endpoint and same-minimum tolerances. PK_OK or PK_EINVAL naming the field. */
+int lsc_check_fire_tols(double fire_dt, double fire_max_step, double endpoint_tol, double same_tol,
+                        pk_err *err);
+
+/* The outcome of a search whose refined point sp was (stationary = 1) or was not brought to a
+ * stationary point: not converged, a proved index-1 saddle, unproved, or of higher index. */
+pk_landscape_status lsc_status(int stationary, const pk_point_info *sp);
 
 /* Subtract from the node part of v (3 * n_nodes entries) its mean per component: removes the
  * rigid translations from a direction or force (the strains are left alone). */
