@@ -137,8 +137,8 @@ int lsc_check_minimum(lsc_core *c, const double *x, double tol, size_t fixed_nod
     return PK_OK;
 }
 
-int lsc_check_fire_tols(double fire_dt, double fire_max_step, double endpoint_tol,
-                        double same_tol, pk_err *err)
+int lsc_check_fire_tols(double fire_dt, double fire_max_step, double endpoint_tol, double same_tol,
+                        pk_err *err)
 {
     if (!(fire_dt >= 0.0) || !isfinite(fire_dt))
         return pk_err_set(err, PK_EINVAL, "fire_dt must be >= 0 (got %g)", fire_dt);

@@ -76,8 +76,7 @@ int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
                           o->climb_tol, o->tol);
     if (o->max_evals < 1)
         return pk_err_set(err, PK_EINVAL, "max_evals must be >= 1 (got %ld)", o->max_evals);
-    int rc =
-        lsc_check_fire_tols(o->fire_dt, o->fire_max_step, o->endpoint_tol, o->same_tol, err);
+    int rc = lsc_check_fire_tols(o->fire_dt, o->fire_max_step, o->endpoint_tol, o->same_tol, err);
     if (rc != PK_OK)
         return rc;
     if (o->threads < 1 || o->threads > 64)

@@ -54,8 +54,7 @@ int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err)
     if (o->lanczos_steps < 2 || o->lanczos_steps > 500)
         return pk_err_set(err, PK_EINVAL, "lanczos_steps must be in 2..500 (got %d)",
                           o->lanczos_steps);
-    int rc =
-        lsc_check_fire_tols(o->fire_dt, o->fire_max_step, o->endpoint_tol, o->same_tol, err);
+    int rc = lsc_check_fire_tols(o->fire_dt, o->fire_max_step, o->endpoint_tol, o->same_tol, err);
     if (rc != PK_OK)
         return rc;
     if (!(o->descent_step > 0.0))
