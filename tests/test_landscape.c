@@ -10,6 +10,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "landscape/landscape_internal.h"
 #include "pucker/landscape.h"
 #include "testutil.h"
 

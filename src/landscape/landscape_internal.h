@@ -43,6 +43,15 @@ double lsc_eval(lsc_core *c, const double *x, double *g);
 double lsc_max_abs(size_t n, const double *v);
 double lsc_dot(size_t n, const double *a, const double *b);
 
+/* The option checks shared by pk_neb_opts_check and pk_saddle_opts_check: the FIRE step and its
+ * cap, the endpoint and same-minimum tolerances. PK_OK or PK_EINVAL naming the field. */
+int lsc_check_fire_tols(double fire_dt, double fire_max_step, double endpoint_tol, double same_tol,
+                        pk_err *err);
+
+/* The outcome of a search whose refined point sp was (stationary = 1) or was not brought to a
+ * stationary point: not converged, a proved index-1 saddle, unproved, or of higher index. */
+pk_landscape_status lsc_status(int stationary, const pk_point_info *sp);
+
 /* Subtract from the node part of v (3 * n_nodes entries) its mean per component: removes the
  * rigid translations from a direction or force (the strains are left alone). */
 void lsc_remove_mean(size_t n_nodes, double *v);
@@ -85,5 +94,13 @@ int lsc_check_mode(lsc_core *c, const double *x, double *mode, double *lambda, p
  * n_steps: Krylov dimension. PK_OK or a library error. */
 int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, double *v,
                     double *lambda, double *lambda2, double *v2, pk_err *err);
+
+/* The NEB force on interior image i of a band of n images y[0..n-1] (each n_dof doubles, the
+ * metric coordinates: nodes as x, strains times J), from their energies e and gradients g (with
+ * respect to y): the improved tangent, the spring force along it, the true force across it;
+ * climb = 1 gives the climbing-image force -g + 2 (g.t) t instead. f and tangent (n_dof doubles,
+ * tangent may be NULL) are the caller's. Defined in neb.c; the tests check it term by term. */
+void pk_neb_force(size_t n_dof, const double *const *y, const double *e, const double *const *g,
+                  int i, double spring, int climb, double *f, double *tangent);
 
 #endif

@@ -7,17 +7,10 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "landscape/landscape_internal.h"
 #include "mechanics/fire_internal.h"
-
-static double now_seconds(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
+#include "util/util_internal.h"
 
 pk_refine_opts pk_refine_opts_default(void)
 {
@@ -84,14 +77,9 @@ int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
                           o->climb_tol, o->tol);
     if (o->max_evals < 1)
         return pk_err_set(err, PK_EINVAL, "max_evals must be >= 1 (got %ld)", o->max_evals);
-    if (!(o->fire_dt >= 0.0) || !isfinite(o->fire_dt))
-        return pk_err_set(err, PK_EINVAL, "fire_dt must be >= 0 (got %g)", o->fire_dt);
-    if (!(o->fire_max_step > 0.0))
-        return pk_err_set(err, PK_EINVAL, "fire_max_step must be > 0 (got %g)", o->fire_max_step);
-    if (!(o->endpoint_tol > 0.0))
-        return pk_err_set(err, PK_EINVAL, "endpoint_tol must be > 0 (got %g)", o->endpoint_tol);
-    if (!(o->same_tol > 0.0))
-        return pk_err_set(err, PK_EINVAL, "same_tol must be > 0 (got %g)", o->same_tol);
+    int rc = lsc_check_fire_tols(o->fire_dt, o->fire_max_step, o->endpoint_tol, o->same_tol, err);
+    if (rc != PK_OK)
+        return rc;
     if (o->threads < 1 || o->threads > 64)
         return pk_err_set(err, PK_EINVAL, "threads must be in 1..64 (got %d)", o->threads);
     if (o->fix_cell != 0 && o->fix_cell != 1)
@@ -355,7 +343,7 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
 {
     if (!b || !x_from || !x_to || !res)
         return pk_err_set(err, PK_EINVAL, "pk_neb_run: NULL argument");
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     memset(res, 0, sizeof *res);
     b->ran = 0;
     b->core.evaluations = 0;
@@ -443,19 +431,12 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
         return rc;
     int stationary = b->o.refine ? newton_ok && res->saddle.max_grad <= b->o.newton.grad_tol
                                  : res->band_converged;
-    if (!stationary)
-        res->status = PK_LANDSCAPE_NOT_CONVERGED;
-    else if (res->saddle.index != 1)
-        res->status = PK_LANDSCAPE_HIGHER_INDEX;
-    else if (!res->saddle.index_exact)
-        res->status = PK_LANDSCAPE_UNPROVED;
-    else
-        res->status = PK_LANDSCAPE_SADDLE;
+    res->status = lsc_status(stationary, &res->saddle);
     res->barrier_forward = res->saddle.energy - res->energy_from;
     res->barrier_backward = res->saddle.energy - res->energy_to;
     res->evaluations = b->core.evaluations;
     res->factorizations = b->core.factorizations;
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     return PK_OK;
 }
 
