@@ -379,6 +379,29 @@ done:
     return ds;
 }
 
+/* A numeric /run attribute as an HDF5 scalar (docs/catalog.md; h5py reads a number). Catalogs
+ * before had 1-element arrays (H5LTset_attribute_*); the reader takes both (pk_h5_attr_open
+ * counts a scalar as one element). file_type is stored, value is in mem_type. Returns 1 or 0. */
+static int set_run_scalar(hid_t f, const char *name, hid_t file_type, hid_t mem_type,
+                          const void *value)
+{
+    hid_t sp = H5Screate(H5S_SCALAR);
+    if (sp < 0)
+        return 0;
+    hid_t a =
+        H5Acreate_by_name(f, "/run", name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    int ok = a >= 0 && H5Awrite(a, mem_type, value) >= 0;
+    if (a >= 0)
+        ok &= H5Aclose(a) >= 0;
+    H5Sclose(sp);
+    return ok;
+}
+
+static int set_run_double(hid_t f, const char *name, double v)
+{
+    return set_run_scalar(f, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &v);
+}
+
 static int write_run_attrs(hid_t f, const pk_catalog *c, char *why)
 {
     const pk_catalog_params *p = &c->params;
@@ -393,29 +416,29 @@ static int write_run_attrs(hid_t f, const pk_catalog *c, char *why)
     }
     H5Gclose(g);
     long long arr[2] = {p->array_n, p->array_m}, me = p->max_evals;
-    unsigned long seed = p->seed;
+    unsigned long long seed = p->seed;
     ok = ok && H5LTset_attribute_string(f, "/run", "run_kind", p->run_kind) >= 0;
     ok = ok && H5LTset_attribute_string(f, "/run", "lattice", pk_lattice_name(p->lattice)) >= 0;
     ok = ok &&
          H5LTset_attribute_string(f, "/run", "impurity_kind", pk_imp_kind_name(p->imp_kind)) >= 0;
     ok = ok && H5LTset_attribute_long_long(f, "/run", "array", arr, 2) >= 0;
-    ok = ok && H5LTset_attribute_double(f, "/run", "eps", &p->eps, 1) >= 0;
-    ok = ok && H5LTset_attribute_double(f, "/run", "k", &p->k, 1) >= 0;
-    ok = ok && H5LTset_attribute_double(f, "/run", "kappa_tilde", &p->kappa_tilde, 1) >= 0;
-    ok = ok && H5LTset_attribute_double(f, "/run", "gamma", &p->gamma, 1) >= 0;
+    ok = ok && set_run_double(f, "eps", p->eps);
+    ok = ok && set_run_double(f, "k", p->k);
+    ok = ok && set_run_double(f, "kappa_tilde", p->kappa_tilde);
+    ok = ok && set_run_double(f, "gamma", p->gamma);
     ok = ok &&
          H5LTset_attribute_string(f, "/run", "omega0_convention", pk_omega0_name(p->omega0)) >= 0;
-    ok = ok && H5LTset_attribute_double(f, "/run", "grad_tol", &p->grad_tol, 1) >= 0;
-    ok = ok && H5LTset_attribute_long_long(f, "/run", "max_evals", &me, 1) >= 0;
-    ok = ok && H5LTset_attribute_double(f, "/run", "dz", &p->dz, 1) >= 0;
-    ok = ok && H5LTset_attribute_ulong(f, "/run", "seed", &seed, 1) >= 0;
+    ok = ok && set_run_double(f, "grad_tol", p->grad_tol);
+    ok = ok && set_run_scalar(f, "max_evals", H5T_STD_I64LE, H5T_NATIVE_LLONG, &me);
+    ok = ok && set_run_double(f, "dz", p->dz);
+    ok = ok && set_run_scalar(f, "seed", H5T_STD_U64LE, H5T_NATIVE_ULLONG, &seed);
     ok = ok && H5LTset_attribute_string(f, "/run", "methods", p->methods) >= 0;
     /* H5LT cannot store an empty string attribute; a single space stands for "" */
     ok = ok &&
          H5LTset_attribute_string(f, "/run", "settings", p->settings[0] ? p->settings : " ") >= 0;
-    ok = ok && H5LTset_attribute_double(f, "/run", "dedup_rtol", &p->dedup_rtol, 1) >= 0;
-    ok = ok && H5LTset_attribute_double(f, "/run", "dedup_atol", &p->dedup_atol, 1) >= 0;
-    ok = ok && H5LTset_attribute_int(f, "/run", "mixed_parameters", &mixed, 1) >= 0;
+    ok = ok && set_run_double(f, "dedup_rtol", p->dedup_rtol);
+    ok = ok && set_run_double(f, "dedup_atol", p->dedup_atol);
+    ok = ok && set_run_scalar(f, "mixed_parameters", H5T_STD_I32LE, H5T_NATIVE_INT, &mixed);
     if (p->shard_count > 0 || p->campaign[0]) { /* only shards and their merges carry these */
         long long sh[2] = {p->shard_index, p->shard_count};
         ok = ok && H5LTset_attribute_long_long(f, "/run", "shard", sh, 2) >= 0;
