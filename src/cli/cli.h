@@ -16,6 +16,9 @@ typedef int (*cli_command_fn)(int argc, char **argv);
 
 /* Print "pucker <cmd>: error: <message>" to stderr. */
 void cli_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* While hook is set (NULL: none), cli_error first offers it the message: when it returns 1 it
+ * has reported it (progress.c, --progress json) and nothing else is printed. */
+void cli_set_error_hook(int (*hook)(const char *cmd, const char *msg));
 /* Read catalog `path` once in a child process first (cli_isolate.c): CLI_OK when the child
  * survived or there is nothing to probe, else the error is printed and CLI_USAGE returned. */
 int cli_catalog_probe(const char *cmd, const char *path);
@@ -213,6 +216,8 @@ typedef struct {
 void cli_json_begin(cli_json *j, FILE *f);
 /* Write the document and a newline, free it; CLI_OK, or CLI_FAILED (out of memory, write error). */
 int cli_json_end(cli_json *j);
+/* The same in one fwrite (progress lines on unbuffered stderr stay whole). */
+int cli_json_end_line(cli_json *j);
 void cli_json_num(cli_json *j, const char *key, double v); /* non-finite values become null */
 void cli_json_int(cli_json *j, const char *key, long v);
 void cli_json_bool(cli_json *j, const char *key, int v);
@@ -227,6 +232,43 @@ void cli_json_elem_str(cli_json *j, const char *v);
 /* An array of n integers or numbers under key. */
 void cli_json_ints(cli_json *j, const char *key, const long *v, size_t n);
 void cli_json_nums(cli_json *j, const char *key, const double *v, size_t n);
+
+/* -- progress on stderr (progress.c), one module for every long command --
+ * Include p->table in the command's option table (--progress text|json|none and --quiet, which
+ * is --progress none), call cli_progress_start after cli_parse, then: info lines, steps (first
+ * cli_progress_count, which sets rate and eta for the text), and cli_progress_end with the exit
+ * code. Text mode prints "pucker <cmd>: <text>" as before; json mode one object per line
+ * ({"event":"info"|"progress"|"error"|"end", "command", ...}, docs/cli.md); none nothing. */
+typedef enum { CLI_PROGRESS_TEXT = 0, CLI_PROGRESS_JSON, CLI_PROGRESS_NONE } cli_progress_mode;
+
+typedef struct {
+    const char *cmd;
+    int mode;           /* cli_progress_mode */
+    int quiet;          /* --quiet given */
+    int started;        /* cli_progress_start succeeded: cli_progress_end reports */
+    double t0;          /* wall clock at cli_progress_start */
+    size_t done, total; /* the last count */
+    double rate, eta;   /* items per second since t0, seconds left (cli_rate) */
+    cli_opt table[3];
+} cli_progress;
+
+void cli_progress_init(cli_progress *p, const char *cmd);
+/* After cli_parse: resolves --quiet (refused with --progress text|json: CLI_USAGE, message
+ * printed) and starts the clock. In json mode cli_error writes error events until the end. */
+int cli_progress_start(cli_progress *p);
+/* Whether anything is printed (not none). */
+int cli_progress_on(const cli_progress *p);
+/* An information line: text "pucker <cmd>: <message>", json {"event":"info","message"}. */
+void cli_progress_info(cli_progress *p, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Record done of total items; p->rate and p->eta are then those of cli_rate. */
+void cli_progress_count(cli_progress *p, size_t done, size_t total);
+/* One step after cli_progress_count: text mode prints the formatted text (nothing when fmt is
+ * NULL), json mode
+ * {"event":"progress","done","total","rate","eta_s","elapsed_s","item","status"}. */
+void cli_progress_step(cli_progress *p, const char *item, const char *status, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+/* json mode: the end event (status ok|failed|usage from rc, and rc as "exit"). Returns rc. */
+int cli_progress_end(cli_progress *p, int rc);
 
 /* -- Newton polish and local-minimum check (cmd_hessian.c), shared by hessian and relax -- */
 typedef struct {

@@ -19,10 +19,28 @@ __attribute__((format(printf, 3, 0))) static void message(const char *cmd, const
     fputc('\n', stderr);
 }
 
+/* Set by --progress json (progress.c) while a command runs: it writes the errors as events. */
+static int (*error_hook)(const char *cmd, const char *msg);
+
+void cli_set_error_hook(int (*hook)(const char *cmd, const char *msg))
+{
+    error_hook = hook;
+}
+
 void cli_error(const char *cmd, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
+    if (error_hook) {
+        char msg[4096];
+        vsnprintf(msg, sizeof msg, fmt, ap);
+        if (error_hook(cmd, msg)) {
+            va_end(ap);
+            return;
+        }
+        va_end(ap);
+        va_start(ap, fmt);
+    }
     message(cmd, "error: ", fmt, ap);
     va_end(ap);
 }

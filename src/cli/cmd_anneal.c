@@ -66,16 +66,13 @@ static int parse_schedule(const char *cmd, const cli_opt *o, const char *arg)
     return CLI_OK;
 }
 
-typedef struct {
-    const char *cmd;
-    int quiet;
-} progress_ctx;
-
 static void progress(void *ctx, long step, long n_steps, double T, double e)
 {
-    const progress_ctx *p = ctx;
-    if (!p->quiet)
-        cli_info(p->cmd, "step %ld/%ld, T = %.3g, E = %.10g", step, n_steps, T, e);
+    cli_progress *p = ctx;
+    cli_progress_count(p, (size_t)step, (size_t)n_steps);
+    char item[96];
+    snprintf(item, sizeof item, "T = %.3g, E = %.10g", T, e);
+    cli_progress_step(p, item, "running", "step %ld/%ld, %s", step, n_steps, item);
 }
 
 static int write_csv(const char *cmd, const pk_freesheet *s, const double *x, const char *path,
@@ -109,13 +106,13 @@ static int write_csv(const char *cmd, const pk_freesheet *s, const double *x, co
     return CLI_OK;
 }
 
-int cmd_anneal(int argc, char **argv)
+static int anneal_main(int argc, char **argv, cli_progress *pg)
 {
     const char *cmd = "anneal";
     long radius = 10;
     pk_impurities imp = {PK_IMP_ARRAY, 1, 1, 0, NULL};
     double eps = 0.1, k = 1.0, gamma = 20.0, kt = 0.0;
-    int json = 0, quiet = 0, rc = CLI_USAGE;
+    int json = 0, rc = CLI_USAGE;
     const char *out_path = NULL, *faces_path = NULL;
     pk_freesheet_anneal_opts ao = pk_freesheet_anneal_opts_default();
     ao.t0 =
@@ -174,11 +171,13 @@ int cmd_anneal(int argc, char **argv)
         {"faces", CLI_STRING, CLI_DEST(faces_path), .arg = "FILE.csv",
          .help = "faces as node indices a,b,c (0-based rows of --out)"},
         CLI_ON("json", json, "one JSON object on stdout instead of the summary"),
-        CLI_ON("quiet", quiet, "no progress lines on stderr"),
+        {.kind = CLI_INCLUDE, .sub = pg->table},
         {0},
     };
     if ((rc = cli_parse(cmd, table, argc, argv, &anneal_help, NULL)) != CLI_OK)
         return cli_exit_code(rc);
+    if ((rc = cli_progress_start(pg)) != CLI_OK)
+        return rc;
     rc = CLI_USAGE;
     int has_kt = sf.has_kt;
 
@@ -196,9 +195,8 @@ int cmd_anneal(int argc, char **argv)
         }
         p.kappa_tilde = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, eps, k, gamma, PK_OMEGA0_LINEAR);
     }
-    progress_ctx pc = {cmd, quiet};
-    ao.progress = progress;
-    ao.progress_ctx = &pc;
+    ao.progress = cli_progress_on(pg) ? progress : NULL;
+    ao.progress_ctx = pg;
     ao.progress_every = ao.steps >= 10 ? ao.steps / 10 : 1;
     if (pk_freesheet_anneal_opts_check(&ao, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
@@ -225,17 +223,16 @@ int cmd_anneal(int argc, char **argv)
     fo.flat = 1;
     pk_freesheet_relax_result fr;
     pk_freesheet_reference_state(s, xf);
-    if (!quiet)
-        cli_info(cmd, "radius %ld: %zu nodes, %zu impurities, gamma %.6g (kt %.6g); flat state...",
-                 radius, nn, pk_freesheet_n_impurities(s), gamma_used, p.kappa_tilde);
+    cli_progress_info(pg,
+                      "radius %ld: %zu nodes, %zu impurities, gamma %.6g (kt %.6g); flat state...",
+                      radius, nn, pk_freesheet_n_impurities(s), gamma_used, p.kappa_tilde);
     if (pk_freesheet_relax(s, xf, &fo, &fr, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
         rc = CLI_FAILED;
         goto done;
     }
-    if (!quiet)
-        cli_info(cmd, "flat E = %.12g (%s); annealing %ld steps from T0 = %g...", fr.energy,
-                 pk_stop_name(fr.stop), ao.steps, ao.t0);
+    cli_progress_info(pg, "flat E = %.12g (%s); annealing %ld steps from T0 = %g...", fr.energy,
+                      pk_stop_name(fr.stop), ao.steps, ao.t0);
     pk_freesheet_anneal_result ar;
     pk_freesheet_reference_state(s, x);
     if (pk_freesheet_anneal(s, x, &ao, &ar, &err) != PK_OK) {
@@ -351,4 +348,11 @@ done:
     free(prof);
     pk_freesheet_destroy(s);
     return rc;
+}
+
+int cmd_anneal(int argc, char **argv)
+{
+    cli_progress pg;
+    cli_progress_init(&pg, "anneal");
+    return cli_progress_end(&pg, anneal_main(argc, argv, &pg));
 }

@@ -22,36 +22,32 @@ static const cli_spec connect_help = {
     .max_args = 1,
     .args_msg = "a catalog file CAT.h5 is needed"};
 
-typedef struct {
-    const char *cmd;
-    int quiet;
-    double t0;
-} progress;
-
 static void on_row(void *ctx, size_t done, size_t total, const pk_saddle_rec *r)
 {
-    progress *p = ctx;
-    if (p->quiet)
-        return;
-    double rate, eta;
-    cli_rate(p->t0, done, total, &rate, &eta);
+    cli_progress *p = ctx;
+    cli_progress_count(p, done, total);
+    char item[96];
+    snprintf(item, sizeof item, "minimum %lld flip %lld", (long long)r->minimum_from,
+             (long long)r->move);
+    const char *status = pk_landscape_status_name((pk_landscape_status)r->status);
     if (r->status == 0)
-        cli_info(p->cmd,
-                 "[%zu/%zu] minimum %lld flip %lld: saddle E %.12g, joins %lld and %lld, barriers "
-                 "%.6g / %.6g (ETA %.0f s)",
-                 done, total, (long long)r->minimum_from, (long long)r->move, r->energy,
-                 (long long)r->min_a, (long long)r->min_b, r->barrier_a, r->barrier_b, eta);
+        cli_progress_step(p, item, status,
+                          "[%zu/%zu] %s: saddle E %.12g, joins %lld and %lld, barriers "
+                          "%.6g / %.6g (ETA %.0f s)",
+                          done, total, item, r->energy, (long long)r->min_a, (long long)r->min_b,
+                          r->barrier_a, r->barrier_b, p->eta);
     else
-        cli_info(p->cmd, "[%zu/%zu] minimum %lld flip %lld: %s (ETA %.0f s)", done, total,
-                 (long long)r->minimum_from, (long long)r->move,
-                 pk_landscape_status_name((pk_landscape_status)r->status), eta);
+        cli_progress_step(p, item, status, "[%zu/%zu] %s: %s (ETA %.0f s)", done, total, item,
+                          status, p->eta);
 }
 
 int cmd_connect(int argc, char **argv)
 {
     const char *cmd = "connect";
     pk_connect_opts o = pk_connect_opts_default();
-    int quiet = 0, first = 0;
+    int first = 0;
+    cli_progress pg;
+    cli_progress_init(&pg, cmd);
     long max_searches = 0;
     cli_opt table[] = {
         {.kind = CLI_SECTION, .help = "Moves and searches:"},
@@ -64,26 +60,27 @@ int cmd_connect(int argc, char **argv)
          .help = "evaluation budget of each mode following (default 20000)"},
         {"threads", CLI_INT, CLI_DEST(o.saddle.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
          .help = "threads per energy evaluation (1..64; the same rows)"},
-        CLI_ON("quiet", quiet, "no progress lines on stderr"),
+        {.kind = CLI_INCLUDE, .sub = pg.table},
         {0},
     };
     int rc = cli_parse(cmd, table, argc, argv, &connect_help, &first);
     if (rc != CLI_OK)
         return cli_exit_code(rc);
+    if ((rc = cli_progress_start(&pg)) != CLI_OK)
+        return rc;
     const char *path = argv[first];
     if ((rc = cli_catalog_probe(cmd, path)) != CLI_OK)
-        return rc;
+        return cli_progress_end(&pg, rc);
     o.max_searches = (size_t)max_searches;
-    progress p = {cmd, quiet, cli_wall()};
     pk_connect_stats st;
     pk_err err = {0, ""};
-    int lr = pk_connect_run(path, &o, on_row, &p, &st, &err);
+    int lr = pk_connect_run(path, &o, cli_progress_on(&pg) ? on_row : NULL, &pg, &st, &err);
     if (lr != PK_OK) {
         cli_error(cmd, "%s", err.msg);
-        return lr == PK_EINVAL || lr == PK_EFORMAT ? CLI_USAGE : CLI_FAILED;
+        return cli_progress_end(&pg, lr == PK_EINVAL || lr == PK_EFORMAT ? CLI_USAGE : CLI_FAILED);
     }
     printf("%s: %zu moves, %zu stored before, %zu searched now (%zu proved saddles, %zu sides "
            "outside the catalog), %.1f s\n",
            path, st.n_items, st.n_done, st.n_searched, st.n_saddles, st.n_unmatched, st.seconds);
-    return CLI_OK;
+    return cli_progress_end(&pg, CLI_OK);
 }

@@ -20,7 +20,8 @@ typedef struct {
     cli_model_opts mo;
     pk_explore_opts eo;
     const char *catalog, *states, *shard;
-    int resume, replace, quiet, own_cells;
+    int resume, replace, own_cells;
+    cli_progress pg; /* --progress, --quiet */
     long max_imp;
     pk_dist_info dist; /* rank 0 writes; under mpirun the others relax (distributed.h) */
 } explore_args;
@@ -100,7 +101,7 @@ static int parse_args(explore_args *a, int argc, char **argv)
         {"no-hessian", CLI_FLAG, CLI_DEST(a->eo.check_hessian), .set = 0,
          .help = "skip the local-minimum proof (CHOLMOD)"},
         CLI_ON("polish", a->eo.polish, "Newton-polish each converged state before the proof"),
-        CLI_ON("quiet", a->quiet, "no progress lines on stderr"),
+        {.kind = CLI_INCLUDE, .sub = a->pg.table},
         {"shard", CLI_STRING, CLI_DEST(a->shard), .arg = "i/n",
          .help = "run only the i-th of n contiguous slices of the work list into\n"
                  "its own catalog (job arrays; pucker catalog merge joins them)"},
@@ -109,6 +110,8 @@ static int parse_args(explore_args *a, int argc, char **argv)
     int rc = cli_parse(a->cmd, table, argc, argv,
                        a->is_enumerate ? &enumerate_help : &candidates_help, NULL);
     if (rc != CLI_OK)
+        return rc;
+    if ((rc = cli_progress_start(&a->pg)) != CLI_OK)
         return rc;
     if (!a->catalog) {
         cli_error(a->cmd, "--catalog FILE.h5 is required");
@@ -160,25 +163,25 @@ static int work_list(explore_args *a, pk_campaign *cp)
         cli_error(a->cmd, "%s", err.msg);
         return r == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
     }
-    if (a->quiet)
+    if (!cli_progress_on(&a->pg))
         return CLI_OK;
     if (a->is_enumerate) {
-        cli_info(a->cmd,
-                 "patterns of the (%ld,%ld) array, group %s x translations x flip:", a->mo.imp.n,
-                 a->mo.imp.m, cp->group);
+        cli_progress_info(
+            &a->pg, "patterns of the (%ld,%ld) array, group %s x translations x flip:", a->mo.imp.n,
+            a->mo.imp.m, cp->group);
         for (size_t k = 1; k <= cp->max_sites; k++) {
             const pk_enum_count *ct = &cp->counts[k];
-            cli_info(a->cmd,
-                     "  N = %2zu: %llu colourings of %zu supercells, %llu primitive, %zu "
-                     "unique",
-                     k, (unsigned long long)ct->n_colourings, ct->n_hnf,
-                     (unsigned long long)ct->n_primitive, ct->n_unique);
+            cli_progress_info(&a->pg,
+                              "  N = %2zu: %llu colourings of %zu supercells, %llu primitive, %zu "
+                              "unique",
+                              k, (unsigned long long)ct->n_colourings, ct->n_hnf,
+                              (unsigned long long)ct->n_primitive, ct->n_unique);
         }
     } else if (a->mo.has_cell && !a->own_cells) {
         for (size_t i = 0; i < cp->n_items; i++)
             if (cp->own_cell[i])
-                cli_info(a->cmd, "%s does not fit the domain; it runs in its own cell",
-                         cp->items[i].name);
+                cli_progress_info(&a->pg, "%s does not fit the domain; it runs in its own cell",
+                                  cp->items[i].name);
     }
     return CLI_OK;
 }
@@ -212,21 +215,13 @@ static void catch_job_end(const explore_args *a)
 
 /* -- running -- */
 
-typedef struct {
-    const char *cmd;
-    double t0;
-    int quiet;
-} progress_state;
-
 static void progress(size_t done, size_t total, const char *what, void *data)
 {
-    progress_state *ps = data;
-    if (ps->quiet)
-        return;
-    double rate, eta;
-    cli_rate(ps->t0, done, total, &rate, &eta);
-    fprintf(stderr, "pucker %s: [%zu/%zu] %s (%.2f runs/s, ETA %.0f s)\n", ps->cmd, done, total,
-            what, rate, eta);
+    cli_progress *pg = data;
+    cli_progress_count(pg, done, total);
+    cli_progress_step(pg, what, strstr(what, ": not run: ") ? "not_run" : "committed",
+                      "[%zu/%zu] %s (%.2f runs/s, ETA %.0f s)", done, total, what, pg->rate,
+                      pg->eta);
 }
 
 static int run(explore_args *a)
@@ -287,22 +282,23 @@ static int run(explore_args *a)
         goto done;
     }
     a->eo.resume = a->resume;
-    progress_state ps = {a->cmd, cli_wall(), a->quiet};
-    a->eo.progress = progress;
-    a->eo.progress_data = &ps;
-    if (!a->quiet && a->dist.size > 1)
-        cli_info(a->cmd,
-                 "%zu starting patterns, gamma %.6g (%s Omega0), %d MPI ranks (1 writer) -> %s",
-                 n_items, cp.gamma, pk_omega0_name(a->mo.omega0), a->dist.size, a->catalog);
-    else if (!a->quiet)
-        cli_info(a->cmd, "%zu starting patterns, gamma %.6g (%s Omega0), %d threads -> %s", n_items,
-                 cp.gamma, pk_omega0_name(a->mo.omega0), a->eo.n_threads, a->catalog);
-    if (!a->quiet && a->eo.shard_count > 0) {
+    double t0 = cli_wall();
+    a->eo.progress = cli_progress_on(&a->pg) ? progress : NULL;
+    a->eo.progress_data = &a->pg;
+    if (a->dist.size > 1)
+        cli_progress_info(
+            &a->pg, "%zu starting patterns, gamma %.6g (%s Omega0), %d MPI ranks (1 writer) -> %s",
+            n_items, cp.gamma, pk_omega0_name(a->mo.omega0), a->dist.size, a->catalog);
+    else
+        cli_progress_info(&a->pg, "%zu starting patterns, gamma %.6g (%s Omega0), %d threads -> %s",
+                          n_items, cp.gamma, pk_omega0_name(a->mo.omega0), a->eo.n_threads,
+                          a->catalog);
+    if (cli_progress_on(&a->pg) && a->eo.shard_count > 0) {
         size_t first, n;
         pk_explore_shard_range(n_items, a->eo.shard_index, a->eo.shard_count, &first, &n, NULL);
-        cli_info(a->cmd, "shard %ld/%ld of campaign %s: patterns %zu..%zu of %zu",
-                 a->eo.shard_index + 1, a->eo.shard_count, cp.campaign, first + 1, first + n,
-                 n_items);
+        cli_progress_info(&a->pg, "shard %ld/%ld of campaign %s: patterns %zu..%zu of %zu",
+                          a->eo.shard_index + 1, a->eo.shard_count, cp.campaign, first + 1,
+                          first + n, n_items);
     }
     pk_explore_stats st;
     int r = pk_dist_explore_run(&a->dist, &a->eo, items, n_items, cat, &st, &err);
@@ -326,11 +322,12 @@ static int run(explore_args *a)
            st.n_not_minimum, st.n_disagree);
     printf("catalog: %zu records, %zu distinct minima; see pucker catalog list %s\n", n_rec, n_min,
            a->catalog);
-    if (a->dist.size > 1 && !a->quiet)
-        cli_info(a->cmd,
-                 "%d ranks, %.2f s wall; the writer (rank 0) was busy %.3f s (%.2f ms per record)",
-                 a->dist.size, cli_wall() - ps.t0, st.writer_seconds,
-                 st.n_done ? 1e3 * st.writer_seconds / (double)st.n_done : 0.0);
+    if (a->dist.size > 1)
+        cli_progress_info(
+            &a->pg,
+            "%d ranks, %.2f s wall; the writer (rank 0) was busy %.3f s (%.2f ms per record)",
+            a->dist.size, cli_wall() - t0, st.writer_seconds,
+            st.n_done ? 1e3 * st.writer_seconds / (double)st.n_done : 0.0);
     if (pk_catalog_close(cat, &err) != PK_OK) {
         cli_error(a->cmd, "%s", err.msg);
         cat = NULL;
@@ -358,6 +355,7 @@ static int explore_main(int is_enumerate, int argc, char **argv)
     a.eo = pk_explore_opts_default();
     a.eo.n_threads = 2;
     a.max_imp = 8;
+    cli_progress_init(&a.pg, a.cmd);
     int rc = parse_args(&a, argc, argv);
     if (rc == CLI_HELP)
         rc = CLI_OK;
@@ -370,13 +368,13 @@ static int explore_main(int is_enumerate, int argc, char **argv)
             rc = CLI_FAILED;
         } else {
             if (a.dist.rank != 0)
-                a.quiet = 1;
+                a.pg.mode = CLI_PROGRESS_NONE;
             rc = run(&a);
             pk_dist_finalize(&a.dist);
         }
     }
     cli_model_opts_free(&a.mo);
-    return rc;
+    return cli_progress_end(&a.pg, rc);
 }
 
 int cmd_enumerate(int argc, char **argv)

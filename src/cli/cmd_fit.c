@@ -18,6 +18,7 @@ typedef struct {
     int json, csv;
     const char *out;
     const char *clusters; /* --clusters SPEC|auto, or NULL */
+    cli_progress *pg;     /* fit: --progress json reports each catalog (text mode prints none) */
 } fit_args;
 
 static const cli_spec fit_help = {
@@ -54,6 +55,7 @@ static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
          .help = "also fit a cluster expansion: pairs=R[,quads=R]\n"
                  "(cutoffs in impurity spacings), or auto: forward\n"
                  "selection by leave-one-out error from pairs=4,quads=2"},
+        {.kind = CLI_INCLUDE, .sub = a->pg ? a->pg->table : NULL},
         {0},
     };
     cli_opt report_only[] = {
@@ -422,10 +424,15 @@ static void json_analysis(cli_json *j, const analysis *an, const char *path)
 
 int cmd_fit(int argc, char **argv)
 {
-    fit_args a = {"fit", pk_ising_opts_default(), 12, 0, 0, NULL, NULL};
+    cli_progress pg;
+    cli_progress_init(&pg, "fit");
+    fit_args a = {"fit", pk_ising_opts_default(), 12, 0, 0, NULL, NULL, &pg};
     int first, rc = parse(&a, argc, argv, 0, &first);
     if (rc != CLI_OK)
         return cli_exit_code(rc);
+    if ((rc = cli_progress_start(&pg)) != CLI_OK)
+        return rc;
+    size_t n_cat = (size_t)(argc - first);
     cli_json j;
     if (a.json) {
         cli_json_begin(&j, stdout);
@@ -440,7 +447,16 @@ int cmd_fit(int argc, char **argv)
     int worst = CLI_OK;
     for (int i = first; i < argc; i++) {
         analysis an;
+        /* json lines only: fit printed no progress before --progress */
+        cli_progress_count(&pg, (size_t)(i - first), n_cat);
+        cli_progress_step(&pg, argv[i], a.clusters ? "fitting with clusters" : "fitting", NULL);
         int r = analyse(&a, argv[i], &an);
+        cli_progress_count(&pg, (size_t)(i - first + 1), n_cat);
+        cli_progress_step(&pg, argv[i],
+                          r != CLI_OK ? "failed"
+                          : an.fitted ? "fitted"
+                                      : "not fitted",
+                          NULL);
         if (r != CLI_OK) {
             worst = r;
             analysis_free(&an);
@@ -469,7 +485,7 @@ int cmd_fit(int argc, char **argv)
     }
     if (a.json)
         cli_json_end(&j);
-    return worst;
+    return cli_progress_end(&pg, worst);
 }
 
 /* -- report -- */
@@ -582,7 +598,7 @@ static void report_md(FILE *f, const analysis *an, const char *path)
 
 int cmd_report(int argc, char **argv)
 {
-    fit_args a = {"report", pk_ising_opts_default(), 12, 0, 0, NULL, NULL};
+    fit_args a = {"report", pk_ising_opts_default(), 12, 0, 0, NULL, NULL, NULL};
     int first, rc = parse(&a, argc, argv, 1, &first);
     if (rc != CLI_OK)
         return cli_exit_code(rc);

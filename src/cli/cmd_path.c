@@ -216,7 +216,7 @@ static char *path_name(const char *base, const char *tag)
 }
 
 static int save_path(const char *cmd, const char *base, const pk_model *m, const pk_neb *b,
-                     int quiet)
+                     cli_progress *pg)
 {
     pk_err err = {0, ""};
     int ni = pk_neb_n_images(b);
@@ -252,12 +252,11 @@ static int save_path(const char *cmd, const char *base, const pk_model *m, const
         }
         free(name);
     }
-    if (!quiet)
-        cli_info(cmd, "%d images and the saddle written to %s.NN.h5 / .saddle.h5", ni, base);
+    cli_progress_info(pg, "%d images and the saddle written to %s.NN.h5 / .saddle.h5", ni, base);
     return CLI_OK;
 }
 
-int cmd_path(int argc, char **argv)
+static int path_main(int argc, char **argv, cli_progress *pg)
 {
     const char *cmd = "path";
     cli_model_opts mo;
@@ -265,7 +264,7 @@ int cmd_path(int argc, char **argv)
     pk_neb_opts no = pk_neb_opts_default();
     const char *from = NULL, *to = NULL, *save = NULL;
     double dz = 0.1;
-    int json = 0, quiet = 0, rc = CLI_USAGE;
+    int json = 0, rc = CLI_USAGE;
     pk_model *m = NULL;
     pk_neb *b = NULL;
     double *xa = NULL, *xb = NULL;
@@ -290,8 +289,8 @@ int cmd_path(int argc, char **argv)
          .help = "climbing image on below this NEB force (default 0.02)"},
         {"band-tol", CLI_DOUBLE, CLI_DEST(no.tol), .arg = "T",
          .help = "band converged below this NEB force (default 1e-3)"},
-        {"tol", CLI_DOUBLE, CLI_DEST(no.newton.grad_tol), CLI_OPEN, CLI_UNBOUNDED, 0, 0,
-         .arg = "T", .help = "Newton target for the saddle: max |grad| (default 1e-10)"},
+        {"tol", CLI_DOUBLE, CLI_DEST(no.newton.grad_tol), CLI_OPEN, CLI_UNBOUNDED, 0, 0, .arg = "T",
+         .help = "Newton target for the saddle: max |grad| (default 1e-10)"},
         {"max-evals", CLI_INT, CLI_DEST(no.max_evals), CLI_CLOSED, CLI_CLOSED, 1, 2000000000.0,
          .arg = "N", .help = "evaluation budget of the band (default 200000)"},
         {.kind = CLI_SECTION, .help = "Output:"},
@@ -299,7 +298,7 @@ int cmd_path(int argc, char **argv)
         {"save-path", CLI_STRING, CLI_DEST(save), .arg = "FILE.h5",
          .help = "every image as a state file FILE.NN.h5 (NN = 00 ..) and\n"
                  "the refined saddle as FILE.saddle.h5"},
-        CLI_ON("quiet", quiet, "no progress lines on stderr"),
+        {.kind = CLI_INCLUDE, .sub = pg->table},
         {"threads", CLI_INT, CLI_DEST(no.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
          .help = "threads per energy evaluation (1..64; same bits)"},
         {0},
@@ -308,6 +307,8 @@ int cmd_path(int argc, char **argv)
         rc = cli_exit_code(rc);
         goto done;
     }
+    if ((rc = cli_progress_start(pg)) != CLI_OK)
+        goto done;
     rc = CLI_USAGE;
     int model_flags = cli_given(mo.table, NULL) > 0;
     if (!from || !to) {
@@ -332,8 +333,9 @@ int cmd_path(int argc, char **argv)
     int swap = !cli_is_state_file(from) && cli_is_state_file(to);
     const char *s1 = swap ? to : from, *s2 = swap ? from : to;
     double **x1 = swap ? &xb : &xa, **x2 = swap ? &xa : &xb;
-    if (!quiet)
-        cli_info(cmd, "preparing the endpoints...");
+    /* the run's two steps: the endpoints, then the band */
+    cli_progress_count(pg, 0, 2);
+    cli_progress_step(pg, "endpoints", "started", "preparing the endpoints...");
     int r = cli_landscape_endpoint(cmd, swap ? "--to" : "--from", s1, &m, &mo, dz, no.threads, x1);
     if (r == CLI_OK)
         r = cli_landscape_endpoint(cmd, swap ? "--from" : "--to", s2, &m, &mo, dz, no.threads, x2);
@@ -360,8 +362,9 @@ int cmd_path(int argc, char **argv)
         rc = err.code == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
         goto done;
     }
-    if (!quiet)
-        cli_info(cmd, "band of %d images, %zu nodes...", no.n_images, pk_model_n_nodes(m));
+    cli_progress_count(pg, 1, 2);
+    cli_progress_step(pg, "band", "started", "band of %d images, %zu nodes...", no.n_images,
+                      pk_model_n_nodes(m));
     pk_neb_result res;
     int lr = pk_neb_run(b, xa, xb, &res, &err);
     if (lr != PK_OK) {
@@ -439,7 +442,8 @@ int cmd_path(int argc, char **argv)
         cli_error(cmd, "no proved index-1 saddle: %s (index %ld%s, max |grad| %.3g)",
                   pk_landscape_status_name(res.status), res.saddle.index,
                   res.saddle.index_exact ? ", exact" : "", res.saddle.max_grad);
-    if (save && save_path(cmd, save, m, b, quiet) != CLI_OK)
+    cli_progress_count(pg, 2, 2);
+    if (save && save_path(cmd, save, m, b, pg) != CLI_OK)
         rc = CLI_FAILED;
 done:
     pk_neb_destroy(b);
@@ -450,4 +454,11 @@ done:
     pk_model_destroy(m);
     cli_model_opts_free(&mo);
     return rc;
+}
+
+int cmd_path(int argc, char **argv)
+{
+    cli_progress pg;
+    cli_progress_init(&pg, "path");
+    return cli_progress_end(&pg, path_main(argc, argv, &pg));
 }

@@ -171,7 +171,7 @@ static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_f
 }
 
 static int save_states(const char *cmd, const char *base, const pk_model *m, const pk_saddle *s,
-                       int quiet)
+                       cli_progress *pg)
 {
     static const char *const tags[3] = {"minus", "saddle", "plus"};
     size_t stem = strlen(base) - 3;
@@ -192,14 +192,13 @@ static int save_states(const char *cmd, const char *base, const pk_model *m, con
             free(name);
             return CLI_FAILED;
         }
-        if (!quiet)
-            cli_info(cmd, "wrote %s", name);
+        cli_progress_info(pg, "wrote %s", name);
         free(name);
     }
     return CLI_OK;
 }
 
-int cmd_saddle(int argc, char **argv)
+static int saddle_main(int argc, char **argv, cli_progress *pg)
 {
     const char *cmd = "saddle";
     cli_model_opts mo;
@@ -207,7 +206,7 @@ int cmd_saddle(int argc, char **argv)
     pk_saddle_opts so = pk_saddle_opts_default();
     const char *pattern = "up", *flip = NULL, *save = NULL;
     double dz = 0.1;
-    int json = 0, quiet = 0, rc = CLI_USAGE;
+    int json = 0, rc = CLI_USAGE;
     pk_model *m = NULL;
     pk_saddle *s = NULL;
     double *x = NULL;
@@ -248,7 +247,7 @@ int cmd_saddle(int argc, char **argv)
         {"save-path", CLI_STRING, CLI_DEST(save), .arg = "FILE.h5",
          .help = "the saddle as FILE.saddle.h5, the minima as FILE.minus.h5\n"
                  "and FILE.plus.h5 (one flip only)"},
-        CLI_ON("quiet", quiet, "no progress lines on stderr"),
+        {.kind = CLI_INCLUDE, .sub = pg->table},
         {"threads", CLI_INT, CLI_DEST(so.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
          .help = "threads per energy evaluation (1..64; same bits)"},
         {0},
@@ -257,6 +256,8 @@ int cmd_saddle(int argc, char **argv)
         rc = cli_exit_code(rc);
         goto done;
     }
+    if ((rc = cli_progress_start(pg)) != CLI_OK)
+        goto done;
     rc = CLI_USAGE;
     int model_flags = cli_given(mo.table, NULL) > 0;
     pk_err err = {0, ""};
@@ -289,8 +290,7 @@ int cmd_saddle(int argc, char **argv)
         if (!flips || parse_flips(cmd, flip, ni, flips, &nf) != CLI_OK)
             goto done;
     }
-    if (!quiet)
-        cli_info(cmd, "relaxing the start '%s'...", pattern);
+    cli_progress_info(pg, "relaxing the start '%s'...", pattern);
     int r = cli_landscape_endpoint(cmd, "--pattern", pattern, &m, &mo, dz, so.threads, &x);
     if (r != CLI_OK) {
         rc = r;
@@ -370,9 +370,11 @@ int cmd_saddle(int argc, char **argv)
     for (size_t k = 0; k < n_runs; k++) {
         const size_t *fl = flip ? flips : &runs[k];
         size_t nf = flip ? n_flip_set : 1;
-        if (!quiet)
-            cli_info(cmd, "saddle search %zu of %zu (flip %zu%s)...", k + 1, n_runs, fl[0],
-                     nf > 1 ? ", ..." : "");
+        char item[64];
+        snprintf(item, sizeof item, "flip %zu%s", fl[0], nf > 1 ? ", ..." : "");
+        cli_progress_count(pg, k, n_runs);
+        cli_progress_step(pg, item, "started", "saddle search %zu of %zu (%s)...", k + 1, n_runs,
+                          item);
         pk_saddle_result res;
         int lr = pk_saddle_run(s, x, fl, nf, &res, &err);
         if (lr != PK_OK) {
@@ -396,9 +398,11 @@ int cmd_saddle(int argc, char **argv)
             best = (int)k;
             best_obj = o;
         }
+        cli_progress_count(pg, k + 1, n_runs);
+        cli_progress_step(pg, item, pk_landscape_status_name(res.status), NULL); /* json only */
         if (!json)
             run_print(&res, fl, nf, ni);
-        if (save && save_states(cmd, save, m, s, quiet) != CLI_OK)
+        if (save && save_states(cmd, save, m, s, pg) != CLI_OK)
             all_found = 0;
     }
     rc = all_found ? CLI_OK : CLI_FAILED;
@@ -427,4 +431,11 @@ done:
     pk_model_destroy(m);
     cli_model_opts_free(&mo);
     return rc;
+}
+
+int cmd_saddle(int argc, char **argv)
+{
+    cli_progress pg;
+    cli_progress_init(&pg, "saddle");
+    return cli_progress_end(&pg, saddle_main(argc, argv, &pg));
 }

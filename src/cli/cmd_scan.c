@@ -111,17 +111,12 @@ static int set_values(const char *cmd, const cli_opt *o, const char *arg)
     return parse_values(cmd, arg, &vl->v, &vl->n);
 }
 
-typedef struct {
-    double t0;
-} progress_state;
-
 static void progress(size_t done, size_t total, void *data)
 {
-    progress_state *ps = data;
-    double rate, eta;
-    cli_rate(ps->t0, done, total, &rate, &eta);
-    fprintf(stderr, "pucker scan: %zu/%zu points, %.2f points/s, ETA %.0f s\n", done, total, rate,
-            eta);
+    cli_progress *pg = data;
+    cli_progress_count(pg, done, total);
+    cli_progress_step(pg, "point", "done", "%zu/%zu points, %.2f points/s, ETA %.0f s", done, total,
+                      pg->rate, pg->eta);
 }
 
 static void signs_of(const double *h, size_t n, char *out)
@@ -141,7 +136,9 @@ int cmd_scan(int argc, char **argv)
     cli_relax_flags rf;
     cli_relax_flags_init(&rf, &so.relax);
     const char *pattern = "up";
-    int json = 0, quiet = 0, rc = CLI_USAGE;
+    int json = 0, rc = CLI_USAGE;
+    cli_progress pg;
+    cli_progress_init(&pg, cmd);
     value_list vl = {NULL, 0};
     signed char *spins = NULL;
     char *signs = NULL;
@@ -169,13 +166,15 @@ int cmd_scan(int argc, char **argv)
         {"threads", CLI_INT, CLI_DEST(so.n_threads), CLI_CLOSED, CLI_CLOSED, 1, 256, .arg = "N",
          .help = "worker threads (default 2)"},
         CLI_ON("json", json, "JSON instead of CSV"),
-        CLI_ON("quiet", quiet, "no progress on stderr"),
+        {.kind = CLI_INCLUDE, .sub = pg.table},
         {0},
     };
     if ((rc = cli_parse(cmd, table, argc, argv, &scan_help, NULL)) != CLI_OK) {
         rc = cli_exit_code(rc);
         goto done;
     }
+    if ((rc = cli_progress_start(&pg)) != CLI_OK)
+        goto done;
     rc = CLI_USAGE;
     double *vals = vl.v;
     size_t n_vals = vl.n;
@@ -200,12 +199,11 @@ int cmd_scan(int argc, char **argv)
     so.n_values = n_vals;
     so.spins = spins;
     so.omega0 = mo.omega0;
-    progress_state ps = {cli_wall()};
-    if (!quiet) {
+    if (cli_progress_on(&pg)) {
         so.progress = progress;
-        so.progress_data = &ps;
-        cli_info(cmd, "%zu points, %zu nodes, %zu impurities, %d threads", n_vals,
-                 pk_model_n_nodes(m), ni, so.n_threads);
+        so.progress_data = &pg;
+        cli_progress_info(&pg, "%zu points, %zu nodes, %zu impurities, %d threads", n_vals,
+                          pk_model_n_nodes(m), ni, so.n_threads);
     }
     if (pk_scan(m, &so, &res, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
@@ -283,5 +281,5 @@ done:
     free(spins);
     free(signs);
     cli_model_opts_free(&mo);
-    return rc;
+    return cli_progress_end(&pg, rc);
 }

@@ -69,17 +69,39 @@ void cli_json_begin(cli_json *j, FILE *f)
     j->depth = 1;
 }
 
-int cli_json_end(cli_json *j)
+/* Free the document (also the containers still open). */
+static void release(cli_json *j)
 {
     json_t *root = j->depth > 0 ? (json_t *)j->stack[0] : NULL;
-    int bad =
-        j->failed || !root || json_dumpf(root, j->f, DUMP_FLAGS) != 0 || fputc('\n', j->f) == EOF;
     j->lost = 0;
     while (j->depth > 1) /* containers still open hold a reference each */
         cli_json_close(j);
     json_decref(root);
     memset(j->stack, 0, sizeof j->stack);
     j->depth = 0;
+}
+
+int cli_json_end(cli_json *j)
+{
+    json_t *root = j->depth > 0 ? (json_t *)j->stack[0] : NULL;
+    int bad =
+        j->failed || !root || json_dumpf(root, j->f, DUMP_FLAGS) != 0 || fputc('\n', j->f) == EOF;
+    release(j);
+    return bad ? CLI_FAILED : CLI_OK;
+}
+
+int cli_json_end_line(cli_json *j)
+{
+    json_t *root = j->depth > 0 ? (json_t *)j->stack[0] : NULL;
+    size_t n = !j->failed && root ? json_dumpb(root, NULL, 0, DUMP_FLAGS) : 0;
+    char *line = n ? malloc(n + 1) : NULL;
+    int bad = !line || json_dumpb(root, line, n, DUMP_FLAGS) != n;
+    if (!bad) {
+        line[n] = '\n';
+        bad = fwrite(line, 1, n + 1, j->f) != n + 1;
+    }
+    free(line);
+    release(j);
     return bad ? CLI_FAILED : CLI_OK;
 }
 
