@@ -18,6 +18,9 @@
 #                   scratch copy (build-mutate/; long: about a minute per mutant; MUTANTS="id ...")
 #   make coverage   line coverage of src/ and src/cli/ by make test (gcovr; build-cov/)
 #   make deps       install the Debian packages the build needs (as root)
+#   make format-check  clang-format --dry-run -Werror with the committed .clang-format on every
+#                   tracked .c/.h: names each file and line it would change, changes nothing
+#                   (make format rewrites the sources)
 #   WERROR=1        (with any build target) warnings are errors, as in CI (.ci/run)
 # Only deps, demo and test (and the targets that call them: check-asan, bench, fuzz) run
 # scripts/ensure-deps.sh; a plain make never installs packages.
@@ -76,7 +79,8 @@ override CFLAGS += $(PKG_CFLAGS) $(CHOLMOD_CFLAGS)
 # The checks stop the build with the package to install. They are evaluated only when this make
 # builds something itself: the goals that run scripts/ensure-deps.sh first (test, demo, ...)
 # build in a sub-make, which checks after the packages were installed.
-DEPS_FIRST_GOALS := deps test demo check-asan bench bench-deps fuzz clean format uninstall
+DEPS_FIRST_GOALS := deps test demo check-asan bench bench-deps fuzz clean format format-check \
+  uninstall
 BUILD_GOALS := $(filter-out $(DEPS_FIRST_GOALS),$(or $(MAKECMDGOALS),all))
 pkg_missing = $(if $(shell pkg-config --exists $(1) 2>/dev/null && echo y),,$(error \
   pkg-config module '$(1)' not found: install the Debian package $(deb_$(1)) \
@@ -152,7 +156,7 @@ TEST_SCRIPTS := $(wildcard tests/test_*.sh)
 HEADERS := $(wildcard include/pucker/*.h)
 MAN_STAMP := $(BUILD)/man/.stamp
 
-.PHONY: fuzz all lib man test test-run check-asan bench bench-deps demo deps clean format \
+.PHONY: fuzz all lib man test test-run check-asan bench bench-deps demo deps clean format format-check \
   reproduce reproduce-quick catalog install uninstall examples mutate coverage FORCE
 all: lib $(PUCKER_BIN) man
 
@@ -343,6 +347,16 @@ deps:
 
 format:
 	clang-format -i $(LIB_SRC) $(CLI_SRC) tests/*.c include/pucker/*.h $(wildcard src/*/*.h)
+
+# Every .c and .h file git tracks, against the committed .clang-format; fails naming the files.
+format-check:
+	@command -v clang-format >/dev/null || { echo "make format-check needs clang-format: apt-get install -y clang-format" >&2; exit 1; }
+	@files=$$(git ls-files -- '*.c' '*.h') && [ -n "$$files" ] || { echo "make format-check: no tracked .c/.h files (needs a git checkout)" >&2; exit 1; }; \
+	  out=$$(clang-format --style=file --dry-run -Werror $$files 2>&1); st=$$?; \
+	  bad=$$(printf '%s\n' "$$out" | sed -n 's/^\([^:]*\):[0-9]*:[0-9]*: error:.*/\1/p' | sort -u); \
+	  if [ -n "$$bad" ]; then echo "not formatted with .clang-format (make format, or clang-format -i FILE; clang-format --dry-run FILE shows where):" >&2; \
+	    printf '  %s\n' $$bad >&2; exit 1; fi; \
+	  if [ $$st -ne 0 ]; then printf '%s\n' "$$out" >&2; exit 1; fi; echo "format-check: $$(echo $$files | wc -w) files clean"
 
 clean:
 	rm -rf build build-asan build-fuzz build-cov build-mutate pucker
