@@ -171,9 +171,10 @@ static double *relax_pattern(const pk_model *m, const char *pattern, pk_method m
  * max |grad| 1e-10 each state is within ~1e-10 / lambda_min of the minimum, lambda_min >= ~1e-4
  * here, so the energy differs by ~g^2/lambda = 1e-16 of E ~ 1, far below 1e-12) and every node
  * within 1e-5 a0 (g / lambda_min = 1e-6, with a factor 10). Ferro, striped (R = 24) and zigzag
- * (R = 32: the zigzag pattern needs R divisible by 16) at gamma = 18, and at 1.02 gamma_c of the
- * zigzag pattern at R = 32 (gamma_c = 15.0703, measured with pucker threshold --hex 32 --array 4,4
- * --eps 0.1 --pattern zigzag). */
+ * (R = 32: the zigzag pattern needs R divisible by 16) at gamma = 18, and near threshold: zigzag
+ * at R = 32 and gamma = 1.02 * 15.0556, the zigzag pattern's threshold measured at R = 48
+ * (docs/performance.md, Near threshold; pucker threshold --hex 48 --array 4,4 --eps 0.1 --pattern
+ * zigzag). */
 static void test_same_minimum(void **state)
 {
     (void)state;
@@ -184,7 +185,7 @@ static void test_same_minimum(void **state)
     } cases[] = {{24, "ferro", 18.0},
                  {24, "striped", 18.0},
                  {32, "zigzag", 18.0},
-                 {32, "zigzag", 1.02 * 15.0703}};
+                 {32, "zigzag", 1.02 * 15.0556}};
     pk_method methods[4] = {PK_METHOD_FIRE, PK_METHOD_LBFGS, PK_METHOD_PLBFGS, PK_METHOD_PFIRE};
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         pk_model *m = array_model(cases[c].R, 0.1, cases[c].gamma);
