@@ -6,7 +6,8 @@
  * the relaxer ("setup": for plbfgs and pfire building and factorising the preconditioner; a
  * relaxer is made once per model and run many times), the final max gradient and the energy
  * relative to FIRE's. Then the exponent p of evaluations ~ N^p per method and
- * state (least squares over the sizes). NLopt's L-BFGS runs up to R = 48 only (run time).
+ * state (least squares over the sizes). NLopt's L-BFGS runs up to R = 48 only, pfire up to 96
+ * (run time).
  * Usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G]. */
 #include <math.h>
 #include <stdio.h>
@@ -22,6 +23,7 @@
 #define DZ 0.1
 #define TOL 1e-10
 #define LBFGS_MAX_R 48
+#define PFIRE_MAX_R 96     /* pfire: a P^-1 solve per step, ~250 steps: run time */
 #define GAMMA_C_48 15.0556 /* pucker threshold --hex 48 --array 4,4 --eps 0.1 --pattern zigzag */
 #define MAX_SIZES 8
 
@@ -139,7 +141,8 @@ int main(int argc, char **argv)
                 run_out fire = {0};
                 for (int k = 0; k < 4; k++) {
                     evals[gi][st][k][si] = 0;
-                    if (methods[k] == PK_METHOD_LBFGS && R > LBFGS_MAX_R)
+                    if ((methods[k] == PK_METHOD_LBFGS && R > LBFGS_MAX_R) ||
+                        (methods[k] == PK_METHOD_PFIRE && R > PFIRE_MAX_R))
                         continue;
                     run_out o = run(m, x0, methods[k]);
                     if (k == 0)
