@@ -404,14 +404,17 @@ static void test_interface_and_errors(void **state)
     assert_int_equal(pk_method_parse("plbgfs", &meth, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "plbfgs or pfire"));
     o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
     o.plbfgs_storage = 0;
     assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "plbfgs_storage"));
     o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
     o.plbfgs_max_step = 0.0;
     assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "plbfgs_max_step"));
     o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
     o.pfire_dt = -1.0;
     assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "pfire_dt"));

@@ -154,6 +154,10 @@ int pk_relax_opts_check(const pk_relax_opts *o, pk_err *err)
                           o->threads);
     if (o->lbfgs_storage < 1 || o->lbfgs_restarts < 0)
         return pk_err_set(err, PK_EINVAL, "invalid L-BFGS parameters");
+    /* the preconditioned methods' parameters are checked only for them, so that options filled
+     * in before these fields existed keep working with fire and lbfgs */
+    if (o->method != PK_METHOD_PLBFGS && o->method != PK_METHOD_PFIRE)
+        return PK_OK;
     if (o->plbfgs_storage < 1 || o->plbfgs_storage > 1000)
         return pk_err_set(err, PK_EINVAL, "plbfgs_storage must be 1..1000 (got %d)",
                           o->plbfgs_storage);
