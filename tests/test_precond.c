@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "mechanics/relax_internal.h"
+#include "util/threads_internal.h"
 
 static pk_model *array_model(long R, double eps, double gamma)
 {
@@ -210,7 +211,10 @@ static void test_same_minimum(void **state)
 }
 
 /* --threads 1 and 2 give the same bits (the evaluator's sums are per strip in a fixed order; the
- * preconditioned methods' own vector work and CHOLMOD's solves run on the calling thread). */
+ * preconditioned methods' own vector work and CHOLMOD's solves run on the calling thread), and so
+ * do one and two OpenBLAS threads (precond.c runs CHOLMOD with one; without that, pfire at R = 96
+ * took 201 evaluations with two and 228 with one; at this size OpenBLAS may not thread at all, so
+ * here it guards the property rather than reproducing that case). */
 static void test_threads_same_bits(void **state)
 {
     (void)state;
@@ -224,8 +228,18 @@ static void test_threads_same_bits(void **state)
         assert_int_equal(r1.evaluations, r2.evaluations);
         assert_memory_equal(x1, x2, n * sizeof *x1);
         assert_true(r1.energy == r2.energy);
+        int prev = pk_blas_threads_set(2);
+        double *x3 = relax_pattern(m, "striped", methods[k], 1, &r2);
+        pk_blas_threads_set(1);
+        double *x4 = relax_pattern(m, "striped", methods[k], 1, &r1);
+        pk_blas_threads_set(prev);
+        assert_int_equal(r1.evaluations, r2.evaluations);
+        assert_memory_equal(x3, x4, n * sizeof *x3);
+        assert_memory_equal(x1, x3, n * sizeof *x1);
         free(x1);
         free(x2);
+        free(x3);
+        free(x4);
     }
     pk_model_destroy(m);
 }

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "stability/hessian_internal.h"
+#include "util/threads_internal.h"
 
 pk_precond_opts pk_precond_opts_default(void)
 {
@@ -147,10 +148,28 @@ static void load_laplacian(const pk_model *m, const node_graph *g, hs_chol *ch, 
         val[entry_pos(g, colp, j, j)] += c;
 }
 
+/* OpenBLAS on one thread around CHOLMOD's factorisations and solves: its threaded kernels give
+ * other bits with another thread count (pfire at R = 96 took 201 evaluations with two OpenBLAS
+ * threads and 228 with one), and a relaxation must not depend on it. The setting is process-wide;
+ * it is restored only when it was not one already (the commands that run relaxations in parallel
+ * set one thread themselves, and then nothing changes). */
+static int blas_one(void)
+{
+    return pk_blas_threads_set(1);
+}
+
+static void blas_restore(int prev)
+{
+    if (prev != 1)
+        pk_blas_threads_set(prev);
+}
+
 static int factor(pk_precond *p, hs_chol *ch, const char *what, pk_err *err)
 {
     hs_chol_info ci;
+    int bl = blas_one();
     int rc = hs_chol_factor(ch, HS_LL, 0.0, &ci, err);
+    blas_restore(bl);
     if (rc != PK_OK)
         return rc;
     p->factorizations++;
@@ -292,16 +311,21 @@ int pk_precond_solve(pk_precond *p, const double *in, double *out, pk_err *err)
         w[i] = in[3 * i];
         w[nn + i] = in[3 * i + 1];
     }
+    int bl = blas_one();
     int rc = hs_chol_solve_cols(p->cl, HS_LL, w, 2, &sol, err);
-    if (rc != PK_OK)
+    if (rc != PK_OK) {
+        blas_restore(bl);
         return rc;
+    }
     for (size_t i = 0; i < nn; i++) {
         out[3 * i] = sol[i];
         out[3 * i + 1] = sol[nn + i];
     }
     for (size_t i = 0; i < nn; i++)
         w[i] = in[3 * i + 2];
-    if ((rc = hs_chol_solve_cols(p->cz, HS_LL, w, 1, &sol, err)) != PK_OK)
+    rc = hs_chol_solve_cols(p->cz, HS_LL, w, 1, &sol, err);
+    blas_restore(bl);
+    if (rc != PK_OK)
         return rc;
     for (size_t i = 0; i < nn; i++)
         out[3 * i + 2] = sol[i];
