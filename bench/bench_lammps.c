@@ -757,19 +757,22 @@ int main(int argc, char **argv)
     if (use)
         mkdir("build", 0777), mkdir(WORKDIR, 0777);
     int rc = 0;
+    pk_blas_threads_set(1); /* one core each: also for the preconditioner's CHOLMOD solves */
     if (!main_table)
         goto near_threshold;
     printf("## pucker vs LAMMPS: (4,4) arrays, gamma = %g, eps = %g, one core each\n\n", GAMMA,
            EPS);
     if (use)
-        printf("pucker: FIRE, nodes and cell, to max |dE/dx| < %g. LAMMPS (%s), to max force < %g: "
-               "fire and cg start from the same initial nodes placed in pucker's relaxed cell and "
-               "keep that cell; fire+box starts where pucker does and alternates fixed-cell fire "
-               "with at most %d cg box/relax steps until forces and |p_ab V| are below %g as well "
-               "(the tension-free cell; R = %d only, for run time). Energies agree to the relative "
-               "difference in the last "
-               "column before any time is shown.\n\n",
-               PK_TOL, use, LMP_TOL, LMP_BOX_ITER, LMP_TOL, LMP_BOX_MAX_R);
+        printf(
+            "pucker: FIRE, plbfgs, pfire (column pucker; plbfgs and pfire: one relaxer, its setup "
+            "CPU apart), nodes and cell, to max |dE/dx| < %g. LAMMPS (%s), to max force < %g: "
+            "fire and cg start from the same initial nodes placed in pucker's relaxed cell and "
+            "keep that cell; fire+box starts where pucker does and alternates fixed-cell fire "
+            "with at most %d cg box/relax steps until forces and |p_ab V| are below %g as well "
+            "(the tension-free cell; R = %d only, for run time). Energies agree to the relative "
+            "difference in the last "
+            "column before any time is shown.\n\n",
+            PK_TOL, use, LMP_TOL, LMP_BOX_ITER, LMP_TOL, LMP_BOX_MAX_R);
     else
         printf("LAMMPS was skipped: no lmp or lmp_serial on PATH (make bench-deps installs it). "
                "pucker only.\n\n");
