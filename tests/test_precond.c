@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "mechanics/relax_internal.h"
+#include "util/threads_internal.h"
 
 static pk_model *array_model(long R, double eps, double gamma)
 {
@@ -171,9 +172,10 @@ static double *relax_pattern(const pk_model *m, const char *pattern, pk_method m
  * max |grad| 1e-10 each state is within ~1e-10 / lambda_min of the minimum, lambda_min >= ~1e-4
  * here, so the energy differs by ~g^2/lambda = 1e-16 of E ~ 1, far below 1e-12) and every node
  * within 1e-5 a0 (g / lambda_min = 1e-6, with a factor 10). Ferro, striped (R = 24) and zigzag
- * (R = 32: the zigzag pattern needs R divisible by 16) at gamma = 18, and at 1.02 gamma_c of the
- * zigzag pattern at R = 32 (gamma_c = 15.0703, measured with pucker threshold --hex 32 --array 4,4
- * --eps 0.1 --pattern zigzag). */
+ * (R = 32: the zigzag pattern needs R divisible by 16) at gamma = 18, and near threshold: zigzag
+ * at R = 32 and gamma = 1.02 * 15.0556, the zigzag pattern's threshold measured at R = 48
+ * (docs/performance.md, Near threshold; pucker threshold --hex 48 --array 4,4 --eps 0.1 --pattern
+ * zigzag). */
 static void test_same_minimum(void **state)
 {
     (void)state;
@@ -184,7 +186,7 @@ static void test_same_minimum(void **state)
     } cases[] = {{24, "ferro", 18.0},
                  {24, "striped", 18.0},
                  {32, "zigzag", 18.0},
-                 {32, "zigzag", 1.02 * 15.0703}};
+                 {32, "zigzag", 1.02 * 15.0556}};
     pk_method methods[4] = {PK_METHOD_FIRE, PK_METHOD_LBFGS, PK_METHOD_PLBFGS, PK_METHOD_PFIRE};
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         pk_model *m = array_model(cases[c].R, 0.1, cases[c].gamma);
@@ -209,7 +211,10 @@ static void test_same_minimum(void **state)
 }
 
 /* --threads 1 and 2 give the same bits (the evaluator's sums are per strip in a fixed order; the
- * preconditioned methods' own vector work and CHOLMOD's solves run on the calling thread). */
+ * preconditioned methods' own vector work and CHOLMOD's solves run on the calling thread), and so
+ * do one and two OpenBLAS threads (precond.c runs CHOLMOD with one; without that, pfire at R = 96
+ * took 201 evaluations with two and 228 with one; at this size OpenBLAS may not thread at all, so
+ * here it guards the property rather than reproducing that case). */
 static void test_threads_same_bits(void **state)
 {
     (void)state;
@@ -223,8 +228,18 @@ static void test_threads_same_bits(void **state)
         assert_int_equal(r1.evaluations, r2.evaluations);
         assert_memory_equal(x1, x2, n * sizeof *x1);
         assert_true(r1.energy == r2.energy);
+        int prev = pk_blas_threads_set(2);
+        double *x3 = relax_pattern(m, "striped", methods[k], 1, &r2);
+        pk_blas_threads_set(1);
+        double *x4 = relax_pattern(m, "striped", methods[k], 1, &r1);
+        pk_blas_threads_set(prev);
+        assert_int_equal(r1.evaluations, r2.evaluations);
+        assert_memory_equal(x3, x4, n * sizeof *x3);
+        assert_memory_equal(x1, x3, n * sizeof *x1);
         free(x1);
         free(x2);
+        free(x3);
+        free(x4);
     }
     pk_model_destroy(m);
 }
@@ -403,14 +418,17 @@ static void test_interface_and_errors(void **state)
     assert_int_equal(pk_method_parse("plbgfs", &meth, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "plbfgs or pfire"));
     o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
     o.plbfgs_storage = 0;
     assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "plbfgs_storage"));
     o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
     o.plbfgs_max_step = 0.0;
     assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "plbfgs_max_step"));
     o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
     o.pfire_dt = -1.0;
     assert_int_equal(pk_relax_opts_check(&o, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "pfire_dt"));
