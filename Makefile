@@ -13,6 +13,8 @@
 #   make reproduce  the paper's measurements (data in results/, figures in docs/figures/);
 #                   make reproduce-quick is the same on smaller systems
 #   make catalog    regenerate the catalogs under catalog/ and their reports
+#   make landscape  the metastability atlas: connect the candidate catalogs (in a scratch copy),
+#                   escapes, annealing, disconnectivity graphs, the Langevin check of the rates
 #   make fuzz       libFuzzer harnesses, FUZZ_SECONDS each (default 60)
 #   make mutate     mutation testing: each mutant of tests/mutants.txt built and tested in a
 #                   scratch copy (build-mutate/; long: about a minute per mutant; MUTANTS="id ...")
@@ -38,7 +40,7 @@ SO_FILE := libpucker.so.$(VERSION_MAJOR).$(VERSION_MINOR)
 
 # -- dependencies: pkg-config where a .pc exists --
 # Modules the library needs (also the Requires.private of pucker.pc), the CLI's own, the tests'.
-PKGS_LIB := nlopt lapacke hdf5 openblas
+PKGS_LIB := nlopt lapacke hdf5 openblas cairo
 PKGS_CLI := jansson
 PKGS_TEST := cmocka
 # The Debian package behind each module, for the error message.
@@ -46,6 +48,7 @@ deb_nlopt := libnlopt-dev
 deb_lapacke := liblapacke-dev
 deb_hdf5 := libhdf5-dev
 deb_openblas := libopenblas-dev
+deb_cairo := libcairo2-dev
 deb_jansson := libjansson-dev
 deb_cmocka := libcmocka-dev
 # SuiteSparse 5 in Debian ships no cholmod.pc: its include directory is the one fixed path.
@@ -296,6 +299,13 @@ reproduce: all
 
 reproduce-quick: all
 	sh scripts/reproduce.sh --quick
+
+# The metastability atlas (docs/landscape.md): the committed candidate catalogs connected in a
+# scratch copy (build/landscape/), escape tables, annealing, disconnectivity graphs in
+# docs/figures/, and the Langevin check of the rates; long (minutes). Not part of make test.
+.PHONY: landscape
+landscape: all $(BUILD)/tests/test_kinetics
+	BUILD=$(BUILD) PUCKER=./$(PUCKER_BIN) sh scripts/landscape.sh
 
 # The catalogs committed under catalog/ and their reports in docs/reports/ (catalog/README.md).
 catalog: all

@@ -5,7 +5,7 @@
 #   sh scripts/ensure-deps.sh --python   also the Python readers of tests/test_export.sh (ASE,
 #                                        VTK, h5py, matplotlib for /usr/bin/python3; CI installs
 #                                        them, make test skips those checks without them)
-PKGS="build-essential pkg-config libnlopt-dev libsuitesparse-dev liblapacke-dev libopenblas-dev libhdf5-dev libcmocka-dev libjansson-dev libglpk-dev libopenmpi-dev openmpi-bin"
+PKGS="build-essential pkg-config libnlopt-dev libsuitesparse-dev liblapacke-dev libopenblas-dev libhdf5-dev libcmocka-dev libjansson-dev libglpk-dev libopenmpi-dev openmpi-bin libcairo2-dev"
 if [ "${1:-}" = "--python" ]; then
     PKGS="$PKGS python3-h5py python3-matplotlib python3-ase python3-vtk9"
 fi

@@ -473,9 +473,9 @@ static void test_disconnectivity(void **state)
     assert_non_null(b);
     assert_true(n > 100 && memcmp(b, "<svg", 4) == 0 && strstr((char *)b, "</svg>"));
     free(b);
-    snprintf(args, sizeof args, "landscape %s --out %s/g.png", net3, dir);
+    snprintf(args, sizeof args, "landscape %s --out %s/g.pdf", net3, dir);
     assert_int_equal(tu_run_cli(args, out, sizeof out), 2);
-    assert_non_null(strstr(out, "only SVG"));
+    assert_non_null(strstr(out, "only SVG or PNG"));
 }
 
 int main(void)

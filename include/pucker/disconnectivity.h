@@ -60,6 +60,12 @@ double pk_dgraph_leaf_x(const pk_dgraph *g, size_t j);
 int pk_dgraph_write_svg(const pk_dgraph *g, const char *path, const char *const *labels,
                         const double *colour_value, const char *axis_label, pk_err *err);
 
+/* The same figure as a PNG image (1800 x 1200 pixels, RGB, white background; cairo's image
+ * surface, text in cairo's toy font API). Arguments as pk_dgraph_write_svg. PK_OK, PK_EIO naming
+ * the file, PK_ENOMEM. */
+int pk_dgraph_write_png(const pk_dgraph *g, const char *path, const char *const *labels,
+                        const double *colour_value, const char *axis_label, pk_err *err);
+
 #ifdef __cplusplus
 }
 #endif

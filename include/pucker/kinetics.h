@@ -18,6 +18,7 @@
 #include <stddef.h>
 
 #include "pucker/error.h"
+#include "pucker/model.h"
 #include "pucker/network.h"
 
 #ifdef __cplusplus
@@ -66,6 +67,101 @@ int pk_kinetics_mfpt(const pk_network *n, double T, size_t from, size_t to, doub
 int pk_kinetics_kmc(const pk_network *n, double T, size_t from, size_t to, size_t n_traj,
                     long max_steps, unsigned long seed, double *mean, double *stderr_mean,
                     pk_err *err);
+
+/* -- export (docs/catalog.md "Export to PATHSAMPLE") -- */
+
+typedef struct {
+    size_t n_minima;       /* lines of min.data, records of points.min */
+    size_t n_ts;           /* lines of ts.data, records of points.ts */
+    size_t n_duplicates;   /* proved rows that are a transition state already written (the same
+                              saddle found from its other side) */
+    size_t n_skipped;      /* rows not written: failed searches, a side outside the catalog */
+    size_t record_doubles; /* D: doubles per record of points.min and points.ts */
+} pk_export_summary;
+
+/* Write the network of catalog catalog_path into the existing directory dir: the PATHSAMPLE
+ * files min.data, ts.data, points.min, points.ts, and network_minima.csv, network_saddles.csv,
+ * network.json with the rates at T (layouts in docs/catalog.md). Every minimum needs its ln prod
+ * (pucker connect has searched from it). sum (out) may be NULL. PK_OK, PK_EINVAL (T, a minimum
+ * without ln prod), PK_EFORMAT (not a catalog, damaged network), PK_EIO naming the file,
+ * PK_ENOMEM. */
+int pk_kinetics_export(const char *catalog_path, double T, const char *dir, pk_export_summary *sum,
+                       pk_err *err);
+
+/* -- annealing (docs/landscape.md "Annealing") -- */
+
+/* Duration of a linear cooling from T0 to T1 at cooling_rate (temperature per time unit). */
+double pk_kinetics_anneal_time(double T0, double T1, double cooling_rate);
+
+/* The Boltzmann occupation p[j] (n_minima, caller's; sums to 1) of the harmonic free energies
+ * F_j = E_j + (T/2) ln_prod_j of the network's minima (network.h pk_minimum_rec: energy and ln
+ * prod on the cell of each minimum's first record). PK_OK, PK_EINVAL (T, a minimum without ln
+ * prod, named). */
+int pk_kinetics_boltzmann(const pk_network *n, double T, double *p, pk_err *err);
+
+/* Occupation of the minima after a linear cooling T(t) = T0 - cooling_rate * t from T0 down to
+ * T1 (> 0), by the master equation dp_b/dt = sum_a (k_ab p_a - k_ba p_b) with the rate matrix at
+ * T(t) (pk_kinetics_rate_matrix): n_steps equal steps in time, each the product of the exact
+ * matrix exponentials of half a step's generator at the step's end and at its start temperature
+ * (scaling and squaring with a (6,6) Pade approximant): second order in the step, and exact in
+ * the quasi-static limit (fast rates end in the equilibrium of the rate matrix at T1). p0: the
+ * occupation at T0 (n_minima doubles,
+ * >= 0, summing to 1 within 1e-9), or NULL for the uniform one; p (n_minima, out): at T1. Cost
+ * (n_steps + 1) * O(n_minima^3). PK_OK, PK_EINVAL (T0 <= T1, T1 <= 0, rate <= 0, steps, p0, more
+ * than 2000 minima), PK_ENOMEM, PK_ENUMERIC. */
+int pk_kinetics_anneal(const pk_network *n, double T0, double T1, double cooling_rate,
+                       size_t n_steps, const double *p0, double *p, pk_err *err);
+
+/* -- the rate theory against Langevin dynamics (docs/landscape.md "Langevin check") -- */
+
+typedef struct {
+    double T;           /* temperature, k*a0^2/k_B (required, > 0) */
+    double friction;    /* the thermostat's gamma, 1/time; default 0.5 (as pucker anneal) */
+    double dt;          /* time step; 0 = 0.1/sqrt(k + kappa_tilde) (as pucker anneal) */
+    size_t n_traj;      /* trajectories from the minimum; default 50 */
+    long max_steps;     /* steps per trajectory at most (then censored); default 1e7 */
+    double commit;      /* an impurity has flipped when its height (relative to the mean z
+                           of the nodes) is past -commit times its height at the minimum;
+                           default 0.5 */
+    unsigned long seed; /* of the random stream (langevin_internal.h); default 1 */
+} pk_langevin_check_opts;
+
+pk_langevin_check_opts pk_langevin_check_opts_default(void);
+
+typedef struct {
+    size_t fixed_node;                         /* the pinned node: farthest from impurity 0 */
+    double energy_min, energy_saddle, barrier; /* at the fixed cell, refined there */
+    double max_grad_min, max_grad_saddle;      /* after the refinement (free variables) */
+    long n_negative_min, n_negative_saddle;    /* of the pinned fixed-cell Hessian: 0 and 1 */
+    double ln_prod_min, ln_prod_saddle;        /* ln prod of its positive eigenvalues */
+    double lambda_neg;                         /* the saddle's negative eigenvalue */
+    double rate_htst;    /* n_equivalent x Vineyard (unit masses in the model's variables) */
+    double kramers;      /* sqrt(1 + a^2) - a, a = friction / (2 sqrt(-lambda_neg)) */
+    double rate_kramers; /* rate_htst x kramers */
+    size_t n_traj, n_escaped;
+    double total_time;        /* of all trajectories (escaped and censored) */
+    double mean_escape_time;  /* of the escaped ones */
+    double rate, rate_stderr; /* n_escaped / total_time (maximum likelihood for exponential
+                                 times censored at max_steps), rate / sqrt(n_escaped) */
+    double dt;
+    long steps;
+    double seconds;
+} pk_langevin_check_result;
+
+/* Escape rate of minimum x_min of model m at fixed cell (the strains of x_min) in Langevin
+ * dynamics against harmonic TST of the same degrees of freedom. Both states are refined at that
+ * cell by Newton on the node coordinates with the pinned node fixed (x_saddle, n_dof doubles,
+ * model.h layout, a guess of the saddle: its strains are replaced by x_min's); the pinned,
+ * fixed-cell Hessian (3 (n_nodes - 1) rows, dense) gives ln prod and the negative eigenvalue.
+ * n_equivalent: saddles of the same energy out of x_min (the escape rate predicted is
+ * n_equivalent x Vineyard x Kramers). Then n_traj trajectories of BAOAB (unit masses in the
+ * model's variables: scaled node coordinates; strains and the pinned node frozen) start at rest
+ * in the minimum and run until an impurity has flipped (commit) or max_steps. Deterministic for
+ * a given seed. PK_OK, PK_EINVAL, PK_ENOMEM, PK_ENUMERIC (the states are not a minimum and an
+ * index-1 saddle at the fixed cell, named with their counts), PK_ELIB. */
+int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_saddle,
+                      size_t n_equivalent, const pk_langevin_check_opts *o,
+                      pk_langevin_check_result *res, pk_err *err);
 
 #ifdef __cplusplus
 }

@@ -1,4 +1,5 @@
-/* pucker landscape: the disconnectivity graph of a catalog's network (disconnectivity.h) as SVG,
+/* pucker landscape: the disconnectivity graph of a catalog's network (disconnectivity.h) as SVG
+ * or PNG (by the name's ending),
  * energies per impurity, minima coloured by |magnetisation| and the lowest labelled by pattern. */
 #include <math.h>
 #include <stdlib.h>
@@ -8,11 +9,12 @@
 #include "pucker/disconnectivity.h"
 
 static const cli_spec landscape_help = {
-    .before = "usage: pucker landscape CAT.h5 --out GRAPH.svg [options]\n\n"
+    .before = "usage: pucker landscape CAT.h5 --out GRAPH.svg|GRAPH.png [options]\n\n"
               "Draw the disconnectivity graph (Becker & Karplus) of the network stored by pucker\n"
               "connect: energy per impurity (k*a0^2) of the minima and of the proved saddles\n"
               "joining two catalog minima, superbasins at evenly spaced levels, minima coloured\n"
-              "by |n_up - n_down|/N (blue 0, red 1), the lowest labelled by their pattern.\n\n",
+              "by |n_up - n_down|/N (blue 0, red 1), the lowest labelled by their pattern.\n"
+              "The name's ending picks the format: .svg (vector) or .png (1800x1200 image).\n\n",
     .after = "\nExit status: 0 written, 1 the file could not be written, 2 bad usage or input.\n",
     .min_args = 1,
     .max_args = 1,
@@ -30,7 +32,8 @@ int cmd_landscape(int argc, char **argv)
     pk_dgraph_opts go = pk_dgraph_opts_default();
     int first = 0;
     cli_opt table[] = {
-        {"out", CLI_STRING, CLI_DEST(out), .arg = "GRAPH.svg", .help = "the figure (required)"},
+        {"out", CLI_STRING, CLI_DEST(out), .arg = "GRAPH.svg|png",
+         .help = "the figure (required; .svg or .png)"},
         {"levels", CLI_INT, CLI_DEST(go.n_levels), CLI_CLOSED, CLI_CLOSED, 2, 1000, .arg = "N",
          .help = "energy levels (default 20)"},
         {"label", CLI_INT, CLI_DEST(go.n_labelled), CLI_CLOSED, CLI_CLOSED, 0, 1000, .arg = "K",
@@ -44,8 +47,9 @@ int cmd_landscape(int argc, char **argv)
         cli_error(cmd, "--out GRAPH.svg is needed");
         return CLI_USAGE;
     }
-    if (!ends_with(out, ".svg")) {
-        cli_error(cmd, "--out '%s': only SVG is written (name it .svg)", out);
+    int png = ends_with(out, ".png");
+    if (!png && !ends_with(out, ".svg")) {
+        cli_error(cmd, "--out '%s': only SVG or PNG is written (name it .svg or .png)", out);
         return CLI_USAGE;
     }
     const char *path = argv[first];
@@ -120,8 +124,9 @@ int cmd_landscape(int argc, char **argv)
         rc = CLI_USAGE;
         goto done;
     }
-    if (pk_dgraph_write_svg(g, out, (const char *const *)labels, mag,
-                            "energy per impurity (k a0^2)", &err) != PK_OK) {
+    if ((png ? pk_dgraph_write_png : pk_dgraph_write_svg)(g, out, (const char *const *)labels, mag,
+                                                          "energy per impurity (k a0^2)",
+                                                          &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
         goto done;
     }

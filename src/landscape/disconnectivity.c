@@ -1,10 +1,12 @@
 /* Disconnectivity graphs (disconnectivity.h; Becker & Karplus, J. Chem. Phys. 106, 1495 (1997)):
  * superbasins by union-find at each energy level, a planar layout (children ordered by their
- * lowest minimum), and an SVG drawing. */
+ * lowest minimum), and a drawing as SVG or as PNG (cairo's image surface, the same layout). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include <cairo.h>
 
 #include "pucker/disconnectivity.h"
 
@@ -340,5 +342,117 @@ int pk_dgraph_write_svg(const pk_dgraph *g, const char *path, const char *const 
     int bad = ferror(f);
     if (fclose(f) != 0 || bad)
         return pk_err_set(err, PK_EIO, "cannot write '%s' (disk full?)", path);
+    return PK_OK;
+}
+
+/* -- PNG: the SVG's layout drawn with cairo on an RGB image surface (2 pixels per SVG unit) -- */
+
+/* Text with cairo's toy font API, anchored like SVG's text-anchor (-1 start, 0 middle, 1 end). */
+static void png_text(cairo_t *cr, double x, double y, int anchor, const char *s)
+{
+    cairo_text_extents_t te;
+    cairo_text_extents(cr, s, &te);
+    double dx = anchor < 0 ? 0.0 : anchor == 0 ? -0.5 * te.x_advance : -te.x_advance;
+    cairo_move_to(cr, x + dx, y);
+    cairo_show_text(cr, s);
+}
+
+static void png_line(cairo_t *cr, double x1, double y1, double x2, double y2)
+{
+    cairo_move_to(cr, x1, y1);
+    cairo_line_to(cr, x2, y2);
+    cairo_stroke(cr);
+}
+
+int pk_dgraph_write_png(const pk_dgraph *g, const char *path, const char *const *labels,
+                        const double *colour_value, const char *axis_label, pk_err *err)
+{
+    if (!g || !path)
+        return pk_err_set(err, PK_EINVAL, "graph or path is NULL");
+    const double W = 900, H = 600, ml = 110, mr = 30, mt = 30, mb = 60, scale = 2.0;
+    cairo_surface_t *sf =
+        cairo_image_surface_create(CAIRO_FORMAT_RGB24, (int)(W * scale), (int)(H * scale));
+    if (cairo_surface_status(sf) != CAIRO_STATUS_SUCCESS) {
+        cairo_surface_destroy(sf);
+        return pk_err_set(err, PK_ENOMEM, "cannot create a %gx%g image for '%s'", W * scale,
+                          H * scale, path);
+    }
+    cairo_t *cr = cairo_create(sf);
+    cairo_scale(cr, scale, scale);
+    cairo_set_source_rgb(cr, 1, 1, 1);
+    cairo_paint(cr);
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    cairo_set_line_width(cr, 1.0);
+    cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, 11.0);
+    double etop = g->levels[0], ebot = INFINITY;
+    for (size_t j = 0; j < g->n_min; j++)
+        ebot = fmin(ebot, g->e_min[j]);
+    double span = etop - ebot > 0 ? etop - ebot : 1.0;
+    ebot -= 0.02 * span;
+#define XS(x) (ml + ((x) + 0.5) * (W - ml - mr) / (double)g->n_min)
+#define YS(e) (mt + (etop - (e)) * (H - mt - mb) / (etop - ebot))
+    png_line(cr, ml - 20, YS(etop), ml - 20, YS(ebot));
+    for (int t = 0; t <= 4; t++) {
+        double e = ebot + (etop - ebot) * t / 4.0;
+        char num[32];
+        snprintf(num, sizeof num, "%.6g", e);
+        png_line(cr, ml - 25, YS(e), ml - 20, YS(e));
+        png_text(cr, ml - 28, YS(e) + 4, 1, num);
+    }
+    cairo_save(cr);
+    cairo_translate(cr, 14, H / 2);
+    cairo_rotate(cr, -M_PI / 2);
+    png_text(cr, 0, 0, 0, axis_label ? axis_label : "energy");
+    cairo_restore(cr);
+    for (size_t i = 0; i < g->n_nodes; i++) {
+        const pk_dgraph_node *v = &g->nodes[i];
+        double y = YS(g->levels[v->level]);
+        if (v->parent >= 0) {
+            const pk_dgraph_node *p = &g->nodes[v->parent];
+            png_line(cr, XS(p->x), YS(g->levels[p->level]), XS(v->x), y);
+        } else
+            png_line(cr, XS(v->x), y - 10, XS(v->x), y);
+    }
+    for (size_t j = 0; j < g->n_min; j++) {
+        const pk_dgraph_node *v = &g->nodes[g->leaf_node[j]];
+        double c =
+            colour_value && isfinite(colour_value[j]) ? fmin(1, fmax(0, colour_value[j])) : -1;
+        if (c < 0)
+            cairo_set_source_rgb(cr, 0, 0, 0);
+        else /* the SVG's rgb(255 c, 40, 255 (1 - c)) */
+            cairo_set_source_rgb(cr, (double)(int)(255 * c) / 255.0, 40.0 / 255.0,
+                                 (double)(int)(255 * (1 - c)) / 255.0);
+        png_line(cr, XS(v->x), YS(g->levels[v->level]), XS(g->leaf_x[j]), YS(g->e_min[j]));
+    }
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    size_t *order = malloc(g->n_min * sizeof *order);
+    if (order) {
+        for (size_t j = 0; j < g->n_min; j++)
+            order[j] = j;
+        for (size_t a = 0; a < g->n_min; a++)
+            for (size_t b = a + 1; b < g->n_min && a < (size_t)g->n_labelled; b++)
+                if (g->e_min[order[b]] < g->e_min[order[a]]) {
+                    size_t t = order[a];
+                    order[a] = order[b];
+                    order[b] = t;
+                }
+        for (size_t a = 0; a < g->n_min && a < (size_t)g->n_labelled; a++) {
+            size_t j = order[a];
+            char id[32];
+            snprintf(id, sizeof id, "%zu", j);
+            png_text(cr, XS(g->leaf_x[j]), YS(g->e_min[j]) + 14, 0,
+                     labels && labels[j] ? labels[j] : id);
+        }
+        free(order);
+    }
+#undef XS
+#undef YS
+    cairo_destroy(cr);
+    cairo_surface_flush(sf);
+    cairo_status_t st = cairo_surface_write_to_png(sf, path);
+    cairo_surface_destroy(sf);
+    if (st != CAIRO_STATUS_SUCCESS)
+        return pk_err_set(err, PK_EIO, "cannot write '%s' (%s)", path, cairo_status_to_string(st));
     return PK_OK;
 }

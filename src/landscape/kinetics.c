@@ -5,8 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "util/dense_internal.h"
 #include "pucker/kinetics.h"
+#include "util/dense_internal.h"
 
 double pk_htst_rate(double ln_prod_min, double ln_prod_saddle, double barrier, double T)
 {
@@ -286,5 +286,240 @@ int pk_kinetics_kmc(const pk_network *n, double T, size_t from, size_t to, size_
     }
     free(k);
     free(out);
+    return rc;
+}
+
+/* -- annealing: the master equation under linear cooling -- */
+
+double pk_kinetics_anneal_time(double T0, double T1, double cooling_rate)
+{
+    return (T0 - T1) / cooling_rate;
+}
+
+int pk_kinetics_boltzmann(const pk_network *n, double T, double *p, pk_err *err)
+{
+    int rc = check_T(T, err);
+    if (rc != PK_OK)
+        return rc;
+    if (!n || !p)
+        return pk_err_set(err, PK_EINVAL, "network or output is NULL");
+    size_t nm = pk_network_n_minima(n);
+    double fmin = INFINITY;
+    for (size_t j = 0; j < nm; j++) {
+        pk_minimum_rec mr;
+        pk_network_get_minimum(n, j, &mr, NULL);
+        if (!mr.done || !isfinite(mr.ln_prod_positive) || !isfinite(mr.energy))
+            return pk_err_set(err, PK_EINVAL,
+                              "minimum %zu has no ln prod of its eigenvalues (pucker connect has "
+                              "not searched from it): no harmonic free energy",
+                              j);
+        p[j] = pk_htst_free_energy(mr.energy, mr.ln_prod_positive, T);
+        fmin = fmin < p[j] ? fmin : p[j];
+    }
+    double z = 0.0;
+    for (size_t j = 0; j < nm; j++)
+        z += p[j] = exp(-(p[j] - fmin) / T);
+    for (size_t j = 0; j < nm; j++)
+        p[j] /= z;
+    return PK_OK;
+}
+
+/* c = a b, n x n row-major */
+static void matmul(size_t n, const double *a, const double *b, double *c)
+{
+    for (size_t i = 0; i < n; i++) {
+        double *ci = c + i * n;
+        for (size_t j = 0; j < n; j++)
+            ci[j] = 0.0;
+        for (size_t k = 0; k < n; k++) {
+            double aik = a[i * n + k];
+            if (aik == 0.0)
+                continue;
+            const double *bk = b + k * n;
+            for (size_t j = 0; j < n; j++)
+                ci[j] += aik * bk[j];
+        }
+    }
+}
+
+/* Solve d x = r for x in place of r (n x n d, n right-hand-side columns in r), Gaussian
+ * elimination with partial pivoting; d is destroyed. 0, or -1 when a pivot is zero. */
+static int solve_square(size_t n, double *d, double *r)
+{
+    for (size_t k = 0; k < n; k++) {
+        size_t piv = k;
+        for (size_t i = k + 1; i < n; i++)
+            if (fabs(d[i * n + k]) > fabs(d[piv * n + k]))
+                piv = i;
+        if (!(d[piv * n + k] != 0.0))
+            return -1;
+        if (piv != k)
+            for (size_t j = 0; j < n; j++) {
+                double t = d[k * n + j];
+                d[k * n + j] = d[piv * n + j];
+                d[piv * n + j] = t;
+                t = r[k * n + j];
+                r[k * n + j] = r[piv * n + j];
+                r[piv * n + j] = t;
+            }
+        for (size_t i = k + 1; i < n; i++) {
+            double f = d[i * n + k] / d[k * n + k];
+            if (f == 0.0)
+                continue;
+            for (size_t j = k; j < n; j++)
+                d[i * n + j] -= f * d[k * n + j];
+            for (size_t j = 0; j < n; j++)
+                r[i * n + j] -= f * r[k * n + j];
+        }
+    }
+    for (size_t k = n; k-- > 0;)
+        for (size_t j = 0; j < n; j++) {
+            double s = r[k * n + j];
+            for (size_t i = k + 1; i < n; i++)
+                s -= d[k * n + i] * r[i * n + j];
+            r[k * n + j] = s / d[k * n + k];
+        }
+    return 0;
+}
+
+/* e = exp(m) for an n x n matrix: scaling and squaring with the (6,6) Pade approximant (Moler &
+ * Van Loan, "Nineteen dubious ways", method 3): m / 2^s with ||m / 2^s||_1 <= 1/2, where the
+ * approximant's relative error is below 1e-16 (their bound 2^(3-2q) (q!)^2 / ((2q)! (2q+1)!) for
+ * q = 6 and norm 1/2 is 3.4e-16). w: 4 n^2 doubles of scratch. 0 or -1 (singular denominator). */
+static int expm(size_t n, const double *m, double *e, double *w)
+{
+    double norm = 0.0;
+    for (size_t j = 0; j < n; j++) {
+        double s = 0.0;
+        for (size_t i = 0; i < n; i++)
+            s += fabs(m[i * n + j]);
+        norm = s > norm ? s : norm;
+    }
+    int s = 0;
+    if (norm > 0.5)
+        s = (int)ceil(log2(norm / 0.5));
+    double scale = ldexp(1.0, -s);
+    double *x = w, *xp = w + n * n, *num = w + 2 * n * n, *den = w + 3 * n * n;
+    size_t nn = n * n;
+    for (size_t i = 0; i < nn; i++)
+        x[i] = m[i] * scale;
+    const int q = 6;
+    double c = 1.0;
+    for (size_t i = 0; i < nn; i++)
+        num[i] = den[i] = 0.0;
+    for (size_t i = 0; i < n; i++)
+        num[i * n + i] = den[i * n + i] = 1.0;
+    memcpy(xp, x, nn * sizeof *xp); /* X^j */
+    for (int j = 1; j <= q; j++) {
+        c *= (double)(q - j + 1) / (double)(j * (2 * q - j + 1));
+        double sg = j % 2 ? -1.0 : 1.0;
+        for (size_t i = 0; i < nn; i++) {
+            num[i] += c * xp[i];
+            den[i] += sg * c * xp[i];
+        }
+        if (j < q) {
+            matmul(n, xp, x, e);
+            memcpy(xp, e, nn * sizeof *xp);
+        }
+    }
+    if (solve_square(n, den, num) != 0)
+        return -1;
+    memcpy(e, num, nn * sizeof *e);
+    for (int k = 0; k < s; k++) {
+        matmul(n, e, e, x);
+        memcpy(e, x, nn * sizeof *e);
+    }
+    return 0;
+}
+
+int pk_kinetics_anneal(const pk_network *n, double T0, double T1, double cooling_rate,
+                       size_t n_steps, const double *p0, double *p, pk_err *err)
+{
+    if (!n || !p)
+        return pk_err_set(err, PK_EINVAL, "network or output is NULL");
+    if (!(T1 > 0.0) || !isfinite(T0) || !(T0 > T1))
+        return pk_err_set(err, PK_EINVAL,
+                          "annealing needs T0 > T1 > 0, both finite (got T0 = %g, T1 = %g)", T0,
+                          T1);
+    if (!(cooling_rate > 0.0) || !isfinite(cooling_rate))
+        return pk_err_set(err, PK_EINVAL, "cooling rate must be > 0 and finite (got %g)",
+                          cooling_rate);
+    if (n_steps < 1 || n_steps > 10000000)
+        return pk_err_set(err, PK_EINVAL, "annealing steps must be in 1..1e7 (got %zu)", n_steps);
+    size_t nm = pk_network_n_minima(n);
+    if (nm == 0)
+        return pk_err_set(err, PK_EINVAL, "the network has no minima");
+    if (nm > 2000)
+        return pk_err_set(err, PK_EINVAL, "%zu minima: too many for the dense annealing", nm);
+    double sum = 0.0;
+    for (size_t j = 0; j < nm; j++) {
+        double v = p0 ? p0[j] : 1.0 / (double)nm;
+        if (!(v >= 0.0) || !isfinite(v))
+            return pk_err_set(err, PK_EINVAL, "initial occupation of minimum %zu is %g", j, v);
+        sum += v;
+    }
+    if (!(fabs(sum - 1.0) <= 1e-9)) /* a probability vector, to well above its rounding */
+        return pk_err_set(err, PK_EINVAL, "initial occupations sum to %.17g, not 1", sum);
+    size_t nn = nm * nm;
+    double *k = malloc(nn * sizeof *k), *g = malloc(nn * sizeof *g), *e = malloc(nn * sizeof *e);
+    double *w = malloc(4 * nn * sizeof *w), *q = malloc(nm * sizeof *q);
+    int rc = PK_OK;
+    if (!k || !g || !e || !w || !q) {
+        rc = pk_err_set(err, PK_ENOMEM, "out of memory for the annealing of %zu minima", nm);
+        goto done;
+    }
+    for (size_t j = 0; j < nm; j++)
+        p[j] = p0 ? p0[j] : 1.0 / (double)nm;
+    double dt = pk_kinetics_anneal_time(T0, T1, cooling_rate) / (double)n_steps;
+    /* Each step from T_s to T_{s+1} is exp(G(T_{s+1}) dt/2) exp(G(T_s) dt/2): second order in dt
+     * (its expansion matches the time-ordered exponential to O(dt^2)), and when the rates are
+     * fast the last factor relaxes to the equilibrium of T1 itself. Neighbouring steps share
+     * their factor, so the chain is E_0, then E_1 twice, ..., E_{n-1} twice, E_n once, with E_k
+     * = exp(G(T_k) dt/2): n_steps + 1 exponentials. */
+    for (size_t s = 0; s <= n_steps; s++) {
+        double T = s == n_steps ? T1 : T0 - (T0 - T1) * (double)s / (double)n_steps;
+        rc = pk_kinetics_rate_matrix(n, T, k, err);
+        if (rc != PK_OK)
+            goto done;
+        /* generator of dp/dt = G p: G[b][a] = k_ab (a != b), G[a][a] = -sum_b k_ab */
+        for (size_t a = 0; a < nm; a++) {
+            double out = 0.0;
+            for (size_t b = 0; b < nm; b++)
+                if (b != a) {
+                    g[b * nm + a] = k[a * nm + b] * 0.5 * dt;
+                    out += k[a * nm + b];
+                }
+            g[a * nm + a] = -out * 0.5 * dt;
+        }
+        if (expm(nm, g, e, w) != 0) {
+            rc = pk_err_set(err, PK_ENUMERIC,
+                            "annealing: the matrix exponential at T = %g is singular", T);
+            goto done;
+        }
+        for (int rep = 0; rep < (s == 0 || s == n_steps ? 1 : 2); rep++) {
+            for (size_t b = 0; b < nm; b++) {
+                double v = 0.0;
+                for (size_t a = 0; a < nm; a++)
+                    v += e[b * nm + a] * p[a];
+                q[b] = v;
+            }
+            memcpy(p, q, nm * sizeof *p);
+        }
+    }
+    sum = 0.0;
+    for (size_t j = 0; j < nm; j++) {
+        if (!isfinite(p[j])) {
+            rc =
+                pk_err_set(err, PK_ENUMERIC, "annealing: occupation of minimum %zu is %g", j, p[j]);
+            goto done;
+        }
+        sum += p[j];
+    }
+done:
+    free(k);
+    free(g);
+    free(e);
+    free(w);
+    free(q);
     return rc;
 }

@@ -1,7 +1,9 @@
 /* Simulated annealing of the free sheet (paper Sec. II, Fig. cappbc(a)): Langevin dynamics (BAOAB,
  * unit masses) with a falling temperature and the rigid-body modes removed, then a FIRE quench and
- * the canonical frame. */
+ * the canonical frame. The BAOAB integrator and its random stream (langevin_internal.h) are
+ * defined here and shared with the rate check of the periodic membrane. */
 #include "mechanics/freesheet_internal.h"
+#include "mechanics/langevin_internal.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -68,13 +70,18 @@ int pk_freesheet_anneal_opts_check(const pk_freesheet_anneal_opts *o, pk_err *er
 }
 
 /* xorshift64* (Vigna), private to one run; a zero state is replaced by a fixed constant */
-typedef struct {
-    uint64_t s;
-    int has_spare;
-    double spare;
-} rng;
+typedef pk_lv_rng rng;
 
-static uint64_t rng_next(rng *r)
+void pk_lv_rng_seed(pk_lv_rng *r, unsigned long seed)
+{
+    r->s = seed ? (uint64_t)seed : 0x9E3779B97F4A7C15ULL;
+    r->has_spare = 0;
+    r->spare = 0.0;
+    for (int k = 0; k < 8; k++) /* decorrelate nearby seeds */
+        pk_lv_rng_next(r);
+}
+
+uint64_t pk_lv_rng_next(pk_lv_rng *r)
 {
     r->s ^= r->s >> 12;
     r->s ^= r->s << 25;
@@ -83,23 +90,63 @@ static uint64_t rng_next(rng *r)
 }
 
 /* uniform in (0, 1): 53 random bits, never 0 */
-static double rng_uniform(rng *r)
+double pk_lv_uniform(pk_lv_rng *r)
 {
-    return ((double)(rng_next(r) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+    return ((double)(pk_lv_rng_next(r) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
 }
 
 /* standard normal, Box-Muller in pairs */
-static double rng_normal(rng *r)
+double pk_lv_normal(pk_lv_rng *r)
 {
     if (r->has_spare) {
         r->has_spare = 0;
         return r->spare;
     }
-    double u = rng_uniform(r), w = rng_uniform(r);
+    double u = pk_lv_uniform(r), w = pk_lv_uniform(r);
     double rad = sqrt(-2.0 * log(u)), ang = 2.0 * M_PI * w;
     r->spare = rad * sin(ang);
     r->has_spare = 1;
     return rad * cos(ang);
+}
+
+int pk_lv_run(const pk_lv_opts *o, pk_lv_rng *r, double *x, double *v, double *g, double *e,
+              long *steps_done, pk_err *err)
+{
+    size_t n = o->n;
+    double dt = o->dt;
+    double c1 = exp(-o->friction * dt), c2 = sqrt(1.0 - c1 * c1);
+    int rc = PK_OK;
+    long t = 0;
+    for (; t < o->n_steps; t++) {
+        double T = o->temperature(o->ctx, t, o->n_steps);
+        double sd = c2 * sqrt(T);
+        for (size_t i = 0; i < n; i++) {
+            v[i] -= 0.5 * dt * g[i];
+            x[i] += 0.5 * dt * v[i];
+            v[i] = c1 * v[i] + sd * pk_lv_normal(r);
+        }
+        if (o->project)
+            o->project(o->ctx, x, v);
+        for (size_t i = 0; i < n; i++)
+            x[i] += 0.5 * dt * v[i];
+        *e = o->energy(o->ctx, x, g);
+        if (!isfinite(*e)) {
+            rc = pk_err_set(err, PK_ENUMERIC,
+                            "%s: the energy became non-finite at step %ld (T = %g, dt = "
+                            "%g): lower the temperature or the time step",
+                            o->what ? o->what : "Langevin dynamics", t, T, dt);
+            break;
+        }
+        for (size_t i = 0; i < n; i++)
+            v[i] -= 0.5 * dt * g[i];
+        if (o->observe && o->observe(o->ctx, t, o->n_steps, T, x, *e)) {
+            t++;
+            break;
+        }
+    }
+    if (steps_done)
+        *steps_done = t;
+    return rc;
 }
 
 /* Remove the centre-of-mass velocity and the rigid rotation omega = I^-1 L (about the centre of
@@ -153,6 +200,39 @@ static void remove_rigid_motion(size_t nn, const double *x, double *v)
     }
 }
 
+/* the free sheet as a Langevin system */
+typedef struct {
+    pk_freesheet *s;
+    const pk_freesheet_anneal_opts *o;
+} fs_lv;
+
+static double fs_energy(void *ctx, const double *x, double *g)
+{
+    return pk_freesheet_energy(((fs_lv *)ctx)->s, x, g, NULL);
+}
+
+static void fs_project(void *ctx, const double *x, double *v)
+{
+    remove_rigid_motion(((fs_lv *)ctx)->s->n_nodes, x, v);
+}
+
+static double fs_temperature(void *ctx, long t, long n_steps)
+{
+    const pk_freesheet_anneal_opts *o = ((fs_lv *)ctx)->o;
+    double frac = (double)t / (double)n_steps;
+    return o->schedule == PK_ANNEAL_GEOMETRIC ? o->t0 * pow(o->t_ratio, frac)
+                                              : o->t0 * (1.0 - frac);
+}
+
+static int fs_observe(void *ctx, long t, long n_steps, double T, const double *x, double e)
+{
+    (void)x;
+    const pk_freesheet_anneal_opts *o = ((fs_lv *)ctx)->o;
+    if (o->progress && (t + 1) % o->progress_every == 0)
+        o->progress(o->progress_ctx, t + 1, n_steps, T, e);
+    return 0;
+}
+
 int pk_freesheet_anneal(pk_freesheet *s, double *x, const pk_freesheet_anneal_opts *o,
                         pk_freesheet_anneal_result *res, pk_err *err)
 {
@@ -167,44 +247,26 @@ int pk_freesheet_anneal(pk_freesheet *s, double *x, const pk_freesheet_anneal_op
         free(g);
         return pk_err_set(err, PK_ENOMEM, "out of memory in the annealing run");
     }
-    rng r = {o->seed ? (uint64_t)o->seed : 0x9E3779B97F4A7C15ULL, 0, 0.0};
-    for (int k = 0; k < 8; k++) /* decorrelate nearby seeds */
-        rng_next(&r);
+    rng r;
+    pk_lv_rng_seed(&r, o->seed);
     /* -- the random initial height field -- */
     for (size_t i = 0; i < nn; i++)
-        x[3 * i + 2] += o->dz0 * (2.0 * rng_uniform(&r) - 1.0);
+        x[3 * i + 2] += o->dz0 * (2.0 * pk_lv_uniform(&r) - 1.0);
 
     /* -- Langevin dynamics, BAOAB: kick, drift, thermostat, drift, kick -- */
-    double dt = o->dt > 0.0 ? o->dt : 0.1 / sqrt(s->p.k + s->p.kappa_tilde);
-    double c1 = exp(-o->friction * dt), c2 = sqrt(1.0 - c1 * c1);
+    fs_lv ctx = {s, o};
+    pk_lv_opts lo = {.n = n,
+                     .n_steps = o->steps,
+                     .dt = o->dt > 0.0 ? o->dt : 0.1 / sqrt(s->p.k + s->p.kappa_tilde),
+                     .friction = o->friction,
+                     .what = "annealing",
+                     .energy = fs_energy,
+                     .project = fs_project,
+                     .temperature = fs_temperature,
+                     .observe = fs_observe,
+                     .ctx = &ctx};
     double e = pk_freesheet_energy(s, x, g, NULL);
-    int rc = PK_OK;
-    for (long t = 0; t < o->steps; t++) {
-        double frac = (double)t / (double)o->steps;
-        double T = o->schedule == PK_ANNEAL_GEOMETRIC ? o->t0 * pow(o->t_ratio, frac)
-                                                      : o->t0 * (1.0 - frac);
-        double sd = c2 * sqrt(T);
-        for (size_t i = 0; i < n; i++) {
-            v[i] -= 0.5 * dt * g[i];
-            x[i] += 0.5 * dt * v[i];
-            v[i] = c1 * v[i] + sd * rng_normal(&r);
-        }
-        remove_rigid_motion(nn, x, v);
-        for (size_t i = 0; i < n; i++)
-            x[i] += 0.5 * dt * v[i];
-        e = pk_freesheet_energy(s, x, g, NULL);
-        if (!isfinite(e)) {
-            rc = pk_err_set(err, PK_ENUMERIC,
-                            "annealing: the energy became non-finite at step %ld (T = %g, dt = "
-                            "%g): lower the temperature or the time step",
-                            t, T, dt);
-            break;
-        }
-        for (size_t i = 0; i < n; i++)
-            v[i] -= 0.5 * dt * g[i];
-        if (o->progress && (t + 1) % o->progress_every == 0)
-            o->progress(o->progress_ctx, t + 1, o->steps, T, e);
-    }
+    int rc = pk_lv_run(&lo, &r, x, v, g, &e, NULL, err);
     free(v);
     free(g);
     res->steps = o->steps;
