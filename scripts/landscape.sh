@@ -11,7 +11,9 @@
 #   --no-scan      skip the candidate states of tri (2,2) and square (0,2) at more gamma values
 #                  (relaxed here by pucker candidates into the scratch directory)
 # Runs under nice -n 10. Environment: PUCKER (default ./pucker), T (default 0.002), ANNEAL
-# (default 0.01,0.0005,1e-6), BUILD (default build).
+# (default 0.01,0.0005,1e-6), BUILD (default build), CATALOGS (the committed catalogs to connect,
+# default all of the kinds chosen), SCAN_SPECS ("lattice n,m gamma ...;...", default
+# "tri 2,2 20 30 60 80;square 0,2 22 35 70 80").
 set -eu
 PUCKER=${PUCKER:-./pucker}
 T=${T:-0.002}
@@ -91,17 +93,26 @@ process() {
 }
 
 : > "$out/barriers.txt"
-for kind in $kinds; do
-    for src in catalog/*_"$kind".h5; do
-        name=$(basename "$src" .h5)
-        cp "$src" "$out/$name.h5"
-        gamma=$(echo "$name" | sed 's/.*_g\([0-9.]*\)_.*/\1/')
-        process "$out/$name.h5" "$name" "$gamma"
+if [ -z "${CATALOGS:-}" ]; then
+    CATALOGS=""
+    for kind in $kinds; do
+        CATALOGS="$CATALOGS $(echo catalog/*_"$kind".h5)"
     done
+fi
+for src in $CATALOGS; do
+    name=$(basename "$src" .h5)
+    cp "$src" "$out/$name.h5"
+    gamma=$(echo "$name" | sed 's/.*_g\([0-9.]*\)_.*/\1/')
+    process "$out/$name.h5" "$name" "$gamma"
 done
 # barriers against gamma on the smallest cells: the candidate states at more gamma values
 if [ "$scan" = 1 ]; then
-    for spec in "tri 2,2 20 30 60 80" "square 0,2 22 35 70 80"; do
+    specs=${SCAN_SPECS:-"tri 2,2 20 30 60 80;square 0,2 22 35 70 80"}
+    old_ifs=$IFS
+    IFS=';'
+    set -- $specs
+    IFS=$old_ifs
+    for spec in "$@"; do
         set -- $spec
         lat=$1
         arr=$2

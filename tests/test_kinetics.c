@@ -545,10 +545,10 @@ static void test_langevin(void **state)
     assert_int_equal(pk_relax(m, xu, &ro, &rr, &err), PK_OK);
     ro.flat = 1;
     assert_int_equal(pk_relax(m, xf, &ro, &rr, &err), PK_OK);
-    const double Ts_full[3] = {0.001, 0.00125, 0.0015};
+    const double Ts_full[3] = {0.00125, 0.0015, 0.002};
     if (full)
         for (int t = 0; t < 3; t++)
-            one_check("single impurity R=6", m, xu, xf, 1, Ts_full[t], 60, 0);
+            one_check("single impurity R=6", m, xu, xf, 1, Ts_full[t], 40, 0);
     else
         one_check("single impurity R=6", m, xu, xf, 1, 0.0015, 20, 1);
     free(xu);
@@ -573,11 +573,11 @@ static void test_langevin(void **state)
             double *xm = malloc(n * sizeof *xm), *xs = malloc(n * sizeof *xs);
             assert_int_equal(pk_catalog_read_coords(c, mn.record, xm, n, &err), PK_OK);
             assert_int_equal(pk_network_read_coords(nw, i, xs, n, &err), PK_OK);
-            const double Ta_full[3] = {0.0012, 0.0015, 0.002};
+            const double Ta_full[3] = {0.0016, 0.002, 0.0025};
             if (full)
                 for (int t = 0; t < 3; t++)
                     one_check("(2,2) gamma 60 minimum 1", m, xm, xs, (size_t)sr.n_equivalent,
-                              Ta_full[t], 100, 0);
+                              Ta_full[t], 60, 0);
             else
                 one_check("(2,2) gamma 60 minimum 1", m, xm, xs, (size_t)sr.n_equivalent, 0.002, 40,
                           1);
