@@ -10,6 +10,7 @@
 
 #include "stability/hessian_internal.h"
 #include "util/threads_internal.h"
+#include "util/util_internal.h"
 
 pk_precond_opts pk_precond_opts_default(void)
 {
@@ -407,7 +408,7 @@ pk_relaxer *pk_precond_relaxer_create(const pk_model *m, const pk_relax_opts *ro
 int pk_relax_precond(const pk_model *m, double *x, const pk_relax_opts *ro,
                      const pk_precond_opts *po, pk_relax_result *res, pk_err *err)
 {
-    double t0 = now_seconds();
+    double t0 = pk_clock_seconds();
     pk_err e2;
     pk_err *ep = err ? err : &e2;
     pk_relaxer *r = pk_precond_relaxer_create(m, ro, po, ep);
@@ -415,6 +416,6 @@ int pk_relax_precond(const pk_model *m, double *x, const pk_relax_opts *ro,
         return ep->code;
     int rc = pk_relaxer_run(r, x, res, err);
     pk_relaxer_destroy(r);
-    res->seconds = now_seconds() - t0;
+    res->seconds = pk_clock_seconds() - t0;
     return rc;
 }
