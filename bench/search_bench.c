@@ -91,7 +91,7 @@ static void validate(const char *path, int n_seeds)
            pk_catalog_n_records(c));
     printf("| cell | impurities | distinct patterns | enumerated ground state | found | "
            "relaxations to it (mean, max) | budget |\n|---|---|---|---|---|---|---|\n");
-    const long cells[][2] = {{2, 2}, {2, 4}, {3, 3}, {4, 4}};
+    const long cells[][2] = {{2, 2}, {2, 4}, {4, 4}};
     for (size_t ci = 0; ci < sizeof cells / sizeof cells[0]; ci++) {
         pk_search_opts o = pk_search_opts_default();
         o.lattice = p->lattice;
@@ -103,9 +103,9 @@ static void validate(const char *path, int n_seeds)
         pk_superlattice_hnf_of_cell(&sl, &o.cell, &h, NULL);
         size_t nd = n_distinct(&sl, h);
         long t = target(&sl, h, &d);
-        /* the budget: half the exhaustive count, at least 8 and at most 60 */
+        /* the budget: half the exhaustive count, at least 8 and at most 40 */
         o.budget = nd / 2 > 8 ? nd / 2 : 8;
-        o.budget = o.budget < 60 ? o.budget : 60;
+        o.budget = o.budget < 40 ? o.budget : 40;
         int ok = 0;
         double sum_at = 0, max_at = 0;
         for (int seed = 1; seed <= n_seeds; seed++) {

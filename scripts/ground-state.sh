@@ -72,17 +72,25 @@ for f in sorted(glob.glob(os.path.join(out, "*.json"))):
     d = json.loads(text)
     lat = os.path.basename(f).split("_")[0]
     low = d.get("lowest", [])
-    gap = low[1]["energy_per_impurity"] - low[0]["energy_per_impurity"] if len(low) > 1 else None
-    rows.append((lat, d["gamma"], d["n_impurities"], d["state_name"] or d["key"],
-                 d["energy_per_impurity"], low[1]["key"] if len(low) > 1 else "", gap,
+    e0 = d["energy_per_impurity"]
+    name = lambda m: m.get("state_name") or m["key"]
+    # the runner-up overall (on a large cell often the ground state with one defect: gap * N is
+    # the defect's energy) and the lowest other phase (a pattern whose period is smaller than the
+    # cell, i.e. a competing periodic state)
+    ru = low[1] if len(low) > 1 else None
+    ph = next((m for m in low[1:] if int(m["key"].split(":")[0]) < d["n_impurities"]), None)
+    rows.append((lat, d["gamma"], d["n_impurities"], d["state_name"] or d["key"], e0,
+                 name(ru) if ru else "", ru["energy_per_impurity"] - e0 if ru else None,
+                 name(ph) if ph else "", ph["energy_per_impurity"] - e0 if ph else None,
                  d["relaxations"], d["found_at"], d["n_minima"]))
 rows.sort(key=lambda r: (r[0], r[2], r[1]))
+g = lambda v: "%.3g" % v if v is not None else ""
 with open(os.path.join(out, "table.md"), "w") as t:
-    t.write("| lattice | gamma | impurities | lowest state | E/N | runner-up | gap per impurity "
-            "| relaxations | found at | minima |\n|---|---|---|---|---|---|---|---|---|---|\n")
+    t.write("| lattice | gamma | impurities | lowest state | E/N | runner-up | gap | lowest other "
+            "phase | gap | relaxations | found at | minima |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     for r in rows:
-        gap = "%.3g" % r[6] if r[6] is not None else ""
-        t.write("| %s | %g | %d | %s | %.12g | %s | %s | %d | %d | %d |\n" %
-                (r[0], r[1], r[2], r[3], r[4], r[5], gap, r[7], r[8], r[9]))
+        t.write("| %s | %g | %d | %s | %.12g | %s | %s | %s | %s | %d | %d | %d |\n" %
+                (r[0], r[1], r[2], r[3], r[4], r[5], g(r[6]), r[7], g(r[8]), r[9], r[10], r[11]))
 print(open(os.path.join(out, "table.md")).read())
 EOF
