@@ -103,9 +103,9 @@ static void validate(const char *path, int n_seeds)
         pk_superlattice_hnf_of_cell(&sl, &o.cell, &h, NULL);
         size_t nd = n_distinct(&sl, h);
         long t = target(&sl, h, &d);
-        /* the budget: half the exhaustive count, at least 8 and at most 40 */
-        o.budget = nd / 2 > 8 ? nd / 2 : 8;
-        o.budget = o.budget < 40 ? o.budget : 40;
+        /* the budget: the exhaustive count, at most 40 (the search skips starts it relaxed
+           before, so it could try them all; the cost is when it found the ground state) */
+        o.budget = nd < 40 ? nd : 40;
         int ok = 0;
         double sum_at = 0, max_at = 0;
         for (int seed = 1; seed <= n_seeds; seed++) {

@@ -159,6 +159,47 @@ static void test_meets_enumeration(void **state)
     }
 }
 
+/* Training data seed the model but are not results: a training state counts among the search's
+ * minima once the search relaxes it itself (then with its own energy). */
+static void test_training(void **state)
+{
+    (void)state;
+    pk_err err;
+    pk_search_opts o = small_opts();
+    o.model_min = 3;
+    pk_search *s = pk_search_create(&o, NULL, &err);
+    assert_non_null(s);
+    /* training inputs only (no expected values): zigzag and +++--- as the committed
+       enumeration catalog/tri_4_4_g20_enum.h5 has them, striped as a relaxation gave it, and a
+       round number for a 3-site pattern, which cannot be laid on this 8-site cell */
+    assert_int_equal(pk_search_add_training(s, "4:1,1,4:++--", 0.01659906189696921, &err), PK_OK);
+    assert_int_equal(pk_search_add_training(s, "6:1,2,6:+++---", 0.01660213208016308, &err), PK_OK);
+    assert_int_equal(pk_search_add_training(s, "2:1,0,2:+-", 0.0166080099302931, &err), PK_OK);
+    assert_int_equal(pk_search_add_training(s, "3:1,0,3:++-", 0.0166, &err), PK_OK);
+    assert_int_equal(pk_search_add_training(s, "bad", 0.0166, &err), PK_EINVAL);
+    assert_int_equal(pk_search_run(s, &err), PK_OK);
+    pk_search_stats st;
+    pk_search_best b;
+    pk_search_get_stats(s, &st);
+    pk_search_get_best(s, &b);
+    assert_true(st.n_fits > 0);
+    assert_string_equal(b.key, "4:1,1,4:++--");
+    int listed = 0;
+    for (size_t i = 0; i < st.n_minima; i++) {
+        const char *key;
+        double e;
+        assert_int_equal(pk_search_minimum(s, i, &key, &e, &err), PK_OK);
+        if (strcmp(key, b.key) == 0) {
+            listed = 1;
+            assert_true(e == b.energy_per_impurity);
+        }
+        assert_string_not_equal(key, "3:1,0,3:++-"); /* uud does not fit the cell */
+    }
+    assert_true(listed);
+    assert_int_equal(pk_search_minimum(s, st.n_minima, NULL, NULL, &err), PK_EINVAL);
+    pk_search_destroy(s);
+}
+
 /* One or two threads: the same trajectory (every statistic and the best state). */
 static void test_threads(void **state)
 {
@@ -291,8 +332,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bad_input), cmocka_unit_test(test_meets_enumeration),
-        cmocka_unit_test(test_threads),   cmocka_unit_test(test_resume),
-        cmocka_unit_test(test_cli),
+        cmocka_unit_test(test_training),  cmocka_unit_test(test_threads),
+        cmocka_unit_test(test_resume),    cmocka_unit_test(test_cli),
     };
     return cmocka_run_group_tests_name("search", tests, setup, teardown);
 }

@@ -121,7 +121,8 @@ typedef struct {
 void pk_search_get_best(const pk_search *s, pk_search_best *best);
 void pk_search_get_stats(const pk_search *s, pk_search_stats *st);
 
-/* Distinct proved minima found, in order of discovery: key and energy per impurity of minimum i
+/* Distinct proved minima found (training states only once the search found them too), in the
+ * order they became known: key and energy per impurity (as the search relaxed it) of minimum i
  * (< n_minima); PK_OK or PK_EINVAL. The key is owned by the search. */
 int pk_search_minimum(const pk_search *s, size_t i, const char **key, double *e_per_impurity,
                       pk_err *err);

@@ -444,8 +444,15 @@ fail:
 /* Record a distinct minimum (training or found); PK_OK or PK_ENOMEM. */
 static int add_minimum(pk_search *s, const char *key, double e, int train)
 {
-    if (strmap_get(&s->minima_seen, key) != (size_t)-1)
+    size_t i = strmap_get(&s->minima_seen, key);
+    if (i != (size_t)-1) {
+        if (s->min_train[i] && !train) { /* a training state found by the search itself */
+            s->min_train[i] = 0;
+            s->min_e[i] = e;
+            s->st.n_minima++;
+        }
         return PK_OK;
+    }
     if (s->n_min == s->cap_min) {
         size_t cap = s->cap_min ? 2 * s->cap_min : 64;
         char **k = realloc(s->min_key, cap * sizeof *k);
