@@ -286,8 +286,10 @@ struct pk_search {
     /* distinct proved minima (and training data) for the model */
     strmap minima_seen;
     char **min_key;
-    double *min_e;
-    int *min_train; /* 1: training datum, not found by the search */
+    double *min_e;       /* energy per impurity for the fit (the training value if a training
+                            state) */
+    double *min_e_found; /* as the search relaxed it */
+    int *min_train;      /* 1: training datum, not found by the search */
     size_t n_min, cap_min, n_usable_at_fit;
     /* the model */
     pk_cluster_set *cs;
@@ -349,6 +351,7 @@ void pk_search_destroy(pk_search *s)
         free(s->min_key[i]);
     free(s->min_key);
     free(s->min_e);
+    free(s->min_e_found);
     free(s->min_train);
     pk_cluster_set_destroy(s->cs);
     free(s->terms);
@@ -446,9 +449,11 @@ static int add_minimum(pk_search *s, const char *key, double e, int train)
 {
     size_t i = strmap_get(&s->minima_seen, key);
     if (i != (size_t)-1) {
-        if (s->min_train[i] && !train) { /* a training state found by the search itself */
+        if (s->min_train[i] && !train) { /* a training state found by the search itself: the
+                                              fit keeps the training energy, the list shows the
+                                              search's own */
             s->min_train[i] = 0;
-            s->min_e[i] = e;
+            s->min_e_found[i] = e;
             s->st.n_minima++;
         }
         return PK_OK;
@@ -467,6 +472,10 @@ static int add_minimum(pk_search *s, const char *key, double e, int train)
         if (!tr)
             return PK_ENOMEM;
         s->min_train = tr;
+        double *ef = realloc(s->min_e_found, cap * sizeof *ef);
+        if (!ef)
+            return PK_ENOMEM;
+        s->min_e_found = ef;
         s->cap_min = cap;
     }
     if (!(s->min_key[s->n_min] = strdup(key)))
@@ -476,6 +485,7 @@ static int add_minimum(pk_search *s, const char *key, double e, int train)
         return PK_ENOMEM;
     }
     s->min_e[s->n_min] = e;
+    s->min_e_found[s->n_min] = e;
     s->min_train[s->n_min] = train;
     s->n_min++;
     if (!train)
@@ -1158,7 +1168,7 @@ int pk_search_minimum(const pk_search *s, size_t i, const char **key, double *e,
     for (size_t j = 0; j < s->n_min; j++)
         if (!s->min_train[j] && k++ == i) {
             *key = s->min_key[j];
-            *e = s->min_e[j];
+            *e = s->min_e_found[j];
             return PK_OK;
         }
     return pk_err_set(err, PK_EINVAL, "search minimum %zu out of range (%zu found)", i,
