@@ -1045,6 +1045,7 @@ int pk_search_run(pk_search *s, pk_err *err)
             if (s->st.n_relaxations + n_jobs >= s->o.budget)
                 continue; /* budget spent: dropped */
             if (r != (size_t)-1) {
+                s->st.n_from_model += p->kind >= P_MODEL_MC;
                 rc = replay_outcome(s, p->key, r, err);
                 p->out = s->n_outs - 1;
                 continue;
