@@ -123,6 +123,11 @@ static void run_search(const pk_search_opts *o, pk_catalog *cat, pk_search_best 
     pk_search_get_best(s, b);
     pk_search_get_stats(s, st);
     snprintf(key, cap, "%s", b->key);
+    /* the strings of b are the search's: keep copies, drop the rest */
+    static char name[48];
+    snprintf(name, sizeof name, "%s", b->state_name);
+    b->state_name = name;
+    b->key = b->pattern = NULL;
     pk_search_destroy(s);
 }
 
