@@ -286,8 +286,10 @@ struct pk_search {
     /* distinct proved minima (and training data) for the model */
     strmap minima_seen;
     char **min_key;
-    double *min_e;
-    int *min_train; /* 1: training datum, not found by the search */
+    double *min_e;       /* energy per impurity for the fit (the training value if a training
+                            state) */
+    double *min_e_found; /* as the search relaxed it */
+    int *min_train;      /* 1: training datum, not found by the search */
     size_t n_min, cap_min, n_usable_at_fit;
     /* the model */
     pk_cluster_set *cs;
@@ -349,6 +351,7 @@ void pk_search_destroy(pk_search *s)
         free(s->min_key[i]);
     free(s->min_key);
     free(s->min_e);
+    free(s->min_e_found);
     free(s->min_train);
     pk_cluster_set_destroy(s->cs);
     free(s->terms);
@@ -444,8 +447,17 @@ fail:
 /* Record a distinct minimum (training or found); PK_OK or PK_ENOMEM. */
 static int add_minimum(pk_search *s, const char *key, double e, int train)
 {
-    if (strmap_get(&s->minima_seen, key) != (size_t)-1)
+    size_t i = strmap_get(&s->minima_seen, key);
+    if (i != (size_t)-1) {
+        if (s->min_train[i] && !train) { /* a training state found by the search itself: the
+                                              fit keeps the training energy, the list shows the
+                                              search's own */
+            s->min_train[i] = 0;
+            s->min_e_found[i] = e;
+            s->st.n_minima++;
+        }
         return PK_OK;
+    }
     if (s->n_min == s->cap_min) {
         size_t cap = s->cap_min ? 2 * s->cap_min : 64;
         char **k = realloc(s->min_key, cap * sizeof *k);
@@ -460,6 +472,10 @@ static int add_minimum(pk_search *s, const char *key, double e, int train)
         if (!tr)
             return PK_ENOMEM;
         s->min_train = tr;
+        double *ef = realloc(s->min_e_found, cap * sizeof *ef);
+        if (!ef)
+            return PK_ENOMEM;
+        s->min_e_found = ef;
         s->cap_min = cap;
     }
     if (!(s->min_key[s->n_min] = strdup(key)))
@@ -469,6 +485,7 @@ static int add_minimum(pk_search *s, const char *key, double e, int train)
         return PK_ENOMEM;
     }
     s->min_e[s->n_min] = e;
+    s->min_e_found[s->n_min] = e;
     s->min_train[s->n_min] = train;
     s->n_min++;
     if (!train)
@@ -1028,6 +1045,7 @@ int pk_search_run(pk_search *s, pk_err *err)
             if (s->st.n_relaxations + n_jobs >= s->o.budget)
                 continue; /* budget spent: dropped */
             if (r != (size_t)-1) {
+                s->st.n_from_model += p->kind >= P_MODEL_MC;
                 rc = replay_outcome(s, p->key, r, err);
                 p->out = s->n_outs - 1;
                 continue;
@@ -1151,7 +1169,7 @@ int pk_search_minimum(const pk_search *s, size_t i, const char **key, double *e,
     for (size_t j = 0; j < s->n_min; j++)
         if (!s->min_train[j] && k++ == i) {
             *key = s->min_key[j];
-            *e = s->min_e[j];
+            *e = s->min_e_found[j];
             return PK_OK;
         }
     return pk_err_set(err, PK_EINVAL, "search minimum %zu out of range (%zu found)", i,
