@@ -162,10 +162,14 @@ LIB_CFLAGS := -fPIC -fno-semantic-interposition
 $(LIB_OBJ): override CFLAGS += $(LIB_CFLAGS)
 
 # Objects are rebuilt when the compiler or its flags change (e.g. a tree built before the
-# library was position-independent): $(BUILD)/.flags holds the last command line.
+# library was position-independent): $(BUILD)/.flags holds the last command line. It is expanded
+# here, once: inside the recipe it would take the target-specific CFLAGS of whichever object
+# reached .flags first (LIB_CFLAGS twice from a library object, once from a CLI object), so
+# `make build/libpucker.a` and `make pucker` rewrote it in turn and rebuilt every object.
+FLAGS_LINE := $(CC) $(CFLAGS) $(LIB_CFLAGS)
 $(BUILD)/.flags: FORCE
 	@mkdir -p $(BUILD)
-	@echo '$(CC) $(CFLAGS) $(LIB_CFLAGS)' > $@.tmp
+	@echo '$(FLAGS_LINE)' > $@.tmp
 	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
 $(LIB_OBJ) $(CLI_OBJ): $(BUILD)/.flags
 
