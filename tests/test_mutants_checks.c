@@ -3,12 +3,16 @@
  * both ends, and kappa_tilde_c its geometric mean, gamma_c = 4 Omega0 k / (3 kappa_tilde_c) with
  * the linear Omega0 = 2 sqrt(3) eps written out. The network's row checks (network.h): rows a
  * writer must refuse (n_equivalent < 1, an id or status out of range, a negative barrier) are
- * refused with PK_EINVAL naming the field, and nothing is stored; a valid row next to them is. */
+ * refused with PK_EINVAL naming the field, and nothing is stored; a valid row next to them is.
+ * The cluster expansion's energy with its constant term: the ferromagnetic state of the J1-J3
+ * pair model on the (4,4) triangular superlattice has e = e0 + 3 (J1 + J2 + J3) (each impurity
+ * has six neighbours in each of the three shells, every pair correlation is 1). */
 #include <lapacke.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "pucker/cluster.h"
 #include "pucker/network.h"
 #include "pucker/threshold.h"
 #include "testutil.h"
@@ -191,10 +195,43 @@ static void test_network_refuses_bad_rows(void **state)
     pk_network_close(n);
 }
 
+/* -- the cluster expansion's constant term -- */
+
+static void test_cluster_energy_constant(void **state)
+{
+    (void)state;
+    pk_superlattice sl;
+    assert_int_equal(pk_superlattice_init(PK_LATTICE_TRI, 4, 4, &sl, NULL), PK_OK);
+    pk_cluster_spec sp = {2.0, 0}; /* the pair shells at 1, sqrt 3 and 2 */
+    pk_err err = {0, ""};
+    pk_cluster_set *cs = pk_cluster_set_create(&sl, &sp, &err);
+    if (!cs)
+        fail_msg("%s", err.msg);
+    assert_int_equal(pk_cluster_set_n_orbits(cs), 3);
+    pk_cluster_fit f;
+    memset(&f, 0, sizeof f);
+    f.n_orbits = f.n_selected = 3;
+    f.orbit[0] = 0, f.orbit[1] = 1, f.orbit[2] = 2;
+    f.e0 = 0.25;
+    f.eci[0] = -1.0, f.eci[1] = 0.5, f.eci[2] = -0.125;
+    signed char up[16], down[16];
+    memset(up, 1, sizeof up);
+    memset(down, -1, sizeof down);
+    pk_hnf h = {4, 0, 4};
+    double e;
+    for (int flip = 0; flip < 2; flip++) {
+        assert_int_equal(pk_cluster_energy(cs, &f, h, flip ? down : up, &e, &err), PK_OK);
+        /* sums of a few binary fractions: exact */
+        assert_close(e, 0.25 + 3.0 * (-1.0 + 0.5 - 0.125), 0.0, 1e-15);
+    }
+    pk_cluster_set_destroy(cs);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_threshold_bracket_mean),
+        cmocka_unit_test(test_cluster_energy_constant),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
