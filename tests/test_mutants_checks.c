@@ -6,12 +6,14 @@
  * refused with PK_EINVAL naming the field, and nothing is stored; a valid row next to them is.
  * The cluster expansion's energy with its constant term: the ferromagnetic state of the J1-J3
  * pair model on the (4,4) triangular superlattice has e = e0 + 3 (J1 + J2 + J3) (each impurity
- * has six neighbours in each of the three shells, every pair correlation is 1). */
+ * has six neighbours in each of the three shells, every pair correlation is 1). The catalog's
+ * shard numbering (catalog.h): slice i of n needs 0 <= i < n. */
 #include <lapacke.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "pucker/catalog.h"
 #include "pucker/cluster.h"
 #include "pucker/network.h"
 #include "pucker/threshold.h"
@@ -227,11 +229,41 @@ static void test_cluster_energy_constant(void **state)
     pk_cluster_set_destroy(cs);
 }
 
+/* -- the catalog's shard range -- */
+
+static void test_catalog_shard_range(void **state)
+{
+    (void)state;
+    pk_catalog_params p = pk_catalog_params_default();
+    pk_err err = {0, ""};
+    assert_int_equal(pk_catalog_params_check(&p, &err), PK_OK); /* no shard: 0/0 */
+    snprintf(p.campaign, sizeof p.campaign, "0123456789abcdef");
+    const struct {
+        long i, n;
+        int ok;
+    } cases[] = {{0, 3, 1}, {2, 3, 1}, {3, 3, 0}, {4, 3, 0}, {-1, 3, 0}, {1, -1, 0}};
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        p.shard_index = cases[c].i;
+        p.shard_count = cases[c].n;
+        err = (pk_err){0, ""};
+        int rc = pk_catalog_params_check(&p, &err);
+        if (cases[c].ok) {
+            assert_int_equal(rc, PK_OK);
+        } else {
+            assert_int_equal(rc, PK_EINVAL);
+            if (!strstr(err.msg, "shard"))
+                fail_msg("shard %ld/%ld: the message does not name the shard: %s", cases[c].i,
+                         cases[c].n, err.msg);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_threshold_bracket_mean),
         cmocka_unit_test(test_cluster_energy_constant),
+        cmocka_unit_test(test_catalog_shard_range),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
