@@ -143,7 +143,7 @@ run_tests() {
             return
         fi
         t0=$(date +%s)
-        if ! PUCKER=./pucker timeout "$tlimit" "build/tests/$t" >"$log.test" 2>&1; then
+        if ! PUCKER=./pucker timeout "$tlimit" "build/tests/$t" </dev/null >"$log.test" 2>&1; then
             echo "$t"
             return
         fi
@@ -219,7 +219,9 @@ if [ -n "$selected" ]; then
 else
     printf "%s\n" "$records" >"$records_list"
 fi
-while IFS="$us" read -r id file from to desc eq tests; do
+# (the records come in on descriptor 3 and the tests read /dev/null: mpirun, which
+# test_distributed runs, reads its standard input, and once ended a run by eating the list)
+while IFS="$us" read -r id file from to desc eq tests <&3; do
     [ -n "$id" ] || continue
     want "$id" || continue
     if [ -n "$eq" ]; then
@@ -278,7 +280,7 @@ while IFS="$us" read -r id file from to desc eq tests; do
     else
         cp "$scratch/original" "$file"
     fi
-done <"$records_list"
+done 3<"$records_list"
 
 total=$((killed + survived))
 score=$(awk -v k=$killed -v t=$total 'BEGIN { if (t) printf "%.1f %%", 100 * k / t; else print "n/a" }')
