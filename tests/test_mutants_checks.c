@@ -7,7 +7,8 @@
  * The cluster expansion's energy with its constant term: the ferromagnetic state of the J1-J3
  * pair model on the (4,4) triangular superlattice has e = e0 + 3 (J1 + J2 + J3) (each impurity
  * has six neighbours in each of the three shells, every pair correlation is 1). The catalog's
- * shard numbering (catalog.h): slice i of n needs 0 <= i < n. */
+ * shard numbering (catalog.h): slice i of n needs 0 <= i < n. The exported height (export.h) is
+ * z minus the mean z of the nodes, on a state lifted off z = 0 (mean 0.5 a0). */
 #include <lapacke.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,6 +16,7 @@
 
 #include "pucker/catalog.h"
 #include "pucker/cluster.h"
+#include "pucker/export.h"
 #include "pucker/network.h"
 #include "pucker/threshold.h"
 #include "testutil.h"
@@ -258,12 +260,50 @@ static void test_catalog_shard_range(void **state)
     }
 }
 
+/* -- exported heights -- */
+
+static void test_export_height_about_mean(void **state)
+{
+    (void)state;
+    pk_impurities one = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(3), one, 0.1, 1.0, 0.05);
+    size_t nn = pk_model_n_nodes(m);
+    double *x = tu_perturbed_state(m, 0.1, 0.01, 11);
+    for (size_t n = 0; n < nn; n++)
+        x[3 * n + 2] += 0.5;
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&buf, &len);
+    assert_non_null(f);
+    pk_err err = {0, ""};
+    if (pk_export_write(f, PK_EXPORT_CSV, m, x, NULL, &err) != PK_OK)
+        fail_msg("pk_export_write: %s", err.msg);
+    fclose(f);
+    double *z = malloc(nn * sizeof *z), *h = malloc(nn * sizeof *h), mean = 0.0;
+    assert_true(z && h);
+    for (size_t n = 0; n < nn; n++) {
+        z[n] = tu_csv_num(buf, n, "z");
+        h[n] = tu_csv_num(buf, n, "height");
+        mean += z[n];
+    }
+    mean /= (double)nn;
+    assert_true(mean > 0.4); /* the test data: lifted */
+    for (size_t n = 0; n < nn; n++)
+        assert_close(h[n], z[n] - mean, 0.0, 1e-15); /* %.17g numbers of size ~1: round-off */
+    free(z);
+    free(h);
+    free(buf);
+    free(x);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_threshold_bracket_mean),
         cmocka_unit_test(test_cluster_energy_constant),
         cmocka_unit_test(test_catalog_shard_range),
+        cmocka_unit_test(test_export_height_about_mean),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
