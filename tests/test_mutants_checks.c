@@ -8,7 +8,10 @@
  * pair model on the (4,4) triangular superlattice has e = e0 + 3 (J1 + J2 + J3) (each impurity
  * has six neighbours in each of the three shells, every pair correlation is 1). The catalog's
  * shard numbering (catalog.h): slice i of n needs 0 <= i < n. The exported height (export.h) is
- * z minus the mean z of the nodes, on a state lifted off z = 0 (mean 0.5 a0). */
+ * z minus the mean z of the nodes, on a state lifted off z = 0 (mean 0.5 a0). Fit data from a
+ * catalog (fitdata.h): measured from the flat state, each energy is the catalog's minus the flat
+ * state's relaxed here in the plane; a minimum without the Hessian's proof is left out unless
+ * asked for. */
 #include <lapacke.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -17,6 +20,7 @@
 #include "pucker/catalog.h"
 #include "pucker/cluster.h"
 #include "pucker/export.h"
+#include "pucker/fitdata.h"
 #include "pucker/network.h"
 #include "pucker/threshold.h"
 #include "testutil.h"
@@ -103,7 +107,7 @@ static void test_threshold_bracket_mean(void **state)
 
 /* -- the network's row checks -- */
 
-static char dir[256], cat[300];
+static char dir[256], cat[300], cat_unproved[300];
 
 static int setup(void **state)
 {
@@ -112,11 +116,14 @@ static int setup(void **state)
     if (!mkdtemp(dir))
         return -1;
     snprintf(cat, sizeof cat, "%s/c.h5", dir);
-    char args[600], out[4096];
-    snprintf(args, sizeof args,
-             "enumerate --array 2,2 --gamma 60 --max-impurities 1 --method lbfgs --threads 1 "
-             "--quiet --catalog %s",
-             cat);
+    snprintf(cat_unproved, sizeof cat_unproved, "%s/u.h5", dir);
+    char args[700], out[4096];
+    const char *en = "enumerate --array 2,2 --gamma 60 --max-impurities 1 --method lbfgs "
+                     "--threads 1 --quiet --catalog %s%s";
+    snprintf(args, sizeof args, en, cat, "");
+    if (tu_run_cli(args, out, sizeof out) != 0)
+        return -1;
+    snprintf(args, sizeof args, en, cat_unproved, " --no-hessian");
     return tu_run_cli(args, out, sizeof out) == 0 ? 0 : -1;
 }
 
@@ -297,6 +304,71 @@ static void test_export_height_about_mean(void **state)
     pk_model_destroy(m);
 }
 
+/* -- fit data from a catalog -- */
+
+static void test_fitdata_flat_and_unproved(void **state)
+{
+    (void)state;
+    pk_err err = {0, ""};
+    pk_catalog *c = pk_catalog_open_read(cat, &err);
+    if (!c)
+        fail_msg("%s", err.msg);
+    assert_int_equal(pk_catalog_n_minima(c), 1); /* the test data: one proved minimum */
+    pk_catalog_minimum mn;
+    assert_int_equal(pk_catalog_get_minimum(c, 0, &mn, &err), PK_OK);
+    assert_int_equal(mn.is_minimum, 1);
+    /* the flat state of its model, relaxed in the plane */
+    pk_model *m = pk_catalog_record_model(c, mn.record, &err);
+    assert_non_null(m);
+    double *x = malloc(pk_model_n_dof(m) * sizeof *x);
+    assert_non_null(x);
+    pk_model_reference_state(m, x);
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.flat = 1;
+    ro.grad_tol = 1e-11; /* energy error ~ g^2 / lambda: far below the 1e-9 asked below */
+    pk_relax_result rr;
+    assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
+    assert_true(rr.converged);
+    double e_flat = rr.energy / (double)pk_model_n_impurities(m);
+    pk_ising_opts o = pk_ising_opts_default();
+    o.n_shells = 1;
+    pk_ising_data d;
+    assert_int_equal(pk_ising_data_from_catalog(c, &o, &d, &err), PK_OK);
+    assert_int_equal(d.n, 1);
+    assert_close(d.e[0], mn.energy_per_impurity, 0.0, 0.0); /* copied */
+    pk_ising_data_free(&d);
+    o.from_flat = 1;
+    assert_int_equal(pk_ising_data_from_catalog(c, &o, &d, &err), PK_OK);
+    assert_int_equal(d.n, 1);
+    assert_close(d.e_flat, e_flat, 1e-9, 0.0);
+    /* the buckled minimum lies below the flat state (gamma 60 is far above threshold) */
+    assert_true(d.e[0] < 0.0);
+    assert_close(d.e[0], mn.energy_per_impurity - e_flat, 1e-9, 1e-12);
+    pk_ising_data_free(&d);
+    free(x);
+    pk_model_destroy(m);
+    assert_int_equal(pk_catalog_close(c, &err), PK_OK);
+
+    /* the same minimum without the proof: left out by default */
+    c = pk_catalog_open_read(cat_unproved, &err);
+    if (!c)
+        fail_msg("%s", err.msg);
+    assert_int_equal(pk_catalog_get_minimum(c, 0, &mn, &err), PK_OK);
+    assert_true(mn.is_minimum != 1);
+    o = pk_ising_opts_default();
+    o.n_shells = 1;
+    assert_int_equal(pk_ising_data_from_catalog(c, &o, &d, &err), PK_OK);
+    assert_int_equal(d.n, 0);
+    assert_int_equal(d.n_excluded, 1);
+    pk_ising_data_free(&d);
+    o.include_unproved = 1;
+    assert_int_equal(pk_ising_data_from_catalog(c, &o, &d, &err), PK_OK);
+    assert_int_equal(d.n, 1);
+    assert_int_equal(d.n_excluded, 0);
+    pk_ising_data_free(&d);
+    assert_int_equal(pk_catalog_close(c, &err), PK_OK);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -305,6 +377,7 @@ int main(void)
         cmocka_unit_test(test_catalog_shard_range),
         cmocka_unit_test(test_export_height_about_mean),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
