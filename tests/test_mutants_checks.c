@@ -11,12 +11,15 @@
  * z minus the mean z of the nodes, on a state lifted off z = 0 (mean 0.5 a0). Fit data from a
  * catalog (fitdata.h): measured from the flat state, each energy is the catalog's minus the flat
  * state's relaxed here in the plane; a minimum without the Hessian's proof is left out unless
- * asked for. */
+ * asked for. The candidate states in their own period cells (campaign.h): a cell too thin for
+ * the mesh is enlarged up to 3-fold, so every named state of the (1,1) and (2,2) arrays is laid,
+ * each on k times its period cell with k = 1, 2 or 3, where a model can be built. */
 #include <lapacke.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "pucker/campaign.h"
 #include "pucker/catalog.h"
 #include "pucker/cluster.h"
 #include "pucker/export.h"
@@ -369,6 +372,46 @@ static void test_fitdata_flat_and_unproved(void **state)
     assert_int_equal(pk_catalog_close(c, &err), PK_OK);
 }
 
+/* -- candidate states in their own cells -- */
+
+static void test_candidates_own_cells(void **state)
+{
+    (void)state;
+    pk_params p = {0.1, 1.0, 0.01};
+    pk_err err = {0, ""};
+    size_t n_enlarged = 0;
+    for (int kind = 0; kind < 4; kind++) {
+        pk_lattice_kind lat = kind % 2 ? PK_LATTICE_SQUARE : PK_LATTICE_TRI;
+        long a = kind < 2 ? 1 : 2; /* the (1,1) and (2,2) arrays */
+        pk_campaign c;
+        if (pk_campaign_candidates(lat, a, a, &p, NULL, NULL, &c, &err) != PK_OK)
+            fail_msg("%s (%ld,%ld): %s", pk_lattice_name(lat), a, a, err.msg);
+        assert_int_equal(c.n_items, pk_spins_n_states(lat));
+        pk_impurities imp = {PK_IMP_ARRAY, a, a, 0, NULL};
+        for (size_t i = 0; i < c.n_items; i++) {
+            assert_int_equal(c.own_cell[i], 1);
+            pk_cell own;
+            assert_int_equal(pk_spins_state_cell(pk_spins_state(lat, i), a, a, &own, &err), PK_OK);
+            const pk_cell *got = &c.items[i].cell;
+            assert_true(got->a11 == own.a11 && got->a12 == own.a12 && got->a21 == own.a21 &&
+                        got->a22 == own.a22);
+            /* the smallest k <= 3 whose k-fold cell holds a mesh (as pk_explore_run lays it) */
+            pk_model *m = NULL;
+            long k = 0;
+            while (!m && ++k <= 3) {
+                pk_cell ck = {k * own.a11, k * own.a12, k * own.a21, k * own.a22};
+                m = pk_model_create(lat, &ck, &imp, &p, NULL);
+            }
+            if (!m)
+                fail_msg("%s: no mesh on up to 3 times its cell", c.items[i].name);
+            n_enlarged += k > 1;
+            pk_model_destroy(m);
+        }
+        pk_campaign_free(&c);
+    }
+    assert_true(n_enlarged > 0); /* the test data: some period cell is too thin as it is */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -376,6 +419,7 @@ int main(void)
         cmocka_unit_test(test_cluster_energy_constant),
         cmocka_unit_test(test_catalog_shard_range),
         cmocka_unit_test(test_export_height_about_mean),
+        cmocka_unit_test(test_candidates_own_cells),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
