@@ -412,6 +412,94 @@ static void test_candidates_own_cells(void **state)
     assert_true(n_enlarged > 0); /* the test data: some period cell is too thin as it is */
 }
 
+/* -- the cluster fit on a small design -- */
+
+enum { CF_N = 9, CF_NO = 2 };
+
+static void cf_data(double *f, double *e)
+{
+    uint64_t st = 2024;
+    for (int i = 0; i < CF_N; i++) {
+        f[i * CF_NO] = 2.0 * tu_rand(&st) - 1.0;
+        f[i * CF_NO + 1] = 2.0 * tu_rand(&st) - 1.0;
+        e[i] = 0.3 + 0.2 * f[i * CF_NO] - 0.1 * f[i * CF_NO + 1] + 0.01 * (tu_rand(&st) - 0.5);
+    }
+}
+
+static pk_cluster_fit cf_fit(size_t n, const double *f, const double *e, const double *w)
+{
+    pk_cluster_fit_opts o = pk_cluster_fit_opts_default();
+    pk_cluster_fit r;
+    pk_err err = {0, ""};
+    if (pk_cluster_fit_run(n, CF_NO, f, e, w, &o, &r, &err) != PK_OK)
+        fail_msg("pk_cluster_fit_run: %s", err.msg);
+    return r;
+}
+
+static void test_cluster_fit_small(void **state)
+{
+    (void)state;
+    double f[CF_N * CF_NO], e[CF_N], w[CF_N];
+    cf_data(f, e);
+    for (int i = 0; i < CF_N; i++)
+        w[i] = (double)(1 + i % 3);
+    /* weights: the unweighted fit of the rows repeated w times */
+    double fd[3 * CF_N * CF_NO], ed[3 * CF_N];
+    size_t nd = 0;
+    for (int i = 0; i < CF_N; i++)
+        for (int r = 0; r < (int)w[i]; r++, nd++) {
+            fd[nd * CF_NO] = f[i * CF_NO], fd[nd * CF_NO + 1] = f[i * CF_NO + 1];
+            ed[nd] = e[i];
+        }
+    pk_cluster_fit fw = cf_fit(CF_N, f, e, w), fdup = cf_fit(nd, fd, ed, NULL);
+    /* 1e-12: least squares of O(1) numbers on a design of condition ~10 */
+    assert_close(fw.e0, fdup.e0, 1e-12, 1e-14);
+    for (int a = 0; a < CF_NO; a++)
+        assert_close(fw.eci[a], fdup.eci[a], 1e-12, 1e-14);
+    assert_close(fw.rms_residual, fdup.rms_residual, 1e-10, 1e-16);
+    /* leave-one-out, unweighted and weighted: refit without point i, residual at i */
+    for (int weighted = 0; weighted < 2; weighted++) {
+        double s = 0.0, sw = 0.0;
+        for (int i = 0; i < CF_N; i++) {
+            double fo[CF_N * CF_NO], eo[CF_N], wo[CF_N];
+            size_t n = 0;
+            for (int j = 0; j < CF_N; j++)
+                if (j != i) {
+                    fo[n * CF_NO] = f[j * CF_NO], fo[n * CF_NO + 1] = f[j * CF_NO + 1];
+                    eo[n] = e[j], wo[n] = w[j], n++;
+                }
+            pk_cluster_fit ri = cf_fit(n, fo, eo, weighted ? wo : NULL);
+            double pred = ri.e0 + ri.eci[0] * f[i * CF_NO] + ri.eci[1] * f[i * CF_NO + 1];
+            double wi = weighted ? w[i] : 1.0;
+            s += wi * (e[i] - pred) * (e[i] - pred);
+            sw += wi;
+        }
+        pk_cluster_fit r = cf_fit(CF_N, f, e, weighted ? w : NULL);
+        assert_close(r.cv_rmse, sqrt(s / sw), 1e-9, 0.0); /* refits: round-off of 1e-12 fits */
+    }
+    /* standard errors: sigma^2 (A^T A)^-1 with sigma^2 = RSS / (n - 3), columns 1, f0, f1 */
+    double M[3][3] = {{0}}, rss = 0.0;
+    pk_cluster_fit r = cf_fit(CF_N, f, e, NULL);
+    for (int i = 0; i < CF_N; i++) {
+        double row[3] = {1.0, f[i * CF_NO], f[i * CF_NO + 1]};
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++)
+                M[a][b] += row[a] * row[b];
+        double res = e[i] - (r.e0 + r.eci[0] * row[1] + r.eci[1] * row[2]);
+        rss += res * res;
+    }
+    double det = M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) -
+                 M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+                 M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
+    double inv00 = (M[1][1] * M[2][2] - M[1][2] * M[2][1]) / det;
+    double inv11 = (M[0][0] * M[2][2] - M[0][2] * M[2][0]) / det;
+    double inv22 = (M[0][0] * M[1][1] - M[0][1] * M[1][0]) / det;
+    double s2 = rss / (double)(CF_N - 3);
+    assert_close(r.e0_err, sqrt(s2 * inv00), 1e-9, 0.0); /* cofactors of a 3 x 3: round-off */
+    assert_close(r.eci_err[0], sqrt(s2 * inv11), 1e-9, 0.0);
+    assert_close(r.eci_err[1], sqrt(s2 * inv22), 1e-9, 0.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -420,6 +508,7 @@ int main(void)
         cmocka_unit_test(test_catalog_shard_range),
         cmocka_unit_test(test_export_height_about_mean),
         cmocka_unit_test(test_candidates_own_cells),
+        cmocka_unit_test(test_cluster_fit_small),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
