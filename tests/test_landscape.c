@@ -242,6 +242,51 @@ static void test_r6_fixed_cell(void **state)
     pk_model_destroy(m);
 }
 
+/* -- above gamma* = 46.92 (docs/landscape.md) the flat state has index 2: the band, symmetric
+ *    under z -> -z, climbs to it and must leave it (escape) for the index-1 saddle the min-mode
+ *    search finds; the two methods must agree (issue 13: 1e-9 relative) -- */
+static void test_r6_escape_gamma55(void **state)
+{
+    (void)state;
+    pk_impurities imp = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    double kt = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 55.0, PK_OMEGA0_LINEAR);
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(6), imp, 0.1, 1.0, kt);
+    pk_err err = {0, ""};
+    double e_up, e_down, e_flat;
+    double *x_up = relaxed(m, 0.1, 0, &e_up);
+    double *x_down = relaxed(m, -0.1, 0, &e_down);
+    double *x_flat = relaxed(m, 0.0, 1, &e_flat);
+    pk_neb_opts no = pk_neb_opts_default();
+    pk_neb *b = pk_neb_create(m, &no, &err);
+    assert_non_null(b);
+    pk_neb_result nr;
+    if (pk_neb_run(b, x_up, x_down, &nr, &err) != PK_OK)
+        fail_msg("neb: %s", err.msg);
+    assert_int_equal(nr.status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(nr.saddle.index, 1);
+    assert_true(nr.saddle.index_exact);
+    assert_true(nr.saddle.max_grad <= 1e-10);
+    /* it left the flat state (index 2, the relaxed flat state's energy) */
+    assert_int_equal(nr.escaped_index, 2);
+    assert_close(nr.escaped_energy, e_flat, 1e-9, 0.0);
+    assert_true(nr.saddle.energy < e_flat - 1e-6); /* 5.4e-5 below it (docs/landscape.md) */
+    pk_saddle_opts so = pk_saddle_opts_default();
+    pk_saddle *s = pk_saddle_create(m, &so, &err);
+    assert_non_null(s);
+    size_t flip = 0;
+    pk_saddle_result sr;
+    if (pk_saddle_run(s, x_up, &flip, 1, &sr, &err) != PK_OK)
+        fail_msg("saddle: %s", err.msg);
+    assert_int_equal(sr.status, PK_LANDSCAPE_SADDLE);
+    assert_close(nr.saddle.energy, sr.saddle.energy, 1e-9, 0.0);
+    pk_saddle_destroy(s);
+    pk_neb_destroy(b);
+    free(x_up);
+    free(x_down);
+    free(x_flat);
+    pk_model_destroy(m);
+}
+
 /* -- determinism: the same bits for one and two threads -- */
 
 static void test_threads_same_bits(void **state)
@@ -443,9 +488,9 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_neb_force_by_hand), cmocka_unit_test(test_r6_path_and_saddle),
-        cmocka_unit_test(test_r6_fixed_cell),     cmocka_unit_test(test_threads_same_bits),
-        cmocka_unit_test(test_bad_input_library), cmocka_unit_test(test_cli_bad_input),
-        cmocka_unit_test(test_cli_json),
+        cmocka_unit_test(test_r6_fixed_cell),     cmocka_unit_test(test_r6_escape_gamma55),
+        cmocka_unit_test(test_threads_same_bits), cmocka_unit_test(test_bad_input_library),
+        cmocka_unit_test(test_cli_bad_input),     cmocka_unit_test(test_cli_json),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

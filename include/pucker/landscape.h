@@ -74,6 +74,10 @@ typedef struct {
     int refine;           /* refine the climbing image with Newton and prove it; default 1 */
     pk_refine_opts newton;
     int threads;  /* threads per energy evaluation (pk_evaluator_set_threads); 1 */
+    int escape;   /* when the refined climbing image is a proved point of index >= 2 (a
+                     symmetric band on a ridge), displace the interior images along its negative
+                     mode closest to zero (+, then -, times sin(pi t) along the band), relax the
+                     band again and refine its climbing image; default 1 */
     int fix_cell; /* 1: the strains stay at the endpoints' (which must be equal): the fixed-cell
                      problem (LAMMPS' neb), every gradient, step and proof on the nodes only
                      (pk_hessian_opts' fix_cell); default 0 (tension-free cell) */
@@ -107,6 +111,8 @@ typedef struct {
     long evaluations;                         /* energy + gradient evaluations, band and Newton */
     long factorizations;                      /* Hessian factorisations (Newton, proofs) */
     double seconds;
+    long escaped_index;    /* 0, or the index of the climbing image's point the band left */
+    double escaped_energy; /* its energy (NAN when escaped_index is 0) */
 } pk_neb_result;
 
 typedef struct pk_neb pk_neb; /* opaque: band, evaluator, Hessian, workspace */

@@ -404,6 +404,8 @@ int cmd_path(int argc, char **argv)
         json_object_set_new(o, "band_max_force", cli_json_number(res.band_max_force));
         json_object_set_new(o, "band_iterations", json_integer(res.band_iterations));
         json_object_set_new(o, "newton_iterations", json_integer(res.newton_iterations));
+        json_object_set_new(o, "escaped_index", json_integer(res.escaped_index));
+        json_object_set_new(o, "escaped_energy", cli_json_number(res.escaped_energy));
         json_t *prof = json_array();
         for (int i = 0; i < pk_neb_n_images(b); i++) {
             json_t *im = json_object();
@@ -427,6 +429,10 @@ int cmd_path(int argc, char **argv)
         printf("\nsaddle: %s; energy %.15g, max |grad| %.3g after %d Newton steps\n",
                pk_landscape_status_name(res.status), res.saddle.energy, res.saddle.max_grad,
                res.newton_iterations);
+        if (res.escaped_index)
+            printf("the band left a stationary point of index %ld (E %.15g) along its softest "
+                   "negative mode\n",
+                   res.escaped_index, res.escaped_energy);
         printf("index %ld (%s), lowest eigenvalue %.10g\n", res.saddle.index,
                res.saddle.index_exact ? "exact inertia count" : "not proved",
                res.saddle.lowest_eigenvalue);

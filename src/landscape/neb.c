@@ -62,6 +62,7 @@ pk_neb_opts pk_neb_opts_default(void)
     o.refine = 1;
     o.newton = pk_refine_opts_default();
     o.threads = 1;
+    o.escape = 1;
     o.fix_cell = 0;
     return o;
 }
@@ -96,6 +97,8 @@ int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "threads must be in 1..64 (got %d)", o->threads);
     if (o->fix_cell != 0 && o->fix_cell != 1)
         return pk_err_set(err, PK_EINVAL, "fix_cell must be 0 or 1 (got %d)", o->fix_cell);
+    if (o->escape != 0 && o->escape != 1)
+        return pk_err_set(err, PK_EINVAL, "escape must be 0 or 1 (got %d)", o->escape);
     return refine_opts_check(&o->newton, err);
 }
 
@@ -349,6 +352,40 @@ out:
     return converged;
 }
 
+/* Relax the band (plain, then climbing) from b->y, copy it out, refine its climbing image into
+ * b->saddle and prove it into res->saddle; *newton_ok as lsc_refine's converged. */
+static int band_and_refine(pk_neb *b, pk_neb_result *res, int *newton_ok, pk_err *err)
+{
+    size_t n = b->n_dof;
+    int ni = b->n_img, nonfinite = 0;
+    res->band_converged =
+        band_relax(b, &res->band_iterations, &res->i_climb, &res->band_max_force, &nonfinite);
+    if (nonfinite)
+        return pk_err_set(err, PK_ENUMERIC, "an image of the band reached a non-finite energy");
+    for (int i = 0; i < ni; i++) {
+        from_metric(b, b->y + (size_t)i * n, b->x_out + (size_t)i * n);
+        b->arc[i] = 0.0;
+        if (i > 0) {
+            double s = 0.0;
+            const double *a = b->y + (size_t)i * n, *c = a - n;
+            for (size_t k = 0; k < n; k++)
+                s += (a[k] - c[k]) * (a[k] - c[k]);
+            b->arc[i] = b->arc[i - 1] + sqrt(s);
+        }
+    }
+    b->ran = 1;
+    memcpy(b->saddle, b->x_out + (size_t)res->i_climb * n, n * sizeof *b->saddle);
+    *newton_ok = 1;
+    res->newton_iterations = 0;
+    if (b->o.refine) {
+        int rc =
+            lsc_refine(&b->core, b->saddle, &b->o.newton, newton_ok, &res->newton_iterations, err);
+        if (rc != PK_OK)
+            return rc;
+    }
+    return lsc_prove(&b->core, b->saddle, b->o.newton.fixed_node, &res->saddle, NULL, err);
+}
+
 /* -- run -- */
 
 int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_result *res, pk_err *err)
@@ -411,36 +448,71 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
                               "(degenerate faces): the endpoints are too far apart",
                               i);
         }
-    /* -- the band: plain, then climbing -- */
-    int nonfinite = 0;
-    res->band_converged =
-        band_relax(b, &res->band_iterations, &res->i_climb, &res->band_max_force, &nonfinite);
-    if (nonfinite)
-        return pk_err_set(err, PK_ENUMERIC, "an image of the band reached a non-finite energy");
-    for (int i = 0; i < ni; i++) {
-        from_metric(b, b->y + (size_t)i * n, b->x_out + (size_t)i * n);
-        b->arc[i] = 0.0;
-        if (i > 0) {
-            double s = 0.0;
-            const double *a = b->y + (size_t)i * n, *c = a - n;
-            for (size_t k = 0; k < n; k++)
-                s += (a[k] - c[k]) * (a[k] - c[k]);
-            b->arc[i] = b->arc[i - 1] + sqrt(s);
-        }
-    }
-    b->ran = 1;
-    /* -- the climbing image: Newton, proof -- */
-    memcpy(b->saddle, b->x_out + (size_t)res->i_climb * n, n * sizeof *b->saddle);
+    /* -- the band: plain, then climbing; Newton and the proof of its climbing image -- */
     int newton_ok = 1;
-    if (b->o.refine) {
-        rc =
-            lsc_refine(&b->core, b->saddle, &b->o.newton, &newton_ok, &res->newton_iterations, err);
-        if (rc != PK_OK)
-            return rc;
-    }
-    rc = lsc_prove(&b->core, b->saddle, fixed, &res->saddle, NULL, err);
+    res->escaped_energy = NAN;
+    rc = band_and_refine(b, res, &newton_ok, err);
     if (rc != PK_OK)
         return rc;
+    /* -- a point of index >= 2: the band sits on a ridge (a symmetric band stays symmetric);
+     *    push its interior off the ridge along the negative mode closest to zero, sin(pi t) times
+     *    1, then 4 times 0.05 a0 at the middle, + then -, and relax it again. Also when Newton
+     *    stalled there (R = 48 zigzag flip: max |grad| 7e-4 after 5 steps, the count 2 not
+     *    exact): next to a ridge point with a soft second negative mode K is nearly singular -- */
+    if (b->o.escape && b->o.refine && res->saddle.index >= 2) {
+        res->escaped_index = res->saddle.index;
+        res->escaped_energy = res->saddle.energy;
+        double lam, lam2;
+        double *mode = b->core.r; /* free until the next proof */
+        memset(mode, 0, n * sizeof *mode);
+        rc = lsc_lowest_mode(&b->core, b->saddle, 30, 1, mode, &lam, &lam2, NULL, err);
+        if (rc != PK_OK)
+            return rc;
+        double mmax = lsc_max_abs(n, mode);
+        /* the band as it converged, in metric coordinates (the mode's strains times J) */
+        size_t nb = (size_t)(ni - 2) * n;
+        double *keep = malloc(nb * sizeof *keep), *dy = malloc(n * sizeof *dy);
+        if (!keep || !dy) {
+            free(keep);
+            free(dy);
+            return pk_err_set(err, PK_ENOMEM, "out of memory for the band's escape");
+        }
+        memcpy(keep, b->y + n, nb * sizeof *keep);
+        to_metric(b, mode, dy);
+        int found = 0;
+        for (int k2 = 0; k2 < 2 && !found; k2++)
+            for (int sign = 1; sign >= -1 && !found; sign -= 2) {
+                double h = sign * 0.05 * (double)(1 << (2 * k2)) / mmax;
+                memcpy(b->y + n, keep, nb * sizeof *keep);
+                for (int i = 1; i < ni - 1; i++) {
+                    double w = h * sin(M_PI * (double)i / (double)(ni - 1));
+                    double *yi = b->y + (size_t)i * n;
+                    for (size_t k = 0; k < n; k++)
+                        yi[k] += w * dy[k];
+                }
+                for (int i = 1; i < ni - 1; i++)
+                    if (!eval_image(b, i)) {
+                        free(keep);
+                        free(dy);
+                        return pk_err_set(err, PK_ENUMERIC,
+                                          "image %d of the displaced band has a non-finite energy",
+                                          i);
+                    }
+                long it0 = res->band_iterations;
+                int nt0 = res->newton_iterations;
+                rc = band_and_refine(b, res, &newton_ok, err);
+                res->band_iterations += it0;
+                res->newton_iterations += nt0;
+                if (rc != PK_OK) {
+                    free(keep);
+                    free(dy);
+                    return rc;
+                }
+                found = newton_ok && res->saddle.index == 1;
+            }
+        free(keep);
+        free(dy);
+    }
     int stationary = b->o.refine ? newton_ok && res->saddle.max_grad <= b->o.newton.grad_tol
                                  : res->band_converged;
     if (!stationary)
