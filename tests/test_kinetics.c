@@ -7,6 +7,7 @@
  * cell; the annealing networks are synthetic rows written into copies of a 2- and a 4-minimum
  * catalog. */
 #include <cairo.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,10 +16,14 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300];
 
-static void sh(const char *fmt, const char *a)
+static void sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static void sh(const char *fmt, ...)
 {
     char args[1024], out[1 << 14];
-    snprintf(args, sizeof args, fmt, a);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(args, sizeof args, fmt, ap);
+    va_end(ap);
     int st = tu_run_cli(args, out, sizeof out);
     if (st != 0)
         fail_msg("'%s': exit %d: %s", args, st, out);

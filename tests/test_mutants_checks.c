@@ -121,12 +121,14 @@ static int setup(void **state)
     snprintf(cat, sizeof cat, "%s/c.h5", dir);
     snprintf(cat_unproved, sizeof cat_unproved, "%s/u.h5", dir);
     char args[700], out[4096];
-    const char *en = "enumerate --array 2,2 --gamma 60 --max-impurities 1 --method lbfgs "
-                     "--threads 1 --quiet --catalog %s%s";
-    snprintf(args, sizeof args, en, cat, "");
+#define EN_ARGS                                                                                    \
+    "enumerate --array 2,2 --gamma 60 --max-impurities 1 --method lbfgs --threads 1 --quiet "     \
+    "--catalog %s%s"
+    snprintf(args, sizeof args, EN_ARGS, cat, "");
     if (tu_run_cli(args, out, sizeof out) != 0)
         return -1;
-    snprintf(args, sizeof args, en, cat_unproved, " --no-hessian");
+    snprintf(args, sizeof args, EN_ARGS, cat_unproved, " --no-hessian");
+#undef EN_ARGS
     return tu_run_cli(args, out, sizeof out) == 0 ? 0 : -1;
 }
 
