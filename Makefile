@@ -368,8 +368,9 @@ build-fuzz/fuzz/%: fuzz/%.c build-fuzz/libpucker.a
 deps:
 	@sh scripts/ensure-deps.sh
 
+# The same files format-check reads (every tracked .c and .h), rewritten in place.
 format:
-	clang-format -i $(LIB_SRC) $(CLI_SRC) tests/*.c include/pucker/*.h $(wildcard src/*/*.h)
+	clang-format --style=file -i $$(git ls-files -- '*.c' '*.h')
 
 # Every .c and .h file git tracks, against the committed .clang-format; fails naming the files.
 format-check:
