@@ -545,7 +545,7 @@ static void test_langevin(void **state)
     assert_int_equal(pk_relax(m, xu, &ro, &rr, &err), PK_OK);
     ro.flat = 1;
     assert_int_equal(pk_relax(m, xf, &ro, &rr, &err), PK_OK);
-    const double Ts_full[3] = {0.00125, 0.0015, 0.002};
+    const double Ts_full[3] = {0.002, 0.0015, 0.00125};
     if (full)
         for (int t = 0; t < 3; t++)
             one_check("single impurity R=6", m, xu, xf, 1, Ts_full[t], 40, 0);
@@ -573,7 +573,7 @@ static void test_langevin(void **state)
             double *xm = malloc(n * sizeof *xm), *xs = malloc(n * sizeof *xs);
             assert_int_equal(pk_catalog_read_coords(c, mn.record, xm, n, &err), PK_OK);
             assert_int_equal(pk_network_read_coords(nw, i, xs, n, &err), PK_OK);
-            const double Ta_full[3] = {0.0016, 0.002, 0.0025};
+            const double Ta_full[3] = {0.0025, 0.002, 0.0016};
             if (full)
                 for (int t = 0; t < 3; t++)
                     one_check("(2,2) gamma 60 minimum 1", m, xm, xs, (size_t)sr.n_equivalent,
