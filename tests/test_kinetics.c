@@ -7,6 +7,7 @@
  * cell; the annealing networks are synthetic rows written into copies of a 2- and a 4-minimum
  * catalog. */
 #include <cairo.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,10 +16,14 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300];
 
-static void sh(const char *fmt, const char *a)
+/* Run the CLI with a formatted argument line; fail the test on a non-zero exit. */
+__attribute__((format(printf, 1, 2))) static void sh(const char *fmt, ...)
 {
     char args[1024], out[1 << 14];
-    snprintf(args, sizeof args, fmt, a);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(args, sizeof args, fmt, ap);
+    va_end(ap);
     int st = tu_run_cli(args, out, sizeof out);
     if (st != 0)
         fail_msg("'%s': exit %d: %s", args, st, out);
@@ -33,15 +38,9 @@ static int setup(void **state)
     snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
     snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
     snprintf(net3, sizeof net3, "%s/n3.h5", dir);
-    char a[700];
-    snprintf(a, sizeof a, "2 --catalog %s", cat2);
-    sh("enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish --threads 1 "
-       "--quiet",
-       a);
-    snprintf(a, sizeof a, "3 --catalog %s", cat3);
-    sh("enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish --threads 1 "
-       "--quiet",
-       a);
+    const char *en = "enumerate --array 2,2 --gamma 60 --method lbfgs --polish --threads 1 --quiet";
+    sh("%s --max-impurities 2 --catalog %s", en, cat2);
+    sh("%s --max-impurities 3 --catalog %s", en, cat3);
     char cmd[1000];
     snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat3, net3);
     if (system(cmd) != 0)
