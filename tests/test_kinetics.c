@@ -86,7 +86,19 @@ static void test_png(void **state)
     char png[300], args[700], out[4096];
     snprintf(png, sizeof png, "%s/g.png", dir);
     snprintf(args, sizeof args, "landscape %s --out %s", net3, png);
-    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    /* fontconfig's caches are still allocated at exit: not a leak of pucker's (the file says
+     * why); the variable only matters for sanitizer builds */
+    const char *old = getenv("LSAN_OPTIONS");
+    char *saved = old ? strdup(old) : NULL;
+    setenv("LSAN_OPTIONS", "suppressions=tests/lsan-fontconfig.supp:print_suppressions=0", 1);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (saved)
+        setenv("LSAN_OPTIONS", saved, 1);
+    else
+        unsetenv("LSAN_OPTIONS");
+    free(saved);
+    if (st != 0)
+        fail_msg("'%s': exit %d: %s", args, st, out);
     size_t n = 0;
     unsigned char *b = slurp(png, &n);
     assert_non_null(b);
