@@ -16,8 +16,8 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300];
 
-static void sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static void sh(const char *fmt, ...)
+/* Run the CLI with a formatted argument line; fail the test on a non-zero exit. */
+__attribute__((format(printf, 1, 2))) static void sh(const char *fmt, ...)
 {
     char args[1024], out[1 << 14];
     va_list ap;
@@ -38,15 +38,9 @@ static int setup(void **state)
     snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
     snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
     snprintf(net3, sizeof net3, "%s/n3.h5", dir);
-    char a[700];
-    snprintf(a, sizeof a, "2 --catalog %s", cat2);
-    sh("enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish --threads 1 "
-       "--quiet",
-       a);
-    snprintf(a, sizeof a, "3 --catalog %s", cat3);
-    sh("enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish --threads 1 "
-       "--quiet",
-       a);
+    const char *en = "enumerate --array 2,2 --gamma 60 --method lbfgs --polish --threads 1 --quiet";
+    sh("%s --max-impurities 2 --catalog %s", en, cat2);
+    sh("%s --max-impurities 3 --catalog %s", en, cat3);
     char cmd[1000];
     snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat3, net3);
     if (system(cmd) != 0)
@@ -92,7 +86,19 @@ static void test_png(void **state)
     char png[300], args[700], out[4096];
     snprintf(png, sizeof png, "%s/g.png", dir);
     snprintf(args, sizeof args, "landscape %s --out %s", net3, png);
-    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    /* fontconfig's caches are still allocated at exit: not a leak of pucker's (the file says
+     * why); the variable only matters for sanitizer builds */
+    const char *old = getenv("LSAN_OPTIONS");
+    char *saved = old ? strdup(old) : NULL;
+    setenv("LSAN_OPTIONS", "suppressions=tests/lsan-fontconfig.supp:print_suppressions=0", 1);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (saved)
+        setenv("LSAN_OPTIONS", saved, 1);
+    else
+        unsetenv("LSAN_OPTIONS");
+    free(saved);
+    if (st != 0)
+        fail_msg("'%s': exit %d: %s", args, st, out);
     size_t n = 0;
     unsigned char *b = slurp(png, &n);
     assert_non_null(b);
@@ -550,7 +556,7 @@ static void test_langevin(void **state)
     assert_int_equal(pk_relax(m, xu, &ro, &rr, &err), PK_OK);
     ro.flat = 1;
     assert_int_equal(pk_relax(m, xf, &ro, &rr, &err), PK_OK);
-    const double Ts_full[3] = {0.00125, 0.0015, 0.002};
+    const double Ts_full[3] = {0.002, 0.0015, 0.00125};
     if (full)
         for (int t = 0; t < 3; t++)
             one_check("single impurity R=6", m, xu, xf, 1, Ts_full[t], 40, 0);
@@ -578,7 +584,7 @@ static void test_langevin(void **state)
             double *xm = malloc(n * sizeof *xm), *xs = malloc(n * sizeof *xs);
             assert_int_equal(pk_catalog_read_coords(c, mn.record, xm, n, &err), PK_OK);
             assert_int_equal(pk_network_read_coords(nw, i, xs, n, &err), PK_OK);
-            const double Ta_full[3] = {0.0016, 0.002, 0.0025};
+            const double Ta_full[3] = {0.0025, 0.002, 0.0016};
             if (full)
                 for (int t = 0; t < 3; t++)
                     one_check("(2,2) gamma 60 minimum 1", m, xm, xs, (size_t)sr.n_equivalent,
