@@ -16,7 +16,7 @@
 
 #include "testutil.h"
 
-static char dir[256], cat2[300], cat3[300], net3[300];
+static char dir[256], cat2[300], cat3[300], net3[300], netm[300];
 
 static void sh(const char *fmt, const char *a, const char *b)
 {
@@ -58,13 +58,15 @@ static int setup(void **state)
     snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
     snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
     snprintf(net3, sizeof net3, "%s/n3.h5", dir);
+    snprintf(netm, sizeof netm, "%s/m3.h5", dir);
     const char *en = "enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish "
                      "--threads 1 --quiet --catalog %s";
     sh(en, "2", cat2);
     sh(en, "3", cat3);
-    if (copy(cat3, net3) != 0)
+    if (copy(cat3, net3) != 0 || copy(cat3, netm) != 0)
         return -1;
     sh("connect %s --threads 2 --quiet%s", net3, "");
+    sh("connect %s --threads 2 --quiet --moves %s", netm, "single,pair,row");
     sh("connect %s --quiet%s", cat2, ""); /* cat2 is connected in place */
     return 0;
 }
@@ -86,17 +88,16 @@ static pk_network *open_net(const char *path)
     return n;
 }
 
-/* Every saddle: max |grad| <= 1e-10 and its energy, recomputed from the stored coordinates on the
- * model of its starting minimum; a proved index 1; both minima proved; barriers >= 0. */
-static void test_saddles_valid(void **state)
+/* Every saddle of network `path`: max |grad| <= 1e-10 and its energy, recomputed from the stored
+ * coordinates on the model of its starting minimum; a proved index 1; both minima proved;
+ * barriers >= 0. Returns the number of proved saddles. */
+static size_t check_saddles(const char *path)
 {
-    (void)state;
-    pk_network *n = open_net(net3);
+    pk_network *n = open_net(path);
     pk_err err = {0, ""};
-    pk_catalog *c = pk_catalog_open_read(net3, &err);
+    pk_catalog *c = pk_catalog_open_read(path, &err);
     assert_non_null(c);
     size_t n_ok = 0;
-    assert_int_equal(pk_network_n_saddles(n), 6); /* the 6 inequivalent flips of 4 minima */
     for (size_t i = 0; i < pk_network_n_saddles(n); i++) {
         pk_saddle_rec r;
         assert_int_equal(pk_network_get_saddle(n, i, &r, &err), PK_OK);
@@ -131,7 +132,6 @@ static void test_saddles_valid(void **state)
         free(x);
         free(g);
     }
-    assert_int_equal(n_ok, 6); /* every flip of this small array has a proved saddle */
     for (size_t j = 0; j < pk_network_n_minima(n); j++) {
         pk_minimum_rec mr;
         assert_int_equal(pk_network_get_minimum(n, j, &mr, &err), PK_OK);
@@ -141,6 +141,147 @@ static void test_saddles_valid(void **state)
     }
     pk_catalog_destroy(c);
     pk_network_close(n);
+    return n_ok;
+}
+
+static void test_saddles_valid(void **state)
+{
+    (void)state;
+    pk_network *n = open_net(net3);
+    assert_int_equal(pk_network_n_saddles(n), 6); /* the 6 inequivalent flips of 4 minima */
+    pk_network_close(n);
+    assert_int_equal(check_saddles(net3), 6); /* every flip of this small array has a saddle */
+}
+
+/* The move codes of connect.h round-trip, print, and parse. */
+static void test_move_codes(void **state)
+{
+    (void)state;
+    pk_err err = {0, ""};
+    struct {
+        pk_move_kind kind;
+        int64_t a, b;
+        const char *text;
+    } cases[] = {{PK_MOVE_SINGLE, 0, 5, "flip 5"},
+                 {PK_MOVE_PAIR, 3, 17, "pair 3,17"},
+                 {PK_MOVE_ROW, 2, 1048575, "row 1048575 dir 2"}};
+    for (size_t i = 0; i < 3; i++) {
+        int64_t m = pk_move_encode(cases[i].kind, cases[i].a, cases[i].b);
+        pk_move_kind k;
+        int64_t a, b;
+        assert_int_equal(pk_move_decode(m, &k, &a, &b, &err), PK_OK);
+        assert_int_equal(k, cases[i].kind);
+        assert_int_equal(a, cases[i].a);
+        assert_int_equal(b, cases[i].b);
+        char out[64];
+        pk_move_format(m, out, sizeof out);
+        assert_string_equal(out, cases[i].text);
+    }
+    /* a single flip is the impurity number itself (the schema-3 rows before pairs and rows) */
+    assert_int_equal(pk_move_encode(PK_MOVE_SINGLE, 0, 7), 7);
+    /* kind 3 is not a move; nor is a negative code */
+    pk_move_kind k;
+    int64_t a, b;
+    assert_int_equal(pk_move_decode(INT64_C(3) << 40, &k, &a, &b, &err), PK_EINVAL);
+    assert_int_equal(pk_move_decode(-1, &k, &a, &b, &err), PK_EINVAL);
+    unsigned mask = 0;
+    assert_int_equal(pk_move_parse_kinds("row,single", &mask, &err), PK_OK);
+    assert_int_equal(mask, PK_MOVES_ROW | PK_MOVES_SINGLE);
+    const char *bad[] = {"", "pairs", "single,", "single,,pair"};
+    for (size_t i = 0; i < 4; i++) {
+        assert_int_equal(pk_move_parse_kinds(bad[i], &mask, &err), PK_EINVAL);
+        assert_non_null(strstr(err.msg, "moves"));
+    }
+}
+
+/* The index in catalog `path` of the minimum whose first record has final key `key`, or -1. */
+static long minimum_with_key(pk_catalog *c, const char *key)
+{
+    for (size_t j = 0; j < pk_catalog_n_minima(c); j++) {
+        pk_catalog_minimum mn;
+        pk_catalog_entry e;
+        if (pk_catalog_get_minimum(c, j, &mn, NULL) == PK_OK &&
+            pk_catalog_get_record(c, mn.record, &e, NULL) == PK_OK && e.final_key &&
+            strcmp(e.final_key, key) == 0)
+            return (long)j;
+    }
+    return -1;
+}
+
+/* Pairs and rows (connect --moves single,pair,row) on the (2,2) array with <= 3 impurities per
+ * cell. The moves, counted by hand: singles 1 + 1 + 2 + 2 (as above); pairs: none on the
+ * one-impurity cell (its neighbours are itself), {0,1} on the two-impurity cell (every
+ * direction gives that set), on each three-impurity row cell the sets {0,1}, {1,2}, {0,2} of
+ * which {1,2} and {0,2} flip "++-" into translates of each other: 2 moves each; rows: the
+ * three-impurity cells hold one row of 3 (the other directions give it again or length 1):
+ * 6 + 5 + 2 = 13 rows. Every proved saddle passes the checks of check_saddles. The pair move of
+ * the "+-" cell flips both spins into "-+", the same state translated by one impurity (a domain
+ * wall moved by one site): one side of its saddle is that pattern exactly and the row names the
+ * "+-" minimum on that side; the other side is the ferro cell (one of the two flipped), found by
+ * the search. */
+static void test_pair_row_moves(void **state)
+{
+    (void)state;
+    pk_network *n = open_net(netm);
+    assert_int_equal(pk_network_n_saddles(n), 13);
+    size_t n_pair = 0, n_row = 0, n_pair_ok = 0;
+    pk_err err = {0, ""};
+    pk_catalog *c = pk_catalog_open_read(netm, &err);
+    assert_non_null(c);
+    long j_pm = minimum_with_key(c, "2:1,0,2:+-"), j_up = minimum_with_key(c, "1:1,0,1:+");
+    assert_true(j_pm >= 0 && j_up >= 0);
+    int seen_pm = 0;
+    for (size_t i = 0; i < pk_network_n_saddles(n); i++) {
+        pk_saddle_rec r;
+        pk_network_get_saddle(n, i, &r, NULL);
+        pk_move_kind k;
+        int64_t a, b;
+        assert_int_equal(pk_move_decode(r.move, &k, &a, &b, &err), PK_OK);
+        n_pair += k == PK_MOVE_PAIR;
+        n_row += k == PK_MOVE_ROW;
+        n_pair_ok += k == PK_MOVE_PAIR && r.status == 0;
+        if (k == PK_MOVE_PAIR && r.minimum_from == j_pm) {
+            seen_pm = 1;
+            assert_int_equal(a, 0);
+            assert_int_equal(b, 1);
+            assert_int_equal(r.status, 0);
+            assert_true((r.min_a == j_pm && r.min_b == j_up) ||
+                        (r.min_a == j_up && r.min_b == j_pm));
+        }
+    }
+    assert_int_equal(n_pair, 5);
+    assert_int_equal(n_row, 2);
+    assert_true(n_pair_ok >= 1);
+    assert_true(seen_pm);
+    pk_network_close(n);
+    size_t n_ok = check_saddles(netm);
+    assert_true(n_ok >= 6 + n_pair_ok);
+    /* the same search by hand: one side is "+-" with both spins flipped, exactly */
+    pk_catalog_minimum mn;
+    assert_int_equal(pk_catalog_get_minimum(c, (size_t)j_pm, &mn, &err), PK_OK);
+    pk_model *m = pk_catalog_record_model(c, mn.record, &err);
+    assert_non_null(m);
+    size_t nd = pk_model_n_dof(m);
+    double *x = malloc(nd * sizeof *x);
+    assert_int_equal(pk_catalog_read_coords(c, mn.record, x, nd, &err), PK_OK);
+    pk_saddle_opts so = pk_saddle_opts_default();
+    pk_saddle *sd = pk_saddle_create(m, &so, &err);
+    assert_non_null(sd);
+    pk_saddle_result res;
+    size_t flips[2] = {0, 1};
+    assert_int_equal(pk_saddle_run(sd, x, flips, 2, &res, &err), PK_OK);
+    assert_int_equal(res.status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(res.spins_start[0], 1);
+    assert_int_equal(res.spins_start[1], -1);
+    const signed char *sp[2] = {res.spins_minus, res.spins_plus};
+    int both = 0;
+    for (int s = 0; s < 2; s++)
+        both += sp[s][0] == -1 && sp[s][1] == 1;
+    assert_int_equal(both, 1);
+    pk_saddle_destroy(sd);
+    pk_model_destroy(m);
+    free(x);
+    pk_catalog_destroy(c);
 }
 
 /* The Vineyard formula by hand, and detailed balance on the stored numbers: k_ab / k_ba =
@@ -248,8 +389,133 @@ static void test_mfpt_vs_kmc(void **state)
     pk_network_close(n);
 }
 
-/* connect killed by SIGKILL after its second row, then run again, stores the same rows, bit for
- * bit, as the uninterrupted run with 2 threads per evaluation. */
+/* A network connected with single flips (room for 12 rows) and then with pairs and rows: the
+ * tables grow on a copy renamed into place, the 6 stored rows stay as they were (bit for bit, with
+ * their coordinates), the 7 new moves are appended after them, and the file reads cleanly. */
+static void test_grow(void **state)
+{
+    (void)state;
+    char path[300];
+    snprintf(path, sizeof path, "%s/g3.h5", dir);
+    assert_int_equal(copy(net3, path), 0);
+    sh("connect %s --quiet --moves %s", path, "pair,row");
+    pk_network *a = open_net(path), *b = open_net(net3);
+    assert_int_equal(pk_network_n_saddles(a), 13);
+    for (size_t i = 0; i < 6; i++) {
+        pk_saddle_rec ra, rb;
+        pk_network_get_saddle(a, i, &ra, NULL);
+        pk_network_get_saddle(b, i, &rb, NULL);
+        assert_memory_equal(&ra, &rb, sizeof ra);
+        size_t nd = (size_t)ra.n_dof;
+        double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
+        assert_int_equal(pk_network_read_coords(a, i, xa, nd, NULL), PK_OK);
+        assert_int_equal(pk_network_read_coords(b, i, xb, nd, NULL), PK_OK);
+        assert_memory_equal(xa, xb, nd * sizeof *xa);
+        free(xa);
+        free(xb);
+    }
+    for (size_t i = 6; i < 13; i++) {
+        pk_saddle_rec r;
+        pk_network_get_saddle(a, i, &r, NULL);
+        pk_move_kind k;
+        int64_t u, v;
+        assert_int_equal(pk_move_decode(r.move, &k, &u, &v, NULL), PK_OK);
+        assert_true(k == PK_MOVE_PAIR || k == PK_MOVE_ROW);
+    }
+    pk_network_close(a);
+    pk_network_close(b);
+    check_saddles(path);
+}
+
+/* connect --between I,J on the (2,2) array with <= 4 impurities per cell, I = "++--" and J = the
+ * "+-" cell laid on I's cell ("+-+-"). By hand the route is two single flips through "+++-"
+ * ("++--" -> "+++-" -> "+-+-"); the straight band flips two spins at once and ends on a point of
+ * index 2, so the run must find the intermediate itself. Checked: joined; the proved rows of the
+ * run chain I to J through the catalog minimum "+++-" of I's cell; each of their saddles is also
+ * found by min-mode following from a single flip (a second method: the same stationary point,
+ * both refined to max |grad| <= 1e-10, so their energies agree to round-off, 1e-10 relative is
+ * far above it); every saddle passes check_saddles; a second run stores nothing new. */
+static void test_between(void **state)
+{
+    (void)state;
+    char c4[300], b4[300], out[1 << 14], args[1024];
+    snprintf(c4, sizeof c4, "%s/c4.h5", dir);
+    snprintf(b4, sizeof b4, "%s/b4.h5", dir);
+    sh("enumerate --array 2,2 --gamma 60 --max-impurities 4 --method lbfgs --polish --threads 1 "
+       "--quiet --catalog %s%s",
+       c4, "");
+    assert_int_equal(copy(c4, b4), 0);
+    pk_err err = {0, ""};
+    pk_catalog *c = pk_catalog_open_read(c4, &err);
+    assert_non_null(c);
+    long ji = minimum_with_key(c, "4:1,0,4:++--"), jj = minimum_with_key(c, "2:1,0,2:+-"),
+         jm = minimum_with_key(c, "4:1,0,4:+++-");
+    pk_catalog_destroy(c);
+    assert_true(ji >= 0 && jj >= 0 && jm >= 0);
+    snprintf(args, sizeof args, "connect %s --quiet --between %ld,%ld", b4, ji, jj);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (st != 0 || !strstr(out, " joined"))
+        fail_msg("'%s': exit %d: %s", args, st, out);
+    pk_network *n = open_net(b4);
+    size_t n_path = pk_network_n_saddles(n);
+    assert_true(n_path >= 2);
+    /* the proved rows as edges: I reaches J, and through the intermediate */
+    int reach[64] = {0};
+    reach[ji] = 1;
+    int used_m = 0;
+    for (int pass = 0; pass < 8; pass++)
+        for (size_t i = 0; i < n_path; i++) {
+            pk_saddle_rec r;
+            pk_network_get_saddle(n, i, &r, NULL);
+            pk_move_kind k;
+            int64_t a, b;
+            assert_int_equal(pk_move_decode(r.move, &k, &a, &b, NULL), PK_OK);
+            assert_int_equal(k, PK_MOVE_PATH);
+            assert_int_equal(a, jj);
+            assert_int_equal(r.minimum_from, ji);
+            assert_string_equal(r.method, "neb");
+            if (r.status != 0 || r.min_a < 0 || r.min_b < 0)
+                continue;
+            if (reach[r.min_a] || reach[r.min_b])
+                reach[r.min_a] = reach[r.min_b] = 1;
+            used_m |= r.min_a == jm || r.min_b == jm;
+        }
+    assert_true(reach[jj]);
+    assert_true(used_m);
+    pk_network_close(n);
+    check_saddles(b4);
+    /* the second method: min-mode following from every single flip of the catalog */
+    sh("connect %s --quiet%s", b4, "");
+    n = open_net(b4);
+    for (size_t i = 0; i < n_path; i++) {
+        pk_saddle_rec r;
+        pk_network_get_saddle(n, i, &r, NULL);
+        if (r.status != 0)
+            continue;
+        int found = 0;
+        for (size_t q = n_path; q < pk_network_n_saddles(n); q++) {
+            pk_saddle_rec s2;
+            pk_network_get_saddle(n, q, &s2, NULL);
+            found |= s2.status == 0 && fabs(s2.energy - r.energy) <= 1e-10 * fabs(r.energy) &&
+                     ((s2.min_a == r.min_a && s2.min_b == r.min_b) ||
+                      (s2.min_a == r.min_b && s2.min_b == r.min_a));
+        }
+        if (!found)
+            fail_msg("the band's saddle %zu (E %.15g, minima %lld and %lld) is not a single-flip "
+                     "saddle",
+                     i, r.energy, (long long)r.min_a, (long long)r.min_b);
+    }
+    size_t n_all = pk_network_n_saddles(n);
+    pk_network_close(n);
+    snprintf(args, sizeof args, "connect %s --quiet --between %ld,%ld", b4, ji, jj);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    n = open_net(b4);
+    assert_int_equal(pk_network_n_saddles(n), n_all); /* resumed: the same rows, none new */
+    pk_network_close(n);
+}
+
+/* connect --moves single,pair,row killed by SIGKILL after its second row, then run again, stores
+ * the same rows, bit for bit, as the uninterrupted run with 2 threads per evaluation. */
 static void test_kill_resume(void **state)
 {
     (void)state;
@@ -260,7 +526,7 @@ static void test_kill_resume(void **state)
     pid_t pid = fork();
     assert_true(pid >= 0);
     if (pid == 0) {
-        execl(bin, bin, "connect", path, "--quiet", (char *)NULL);
+        execl(bin, bin, "connect", path, "--quiet", "--moves", "single,pair,row", (char *)NULL);
         _exit(127);
     }
     int killed = 0;
@@ -284,10 +550,10 @@ static void test_kill_resume(void **state)
     assert_true(WIFSIGNALED(st));
     pk_network *part = open_net(path);
     size_t n_part = pk_network_n_saddles(part);
-    assert_true(n_part >= 2 && n_part < 6);
+    assert_true(n_part >= 2 && n_part < 13);
     pk_network_close(part);
-    sh("connect %s --quiet%s", path, "");
-    pk_network *a = open_net(path), *b = open_net(net3);
+    sh("connect %s --quiet --moves %s", path, "single,pair,row");
+    pk_network *a = open_net(path), *b = open_net(netm);
     assert_int_equal(pk_network_n_saddles(a), pk_network_n_saddles(b));
     for (size_t i = 0; i < pk_network_n_saddles(a); i++) {
         pk_saddle_rec ra, rb;
@@ -363,6 +629,10 @@ static void test_bad_input(void **state)
         {"connect %s --quiet", newer, "newer"},
         {"kinetics %s --T 0.01", state_file, "not a pucker catalog"},
         {"connect %s --quiet", state_file, "not a pucker catalog"},
+        {"connect %s --quiet --moves single,wall", net3, "unknown move 'wall'"},
+        {"connect %s --quiet --between 0,9", net3, "no minimum 9"},
+        {"connect %s --quiet --between 2,2", net3, "the two minima are the same"},
+        {"connect %s --quiet --between 0,1", state_file, "not a pucker catalog"},
         {"enumerate --array 2,2 --gamma 60 --max-impurities 3 --method lbfgs --polish "
          "--threads 1 --quiet --resume --catalog %s",
          net3, "saddle network"},
@@ -481,10 +751,18 @@ static void test_disconnectivity(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_saddles_valid),   cmocka_unit_test(test_detailed_balance),
-        cmocka_unit_test(test_two_state),       cmocka_unit_test(test_kill_resume),
-        cmocka_unit_test(test_bad_input),       cmocka_unit_test(test_schema),
-        cmocka_unit_test(test_disconnectivity), cmocka_unit_test(test_mfpt_vs_kmc),
+        cmocka_unit_test(test_saddles_valid),
+        cmocka_unit_test(test_detailed_balance),
+        cmocka_unit_test(test_two_state),
+        cmocka_unit_test(test_kill_resume),
+        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_schema),
+        cmocka_unit_test(test_disconnectivity),
+        cmocka_unit_test(test_mfpt_vs_kmc),
+        cmocka_unit_test(test_move_codes),
+        cmocka_unit_test(test_pair_row_moves),
+        cmocka_unit_test(test_grow),
+        cmocka_unit_test(test_between),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -11,6 +11,7 @@
 #include <stddef.h>
 
 #include "pucker/catalog.h"
+#include "pucker/connect.h"
 #include "pucker/error.h"
 #include "pucker/explore.h"
 
@@ -54,6 +55,16 @@ int pk_dist_agree(const pk_dist_info *info, int status);
 int pk_dist_explore_run(const pk_dist_info *info, const pk_explore_opts *opts,
                         const pk_work_item *items, size_t n_items, pk_catalog *cat,
                         pk_explore_stats *stats, pk_err *err);
+
+/* pk_connect_run over the job's ranks (`mpirun -np N pucker connect`). Every rank calls it with
+ * the same path and options; every rank reads the catalog, then rank 0 opens its network and
+ * hands the pending searches out one at a time to free workers, and stores the rows in item
+ * order: the network is the one a one-process run writes, for any N. progress is called on rank
+ * 0. With one process it is pk_connect_run. Returns on every rank: PK_OK or the error (rank 0:
+ * as pk_connect_run; a worker: PK_EIO when a message failed or rank 0 could not open the
+ * network). stats are rank 0's. */
+int pk_dist_connect_run(const pk_dist_info *info, const char *path, const pk_connect_opts *o,
+                        pk_connect_progress cb, void *ctx, pk_connect_stats *stats, pk_err *err);
 
 #ifdef __cplusplus
 }

@@ -53,9 +53,9 @@ typedef struct pk_network pk_network; /* opaque */
 /* Open the network of catalog `path` for writing (one writer: takes "<path>.lock"). A schema-1
  * catalog is upgraded first, safely: the file is copied, the new datasets are added to the copy
  * with room for cap_saddles rows and cap_coords doubles, and the copy is renamed over the file (a
- * kill leaves the old file or the new one, both valid). An existing network must have that much
- * room. NULL with err: PK_EINVAL (not room enough), PK_EFORMAT (not a catalog, damaged or
- * corrupted tables), PK_EIO, PK_ENOMEM. */
+ * kill leaves the old file or the new one, both valid). An existing network with less room is
+ * grown to that much the same way (its valid rows copied into larger tables of a copy). NULL
+ * with err: PK_EFORMAT (not a catalog, damaged or corrupted tables), PK_EIO, PK_ENOMEM. */
 pk_network *pk_network_open(const char *path, size_t cap_saddles, size_t cap_coords, pk_err *err);
 /* Open read-only; a schema-1 catalog gives an empty network (n_saddles 0, minima not done). */
 pk_network *pk_network_open_read(const char *path, pk_err *err);
@@ -73,6 +73,11 @@ int pk_network_read_coords(pk_network *n, size_t i, double *x, size_t n_dof, pk_
  * coords_offset is set here. Durable on return. PK_OK, PK_EINVAL (read-only, full, bad ids),
  * PK_EIO. */
 int pk_network_append(pk_network *n, const pk_saddle_rec *r, const double *x, pk_err *err);
+/* Make room for more_saddles rows and more_coords doubles after the committed ones, growing the
+ * tables on a copy renamed into place when they are too small (as pk_network_open; then with room
+ * for twice as many). PK_OK, PK_EINVAL (read-only), PK_EIO (the handle is then read-only),
+ * PK_ENOMEM. */
+int pk_network_reserve(pk_network *n, size_t more_saddles, size_t more_coords, pk_err *err);
 /* Store the ln prod of minimum j (durable on return). */
 int pk_network_set_minimum(pk_network *n, size_t j, const pk_minimum_rec *r, pk_err *err);
 

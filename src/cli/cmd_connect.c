@@ -1,16 +1,23 @@
-/* pucker connect: the saddles of the single spin flips of every minimum of a catalog, stored in
- * the catalog's network (connect.h, network.h; docs/landscape.md "Networks"). */
+/* pucker connect: the saddles of the moves (single flips, pairs, rows) of every minimum of a
+ * catalog, stored in the catalog's network (connect.h, network.h; docs/landscape.md "Networks"). */
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
+
+#include <signal.h>
+#include <stdio.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "pucker/connect.h"
+#include "pucker/distributed.h"
 
 static const cli_spec connect_help = {
     .before =
         "usage: pucker connect CAT.h5 [options]\n\n"
-        "For every minimum of the catalog and each of its symmetry-inequivalent single spin\n"
-        "flips, search the index-1 saddle by min-mode following (as pucker saddle), prove it,\n"
+        "For every minimum of the catalog and each of its symmetry-inequivalent moves (single\n"
+        "spin flips; with --moves also pairs and rows of spins: domain-wall moves), search the\n"
+        "index-1 saddle by min-mode following (as pucker saddle), prove it,\n"
         "descend to the two minima it joins, identify them with catalog minima, and store one\n"
         "row per search in the catalog (schema 3: /saddles, docs/catalog.md). A schema-1/2\n"
         "catalog is upgraded in place first (on a copy renamed into place). Each row is on\n"
@@ -28,23 +35,98 @@ typedef struct {
     double t0;
 } progress;
 
+/* Was option `name` of the table given? */
+static int table_given(const cli_opt *t, const char *name)
+{
+    for (; t->kind != CLI_END; t++)
+        if (t->name && strcmp(t->name, name) == 0)
+            return t->n_given > 0;
+    return 0;
+}
+
 static void on_row(void *ctx, size_t done, size_t total, const pk_saddle_rec *r)
 {
     progress *p = ctx;
     if (p->quiet)
         return;
-    double rate, eta;
-    cli_rate(p->t0, done, total, &rate, &eta);
+    double rate, eta = 0.0;
+    if (total)
+        cli_rate(p->t0, done, total, &rate, &eta);
+    char mv[64];
+    pk_move_format(r->move, mv, sizeof mv);
     if (r->status == 0)
         cli_info(p->cmd,
-                 "[%zu/%zu] minimum %lld flip %lld: saddle E %.12g, joins %lld and %lld, barriers "
+                 "[%zu/%zu] minimum %lld %s: saddle E %.12g, joins %lld and %lld, barriers "
                  "%.6g / %.6g (ETA %.0f s)",
-                 done, total, (long long)r->minimum_from, (long long)r->move, r->energy,
-                 (long long)r->min_a, (long long)r->min_b, r->barrier_a, r->barrier_b, eta);
+                 done, total, (long long)r->minimum_from, mv, r->energy, (long long)r->min_a,
+                 (long long)r->min_b, r->barrier_a, r->barrier_b, eta);
     else
-        cli_info(p->cmd, "[%zu/%zu] minimum %lld flip %lld: %s (ETA %.0f s)", done, total,
-                 (long long)r->minimum_from, (long long)r->move,
+        cli_info(p->cmd, "[%zu/%zu] minimum %lld %s: %s (ETA %.0f s)", done, total,
+                 (long long)r->minimum_from, mv,
                  pk_landscape_status_name((pk_landscape_status)r->status), eta);
+}
+
+/* -- an MPI job ended from outside -- */
+
+/* When a rank dies, mpirun ends the others with SIGTERM: the writer says where the run stands
+ * before it goes (every row it committed is on disk: like a kill, a run started again goes on). */
+static char term_msg[768];
+
+static void on_term(int sig)
+{
+    (void)sig;
+    ssize_t w = write(2, term_msg, strlen(term_msg));
+    (void)w;
+    _exit(1);
+}
+
+static void catch_job_end(const char *path)
+{
+    snprintf(term_msg, sizeof term_msg,
+             "pucker connect: error: the MPI job is being ended (a rank died or the job was "
+             "cancelled); every committed row is in %.400s: run the same command again to "
+             "complete it\n",
+             path);
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_term;
+    sigaction(SIGTERM, &sa, NULL);
+}
+
+/* The moves over the ranks of an MPI job (or in this process). */
+static int run_moves(const char *cmd, const char *path, const pk_connect_opts *o, int quiet)
+{
+    /* under mpirun (Open MPI's or Slurm's launcher variables), the job's ranks share the run */
+    int use_mpi = getenv("OMPI_COMM_WORLD_SIZE") || getenv("PMIX_RANK") || getenv("PMI_RANK");
+    pk_dist_info dist;
+    pk_err err = {0, ""};
+    if (pk_dist_init(use_mpi, NULL, NULL, &dist, &err) != PK_OK) {
+        cli_error(cmd, "%s", err.msg);
+        return CLI_FAILED;
+    }
+    if (dist.size > 1 && dist.rank == 0)
+        catch_job_end(path);
+    progress p = {cmd, quiet || dist.rank != 0, cli_wall()};
+    pk_connect_stats st;
+    int lr = pk_dist_connect_run(&dist, path, o, on_row, &p, &st, &err);
+    int rc = CLI_OK;
+    if (lr != PK_OK) {
+        if (dist.rank == 0)
+            cli_error(cmd, "%s", err.msg);
+        else {
+            cli_error(cmd, "rank %d: %s", dist.rank, err.msg);
+            pk_dist_abort(&dist, 1); /* rank 0 would wait for this rank's result */
+        }
+        rc = lr == PK_EINVAL || lr == PK_EFORMAT ? CLI_USAGE : CLI_FAILED;
+    } else if (dist.rank == 0)
+        printf("%s: %zu moves, %zu stored before, %zu searched now (%zu proved saddles, %zu "
+               "sides outside the catalog), %.1f s\n",
+               path, st.n_items, st.n_done, st.n_searched, st.n_saddles, st.n_unmatched,
+               st.seconds);
+    if (dist.size > 1 && dist.rank == 0 && !quiet)
+        cli_info(cmd, "%d ranks (1 writer, %d searching)", dist.size, dist.size - 1);
+    pk_dist_finalize(&dist);
+    return rc;
 }
 
 int cmd_connect(int argc, char **argv)
@@ -52,18 +134,30 @@ int cmd_connect(int argc, char **argv)
     const char *cmd = "connect";
     pk_connect_opts o = pk_connect_opts_default();
     int quiet = 0, first = 0;
-    long max_searches = 0;
+    long max_searches = 0, max_imp = 0, between[2] = {0, 0}, max_bands = 8;
+    const char *moves = "single";
     cli_opt table[] = {
         {.kind = CLI_SECTION, .help = "Moves and searches:"},
+        {"moves", CLI_STRING, CLI_DEST(moves), .arg = "LIST",
+         .help = "the moves searched: single, pair (two neighbouring spins), row (a row of\n"
+                 "spins along a superlattice direction), comma-separated (default single)"},
         CLI_ON("rerun-failures", o.rerun_failures,
                "search again the moves whose stored search failed"),
         {"max-searches", CLI_INT, CLI_DEST(max_searches), CLI_CLOSED, CLI_CLOSED, 0, 1e9,
          .arg = "N", .help = "stop after N new searches (0 = all; default 0)"},
+        {"max-impurities", CLI_INT, CLI_DEST(max_imp), CLI_CLOSED, CLI_CLOSED, 0, 1e6, .arg = "M",
+         .help = "only the minima with at most M impurities per cell (0 = all; default 0)"},
         {"max-evals", CLI_INT, CLI_DEST(o.saddle.max_evals), CLI_CLOSED, CLI_CLOSED, 1,
          2000000000.0, .arg = "N",
          .help = "evaluation budget of each mode following (default 20000)"},
         {"threads", CLI_INT, CLI_DEST(o.saddle.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
          .help = "threads per energy evaluation (1..64; the same rows)"},
+        {.kind = CLI_SECTION, .help = "Between two minima:"},
+        {"between", CLI_LIST, CLI_DEST(between), .set = 2, .arg = "I,J",
+         .help = "connect minima I and J by climbing-image NEB, recursively through the minima\n"
+                 "found between them (the moves above are not searched)"},
+        {"max-bands", CLI_INT, CLI_DEST(max_bands), CLI_CLOSED, CLI_CLOSED, 1, 1000, .arg = "N",
+         .help = "budget of --between: bands in all (default 8)"},
         CLI_ON("quiet", quiet, "no progress lines on stderr"),
         {0},
     };
@@ -71,19 +165,36 @@ int cmd_connect(int argc, char **argv)
     if (rc != CLI_OK)
         return cli_exit_code(rc);
     const char *path = argv[first];
+    pk_err err = {0, ""};
+    if (pk_move_parse_kinds(moves, &o.moves, &err) != PK_OK) {
+        cli_error(cmd, "%s", err.msg);
+        return CLI_USAGE;
+    }
     if ((rc = cli_catalog_probe(cmd, path)) != CLI_OK)
         return rc;
-    o.max_searches = (size_t)max_searches;
-    progress p = {cmd, quiet, cli_wall()};
-    pk_connect_stats st;
-    pk_err err = {0, ""};
-    int lr = pk_connect_run(path, &o, on_row, &p, &st, &err);
-    if (lr != PK_OK) {
-        cli_error(cmd, "%s", err.msg);
-        return lr == PK_EINVAL || lr == PK_EFORMAT ? CLI_USAGE : CLI_FAILED;
+    if (table_given(table, "between")) {
+        if (between[0] < 0 || between[1] < 0) {
+            cli_error(cmd, "--between %ld,%ld: minimum ids are >= 0", between[0], between[1]);
+            return CLI_USAGE;
+        }
+        pk_connect_between_opts bo = pk_connect_between_opts_default();
+        bo.max_bands = (int)max_bands;
+        bo.neb.threads = bo.saddle.threads = o.saddle.threads;
+        progress p = {cmd, quiet, cli_wall()};
+        pk_connect_between_stats bs;
+        int lr = pk_connect_between(path, (size_t)between[0], (size_t)between[1], &bo, on_row, &p,
+                                    &bs, &err);
+        if (lr != PK_OK) {
+            cli_error(cmd, "%s", err.msg);
+            return lr == PK_EINVAL || lr == PK_EFORMAT ? CLI_USAGE : CLI_FAILED;
+        }
+        printf("%s: minima %ld and %ld %s: %zu bands, %zu rows (%zu stored before), %zu proved "
+               "saddles, %zu minima between them (%zu outside the catalog), %.1f s\n",
+               path, between[0], between[1], bs.joined ? "joined" : "NOT joined", bs.n_bands,
+               bs.n_rows, bs.n_done, bs.n_saddles, bs.n_minima_found, bs.n_unmatched, bs.seconds);
+        return bs.joined ? CLI_OK : CLI_FAILED;
     }
-    printf("%s: %zu moves, %zu stored before, %zu searched now (%zu proved saddles, %zu sides "
-           "outside the catalog), %.1f s\n",
-           path, st.n_items, st.n_done, st.n_searched, st.n_saddles, st.n_unmatched, st.seconds);
-    return CLI_OK;
+    o.max_searches = (size_t)max_searches;
+    o.max_impurities = (size_t)max_imp;
+    return run_moves(cmd, path, &o, quiet);
 }

@@ -13,6 +13,7 @@
 #include <time.h>
 
 #include "explorer/explore_internal.h"
+#include "landscape/connect_internal.h"
 #include "util/threads_internal.h"
 
 #ifdef PUCKER_MPI
@@ -604,6 +605,217 @@ int pk_dist_explore_run(const pk_dist_info *info, const pk_explore_opts *o,
     }
     return pk_err_set(err, PK_EINVAL, "rank 0 needs the catalog");
 #else
+    return pk_err_set(err, PK_EINVAL, "pucker was built without MPI (make MPI=0)");
+#endif
+}
+
+#ifdef PUCKER_MPI
+
+/* -- pucker connect over MPI: rank 0 commits the rows in item order, the others search -- */
+
+enum { TAG_CTASK = 21, TAG_CRESULT = 22 };
+
+/* One search result as one message: the item, the row (a plain struct: the ranks run one build
+ * of pucker), the start's proof, the unmatched count and the saddle's coordinates. */
+static void cpack(wbuf *b, int64_t item, const pk_connect_found *f)
+{
+    put_i64(b, item);
+    put(b, &f->row, sizeof f->row);
+    put_i64(b, f->has_start);
+    put(b, &f->start, sizeof f->start);
+    put_i64(b, f->n_unmatched);
+    put_doubles(b, f->x, f->x ? (size_t)f->row.n_dof : 0);
+}
+
+static int cunpack(rbuf *b, const pk_connect_job *job, size_t item, pk_connect_found *f)
+{
+    memset(f, 0, sizeof *f);
+    get(b, &f->row, sizeof f->row);
+    f->has_start = (int)get_i64(b);
+    get(b, &f->start, sizeof f->start);
+    f->n_unmatched = (int)get_i64(b);
+    size_t n = 0;
+    f->x = get_doubles(b, &n);
+    if (b->bad || (f->x && (n != (size_t)f->row.n_dof || n != pk_connect_job_n_dof(job, item))) ||
+        (!f->x && f->row.n_dof != 0)) {
+        pk_connect_found_free(f);
+        return -1;
+    }
+    return 0;
+}
+
+static int cworker(pk_connect_job *job, pk_err *err)
+{
+    wbuf b = {NULL, 0, 0, 0};
+    int rc = PK_OK;
+    while (rc == PK_OK) {
+        int arrived = 0;
+        MPI_Iprobe(0, TAG_CTASK, MPI_COMM_WORLD, &arrived, MPI_STATUS_IGNORE);
+        if (!arrived) {
+            struct timespec ts = {0, 1000000}; /* poll: an idle rank leaves its core */
+            nanosleep(&ts, NULL);
+            continue;
+        }
+        int64_t item = -1;
+        if (MPI_Recv(&item, 1, MPI_INT64_T, 0, TAG_CTASK, MPI_COMM_WORLD, MPI_STATUS_IGNORE) !=
+            MPI_SUCCESS) {
+            rc = pk_err_set(err, PK_EIO, "worker: cannot receive a task from rank 0");
+            break;
+        }
+        if (item < 0)
+            break;
+        if ((uint64_t)item >= pk_connect_job_n_items(job)) {
+            rc = pk_err_set(err, PK_EIO, "worker: task for item %lld of %zu", (long long)item,
+                            pk_connect_job_n_items(job));
+            break;
+        }
+        pk_connect_found f;
+        rc = pk_connect_job_search(job, (size_t)item, &f, err);
+        if (rc != PK_OK)
+            break;
+        b.len = 0;
+        cpack(&b, item, &f);
+        pk_connect_found_free(&f);
+        if (b.oom)
+            rc = pk_err_set(err, PK_ENOMEM, "worker: out of memory packing a result");
+        else if (MPI_Send(b.p, (int)b.len, MPI_BYTE, 0, TAG_CRESULT, MPI_COMM_WORLD) != MPI_SUCCESS)
+            rc = pk_err_set(err, PK_EIO, "worker: cannot send a result to rank 0");
+    }
+    free(b.p);
+    return rc;
+}
+
+static int cwriter(const pk_dist_info *info, pk_connect_job *job, const size_t *pending,
+                   size_t n_pending, pk_connect_progress cb, void *ctx, pk_err *err)
+{
+    int n_workers = info->size - 1, rc = PK_OK, failed = 0;
+    pk_connect_found *slots = calloc(n_pending + 1, sizeof *slots);
+    char *ready = calloc(n_pending + 1, 1);
+    int *busy = calloc((size_t)info->size, sizeof *busy);
+    unsigned char *msg = NULL;
+    size_t msg_cap = 0;
+    if (!slots || !ready || !busy) {
+        rc = pk_err_set(err, PK_ENOMEM, "out of memory for the search queue");
+        failed = 1;
+    }
+    /* searches differ ~10x in cost: results may lead the oldest uncommitted one by this many */
+    size_t window = 16 * (size_t)n_workers + 16, next = 0, commit = 0, outstanding = 0;
+    while (1) {
+        for (int w = 1; w < info->size && !failed; w++)
+            if (!busy[w] && next < n_pending && next < commit + window) {
+                int64_t item = (int64_t)pending[next];
+                MPI_Send(&item, 1, MPI_INT64_T, w, TAG_CTASK, MPI_COMM_WORLD);
+                busy[w] = 1;
+                next++;
+                outstanding++;
+            }
+        while (!failed && commit < n_pending && ready[commit]) {
+            int crc = pk_connect_job_commit(job, pending[commit], &slots[commit], cb, ctx, err);
+            pk_connect_found_free(&slots[commit]);
+            if (crc != PK_OK) {
+                rc = crc;
+                failed = 1;
+                break;
+            }
+            commit++;
+        }
+        if (outstanding == 0 && (failed || commit >= n_pending))
+            break;
+        if (outstanding == 0)
+            continue;
+        MPI_Status ms;
+        int arrived = 0, count = 0;
+        while (!arrived) {
+            MPI_Iprobe(MPI_ANY_SOURCE, TAG_CRESULT, MPI_COMM_WORLD, &arrived, &ms);
+            if (!arrived) {
+                struct timespec ts = {0, 1000000};
+                nanosleep(&ts, NULL);
+            }
+        }
+        MPI_Get_count(&ms, MPI_BYTE, &count);
+        if ((size_t)count > msg_cap) {
+            unsigned char *q = realloc(msg, (size_t)count);
+            if (!q) {
+                pk_err_set(err, PK_ENOMEM, "out of memory receiving a result");
+                pk_dist_abort(info, 1);
+                rc = PK_ENOMEM;
+                break;
+            }
+            msg = q;
+            msg_cap = (size_t)count;
+        }
+        MPI_Recv(msg, count, MPI_BYTE, ms.MPI_SOURCE, TAG_CRESULT, MPI_COMM_WORLD,
+                 MPI_STATUS_IGNORE);
+        outstanding--;
+        busy[ms.MPI_SOURCE] = 0;
+        if (failed)
+            continue;
+        rbuf b = {msg, (size_t)count, 0, 0};
+        int64_t item = get_i64(&b);
+        /* the slot of that item: its place in the pending list (handed out in order) */
+        size_t k = commit;
+        while (k < next && (int64_t)pending[k] != item)
+            k++;
+        if (b.bad || k >= next || ready[k] || cunpack(&b, job, pending[k], &slots[k]) != 0) {
+            rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result", ms.MPI_SOURCE);
+            failed = 1;
+            continue;
+        }
+        ready[k] = 1;
+    }
+    for (int w = 1; w < info->size; w++) {
+        int64_t stop = -1;
+        MPI_Send(&stop, 1, MPI_INT64_T, w, TAG_CTASK, MPI_COMM_WORLD);
+    }
+    for (size_t k = 0; slots && k < n_pending; k++)
+        pk_connect_found_free(&slots[k]);
+    free(slots);
+    free(ready);
+    free(busy);
+    free(msg);
+    return rc;
+}
+
+#endif /* PUCKER_MPI */
+
+int pk_dist_connect_run(const pk_dist_info *info, const char *path, const pk_connect_opts *o,
+                        pk_connect_progress cb, void *ctx, pk_connect_stats *stats, pk_err *err)
+{
+    if (!info || !info->active || info->size <= 1)
+        return pk_connect_run(path, o, cb, ctx, stats, err);
+#ifdef PUCKER_MPI
+    if (stats)
+        memset(stats, 0, sizeof *stats);
+    /* every rank reads the catalog; then (all have read it) rank 0 opens the network */
+    pk_connect_job *job = pk_connect_job_create(path, o, err);
+    int bad = job == NULL, any_bad = 0;
+    MPI_Allreduce(&bad, &any_bad, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    int rc = PK_OK;
+    const size_t *pending = NULL;
+    size_t n_pending = 0;
+    if (any_bad)
+        rc = bad ? (err && err->code ? err->code : PK_ENOMEM)
+                 : pk_err_set(err, PK_EIO, "another rank could not read the catalog");
+    else if (info->rank == 0)
+        rc = pk_connect_job_open(job, &pending, &n_pending, err);
+    int go = pk_dist_agree(info, any_bad ? 1 : rc != PK_OK);
+    if (!any_bad && go && info->rank != 0)
+        rc = pk_err_set(err, PK_EIO, "rank 0 could not open the network");
+    /* OpenBLAS keeps its thread count (unlike enumerate's ranks): the last bits of a search
+     * depend on it (max |grad| ~1e-15 measured), and a one-process connect uses the default */
+    if (rc == PK_OK)
+        rc = info->rank == 0 ? cwriter(info, job, pending, n_pending, cb, ctx, err)
+                             : cworker(job, err);
+    if (job && stats && info->rank == 0)
+        *stats = pk_connect_job_stats(job);
+    pk_connect_job_destroy(job);
+    return rc;
+#else
+    (void)cb;
+    (void)ctx;
+    (void)path;
+    (void)o;
+    (void)stats;
     return pk_err_set(err, PK_EINVAL, "pucker was built without MPI (make MPI=0)");
 #endif
 }

@@ -3,7 +3,8 @@
  * minimum) and /network_committed (rows and doubles valid). The same durable protocol as the
  * records: the tables are contiguous with their room reserved when they are created, a row and
  * its coordinates are written into that room and flushed, and only then the two committed counts
- * (one aligned 16-byte write). The upgrade from schema 1 or 2 works on a copy renamed into place. */
+ * (one aligned 16-byte write). The upgrade from schema 1 or 2 works on a copy renamed into place.
+ */
 #include <math.h>
 #include <sys/file.h>
 #include <sys/stat.h>
@@ -251,6 +252,9 @@ static int upgrade(pk_network *n, size_t n_min, size_t cap_sad, size_t cap_coord
 
 /* -- reading and checking the tables -- */
 
+static int load(pk_network *n, pk_err *err);
+static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, pk_err *err);
+
 /* The length of the 1-D dataset name (any type): 0, or -1 when missing or not 1-D. */
 static int dims1(hid_t f, const char *name, hsize_t *len)
 {
@@ -427,10 +431,8 @@ pk_network *pk_network_open(const char *path, size_t cap_saddles, size_t cap_coo
                          : load(n, err);
     }
     if (rc == PK_OK && (n->cap_sad < cap_saddles || n->cap_coords < cap_coords))
-        rc = pk_err_set(err, PK_EINVAL,
-                        "'%s' has room for %zu saddles and %zu coordinates, %zu and %zu are "
-                        "needed: these moves do not fit the network it holds",
-                        path, n->cap_sad, n->cap_coords, cap_saddles, cap_coords);
+        rc = grow(n, cap_saddles > n->cap_sad ? cap_saddles : n->cap_sad,
+                  cap_coords > n->cap_coords ? cap_coords : n->cap_coords, err);
     pk_h5_quiet_end(q);
     if (rc != PK_OK) {
         pk_network_close(n);
@@ -438,6 +440,77 @@ pk_network *pk_network_open(const char *path, size_t cap_saddles, size_t cap_coo
     }
     n->writable = 1;
     return n;
+}
+
+/* -- growing the tables: on a copy, renamed into place -- */
+
+/* Give the network of open writer n room for cap_sad rows and cap_coords doubles (more than it
+ * has): the valid rows and coordinates are copied into new, larger datasets of a copy of the file
+ * (the old datasets are unlinked there), which is fsync'ed and renamed over the file; a kill
+ * leaves the old file or the new one, both valid. The lock is kept; n is reopened on the file. */
+static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, pk_err *err)
+{
+    char why[WHY_LEN] = "";
+    size_t n_sad = n->n_sad, n_coords = n->n_coords;
+    pk_saddle_rec *rows = malloc((n_sad ? n_sad : 1) * sizeof *rows);
+    double *xc = malloc((n_coords ? n_coords : 1) * sizeof *xc);
+    if (!rows || !xc) {
+        free(rows);
+        free(xc);
+        return pk_err_set(err, PK_ENOMEM, "out of memory growing the network of '%s'", n->path);
+    }
+    memcpy(rows, n->rows, n_sad * sizeof *rows);
+    int ok = n_coords == 0 ||
+             pk_cat_read_rows(n->d_coords, H5T_NATIVE_DOUBLE, 0, n_coords, xc, why) == 0;
+    close_h5(n);
+    if (ok && copy_file(n->path, n->tmp_path, why, sizeof why) != 0)
+        ok = 0;
+    hid_t f = -1;
+    if (ok) {
+        hid_t fapl = pk_cat_file_access_plist();
+        f = fapl >= 0 ? H5Fopen(n->tmp_path, H5F_ACC_RDWR, fapl) : -1;
+        if (fapl >= 0)
+            H5Pclose(fapl);
+        ok = f >= 0 && H5Ldelete(f, "/saddles", H5P_DEFAULT) >= 0 &&
+             H5Ldelete(f, "/saddle_coords", H5P_DEFAULT) >= 0;
+    }
+    hid_t ts = saddle_type();
+    hid_t ds = ok ? reserve(f, "/saddles", ts, cap_sad) : -1;
+    hid_t dc = ok ? reserve(f, "/saddle_coords", H5T_NATIVE_DOUBLE, cap_coords) : -1;
+    hid_t dk = ok ? H5Dopen2(f, "/network_committed", H5P_DEFAULT) : -1;
+    ok = ok && ds >= 0 && dc >= 0 && dk >= 0 &&
+         (n_sad == 0 || pk_cat_write_rows(ds, ts, 0, n_sad, rows, why) == 0) &&
+         (n_coords == 0 || pk_cat_write_rows(dc, H5T_NATIVE_DOUBLE, 0, n_coords, xc, why) == 0);
+    if (!ok && !why[0])
+        pk_cat_why_h5(why);
+    hid_t ids[] = {ds, dc, dk, ts};
+    for (size_t i = 0; i < 4; i++)
+        if (ids[i] >= 0)
+            H5Idec_ref(ids[i]);
+    if (f >= 0 && H5Fclose(f) < 0)
+        ok = 0;
+    free(rows);
+    free(xc);
+    if (ok) {
+        int fd = open(n->tmp_path, O_RDONLY | O_CLOEXEC);
+        ok = fd >= 0 && fsync(fd) == 0;
+        if (fd >= 0)
+            close(fd);
+    }
+    if (!ok || rename(n->tmp_path, n->path) != 0) {
+        unlink(n->tmp_path);
+        pk_err_set(err, PK_EIO, "cannot grow the network of '%s' to %zu saddles: %s", n->path,
+                   cap_sad, why[0] ? why : strerror(errno));
+    } else
+        pk_sync_dir_of(n->path);
+    /* reopen the file (the old one if the rename failed) */
+    hid_t fapl = pk_cat_file_access_plist();
+    n->file = fapl >= 0 ? H5Fopen(n->path, H5F_ACC_RDWR, fapl) : -1;
+    if (fapl >= 0)
+        H5Pclose(fapl);
+    int rc = n->file < 0 ? pk_err_set(err, PK_EIO, "cannot reopen '%s' for writing", n->path)
+                         : load(n, err);
+    return ok ? rc : PK_EIO;
 }
 
 /* -- accessors -- */
@@ -534,6 +607,26 @@ int pk_network_append(pk_network *n, const pk_saddle_rec *r, const double *x, pk
     n->rows[n->n_sad++] = row;
     n->n_coords += (size_t)row.n_dof;
     return PK_OK;
+}
+
+int pk_network_reserve(pk_network *n, size_t more_saddles, size_t more_coords, pk_err *err)
+{
+    if (!n || !n->writable)
+        return pk_err_set(err, PK_EINVAL, "the network is not open for writing");
+    if (more_saddles > SIZE_MAX / 2 - n->n_sad || more_coords > SIZE_MAX / 2 - n->n_coords)
+        return pk_err_set(err, PK_EINVAL, "network room of %zu saddles is too large", more_saddles);
+    size_t need_s = n->n_sad + more_saddles, need_c = n->n_coords + more_coords;
+    if (need_s <= n->cap_sad && need_c <= n->cap_coords)
+        return PK_OK;
+    /* room for the rows asked for, and as many again (one re-run of their failures) */
+    size_t cap_s = n->n_sad + 2 * more_saddles, cap_c = n->n_coords + 2 * more_coords;
+    pk_h5_quiet_state q = pk_h5_quiet_begin();
+    int rc = grow(n, cap_s > n->cap_sad ? cap_s : n->cap_sad,
+                  cap_c > n->cap_coords ? cap_c : n->cap_coords, err);
+    pk_h5_quiet_end(q);
+    if (rc != PK_OK)
+        n->writable = 0; /* the handle may hold no open file now */
+    return rc;
 }
 
 int pk_network_set_minimum(pk_network *n, size_t j, const pk_minimum_rec *r, pk_err *err)
