@@ -397,8 +397,7 @@ static void assert_same_network(const char *pa, const char *pb)
 
 /* mpirun -np 1, 2, 3 pucker connect (single flips and pairs) on the (2,2) array at gamma 40 with
  * <= 3 impurities per cell: the /saddles table, coordinates and /minima_ln_prod equal the
- * one-process run's bit for bit (connect's ranks keep OpenBLAS's default thread count, as the
- * one-process run does). */
+ * one-process run's bit for bit (connect runs OpenBLAS on one thread in every process). */
 static void test_mpi_connect(void **state)
 {
     (void)state;

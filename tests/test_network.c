@@ -164,8 +164,9 @@ static void test_move_codes(void **state)
         const char *text;
     } cases[] = {{PK_MOVE_SINGLE, 0, 5, "flip 5"},
                  {PK_MOVE_PAIR, 3, 17, "pair 3,17"},
-                 {PK_MOVE_ROW, 2, 1048575, "row 1048575 dir 2"}};
-    for (size_t i = 0; i < 3; i++) {
+                 {PK_MOVE_ROW, 2, 1048575, "row 1048575 dir 2"},
+                 {PK_MOVE_PATH, 5, 0, "path to 5 band 0"}};
+    for (size_t i = 0; i < 4; i++) {
         int64_t m = pk_move_encode(cases[i].kind, cases[i].a, cases[i].b);
         pk_move_kind k;
         int64_t a, b;
@@ -179,10 +180,10 @@ static void test_move_codes(void **state)
     }
     /* a single flip is the impurity number itself (the schema-3 rows before pairs and rows) */
     assert_int_equal(pk_move_encode(PK_MOVE_SINGLE, 0, 7), 7);
-    /* kind 3 is not a move; nor is a negative code */
+    /* kind 4 is not a move; nor is a negative code */
     pk_move_kind k;
     int64_t a, b;
-    assert_int_equal(pk_move_decode(INT64_C(3) << 40, &k, &a, &b, &err), PK_EINVAL);
+    assert_int_equal(pk_move_decode(INT64_C(4) << 40, &k, &a, &b, &err), PK_EINVAL);
     assert_int_equal(pk_move_decode(-1, &k, &a, &b, &err), PK_EINVAL);
     unsigned mask = 0;
     assert_int_equal(pk_move_parse_kinds("row,single", &mask, &err), PK_OK);
@@ -483,9 +484,9 @@ static void test_between(void **state)
     assert_true(reach[jj]);
     assert_true(used_m);
     pk_network_close(n);
-    check_saddles(b4);
     /* the second method: min-mode following from every single flip of the catalog */
     sh("connect %s --quiet%s", b4, "");
+    check_saddles(b4); /* every minimum has its ln prod now (the single flips prove them) */
     n = open_net(b4);
     for (size_t i = 0; i < n_path; i++) {
         pk_saddle_rec r;

@@ -801,11 +801,13 @@ int pk_dist_connect_run(const pk_dist_info *info, const char *path, const pk_con
     int go = pk_dist_agree(info, any_bad ? 1 : rc != PK_OK);
     if (!any_bad && go && info->rank != 0)
         rc = pk_err_set(err, PK_EIO, "rank 0 could not open the network");
-    /* OpenBLAS keeps its thread count (unlike enumerate's ranks): the last bits of a search
-     * depend on it (max |grad| ~1e-15 measured), and a one-process connect uses the default */
-    if (rc == PK_OK)
+    /* OpenBLAS on one thread, as pk_connect_run sets it: the same bits on every rank */
+    if (rc == PK_OK) {
+        int blas_before = pk_blas_threads_set(1);
         rc = info->rank == 0 ? cwriter(info, job, pending, n_pending, cb, ctx, err)
                              : cworker(job, err);
+        pk_blas_threads_set(blas_before);
+    }
     if (job && stats && info->rank == 0)
         *stats = pk_connect_job_stats(job);
     pk_connect_job_destroy(job);

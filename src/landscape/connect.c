@@ -16,6 +16,7 @@
 #include "pucker/relax.h"
 #include "pucker/spins.h"
 #include "pucker/supercell.h"
+#include "util/threads_internal.h"
 
 /* -- the encoding of moves (connect.h) -- */
 
@@ -634,6 +635,11 @@ int pk_connect_run(const char *path, const pk_connect_opts *o, pk_connect_progre
     const size_t *pending = NULL;
     size_t n_pending = 0;
     int rc = pk_connect_job_open(job, &pending, &n_pending, err);
+    /* OpenBLAS (under CHOLMOD) on one thread, the caller's setting restored: the last bits of a
+     * search depend on its thread count (max |grad| ~1e-15), which the default makes depend on
+     * the cores a process may use (mpirun binds ranks to cores); so the rows are the same bits in
+     * any process, as on the ranks of pk_dist_connect_run */
+    int blas_before = pk_blas_threads_set(1);
     for (size_t k = 0; rc == PK_OK && k < n_pending; k++) {
         pk_connect_found f;
         rc = pk_connect_job_search(job, pending[k], &f, err);
@@ -641,6 +647,7 @@ int pk_connect_run(const char *path, const pk_connect_opts *o, pk_connect_progre
             rc = pk_connect_job_commit(job, pending[k], &f, cb, ctx, err);
         pk_connect_found_free(&f);
     }
+    pk_blas_threads_set(blas_before);
     pk_connect_stats st = job->st;
     pk_connect_job_destroy(job);
     st.seconds = now() - t0;

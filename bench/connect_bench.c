@@ -1,0 +1,120 @@
+/* pucker connect on the committed (4,4) catalog at gamma 20, M <= 8 (108 minima, 413 single
+ * flips): saddles per second on 1 and 2 threads per evaluation, over a sample of the searches
+ * spread evenly over the work list (every k-th item: the list runs from one-impurity cells to
+ * eight-impurity ones, so its head alone is cheap), and the cost of connecting the catalog
+ * against the cost per minimum of its enumeration (the wall seconds its records store). The
+ * catalog is copied: the committed one is never written. Usage: connect_bench [--searches N]
+ * (default 12 per thread count). Issue 14 target: a connected catalog costs <= 20x its
+ * enumeration. docs/performance.md. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "bench_util.h"
+#include "landscape/connect_internal.h"
+
+#define CATALOG "catalog/tri_4_4_g20_enum.h5"
+
+static int copy_file(const char *from, const char *to)
+{
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", from, to);
+    return system(cmd);
+}
+
+int main(int argc, char **argv)
+{
+    size_t n_sample = 12;
+    for (int i = 1; i < argc; i++)
+        if (strcmp(argv[i], "--searches") == 0 && i + 1 < argc)
+            n_sample = (size_t)strtoul(argv[++i], NULL, 10);
+    if (n_sample == 0)
+        n_sample = 1;
+    if (access(CATALOG, R_OK) != 0) {
+        printf("(%s not found: run from the source tree)\n", CATALOG);
+        return 0;
+    }
+    /* -- the enumeration's cost per minimum, from its records -- */
+    pk_err err = {0, ""};
+    pk_catalog *c = pk_catalog_open_read(CATALOG, &err);
+    if (!c) {
+        fprintf(stderr, "connect_bench: %s\n", err.msg);
+        return 1;
+    }
+    double enum_seconds = 0.0;
+    size_t n_rec = pk_catalog_n_records(c), n_min = pk_catalog_n_minima(c);
+    for (size_t r = 0; r < n_rec; r++) {
+        pk_catalog_entry e;
+        if (pk_catalog_get_record(c, r, &e, &err) == PK_OK)
+            enum_seconds += e.seconds;
+    }
+    pk_catalog_destroy(c);
+    double enum_per_min = enum_seconds / (double)(n_min ? n_min : 1);
+    printf("catalog %s: %zu minima from %zu records; enumeration %.1f s of record wall time, "
+           "%.3f s per minimum\n\n",
+           CATALOG, n_min, n_rec, enum_seconds, enum_per_min);
+    printf("| threads | searches | proved saddles | wall s | CPU s | saddles/s (wall) | CPU s per "
+           "search | moves per minimum | connect / enumerate per minimum | load |\n");
+    printf("|---|---|---|---|---|---|---|---|---|---|\n");
+    char dir[] = "/tmp/pucker_connect_bench_XXXXXX";
+    if (!mkdtemp(dir)) {
+        perror("mkdtemp");
+        return 1;
+    }
+    int status = 0;
+    for (int threads = 1; threads <= 2; threads++) {
+        char path[128];
+        snprintf(path, sizeof path, "%s/c%d.h5", dir, threads);
+        if (copy_file(CATALOG, path) != 0) {
+            status = 1;
+            break;
+        }
+        pk_connect_opts o = pk_connect_opts_default();
+        o.saddle.threads = threads;
+        pk_connect_job *job = pk_connect_job_create(path, &o, &err);
+        const size_t *pending = NULL;
+        size_t n_pending = 0;
+        if (!job || pk_connect_job_open(job, &pending, &n_pending, &err) != PK_OK) {
+            fprintf(stderr, "connect_bench: %s\n", err.msg);
+            pk_connect_job_destroy(job);
+            status = 1;
+            break;
+        }
+        size_t n_items = pk_connect_job_n_items(job), stride = n_pending / n_sample;
+        if (stride == 0)
+            stride = 1;
+        size_t n_done = 0, n_ok = 0;
+        double w0 = now(), c0 = cpu_now(), load = load_average();
+        for (size_t k = 0; k < n_pending && n_done < n_sample; k += stride) {
+            pk_connect_found f;
+            int rc = pk_connect_job_search(job, pending[k], &f, &err);
+            if (rc == PK_OK)
+                rc = pk_connect_job_commit(job, pending[k], &f, NULL, NULL, &err);
+            pk_connect_found_free(&f);
+            if (rc != PK_OK) {
+                fprintf(stderr, "connect_bench: %s\n", err.msg);
+                status = 1;
+                break;
+            }
+            n_done++;
+            n_ok += f.row.status == 0;
+        }
+        double wall = now() - w0, cpu = cpu_now() - c0;
+        double per_search = wall / (double)(n_done ? n_done : 1);
+        double moves_per_min = (double)n_items / (double)(n_min ? n_min : 1);
+        printf("| %d | %zu | %zu | %.1f | %.1f | %.3f | %.2f | %.2f | %.1fx | %.1f |\n", threads,
+               n_done, n_ok, wall, cpu, (double)n_done / wall, cpu / (double)(n_done ? n_done : 1),
+               moves_per_min, per_search * moves_per_min / enum_per_min, load);
+        pk_connect_job_destroy(job);
+        unlink(path);
+        char lock[160];
+        snprintf(lock, sizeof lock, "%s.lock", path);
+        unlink(lock);
+    }
+    rmdir(dir);
+    printf(
+        "\n(connect / enumerate: wall per search x moves per minimum over the enumeration's wall "
+        "per minimum; both are wall times on a shared machine, see the load column)\n");
+    return status;
+}
