@@ -61,8 +61,8 @@ int pk_dist_explore_run(const pk_dist_info *info, const pk_explore_opts *opts,
  * hands the pending searches out one at a time to free workers, and stores the rows in item
  * order: the network is the one a one-process run writes, for any N. progress is called on rank
  * 0. With one process it is pk_connect_run. Returns on every rank: PK_OK or the error (rank 0:
- * as pk_connect_run; a worker: PK_EIO when a message failed or rank 0 could not open the
- * network). stats are rank 0's. */
+ * as pk_connect_run; a worker: PK_EIO when a message failed, PK_OK when rank 0 could not open
+ * the network: rank 0 reports that). stats are rank 0's. */
 int pk_dist_connect_run(const pk_dist_info *info, const char *path, const pk_connect_opts *o,
                         pk_connect_progress cb, void *ctx, pk_connect_stats *stats, pk_err *err);
 

@@ -798,11 +798,11 @@ int pk_dist_connect_run(const pk_dist_info *info, const char *path, const pk_con
                  : pk_err_set(err, PK_EIO, "another rank could not read the catalog");
     else if (info->rank == 0)
         rc = pk_connect_job_open(job, &pending, &n_pending, err);
-    int go = pk_dist_agree(info, any_bad ? 1 : rc != PK_OK);
-    if (!any_bad && go && info->rank != 0)
-        rc = pk_err_set(err, PK_EIO, "rank 0 could not open the network");
+    int failed0 = pk_dist_agree(info, any_bad ? 1 : rc != PK_OK);
+    /* rank 0 could not open the network: it reports why (bad input: exit 2); the others stop */
+    int idle = !any_bad && failed0 && info->rank != 0;
     /* OpenBLAS on one thread, as pk_connect_run sets it: the same bits on every rank */
-    if (rc == PK_OK) {
+    if (rc == PK_OK && !idle) {
         int blas_before = pk_blas_threads_set(1);
         rc = info->rank == 0 ? cwriter(info, job, pending, n_pending, cb, ctx, err)
                              : cworker(job, err);
