@@ -24,6 +24,7 @@
 #include "pucker/cluster.h"
 #include "pucker/export.h"
 #include "pucker/fitdata.h"
+#include "pucker/freesheet.h"
 #include "pucker/network.h"
 #include "pucker/threshold.h"
 #include "testutil.h"
@@ -500,6 +501,31 @@ static void test_cluster_fit_small(void **state)
     assert_close(r.eci_err[1], sqrt(s2 * inv22), 1e-9, 0.0);
 }
 
+/* -- the free sheet's pucker counts -- */
+
+static void test_freesheet_flat_puckers(void **state)
+{
+    (void)state;
+    pk_impurities arr = {PK_IMP_ARRAY, 2, 2, 0, NULL};
+    pk_params p = {0.1, 1.0, 0.01};
+    pk_err err = {0, ""};
+    pk_freesheet *s = pk_freesheet_create(8, &arr, &p, &err);
+    if (!s)
+        fail_msg("pk_freesheet_create: %s", err.msg);
+    size_t nn = pk_freesheet_n_nodes(s), ni = pk_freesheet_n_impurities(s);
+    assert_true(ni > 1);
+    double *x = malloc(3 * nn * sizeof *x);
+    assert_non_null(x);
+    pk_freesheet_reference_state(s, x);
+    pk_freesheet_obs obs;
+    assert_int_equal(pk_freesheet_observe(s, x, &obs, &err), PK_OK);
+    assert_int_equal(obs.n_pucker_up, 0);
+    assert_int_equal(obs.n_pucker_down, 0);
+    assert_true(obs.pucker_min == 0.0 && obs.pucker_max == 0.0); /* exactly: z = 0 everywhere */
+    free(x);
+    pk_freesheet_destroy(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -509,6 +535,7 @@ int main(void)
         cmocka_unit_test(test_export_height_about_mean),
         cmocka_unit_test(test_candidates_own_cells),
         cmocka_unit_test(test_cluster_fit_small),
+        cmocka_unit_test(test_freesheet_flat_puckers),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
