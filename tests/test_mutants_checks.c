@@ -25,6 +25,7 @@
 #include "pucker/export.h"
 #include "pucker/fitdata.h"
 #include "pucker/freesheet.h"
+#include "pucker/hessian.h"
 #include "pucker/network.h"
 #include "pucker/threshold.h"
 #include "testutil.h"
@@ -526,6 +527,34 @@ static void test_freesheet_flat_puckers(void **state)
     pk_freesheet_destroy(s);
 }
 
+/* -- Newton's convergence flag -- */
+
+static void test_newton_converged_flag(void **state)
+{
+    (void)state;
+    pk_impurities one = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(3), one, 0.1, 1.0, 0.05);
+    double *x = tu_perturbed_state(m, 0.2, 0.02, 3);
+    pk_hessian *h = pk_hessian_create(m, NULL);
+    assert_non_null(h);
+    pk_newton_opts o = pk_newton_opts_default();
+    o.max_iter = 1;
+    pk_newton_result r;
+    pk_err err = {0, ""};
+    assert_int_equal(pk_hessian_newton(h, x, &o, &r, &err), PK_OK);
+    assert_true(r.max_grad > o.grad_tol);      /* the test data: one step does not get there */
+    assert_int_equal(r.stop, PK_STOP_MAXEVAL); /* max_iter spent */
+    assert_false(r.converged);
+    o.max_iter = 200;
+    o.grad_tol = 1e-10;
+    assert_int_equal(pk_hessian_newton(h, x, &o, &r, &err), PK_OK);
+    assert_true(r.converged);
+    assert_true(r.max_grad <= o.grad_tol);
+    pk_hessian_destroy(h);
+    free(x);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -536,6 +565,7 @@ int main(void)
         cmocka_unit_test(test_candidates_own_cells),
         cmocka_unit_test(test_cluster_fit_small),
         cmocka_unit_test(test_freesheet_flat_puckers),
+        cmocka_unit_test(test_newton_converged_flag),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
