@@ -502,6 +502,75 @@ static void test_cluster_fit_small(void **state)
     assert_close(r.eci_err[1], sqrt(s2 * inv22), 1e-9, 0.0);
 }
 
+/* LOO RMS of the fit of e on the orbits in subset (k of CF_NO + 1 columns of f3). */
+static double subset_cv(const double *f3, const double *e, const size_t *subset, size_t k)
+{
+    double fs[CF_N * 3];
+    for (int i = 0; i < CF_N; i++)
+        for (size_t j = 0; j < k; j++)
+            fs[(size_t)i * k + j] = f3[i * 3 + (int)subset[j]];
+    pk_cluster_fit_opts o = pk_cluster_fit_opts_default();
+    pk_cluster_fit r;
+    pk_err err = {0, ""};
+    if (pk_cluster_fit_run(CF_N, k, fs, e, NULL, &o, &r, &err) != PK_OK)
+        fail_msg("pk_cluster_fit_run: %s", err.msg);
+    return r.cv_rmse;
+}
+
+static void test_cluster_selection_path(void **state)
+{
+    (void)state;
+    /* three candidate orbits: the energy follows the first, the other two are noise */
+    double f3[CF_N * 3], e[CF_N];
+    uint64_t st = 77;
+    for (int i = 0; i < CF_N; i++) {
+        for (int a = 0; a < 3; a++)
+            f3[i * 3 + a] = 2.0 * tu_rand(&st) - 1.0;
+        e[i] = 0.1 + 0.5 * f3[i * 3] + 0.02 * (tu_rand(&st) - 0.5);
+    }
+    /* the LOO RMS of E0 alone: residuals e_i - mean, each over 1 - 1/n */
+    double mean = 0.0, s = 0.0;
+    for (int i = 0; i < CF_N; i++)
+        mean += e[i] / CF_N;
+    for (int i = 0; i < CF_N; i++)
+        s += (e[i] - mean) * (e[i] - mean);
+    double best = sqrt(s / CF_N) * CF_N / (CF_N - 1.0);
+    /* the greedy path: add the orbit whose model has the lowest LOO RMS while it is lower */
+    size_t sel[3], ns = 0;
+    int used[3] = {0, 0, 0};
+    while (ns < 3 && ns + 2 < CF_N) {
+        size_t pick = 3;
+        double pick_cv = best;
+        for (size_t a = 0; a < 3; a++) {
+            if (used[a])
+                continue;
+            size_t trial[3];
+            memcpy(trial, sel, ns * sizeof *sel);
+            trial[ns] = a;
+            double cv = subset_cv(f3, e, trial, ns + 1);
+            if (cv < pick_cv)
+                pick = a, pick_cv = cv;
+        }
+        if (pick == 3)
+            break;
+        sel[ns++] = pick, used[pick] = 1, best = pick_cv;
+    }
+    assert_true(ns >= 1 && sel[0] == 0); /* the test data: the signal's orbit comes first */
+    pk_cluster_fit_opts o = pk_cluster_fit_opts_default();
+    o.select = 1;
+    pk_cluster_fit r;
+    pk_err err = {0, ""};
+    assert_int_equal(pk_cluster_fit_run(CF_N, 3, f3, e, NULL, &o, &r, &err), PK_OK);
+    assert_int_equal(r.n_selected, ns);
+    for (size_t a = 0; a < 3; a++) {
+        int in = 0;
+        for (size_t k = 0; k < r.n_selected; k++)
+            in |= r.orbit[k] == a;
+        assert_int_equal(in, used[a]);
+    }
+    assert_close(r.cv_rmse, best, 1e-9, 0.0); /* the same fit: round-off */
+}
+
 /* -- the free sheet's pucker counts -- */
 
 static void test_freesheet_flat_puckers(void **state)
@@ -564,6 +633,7 @@ int main(void)
         cmocka_unit_test(test_export_height_about_mean),
         cmocka_unit_test(test_candidates_own_cells),
         cmocka_unit_test(test_cluster_fit_small),
+        cmocka_unit_test(test_cluster_selection_path),
         cmocka_unit_test(test_freesheet_flat_puckers),
         cmocka_unit_test(test_newton_converged_flag),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
