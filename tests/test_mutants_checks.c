@@ -624,6 +624,25 @@ static void test_newton_converged_flag(void **state)
     pk_model_destroy(m);
 }
 
+/* -- the CLI's default square domain -- */
+
+static void test_cli_square_default_cell(void **state)
+{
+    (void)state;
+    static char out[1 << 16];
+    int st = tu_run_cli_stdout("relax --lattice square --json", out, sizeof out);
+    if (st != 0)
+        fail_msg("relax --lattice square: exit %d: %s", st, out);
+    json_t *j = tu_json_parse(out);
+    assert_int_equal((long)tu_json_num(j, "n_nodes"), 4 * 12 * 12);
+    json_t *cell = json_object_get(j, "cell");
+    assert_true(json_is_array(cell) && json_array_size(cell) == 4);
+    const long want[4] = {24, 0, 0, 24};
+    for (size_t i = 0; i < 4; i++)
+        assert_int_equal(json_integer_value(json_array_get(cell, i)), want[i]);
+    json_decref(j);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -636,6 +655,7 @@ int main(void)
         cmocka_unit_test(test_cluster_selection_path),
         cmocka_unit_test(test_freesheet_flat_puckers),
         cmocka_unit_test(test_newton_converged_flag),
+        cmocka_unit_test(test_cli_square_default_cell),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
