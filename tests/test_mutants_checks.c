@@ -643,6 +643,28 @@ static void test_cli_square_default_cell(void **state)
     json_decref(j);
 }
 
+/* -- the Ising shell features -- */
+
+static void test_ising_phi_ferro(void **state)
+{
+    (void)state;
+    const struct {
+        pk_lattice_kind kind;
+        const char *key;
+        double z;
+    } cases[] = {{PK_LATTICE_TRI, "1:1,0,1:+", 6.0}, {PK_LATTICE_SQUARE, "1:1,0,1:+", 4.0}};
+    for (size_t c = 0; c < 2; c++) {
+        double phi[3];
+        int has_flat = 1;
+        pk_err err = {0, ""};
+        if (pk_ising_key_phi(cases[c].kind, cases[c].key, 3, phi, &has_flat, &err) != PK_OK)
+            fail_msg("%s: %s", cases[c].key, err.msg);
+        assert_false(has_flat);
+        for (int k = 0; k < 3; k++)
+            assert_close(phi[k], cases[c].z / 2.0, 0.0, 1e-15);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -656,6 +678,7 @@ int main(void)
         cmocka_unit_test(test_freesheet_flat_puckers),
         cmocka_unit_test(test_newton_converged_flag),
         cmocka_unit_test(test_cli_square_default_cell),
+        cmocka_unit_test(test_ising_phi_ferro),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
