@@ -18,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "pucker/campaign.h"
 #include "pucker/catalog.h"
@@ -27,6 +28,7 @@
 #include "pucker/freesheet.h"
 #include "pucker/hessian.h"
 #include "pucker/network.h"
+#include "pucker/store.h"
 #include "pucker/threshold.h"
 #include "testutil.h"
 
@@ -665,6 +667,38 @@ static void test_ising_phi_ferro(void **state)
     }
 }
 
+/* -- a state file that cannot replace its target -- */
+
+static void test_store_rename_fails(void **state)
+{
+    (void)state;
+    char d[] = "/tmp/pucker_mutants_store_XXXXXX", path[128], inner[160];
+    assert_non_null(mkdtemp(d));
+    snprintf(path, sizeof path, "%s/s.h5", d);
+    snprintf(inner, sizeof inner, "%s/keep", path);
+    assert_int_equal(mkdir(path, 0700), 0); /* the target is a non-empty directory */
+    FILE *f = fopen(inner, "w");
+    assert_non_null(f);
+    fclose(f);
+    pk_impurities one = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(3), one, 0.1, 1.0, 0.05);
+    double *x = malloc(pk_model_n_dof(m) * sizeof *x);
+    assert_non_null(x);
+    pk_model_reference_state(m, x);
+    pk_err err = {0, ""};
+    pk_state_info info = pk_state_info_default();
+    assert_int_not_equal(pk_state_save(path, m, x, &info, &err), PK_OK);
+    if (!strstr(err.msg, path))
+        fail_msg("the message does not name '%s': %s", path, err.msg);
+    struct stat sb;
+    assert_int_equal(stat(inner, &sb), 0); /* the directory is untouched */
+    char cmd[200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", d);
+    assert_int_equal(system(cmd), 0);
+    free(x);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -679,6 +713,7 @@ int main(void)
         cmocka_unit_test(test_newton_converged_flag),
         cmocka_unit_test(test_cli_square_default_cell),
         cmocka_unit_test(test_ising_phi_ferro),
+        cmocka_unit_test(test_store_rename_fails),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
