@@ -699,6 +699,50 @@ static void test_store_rename_fails(void **state)
     pk_model_destroy(m);
 }
 
+/* -- the MIP with a four-body term -- */
+
+static void test_cluster_mip_quads(void **state)
+{
+    (void)state;
+    pk_superlattice sl;
+    assert_int_equal(pk_superlattice_init(PK_LATTICE_TRI, 4, 4, &sl, NULL), PK_OK);
+    pk_cluster_spec sp = {1.0, sqrt(3.0)}; /* the nearest pair and the smallest quads */
+    pk_err err = {0, ""};
+    pk_cluster_set *cs = pk_cluster_set_create(&sl, &sp, &err);
+    if (!cs)
+        fail_msg("%s", err.msg);
+    size_t no = pk_cluster_set_n_orbits(cs);
+    assert_true(no >= 2 && pk_cluster_set_orbit(cs, no - 1)->n_body == 4);
+    pk_hnf h = {4, 0, 4};
+    const double q_values[2] = {-0.7, 0.7}; /* both signs of the quad term's linearisation */
+    for (int qi = 0; qi < 2; qi++) {
+        pk_cluster_fit f;
+        memset(&f, 0, sizeof f);
+        f.n_orbits = f.n_selected = no;
+        for (size_t a = 0; a < no; a++) {
+            f.orbit[a] = a;
+            f.eci[a] = pk_cluster_set_orbit(cs, a)->n_body == 2 ? 0.3 : q_values[qi];
+        }
+        double brute = INFINITY;
+        signed char s[16];
+        for (unsigned bits = 0; bits < (1u << 16); bits++) {
+            for (int i = 0; i < 16; i++)
+                s[i] = (signed char)((bits >> i) & 1 ? 1 : -1);
+            double e;
+            assert_int_equal(pk_cluster_energy(cs, &f, h, s, &e, &err), PK_OK);
+            brute = fmin(brute, e);
+        }
+        pk_cluster_mip_opts mo = pk_cluster_mip_opts_default();
+        double best;
+        int proved = 0;
+        if (pk_cluster_mip_ground_state(cs, &f, h, &mo, s, &best, &proved, &err) != PK_OK)
+            fail_msg("%s", err.msg);
+        assert_true(proved);
+        assert_close(best, brute, 0.0, 1e-12); /* sums of a few terms: round-off */
+    }
+    pk_cluster_set_destroy(cs);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -714,6 +758,7 @@ int main(void)
         cmocka_unit_test(test_cli_square_default_cell),
         cmocka_unit_test(test_ising_phi_ferro),
         cmocka_unit_test(test_store_rename_fails),
+        cmocka_unit_test(test_cluster_mip_quads),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
