@@ -148,7 +148,7 @@ run_tests() {
             return
         fi
         if [ "${2:-}" = baseline ]; then
-            { grep -v "^$t " "$scratch/times" 2>/dev/null; echo "$(($(date +%s) - t0)) $t"; } >"$scratch/times.new"
+            { grep -v " $t$" "$scratch/times" 2>/dev/null; echo "$(($(date +%s) - t0)) $t"; } >"$scratch/times.new"
             mv "$scratch/times.new" "$scratch/times"
             echo "$t $(test_stamp "$t")" >>"$scratch/baseline-ok"
         fi
