@@ -18,13 +18,17 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "pucker/campaign.h"
 #include "pucker/catalog.h"
 #include "pucker/cluster.h"
 #include "pucker/export.h"
 #include "pucker/fitdata.h"
+#include "pucker/freesheet.h"
+#include "pucker/hessian.h"
 #include "pucker/network.h"
+#include "pucker/store.h"
 #include "pucker/threshold.h"
 #include "testutil.h"
 
@@ -502,6 +506,245 @@ static void test_cluster_fit_small(void **state)
     assert_close(r.eci_err[1], sqrt(s2 * inv22), 1e-9, 0.0);
 }
 
+/* LOO RMS of the fit of e on the orbits in subset (k of CF_NO + 1 columns of f3). */
+static double subset_cv(const double *f3, const double *e, const size_t *subset, size_t k)
+{
+    double fs[CF_N * 3];
+    for (int i = 0; i < CF_N; i++)
+        for (size_t j = 0; j < k; j++)
+            fs[(size_t)i * k + j] = f3[i * 3 + (int)subset[j]];
+    pk_cluster_fit_opts o = pk_cluster_fit_opts_default();
+    pk_cluster_fit r;
+    pk_err err = {0, ""};
+    if (pk_cluster_fit_run(CF_N, k, fs, e, NULL, &o, &r, &err) != PK_OK)
+        fail_msg("pk_cluster_fit_run: %s", err.msg);
+    return r.cv_rmse;
+}
+
+static void test_cluster_selection_path(void **state)
+{
+    (void)state;
+    /* three candidate orbits: the energy follows the first, the other two are noise */
+    double f3[CF_N * 3], e[CF_N];
+    uint64_t st = 77;
+    for (int i = 0; i < CF_N; i++) {
+        for (int a = 0; a < 3; a++)
+            f3[i * 3 + a] = 2.0 * tu_rand(&st) - 1.0;
+        e[i] = 0.1 + 0.5 * f3[i * 3] + 0.02 * (tu_rand(&st) - 0.5);
+    }
+    /* the LOO RMS of E0 alone: residuals e_i - mean, each over 1 - 1/n */
+    double mean = 0.0, s = 0.0;
+    for (int i = 0; i < CF_N; i++)
+        mean += e[i] / CF_N;
+    for (int i = 0; i < CF_N; i++)
+        s += (e[i] - mean) * (e[i] - mean);
+    double best = sqrt(s / CF_N) * CF_N / (CF_N - 1.0);
+    /* the greedy path: add the orbit whose model has the lowest LOO RMS while it is lower */
+    size_t sel[3], ns = 0;
+    int used[3] = {0, 0, 0};
+    while (ns < 3 && ns + 2 < CF_N) {
+        size_t pick = 3;
+        double pick_cv = best;
+        for (size_t a = 0; a < 3; a++) {
+            if (used[a])
+                continue;
+            size_t trial[3];
+            memcpy(trial, sel, ns * sizeof *sel);
+            trial[ns] = a;
+            double cv = subset_cv(f3, e, trial, ns + 1);
+            if (cv < pick_cv)
+                pick = a, pick_cv = cv;
+        }
+        if (pick == 3)
+            break;
+        sel[ns++] = pick, used[pick] = 1, best = pick_cv;
+    }
+    assert_true(ns >= 1 && sel[0] == 0); /* the test data: the signal's orbit comes first */
+    pk_cluster_fit_opts o = pk_cluster_fit_opts_default();
+    o.select = 1;
+    pk_cluster_fit r;
+    pk_err err = {0, ""};
+    assert_int_equal(pk_cluster_fit_run(CF_N, 3, f3, e, NULL, &o, &r, &err), PK_OK);
+    assert_int_equal(r.n_selected, ns);
+    for (size_t a = 0; a < 3; a++) {
+        int in = 0;
+        for (size_t k = 0; k < r.n_selected; k++)
+            in |= r.orbit[k] == a;
+        assert_int_equal(in, used[a]);
+    }
+    assert_close(r.cv_rmse, best, 1e-9, 0.0); /* the same fit: round-off */
+}
+
+/* -- the free sheet's pucker counts -- */
+
+static void test_freesheet_flat_puckers(void **state)
+{
+    (void)state;
+    pk_impurities arr = {PK_IMP_ARRAY, 2, 2, 0, NULL};
+    pk_params p = {0.1, 1.0, 0.01};
+    pk_err err = {0, ""};
+    pk_freesheet *s = pk_freesheet_create(8, &arr, &p, &err);
+    if (!s)
+        fail_msg("pk_freesheet_create: %s", err.msg);
+    size_t nn = pk_freesheet_n_nodes(s), ni = pk_freesheet_n_impurities(s);
+    assert_true(ni > 1);
+    double *x = malloc(3 * nn * sizeof *x);
+    assert_non_null(x);
+    pk_freesheet_reference_state(s, x);
+    pk_freesheet_obs obs;
+    assert_int_equal(pk_freesheet_observe(s, x, &obs, &err), PK_OK);
+    assert_int_equal(obs.n_pucker_up, 0);
+    assert_int_equal(obs.n_pucker_down, 0);
+    assert_true(obs.pucker_min == 0.0 && obs.pucker_max == 0.0); /* exactly: z = 0 everywhere */
+    free(x);
+    pk_freesheet_destroy(s);
+}
+
+/* -- Newton's convergence flag -- */
+
+static void test_newton_converged_flag(void **state)
+{
+    (void)state;
+    pk_impurities one = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(3), one, 0.1, 1.0, 0.05);
+    double *x = tu_perturbed_state(m, 0.2, 0.02, 3);
+    pk_hessian *h = pk_hessian_create(m, NULL);
+    assert_non_null(h);
+    pk_newton_opts o = pk_newton_opts_default();
+    o.max_iter = 1;
+    pk_newton_result r;
+    pk_err err = {0, ""};
+    assert_int_equal(pk_hessian_newton(h, x, &o, &r, &err), PK_OK);
+    assert_true(r.max_grad > o.grad_tol);      /* the test data: one step does not get there */
+    assert_int_equal(r.stop, PK_STOP_MAXEVAL); /* max_iter spent */
+    assert_false(r.converged);
+    o.max_iter = 200;
+    o.grad_tol = 1e-10;
+    assert_int_equal(pk_hessian_newton(h, x, &o, &r, &err), PK_OK);
+    assert_true(r.converged);
+    assert_true(r.max_grad <= o.grad_tol);
+    pk_hessian_destroy(h);
+    free(x);
+    pk_model_destroy(m);
+}
+
+/* -- the CLI's default square domain -- */
+
+static void test_cli_square_default_cell(void **state)
+{
+    (void)state;
+    static char out[1 << 16];
+    int st = tu_run_cli_stdout("relax --lattice square --json", out, sizeof out);
+    if (st != 0)
+        fail_msg("relax --lattice square: exit %d: %s", st, out);
+    json_t *j = tu_json_parse(out);
+    assert_int_equal((long)tu_json_num(j, "n_nodes"), 4 * 12 * 12);
+    json_t *cell = json_object_get(j, "cell");
+    assert_true(json_is_array(cell) && json_array_size(cell) == 4);
+    const long want[4] = {24, 0, 0, 24};
+    for (size_t i = 0; i < 4; i++)
+        assert_int_equal(json_integer_value(json_array_get(cell, i)), want[i]);
+    json_decref(j);
+}
+
+/* -- the Ising shell features -- */
+
+static void test_ising_phi_ferro(void **state)
+{
+    (void)state;
+    const struct {
+        pk_lattice_kind kind;
+        const char *key;
+        double z;
+    } cases[] = {{PK_LATTICE_TRI, "1:1,0,1:+", 6.0}, {PK_LATTICE_SQUARE, "1:1,0,1:+", 4.0}};
+    for (size_t c = 0; c < 2; c++) {
+        double phi[3];
+        int has_flat = 1;
+        pk_err err = {0, ""};
+        if (pk_ising_key_phi(cases[c].kind, cases[c].key, 3, phi, &has_flat, &err) != PK_OK)
+            fail_msg("%s: %s", cases[c].key, err.msg);
+        assert_false(has_flat);
+        for (int k = 0; k < 3; k++)
+            assert_close(phi[k], cases[c].z / 2.0, 0.0, 1e-15);
+    }
+}
+
+/* -- a state file that cannot replace its target -- */
+
+static void test_store_rename_fails(void **state)
+{
+    (void)state;
+    char d[] = "/tmp/pucker_mutants_store_XXXXXX", path[128], inner[160];
+    assert_non_null(mkdtemp(d));
+    snprintf(path, sizeof path, "%s/s.h5", d);
+    snprintf(inner, sizeof inner, "%s/keep", path);
+    assert_int_equal(mkdir(path, 0700), 0); /* the target is a non-empty directory */
+    FILE *f = fopen(inner, "w");
+    assert_non_null(f);
+    fclose(f);
+    pk_impurities one = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(3), one, 0.1, 1.0, 0.05);
+    double *x = malloc(pk_model_n_dof(m) * sizeof *x);
+    assert_non_null(x);
+    pk_model_reference_state(m, x);
+    pk_err err = {0, ""};
+    pk_state_info info = pk_state_info_default();
+    assert_int_not_equal(pk_state_save(path, m, x, &info, &err), PK_OK);
+    if (!strstr(err.msg, path))
+        fail_msg("the message does not name '%s': %s", path, err.msg);
+    struct stat sb;
+    assert_int_equal(stat(inner, &sb), 0); /* the directory is untouched */
+    char cmd[200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", d);
+    assert_int_equal(system(cmd), 0);
+    free(x);
+    pk_model_destroy(m);
+}
+
+/* -- the MIP with a four-body term -- */
+
+static void test_cluster_mip_quads(void **state)
+{
+    (void)state;
+    pk_superlattice sl;
+    assert_int_equal(pk_superlattice_init(PK_LATTICE_TRI, 4, 4, &sl, NULL), PK_OK);
+    pk_cluster_spec sp = {1.0, sqrt(3.0)}; /* the nearest pair and the smallest quads */
+    pk_err err = {0, ""};
+    pk_cluster_set *cs = pk_cluster_set_create(&sl, &sp, &err);
+    if (!cs)
+        fail_msg("%s", err.msg);
+    size_t no = pk_cluster_set_n_orbits(cs);
+    assert_true(no >= 2 && pk_cluster_set_orbit(cs, no - 1)->n_body == 4);
+    pk_hnf h = {4, 0, 4};
+    const double q_values[2] = {-0.7, 0.7}; /* both signs of the quad term's linearisation */
+    for (int qi = 0; qi < 2; qi++) {
+        pk_cluster_fit f;
+        memset(&f, 0, sizeof f);
+        f.n_orbits = f.n_selected = no;
+        for (size_t a = 0; a < no; a++) {
+            f.orbit[a] = a;
+            f.eci[a] = pk_cluster_set_orbit(cs, a)->n_body == 2 ? 0.3 : q_values[qi];
+        }
+        double brute = INFINITY;
+        signed char s[16];
+        for (unsigned bits = 0; bits < (1u << 16); bits++) {
+            for (int i = 0; i < 16; i++)
+                s[i] = (signed char)((bits >> i) & 1 ? 1 : -1);
+            double e;
+            assert_int_equal(pk_cluster_energy(cs, &f, h, s, &e, &err), PK_OK);
+            brute = fmin(brute, e);
+        }
+        pk_cluster_mip_opts mo = pk_cluster_mip_opts_default();
+        double best;
+        int proved = 0;
+        if (pk_cluster_mip_ground_state(cs, &f, h, &mo, s, &best, &proved, &err) != PK_OK)
+            fail_msg("%s", err.msg);
+        assert_true(proved);
+        assert_close(best, brute, 0.0, 1e-12); /* sums of a few terms: round-off */
+    }
+    pk_cluster_set_destroy(cs);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -511,6 +754,13 @@ int main(void)
         cmocka_unit_test(test_export_height_about_mean),
         cmocka_unit_test(test_candidates_own_cells),
         cmocka_unit_test(test_cluster_fit_small),
+        cmocka_unit_test(test_cluster_selection_path),
+        cmocka_unit_test(test_freesheet_flat_puckers),
+        cmocka_unit_test(test_newton_converged_flag),
+        cmocka_unit_test(test_cli_square_default_cell),
+        cmocka_unit_test(test_ising_phi_ferro),
+        cmocka_unit_test(test_store_rename_fails),
+        cmocka_unit_test(test_cluster_mip_quads),
         cmocka_unit_test_setup_teardown(test_network_refuses_bad_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fitdata_flat_and_unproved, setup, teardown),
     };
