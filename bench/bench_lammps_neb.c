@@ -5,12 +5,13 @@
  * LAMMPS' neb + fix neb on the same mesh (lammps_data.h: the data file of bench_lammps.c). LAMMPS
  * runs in two stages, as docs/landscape.md says why: a plain NEB of 8 replicas between the zigzag
  * minimum and pucker's other minimum (the "final" file) to max force LMP_TOL1, then a climbing
- * NEB of 3 replicas (the highest replica of stage 1 and its two neighbours, read from its dumps)
- * to max force LMP_TOL2; each replica is one MPI rank (mpirun --oversubscribe -np 8 lmp -partition
- * 8x1). Energies and barriers are compared before any time is printed. The input files are written
- * to build/lammps-neb/ (run them again by hand with the commands printed). Usage: bench_lammps_neb
- * [--R R] [--lmp PATH] [--mpirun PATH] [--no-lammps] [--quick]
- * (--quick: R = 16). */
+ * NEB of 3 replicas between the two adjacent replicas of stage 1 that bracket the barrier (see
+ * write_neb_input) to max force LMP_TOL2; each replica is one MPI rank (mpirun --oversubscribe
+ * -np 8 lmp -partition 8x1). Energies and barriers are compared before any time is printed. The
+ * input files are written to build/lammps-neb/ (run them again by hand with the commands printed).
+ * Usage: bench_lammps_neb [--R R] [--lmp PATH] [--mpirun PATH] [--no-lammps] [--quick]
+ * [--images N] [--spring K] (default and --quick: R = 16, where LAMMPS converges; the last two
+ * are pucker's band's). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,7 +34,7 @@
 #define LMP_KSPRING 1.0 /* fix neb spring constant (force/distance) */
 #define LMP_DT 0.05     /* timestep of LAMMPS' fire, as bench_lammps.c */
 #define LMP_N1 200000   /* stage 1: at most this many steps */
-#define LMP_N2 400000   /* stage 2: at most this many climbing steps */
+#define LMP_N2 20000    /* stage 2: at most this many climbing steps (R = 16: 2141) */
 #define LMP_EVERY 100   /* NEB output every this many steps (N1, N2 are multiples) */
 #define N_REPLICA 8
 #define MATCH_RTOL 1e-6 /* barrier agreement expected at LAMMPS' tolerance (see the comparison) */
@@ -270,7 +271,7 @@ static double run_cmd(const char *cmd)
 
 int main(int argc, char **argv)
 {
-    long R = 48;
+    long R = 16; /* LAMMPS' climb does not converge at R = 48 (docs/landscape.md) */
     int use_lammps = 1, n_images = 9;
     double spring = -1.0; /* < 0: pk_neb's default */
     const char *lmp_arg = NULL, *mpirun_arg = NULL;

@@ -466,6 +466,19 @@ int pk_neb_run(pk_neb *b, const double *x_from, const double *x_to, pk_neb_resul
         double *mode = b->core.r; /* free until the next proof */
         memset(mode, 0, n * sizeof *mode);
         rc = lsc_lowest_mode(&b->core, b->saddle, 30, 1, mode, &lam, &lam2, NULL, err);
+        if (rc == PK_ENUMERIC) {
+            /* K singular where Newton stalled (R = 48: one Schur eigenvalue within the margin):
+             * the band's climbing image itself, then the second Ritz vector of plain Lanczos */
+            pk_err_clear(err);
+            memset(mode, 0, n * sizeof *mode);
+            rc = lsc_lowest_mode(&b->core, b->x_out + (size_t)res->i_climb * n, 30, 1, mode, &lam,
+                                 &lam2, NULL, err);
+        }
+        if (rc == PK_ENUMERIC) {
+            pk_err_clear(err);
+            memset(b->xt, 0, n * sizeof *b->xt);
+            rc = lsc_lowest_mode(&b->core, b->saddle, 60, 0, b->xt, &lam, &lam2, mode, err);
+        }
         if (rc != PK_OK)
             return rc;
         double mmax = lsc_max_abs(n, mode);
