@@ -655,6 +655,9 @@ pk_connect_between_opts pk_connect_between_opts_default(void)
 {
     pk_connect_between_opts o;
     o.neb = pk_neb_opts_default();
+    /* --between leaves an index-2 band end itself (along its lowest mode, then through the
+     * band's images, recursively): the band's own escape would hide that point from it */
+    o.neb.escape = 0;
     o.saddle = pk_saddle_opts_default();
     o.max_bands = 8;
     return o;
