@@ -1,0 +1,208 @@
+/* Failure paths of the CLI commands, table-driven: each row is a command line with one bad input
+ * (a flag value out of its documented range, a missing or wrong kind of file, flags that exclude
+ * each other, an impossible request on a valid catalog), the exit status the command documents
+ * for it (2 bad usage or input, 1 a run or I/O failure; see each command's --help) and a word the
+ * message must contain: the bad value or the flag that names it, as the user typed it. The
+ * expected word comes from the command line of the row, never from the program's output.
+ *
+ * Fixtures, made once in a scratch directory: a relaxed state file, a catalog of candidate
+ * states, a text file named .h5 and a name that does not exist. In the rows '@' stands for the
+ * scratch directory. */
+#include "testutil.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static char out[1 << 16];
+static char dir[256];
+
+typedef struct {
+    const char *args; /* command line after "pucker"; '@' is the scratch directory */
+    int status;       /* documented exit status */
+    const char *word; /* the bad input as given, which the message must name */
+} fail_row;
+
+/* args with every '@' replaced by the scratch directory */
+static void expand(const char *args, char *buf, size_t cap)
+{
+    size_t n = 0, dl = strlen(dir);
+    for (const char *p = args; *p; p++) {
+        if (*p == '@') {
+            if (n + dl >= cap)
+                fail_msg("command line too long: %s", args);
+            memcpy(buf + n, dir, dl);
+            n += dl;
+        } else {
+            if (n + 1 >= cap)
+                fail_msg("command line too long: %s", args);
+            buf[n++] = *p;
+        }
+    }
+    buf[n] = '\0';
+}
+
+/* Run every row; report all mismatches, then fail once. */
+static void run_table(const fail_row *rows, size_t n)
+{
+    int bad = 0;
+    char args[1024];
+    for (size_t i = 0; i < n; i++) {
+        expand(rows[i].args, args, sizeof args);
+        int st = tu_run_cli(args, out, sizeof out);
+        char cmd[32] = "";
+        sscanf(args, "%31s", cmd);
+        char prefix[64];
+        snprintf(prefix, sizeof prefix, "pucker %s: error: ", cmd);
+        if (st != rows[i].status || !strstr(out, prefix) || !strstr(out, rows[i].word)) {
+            print_error("pucker %s: exit %d (want %d), message must name '%s':\n%s\n", args, st,
+                        rows[i].status, rows[i].word, out);
+            bad++;
+        }
+    }
+    if (bad)
+        fail_msg("%d of %zu failure rows did not fail as documented", bad, n);
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    if (tu_tmpdir_create(dir, sizeof dir, "covcli") != 0)
+        return -1;
+    char args[512];
+    /* (4,4) array in R = 8, four impurities, started +-+- at gamma = 40 */
+    snprintf(args, sizeof args,
+             "relax --hex 8 --array 4,4 --gamma 40 --pattern +-+- --quiet --save %s/state.h5", dir);
+    if (tu_run_cli(args, out, sizeof out) != 0)
+        return -1;
+    snprintf(args, sizeof args, "candidates --array 2,2 --hex 4 --gamma 40 --catalog %s/cand.h5",
+             dir);
+    if (tu_run_cli(args, out, sizeof out) != 0)
+        return -1;
+    char path[300];
+    snprintf(path, sizeof path, "%s/junk.h5", dir);
+    FILE *f = fopen(path, "w");
+    if (!f)
+        return -1;
+    fputs("not an HDF5 file\n", f);
+    return fclose(f) == 0 ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    return tu_tmpdir_remove(dir);
+}
+
+/* Commands reading a catalog: kinetics, connect, landscape. */
+static void test_catalog_commands(void **state)
+{
+    (void)state;
+    static const fail_row rows[] = {
+        {"kinetics @/cand.h5", 2, "--T"},
+        {"kinetics @/cand.h5 --T -1", 2, "--T"},
+        {"kinetics @/cand.h5 --T 0.1 --from 0", 2, "--from and --to"},
+        {"kinetics @/cand.h5 --T 0.1 --from 0 --to 999", 2, "999"},
+        {"kinetics @/cand.h5 --T 0.1 --kmc 5", 2, "--kmc"},
+        {"kinetics @/missing.h5 --T 0.1", 2, "missing.h5"},
+        {"kinetics @/junk.h5 --T 0.1", 2, "junk.h5"},
+        {"kinetics @/state.h5 --T 0.1", 2, "state.h5"},
+        {"connect @/missing.h5", 1, "missing.h5"},
+        {"connect @/junk.h5", 2, "junk.h5"},
+        {"connect @/state.h5", 2, "state.h5"},
+        {"landscape @/cand.h5", 2, "--out"},
+        {"landscape @/cand.h5 --out @/g.txt", 2, "g.txt"},
+        {"landscape @/missing.h5 --out @/g.svg", 2, "missing.h5"},
+        {"landscape @/junk.h5 --out @/g.svg", 2, "junk.h5"},
+        {"landscape @/state.h5 --out @/g.svg", 2, "state.h5"},
+        {"landscape @/cand.h5 --out @/g.svg --levels 0", 2, "--levels"},
+    };
+    run_table(rows, sizeof rows / sizeof rows[0]);
+}
+
+/* saddle and path: flags checked before any relaxation. */
+static void test_saddle_path(void **state)
+{
+    (void)state;
+    static const fail_row rows[] = {
+        {"saddle --hex 8 --array 4,4 --gamma 40 --pattern +-+- --flip x", 2, "'x'"},
+        /* four impurities: indices 0..3 */
+        {"saddle --hex 8 --array 4,4 --gamma 40 --pattern +-+- --flip 9", 2, "impurity 9"},
+        {"saddle --hex 8 --array 4,4 --gamma 40 --pattern +-+- --flip 1,1", 2, "impurity 1"},
+        {"saddle --hex 8 --array 4,4 --gamma 40 --pattern +-+- --flip ,", 2, "--flip"},
+        {"saddle --hex 8 --array 4,4 --gamma 40 --pattern +-+- --save-path @/a.txt", 2, "a.txt"},
+        {"saddle --hex 8 --gamma 40 --pattern @/state.h5", 2, "state file"},
+        {"saddle --hex 4 --array 0,0 --gamma 40 --pattern up", 2, "(0,0)"},
+        {"saddle --pattern @/missing.h5", 2, "missing.h5"},
+        {"saddle --pattern @/junk.h5", 2, "junk.h5"},
+        /* three signs for four impurities */
+        {"saddle --hex 8 --array 4,4 --gamma 40 --pattern +-+", 2, "3 signs"},
+        {"saddle --hex 8 --array 4,4 --gamma 40 --pattern +-+- --tol -1", 2, "-1"},
+        {"saddle --hex 8 --array 4,4 --gamma 40 --pattern +-+- --flip-scale nan", 2,
+         "--flip-scale"},
+        {"path --from +-+-", 2, "--to"},
+        {"path --hex 8 --array 4,4 --from +-+- --to -+-+ --save-path @/a.txt", 2, "a.txt"},
+        {"path --hex 8 --from @/state.h5 --to @/state.h5", 2, "state file"},
+        {"path --from @/missing.h5 --to @/state.h5", 2, "missing.h5"},
+        {"path --from @/junk.h5 --to @/state.h5", 2, "junk.h5"},
+        {"path --from @/state.h5 --to @/cand.h5", 2, "cand.h5"},
+        {"path --hex 8 --array 4,4 --gamma 40 --from +-+ --to -+-+", 2, "3 signs"},
+        {"path --hex 8 --array 4,4 --gamma 40 --from +-+- --to -+-+ --images 2", 2, "--images"},
+    };
+    run_table(rows, sizeof rows / sizeof rows[0]);
+}
+
+/* theory, render, anneal, threshold, patterns. */
+static void test_other_commands(void **state)
+{
+    (void)state;
+    static const fail_row rows[] = {
+        {"theory --pattern nope", 2, "nope"},
+        {"theory --lattice square --pattern zigzag", 2, "zigzag"},
+        {"theory --grid 1", 2, "--grid"},
+        {"theory --grid 100000", 2, "100000"},
+        {"theory --nmax 0", 2, "--nmax"},
+        {"theory --drop 99", 2, "--drop"},
+        {"theory --gamma 40 --eps -2", 2, "-2"},
+        {"render @/state.h5", 2, "--out"},
+        {"render @/state.h5 --out @/a.txt", 2, "a.txt"},
+        {"render @/missing.h5 --out @/a.svg", 1, "missing.h5"},
+        {"render @/junk.h5 --out @/a.svg", 2, "junk.h5"},
+        {"render @/cand.h5 --out @/a.svg", 2, "cand.h5"},
+        {"render @/state.h5 --out @/no/such/dir/a.svg", 1, "a.svg"},
+        {"render @/state.h5 --out @/a.svg --view side", 2, "side"},
+        {"render @/state.h5 --out @/a.svg --tiles 0", 2, "--tiles"},
+        {"anneal --schedule nope", 2, "nope"},
+        {"anneal --eps 0 --gamma 10", 2, "--gamma"},
+        {"anneal --eps -2", 2, "-2"},
+        {"anneal --radius 0", 2, "--radius"},
+        /* the (1,1) array needs two impurity spacings: radius >= 4 */
+        {"anneal --steps 0 --radius 2", 2, "radius 2"},
+        {"anneal --t0 -1", 2, "--t0"},
+        {"anneal --dt -1", 2, "-1"},
+        {"threshold --scan-R 3", 2, "'3'"},
+        {"threshold --scan-R 3:a", 2, "'a'"},
+        {"threshold --scan-R 5:3", 2, "--scan-R"},
+        {"threshold --scan-R 3:5 --hex 4", 2, "--hex"},
+        {"threshold --scan-R 123456789012345678901234567890:3", 2,
+         "123456789012345678901234567890"},
+        {"threshold --hex 4 --pattern nope", 2, "nope"},
+        {"threshold --hex 4 --tol -1", 2, "--tol"},
+        {"threshold --hex 4 --array 2,2 --pattern +-+-+", 2, "5 signs"},
+        {"patterns --list", 2, "--list"},
+        {"patterns --enumerate 0", 2, "--enumerate"},
+        {"patterns --enumerate 99", 2, "99"},
+        {"patterns --hex 4 --array 0,0", 2, "(0,0)"},
+    };
+    run_table(rows, sizeof rows / sizeof rows[0]);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_catalog_commands),
+        cmocka_unit_test(test_saddle_path),
+        cmocka_unit_test(test_other_commands),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
