@@ -197,12 +197,96 @@ static void test_other_commands(void **state)
     run_table(rows, sizeof rows / sizeof rows[0]);
 }
 
+/* fit, hessian, export, structure, profile, enumerate, candidates, catalog, scan, search and the
+ * flags of kinetics and connect that the first table leaves out. */
+static void test_more_commands(void **state)
+{
+    (void)state;
+    static const fail_row rows[] = {
+        {"kinetics @/cand.h5 --T 0.1 --anneal 1,2,3", 2, "'1,2,3'"}, /* T0 < T1 */
+        {"kinetics @/cand.h5 --T 0.1 --anneal x", 2, "'x'"},
+        {"kinetics @/cand.h5 --T 0.1 --anneal 2,1,0", 2, "'2,1,0'"}, /* RATE 0 */
+        {"kinetics @/cand.h5 --T 0.1 --export-pathsample @/no/such/dir", 1, "no/such/dir"},
+        {"kinetics @/cand.h5 --T 0.1 --anneal-steps 0", 2, "--anneal-steps"},
+        {"connect @/cand.h5 --progress nope", 2, "nope"},
+        {"connect @/cand.h5 --max-searches -1", 2, "--max-searches"},
+        {"connect @/cand.h5 --threads 0", 2, "--threads"},
+        {"fit", 2, "catalog"},
+        {"fit @/missing.h5", 1, "missing.h5"},
+        {"fit @/junk.h5", 2, "junk.h5"},
+        {"fit @/state.h5", 2, "state.h5"},
+        {"fit @/cand.h5 --shells 0", 2, "--shells"},
+        {"fit @/cand.h5 --shells 9", 2, "--shells"},
+        {"fit @/cand.h5 --weight nope", 2, "nope"},
+        {"fit @/cand.h5 --clusters nope", 2, "nope"},
+        {"fit @/cand.h5 --clusters pairs=x", 2, "'x'"},
+        {"hessian --state @/missing.h5", 1, "missing.h5"},
+        {"hessian --state @/junk.h5", 2, "junk.h5"},
+        {"hessian --state @/cand.h5", 2, "cand.h5"},
+        {"hessian --hex 8 --state @/state.h5", 2, "--state"},
+        {"hessian --hex 4 --pattern nope", 2, "nope"},
+        /* R = 4: 3 R^2 = 48 nodes, 0..47 */
+        {"hessian --hex 4 --fixed-node 99999", 2, "99999"},
+        {"hessian --hex 4 --polish-tol -1", 2, "--polish-tol"},
+        {"hessian --hex 4 --lanczos-steps 1", 2, "--lanczos-steps"},
+        {"export @/state.h5", 2, "--format"},
+        {"export @/state.h5 --format nope", 2, "nope"},
+        {"export @/missing.h5 --format xyz", 1, "missing.h5"},
+        {"export @/junk.h5 --format xyz", 2, "junk.h5"},
+        {"export @/state.h5 --format xyz --minimum 0", 2, "--minimum"},
+        {"export @/cand.h5 --format xyz --minimum 99", 2, "99"},
+        {"export @/cand.h5 --format vtp", 2, "--out"},
+        {"export @/state.h5 --format xyz --out @/no/such/dir/a.xyz", 1, "a.xyz"},
+        {"export @/cand.h5 --format xyz --out @/no/such/dir/a.xyz", 1, "a.xyz"},
+        {"structure", 2, "state file"},
+        {"structure @/missing.h5", 1, "missing.h5"},
+        {"structure @/junk.h5", 2, "junk.h5"},
+        {"structure @/cand.h5", 2, "cand.h5"},
+        {"structure @/state.h5 --q-max -1", 2, "-1"},
+        {"structure @/state.h5 --predict nope", 2, "nope"},
+        {"structure @/state.h5 --min-rel 2", 2, "--min-rel"},
+        {"profile", 2, "state file"},
+        {"profile @/missing.h5", 1, "missing.h5"},
+        {"profile @/junk.h5", 2, "junk.h5"},
+        {"enumerate", 2, "--catalog"},
+        {"enumerate --catalog @/x.h5", 2, "--array"},
+        {"enumerate --catalog @/x.h5 --array 2,2 --hex 4", 2, "--hex"},
+        {"enumerate --catalog @/x.h5 --array 2,2 --resume --replace", 2, "--replace"},
+        {"enumerate --catalog @/x.h5 --array 2,2 --dz 0", 2, "--dz"},
+        {"candidates", 2, "--catalog"},
+        {"candidates --catalog @/x.h5 --array 2,2 --hex 4 --dz 0", 2, "--dz"},
+        {"catalog", 2, "subcommand"},
+        {"catalog list @/missing.h5", 2, "missing.h5"},
+        {"catalog list @/junk.h5", 2, "junk.h5"},
+        {"catalog list @/state.h5", 2, "state.h5"},
+        {"catalog nope @/cand.h5", 2, "nope"},
+        {"catalog show @/cand.h5 99", 2, "99"},
+        {"catalog merge", 2, "merge"},
+        {"scan --hex 6 --param nope --values 1", 2, "nope"},
+        {"demo --nope", 2, "--nope"},
+        {"relax --hex 4 --pattern nope", 2, "nope"},
+        {"search", 2, "--array"},
+        {"search --array 2,2 --hex 4 --budget 0", 2, "--budget"},
+        {"search --array 2,2 --hex 4 --start nope", 2, "nope"},
+        {"search --array 2,2 --hex 4 --clusters nope", 2, "nope"},
+        {"search --array 2,2 --hex 4 --train @/missing.h5", 2, "missing.h5"},
+        {"search --array 2,2 --hex 4 --train @/junk.h5", 2, "junk.h5"},
+        {"search --array 2,2 --hex 4 --catalog @/x.h5 --resume --replace", 2, "--replace"},
+        {"search --array 2,2 --hex 4 --T -1", 2, "--T"},
+        {"search --array 2,2 --hex 4 --batch 0", 2, "--batch"},
+        /* an existing catalog is refused, not overwritten (last: the fixture stays intact) */
+        {"search --array 2,2 --hex 4 --catalog @/cand.h5", 2, "cand.h5"},
+    };
+    run_table(rows, sizeof rows / sizeof rows[0]);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_catalog_commands),
         cmocka_unit_test(test_saddle_path),
         cmocka_unit_test(test_other_commands),
+        cmocka_unit_test(test_more_commands),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
