@@ -16,6 +16,8 @@
 #   make landscape  the metastability atlas: connect the candidate catalogs (in a scratch copy),
 #                   escapes, annealing, disconnectivity graphs, the Langevin check of the rates
 #   make fuzz       libFuzzer harnesses, FUZZ_SECONDS each (default 60)
+#   make fuzz-long  the same harnesses, FUZZ_RUNS executions each (default 10^6; long, run
+#                   under nice: docs/testing.md has the last result)
 #   make mutate     mutation testing: each mutant of tests/mutants.txt built and tested in a
 #                   scratch copy (build-mutate/; long: about a minute per mutant; MUTANTS="id ...")
 #   make coverage   line coverage of src/ and src/cli/ by make test (gcovr; build-cov/)
@@ -82,7 +84,7 @@ override CFLAGS += $(PKG_CFLAGS) $(CHOLMOD_CFLAGS)
 # The checks stop the build with the package to install. They are evaluated only when this make
 # builds something itself: the goals that run scripts/ensure-deps.sh first (test, demo, ...)
 # build in a sub-make, which checks after the packages were installed.
-DEPS_FIRST_GOALS := deps test demo check-asan bench bench-deps fuzz clean format format-check \
+DEPS_FIRST_GOALS := deps test demo check-asan bench bench-deps fuzz fuzz-long clean format format-check \
   uninstall
 BUILD_GOALS := $(filter-out $(DEPS_FIRST_GOALS),$(or $(MAKECMDGOALS),all))
 pkg_missing = $(if $(shell pkg-config --exists $(1) 2>/dev/null && echo y),,$(error \
@@ -159,7 +161,7 @@ TEST_SCRIPTS := $(wildcard tests/test_*.sh)
 HEADERS := $(wildcard include/pucker/*.h)
 MAN_STAMP := $(BUILD)/man/.stamp
 
-.PHONY: fuzz all lib man test test-run check-asan bench bench-deps demo deps clean format format-check \
+.PHONY: fuzz fuzz-long all lib man test test-run check-asan bench bench-deps demo deps clean format format-check \
   reproduce reproduce-quick catalog install uninstall examples mutate coverage FORCE
 all: lib $(PUCKER_BIN) man
 
@@ -347,6 +349,8 @@ architecture:
 # libFuzzer harnesses (fuzz/*.c) built with clang + ASan/UBSan, each run for FUZZ_SECONDS from the
 # committed seed corpus fuzz/corpus/<harness>/ (new inputs go to build-fuzz/corpus/, not the repo).
 FUZZ_SECONDS ?= 60
+FUZZ_RUNS ?= 1000000
+FUZZ_LIMIT ?= -max_total_time=$(FUZZ_SECONDS)
 FUZZ_SRC := $(wildcard fuzz/*.c)
 FUZZ_BIN := $(FUZZ_SRC:fuzz/%.c=build-fuzz/fuzz/%)
 FUZZ_FLAGS := -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined
@@ -354,10 +358,14 @@ fuzz: deps
 	@command -v clang >/dev/null || { echo "make fuzz needs clang: apt-get install -y clang"; exit 1; }
 	$(MAKE) --no-print-directory BUILD=build-fuzz CC=clang CFLAGS="$(FUZZ_FLAGS) -fsanitize=fuzzer-no-link" build-fuzz/libpucker.a $(FUZZ_BIN)
 	@failed=""; for f in $(FUZZ_BIN); do n=$$(basename $$f); mkdir -p build-fuzz/corpus/$$n; \
-	  echo "== $$n ($(FUZZ_SECONDS) s)"; \
-	  LSAN_OPTIONS=suppressions=fuzz/lsan.supp $$f -max_total_time=$(FUZZ_SECONDS) -close_fd_mask=2 \
+	  echo "== $$n ($(FUZZ_LIMIT))"; \
+	  LSAN_OPTIONS=suppressions=fuzz/lsan.supp $$f $(FUZZ_LIMIT) -close_fd_mask=2 \
 	    -artifact_prefix=build-fuzz/$$n- build-fuzz/corpus/$$n fuzz/corpus/$$n || failed="$$failed $$n"; \
 	  done; if [ -n "$$failed" ]; then echo "fuzz findings in:$$failed (inputs in build-fuzz/)"; exit 1; fi
+
+# libFuzzer ends each run with "Done N runs in S second(s)": the executions per harness.
+fuzz-long:
+	$(MAKE) --no-print-directory fuzz FUZZ_LIMIT=-runs=$(FUZZ_RUNS)
 
 build-fuzz/fuzz/%: fuzz/%.c build-fuzz/libpucker.a
 	@mkdir -p $(dir $@)

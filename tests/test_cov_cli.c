@@ -280,13 +280,88 @@ static void test_more_commands(void **state)
     run_table(rows, sizeof rows / sizeof rows[0]);
 }
 
+/* theory --grid: the lowest Fourier mode of the ferro state on the triangular host, sampled on
+ * an M x M grid over the period cell, must have the symmetry of the impurity superlattice. The
+ * cell vectors are equal in length at 120 degrees (a hexagonal cell), and a rotation by 120
+ * degrees maps A1 -> A2, A2 -> -A1 - A2, so the point (i/M) A1 + (j/M) A2 goes to grid index
+ * (-j, i - j) mod M; inversion maps (i, j) to (-i, -j). The mode of the ferro state is largest
+ * at the impurity (the origin, every impurity up). Below every truncation's gamma_c the Landau
+ * amplitude m1 is 0 (no buckling), above them it is > 0. */
+static void test_theory_grid(void **state)
+{
+    (void)state;
+    enum { M = 6 };
+    int st = tu_run_cli_stdout("theory --json --grid 6 --nmax 3", out, sizeof out);
+    assert_int_equal(st, 0);
+    json_t *root = tu_json_parse(out);
+    json_t *grid = json_object_get(root, "grid");
+    assert_non_null(grid);
+    assert_int_equal((int)tu_json_num(grid, "n"), 3);
+    json_t *a1 = json_object_get(grid, "A1"), *a2 = json_object_get(grid, "A2");
+    assert_int_equal(json_array_size(a1), 2);
+    assert_int_equal(json_array_size(a2), 2);
+    double x1 = json_number_value(json_array_get(a1, 0)),
+           y1 = json_number_value(json_array_get(a1, 1));
+    double x2 = json_number_value(json_array_get(a2, 0)),
+           y2 = json_number_value(json_array_get(a2, 1));
+    /* equal lengths and cos(angle) = -1/2, to rounding of the printed 17 digits */
+    double l1 = hypot(x1, y1), l2 = hypot(x2, y2);
+    assert_true(l1 > 0);
+    assert_close(l2, l1, 1e-12, 0);
+    assert_close((x1 * x2 + y1 * y2) / (l1 * l2), -0.5, 1e-12, 0);
+    json_t *v = json_object_get(grid, "values");
+    assert_int_equal(json_array_size(v), M);
+    double g[M][M];
+    for (int i = 0; i < M; i++) {
+        json_t *row = json_array_get(v, (size_t)i);
+        assert_int_equal(json_array_size(row), M);
+        for (int j = 0; j < M; j++)
+            g[i][j] = json_number_value(json_array_get(row, (size_t)j));
+    }
+    /* symmetry images: the mode is evaluated by one sum per point, so images agree to the
+     * rounding of that sum (|g| ~ 5, 1e-12 leaves ~1e4 ulps of summation order) */
+    double gmax = 0;
+    for (int i = 0; i < M; i++)
+        for (int j = 0; j < M; j++) {
+            int ri = (M - j) % M, rj = (i - j + M) % M;
+            assert_close(g[ri][rj], g[i][j], 0, 1e-12 * fabs(g[0][0]));
+            assert_close(g[(M - i) % M][(M - j) % M], g[i][j], 0, 1e-12 * fabs(g[0][0]));
+            if (i || j)
+                gmax = fmax(gmax, fabs(g[i][j]));
+        }
+    assert_true(fabs(g[0][0]) > gmax);
+    json_decref(root);
+
+    /* Landau amplitudes: gamma 1 is below gamma_c of n = 1..3, gamma 1000 above them */
+    st = tu_run_cli_stdout("theory --json --nmax 3 --gamma 1", out, sizeof out);
+    assert_int_equal(st, 0);
+    root = tu_json_parse(out);
+    json_t *rows = json_object_get(root, "rows");
+    assert_int_equal(json_array_size(rows), 3);
+    for (size_t i = 0; i < 3; i++) {
+        json_t *r = json_array_get(rows, i);
+        assert_true(tu_json_num(r, "gamma_c") > 1.0);
+        assert_close(tu_json_num(json_object_get(r, "landau"), "m1"), 0.0, 0, 0);
+    }
+    json_decref(root);
+    st = tu_run_cli_stdout("theory --json --nmax 3 --gamma 1000", out, sizeof out);
+    assert_int_equal(st, 0);
+    root = tu_json_parse(out);
+    rows = json_object_get(root, "rows");
+    for (size_t i = 0; i < 3; i++) {
+        json_t *r = json_array_get(rows, i);
+        assert_true(tu_json_num(r, "gamma_c") < 1000.0);
+        assert_true(tu_json_num(json_object_get(r, "landau"), "m1") > 0.0);
+    }
+    json_decref(root);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_catalog_commands),
-        cmocka_unit_test(test_saddle_path),
-        cmocka_unit_test(test_other_commands),
-        cmocka_unit_test(test_more_commands),
+        cmocka_unit_test(test_catalog_commands), cmocka_unit_test(test_saddle_path),
+        cmocka_unit_test(test_other_commands),   cmocka_unit_test(test_more_commands),
+        cmocka_unit_test(test_theory_grid),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
