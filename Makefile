@@ -370,7 +370,7 @@ fuzz-long:
 build-fuzz/fuzz/%: fuzz/%.c build-fuzz/libpucker.a
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_FLAGS) -fsanitize=fuzzer -std=c11 -D_DEFAULT_SOURCE -Iinclude -Isrc $(PKG_CFLAGS) $(CHOLMOD_CFLAGS) \
-	  -o $@ $< src/cli/cli_util.c build-fuzz/libpucker.a $(LDLIBS)
+	  -o $@ $< src/cli/cli_util.c src/cli/cli_opts.c build-fuzz/libpucker.a $(LDLIBS)
 
 # Installs missing Debian packages when run as root; otherwise prints the apt-get line.
 deps:

@@ -22,27 +22,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
          t = strtok_r(NULL, "\n", &save))
         argv[argc++] = t;
     argv[argc] = NULL;
-    struct option opts[64];
-    cli_options_join(opts, 64, cli_model_options, cli_relax_options);
     cli_model_opts mo;
     cli_model_opts_init(&mo);
     pk_relax_opts ro = pk_relax_opts_default();
-    optind = 1;
-    opterr = 0;
-    int c, bad = 0;
-    while ((c = getopt_long(argc, argv, ":", opts, NULL)) != -1) {
-        if (c == '?' || c == ':') {
-            bad = 1;
-            break;
-        }
-        int r = cli_model_opt("fuzz", &mo, c, optarg);
-        if (r == -1)
-            r = cli_relax_opt("fuzz", &ro, c, optarg);
-        if (r != CLI_OK) {
-            bad = 1;
-            break;
-        }
-    }
+    cli_relax_flags rf;
+    cli_relax_flags_init(&rf, &ro);
+    cli_opt table[] = {
+        {.kind = CLI_INCLUDE, .sub = mo.table},
+        {.kind = CLI_INCLUDE, .sub = rf.table},
+        {0},
+    };
+    static const cli_spec spec = {.before = "usage: fuzz [options]\n\n"};
+    int bad = cli_parse("fuzz", table, argc, argv, &spec, NULL) != CLI_OK;
     pk_cell cell = cli_model_cell(&mo);
     long det = labs(pk_cell_det(&cell));
     if (!bad && det > 0 && det <= 3000 && mo.imp.n_sites <= 64 && labs(mo.imp.n) < 1000 &&
