@@ -208,7 +208,7 @@ static void test_more_commands(void **state)
         {"kinetics @/cand.h5 --T 0.1 --anneal 2,1,0", 2, "'2,1,0'"}, /* RATE 0 */
         {"kinetics @/cand.h5 --T 0.1 --export-pathsample @/no/such/dir", 1, "no/such/dir"},
         {"kinetics @/cand.h5 --T 0.1 --anneal-steps 0", 2, "--anneal-steps"},
-        {"connect @/cand.h5 --progress nope", 2, "nope"},
+        {"connect @/cand.h5 --progress nope", 2, "--progress"},
         {"connect @/cand.h5 --max-searches -1", 2, "--max-searches"},
         {"connect @/cand.h5 --threads 0", 2, "--threads"},
         {"fit", 2, "catalog"},
