@@ -21,7 +21,6 @@
 
 #include "bench_util.h"
 
-
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;

@@ -27,13 +27,13 @@ static void die(const char *what, const pk_err *err)
 typedef struct {
     long R;
     size_t nodes;
-    double eval_s;       /* one energy + gradient evaluation (minimum over batches) */
-    double fire_step_s;  /* one FIRE step, evaluation included (relaxation time / steps) */
-    double assemble_s;   /* Hessian assembly */
-    double analyze_s;    /* first factorisation minus a later one: CHOLMOD's symbolic analysis */
-    double factor_s;     /* numeric factorisation with the analysis reused */
-    double newton_s;     /* one Newton step (assembly, factorisation, solve, line search) */
-    double factor_nnz;   /* entries of the Cholesky factor */
+    double eval_s;        /* one energy + gradient evaluation (minimum over batches) */
+    double fire_step_s;   /* one FIRE step, evaluation included (relaxation time / steps) */
+    double assemble_s;    /* Hessian assembly */
+    double analyze_s;     /* first factorisation minus a later one: CHOLMOD's symbolic analysis */
+    double factor_s;      /* numeric factorisation with the analysis reused */
+    double newton_s;      /* one Newton step (assembly, factorisation, solve, line search) */
+    double factor_nnz;    /* entries of the Cholesky factor */
     double factor_b_node; /* bytes per node of the factor's values (8 per entry) */
 } row;
 

@@ -397,8 +397,7 @@ int main(void)
         cmocka_unit_test(test_cylinder),       cmocka_unit_test(test_theory),
         cmocka_unit_test(test_threshold),      cmocka_unit_test(test_patterns),
         cmocka_unit_test(test_state_commands), cmocka_unit_test(test_catalog_fit_report),
-        cmocka_unit_test(test_fit_clusters),
-        cmocka_unit_test(test_anneal),
+        cmocka_unit_test(test_fit_clusters),   cmocka_unit_test(test_anneal),
     };
     return cmocka_run_group_tests_name("cli_json", tests, setup, teardown);
 }

@@ -1,6 +1,6 @@
-/* The row kernel of pk_energy_eval (triangular host, src/mechanics/energy.c) against the reference kernel
- * (a direct walk over the mesh's bonds, faces and hinges), on cells of every shape the Hermite
- * numbering produces, and its determinism: bit-identical results for any thread count. The
+/* The row kernel of pk_energy_eval (triangular host, src/mechanics/energy.c) against the reference
+ * kernel (a direct walk over the mesh's bonds, faces and hinges), on cells of every shape the
+ * Hermite numbering produces, and its determinism: bit-identical results for any thread count. The
  * energy is paper Eq. (discen); test_energy.c checks the gradient against finite differences. */
 #include "testutil.h"
 

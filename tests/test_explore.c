@@ -3,11 +3,11 @@
  * the thread count; and a run killed with SIGKILL, resumed, equals an uninterrupted one. */
 #include "testutil.h"
 
+#include <fcntl.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <fcntl.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -55,8 +55,8 @@ static size_t candidate_items(pk_lattice_kind kind, long n, long m, const pk_par
 }
 
 /* Energy per impurity of the lowest minimum reached from item `name`. */
-static double energy_of(pk_catalog *c, const pk_work_item *items, size_t n_items,
-                        const char *name, int *is_min)
+static double energy_of(pk_catalog *c, const pk_work_item *items, size_t n_items, const char *name,
+                        int *is_min)
 {
     for (size_t it = 0; it < n_items; it++) {
         if (strcmp(items[it].name, name) != 0)
@@ -226,8 +226,8 @@ static void test_kill_resume(void **state)
             int devnull = open("/dev/null", O_WRONLY);
             dup2(devnull, 1);
             dup2(devnull, 2);
-            execl(bin, bin, "enumerate", "--array", "4,4", "--gamma", "40", "--max-impurities",
-                  "6", "--threads", "2", "--quiet", "--resume", "--catalog", cut, (char *)NULL);
+            execl(bin, bin, "enumerate", "--array", "4,4", "--gamma", "40", "--max-impurities", "6",
+                  "--threads", "2", "--quiet", "--resume", "--catalog", cut, (char *)NULL);
             _exit(127);
         }
         /* kill after 0.05 .. 0.6 s */

@@ -672,10 +672,8 @@ static void test_solve_residual(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_dense_cases),
-        cmocka_unit_test(test_near_threshold),
-        cmocka_unit_test(test_pencil_inertia),
-        cmocka_unit_test(test_hints_fallback_errors),
+        cmocka_unit_test(test_dense_cases),    cmocka_unit_test(test_near_threshold),
+        cmocka_unit_test(test_pencil_inertia), cmocka_unit_test(test_hints_fallback_errors),
         cmocka_unit_test(test_solve_residual),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -118,9 +118,9 @@ static void test_impurity_placement(void **state)
     /* impurity u*nv + v sits at site u*b1 + v*b2 */
     for (long u = 0; u < nu; u++)
         for (long v = 0; v < nv; v++)
-            assert_int_equal(pk_model_impurity_node(m, (size_t)(u * nv + v)),
-                             pk_mesh_node_of_site(pk_model_mesh(m), u * b[0] + v * b[2],
-                                                  u * b[1] + v * b[3]));
+            assert_int_equal(
+                pk_model_impurity_node(m, (size_t)(u * nv + v)),
+                pk_mesh_node_of_site(pk_model_mesh(m), u * b[0] + v * b[2], u * b[1] + v * b[3]));
     /* rest lengths: 6*9 impurity bonds of 1+eps, the rest 1 */
     size_t n_long = 0;
     for (size_t i = 0; i < pk_mesh_n_bonds(pk_model_mesh(m)); i++) {
@@ -141,7 +141,8 @@ static void test_impurity_placement(void **state)
     size_t n_diag = 0;
     for (size_t i = 0; i < pk_mesh_n_bonds(mesh); i++) {
         pk_bond bd = pk_mesh_bond(mesh, i);
-        int imp = pk_model_impurity_of_node(m, bd.i) >= 0 || pk_model_impurity_of_node(m, bd.j) >= 0;
+        int imp =
+            pk_model_impurity_of_node(m, bd.i) >= 0 || pk_model_impurity_of_node(m, bd.j) >= 0;
         if (bd.is_diagonal && imp) {
             assert_close(pk_model_rest_length(m, i), sqrt(2 + 0.2 + 0.01), 1e-14, 0);
             n_diag++;
@@ -151,18 +152,18 @@ static void test_impurity_placement(void **state)
     pk_model_destroy(m);
 
     long odd[2] = {1, 0}, dup[4] = {0, 0, 6, 0};
-    expect_model_error(PK_LATTICE_TRI, pk_cell_hex(10), (pk_impurities){PK_IMP_ARRAY, 4, 4, 0, NULL},
-                       0.1, "commensurate");
+    expect_model_error(PK_LATTICE_TRI, pk_cell_hex(10),
+                       (pk_impurities){PK_IMP_ARRAY, 4, 4, 0, NULL}, 0.1, "commensurate");
     expect_model_error(PK_LATTICE_SQUARE, pk_cell_square(6),
                        (pk_impurities){PK_IMP_ARRAY, 0, 3, 0, NULL}, 0.1, "odd");
     expect_model_error(PK_LATTICE_SQUARE, pk_cell_square(6),
                        (pk_impurities){PK_IMP_SITES, 0, 0, 1, odd}, 0.1, "odd");
     expect_model_error(PK_LATTICE_SQUARE, pk_cell_square(3),
                        (pk_impurities){PK_IMP_SITES, 0, 0, 2, dup}, 0.1, "same node");
-    expect_model_error(PK_LATTICE_TRI, pk_cell_hex(4), (pk_impurities){PK_IMP_SINGLE, 0, 0, 0, NULL},
-                       -1.0, "eps");
-    expect_model_error(PK_LATTICE_TRI, pk_cell_hex(4), (pk_impurities){PK_IMP_SINGLE, 0, 0, 0, NULL},
-                       NAN, "eps");
+    expect_model_error(PK_LATTICE_TRI, pk_cell_hex(4),
+                       (pk_impurities){PK_IMP_SINGLE, 0, 0, 0, NULL}, -1.0, "eps");
+    expect_model_error(PK_LATTICE_TRI, pk_cell_hex(4),
+                       (pk_impurities){PK_IMP_SINGLE, 0, 0, 0, NULL}, NAN, "eps");
 }
 
 /* The paper's mappings: tri k = (sqrt3/2) Y, kt = (2/sqrt3) kappa, square k = (3/4) Y, kt = kappa;
@@ -191,10 +192,8 @@ static void test_parameter_mappings(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_topology),
-        cmocka_unit_test(test_named_cells),
-        cmocka_unit_test(test_bad_cells),
-        cmocka_unit_test(test_impurity_placement),
+        cmocka_unit_test(test_topology),           cmocka_unit_test(test_named_cells),
+        cmocka_unit_test(test_bad_cells),          cmocka_unit_test(test_impurity_placement),
         cmocka_unit_test(test_parameter_mappings),
     };
     return cmocka_run_group_tests_name("lattice", tests, NULL, NULL);

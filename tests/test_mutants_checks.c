@@ -126,7 +126,7 @@ static int setup(void **state)
     snprintf(cat_unproved, sizeof cat_unproved, "%s/u.h5", dir);
     char args[700], out[4096];
 #define EN_ARGS                                                                                    \
-    "enumerate --array 2,2 --gamma 60 --max-impurities 1 --method lbfgs --threads 1 --quiet "     \
+    "enumerate --array 2,2 --gamma 60 --max-impurities 1 --method lbfgs --threads 1 --quiet "      \
     "--catalog %s%s"
     snprintf(args, sizeof args, EN_ARGS, cat, "");
     if (tu_run_cli(args, out, sizeof out) != 0)

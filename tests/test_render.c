@@ -18,9 +18,8 @@ static size_t count(const char *hay, const char *needle)
 static void test_svg(void **state)
 {
     (void)state;
-    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(8), (pk_impurities){PK_IMP_ARRAY, 4, 4, 0,
-                                                                           NULL},
-                           0.1, 1.0, 0.01);
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(8),
+                           (pk_impurities){PK_IMP_ARRAY, 4, 4, 0, NULL}, 0.1, 1.0, 0.01);
     size_t n = pk_model_n_dof(m);
     double *x = malloc(n * sizeof *x);
     pk_model_reference_state(m, x);

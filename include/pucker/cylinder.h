@@ -17,11 +17,11 @@ typedef enum {
 } pk_cylinder_kind;
 
 typedef struct {
-    pk_cell cell;        /* the patch: A1 around the circumference, A2 along the axis */
+    pk_cell cell;         /* the patch: A1 around the circumference, A2 along the axis */
     double circumference; /* |A1| = 2 pi R */
-    double axis_length;  /* |A2| */
-    double e_bend;       /* discrete bending energy with kt = 1 */
-    double e_continuum;  /* kappa pi L_axis / R with kappa from kt = 1 (tri: sqrt(3)/2) */
+    double axis_length;   /* |A2| */
+    double e_bend;        /* discrete bending energy with kt = 1 */
+    double e_continuum;   /* kappa pi L_axis / R with kappa from kt = 1 (tri: sqrt(3)/2) */
 } pk_cylinder;
 
 /* Wrap an n-sized patch: square A: cell (n,0;0,n) (n even); square B: (n,n;-n,n), side n*sqrt2;

@@ -25,8 +25,7 @@ typedef struct {
 
 /* Record an error: sets err->code and formats err->msg (printf-style). err may be NULL.
  * Returns code, so that `return pk_err_set(err, PK_EINVAL, "...", ...);` works. */
-int pk_err_set(pk_err *err, int code, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
+int pk_err_set(pk_err *err, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 
 /* Reset err to PK_OK with an empty message. err may be NULL. */
 void pk_err_clear(pk_err *err);

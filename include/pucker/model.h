@@ -67,9 +67,9 @@ typedef enum {
 
 typedef struct {
     pk_imp_kind kind;
-    long n, m;          /* PK_IMP_ARRAY: b1 = n*a1 + m*a2, b2 = b1 turned by 60 (tri) or 90 deg */
-    size_t n_sites;     /* PK_IMP_SITES: number of sites */
-    const long *sites;  /* PK_IMP_SITES: 2*n_sites host coordinates (i, j); copied by the model */
+    long n, m;         /* PK_IMP_ARRAY: b1 = n*a1 + m*a2, b2 = b1 turned by 60 (tri) or 90 deg */
+    size_t n_sites;    /* PK_IMP_SITES: number of sites */
+    const long *sites; /* PK_IMP_SITES: 2*n_sites host coordinates (i, j); copied by the model */
 } pk_impurities;
 
 /* "none", "single", "array", "sites" (the names the HDF5 files use); "unknown" otherwise. */

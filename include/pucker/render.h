@@ -20,13 +20,13 @@ typedef enum {
 
 typedef struct {
     pk_render_kind kind;
-    int width_px;        /* image width; height follows the aspect ratio; 800 */
-    int tiles;           /* periodic copies per direction drawn (top view); 1 */
-    double magnify;      /* perspective: vertical magnification; 10 */
-    double elevation_deg;/* perspective: camera elevation above the plane; 35 */
-    double azimuth_deg;  /* perspective: camera azimuth; -60 */
-    double flat_height;  /* |height| below this counts as flat (grey), a0; 1e-3 */
-    const char *title;   /* optional caption (copied into the SVG), may be NULL */
+    int width_px;         /* image width; height follows the aspect ratio; 800 */
+    int tiles;            /* periodic copies per direction drawn (top view); 1 */
+    double magnify;       /* perspective: vertical magnification; 10 */
+    double elevation_deg; /* perspective: camera elevation above the plane; 35 */
+    double azimuth_deg;   /* perspective: camera azimuth; -60 */
+    double flat_height;   /* |height| below this counts as flat (grey), a0; 1e-3 */
+    const char *title;    /* optional caption (copied into the SVG), may be NULL */
 } pk_render_opts;
 
 pk_render_opts pk_render_opts_default(void);

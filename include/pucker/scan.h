@@ -24,14 +24,14 @@ typedef enum {
 
 typedef struct {
     pk_scan_param param;
-    pk_omega0_conv omega0;   /* convention for gamma */
-    const double *values;    /* n_values parameter values (borrowed) */
+    pk_omega0_conv omega0; /* convention for gamma */
+    const double *values;  /* n_values parameter values (borrowed) */
     size_t n_values;
     const signed char *spins; /* initial pattern, pk_model_n_impurities entries (borrowed) */
-    double dz;               /* initial displacement, a0 */
-    int with_flat;           /* also relax the flat (2D) state at each point */
-    pk_relax_opts relax;     /* relaxation options; relax.flat = 1 scans the flat state only */
-    int n_threads;           /* >= 1 */
+    double dz;                /* initial displacement, a0 */
+    int with_flat;            /* also relax the flat (2D) state at each point */
+    pk_relax_opts relax;      /* relaxation options; relax.flat = 1 scans the flat state only */
+    int n_threads;            /* >= 1 */
     /* progress callback (may be NULL), called from worker threads under a lock after each point */
     void (*progress)(size_t done, size_t total, void *data);
     void *progress_data;
@@ -41,14 +41,14 @@ pk_scan_opts pk_scan_opts_default(void);
 
 /* One point of a scan. heights: n_impurities doubles owned by the result set. */
 typedef struct {
-    double value;            /* the scanned parameter */
+    double value; /* the scanned parameter */
     double eps, k, kappa_tilde, gamma;
     pk_relax_result relax;
-    pk_energy_parts flat;    /* with_flat: energy of the relaxed flat state (else zeros) */
+    pk_energy_parts flat; /* with_flat: energy of the relaxed flat state (else zeros) */
     int flat_converged;
     double rms_height, mean_z, delta_area;
     double *heights;
-    int status;              /* PK_OK, or the error code of this point (message in msg) */
+    int status; /* PK_OK, or the error code of this point (message in msg) */
     char msg[256];
 } pk_scan_point;
 

@@ -17,11 +17,11 @@ extern "C" {
 
 /* What is known about a state beyond the model and coordinates. */
 typedef struct {
-    double gamma;           /* as reported (convention below) */
-    pk_omega0_conv omega0;  /* convention behind gamma */
+    double gamma;          /* as reported (convention below) */
+    pk_omega0_conv omega0; /* convention behind gamma */
     pk_energy_parts energy;
     double max_grad;
-    char method[16];        /* "fire", "lbfgs", ... */
+    char method[16]; /* "fire", "lbfgs", ... */
     int converged;
 } pk_state_info;
 
@@ -37,11 +37,10 @@ int pk_state_save(const char *path, const pk_model *m, const double *x, const pk
                   pk_err *err);
 
 /* Read a state file: rebuilds the model (*model, owned by the caller, pk_model_destroy) and the
- * coordinates (*x, malloc'ed, caller frees), and fills *info. Returns PK_OK, PK_EIO (missing/unreadable), PK_EFORMAT (not a
- * pucker state file, other schema, missing or mistyped datasets) or PK_EINVAL (inconsistent
- * contents). */
-int pk_state_load(const char *path, pk_model **model, double **x, pk_state_info *info,
-                  pk_err *err);
+ * coordinates (*x, malloc'ed, caller frees), and fills *info. Returns PK_OK, PK_EIO
+ * (missing/unreadable), PK_EFORMAT (not a pucker state file, other schema, missing or mistyped
+ * datasets) or PK_EINVAL (inconsistent contents). */
+int pk_state_load(const char *path, pk_model **model, double **x, pk_state_info *info, pk_err *err);
 
 #ifdef __cplusplus
 }

@@ -9,8 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "util/dense_internal.h"
 #include "pucker/spins.h"
+#include "util/dense_internal.h"
 
 #include "cluster_internal.h"
 #include "ising_internal.h"

@@ -15,8 +15,8 @@
 #include "pucker/relax.h"
 #include "pucker/spins.h"
 #include "pucker/supercell.h"
-#include "util/util_internal.h"
 #include "util/threads_internal.h"
+#include "util/util_internal.h"
 
 /* -- the encoding of moves (connect.h) -- */
 

@@ -159,8 +159,8 @@ fire_sums fire_sum_pass(const double *restrict g, const double *restrict v, size
 /* FIRE's kick, velocity mixing and move fused into one pass over the node part:
  *   v <- cv*v - cg*g,  x <- x + dt*v.
  * Returns max |v_i| of the new v (+inf for NaN or inf). */
-double fire_move_pass(double *restrict x, double *restrict v, const double *restrict g,
-                             double cv, double cg, double dt, size_t n)
+double fire_move_pass(double *restrict x, double *restrict v, const double *restrict g, double cv,
+                      double cg, double dt, size_t n)
 {
     absmax am = {{0, 0}, {0, 0}, {0, 0}};
     vec2 v0, v1, g0, g1, x0, x1;
@@ -194,4 +194,3 @@ void fire_axpy(double *restrict y, const double *restrict v, double c, size_t n)
     for (; i < n; i++)
         y[i] += c * v[i];
 }
-

@@ -41,8 +41,8 @@ double fire_max_abs(const double *restrict v, size_t n);
 /* g.v, g.g, v.v (fixed lanes: the same bits on every machine) and max |g_i| in one pass */
 fire_sums fire_sum_pass(const double *restrict g, const double *restrict v, size_t n);
 /* v <- cv*v - cg*g, x <- x + dt*v; returns max |v_i| of the new v (+inf for NaN or inf) */
-double fire_move_pass(double *restrict x, double *restrict v, const double *restrict g,
-                      double cv, double cg, double dt, size_t n);
+double fire_move_pass(double *restrict x, double *restrict v, const double *restrict g, double cv,
+                      double cg, double dt, size_t n);
 /* y += c v */
 void fire_axpy(double *restrict y, const double *restrict v, double c, size_t n);
 

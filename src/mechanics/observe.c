@@ -11,8 +11,8 @@
 #include "geometry/model_internal.h"
 #include "pucker/energy.h"
 
-#define MAX_OWNERS 8         /* impurities whose cells meet at one node (corners: 3 or 4) */
-#define TIE_TOL 1e-9         /* distances equal within this (a0) are ties: lattice geometry */
+#define MAX_OWNERS 8 /* impurities whose cells meet at one node (corners: 3 or 4) */
+#define TIE_TOL 1e-9 /* distances equal within this (a0) are ties: lattice geometry */
 
 struct pk_ws_cells {
     size_t n_nodes, n_imp;
@@ -48,8 +48,10 @@ static void owners_superlattice(const pk_model *m, pk_ws_cells *w, double *dist)
 {
     const pk_mesh *mesh = m->mesh;
     const long *b = m->b;
-    double B1[2] = {b[0] * mesh->a1[0] + b[1] * mesh->a2[0], b[0] * mesh->a1[1] + b[1] * mesh->a2[1]};
-    double B2[2] = {b[2] * mesh->a1[0] + b[3] * mesh->a2[0], b[2] * mesh->a1[1] + b[3] * mesh->a2[1]};
+    double B1[2] = {b[0] * mesh->a1[0] + b[1] * mesh->a2[0],
+                    b[0] * mesh->a1[1] + b[1] * mesh->a2[1]};
+    double B2[2] = {b[2] * mesh->a1[0] + b[3] * mesh->a2[0],
+                    b[2] * mesh->a1[1] + b[3] * mesh->a2[1]};
     double det = B1[0] * B2[1] - B1[1] * B2[0];
     for (size_t n = 0; n < w->n_nodes; n++) {
         const double *r = &mesh->ref_xy[2 * n];

@@ -12,10 +12,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "util/util_internal.h"
 #include "mechanics/energy_internal.h"
 #include "mechanics/fire_internal.h"
 #include "mechanics/relax_internal.h"
+#include "util/util_internal.h"
 
 int pk_method_parse(const char *name, pk_method *method, pk_err *err)
 {
