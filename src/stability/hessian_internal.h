@@ -52,6 +52,9 @@ static inline size_t graph_rank(const node_graph *g, size_t j, size_t i)
 
 void hs_graph_free(node_graph *g);
 int hs_graph_build(const pk_mesh *mesh, node_graph *g);
+/* g->n and g->start (calloc'ed, n + 1 zeros) set: sorts the np (i >= j) pairs, drops repeats and
+ * fills g's lower-triangle lists. Takes pairs (frees it); on failure frees g too. */
+int hs_graph_from_pairs(node_graph *g, size_t *pairs, size_t np);
 
 /* -- assembly (assemble.c) -- */
 

@@ -27,6 +27,34 @@ void hs_graph_free(node_graph *g)
     g->start = g->lower = NULL;
 }
 
+int hs_graph_from_pairs(node_graph *g, size_t *pairs, size_t np)
+{
+    qsort(pairs, np, 2 * sizeof *pairs, pair_cmp);
+    size_t nu = 0;
+    for (size_t k = 0; k < np; k++) {
+        if (nu > 0 && pairs[2 * k] == pairs[2 * (nu - 1)] &&
+            pairs[2 * k + 1] == pairs[2 * (nu - 1) + 1])
+            continue;
+        pairs[2 * nu] = pairs[2 * k];
+        pairs[2 * nu + 1] = pairs[2 * k + 1];
+        nu++;
+    }
+    g->lower = malloc((nu ? nu : 1) * sizeof *g->lower);
+    if (!g->lower) {
+        free(pairs);
+        hs_graph_free(g);
+        return PK_ENOMEM;
+    }
+    for (size_t k = 0; k < nu; k++) {
+        g->start[pairs[2 * k] + 1]++;
+        g->lower[k] = pairs[2 * k + 1];
+    }
+    for (size_t j = 0; j < g->n; j++)
+        g->start[j + 1] += g->start[j];
+    free(pairs);
+    return PK_OK;
+}
+
 int hs_graph_build(const pk_mesh *mesh, node_graph *g)
 {
     size_t nb = mesh->n_bonds, nf = mesh->n_faces;
@@ -70,28 +98,5 @@ int hs_graph_build(const pk_mesh *mesh, node_graph *g)
                 ADD_PAIR(ca[u], cb[v]);
     }
 #undef ADD_PAIR
-    qsort(pairs, np, 2 * sizeof *pairs, pair_cmp);
-    size_t nu = 0;
-    for (size_t k = 0; k < np; k++) {
-        if (nu > 0 && pairs[2 * k] == pairs[2 * (nu - 1)] &&
-            pairs[2 * k + 1] == pairs[2 * (nu - 1) + 1])
-            continue;
-        pairs[2 * nu] = pairs[2 * k];
-        pairs[2 * nu + 1] = pairs[2 * k + 1];
-        nu++;
-    }
-    g->lower = malloc((nu ? nu : 1) * sizeof *g->lower);
-    if (!g->lower) {
-        free(pairs);
-        hs_graph_free(g);
-        return PK_ENOMEM;
-    }
-    for (size_t k = 0; k < nu; k++) {
-        g->start[pairs[2 * k] + 1]++;
-        g->lower[k] = pairs[2 * k + 1];
-    }
-    for (size_t j = 0; j < g->n; j++)
-        g->start[j + 1] += g->start[j];
-    free(pairs);
-    return PK_OK;
+    return hs_graph_from_pairs(g, pairs, np);
 }

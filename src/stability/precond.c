@@ -65,16 +65,6 @@ struct pk_precond {
     long factorizations;
 };
 
-static int pair_cmp(const void *pa, const void *pb)
-{
-    const size_t *a = pa, *b = pb;
-    if (a[0] != b[0])
-        return a[0] < b[0] ? -1 : 1;
-    if (a[1] != b[1])
-        return a[1] < b[1] ? -1 : 1;
-    return 0;
-}
-
 /* The graph of the bonds alone (the node_graph layout of hessian_internal.h). */
 static int bond_graph(const pk_mesh *mesh, node_graph *g)
 {
@@ -96,30 +86,7 @@ static int bond_graph(const pk_mesh *mesh, node_graph *g)
         pairs[2 * np + 1] = i > j ? j : i;
         np++;
     }
-    qsort(pairs, np, 2 * sizeof *pairs, pair_cmp);
-    size_t nu = 0;
-    for (size_t k = 0; k < np; k++) {
-        if (nu > 0 && pairs[2 * k] == pairs[2 * (nu - 1)] &&
-            pairs[2 * k + 1] == pairs[2 * (nu - 1) + 1])
-            continue;
-        pairs[2 * nu] = pairs[2 * k];
-        pairs[2 * nu + 1] = pairs[2 * k + 1];
-        nu++;
-    }
-    g->lower = malloc((nu ? nu : 1) * sizeof *g->lower);
-    if (!g->lower) {
-        free(pairs);
-        hs_graph_free(g);
-        return PK_ENOMEM;
-    }
-    for (size_t k = 0; k < nu; k++) {
-        g->start[pairs[2 * k] + 1]++;
-        g->lower[k] = pairs[2 * k + 1];
-    }
-    for (size_t j = 0; j < g->n; j++)
-        g->start[j + 1] += g->start[j];
-    free(pairs);
-    return PK_OK;
+    return hs_graph_from_pairs(g, pairs, np);
 }
 
 /* The position of entry (i, j), i <= j, in the scalar pattern of graph g (chol_internal.h: the
