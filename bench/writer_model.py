@@ -3,14 +3,16 @@
 from a measured distribution of task costs.
 
 Model: P workers take the runs in run order, each the next run when it is free, but run i only
-once run i - W is committed (W = 16 P + 16, the window of src/distributed/dist.c). The writer
+once run i - W is committed (W = A P + B, the window of src/distributed/dist.c; --window A,B,
+default the window dist.c uses, 64 P + 256 capped below by 16 P + 16 and above by
+max(16 P + 16, 8192)). The writer
 commits in run order, t_w seconds per record (receive, rebuild the model, append, fsync):
     commit_i = max(finish_i, commit_{i-1}) + t_w.
 Efficiency = (sum of task costs) / (P * makespan). Message latency and the writer's dispatch work
 are left out (both are small against t_w).
 
-    writer_model.py COSTS.csv T_W N_TASKS [P ...]
-    writer_model.py --plot OUT.png COSTS.csv N_TASKS [P ...]
+    writer_model.py [--window A,B] COSTS.csv T_W N_TASKS [P ...]
+    writer_model.py [--window A,B] --plot OUT.png COSTS.csv N_TASKS [P ...]
 COSTS.csv: `pucker catalog export CATALOG --records` (its `seconds` column). T_W in seconds.
 N_TASKS: runs of the campaign (e.g. 28584: the 14,292 patterns with <= 16 impurities per cell
 of the triangular (4,4) array, two methods each). The column t_w = 0 is the same campaign with
@@ -25,9 +27,18 @@ import random
 import sys
 
 
+WINDOW = None  # (A, B) from --window; None: dist.c's rule
+
+
+def window(p):
+    if WINDOW is not None:
+        return WINDOW[0] * p + WINDOW[1]
+    return min(64 * p + 256, max(16 * p + 16, 8192))
+
+
 def simulate(costs, p, t_w, n_tasks, seed=1):
     rng = random.Random(seed)
-    w = 16 * p + 16
+    w = window(p)
     free = [0.0] * p  # heap of the workers' free times
     commit = [0.0] * n_tasks
     total = 0.0
@@ -72,6 +83,14 @@ def plot(out, costs, n, ps):
 
 
 def main():
+    global WINDOW
+    if len(sys.argv) >= 3 and sys.argv[1] == "--window":
+        try:
+            a, b = (int(v) for v in sys.argv[2].split(","))
+        except ValueError:
+            sys.exit(f"writer_model.py: --window wants A,B (two integers), got {sys.argv[2]!r}")
+        WINDOW = (a, b)
+        del sys.argv[1:3]
     if len(sys.argv) >= 5 and sys.argv[1] == "--plot":
         costs = read_costs(sys.argv[3])
         n = int(sys.argv[4])
@@ -86,14 +105,15 @@ def main():
     n = int(sys.argv[3])
     ps = [int(a) for a in sys.argv[4:]] or [1, 2, 8, 64, 1024, 16384]
     mean = sum(costs) / len(costs)
+    p_star = mean / t_w if t_w > 0 else float("inf")
     print(f"{len(costs)} task costs: mean {mean:.4f} s, max {max(costs):.3f} s; "
-          f"t_w {1e3 * t_w:.3f} ms; writer saturates at P* = mean / t_w = {mean / t_w:.0f}")
+          f"t_w {1e3 * t_w:.3f} ms; writer saturates at P* = mean / t_w = {p_star:.0f}")
     print(f"{n} runs; efficiency of P workers (simulated), with t_w = 0, and the bound min(1, P*/P)")
     print("workers  efficiency  (t_w = 0)  min(1, P*/P)")
     for p in ps:
         e = simulate(costs, p, t_w, n)
         e0 = simulate(costs, p, 0.0, n)
-        print(f"{p:7d}  {e:10.3f}  {e0:9.3f}  {min(1.0, mean / t_w / p):12.3f}")
+        print(f"{p:7d}  {e:10.3f}  {e0:9.3f}  {min(1.0, p_star / p):12.3f}")
 
 
 if __name__ == "__main__":

@@ -457,6 +457,20 @@ static int worker(const pk_explore_opts *o, const pk_work_item *items, size_t n_
 
 /* -- rank 0: hand out, collect, commit in order -- */
 
+/* How far the handed-out tasks may lead the oldest uncommitted one, for `slots` tasks in flight
+   at once. A task far above the mean cost holds up the in-order commits while the others go on;
+   once the window is used up the free workers wait. The <= 16-impurity campaign of the (4,4)
+   array has runs up to 58x its mean (260 s against 4.5 s), and a window of 16 per slot cost 19 %
+   of 8 workers and half of 64 in bench/writer_model.py's simulation of it; 64 per slot + 256
+   loses nothing at 8 and 5 % at 64 (docs/scale-out.md). Each waiting result holds a few doubles
+   per node, so the window stops growing at 8,192 (~140 MB of 720-node results) unless 16 per
+   slot is more. */
+static size_t commit_window(size_t slots)
+{
+    size_t wide = 64 * slots + 256, floor = 16 * slots + 16, cap = floor > 8192 ? floor : 8192;
+    return wide < cap ? wide : cap;
+}
+
 static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_work_item *items,
                   size_t n_items, pk_catalog *cat, pk_explore_stats *st, pk_err *err)
 {
@@ -470,11 +484,8 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
     size_t msg_cap = 0;
     if (rc == PK_OK && (!slots || !idle))
         rc = pk_err_set(err, PK_ENOMEM, "out of memory for the run queue");
-    /* the handed-out runs lead the oldest uncommitted one by at most this many: a run 10x the
-       mean cost holds up the commits while the other workers finish ~10 runs each, so that
-       many results are kept (each a few doubles per node) rather than workers left idle */
-    size_t window = 16 * (size_t)n_workers * (size_t)o->n_threads + 16, next = 0, commit = 0,
-           outstanding = 0;
+    size_t window = commit_window((size_t)n_workers * (size_t)o->n_threads), next = 0,
+           commit = 0, outstanding = 0;
     for (int w = 1; w < info->size; w++)
         idle[w] = o->n_threads; /* free threads of worker w */
     int failed = rc != PK_OK;
@@ -692,8 +703,7 @@ static int cwriter(const pk_dist_info *info, pk_connect_job *job, const size_t *
         rc = pk_err_set(err, PK_ENOMEM, "out of memory for the search queue");
         failed = 1;
     }
-    /* searches differ ~10x in cost: results may lead the oldest uncommitted one by this many */
-    size_t window = 16 * (size_t)n_workers + 16, next = 0, commit = 0, outstanding = 0;
+    size_t window = commit_window((size_t)n_workers), next = 0, commit = 0, outstanding = 0;
     while (1) {
         for (int w = 1; w < info->size && !failed; w++)
             if (!busy[w] && next < n_pending && next < commit + window) {
