@@ -484,8 +484,8 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
     size_t msg_cap = 0;
     if (rc == PK_OK && (!slots || !idle))
         rc = pk_err_set(err, PK_ENOMEM, "out of memory for the run queue");
-    size_t window = commit_window((size_t)n_workers * (size_t)o->n_threads), next = 0,
-           commit = 0, outstanding = 0;
+    size_t window = commit_window((size_t)n_workers * (size_t)o->n_threads), next = 0, commit = 0,
+           outstanding = 0;
     for (int w = 1; w < info->size; w++)
         idle[w] = o->n_threads; /* free threads of worker w */
     int failed = rc != PK_OK;
