@@ -18,6 +18,8 @@
 #include "pucker/ising.h"
 #include "pucker/supercell.h"
 
+#include "explorer/explore_internal.h" /* pk_explore_check_opts */
+
 static char dir[64];
 
 static int setup(void **state)
@@ -75,11 +77,16 @@ static double energy_of(pk_catalog *c, const pk_work_item *items, size_t n_items
     return NAN;
 }
 
+/* the relaxers of run_candidates (0: the explorer's default) */
+static int run_methods = 0;
+
 static pk_catalog *run_candidates(pk_lattice_kind kind, long n, long m, double gamma,
                                   const char *file, pk_work_item *items, size_t *n_items,
                                   pk_explore_stats *st, int threads)
 {
     pk_explore_opts o = pk_explore_opts_default();
+    if (run_methods)
+        o.methods = run_methods;
     o.lattice = kind;
     o.array_n = n;
     o.array_m = m;
@@ -198,6 +205,61 @@ static void test_threads(void **state)
     pk_catalog_close(b, NULL);
 }
 
+/* The preconditioned L-BFGS as a third relaxer of the explorer reaches, from every candidate of
+ * the (2,2) array, the minimum NLopt's L-BFGS and FIRE reach: the same catalog minimum, the same
+ * proof, the same energy. All three stop at max |grad| < 1e-9; near a minimum the energy error
+ * is quadratic in the gradient, |g|^2 / (2 lambda_min) with |g| <= sqrt(n) 1e-9 (n ~ 10^3) and
+ * lambda_min ~ 1e-3, ~1e-12 absolute against energies per impurity ~1e-2: 1e-10 relative is a
+ * bound, not a fit. The catalog records the three methods and the preconditioner's settings. */
+static void test_plbfgs_method(void **state)
+{
+    (void)state;
+    pk_work_item items[16];
+    size_t n;
+    pk_explore_stats st;
+    run_methods = PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS | PK_EXPLORE_PLBFGS;
+    pk_catalog *c = run_candidates(PK_LATTICE_TRI, 2, 2, 60.0, "three.h5", items, &n, &st, 2);
+    run_methods = 0;
+    assert_int_equal(st.n_failed, 0);
+    assert_int_equal(st.n_disagree, 0);
+    assert_int_equal(st.n_not_minimum, 0);
+    assert_int_equal(pk_catalog_n_records(c), 3 * n);
+    const pk_catalog_params *cp = pk_catalog_get_params(c);
+    assert_string_equal(cp->methods, "fire,lbfgs,plbfgs");
+    assert_non_null(strstr(cp->settings, "precond=flat"));
+    for (size_t it = 0; it < n; it++) {
+        pk_catalog_entry by[3];
+        int seen = 0;
+        for (size_t r = 0; r < pk_catalog_n_records(c); r++) {
+            pk_catalog_entry e;
+            assert_int_equal(pk_catalog_get_record(c, r, &e, NULL), PK_OK);
+            if (strcmp(e.start_key, items[it].key) != 0)
+                continue;
+            assert_true(e.method == PK_METHOD_FIRE || e.method == PK_METHOD_LBFGS ||
+                        e.method == PK_METHOD_PLBFGS);
+            by[e.method] = e;
+            seen |= 1 << e.method;
+        }
+        assert_int_equal(seen, 7);
+        for (int k = 0; k < 3; k++) {
+            assert_int_equal(by[k].status, PK_REC_OK);
+            assert_int_equal(by[k].is_minimum, 1);
+        }
+        assert_int_equal(by[PK_METHOD_PLBFGS].minimum, by[PK_METHOD_LBFGS].minimum);
+        assert_int_equal(by[PK_METHOD_PLBFGS].minimum, by[PK_METHOD_FIRE].minimum);
+        assert_close(by[PK_METHOD_PLBFGS].energy_per_impurity,
+                     by[PK_METHOD_LBFGS].energy_per_impurity, 1e-10, 0);
+    }
+    pk_catalog_close(c, NULL);
+
+    pk_explore_opts o = pk_explore_opts_default();
+    pk_err err;
+    o.methods = 8; /* no such relaxer */
+    assert_int_equal(pk_explore_check_opts(&o, &err), PK_EINVAL);
+    o.methods = 0;
+    assert_int_equal(pk_explore_check_opts(&o, &err), PK_EINVAL);
+}
+
 /* `pucker enumerate` killed with SIGKILL at several moments, then --resume'd to the end, gives
  * the same minima with the same energies as an uninterrupted run, and the file is readable after
  * every kill. */
@@ -285,6 +347,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_candidates),
         cmocka_unit_test(test_threads),
+        cmocka_unit_test(test_plbfgs_method),
         cmocka_unit_test(test_kill_resume),
     };
     return cmocka_run_group_tests_name("explore", tests, setup, teardown);

@@ -27,13 +27,15 @@ typedef struct {
                       with pk_spins_parse, so any supercell of the pattern's period works */
 } pk_work_item;
 
-enum { PK_EXPLORE_FIRE = 1, PK_EXPLORE_LBFGS = 2 };
+/* Relaxers of each pattern (pk_explore_opts.methods, a mask): FIRE, NLopt's L-BFGS, and the
+ * preconditioned L-BFGS (precond.h; the flat sheet's Hessian with its default options). */
+enum { PK_EXPLORE_FIRE = 1, PK_EXPLORE_LBFGS = 2, PK_EXPLORE_PLBFGS = 4 };
 
 typedef struct {
     pk_lattice_kind lattice;
     long array_n, array_m; /* the impurity superlattice */
     pk_params params;      /* eps, k, kappa_tilde */
-    int methods;           /* PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS (default both) */
+    int methods;           /* mask of PK_EXPLORE_*; default PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS */
     pk_relax_opts relax;   /* relaxation options (method is set per run) */
     double dz;             /* initial displacement of the impurities, a0; 0.1 */
     int check_hessian;     /* prove minima with the Hessian (hessian.h); default 1 */

@@ -45,6 +45,10 @@ static const cli_choice explore_methods[] = {
     {"both", PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS},
     {"fire", PK_EXPLORE_FIRE},
     {"lbfgs", PK_EXPLORE_LBFGS},
+    {"plbfgs", PK_EXPLORE_PLBFGS},
+    {"fire,plbfgs", PK_EXPLORE_FIRE | PK_EXPLORE_PLBFGS},
+    {"lbfgs,plbfgs", PK_EXPLORE_LBFGS | PK_EXPLORE_PLBFGS},
+    {"all", PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS | PK_EXPLORE_PLBFGS},
     {NULL, 0},
 };
 
@@ -67,9 +71,10 @@ static int parse_args(explore_args *a, int argc, char **argv)
                         CLI_ENUM,
                         CLI_DEST(a->eo.methods),
                         .choices = explore_methods,
-                        .arg = "fire|lbfgs|both",
-                        .help = "relaxers (default both; the catalog keeps both verdicts and\n"
-                                "flags disagreements)"};
+                        .arg = "M",
+                        .help = "relaxers: fire, lbfgs, plbfgs (preconditioned L-BFGS), both\n"
+                                "(= fire,lbfgs, the default), fire,plbfgs, lbfgs,plbfgs or all;\n"
+                                "the catalog keeps every verdict and flags disagreements"};
     cli_opt patterns[] = {
         {.kind = CLI_SECTION, .help = "Patterns:"},
         {"max-impurities", CLI_INT, CLI_DEST(a->max_imp), CLI_CLOSED, CLI_CLOSED, 1, 16, .arg = "M",

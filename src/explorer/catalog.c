@@ -85,7 +85,8 @@ static int fill_row(pk_catalog *c, const pk_model *m, const pk_catalog_record *r
         if ((rc = check_pattern(rec->final_pattern, ni, "final pattern", err)) != PK_OK)
             return rc;
     }
-    if (rec->method != PK_METHOD_FIRE && rec->method != PK_METHOD_LBFGS)
+    if (rec->method != PK_METHOD_FIRE && rec->method != PK_METHOD_LBFGS &&
+        rec->method != PK_METHOD_PLBFGS)
         return pk_err_set(err, PK_EINVAL, "catalog record: unknown method %d", (int)rec->method);
     if (rec->status < PK_REC_OK || rec->status > PK_REC_ERROR)
         return pk_err_set(err, PK_EINVAL, "catalog record: unknown status %d", (int)rec->status);

@@ -16,8 +16,20 @@
 #include <string.h>
 
 #include "pucker/observe.h"
+#include "pucker/precond.h"
 #include "pucker/supercell.h"
 #include "util/threads_internal.h"
+
+/* The relaxers a pattern can be run with, in the order each pattern's runs are made. */
+#define PK_EXPLORE_N_METHODS 3
+static const struct {
+    int bit;
+    pk_method method;
+} explore_methods[PK_EXPLORE_N_METHODS] = {
+    {PK_EXPLORE_FIRE, PK_METHOD_FIRE},
+    {PK_EXPLORE_LBFGS, PK_METHOD_LBFGS},
+    {PK_EXPLORE_PLBFGS, PK_METHOD_PLBFGS},
+};
 
 pk_explore_opts pk_explore_opts_default(void)
 {
@@ -54,12 +66,27 @@ pk_catalog_params pk_explore_catalog_params(const pk_explore_opts *o, const char
     p.max_evals = o->relax.max_evals;
     p.dz = o->dz;
     p.seed = o->seed;
-    snprintf(p.methods, sizeof p.methods, "%s",
-             o->methods == (PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS) ? "fire,lbfgs"
-             : o->methods == PK_EXPLORE_LBFGS                   ? "lbfgs"
-                                                                : "fire");
+    /* the selected methods in run order, comma-separated ("fire,lbfgs" for the default) */
+    size_t len = 0;
+    p.methods[0] = '\0';
+    for (int k = 0; k < PK_EXPLORE_N_METHODS; k++)
+        if (o->methods & explore_methods[k].bit) {
+            int w = snprintf(p.methods + len, sizeof p.methods - len, "%s%s", len ? "," : "",
+                             pk_method_name(explore_methods[k].method));
+            len += w > 0 ? (size_t)w : 0;
+        }
     snprintf(p.settings, sizeof p.settings, "%s%shessian=%d polish=%d", settings ? settings : "",
              settings && *settings ? " " : "", o->check_hessian, o->polish);
+    if (o->methods & PK_EXPLORE_PLBFGS) {
+        /* plbfgs runs with the preconditioner's defaults: recorded, so that a resume with
+           other defaults is refused as a different campaign */
+        pk_precond_opts po = pk_precond_opts_default();
+        size_t used = strlen(p.settings);
+        snprintf(p.settings + used, sizeof p.settings - used,
+                 " plbfgs_m=%d plbfgs_max_step=%.17g precond=%s precond_shift=%.17g",
+                 o->relax.plbfgs_storage, o->relax.plbfgs_max_step, pk_precond_kind_name(po.kind),
+                 po.shift);
+    }
     return p;
 }
 
@@ -232,7 +259,11 @@ void pk_explore_run_one(const pk_explore_opts *o, const pk_work_item *it, pk_met
     pk_relax_opts ro = o->relax;
     ro.method = method;
     ro.flat = 0;
-    if (pk_relax(m, r->x, &ro, &r->rec.relax, &err) != PK_OK) {
+    /* plbfgs builds its preconditioner (the flat sheet of this item's cell, default options) */
+    int relax_rc = method == PK_METHOD_PLBFGS
+                       ? pk_relax_precond(m, r->x, &ro, NULL, &r->rec.relax, &err)
+                       : pk_relax(m, r->x, &ro, &r->rec.relax, &err);
+    if (relax_rc != PK_OK) {
         r->rec.status = PK_REC_ERROR;
         snprintf(r->message, sizeof r->message, "%s", err.msg);
         r->rec.message = r->message;
@@ -363,8 +394,11 @@ int pk_explore_check_opts(const pk_explore_opts *o, pk_err *err)
 {
     if (o->n_threads < 1 || o->n_threads > 64)
         return pk_err_set(err, PK_EINVAL, "thread count must be 1..64 (got %d)", o->n_threads);
-    if (!(o->methods & (PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS)))
+    if (!(o->methods & (PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS | PK_EXPLORE_PLBFGS)))
         return pk_err_set(err, PK_EINVAL, "no relaxation method selected");
+    if (o->methods & ~(PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS | PK_EXPLORE_PLBFGS))
+        return pk_err_set(err, PK_EINVAL, "unknown relaxation method bits 0x%x",
+                          (unsigned)o->methods);
     if (pk_relax_opts_check(&o->relax, err) != PK_OK || pk_params_check(&o->params, err) != PK_OK)
         return PK_EINVAL;
     return PK_OK;
@@ -378,7 +412,7 @@ int pk_explore_run_list(const pk_explore_opts *o, size_t n_items, pk_catalog *ca
     if (pk_explore_shard_range(n_items, o->shard_index, o->shard_count, &first, &n_items, err) !=
         PK_OK)
         return PK_EINVAL;
-    size_t cap = 2 * n_items + 1;
+    size_t cap = PK_EXPLORE_N_METHODS * n_items + 1;
     *run_item = malloc(cap * sizeof **run_item);
     *run_method = malloc(cap * sizeof **run_method);
     if (!*run_item || !*run_method) {
@@ -390,9 +424,9 @@ int pk_explore_run_list(const pk_explore_opts *o, size_t n_items, pk_catalog *ca
     }
     *n_runs = 0;
     for (size_t i = first; i < first + n_items; i++)
-        for (int k = 0; k < 2; k++) {
-            pk_method meth = k ? PK_METHOD_LBFGS : PK_METHOD_FIRE;
-            if (!(o->methods & (k ? PK_EXPLORE_LBFGS : PK_EXPLORE_FIRE)))
+        for (int k = 0; k < PK_EXPLORE_N_METHODS; k++) {
+            pk_method meth = explore_methods[k].method;
+            if (!(o->methods & explore_methods[k].bit))
                 continue;
             st->n_runs++;
             if (o->resume && cat && pk_catalog_has(cat, items[i].key, meth)) {
