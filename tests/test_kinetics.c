@@ -7,11 +7,13 @@
  * cell; the annealing networks are synthetic rows written into copies of a 2- and a 4-minimum
  * catalog. */
 #include <cairo.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "mechanics/langevin_internal.h"
 #include "testutil.h"
 
 static char dir[256], cat2[300], cat3[300], net3[300];
@@ -493,31 +495,181 @@ static void test_anneal_boltzmann(void **state)
 
 /* -- the rate theory against Langevin dynamics -- */
 
-static void print_check(const char *what, double T, const pk_langevin_check_result *r)
+/* The 1-D double well V = (x^2 - 1)^2 (barrier 1, unit mass): minima +-1 with omega_0^2 = 8,
+ * barrier top 0 with omega_b^2 = 4. Cores |x| > 0.5 (core 1 for x > 0.5, 0 for x < -0.5, both in
+ * the watched class): the rate of one direction is n_out / time_in. */
+typedef struct {
+    pk_lv_cores cores;
+    double dt;
+} dw_ctx;
+
+static double dw_energy(void *ctx, const double *x, double *g)
 {
-    printf("%s T %.5g: barrier %.10g (barrier/T %.3g), lambda_neg %.6g, ln prod min %.8g saddle "
-           "%.8g, HTST %.5g, Kramers factor %.4f -> %.5g; Langevin %zu/%zu escapes, rate %.5g "
-           "+- %.2g (ratio %.3f +- %.3f), %ld steps, %.1f s\n",
-           what, T, r->barrier, r->barrier / T, r->lambda_neg, r->ln_prod_min, r->ln_prod_saddle,
-           r->rate_htst, r->kramers, r->rate_kramers, r->n_escaped, r->n_traj, r->rate,
-           r->rate_stderr, r->rate / r->rate_kramers, r->rate_stderr / r->rate_kramers, r->steps,
-           r->seconds);
+    (void)ctx;
+    g[0] = 4.0 * x[0] * (x[0] * x[0] - 1.0);
+    return (x[0] * x[0] - 1.0) * (x[0] * x[0] - 1.0);
 }
 
+static double dw_T;
+static double dw_temperature(void *ctx, long t, long n_steps)
+{
+    (void)ctx;
+    (void)t;
+    (void)n_steps;
+    return dw_T;
+}
+
+static int dw_observe(void *ctx, long t, long n_steps, double T, const double *x, double e)
+{
+    (void)t;
+    (void)n_steps;
+    (void)T;
+    (void)e;
+    dw_ctx *c = ctx;
+    long core = x[0] > 0.5 ? 1 : x[0] < -0.5 ? 0 : -1;
+    pk_lv_cores_step(&c->cores, core, 1, 1, c->dt);
+    return 0;
+}
+
+/* The expected rate, independent of the integrator: Kramers' spatial-diffusion transmission
+ * kappa = sqrt(1 + a^2) - a, a = gamma / (2 omega_b), times the exact 1-D transition-state rate
+ * sqrt(T / 2pi) exp(-V(0)/T) / int_{x<0} exp(-V/T) dx (the well's partition function by
+ * Simpson's rule on [-3, 0], where exp(-V/T) < exp(-64/T) at the left end). */
+static double dw_expected(double T, double gamma, double *harmonic)
+{
+    size_t nq = 30000;
+    double h = 3.0 / (double)nq, zw = 0.0;
+    for (size_t i = 0; i <= nq; i++) {
+        double x = -3.0 + h * (double)i, v = (x * x - 1.0) * (x * x - 1.0);
+        double wgt = (i == 0 || i == nq) ? 1.0 : (i % 2 ? 4.0 : 2.0);
+        zw += wgt * exp(-v / T);
+    }
+    zw *= h / 3.0;
+    double a = gamma / (2.0 * 2.0), kappa = sqrt(1.0 + a * a) - a;
+    *harmonic = kappa * sqrt(8.0) / (2.0 * M_PI) * exp(-1.0 / T);
+    return kappa * sqrt(T / (2.0 * M_PI)) * exp(-1.0 / T) / zw;
+}
+
+/* One run of the shared BAOAB integrator (langevin_internal.h) on the double well with the core
+ * counting of pk_langevin_check: the measured rate and its Poisson error into *rate, *err. */
+static long dw_run(double T, double gamma, double dt, long n_steps, unsigned long seed,
+                   double *rate, double *sd)
+{
+    dw_ctx c;
+    c.dt = dt;
+    dw_T = T;
+    pk_lv_cores_start(&c.cores, 1, 1);
+    pk_lv_opts lo = {.n = 1,
+                     .n_steps = n_steps,
+                     .dt = dt,
+                     .friction = gamma,
+                     .what = "double well",
+                     .energy = dw_energy,
+                     .temperature = dw_temperature,
+                     .observe = dw_observe,
+                     .ctx = &c};
+    pk_lv_rng rng;
+    pk_lv_rng_seed(&rng, seed);
+    double x = 1.0, v = 0.0, g = 0.0, e = dw_energy(NULL, &x, &g);
+    pk_err err = {0, ""};
+    assert_int_equal(pk_lv_run(&lo, &rng, &x, &v, &g, &e, NULL, &err), PK_OK);
+    *rate = (double)c.cores.n_out / c.cores.time_in;
+    *sd = *rate / sqrt((double)c.cores.n_out);
+    return c.cores.n_out;
+}
+
+/* The integrator and the counting of the rate check on a double well of known rate: at
+ * barrier/T = 6 and gamma = 2 (a = 0.5, between the energy-diffusion and the overdamped regimes)
+ * the counted rate agrees with Kramers' within 4 standard errors of the count (about 1300
+ * transitions: 2.8%) plus 3% for the Kramers formula's own O(T/barrier) error at this barrier
+ * (measured: docs/landscape.md, the double well table, where the ratio approaches 1 as T falls).
+ * A wrong noise amplitude (T off by 10%) would move the rate by exp(0.6) = 1.8, a missing factor
+ * 2pi or kappa by far more, and counting recrossings of x = 0 (no cores) by several times. */
+static void test_langevin_double_well(void **state)
+{
+    (void)state;
+    int full = getenv("PK_LANGEVIN_FULL") != NULL;
+    const double dt = 0.05, gamma = 2.0;
+    if (full) {
+        const double Ts[4] = {1.0 / 4, 1.0 / 6, 1.0 / 8, 1.0 / 10};
+        const long steps[4] = {20000000, 100000000, 500000000, 2000000000};
+        for (int i = 0; i < 4; i++) {
+            double kh, k = dw_expected(Ts[i], gamma, &kh), r, sd;
+            long nt = dw_run(Ts[i], gamma, dt, steps[i], 7, &r, &sd);
+            printf("double well T %.5g barrier/T %.3g gamma %g dt %g: %ld transitions, rate %.5g "
+                   "+- %.2g; Kramers x exact 1-D TST %.5g (ratio %.4f +- %.4f), harmonic %.5g\n",
+                   Ts[i], 1.0 / Ts[i], gamma, dt, nt, r, sd, k, r / k, sd / k, kh);
+        }
+    }
+    double kh, k = dw_expected(1.0 / 6, gamma, &kh), r, sd;
+    long nt = dw_run(1.0 / 6, gamma, dt, 40000000, 7, &r, &sd);
+    printf("double well barrier/T 6: %ld transitions, rate %.5g +- %.2g, expected %.5g (ratio "
+           "%.4f), harmonic %.5g\n",
+           nt, r, sd, k, r / k, kh);
+    assert_true(nt > 500);
+    if (!(fabs(r - k) <= 4.0 * sd + 0.03 * k))
+        fail_msg("double well: rate %.5g +- %.2g, Kramers %.5g", r, sd, k);
+}
+
+static void print_check(const char *what, double T, const pk_langevin_check_result *r)
+{
+    printf("%s T %.5g: barrier %.10g (barrier/T %.3g), lambda_neg %.6g, lambda_min %.4g, ln prod "
+           "min %.8g saddle %.8g, HTST %.5g, Kramers factor %.4f -> %.5g; Langevin %zu "
+           "transitions in %zu trajectories, time %.4g, rate %.5g +- %.2g (spread %.2g) (ratio "
+           "%.3f +- %.3f), burn-in %ld, %ld steps, %.1f s\n",
+           what, T, r->barrier, r->barrier / T, r->lambda_neg, r->lambda_min, r->ln_prod_min,
+           r->ln_prod_saddle, r->rate_htst, r->kramers, r->rate_kramers, r->n_escaped, r->n_traj,
+           r->total_time, r->rate, r->rate_stderr, r->rate_stderr_traj, r->rate / r->rate_kramers,
+           r->rate_stderr / r->rate_kramers, r->burn_in, r->steps, r->seconds);
+}
+
+/* What one check asserts about the ratio of the Langevin rate to Vineyard x Kramers. */
+enum { CHECK_NONE, CHECK_FACTOR2, CHECK_FAR_BELOW };
+
 /* One check: the states are a minimum and an index-1 saddle at fixed cell (0 and 1 negative
- * eigenvalues, max |grad| <= 1e-9), every trajectory escapes (max_steps 1e7 is far beyond 1/rate
- * here), and the Langevin rate lies below Vineyard x Kramers by more than 3 standard errors of
- * the count (measured ratios in docs/landscape.md "Langevin check": the soft bending modes make
- * the harmonic entropy of the saddle too large; a wrong temperature or time step of the shared
- * integrator, or a missing friction factor, would move the ratio by orders of magnitude the
- * other way). */
+ * eigenvalues, max |grad| <= 1e-9), at least min_count transitions are counted, and the ratio of
+ * the Langevin rate to Vineyard x Kramers is
+ * - CHECK_FACTOR2: within a factor 2 of 1 (the (2,2) flip at barrier/T 5.6, measured 0.61 +- 0.03
+ *   in docs/landscape.md "Langevin check", the harmonic deviation shrinking as T falls; a missing
+ *   2pi, a square root of the prefactor, a wrong mass convention or temperature of the shared
+ *   integrator, the missing Kramers factor or recrossings counted as flips each move it by more
+ *   than 2),
+ * - CHECK_FAR_BELOW: below 0.1 (the single impurity at R = 6, measured 0.013-0.05 at barrier/T 5
+ *   to 8: the saddle's soft bending modes are far outside their harmonic region there; a check
+ *   that there is no hidden agreement to explain away),
+ * with the count's standard error added in the direction of passing. PK_LV_EXP="n_traj steps
+ * friction stationary burn_in seed dt" with PK_LV_T and PK_LV_SYS (a substring of the system's
+ * name) runs one measurement instead and asserts nothing (how the tables were made). */
 static void one_check(const char *what, const pk_model *m, const double *xm, const double *xs,
-                      size_t n_eq, double T, size_t n_traj, int assert_below)
+                      size_t n_eq, double T, size_t n_traj, long max_steps, int stationary,
+                      size_t min_count, int check)
 {
     pk_langevin_check_opts o = pk_langevin_check_opts_default();
     o.T = T;
     o.n_traj = n_traj;
+    o.max_steps = max_steps;
+    o.stationary = stationary;
     o.seed = 3;
+    const char *ex = getenv("PK_LV_EXP");
+    if (ex) {
+        long st = 0, bi = -1;
+        double fr = 0.5;
+        unsigned long seed = 3;
+        sscanf(ex, "%zu %ld %lg %d %ld %lu %lg", &o.n_traj, &st, &fr, &o.stationary, &bi, &seed,
+               &o.dt);
+        o.max_steps = st;
+        o.friction = fr;
+        o.burn_in = bi;
+        o.seed = seed;
+        const char *te = getenv("PK_LV_T");
+        if (te)
+            o.T = T = atof(te);
+        const char *sy = getenv("PK_LV_SYS");
+        if (sy && !strstr(what, sy))
+            return;
+        check = CHECK_NONE;
+        min_count = 0;
+    }
     pk_langevin_check_result r;
     pk_err err = {0, ""};
     if (pk_langevin_check(m, xm, xs, n_eq, &o, &r, &err) != PK_OK)
@@ -526,17 +678,22 @@ static void one_check(const char *what, const pk_model *m, const double *xm, con
     assert_int_equal(r.n_negative_min, 0);
     assert_int_equal(r.n_negative_saddle, 1);
     assert_true(r.max_grad_min <= 1e-9 && r.max_grad_saddle <= 1e-9);
-    assert_int_equal(r.n_escaped, n_traj);
-    if (assert_below && !(r.rate + 3.0 * r.rate_stderr < r.rate_kramers))
-        fail_msg("%s at T %g: Langevin rate %.5g +- %.2g, Vineyard x Kramers %.5g", what, T, r.rate,
-                 r.rate_stderr, r.rate_kramers);
+    if (r.n_escaped < min_count)
+        fail_msg("%s at T %g: %zu transitions counted, want >= %zu", what, T, r.n_escaped,
+                 min_count);
+    double q = r.rate / r.rate_kramers, sq = r.rate_stderr / r.rate_kramers;
+    if ((check == CHECK_FACTOR2 && !(q + sq > 0.5 && q - sq < 2.0)) ||
+        (check == CHECK_FAR_BELOW && !(q - sq < 0.1)))
+        fail_msg("%s at T %g: Langevin rate %.5g +- %.2g, Vineyard x Kramers %.5g (ratio %.3f)",
+                 what, T, r.rate, r.rate_stderr, r.rate_kramers, q);
 }
 
 /* The single impurity at R = 6 (docs/landscape.md, gamma 30.45: the flat state is the saddle of
  * the flip) and the single flip of the (2,2) M <= 3 network's minimum 1 (two equivalent flips),
- * at the minimum's fixed cell: escapes in Langevin dynamics against Vineyard x Kramers. make
- * test runs one temperature of each with few trajectories; PK_LANGEVIN_FULL=1 (make landscape)
- * runs three temperatures of each with more and prints the table of docs/landscape.md. */
+ * at the minimum's fixed cell: the stationary count of committed transitions (each trajectory
+ * equilibrated first) against Vineyard x Kramers. make test runs one temperature of each with
+ * short runs (about 3 s of CPU each); PK_LANGEVIN_FULL=1 (make landscape) runs the table of
+ * docs/landscape.md: three temperatures of each, and the first passage from rest at one. */
 static void test_langevin(void **state)
 {
     (void)state;
@@ -556,12 +713,15 @@ static void test_langevin(void **state)
     assert_int_equal(pk_relax(m, xu, &ro, &rr, &err), PK_OK);
     ro.flat = 1;
     assert_int_equal(pk_relax(m, xf, &ro, &rr, &err), PK_OK);
-    const double Ts_full[3] = {0.002, 0.0015, 0.00125};
-    if (full)
-        for (int t = 0; t < 3; t++)
-            one_check("single impurity R=6", m, xu, xf, 1, Ts_full[t], 40, 0);
-    else
-        one_check("single impurity R=6", m, xu, xf, 1, 0.0015, 20, 1);
+    const char *r6 = "single impurity R=6";
+    if (full) {
+        one_check(r6, m, xu, xf, 1, 0.0011, 4, 400000, 1, 0, CHECK_NONE);
+        one_check(r6, m, xu, xf, 1, 0.0008, 8, 1200000, 1, 0, CHECK_NONE);
+        one_check(r6, m, xu, xf, 1, 0.00065, 8, 1200000, 1, 0, CHECK_NONE);
+        one_check(r6, m, xu, xf, 1, 0.0011, 40, 10000000, 0, 0, CHECK_NONE);
+    } else {
+        one_check(r6, m, xu, xf, 1, 0.0011, 2, 150000, 1, 10, CHECK_FAR_BELOW);
+    }
     free(xu);
     free(xf);
     pk_model_destroy(m);
@@ -584,14 +744,16 @@ static void test_langevin(void **state)
             double *xm = malloc(n * sizeof *xm), *xs = malloc(n * sizeof *xs);
             assert_int_equal(pk_catalog_read_coords(c, mn.record, xm, n, &err), PK_OK);
             assert_int_equal(pk_network_read_coords(nw, i, xs, n, &err), PK_OK);
-            const double Ta_full[3] = {0.0025, 0.002, 0.0016};
-            if (full)
-                for (int t = 0; t < 3; t++)
-                    one_check("(2,2) gamma 60 minimum 1", m, xm, xs, (size_t)sr.n_equivalent,
-                              Ta_full[t], 60, 0);
-            else
-                one_check("(2,2) gamma 60 minimum 1", m, xm, xs, (size_t)sr.n_equivalent, 0.002, 40,
-                          1);
+            const char *a22 = "(2,2) gamma 60 minimum 1";
+            size_t ne = (size_t)sr.n_equivalent;
+            if (full) {
+                one_check(a22, m, xm, xs, ne, 0.002, 8, 800000, 1, 0, CHECK_NONE);
+                one_check(a22, m, xm, xs, ne, 0.0016, 8, 1000000, 1, 0, CHECK_NONE);
+                one_check(a22, m, xm, xs, ne, 0.00125, 10, 5000000, 1, 0, CHECK_NONE);
+                one_check(a22, m, xm, xs, ne, 0.002, 60, 10000000, 0, 0, CHECK_NONE);
+            } else {
+                one_check(a22, m, xm, xs, ne, 0.002, 4, 300000, 1, 50, CHECK_FACTOR2);
+            }
             free(xm);
             free(xs);
             pk_model_destroy(m);
@@ -609,6 +771,7 @@ int main(void)
         cmocka_unit_test(test_export),
         cmocka_unit_test(test_anneal_two_state),
         cmocka_unit_test(test_anneal_boltzmann),
+        cmocka_unit_test(test_langevin_double_well),
         cmocka_unit_test(test_langevin),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

@@ -119,11 +119,21 @@ typedef struct {
     double friction;    /* the thermostat's gamma, 1/time; default 0.5 (as pucker anneal) */
     double dt;          /* time step; 0 = 0.1/sqrt(k + kappa_tilde) (as pucker anneal) */
     size_t n_traj;      /* trajectories from the minimum; default 50 */
-    long max_steps;     /* steps per trajectory at most (then censored); default 1e7 */
-    double commit;      /* an impurity has flipped when its height (relative to the mean z
-                           of the nodes) is past -commit times its height at the minimum;
-                           default 0.5 */
+    long max_steps;     /* steps per trajectory: at most (first passage, then censored), or
+                           exactly after the equilibration (stationary); default 1e7 */
+    double commit;      /* cores: an impurity is committed to a sign when its height (relative
+                           to the mean z of the nodes) is past commit times its height at the
+                           minimum, with that sign; default 0.5 */
     unsigned long seed; /* of the random stream (langevin_internal.h); default 1 */
+    int stationary;     /* 1 (default): each trajectory first equilibrates in the basin for
+                           burn_in steps, then runs max_steps counting every committed
+                           transition out of the minimum's pattern or its mirror image (core
+                           sets, langevin_internal.h) over the time spent there; 0: first
+                           passage from rest in the minimum (each trajectory stops at its first
+                           escape: biased low when slow modes have not equilibrated) */
+    long burn_in;       /* equilibration steps (stationary); < 0 (default): 5 times the slowest
+                           relaxation time of the minimum's modes, max(gamma/lambda_min, 2/gamma),
+                           over dt */
 } pk_langevin_check_opts;
 
 pk_langevin_check_opts pk_langevin_check_opts_default(void);
@@ -135,16 +145,21 @@ typedef struct {
     long n_negative_min, n_negative_saddle;    /* of the pinned fixed-cell Hessian: 0 and 1 */
     double ln_prod_min, ln_prod_saddle;        /* ln prod of its positive eigenvalues */
     double lambda_neg;                         /* the saddle's negative eigenvalue */
-    double rate_htst;    /* n_equivalent x Vineyard (unit masses in the model's variables) */
-    double kramers;      /* sqrt(1 + a^2) - a, a = friction / (2 sqrt(-lambda_neg)) */
-    double rate_kramers; /* rate_htst x kramers */
-    size_t n_traj, n_escaped;
-    double total_time;        /* of all trajectories (escaped and censored) */
-    double mean_escape_time;  /* of the escaped ones */
+    double rate_htst;         /* n_equivalent x Vineyard (unit masses in the model's variables) */
+    double kramers;           /* sqrt(1 + a^2) - a, a = friction / (2 sqrt(-lambda_neg)) */
+    double rate_kramers;      /* rate_htst x kramers */
+    size_t n_traj, n_escaped; /* escapes: first passages, or transitions counted (stationary) */
+    double total_time;        /* of all trajectories (escaped and censored), or the time spent
+                                 in the minimum's pattern or its mirror image (stationary) */
+    double mean_escape_time;  /* of the escaped ones (first passage; NAN when stationary) */
     double rate, rate_stderr; /* n_escaped / total_time (maximum likelihood for exponential
                                  times censored at max_steps), rate / sqrt(n_escaped) */
+    double rate_stderr_traj;  /* the standard error of the rate from the spread of the counts
+                                 between trajectories (ratio estimator; stationary, NAN else) */
+    double lambda_min;        /* the minimum's lowest eigenvalue */
+    long burn_in;             /* equilibration steps used (stationary) */
     double dt;
-    long steps;
+    long steps; /* all steps, equilibration included */
     double seconds;
 } pk_langevin_check_result;
 
@@ -156,7 +171,9 @@ typedef struct {
  * n_equivalent: saddles of the same energy out of x_min (the escape rate predicted is
  * n_equivalent x Vineyard x Kramers). Then n_traj trajectories of BAOAB (unit masses in the
  * model's variables: scaled node coordinates; strains and the pinned node frozen) start at rest
- * in the minimum and run until an impurity has flipped (commit) or max_steps. Deterministic for
+ * in the minimum; stationary (default): each equilibrates for burn_in steps and then counts the
+ * committed transitions out of the minimum's pattern (and its mirror image) in max_steps; else
+ * each runs until an impurity has flipped (commit) or max_steps. Deterministic for
  * a given seed. PK_OK, PK_EINVAL, PK_ENOMEM, PK_ENUMERIC (the states are not a minimum and an
  * index-1 saddle at the fixed cell, named with their counts), PK_ELIB. */
 int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_saddle,

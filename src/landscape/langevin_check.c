@@ -3,7 +3,9 @@
  * annealing, langevin_internal.h) against the Vineyard rate of the same degrees of freedom (the
  * nodes, one pinned, cell fixed; minimum and saddle refined at that cell) with Kramers'
  * friction factor. */
+#include <limits.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -25,6 +27,8 @@ pk_langevin_check_opts pk_langevin_check_opts_default(void)
     o.max_steps = 10000000;
     o.commit = 0.5;
     o.seed = 1;
+    o.stationary = 1;
+    o.burn_in = -1;
     return o;
 }
 
@@ -38,6 +42,13 @@ typedef struct {
     const double *h0; /* impurity heights at the minimum (relative to the mean z) */
     double commit;
     int escaped;
+    /* stationary counting: the cores are the sign patterns of the non-flat impurities with
+     * every one committed (bit q set for up), the watched class the minimum's pattern p0 and its
+     * mirror image (z -> -z, a symmetry of the energy) */
+    uint64_t p0, p0_mirror;
+    long burn_in;
+    double dt;
+    pk_lv_cores cores;
 } lc_ctx;
 
 /* gradient with the frozen variables (strains, the pinned node) zeroed */
@@ -101,6 +112,40 @@ static int lc_observe(void *ctx, long t, long n_steps, double T, const double *x
             return 1;
         }
     }
+    return 0;
+}
+
+/* The core of x: the sign pattern when every non-flat impurity is committed, else -1. */
+static long core_of(const lc_ctx *c, const double *x)
+{
+    double zm = 0.0;
+    for (size_t i = 0; i < c->nn; i++)
+        zm += x[3 * i + 2];
+    zm /= (double)c->nn;
+    uint64_t p = 0;
+    for (size_t q = 0; q < c->n_imp; q++) {
+        double h0 = fabs(c->h0[q]);
+        if (h0 == 0.0)
+            continue;
+        double h = x[3 * pk_model_impurity_node(c->m, q) + 2] - zm;
+        if (h > c->commit * h0)
+            p |= (uint64_t)1 << q;
+        else if (!(h < -c->commit * h0))
+            return -1;
+    }
+    return (long)p;
+}
+
+static int lc_observe_stationary(void *ctx, long t, long n_steps, double T, const double *x,
+                                 double e)
+{
+    (void)n_steps;
+    (void)T;
+    (void)e;
+    lc_ctx *c = ctx;
+    long core = core_of(c, x);
+    int in = core >= 0 && ((uint64_t)core == c->p0 || (uint64_t)core == c->p0_mirror);
+    pk_lv_cores_step(&c->cores, core, in, t >= c->burn_in, c->dt);
     return 0;
 }
 
@@ -195,11 +240,11 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
         return pk_err_set(err, PK_EINVAL, "friction must be > 0 and dt >= 0 (got %g, %g)",
                           o->friction, o->dt);
     if (o->n_traj < 1 || o->max_steps < 1 || !(o->commit > 0.0 && o->commit < 1.0) ||
-        n_equivalent < 1)
+        n_equivalent < 1 || (o->stationary && o->burn_in > LONG_MAX - o->max_steps))
         return pk_err_set(err, PK_EINVAL,
                           "n_traj, max_steps and n_equivalent must be >= 1 and commit in (0, 1) "
-                          "(got %zu, %ld, %zu, %g)",
-                          o->n_traj, o->max_steps, n_equivalent, o->commit);
+                          "(got %zu, %ld, %zu, %g; burn_in %ld)",
+                          o->n_traj, o->max_steps, n_equivalent, o->commit, o->burn_in);
     memset(res, 0, sizeof *res);
     struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
@@ -212,9 +257,10 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
     c.T = o->T;
     c.commit = o->commit;
     size_t nr = 3 * (c.nn - 1), n = c.n_dof;
-    if (c.n_imp == 0 || c.nn < 2 || nr > 6000)
+    if (c.n_imp == 0 || c.nn < 2 || nr > 6000 || (o->stationary && c.n_imp > 62))
         return pk_err_set(err, PK_EINVAL,
-                          "the rate check needs impurities and 2..2001 nodes (got %zu, %zu)",
+                          "the rate check needs impurities (at most 62 when stationary) and "
+                          "2..2001 nodes (got %zu, %zu)",
                           c.n_imp, c.nn);
     /* the pinned node: the one farthest from impurity 0 in the reference state */
     double *xs = malloc(n * sizeof *xs), *xm = malloc(n * sizeof *xm), *g = malloc(n * sizeof *g);
@@ -256,6 +302,7 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
         goto done;
     res->energy_min = pk_energy_eval(c.ev, xm, g, NULL);
     res->ln_prod_min = 0.0;
+    res->lambda_min = w[0];
     for (size_t k = 0; k < nr; k++) {
         if (w[k] < 0)
             res->n_negative_min++;
@@ -309,9 +356,29 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
         if (fabs(h0[q]) < 1e-3 * hmax) /* flat impurities do not flip */
             h0[q] = 0.0;
     c.h0 = h0;
+    for (size_t q = 0; q < c.n_imp; q++)
+        if (h0[q] != 0.0) {
+            if (h0[q] > 0.0)
+                c.p0 |= (uint64_t)1 << q;
+            else
+                c.p0_mirror |= (uint64_t)1 << q;
+        }
     pk_params pp = pk_model_params(m);
     double dt = o->dt > 0.0 ? o->dt : 0.1 / sqrt(pp.k + pp.kappa_tilde);
     res->dt = dt;
+    c.dt = dt;
+    if (o->stationary) {
+        /* the slowest relaxation of a harmonic mode lambda under friction gamma: gamma/lambda
+         * (overdamped, the position) or 2/gamma (underdamped, the energy) */
+        double tau = fmax(o->friction / res->lambda_min, 2.0 / o->friction);
+        double b = o->burn_in >= 0 ? (double)o->burn_in : ceil(5.0 * tau / dt);
+        if (!(b <= (double)(LONG_MAX - o->max_steps))) {
+            rc = pk_err_set(err, PK_EINVAL, "the equilibration of %g steps is too long", b);
+            goto done;
+        }
+        c.burn_in = (long)b;
+        res->burn_in = c.burn_in;
+    }
     pk_lv_rng rng;
     pk_lv_rng_seed(&rng, o->seed);
     pk_lv_opts lo = {.n = n,
@@ -325,6 +392,46 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
                      .observe = lc_observe,
                      .ctx = &c};
     double total = 0.0, sum_t = 0.0;
+    if (o->stationary) {
+        lo.n_steps = c.burn_in + o->max_steps;
+        lo.observe = lc_observe_stationary;
+        double *cnt = malloc(2 * o->n_traj * sizeof *cnt);
+        if (!cnt) {
+            rc = pk_err_set(err, PK_ENOMEM, "out of memory for %zu trajectories", o->n_traj);
+            goto done;
+        }
+        for (size_t k = 0; k < o->n_traj && rc == PK_OK; k++) {
+            memcpy(x, xm, n * sizeof *x);
+            memset(v, 0, n * sizeof *v);
+            double e = lc_energy(&c, x, g);
+            long steps = 0;
+            pk_lv_cores_start(&c.cores, (long)c.p0, 1);
+            rc = pk_lv_run(&lo, &rng, x, v, g, &e, &steps, err);
+            res->steps += steps;
+            cnt[2 * k] = (double)c.cores.n_out;
+            cnt[2 * k + 1] = c.cores.time_in;
+            res->n_escaped += (size_t)c.cores.n_out;
+            total += c.cores.time_in;
+        }
+        res->n_traj = o->n_traj;
+        res->total_time = total;
+        res->mean_escape_time = NAN;
+        res->rate = total > 0.0 ? (double)res->n_escaped / total : 0.0;
+        res->rate_stderr = res->n_escaped > 0 ? res->rate / sqrt((double)res->n_escaped) : NAN;
+        /* the ratio estimator's standard error (delta method) from the per-trajectory counts */
+        res->rate_stderr_traj = NAN;
+        if (o->n_traj > 1 && total > 0.0) {
+            double ss = 0.0;
+            for (size_t k = 0; k < o->n_traj; k++) {
+                double d = cnt[2 * k] - res->rate * cnt[2 * k + 1];
+                ss += d * d;
+            }
+            res->rate_stderr_traj = sqrt(ss * (double)o->n_traj / (double)(o->n_traj - 1)) / total;
+        }
+        free(cnt);
+        goto done;
+    }
+    res->rate_stderr_traj = NAN;
     for (size_t k = 0; k < o->n_traj; k++) {
         memcpy(x, xm, n * sizeof *x);
         memset(v, 0, n * sizeof *v);

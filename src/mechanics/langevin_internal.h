@@ -53,4 +53,44 @@ typedef struct {
 int pk_lv_run(const pk_lv_opts *o, pk_lv_rng *r, double *x, double *v, double *g, double *e,
               long *steps_done, pk_err *err);
 
+/* Counting committed transitions between cores (core sets) along a trajectory: a core is a
+ * region deep inside one basin (e.g. every flipped height past half its value at the minimum),
+ * labelled by a non-negative id; between cores (id -1) the trajectory still belongs to the last
+ * core it visited, so recrossings of the barrier top that fall back are not counted. A class of
+ * cores (e.g. a state and its mirror image) is watched: a transition out of it is counted when the
+ * trajectory enters a core different from its last one while that last one is in the class, and
+ * time_in is the time spent with the last core in the class; the rate out of the class is
+ * n_out / time_in (maximum likelihood for a Markov jump process between the cores). */
+typedef struct {
+    long last;      /* id of the last core visited, -1 for none yet */
+    int last_in;    /* whether it is in the watched class */
+    long n_out;     /* transitions counted */
+    double time_in; /* time counted with the last core in the class */
+} pk_lv_cores;
+
+/* Start in core `core` (or -1), in the class or not, with nothing counted. */
+static inline void pk_lv_cores_start(pk_lv_cores *c, long core, int in_class)
+{
+    c->last = core;
+    c->last_in = core >= 0 && in_class;
+    c->n_out = 0;
+    c->time_in = 0.0;
+}
+
+/* One step of length dt that ended in core `core` (-1: between cores; in_class: whether that core
+ * is in the watched class); counting 0 (e.g. during an equilibration) follows the cores without
+ * counting time or transitions. */
+static inline void pk_lv_cores_step(pk_lv_cores *c, long core, int in_class, int counting,
+                                    double dt)
+{
+    if (counting && c->last_in)
+        c->time_in += dt;
+    if (core >= 0 && core != c->last) {
+        if (counting && c->last_in)
+            c->n_out++;
+        c->last = core;
+        c->last_in = in_class != 0;
+    }
+}
+
 #endif
