@@ -621,6 +621,12 @@ static void print_check(const char *what, double T, const pk_langevin_check_resu
            r->ln_prod_saddle, r->rate_htst, r->kramers, r->rate_kramers, r->n_escaped, r->n_traj,
            r->total_time, r->rate, r->rate_stderr, r->rate_stderr_traj, r->rate / r->rate_kramers,
            r->rate_stderr / r->rate_kramers, r->burn_in, r->steps, r->seconds);
+    if (!isnan(r->mode_var_ratio[0]))
+        printf(
+            "  %s T %.5g lowest modes of the minimum: lambda %.4g %.4g %.4g, measured variance / "
+            "(T/lambda) %.3f %.3f %.3f\n",
+            what, T, r->mode_lambda[0], r->mode_lambda[1], r->mode_lambda[2], r->mode_var_ratio[0],
+            r->mode_var_ratio[1], r->mode_var_ratio[2]);
 }
 
 /* What one check asserts about the ratio of the Langevin rate to Vineyard x Kramers. */
@@ -634,7 +640,7 @@ enum { CHECK_NONE, CHECK_FACTOR2, CHECK_FAR_BELOW };
  *   2pi, a square root of the prefactor, a wrong mass convention or temperature of the shared
  *   integrator, the missing Kramers factor or recrossings counted as flips each move it by more
  *   than 2),
- * - CHECK_FAR_BELOW: below 0.1 (the single impurity at R = 6, measured 0.013-0.05 at barrier/T 5
+ * - CHECK_FAR_BELOW: below 0.1 (the single impurity at R = 6, measured 0.008-0.02 at barrier/T 5
  *   to 8: the saddle's soft bending modes are far outside their harmonic region there; a check
  *   that there is no hidden agreement to explain away),
  * with the count's standard error added in the direction of passing. PK_LV_EXP="n_traj steps

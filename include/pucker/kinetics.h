@@ -138,6 +138,8 @@ typedef struct {
 
 pk_langevin_check_opts pk_langevin_check_opts_default(void);
 
+#define PK_LV_CHECK_MODES 3 /* soft modes followed by pk_langevin_check */
+
 typedef struct {
     size_t fixed_node;                         /* the pinned node: farthest from impurity 0 */
     double energy_min, energy_saddle, barrier; /* at the fixed cell, refined there */
@@ -157,7 +159,11 @@ typedef struct {
     double rate_stderr_traj;  /* the standard error of the rate from the spread of the counts
                                  between trajectories (ratio estimator; stationary, NAN else) */
     double lambda_min;        /* the minimum's lowest eigenvalue */
-    long burn_in;             /* equilibration steps used (stationary) */
+    /* the minimum's PK_LV_CHECK_MODES lowest eigenvalues, and the measured variance of x - x_min
+     * along each eigenvector while in the minimum's core, over its harmonic value T/lambda (1 in
+     * a harmonic well; stationary, NAN else) */
+    double mode_lambda[PK_LV_CHECK_MODES], mode_var_ratio[PK_LV_CHECK_MODES];
+    long burn_in; /* equilibration steps used (stationary) */
     double dt;
     long steps; /* all steps, equilibration included */
     double seconds;

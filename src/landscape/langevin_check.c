@@ -49,6 +49,11 @@ typedef struct {
     long burn_in;
     double dt;
     pk_lv_cores cores;
+    /* the minimum's lowest modes (reduced dofs, pinned node left out) and the sums of the squared
+     * projections of x - x_min on them while in the minimum's own core */
+    const double *xmin, *modes;
+    double mode_sum[PK_LV_CHECK_MODES];
+    double mode_count;
 } lc_ctx;
 
 /* gradient with the frozen variables (strains, the pinned node) zeroed */
@@ -146,6 +151,19 @@ static int lc_observe_stationary(void *ctx, long t, long n_steps, double T, cons
     long core = core_of(c, x);
     int in = core >= 0 && ((uint64_t)core == c->p0 || (uint64_t)core == c->p0_mirror);
     pk_lv_cores_step(&c->cores, core, in, t >= c->burn_in, c->dt);
+    if (t >= c->burn_in && core >= 0 && (uint64_t)core == c->p0) {
+        size_t nr = 3 * (c->nn - 1);
+        for (int k = 0; k < PK_LV_CHECK_MODES; k++) {
+            const double *zk = c->modes + (size_t)k * nr;
+            double d = 0.0;
+            size_t i2 = 0;
+            for (size_t i = 0; i < 3 * c->nn; i++)
+                if (i / 3 != c->fixed)
+                    d += zk[i2++] * (x[i] - c->xmin[i]);
+            c->mode_sum[k] += d * d;
+        }
+        c->mode_count += 1.0;
+    }
     return 0;
 }
 
@@ -268,9 +286,10 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
     double *full = malloc(n * n * sizeof *full), *r = malloc(nr * nr * sizeof *r);
     double *w = malloc(nr * sizeof *w), *z = malloc(nr * nr * sizeof *z);
     double *h0 = malloc(c.n_imp * sizeof *h0);
+    double *modes = calloc(PK_LV_CHECK_MODES * nr, sizeof *modes);
     pk_hessian *hs = NULL;
     int rc = PK_OK;
-    if (!xs || !xm || !g || !v || !x || !full || !r || !w || !z || !h0) {
+    if (!xs || !xm || !g || !v || !x || !full || !r || !w || !z || !h0 || !modes) {
         rc = pk_err_set(err, PK_ENOMEM, "out of memory for the rate check (%zu dofs)", n);
         goto done;
     }
@@ -303,6 +322,11 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
     res->energy_min = pk_energy_eval(c.ev, xm, g, NULL);
     res->ln_prod_min = 0.0;
     res->lambda_min = w[0];
+    for (int k = 0; k < PK_LV_CHECK_MODES && (size_t)k < nr; k++) {
+        res->mode_lambda[k] = w[k];
+        for (size_t i = 0; i < nr; i++)
+            modes[(size_t)k * nr + i] = z[i * nr + (size_t)k];
+    }
     for (size_t k = 0; k < nr; k++) {
         if (w[k] < 0)
             res->n_negative_min++;
@@ -367,6 +391,13 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
     double dt = o->dt > 0.0 ? o->dt : 0.1 / sqrt(pp.k + pp.kappa_tilde);
     res->dt = dt;
     c.dt = dt;
+    c.xmin = xm;
+    c.modes = modes;
+    if (o->stationary && nr < PK_LV_CHECK_MODES) {
+        rc = pk_err_set(err, PK_EINVAL, "the stationary check needs at least %d node dofs",
+                        PK_LV_CHECK_MODES);
+        goto done;
+    }
     if (o->stationary) {
         /* the slowest relaxation of a harmonic mode lambda under friction gamma: gamma/lambda
          * (overdamped, the position) or 2/gamma (underdamped, the energy) */
@@ -416,6 +447,10 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
         res->n_traj = o->n_traj;
         res->total_time = total;
         res->mean_escape_time = NAN;
+        for (int k = 0; k < PK_LV_CHECK_MODES; k++)
+            res->mode_var_ratio[k] =
+                c.mode_count > 0.0 ? c.mode_sum[k] / c.mode_count / (o->T / res->mode_lambda[k])
+                                   : NAN;
         res->rate = total > 0.0 ? (double)res->n_escaped / total : 0.0;
         res->rate_stderr = res->n_escaped > 0 ? res->rate / sqrt((double)res->n_escaped) : NAN;
         /* the ratio estimator's standard error (delta method) from the per-trajectory counts */
@@ -432,6 +467,8 @@ int pk_langevin_check(const pk_model *m, const double *x_min, const double *x_sa
         goto done;
     }
     res->rate_stderr_traj = NAN;
+    for (int k = 0; k < PK_LV_CHECK_MODES; k++)
+        res->mode_var_ratio[k] = NAN;
     for (size_t k = 0; k < o->n_traj; k++) {
         memcpy(x, xm, n * sizeof *x);
         memset(v, 0, n * sizeof *v);
@@ -477,5 +514,6 @@ done:;
     free(w);
     free(z);
     free(h0);
+    free(modes);
     return rc;
 }
