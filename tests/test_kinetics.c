@@ -581,15 +581,25 @@ static long dw_run(double T, double gamma, double dt, long n_steps, unsigned lon
 /* The integrator and the counting of the rate check on a double well of known rate: at
  * barrier/T = 6 and gamma = 2 (a = 0.5, between the energy-diffusion and the overdamped regimes)
  * the counted rate agrees with Kramers' within 4 standard errors of the count (about 1300
- * transitions: 2.8%) plus 3% for the Kramers formula's own O(T/barrier) error at this barrier
- * (measured: docs/landscape.md, the double well table, where the ratio approaches 1 as T falls).
- * A wrong noise amplitude (T off by 10%) would move the rate by exp(0.6) = 1.8, a missing factor
- * 2pi or kappa by far more, and counting recrossings of x = 0 (no cores) by several times. */
+ * transitions: 2.8%) plus 3% for the bias of the time step dt = 0.05 (measured at barrier/T 4 with
+ * 4600-4800 transitions: ratios 0.971, 0.980, 1.013 +- 0.014 at dt 0.05, 0.025, 0.0125; at dt
+ * 0.05 the ratio is 0.956-0.973 from barrier/T 4 to 10, docs/landscape.md). A wrong noise
+ * amplitude (T off by 10%) would move the rate by exp(0.6) = 1.8, a missing factor 2pi or kappa
+ * by far more, and counting recrossings of x = 0 (no cores) by several times. */
 static void test_langevin_double_well(void **state)
 {
     (void)state;
     int full = getenv("PK_LANGEVIN_FULL") != NULL;
     const double dt = 0.05, gamma = 2.0;
+    const char *dte = getenv("PK_LV_DW_DT");
+    if (dte) { /* the time step's effect: one run at barrier/T 4 with dt = PK_LV_DW_DT */
+        double dt2 = atof(dte), kh, k = dw_expected(0.25, gamma, &kh), r, sd;
+        long nt = dw_run(0.25, gamma, dt2, (long)(1e6 / dt2), 7, &r, &sd);
+        printf("double well T 0.25 barrier/T 4 gamma %g dt %g: %ld transitions, rate %.5g +- %.2g; "
+               "Kramers x exact 1-D TST %.5g (ratio %.4f +- %.4f)\n",
+               gamma, dt2, nt, r, sd, k, r / k, sd / k);
+        return;
+    }
     if (full) {
         const double Ts[4] = {1.0 / 4, 1.0 / 6, 1.0 / 8, 1.0 / 10};
         const long steps[4] = {20000000, 100000000, 500000000, 2000000000};
@@ -721,10 +731,10 @@ static void test_langevin(void **state)
     assert_int_equal(pk_relax(m, xf, &ro, &rr, &err), PK_OK);
     const char *r6 = "single impurity R=6";
     if (full) {
-        one_check(r6, m, xu, xf, 1, 0.0011, 4, 400000, 1, 0, CHECK_NONE);
-        one_check(r6, m, xu, xf, 1, 0.0008, 8, 1200000, 1, 0, CHECK_NONE);
+        one_check(r6, m, xu, xf, 1, 0.0011, 2, 150000, 1, 0, CHECK_NONE);
+        one_check(r6, m, xu, xf, 1, 0.0008, 4, 500000, 1, 0, CHECK_NONE);
         one_check(r6, m, xu, xf, 1, 0.00065, 8, 1200000, 1, 0, CHECK_NONE);
-        one_check(r6, m, xu, xf, 1, 0.0011, 40, 10000000, 0, 0, CHECK_NONE);
+        one_check(r6, m, xu, xf, 1, 0.0015, 20, 10000000, 0, 0, CHECK_NONE);
     } else {
         one_check(r6, m, xu, xf, 1, 0.0011, 2, 150000, 1, 10, CHECK_FAR_BELOW);
     }
@@ -753,10 +763,10 @@ static void test_langevin(void **state)
             const char *a22 = "(2,2) gamma 60 minimum 1";
             size_t ne = (size_t)sr.n_equivalent;
             if (full) {
-                one_check(a22, m, xm, xs, ne, 0.002, 8, 800000, 1, 0, CHECK_NONE);
+                one_check(a22, m, xm, xs, ne, 0.002, 8, 400000, 1, 0, CHECK_NONE);
                 one_check(a22, m, xm, xs, ne, 0.0016, 8, 1000000, 1, 0, CHECK_NONE);
                 one_check(a22, m, xm, xs, ne, 0.00125, 10, 5000000, 1, 0, CHECK_NONE);
-                one_check(a22, m, xm, xs, ne, 0.002, 60, 10000000, 0, 0, CHECK_NONE);
+                one_check(a22, m, xm, xs, ne, 0.002, 40, 10000000, 0, 0, CHECK_NONE);
             } else {
                 one_check(a22, m, xm, xs, ne, 0.002, 4, 300000, 1, 50, CHECK_FACTOR2);
             }

@@ -2,7 +2,10 @@
  * periodic membrane at fixed cell in Langevin dynamics (the BAOAB integrator of the free sheet's
  * annealing, langevin_internal.h) against the Vineyard rate of the same degrees of freedom (the
  * nodes, one pinned, cell fixed; minimum and saddle refined at that cell) with Kramers'
- * friction factor. */
+ * friction factor. Stationary counting (the default): each trajectory equilibrates in the basin,
+ * then every committed transition between cores (sign patterns of the impurity heights, each
+ * past a fraction of its height at the minimum) out of the minimum's pattern or its mirror image
+ * is counted over the time spent there; or the first passage from rest. */
 #include <limits.h>
 #include <math.h>
 #include <stdint.h>
