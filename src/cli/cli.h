@@ -24,6 +24,11 @@ void cli_set_error_hook(int (*hook)(const char *cmd, const char *msg));
 int cli_catalog_probe(const char *cmd, const char *path);
 /* Print "pucker <cmd>: <message>" progress/info lines to stderr. */
 void cli_info(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* The writer of an MPI job: when a rank dies, mpirun ends the others with SIGTERM; then say where
+ * the run stands before going (exit 1): every committed `what` ("record", "row") is in path (an
+ * end at any moment is like a kill), and the same command run`again` (" again", " with
+ * --resume") completes it. Installs the SIGTERM handler; the message is kept for it. */
+void cli_catch_job_end(const char *cmd, const char *what, const char *path, const char *again);
 
 /* Progress: monotonic wall-clock seconds, and the rate of `done` items since t0 with the
  * estimated seconds left for the rest of `total` (both 0 before the first item). */

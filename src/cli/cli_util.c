@@ -5,10 +5,12 @@
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 /* "pucker <cmd>: <tag><message>" on stderr */
 __attribute__((format(printf, 3, 0))) static void message(const char *cmd, const char *tag,
@@ -476,4 +478,29 @@ int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, dou
     if (!flat)
         pk_spins_apply(m, *spins, dz, *x);
     return CLI_OK;
+}
+
+/* -- an MPI job ended from outside (cli.h) -- */
+
+static char term_msg[768];
+
+static void on_term(int sig)
+{
+    (void)sig;
+    ssize_t w = write(2, term_msg, strlen(term_msg)); /* async-signal-safe, unlike stdio */
+    (void)w;
+    _exit(1);
+}
+
+void cli_catch_job_end(const char *cmd, const char *what, const char *path, const char *again)
+{
+    snprintf(term_msg, sizeof term_msg,
+             "pucker %s: error: the MPI job is being ended (a rank died or the job was "
+             "cancelled); every committed %s is in %.400s: run the same command%s to complete "
+             "it\n",
+             cmd, what, path, again);
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_term;
+    sigaction(SIGTERM, &sa, NULL);
 }

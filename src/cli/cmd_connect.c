@@ -4,7 +4,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <signal.h>
 #include <stdio.h>
 #include <unistd.h>
 
@@ -48,33 +47,6 @@ static void on_row(void *ctx, size_t done, size_t total, const pk_saddle_rec *r)
                           status, p->eta);
 }
 
-/* -- an MPI job ended from outside -- */
-
-/* When a rank dies, mpirun ends the others with SIGTERM: the writer says where the run stands
- * before it goes (every row it committed is on disk: like a kill, a run started again goes on). */
-static char term_msg[768];
-
-static void on_term(int sig)
-{
-    (void)sig;
-    ssize_t w = write(2, term_msg, strlen(term_msg));
-    (void)w;
-    _exit(1);
-}
-
-static void catch_job_end(const char *path)
-{
-    snprintf(term_msg, sizeof term_msg,
-             "pucker connect: error: the MPI job is being ended (a rank died or the job was "
-             "cancelled); every committed row is in %.400s: run the same command again to "
-             "complete it\n",
-             path);
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_term;
-    sigaction(SIGTERM, &sa, NULL);
-}
-
 /* The moves over the ranks of an MPI job (or in this process). */
 static int run_moves(const char *cmd, const char *path, const pk_connect_opts *o, cli_progress *pg)
 {
@@ -87,7 +59,7 @@ static int run_moves(const char *cmd, const char *path, const pk_connect_opts *o
         return CLI_FAILED;
     }
     if (dist.size > 1 && dist.rank == 0)
-        catch_job_end(path);
+        cli_catch_job_end(cmd, "row", path, " again");
     if (dist.rank != 0)
         pg->mode = CLI_PROGRESS_NONE; /* rank 0 reports for the job */
     pk_connect_stats st;

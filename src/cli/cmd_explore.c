@@ -2,7 +2,6 @@
  * up to M impurities per cell, or the named candidate states of the lattice), relax each with
  * FIRE and L-BFGS, prove minima with the Hessian, and append everything to an HDF5 catalog
  * (docs/catalog.md), with progress on stderr and --resume after an interruption. */
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -186,33 +185,6 @@ static int work_list(explore_args *a, pk_campaign *cp)
     return CLI_OK;
 }
 
-/* -- an MPI job ended from outside -- */
-
-/* When a rank dies, mpirun ends the others with SIGTERM. The writer then says where the run
- * stands before it goes (what it committed is on disk: an end at any moment is like a kill). */
-static char term_msg[768];
-
-static void on_term(int sig)
-{
-    (void)sig;
-    ssize_t w = write(2, term_msg, strlen(term_msg));
-    (void)w;
-    _exit(1);
-}
-
-static void catch_job_end(const explore_args *a)
-{
-    snprintf(term_msg, sizeof term_msg,
-             "pucker %s: error: the MPI job is being ended (a rank died or the job was "
-             "cancelled); every committed record is in %.400s: run the same command with "
-             "--resume to complete it\n",
-             a->cmd, a->catalog);
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_term;
-    sigaction(SIGTERM, &sa, NULL);
-}
-
 /* -- running -- */
 
 static void progress(size_t done, size_t total, const char *what, void *data)
@@ -276,7 +248,7 @@ static int run(explore_args *a)
     }
     go = pk_dist_agree(&a->dist, go); /* the workers wait for the writer's catalog */
     if (go == CLI_OK && is_writer && a->dist.size > 1)
-        catch_job_end(a);
+        cli_catch_job_end(a->cmd, "record", a->catalog, " with --resume");
     if (go != CLI_OK) {
         rc = is_writer ? go : CLI_FAILED;
         goto done;

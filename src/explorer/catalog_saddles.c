@@ -201,6 +201,25 @@ static hid_t reserve(hid_t f, const char *name, hid_t type, size_t n)
     return ds;
 }
 
+/* The copy n->tmp_path, written completely when ok, made durable (fsync) and renamed over the
+ * file, its directory synced: a kill leaves the old file or the new one. 1 on success; else the
+ * copy is removed (errno says why when ok was 1) and 0 returned. */
+static int publish(const pk_network *n, int ok)
+{
+    if (ok) {
+        int fd = open(n->tmp_path, O_RDONLY | O_CLOEXEC);
+        ok = fd >= 0 && fsync(fd) == 0;
+        if (fd >= 0)
+            close(fd);
+    }
+    if (!ok || rename(n->tmp_path, n->path) != 0) {
+        unlink(n->tmp_path);
+        return 0;
+    }
+    pk_sync_dir_of(n->path);
+    return 1;
+}
+
 static int upgrade(pk_network *n, size_t n_min, size_t cap_sad, size_t cap_coords, pk_err *err)
 {
     char why[WHY_LEN] = "";
@@ -240,18 +259,9 @@ static int upgrade(pk_network *n, size_t n_min, size_t cap_sad, size_t cap_coord
             H5Idec_ref(ids[i]);
     if (f >= 0 && H5Fclose(f) < 0)
         ok = 0;
-    if (ok) {
-        int fd = open(n->tmp_path, O_RDONLY | O_CLOEXEC);
-        ok = fd >= 0 && fsync(fd) == 0;
-        if (fd >= 0)
-            close(fd);
-    }
-    if (!ok || rename(n->tmp_path, n->path) != 0) {
-        unlink(n->tmp_path);
+    if (!publish(n, ok))
         return pk_err_set(err, PK_EIO, "cannot upgrade '%s' to catalog schema %d: %s", n->path,
                           PK_CATALOG_SCHEMA_NETWORK, why[0] ? why : strerror(errno));
-    }
-    pk_sync_dir_of(n->path);
     return PK_OK;
 }
 
@@ -492,18 +502,10 @@ static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, pk_err *err)
         ok = 0;
     free(rows);
     free(xc);
-    if (ok) {
-        int fd = open(n->tmp_path, O_RDONLY | O_CLOEXEC);
-        ok = fd >= 0 && fsync(fd) == 0;
-        if (fd >= 0)
-            close(fd);
-    }
-    if (!ok || rename(n->tmp_path, n->path) != 0) {
-        unlink(n->tmp_path);
+    ok = publish(n, ok);
+    if (!ok)
         pk_err_set(err, PK_EIO, "cannot grow the network of '%s' to %zu saddles: %s", n->path,
                    cap_sad, why[0] ? why : strerror(errno));
-    } else
-        pk_sync_dir_of(n->path);
     /* reopen the file (the old one if the rename failed) */
     hid_t fapl = pk_cat_file_access_plist();
     n->file = fapl >= 0 ? H5Fopen(n->path, H5F_ACC_RDWR, fapl) : -1;
