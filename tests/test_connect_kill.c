@@ -1,0 +1,300 @@
+/* pucker connect killed with SIGKILL and run again equals an uninterrupted run (issue 14): the
+ * /saddles rows, their coordinates and /minima_ln_prod bit for bit, for a one-process run resumed
+ * under mpirun -np 3, and for mpirun -np 3 killed as a whole (mpirun and every rank) resumed by
+ * mpirun -np 3 and then by one process. The catalog: the (2,2) array at gamma 40 with up to 4
+ * impurities per cell, its single, pair and row moves (35 searches, ~3 s of CPU). The MPI cases
+ * are skipped when pucker is built without MPI or mpirun is missing. */
+#include "testutil.h"
+
+#include <dirent.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "pucker/distributed.h"
+#include "pucker/network.h"
+
+static char dir[64], cat[128], ref[128];
+
+#define MOVES "single,pair,row"
+#define N_ITEMS 35 /* the moves of the catalog, counted by the uninterrupted run (setup) */
+
+/* Open MPI refuses to run as root without the two variables; 3 ranks on 2 cores need
+ * --oversubscribe; under the sanitizers Open MPI's own leaks are suppressed (as in
+ * test_distributed.c). */
+#define MPIENV                                                                                     \
+    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "                                   \
+    "ASAN_OPTIONS=fast_unwind_on_malloc=0 "                                                        \
+    "LSAN_OPTIONS=suppressions=tests/lsan-mpi.supp:fast_unwind_on_malloc=0 "
+
+static int have_mpi(void)
+{
+    return pk_dist_compiled() && system("command -v mpirun >/dev/null 2>&1") == 0;
+}
+
+static const char *pucker_bin(void)
+{
+    const char *bin = getenv("PUCKER");
+    return bin && *bin ? bin : "./pucker";
+}
+
+static void sh_ok(const char *cmd)
+{
+    int st = system(cmd);
+    if (st != 0)
+        fail_msg("'%s': status %d", cmd, st);
+}
+
+/* Rows committed so far in path (0 while it cannot be read). */
+static size_t n_rows(const char *path)
+{
+    pk_network *n = pk_network_open_read(path, NULL);
+    size_t k = n ? pk_network_n_saddles(n) : 0;
+    pk_network_close(n);
+    return k;
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    if (tu_tmpdir_create(dir, sizeof dir, "connkill") != 0)
+        return -1;
+    snprintf(cat, sizeof cat, "%s/cat.h5", dir);
+    snprintf(ref, sizeof ref, "%s/ref.h5", dir);
+    char args[512], cmd[512], out[8192];
+    snprintf(args, sizeof args,
+             "enumerate --array 2,2 --gamma 40 --max-impurities 4 --threads 2 --quiet "
+             "--catalog %s",
+             cat);
+    if (tu_run_cli(args, out, sizeof out) != 0)
+        return -1;
+    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat, ref);
+    if (system(cmd) != 0)
+        return -1;
+    snprintf(args, sizeof args, "connect %s --moves " MOVES " --quiet", ref);
+    if (tu_run_cli(args, out, sizeof out) != 0)
+        return -1;
+    return n_rows(ref) == N_ITEMS ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    return tu_tmpdir_remove(dir);
+}
+
+/* The rows (bit for bit, with their coordinates) and the minima of two networks are the same. */
+static void assert_same_network(const char *pa, const char *pb)
+{
+    pk_err err = {0, ""};
+    pk_network *a = pk_network_open_read(pa, &err);
+    if (!a)
+        fail_msg("%s", err.msg);
+    pk_network *b = pk_network_open_read(pb, &err);
+    if (!b)
+        fail_msg("%s", err.msg);
+    assert_int_equal(pk_network_n_saddles(a), pk_network_n_saddles(b));
+    for (size_t i = 0; i < pk_network_n_saddles(a); i++) {
+        pk_saddle_rec ra, rb;
+        pk_network_get_saddle(a, i, &ra, NULL);
+        pk_network_get_saddle(b, i, &rb, NULL);
+        if (memcmp(&ra, &rb, sizeof ra) != 0)
+            fail_msg("%s and %s: row %zu differs (energy %.17g vs %.17g)", pa, pb, i, ra.energy,
+                     rb.energy);
+        if (ra.n_dof > 0) {
+            size_t nd = (size_t)ra.n_dof;
+            double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
+            assert_non_null(xa);
+            assert_non_null(xb);
+            assert_int_equal(pk_network_read_coords(a, i, xa, nd, NULL), PK_OK);
+            assert_int_equal(pk_network_read_coords(b, i, xb, nd, NULL), PK_OK);
+            assert_memory_equal(xa, xb, nd * sizeof *xa);
+            free(xa);
+            free(xb);
+        }
+    }
+    assert_int_equal(pk_network_n_minima(a), pk_network_n_minima(b));
+    for (size_t j = 0; j < pk_network_n_minima(a); j++) {
+        pk_minimum_rec ma, mb;
+        pk_network_get_minimum(a, j, &ma, NULL);
+        pk_network_get_minimum(b, j, &mb, NULL);
+        assert_memory_equal(&ma, &mb, sizeof ma);
+    }
+    pk_network_close(a);
+    pk_network_close(b);
+}
+
+/* -- processes -- */
+
+/* `sh -c cmd` in a process group of its own; its pid. */
+static pid_t start_group(const char *cmd)
+{
+    pid_t pid = fork();
+    assert_true(pid >= 0);
+    if (pid == 0) {
+        setpgid(0, 0);
+        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+        _exit(127);
+    }
+    setpgid(pid, pid);
+    return pid;
+}
+
+static void nap(void)
+{
+    struct timespec ts = {0, 20000000}; /* 20 ms */
+    nanosleep(&ts, NULL);
+}
+
+/* Wait (at most 3 minutes: the machine may be loaded) until path holds at least n rows; fails if
+ * the run ends first. */
+static void wait_rows(pid_t pid, const char *path, size_t n)
+{
+    for (int t = 0; t < 9000; t++) {
+        if (n_rows(path) >= n)
+            return;
+        nap();
+        int ws;
+        if (waitpid(pid, &ws, WNOHANG) == pid)
+            fail_msg("the run ended before it was killed (%zu rows)", n_rows(path));
+    }
+    fail_msg("no %zu rows in %s within 3 minutes", n, path);
+}
+
+/* Whether process p has exited (gone, or a zombie: its files are closed, its lock released). */
+static int pid_exited(pid_t p)
+{
+    char path[64], buf[512];
+    snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return 1;
+    char *rp = NULL;
+    if (fgets(buf, sizeof buf, f))
+        rp = strrchr(buf, ')');
+    fclose(f);
+    return rp && rp[1] == ' ' && rp[2] == 'Z';
+}
+
+/* The children of parent (pids into out, at most cap): mpirun's ranks. */
+static size_t children(pid_t parent, pid_t *out, size_t cap)
+{
+    DIR *d = opendir("/proc");
+    size_t n = 0;
+    struct dirent *e;
+    while (d && n < cap && (e = readdir(d))) {
+        pid_t p = (pid_t)atol(e->d_name);
+        if (p <= 0)
+            continue;
+        char path[64], buf[1024];
+        snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
+        FILE *f = fopen(path, "r");
+        int ppid = -1;
+        if (f) {
+            char *rp = fgets(buf, sizeof buf, f) ? strrchr(buf, ')') : NULL;
+            if (rp)
+                sscanf(rp + 2, "%*c %d", &ppid);
+            fclose(f);
+        }
+        if (ppid == (int)parent)
+            out[n++] = p;
+    }
+    if (d)
+        closedir(d);
+    return n;
+}
+
+/* SIGKILL to the run started by start_group and, as Open MPI puts each rank in a process group of
+ * its own, to every child of it (the ranks); waits until all of them have exited. */
+static void kill_run(pid_t pid)
+{
+    pid_t kids[16];
+    size_t n_kids = children(pid, kids, 16);
+    for (size_t k = 0; k < n_kids; k++)
+        kill(kids[k], SIGKILL);
+    kill(-pid, SIGKILL);
+    int ws;
+    waitpid(pid, &ws, 0);
+    assert_true(WIFSIGNALED(ws));
+    for (int t = 0; t < 1000 && kill(-pid, 0) == 0; t++)
+        nap();
+    for (size_t k = 0; k < n_kids; k++)
+        for (int t = 0; t < 1000 && !pid_exited(kids[k]); t++)
+            nap();
+}
+
+/* The command line of a connect of path in one process (np 0) or under mpirun -np np. */
+static void connect_cmd(char *cmd, size_t cap, int np, const char *path)
+{
+    if (np)
+        snprintf(cmd, cap,
+                 MPIENV "exec mpirun --oversubscribe -np %d %s connect %s --moves " MOVES
+                        " --quiet >/dev/null 2>&1",
+                 np, pucker_bin(), path);
+    else
+        snprintf(cmd, cap, "exec %s connect %s --moves " MOVES " --quiet >/dev/null 2>&1",
+                 pucker_bin(), path);
+}
+
+/* A copy of the catalog (its path into cut) connected as connect_cmd(np) and killed once it holds
+ * at least n rows; fewer than all are kept. */
+static void killed_run(const char *name, int np, size_t n, char *cut, size_t cap)
+{
+    char cmd[1024];
+    snprintf(cut, cap, "%s/%s.h5", dir, name);
+    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat, cut);
+    sh_ok(cmd);
+    connect_cmd(cmd, sizeof cmd, np, cut);
+    pid_t pid = start_group(cmd);
+    wait_rows(pid, cut, n);
+    kill_run(pid);
+    size_t kept = n_rows(cut);
+    if (!(kept >= n && kept < N_ITEMS))
+        fail_msg("killed with %zu of %d rows committed: not in the middle", kept, N_ITEMS);
+}
+
+/* One process killed; the rest by mpirun -np 3 (1 writer, 2 searching ranks). */
+static void test_kill_one_resume_mpi(void **state)
+{
+    (void)state;
+    if (!have_mpi())
+        skip();
+    char cut[160], cmd[1024];
+    killed_run("one", 0, 2, cut, sizeof cut);
+    connect_cmd(cmd, sizeof cmd, 3, cut);
+    sh_ok(cmd);
+    assert_same_network(ref, cut);
+}
+
+/* mpirun -np 3 killed as a whole; resumed by mpirun -np 3 and killed again once it has stored
+ * rows of its own; then completed by one process. */
+static void test_kill_mpi_resume(void **state)
+{
+    (void)state;
+    if (!have_mpi())
+        skip();
+    char cut[160], cmd[1024];
+    killed_run("mpi", 3, 2, cut, sizeof cut);
+    size_t first = n_rows(cut);
+    connect_cmd(cmd, sizeof cmd, 3, cut);
+    pid_t pid = start_group(cmd);
+    wait_rows(pid, cut, first + 1);
+    kill_run(pid);
+    assert_true(n_rows(cut) > first && n_rows(cut) < N_ITEMS);
+    connect_cmd(cmd, sizeof cmd, 0, cut);
+    sh_ok(cmd);
+    assert_same_network(ref, cut);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_kill_one_resume_mpi),
+        cmocka_unit_test(test_kill_mpi_resume),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
