@@ -13,6 +13,7 @@
 
 #include "bench_util.h"
 #include "landscape/connect_internal.h"
+#include "util/threads_internal.h"
 
 #define CATALOG "catalog/tri_4_4_g20_enum.h5"
 
@@ -55,8 +56,11 @@ int main(int argc, char **argv)
            "%.3f s per minimum\n\n",
            CATALOG, n_min, n_rec, enum_seconds, enum_per_min);
     printf("| threads | searches | proved saddles | wall s | CPU s | saddles/s (wall) | CPU s per "
-           "search | moves per minimum | connect / enumerate per minimum | load |\n");
-    printf("|---|---|---|---|---|---|---|---|---|---|\n");
+           "search | moves per minimum | connect / enumerate per minimum (wall) | (CPU) | load "
+           "|\n");
+    printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    /* OpenBLAS on one thread, as pk_connect_run and every MPI rank run the searches */
+    int blas_before = pk_blas_threads_set(1);
     char dir[] = "/tmp/pucker_connect_bench_XXXXXX";
     if (!mkdtemp(dir)) {
         perror("mkdtemp");
@@ -88,7 +92,13 @@ int main(int argc, char **argv)
         double w0 = now(), c0 = cpu_now(), load = load_average();
         for (size_t k = 0; k < n_pending && n_done < n_sample; k += stride) {
             pk_connect_found f;
+            double ck = cpu_now();
             int rc = pk_connect_job_search(job, pending[k], &f, &err);
+            fprintf(stderr,
+                    "connect_bench: threads %d item %zu (minimum %lld, %lld dof): %s, %.2f s CPU\n",
+                    threads, pending[k], (long long)f.row.minimum_from,
+                    (long long)pk_connect_job_n_dof(job, pending[k]),
+                    pk_landscape_status_name((pk_landscape_status)f.row.status), cpu_now() - ck);
             if (rc == PK_OK)
                 rc = pk_connect_job_commit(job, pending[k], &f, NULL, NULL, &err);
             pk_connect_found_free(&f);
@@ -103,18 +113,24 @@ int main(int argc, char **argv)
         double wall = now() - w0, cpu = cpu_now() - c0;
         double per_search = wall / (double)(n_done ? n_done : 1);
         double moves_per_min = (double)n_items / (double)(n_min ? n_min : 1);
-        printf("| %d | %zu | %zu | %.1f | %.1f | %.3f | %.2f | %.2f | %.1fx | %.1f |\n", threads,
-               n_done, n_ok, wall, cpu, (double)n_done / wall, cpu / (double)(n_done ? n_done : 1),
-               moves_per_min, per_search * moves_per_min / enum_per_min, load);
+        double cpu_per_search = cpu / (double)(n_done ? n_done : 1);
+        printf("| %d | %zu | %zu | %.1f | %.1f | %.3f | %.2f | %.2f | %.1fx | %.1fx | %.1f |\n",
+               threads, n_done, n_ok, wall, cpu, (double)n_done / wall, cpu_per_search,
+               moves_per_min, per_search * moves_per_min / enum_per_min,
+               cpu_per_search * moves_per_min / enum_per_min, load);
         pk_connect_job_destroy(job);
         unlink(path);
         char lock[160];
         snprintf(lock, sizeof lock, "%s.lock", path);
         unlink(lock);
     }
+    pk_blas_threads_set(blas_before);
     rmdir(dir);
     printf(
         "\n(connect / enumerate: wall per search x moves per minimum over the enumeration's wall "
-        "per minimum; both are wall times on a shared machine, see the load column)\n");
+        "per minimum; both are wall times on a shared machine, see the load column; (CPU): CPU per "
+        "search "
+        "instead, against the same enumeration wall per minimum: the fairer number on a loaded "
+        "machine)\n");
     return status;
 }
