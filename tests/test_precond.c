@@ -46,13 +46,15 @@ static void test_spd(void **state)
            *b = malloc(n * sizeof *b);
     uint64_t seed = 7;
     pk_err err;
-    for (int kind = 0; kind < 2; kind++) {
+    for (int kind = 0; kind < 4; kind++) {
         pk_precond_opts po = pk_precond_opts_default();
-        po.kind = (pk_precond_kind)kind;
+        po.kind = (pk_precond_kind)(kind % 2);
+        po.solver = kind < 2 ? PK_PRECOND_SOLVER_CHOLMOD : PK_PRECOND_SOLVER_FFT;
         pk_precond *p = pk_precond_create(m, &po, &err);
         if (!p)
             fail_msg("pk_precond_create: %s", err.msg);
-        assert_int_equal(pk_precond_factorizations(p), 2);
+        assert_int_equal(pk_precond_solver_used(p), po.solver);
+        assert_int_equal(pk_precond_factorizations(p), kind < 2 ? 2 : 0);
         for (int t = 0; t < 5; t++) {
             for (size_t i = 0; i < n; i++) {
                 u[i] = tu_rand(&seed);
@@ -79,6 +81,68 @@ static void test_spd(void **state)
     free(a);
     free(b);
     pk_model_destroy(m);
+}
+
+/* The FFT solver applies the same P^-1 as CHOLMOD's factors: on the triangular host (hexagonal
+ * cells, whose node groups are twisted grids: R = 16 is 16 rows of 48 nodes twisted by 16, R = 10
+ * without impurities 10 rows of 30, radix 2, 3 and the generic radix-5 path) the two solutions of
+ * random right-hand sides agree; auto picks the FFT there. The square host's diagonals sit on the
+ * even sublattice, so its blocks are not invariant under the unit translations: auto falls back on
+ * CHOLMOD and fft is refused. Tolerance: both solves are backward stable, so each solution is
+ * exact to ~1e-16 times the blocks' condition number (~1/shift = 1e3) times a few hundred for the
+ * sums: ~1e-13 of max |x| (measured 1.2e-13); 1e-10 leaves a margin and still fails for any wrong
+ * eigenvalue or index. */
+static void test_fft_matches_cholmod(void **state)
+{
+    (void)state;
+    long sizes[2] = {16, 10};
+    pk_err err;
+    for (int c = 0; c < 3; c++) {
+        pk_model *m = c == 0   ? array_model(sizes[c], 0.1, 18.0)
+                      : c == 1 ? tu_model(PK_LATTICE_TRI, pk_cell_hex(sizes[c]),
+                                          (pk_impurities){PK_IMP_NONE, 0, 0, 0, 0}, 0.0, 1.0, 0.05)
+                               : tu_model(PK_LATTICE_SQUARE, pk_cell_square(8),
+                                          (pk_impurities){PK_IMP_NONE, 0, 0, 0, 0}, 0.0, 1.0, 0.05);
+        size_t n = pk_model_n_dof(m);
+        double *v = malloc(n * sizeof *v), *a = malloc(n * sizeof *a), *b = malloc(n * sizeof *b);
+        uint64_t seed = 23;
+        for (int kind = 0; kind < 2; kind++) {
+            pk_precond_opts po = pk_precond_opts_default();
+            po.kind = (pk_precond_kind)kind;
+            pk_precond *pa = pk_precond_create(m, &po, &err);
+            if (!pa)
+                fail_msg("pk_precond_create: %s", err.msg);
+            if (c == 2) {
+                assert_int_equal(pk_precond_solver_used(pa), PK_PRECOND_SOLVER_CHOLMOD);
+                po.solver = PK_PRECOND_SOLVER_FFT;
+                assert_null(pk_precond_create(m, &po, &err));
+                assert_int_equal(err.code, PK_EINVAL);
+                assert_non_null(strstr(err.msg, "translations"));
+                pk_precond_destroy(pa);
+                continue;
+            }
+            assert_int_equal(pk_precond_solver_used(pa), PK_PRECOND_SOLVER_FFT);
+            po.solver = PK_PRECOND_SOLVER_CHOLMOD;
+            pk_precond *pc = pk_precond_create(m, &po, &err);
+            assert_non_null(pc);
+            for (int t = 0; t < 3; t++) {
+                for (size_t i = 0; i < n; i++)
+                    v[i] = tu_rand(&seed);
+                assert_int_equal(pk_precond_solve(pa, v, a, &err), PK_OK);
+                assert_int_equal(pk_precond_solve(pc, v, b, &err), PK_OK);
+                double scale = max_abs(b, n);
+                for (size_t i = 0; i < n; i++)
+                    b[i] -= a[i];
+                assert_true(max_abs(b, n) < 1e-10 * scale);
+            }
+            pk_precond_destroy(pa);
+            pk_precond_destroy(pc);
+        }
+        free(v);
+        free(a);
+        free(b);
+        pk_model_destroy(m);
+    }
 }
 
 /* The z block minus its shift is the bending Hessian of the flat sheet and the strain block minus
@@ -463,6 +527,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_spd),
+        cmocka_unit_test(test_fft_matches_cholmod),
         cmocka_unit_test(test_blocks_are_flat_hessians),
         cmocka_unit_test(test_same_minimum),
         cmocka_unit_test(test_threads_same_bits),

@@ -25,11 +25,22 @@ typedef enum {
     PK_PRECOND_LAPLACE = 1,
 } pk_precond_kind;
 
+/* How P^-1 is applied. The node blocks of both kinds commute with the host lattice's translations
+ * when the mesh is the full periodic lattice of its cell (every pk_lattice cell): then a discrete
+ * Fourier transform on the cell's node group diagonalises them, and a solve is four transforms of
+ * N points with no factorisation; otherwise (or on request) CHOLMOD factorises them. */
+typedef enum {
+    PK_PRECOND_SOLVER_AUTO = 0,    /* FFT when the blocks are translation-invariant, else CHOLMOD */
+    PK_PRECOND_SOLVER_CHOLMOD = 1, /* sparse Cholesky factors (supernodal LL^T) */
+    PK_PRECOND_SOLVER_FFT = 2,     /* FFT, or PK_EINVAL when the blocks are not invariant */
+} pk_precond_solver;
+
 typedef struct {
     pk_precond_kind kind; /* default PK_PRECOND_FLAT */
     double shift;         /* diagonal shift of the node blocks, relative to k: it makes the blocks
                              definite (their null space is the translations) and bounds the
                              longest-wave steps; default 1e-3 */
+    pk_precond_solver solver; /* default PK_PRECOND_SOLVER_AUTO */
 } pk_precond_opts;
 
 pk_precond_opts pk_precond_opts_default(void);
@@ -52,9 +63,15 @@ void pk_precond_destroy(pk_precond *p);
 int pk_precond_solve(pk_precond *p, const double *in, double *out, pk_err *err);
 /* out = P in (the matrix itself, for checks). */
 void pk_precond_mult(const pk_precond *p, const double *in, double *out);
-/* Numeric factorisations done so far, and the stored entries of the factors together. */
+/* Numeric factorisations done so far, and the stored entries of the factors together (0 and 0
+ * with the FFT solver). */
 long pk_precond_factorizations(const pk_precond *p);
 size_t pk_precond_factor_nnz(const pk_precond *p);
+/* The solver P uses: PK_PRECOND_SOLVER_FFT or PK_PRECOND_SOLVER_CHOLMOD (never AUTO). */
+pk_precond_solver pk_precond_solver_used(const pk_precond *p);
+/* "auto", "cholmod", "fft" */
+int pk_precond_solver_parse(const char *name, pk_precond_solver *solver, pk_err *err);
+const char *pk_precond_solver_name(pk_precond_solver solver);
 
 /* A relaxer (relax.h) of options ro whose preconditioned methods get a preconditioner of options
  * po (NULL: defaults), built here and owned by the relaxer; for fire and lbfgs the plain relaxer

@@ -8,7 +8,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "geometry/mesh_internal.h"
 #include "stability/hessian_internal.h"
+#include "stability/precond_fft_internal.h"
 #include "util/threads_internal.h"
 #include "util/util_internal.h"
 
@@ -27,6 +29,9 @@ int pk_precond_opts_check(const pk_precond_opts *o, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "preconditioner: NULL options");
     if (o->kind != PK_PRECOND_FLAT && o->kind != PK_PRECOND_LAPLACE)
         return pk_err_set(err, PK_EINVAL, "unknown preconditioner kind %d", (int)o->kind);
+    if (o->solver != PK_PRECOND_SOLVER_AUTO && o->solver != PK_PRECOND_SOLVER_CHOLMOD &&
+        o->solver != PK_PRECOND_SOLVER_FFT)
+        return pk_err_set(err, PK_EINVAL, "unknown preconditioner solver %d", (int)o->solver);
     if (!(o->shift > 0.0) || !isfinite(o->shift))
         return pk_err_set(err, PK_EINVAL, "preconditioner shift must be finite and > 0 (got %g)",
                           o->shift);
@@ -52,6 +57,26 @@ const char *pk_precond_kind_name(pk_precond_kind kind)
     return kind == PK_PRECOND_LAPLACE ? "laplace" : "flat";
 }
 
+int pk_precond_solver_parse(const char *name, pk_precond_solver *solver, pk_err *err)
+{
+    static const char *names[3] = {"auto", "cholmod", "fft"};
+    for (int i = 0; i < 3; i++)
+        if (name && strcmp(name, names[i]) == 0) {
+            *solver = (pk_precond_solver)i;
+            return PK_OK;
+        }
+    return pk_err_set(err, PK_EINVAL,
+                      "unknown preconditioner solver '%s' (expected auto, cholmod or fft)",
+                      name ? name : "(null)");
+}
+
+const char *pk_precond_solver_name(pk_precond_solver solver)
+{
+    return solver == PK_PRECOND_SOLVER_FFT       ? "fft"
+           : solver == PK_PRECOND_SOLVER_CHOLMOD ? "cholmod"
+                                                 : "auto";
+}
+
 struct pk_precond {
     const pk_model *model;
     pk_precond_opts o;
@@ -63,6 +88,12 @@ struct pk_precond {
     double C[3][3], Cinv[3][3]; /* strain block and its inverse */
     double *w;                  /* 2 nn workspace */
     long factorizations;
+    /* the FFT solver (fft != NULL): node i at grid[i] of the cell's node group, the reciprocals
+     * of the blocks' eigenvalues per character, and nn complex values of workspace */
+    pc_fft *fft;
+    size_t *grid;
+    double *inv_xy, *inv_z;
+    pc_cplx *cw;
 };
 
 /* The graph of the bonds alone (the node_graph layout of hessian_internal.h). */
@@ -184,6 +215,194 @@ static int strain_block(pk_precond *p, pk_err *err)
     return PK_OK;
 }
 
+/* -- the FFT solver -- */
+
+/* Entries that agree to 1e-12 of the largest are the same: the blocks' entries are sums of a few
+ * O(1) terms added in an order that depends on the node, exact to ~1e-15 of the largest. */
+#define FFT_SAME 1e-12
+
+typedef struct {
+    long p, q, r; /* the cell lattice's Hermite basis (p, q), (0, r) in host lattice coordinates */
+    long *lat;    /* 2 nn integer host lattice coordinates of the nodes */
+} node_group;
+
+static long floor_mod(long a, long n)
+{
+    long m = a % n;
+    return m < 0 ? m + n : m;
+}
+
+/* The grid index of the group element with host lattice coordinates (m1, m2): m1 = u + t p
+ * (0 <= u < p), (m1, m2) = (u, m2 - t q) + t (p, q), and v = (m2 - t q) mod r; T_s = a1, T_f = a2,
+ * so T_f^r = 1 and T_s^p = T_f^-q. */
+static size_t group_index(const node_group *ng, long m1, long m2)
+{
+    long u = floor_mod(m1, ng->p), t = (m1 - u) / ng->p;
+    long v = floor_mod(m2 - t * ng->q, ng->r);
+    return (size_t)u * (size_t)ng->r + (size_t)v;
+}
+
+/* The Fourier symbol of block ch: its entries as a function of the offset between their nodes
+ * (one value per offset, the same for every node: else 0, not translation-invariant), then its
+ * transform, whose real part are the eigenvalues (their reciprocals into inv). 1, 0, or PK_ENOMEM.
+ */
+static int block_symbol(pk_precond *p, const node_group *ng, hs_chol *ch, double *inv)
+{
+    size_t nn = p->nn;
+    const long *colp = hs_chol_colp(ch), *ri = hs_chol_rowi(ch);
+    const double *val = hs_chol_values(ch);
+    double *s = malloc(nn * sizeof *s);
+    size_t *cnt = calloc(nn, sizeof *cnt);
+    int ok = 1;
+    if (!s || !cnt) {
+        free(s);
+        free(cnt);
+        return PK_ENOMEM;
+    }
+    double amax = 0.0;
+    for (size_t k = 0; k < hs_chol_nnz(ch); k++)
+        amax = fmax(amax, fabs(val[k]));
+    double tol = FFT_SAME * amax;
+    for (size_t g = 0; g < nn; g++)
+        s[g] = NAN;
+    size_t support = 0;
+    for (size_t j = 0; j < nn && ok; j++)
+        for (long k = colp[j]; k < colp[j + 1] && ok; k++) {
+            size_t i = (size_t)ri[k];
+            long d1 = ng->lat[2 * i] - ng->lat[2 * j], d2 = ng->lat[2 * i + 1] - ng->lat[2 * j + 1];
+            size_t gs[2] = {group_index(ng, d1, d2), group_index(ng, -d1, -d2)};
+            for (int t = 0; t < (i == j ? 1 : 2); t++) {
+                if (isnan(s[gs[t]])) {
+                    s[gs[t]] = val[k];
+                    support++;
+                } else if (!(fabs(s[gs[t]] - val[k]) <= tol)) {
+                    ok = 0;
+                }
+            }
+            cnt[i]++;
+            if (i != j)
+                cnt[j]++;
+        }
+    /* every node has an entry at every offset of the symbol: the matrix is the convolution */
+    for (size_t j = 0; j < nn && ok; j++)
+        ok = cnt[j] == support;
+    pc_cplx *c = p->cw;
+    for (size_t g = 0; g < nn && ok; g++) {
+        c[g].re = isnan(s[g]) ? 0.0 : s[g];
+        c[g].im = 0.0;
+    }
+    if (ok)
+        pc_fft_forward(p->fft, c);
+    double lmax = 0.0;
+    for (size_t g = 0; g < nn && ok; g++)
+        lmax = fmax(lmax, fabs(c[g].re));
+    /* symmetric: real eigenvalues (to the transform's round-off, ~1e-15 lmax log N; 1e-10 leaves
+     * margin), and positive (the shift) */
+    for (size_t g = 0; g < nn && ok; g++) {
+        ok = c[g].re > 0.0 && fabs(c[g].im) <= 1e-10 * lmax;
+        inv[g] = ok ? 1.0 / c[g].re : 0.0;
+    }
+    free(s);
+    free(cnt);
+    return ok;
+}
+
+/* The FFT solver for p's loaded blocks when they are translation-invariant: 1 (set up), 0 (not
+ * applicable; p unchanged) or PK_ENOMEM. */
+static int fft_setup(pk_precond *p)
+{
+    const pk_mesh *mesh = p->model->mesh;
+    size_t nn = p->nn;
+    node_group ng = {mesh->hnf_p, mesh->hnf_q, mesh->hnf_r, NULL};
+    if (ng.p <= 0 || ng.r <= 0 || (size_t)ng.p * (size_t)ng.r != nn)
+        return 0;
+    double det = mesh->a1[0] * mesh->a2[1] - mesh->a1[1] * mesh->a2[0];
+    if (!(fabs(det) > 0.0))
+        return 0;
+    int rc = PK_ENOMEM, too_big = 0;
+    char *seen = calloc(nn, 1);
+    ng.lat = malloc(2 * nn * sizeof *ng.lat);
+    p->grid = malloc(nn * sizeof *p->grid);
+    p->inv_xy = malloc(nn * sizeof *p->inv_xy);
+    p->inv_z = malloc(nn * sizeof *p->inv_z);
+    p->cw = malloc(nn * sizeof *p->cw);
+    if (!seen || !ng.lat || !p->grid || !p->inv_xy || !p->inv_z || !p->cw)
+        goto done;
+    /* the nodes' host lattice coordinates: ref = m1 a1 + m2 a2, integers to 1e-9 */
+    rc = 0;
+    for (size_t i = 0; i < nn; i++) {
+        double x = mesh->ref_xy[2 * i], y = mesh->ref_xy[2 * i + 1];
+        double c1 = (x * mesh->a2[1] - y * mesh->a2[0]) / det;
+        double c2 = (mesh->a1[0] * y - mesh->a1[1] * x) / det;
+        double r1 = round(c1), r2 = round(c2);
+        if (!(fabs(c1 - r1) < 1e-9 && fabs(c2 - r2) < 1e-9))
+            goto done;
+        ng.lat[2 * i] = (long)r1;
+        ng.lat[2 * i + 1] = (long)r2;
+        size_t g = group_index(&ng, ng.lat[2 * i], ng.lat[2 * i + 1]);
+        if (seen[g]) /* two nodes on one site of the group */
+            goto done;
+        seen[g] = 1;
+        p->grid[i] = g;
+    }
+    p->fft = pc_fft_create((size_t)ng.r, (size_t)ng.p, -ng.q, &too_big);
+    if (!p->fft) {
+        rc = too_big ? 0 : PK_ENOMEM;
+        goto done;
+    }
+    rc = block_symbol(p, &ng, p->cl, p->inv_xy);
+    if (rc == 1)
+        rc = block_symbol(p, &ng, p->cz, p->inv_z);
+done:
+    if (rc != 1) {
+        pc_fft_destroy(p->fft);
+        p->fft = NULL;
+        free(p->grid);
+        free(p->inv_xy);
+        free(p->inv_z);
+        free(p->cw);
+        p->grid = NULL;
+        p->inv_xy = p->inv_z = NULL;
+        p->cw = NULL;
+    }
+    free(seen);
+    free(ng.lat);
+    return rc;
+}
+
+static void fft_solve(pk_precond *p, const double *in, double *out)
+{
+    size_t nn = p->nn;
+    pc_cplx *c = p->cw;
+    /* x + i y through the one real symbol: the real and imaginary parts stay apart */
+    for (size_t i = 0; i < nn; i++) {
+        c[p->grid[i]].re = in[3 * i];
+        c[p->grid[i]].im = in[3 * i + 1];
+    }
+    pc_fft_forward(p->fft, c);
+    for (size_t g = 0; g < nn; g++) {
+        c[g].re *= p->inv_xy[g];
+        c[g].im *= p->inv_xy[g];
+    }
+    pc_fft_inverse(p->fft, c);
+    for (size_t i = 0; i < nn; i++) {
+        out[3 * i] = c[p->grid[i]].re;
+        out[3 * i + 1] = c[p->grid[i]].im;
+    }
+    for (size_t i = 0; i < nn; i++) {
+        c[p->grid[i]].re = in[3 * i + 2];
+        c[p->grid[i]].im = 0.0;
+    }
+    pc_fft_forward(p->fft, c);
+    for (size_t g = 0; g < nn; g++) {
+        c[g].re *= p->inv_z[g];
+        c[g].im *= p->inv_z[g];
+    }
+    pc_fft_inverse(p->fft, c);
+    for (size_t i = 0; i < nn; i++)
+        out[3 * i + 2] = c[p->grid[i]].re;
+}
+
 pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_err *err)
 {
     if (!m) {
@@ -211,8 +430,6 @@ pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_er
     if (!(p->cl = hs_chol_create(&p->gl, 0, err)))
         goto fail;
     load_laplacian(m, &p->gl, p->cl, 0.5 * par.k, c);
-    if (factor(p, p->cl, "in-plane", err) != PK_OK)
-        goto fail;
     if (o->kind == PK_PRECOND_LAPLACE) {
         if (!(p->cz = hs_chol_create(&p->gl, 0, err)))
             goto fail;
@@ -243,7 +460,21 @@ pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_er
                 goto fail;
             }
     }
-    if (factor(p, p->cz, "out-of-plane", err) != PK_OK || strain_block(p, err) != PK_OK)
+    if (o->solver != PK_PRECOND_SOLVER_CHOLMOD) {
+        int f = fft_setup(p);
+        if (f == PK_ENOMEM)
+            goto oom;
+        if (f == 0 && o->solver == PK_PRECOND_SOLVER_FFT) {
+            pk_err_set(err, PK_EINVAL,
+                       "preconditioner solver fft: the blocks of this mesh are not invariant "
+                       "under the lattice translations of its cell (use cholmod or auto)");
+            goto fail;
+        }
+    }
+    if (!p->fft && (factor(p, p->cl, "in-plane", err) != PK_OK ||
+                    factor(p, p->cz, "out-of-plane", err) != PK_OK))
+        goto fail;
+    if (strain_block(p, err) != PK_OK)
         goto fail;
     hs_face_ws_free(&fw);
     free(x);
@@ -266,12 +497,24 @@ void pk_precond_destroy(pk_precond *p)
     hs_graph_free(&p->gl);
     hs_graph_free(&p->gb);
     free(p->w);
+    pc_fft_destroy(p->fft);
+    free(p->grid);
+    free(p->inv_xy);
+    free(p->inv_z);
+    free(p->cw);
     free(p);
 }
 
 int pk_precond_solve(pk_precond *p, const double *in, double *out, pk_err *err)
 {
     size_t nn = p->nn;
+    if (p->fft) {
+        fft_solve(p, in, out);
+        const double *gc = in + 3 * nn;
+        for (int r = 0; r < 3; r++)
+            out[3 * nn + r] = p->Cinv[r][0] * gc[0] + p->Cinv[r][1] * gc[1] + p->Cinv[r][2] * gc[2];
+        return PK_OK;
+    }
     double *w = p->w;
     const double *sol;
     /* x and y: two columns through the one Laplacian factor */
@@ -337,7 +580,12 @@ long pk_precond_factorizations(const pk_precond *p)
 
 size_t pk_precond_factor_nnz(const pk_precond *p)
 {
-    return hs_chol_factor_nnz(p->cl) + hs_chol_factor_nnz(p->cz);
+    return p->fft ? 0 : hs_chol_factor_nnz(p->cl) + hs_chol_factor_nnz(p->cz);
+}
+
+pk_precond_solver pk_precond_solver_used(const pk_precond *p)
+{
+    return p->fft ? PK_PRECOND_SOLVER_FFT : PK_PRECOND_SOLVER_CHOLMOD;
 }
 
 /* -- the relaxer that owns one -- */
