@@ -546,6 +546,43 @@ static int run_near(const char *lmp, double gamma_c)
                pk_stop_name(fr.stop), f_rel, f_kept ? "kept" : "lost");
     if (!f_ok)
         f_s = f_cpu = 0.0;
+    /* -- pucker, plbfgs alone to the same tolerance: one relaxer (its setup, the
+     *    preconditioner, in the note) run NEAR_REP times -- */
+    {
+        pk_relax_opts po = pk_relax_opts_default();
+        po.method = PK_METHOD_PLBFGS;
+        po.grad_tol = PK_TOL;
+        double c0 = cpu_now();
+        pk_relaxer *rx = pk_precond_relaxer_create(m, &po, NULL, &err);
+        double setup = cpu_now() - c0;
+        if (!rx) {
+            fprintf(stderr, "bench_lammps: %s\n", err.msg);
+            exit(1);
+        }
+        pk_relax_result pr;
+        for (int k = 0; k < NEAR_REP; k++) {
+            memcpy(xf, x0, n * sizeof *xf);
+            double w0 = now(), c1 = cpu_now();
+            if (pk_relaxer_run(rx, xf, &pr, &err) != PK_OK) {
+                fprintf(stderr, "bench_lammps: near threshold: plbfgs: %s\n", err.msg);
+                exit(1);
+            }
+            tw[k] = now() - w0;
+            tc[k] = cpu_now() - c1;
+        }
+        pk_relaxer_destroy(rx);
+        double p_rel = fabs(pr.energy - nr.energy) / fabs(nr.energy);
+        int p_kept;
+        rms_and_signs(m, xf, sp, &p_kept);
+        char note[96];
+        snprintf(note, sizeof note, "nodes and cell, 1e-10; setup %.3f CPU s", setup);
+        if (pr.converged && p_rel <= MATCH_RTOL && p_kept)
+            near_row("pucker plbfgs", median3(tw), median3(tc), pr.evaluations, 0, pr.max_grad,
+                     p_rel, pk_s, pk_cpu, f_s, f_cpu, note);
+        else
+            printf("| pucker plbfgs | did not reach the same state (%s, rel dE %.1e, signs %s) |\n",
+                   pk_stop_name(pr.stop), p_rel, p_kept ? "kept" : "lost");
+    }
 
     if (!lmp)
         goto done;
