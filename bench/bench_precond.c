@@ -8,7 +8,7 @@
  * relative to FIRE's. Then the exponent p of evaluations ~ N^p per method and
  * state (least squares over the sizes). NLopt's L-BFGS runs up to R = 48 only, pfire up to 96
  * (run time).
- * Usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G]. */
+ * Usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G] | --small. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -75,13 +75,90 @@ static run_out run(const pk_model *m, const double *x0, pk_method method)
     return o;
 }
 
+/* Small cells (--small): R = 8, 12, 16 (192, 432, 768 nodes, 16 impurities; zigzag needs R
+ * divisible by 16), gamma = 18, where a
+ * relaxation takes ~1 ms: each method's relaxer (made once) runs the same start repeatedly for at
+ * least SMALL_CPU CPU seconds; the mean CPU time per relaxation. */
+#define SMALL_CPU 0.3
+static int small_cells(void)
+{
+    long Rs[3] = {8, 12, 16};
+    const pk_method ms[3] = {PK_METHOD_FIRE, PK_METHOD_LBFGS, PK_METHOD_PLBFGS};
+    printf("## Small cells: (4,4) arrays, gamma = 18, eps = %g, to max |dE/dx| <= %g, one thread; "
+           "mean CPU per relaxation over >= %.1f CPU s of repeats of one relaxer. Load average "
+           "%.2f.\n\n",
+           EPS, TOL, SMALL_CPU, load_average());
+    printf("| state | R | nodes | method | evals | runs | CPU ms / relaxation | setup CPU ms | "
+           "/ lbfgs |\n|---|---:|---:|---|---:|---:|---:|---:|---:|\n");
+    for (int ri = 0; ri < 3; ri++)
+        for (int st = 0; st < 3; st++) {
+            if (st == 2 && Rs[ri] % 16)
+                continue;
+            pk_model *m = bench_model(Rs[ri], EPS, 18.0);
+            size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
+            double *x0 = malloc(n * sizeof *x0), *x = malloc(n * sizeof *x);
+            signed char *sp = malloc(ni);
+            pk_err err;
+            pk_model_reference_state(m, x0);
+            if (pk_spins_parse(m, states[st], sp, &err) != PK_OK) {
+                fprintf(stderr, "bench_precond: %s\n", err.msg);
+                return 1;
+            }
+            pk_spins_apply(m, sp, DZ, x0);
+            double per_lbfgs = 0.0;
+            for (int k = 0; k < 3; k++) {
+                pk_relax_opts ro = pk_relax_opts_default();
+                ro.method = ms[k];
+                ro.grad_tol = TOL;
+                double c0 = cpu_now();
+                pk_relaxer *r = pk_precond_relaxer_create(m, &ro, NULL, &err);
+                double setup = cpu_now() - c0;
+                if (!r) {
+                    fprintf(stderr, "bench_precond: %s\n", err.msg);
+                    return 1;
+                }
+                pk_relax_result res;
+                long runs = 0;
+                c0 = cpu_now();
+                do {
+                    memcpy(x, x0, n * sizeof *x);
+                    if (pk_relaxer_run(r, x, &res, &err) != PK_OK || !res.converged) {
+                        fprintf(stderr, "bench_precond: small: %s did not converge\n",
+                                pk_method_name(ms[k]));
+                        return 1;
+                    }
+                    runs++;
+                } while (cpu_now() - c0 < SMALL_CPU);
+                double per = (cpu_now() - c0) / (double)runs;
+                if (k == 1)
+                    per_lbfgs = per;
+                char ratio[32] = "";
+                if (per_lbfgs > 0.0)
+                    snprintf(ratio, sizeof ratio, "%.2f", per / per_lbfgs);
+                printf("| %s | %ld | %zu | %s | %ld | %ld | %.3f | %.3f | %s |\n", states[st],
+                       Rs[ri], pk_model_n_nodes(m), pk_method_name(ms[k]), res.evaluations, runs,
+                       1e3 * per, 1e3 * setup, ratio);
+                fflush(stdout);
+                pk_relaxer_destroy(r);
+            }
+            free(x0);
+            free(x);
+            free(sp);
+            pk_model_destroy(m);
+        }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     long sizes[MAX_SIZES] = {32, 48, 96};
     int n_sizes = 3;
     double gamma_c = GAMMA_C_48;
     for (int a = 1; a < argc; a++) {
-        if (strcmp(argv[a], "--quick") == 0) {
+        if (strcmp(argv[a], "--small") == 0) {
+            pk_blas_threads_set(1);
+            return small_cells();
+        } else if (strcmp(argv[a], "--quick") == 0) {
             sizes[0] = 32, sizes[1] = 48, n_sizes = 2;
         } else if (strcmp(argv[a], "--sizes") == 0 && a + 1 < argc) {
             n_sizes = 0;
@@ -102,7 +179,8 @@ int main(int argc, char **argv)
                 return 2;
             }
         } else {
-            fprintf(stderr, "usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G]\n");
+            fprintf(stderr,
+                    "usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G] | --small\n");
             return 2;
         }
     }

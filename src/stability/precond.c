@@ -91,6 +91,9 @@ struct pk_precond {
     /* the FFT solver (fft != NULL): node i at grid[i] of the cell's node group, the reciprocals
      * of the blocks' eigenvalues per character, and nn complex values of workspace */
     pc_fft *fft;
+    long hnf[3]; /* the cell lattice's Hermite basis (p, q, r) of the node group */
+    double *sz;  /* the z block's symbol by group element (NAN: no entry), when kept */
+    int keep_sz; /* keep it (the small reference cell of z_symbol_small) */
     size_t *grid;
     double *inv_xy, *inv_z;
     pc_cplx *cw;
@@ -242,6 +245,8 @@ static size_t group_index(const node_group *ng, long m1, long m2)
     return (size_t)u * (size_t)ng->r + (size_t)v;
 }
 
+static int symbol_eigs(pk_precond *p, const double *s, double *inv);
+
 /* The Fourier symbol of block ch: its entries as a function of the offset between their nodes
  * (one value per offset, the same for every node: else 0, not translation-invariant), then its
  * transform, whose real part are the eigenvalues (their reciprocals into inv). 1, 0, or PK_ENOMEM.
@@ -286,6 +291,25 @@ static int block_symbol(pk_precond *p, const node_group *ng, hs_chol *ch, double
     /* every node has an entry at every offset of the symbol: the matrix is the convolution */
     for (size_t j = 0; j < nn && ok; j++)
         ok = cnt[j] == support;
+    free(cnt);
+    if (ok && ch == p->cz && p->keep_sz) {
+        p->sz = s;
+        s = malloc(nn * sizeof *s);
+        if (!s)
+            return PK_ENOMEM;
+        memcpy(s, p->sz, nn * sizeof *s);
+    }
+    ok = ok && symbol_eigs(p, s, inv);
+    free(s);
+    return ok;
+}
+
+/* The eigenvalues of the convolution by symbol s (NAN: 0) over p's node group, their reciprocals
+ * into inv: 1, or 0 when they are not real and positive. */
+static int symbol_eigs(pk_precond *p, const double *s, double *inv)
+{
+    size_t nn = p->nn;
+    int ok = 1;
     pc_cplx *c = p->cw;
     for (size_t g = 0; g < nn && ok; g++) {
         c[g].re = isnan(s[g]) ? 0.0 : s[g];
@@ -302,9 +326,100 @@ static int block_symbol(pk_precond *p, const node_group *ng, hs_chol *ch, double
         ok = c[g].re > 0.0 && fabs(c[g].im) <= 1e-10 * lmax;
         inv[g] = ok ? 1.0 / c[g].re : 0.0;
     }
-    free(s);
-    free(cnt);
     return ok;
+}
+
+static pk_precond *precond_build(const pk_model *m, const pk_precond_opts *o, int keep_sz,
+                                 pk_err *err);
+
+/* The bending block's symbol taken from a small cell: on the triangular host the flat sheet's
+ * bending Hessian couples nodes of one hinge (two triangles: offsets up to sqrt(3) a0), and it
+ * depends on the positions alone, so on the full lattice of any cell whose nonzero lattice
+ * vectors are all longer than twice that it is the convolution by the same symbol. The symbol is
+ * formed (and checked to be one, entry by entry) on the hexagonal cell of R = SMALL_R and carried
+ * over offset by offset: assembling the whole cell's bending Hessian costs more than the whole
+ * relaxation (0.05 s at R = 48, most of it sorting the Hessian's node pairs). */
+#define SMALL_R 8
+static int z_symbol_small(pk_precond *p, const node_group *ng)
+{
+    const pk_mesh *mesh = p->model->mesh;
+    pk_cell cell = pk_cell_hex(SMALL_R);
+    pk_impurities none = {PK_IMP_NONE, 0, 0, 0, NULL};
+    pk_params par = pk_model_params(p->model);
+    pk_err e2;
+    pk_model *sm = pk_model_create(PK_LATTICE_TRI, &cell, &none, &par, &e2);
+    if (!sm)
+        return e2.code == PK_ENOMEM ? PK_ENOMEM : 0;
+    pk_precond_opts so = p->o;
+    so.solver = PK_PRECOND_SOLVER_FFT;
+    pk_precond *q = precond_build(sm, &so, 1, &e2);
+    int rc = 0;
+    double *s = malloc(p->nn * sizeof *s);
+    if (!q || !q->sz || !s) {
+        rc = s && (!q || q->sz) && e2.code != PK_ENOMEM ? 0 : PK_ENOMEM;
+        goto done;
+    }
+    for (size_t g = 0; g < p->nn; g++)
+        s[g] = NAN;
+    /* the small cell's group element u r + v is (u, v) in host coordinates plus its cell lattice:
+     * the offset is the shortest of them (unique: the symbol's offsets are shorter than half
+     * the small cell's shortest vector, 8 sqrt(3) a0) */
+    long sp = q->hnf[0], sq = q->hnf[1], sr = q->hnf[2];
+    rc = 1;
+    for (size_t g = 0; g < q->nn && rc == 1; g++) {
+        if (isnan(q->sz[g]))
+            continue;
+        long u = (long)g / sr, v = (long)g % sr, bu = 0, bv = 0;
+        double best = INFINITY;
+        for (long i = -2; i <= 2; i++)
+            for (long j = -2; j <= 2; j++) {
+                long m1 = u + i * sp, m2 = v + i * sq + j * sr;
+                double x = m1 * mesh->a1[0] + m2 * mesh->a2[0];
+                double y = m1 * mesh->a1[1] + m2 * mesh->a2[1];
+                double l = hypot(x, y);
+                if (l < best)
+                    best = l, bu = m1, bv = m2;
+            }
+        size_t gm = group_index(ng, bu, bv);
+        if (!isnan(s[gm])) /* two offsets on one group element: the cell is too small */
+            rc = 0;
+        s[gm] = q->sz[g];
+    }
+    if (rc == 1)
+        rc = symbol_eigs(p, s, p->inv_z);
+done:
+    free(s);
+    pk_precond_destroy(q);
+    pk_model_destroy(sm);
+    return rc;
+}
+
+/* Whether z_symbol_small applies: the triangular host, more nodes than the small cell has (else
+ * the whole assembly is as cheap), and every nonzero cell lattice vector longer than 4 a0 (twice
+ * the symbol's reach sqrt(3) a0, with a margin), by the Lagrange-Gauss reduced basis. */
+static int z_small_applies(const pk_model *m)
+{
+    const pk_mesh *mesh = m->mesh;
+    if (mesh->kind != PK_LATTICE_TRI || mesh->n_nodes <= 3 * SMALL_R * SMALL_R)
+        return 0;
+    double b1[2] = {mesh->hnf_p * mesh->a1[0] + mesh->hnf_q * mesh->a2[0],
+                    mesh->hnf_p * mesh->a1[1] + mesh->hnf_q * mesh->a2[1]};
+    double b2[2] = {mesh->hnf_r * mesh->a2[0], mesh->hnf_r * mesh->a2[1]};
+    for (int it = 0; it < 100; it++) {
+        double n1 = b1[0] * b1[0] + b1[1] * b1[1], n2 = b2[0] * b2[0] + b2[1] * b2[1];
+        if (n2 < n1) {
+            double t[2] = {b1[0], b1[1]};
+            b1[0] = b2[0], b1[1] = b2[1], b2[0] = t[0], b2[1] = t[1];
+            continue;
+        }
+        double mu = round((b1[0] * b2[0] + b1[1] * b2[1]) / n1);
+        if (mu == 0.0)
+            break;
+        b2[0] -= mu * b1[0];
+        b2[1] -= mu * b1[1];
+    }
+    double a0 = hypot(mesh->a1[0], mesh->a1[1]);
+    return hypot(b1[0], b1[1]) > 4.0 * a0;
 }
 
 /* The FFT solver for p's loaded blocks when they are translation-invariant: 1 (set up), 0 (not
@@ -350,9 +465,10 @@ static int fft_setup(pk_precond *p)
         rc = too_big ? 0 : PK_ENOMEM;
         goto done;
     }
+    p->hnf[0] = ng.p, p->hnf[1] = ng.q, p->hnf[2] = ng.r;
     rc = block_symbol(p, &ng, p->cl, p->inv_xy);
     if (rc == 1)
-        rc = block_symbol(p, &ng, p->cz, p->inv_z);
+        rc = p->cz ? block_symbol(p, &ng, p->cz, p->inv_z) : z_symbol_small(p, &ng);
 done:
     if (rc != 1) {
         pc_fft_destroy(p->fft);
@@ -370,10 +486,10 @@ done:
     return rc;
 }
 
-static void fft_solve(pk_precond *p, const double *in, double *out)
+/* out = P^-1 in (inverse) or P in on the node blocks, through workspace c of nn values */
+static void fft_apply(const pk_precond *p, const double *in, double *out, pc_cplx *c, int inverse)
 {
     size_t nn = p->nn;
-    pc_cplx *c = p->cw;
     /* x + i y through the one real symbol: the real and imaginary parts stay apart */
     for (size_t i = 0; i < nn; i++) {
         c[p->grid[i]].re = in[3 * i];
@@ -381,8 +497,9 @@ static void fft_solve(pk_precond *p, const double *in, double *out)
     }
     pc_fft_forward(p->fft, c);
     for (size_t g = 0; g < nn; g++) {
-        c[g].re *= p->inv_xy[g];
-        c[g].im *= p->inv_xy[g];
+        double f = inverse ? p->inv_xy[g] : 1.0 / p->inv_xy[g];
+        c[g].re *= f;
+        c[g].im *= f;
     }
     pc_fft_inverse(p->fft, c);
     for (size_t i = 0; i < nn; i++) {
@@ -395,8 +512,9 @@ static void fft_solve(pk_precond *p, const double *in, double *out)
     }
     pc_fft_forward(p->fft, c);
     for (size_t g = 0; g < nn; g++) {
-        c[g].re *= p->inv_z[g];
-        c[g].im *= p->inv_z[g];
+        double f = inverse ? p->inv_z[g] : 1.0 / p->inv_z[g];
+        c[g].re *= f;
+        c[g].im *= f;
     }
     pc_fft_inverse(p->fft, c);
     for (size_t i = 0; i < nn; i++)
@@ -404,6 +522,57 @@ static void fft_solve(pk_precond *p, const double *in, double *out)
 }
 
 pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_err *err)
+{
+    return precond_build(m, o, 0, err);
+}
+
+/* kt B into p->cz: the bending Hessian's z block at the flat reference state (as the pencil's),
+ * plus c I. */
+static int build_bending(pk_precond *p, double c, pk_err *err)
+{
+    const pk_model *m = p->model;
+    pk_params par = pk_model_params(m);
+    face_ws fw;
+    memset(&fw, 0, sizeof fw);
+    double *x = NULL;
+    int rc = PK_ENOMEM;
+    if (hs_graph_build(m->mesh, &p->gb) != PK_OK ||
+        hs_face_ws_alloc(&fw, m->mesh->n_faces) != PK_OK)
+        goto oom;
+    if (!(p->cz = hs_chol_create(&p->gb, 0, err))) {
+        rc = err ? err->code : PK_ENOMEM;
+        goto done;
+    }
+    if (!(x = malloc(pk_model_n_dof(m) * sizeof *x)))
+        goto oom;
+    pk_model_reference_state(m, x);
+    sink s;
+    memset(&s, 0, sizeof s);
+    s.g = &p->gb;
+    s.colp = hs_chol_colp(p->cz);
+    s.zz = 1;
+    s.val = hs_chol_values(p->cz);
+    memset(s.val, 0, hs_chol_nnz(p->cz) * sizeof *s.val);
+    hs_assemble_terms(m, x, 0.0, par.kappa_tilde, &fw, &s);
+    for (size_t j = 0; j < p->nn; j++)
+        s.val[entry_pos(&p->gb, s.colp, j, j)] += c;
+    rc = PK_OK;
+    for (size_t i = 0; i < hs_chol_nnz(p->cz); i++)
+        if (!isfinite(s.val[i])) {
+            rc = pk_err_set(err, PK_ENUMERIC, "preconditioner: non-finite bending entries");
+            break;
+        }
+    goto done;
+oom:
+    rc = pk_err_set(err, PK_ENOMEM, "out of memory creating the preconditioner");
+done:
+    hs_face_ws_free(&fw);
+    free(x);
+    return rc;
+}
+
+static pk_precond *precond_build(const pk_model *m, const pk_precond_opts *o, int keep_sz,
+                                 pk_err *err)
 {
     if (!m) {
         pk_err_set(err, PK_EINVAL, "preconditioner: NULL model");
@@ -414,14 +583,12 @@ pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_er
         o = &def;
     if (pk_precond_opts_check(o, err) != PK_OK)
         return NULL;
-    face_ws fw;
-    memset(&fw, 0, sizeof fw);
-    double *x = NULL;
     pk_precond *p = calloc(1, sizeof *p);
     if (!p)
         goto oom;
     p->model = m;
     p->o = *o;
+    p->keep_sz = keep_sz;
     p->nn = pk_model_n_nodes(m);
     pk_params par = pk_model_params(m);
     double c = o->shift * par.k;
@@ -434,34 +601,17 @@ pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_er
         if (!(p->cz = hs_chol_create(&p->gl, 0, err)))
             goto fail;
         load_laplacian(m, &p->gl, p->cz, par.kappa_tilde, c);
-    } else {
-        /* kt B: the bending Hessian's z block at the flat reference state (as the pencil's) */
-        if (hs_graph_build(m->mesh, &p->gb) != PK_OK ||
-            hs_face_ws_alloc(&fw, m->mesh->n_faces) != PK_OK)
-            goto oom;
-        if (!(p->cz = hs_chol_create(&p->gb, 0, err)))
+    } else if (o->solver == PK_PRECOND_SOLVER_CHOLMOD || !z_small_applies(m)) {
+        if (build_bending(p, c, err) != PK_OK)
             goto fail;
-        if (!(x = malloc(pk_model_n_dof(m) * sizeof *x)))
-            goto oom;
-        pk_model_reference_state(m, x);
-        sink s;
-        memset(&s, 0, sizeof s);
-        s.g = &p->gb;
-        s.colp = hs_chol_colp(p->cz);
-        s.zz = 1;
-        s.val = hs_chol_values(p->cz);
-        memset(s.val, 0, hs_chol_nnz(p->cz) * sizeof *s.val);
-        hs_assemble_terms(m, x, 0.0, par.kappa_tilde, &fw, &s);
-        for (size_t j = 0; j < p->nn; j++)
-            s.val[entry_pos(&p->gb, s.colp, j, j)] += c;
-        for (size_t i = 0; i < hs_chol_nnz(p->cz); i++)
-            if (!isfinite(s.val[i])) {
-                pk_err_set(err, PK_ENUMERIC, "preconditioner: non-finite bending entries");
-                goto fail;
-            }
     }
     if (o->solver != PK_PRECOND_SOLVER_CHOLMOD) {
         int f = fft_setup(p);
+        if (f == 0 && !p->cz) { /* the small cell's symbol did not carry over: the whole cell */
+            if (build_bending(p, c, err) != PK_OK)
+                goto fail;
+            f = fft_setup(p);
+        }
         if (f == PK_ENOMEM)
             goto oom;
         if (f == 0 && o->solver == PK_PRECOND_SOLVER_FFT) {
@@ -471,19 +621,17 @@ pk_precond *pk_precond_create(const pk_model *m, const pk_precond_opts *o, pk_er
             goto fail;
         }
     }
+    if (!p->fft && !p->cz && build_bending(p, c, err) != PK_OK)
+        goto fail;
     if (!p->fft && (factor(p, p->cl, "in-plane", err) != PK_OK ||
                     factor(p, p->cz, "out-of-plane", err) != PK_OK))
         goto fail;
     if (strain_block(p, err) != PK_OK)
         goto fail;
-    hs_face_ws_free(&fw);
-    free(x);
     return p;
 oom:
     pk_err_set(err, PK_ENOMEM, "out of memory creating the preconditioner");
 fail:
-    hs_face_ws_free(&fw);
-    free(x);
     pk_precond_destroy(p);
     return NULL;
 }
@@ -502,6 +650,7 @@ void pk_precond_destroy(pk_precond *p)
     free(p->inv_xy);
     free(p->inv_z);
     free(p->cw);
+    free(p->sz);
     free(p);
 }
 
@@ -509,7 +658,7 @@ int pk_precond_solve(pk_precond *p, const double *in, double *out, pk_err *err)
 {
     size_t nn = p->nn;
     if (p->fft) {
-        fft_solve(p, in, out);
+        fft_apply(p, in, out, p->cw, 1);
         const double *gc = in + 3 * nn;
         for (int r = 0; r < 3; r++)
             out[3 * nn + r] = p->Cinv[r][0] * gc[0] + p->Cinv[r][1] * gc[1] + p->Cinv[r][2] * gc[2];
@@ -566,8 +715,19 @@ static void mult_block(hs_chol *ch, const double *in, double *out, int a)
 void pk_precond_mult(const pk_precond *p, const double *in, double *out)
 {
     size_t nn = p->nn;
-    for (int a = 0; a < 3; a++)
-        mult_block(a < 2 ? p->cl : p->cz, in, out, a);
+    if (p->fft) { /* the matrix the transforms diagonalise (the z block may not be assembled) */
+        pc_cplx *c = malloc(nn * sizeof *c);
+        if (!c) {
+            for (size_t i = 0; i < 3 * nn; i++)
+                out[i] = NAN;
+        } else {
+            fft_apply(p, in, out, c, 0);
+            free(c);
+        }
+    } else {
+        for (int a = 0; a < 3; a++)
+            mult_block(a < 2 ? p->cl : p->cz, in, out, a);
+    }
     const double *xc = in + 3 * nn;
     for (int r = 0; r < 3; r++)
         out[3 * nn + r] = p->C[r][0] * xc[0] + p->C[r][1] * xc[1] + p->C[r][2] * xc[2];
