@@ -208,6 +208,8 @@ static void test_blocks_are_flat_hessians(void **state)
 }
 
 /* Relax model m from pattern with method to 1e-10 (preconditioner defaults). */
+static double relax_tol = 1e-10;
+
 static double *relax_pattern(const pk_model *m, const char *pattern, pk_method method, int threads,
                              pk_relax_result *res)
 {
@@ -222,7 +224,7 @@ static double *relax_pattern(const pk_model *m, const char *pattern, pk_method m
     free(s);
     pk_relax_opts o = pk_relax_opts_default();
     o.method = method;
-    o.grad_tol = 1e-10;
+    o.grad_tol = relax_tol;
     o.threads = threads;
     if (pk_relax_precond(m, x, &o, NULL, res, &err) != PK_OK)
         fail_msg("pk_relax_precond %s: %s", pk_method_name(method), err.msg);
@@ -279,6 +281,68 @@ static void test_same_minimum(void **state)
  * do one and two OpenBLAS threads (precond.c runs CHOLMOD with one; without that, pfire at R = 96
  * took 201 evaluations with two and 228 with one; at this size OpenBLAS may not thread at all, so
  * here it guards the property rather than reproducing that case). */
+/* On the committed catalogs' settings (catalog/README.md: eps = 0.1, k = 1, from dz = 0.1 to max
+ * gradient 1e-9 over nodes and cell; the tri (4,4) catalogs at gamma = 20 and 40 in the R = 16
+ * domain, the tri (2,2) ones at gamma = 23 in R = 8) plbfgs, whose preconditioner uses the FFT
+ * there, reaches FIRE's and L-BFGS's minima: energies to 1e-12 relative (the issue's
+ * requirement; an error of the gradient g in a mode of stiffness lambda costs g^2 / lambda, below
+ * 1e-14 of these energies at g = 1e-9) and the same verdict of the Hessian test (is_minimum and
+ * index), with one and two threads giving the same bits. */
+static void test_catalog_settings(void **state)
+{
+    (void)state;
+    struct {
+        long R, a;
+        const char *pattern;
+        double gamma;
+    } cases[] = {{16, 4, "ferro", 20.0},  {16, 4, "striped", 20.0}, {16, 4, "zigzag", 20.0},
+                 {16, 4, "zigzag", 40.0}, {16, 4, "striped", 40.0}, {8, 2, "ferro", 23.0},
+                 {8, 2, "striped", 23.0}};
+    pk_method methods[3] = {PK_METHOD_PLBFGS, PK_METHOD_FIRE, PK_METHOD_LBFGS};
+    relax_tol = 1e-9;
+    pk_err err;
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        double kt =
+            pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, cases[c].gamma, PK_OMEGA0_LINEAR);
+        pk_model *m =
+            tu_model(PK_LATTICE_TRI, pk_cell_hex(cases[c].R),
+                     (pk_impurities){PK_IMP_ARRAY, cases[c].a, cases[c].a, 0, NULL}, 0.1, 1.0, kt);
+        size_t n = pk_model_n_dof(m);
+        pk_hessian *h = pk_hessian_create(m, &err);
+        assert_non_null(h);
+        pk_hessian_opts ho = pk_hessian_opts_default();
+        double e0 = 0.0;
+        int min0 = -1;
+        long idx0 = -2;
+        for (int k = 0; k < 3; k++) {
+            pk_relax_result r;
+            double *x = relax_pattern(m, cases[c].pattern, methods[k], 1, &r);
+            pk_hessian_result hr;
+            assert_int_equal(pk_hessian_check(h, x, &ho, &hr, NULL, NULL, &err), PK_OK);
+            if (k == 0) {
+                e0 = r.energy;
+                min0 = hr.is_minimum;
+                idx0 = hr.index;
+                pk_relax_result r2;
+                double *x2 = relax_pattern(m, cases[c].pattern, methods[k], 2, &r2);
+                assert_memory_equal(x, x2, n * sizeof *x);
+                free(x2);
+            } else {
+                if (!(fabs(r.energy - e0) <= 1e-12 * fabs(e0)))
+                    fail_msg("%s %s gamma %g: energy %.15g against plbfgs %.15g",
+                             pk_method_name(methods[k]), cases[c].pattern, cases[c].gamma, r.energy,
+                             e0);
+                assert_int_equal(hr.is_minimum, min0);
+                assert_int_equal(hr.index, idx0);
+            }
+            free(x);
+        }
+        pk_hessian_destroy(h);
+        pk_model_destroy(m);
+    }
+    relax_tol = 1e-10;
+}
+
 static void test_threads_same_bits(void **state)
 {
     (void)state;
@@ -530,6 +594,7 @@ int main(void)
         cmocka_unit_test(test_fft_matches_cholmod),
         cmocka_unit_test(test_blocks_are_flat_hessians),
         cmocka_unit_test(test_same_minimum),
+        cmocka_unit_test(test_catalog_settings),
         cmocka_unit_test(test_threads_same_bits),
         cmocka_unit_test(test_reuse),
         cmocka_unit_test(test_line_search),
