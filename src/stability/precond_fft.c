@@ -12,7 +12,7 @@ typedef struct {
     size_t n;
     int n_fac;
     int fac[MAX_FACTORS];
-    pc_cplx *tw; /* tw[t] = exp(-2 pi i t / n) */
+    pc_cplx *tw, *twc; /* tw[t] = exp(-2 pi i t / n), twc its conjugate */
 } plan1;
 
 struct pc_fft {
@@ -57,20 +57,22 @@ static int plan1_init(plan1 *p, size_t n)
     if (m > 1)
         return 0;
     p->tw = malloc((n ? n : 1) * sizeof *p->tw);
-    if (!p->tw)
+    p->twc = malloc((n ? n : 1) * sizeof *p->twc);
+    if (!p->tw || !p->twc)
         return -1;
     for (size_t t = 0; t < n; t++) {
         double ang = -2.0 * M_PI * (double)t / (double)n;
         p->tw[t].re = cos(ang);
         p->tw[t].im = sin(ang);
+        p->twc[t] = cconj(p->tw[t]);
     }
     return 1;
 }
 
-/* out[0..n) = DFT of in[0], in[is], ..., in[(n-1) is]; the plan's table has length N = n * ts;
- * inv: the conjugate transform (unnormalised). */
+/* out[0..n) = DFT of in[0], in[is], ..., in[(n-1) is]; W is the plan's table of length
+ * N = n * ts, conjugated for the inverse (inv = 1: the conjugate transform, unnormalised). */
 static void fft1(const pc_cplx *in, size_t is, pc_cplx *out, size_t n, const int *fac,
-                 const pc_cplx *tw, size_t ts, int inv)
+                 const pc_cplx *W, size_t ts, int inv)
 {
     if (n == 1) {
         out[0] = in[0];
@@ -83,55 +85,64 @@ static void fft1(const pc_cplx *in, size_t is, pc_cplx *out, size_t n, const int
             out[r] = in[(size_t)r * is];
     else
         for (int r = 0; r < p; r++)
-            fft1(in + (size_t)r * is, is * (size_t)p, out + (size_t)r * m, m, fac + 1, tw,
+            fft1(in + (size_t)r * is, is * (size_t)p, out + (size_t)r * m, m, fac + 1, W,
                  ts * (size_t)p, inv);
-    pc_cplx t[PC_FFT_MAX_PRIME];
-    for (size_t k = 0; k < m; k++) {
-        t[0] = out[k];
-        for (int r = 1; r < p; r++) {
-            pc_cplx w = tw[(size_t)r * k * ts];
-            t[r] = cmul(out[(size_t)r * m + k], inv ? cconj(w) : w);
+    if (p == 2) {
+        for (size_t k = 0; k < m; k++) {
+            pc_cplx t0 = out[k], t1 = cmul(out[m + k], W[k * ts]);
+            out[k].re = t0.re + t1.re;
+            out[k].im = t0.im + t1.im;
+            out[m + k].re = t0.re - t1.re;
+            out[m + k].im = t0.im - t1.im;
         }
-        if (p == 2) {
-            out[k].re = t[0].re + t[1].re;
-            out[k].im = t[0].im + t[1].im;
-            out[m + k].re = t[0].re - t[1].re;
-            out[m + k].im = t[0].im - t[1].im;
-        } else if (p == 4) {
-            pc_cplx a = {t[0].re + t[2].re, t[0].im + t[2].im};
-            pc_cplx b = {t[0].re - t[2].re, t[0].im - t[2].im};
-            pc_cplx c = {t[1].re + t[3].re, t[1].im + t[3].im};
-            pc_cplx d = {t[1].re - t[3].re, t[1].im - t[3].im};
-            /* -i d forward, +i d inverse */
-            pc_cplx md = inv ? (pc_cplx){-d.im, d.re} : (pc_cplx){d.im, -d.re};
-            out[k].re = a.re + c.re;
-            out[k].im = a.im + c.im;
-            out[2 * m + k].re = a.re - c.re;
-            out[2 * m + k].im = a.im - c.im;
-            out[m + k].re = b.re + md.re;
-            out[m + k].im = b.im + md.im;
-            out[3 * m + k].re = b.re - md.re;
-            out[3 * m + k].im = b.im - md.im;
-        } else if (p == 3) {
-            const double h = 0.86602540378443864676; /* sqrt(3) / 2 */
-            pc_cplx s = {t[1].re + t[2].re, t[1].im + t[2].im};
-            pc_cplx d = {t[1].re - t[2].re, t[1].im - t[2].im};
-            pc_cplx c = {t[0].re - 0.5 * s.re, t[0].im - 0.5 * s.im};
-            /* X1 = c - i h d forward, c + i h d inverse; X2 the other sign */
-            pc_cplx e = inv ? (pc_cplx){-h * d.im, h * d.re} : (pc_cplx){h * d.im, -h * d.re};
-            out[k].re = t[0].re + s.re;
-            out[k].im = t[0].im + s.im;
-            out[m + k].re = c.re + e.re;
-            out[m + k].im = c.im + e.im;
-            out[2 * m + k].re = c.re - e.re;
-            out[2 * m + k].im = c.im - e.im;
-        } else {
-            size_t wp = ts * m; /* w_p^a = tw[a * wp] */
+    } else if (p == 4) {
+        /* -i d forward, +i d inverse */
+        double sg = inv ? -1.0 : 1.0;
+        for (size_t k = 0; k < m; k++) {
+            pc_cplx t0 = out[k], t1 = cmul(out[m + k], W[k * ts]),
+                    t2 = cmul(out[2 * m + k], W[2 * k * ts]),
+                    t3 = cmul(out[3 * m + k], W[3 * k * ts]);
+            double are = t0.re + t2.re, aim = t0.im + t2.im;
+            double bre = t0.re - t2.re, bim = t0.im - t2.im;
+            double cre = t1.re + t3.re, cim = t1.im + t3.im;
+            double dre = sg * (t1.im - t3.im), dim = -sg * (t1.re - t3.re);
+            out[k].re = are + cre;
+            out[k].im = aim + cim;
+            out[2 * m + k].re = are - cre;
+            out[2 * m + k].im = aim - cim;
+            out[m + k].re = bre + dre;
+            out[m + k].im = bim + dim;
+            out[3 * m + k].re = bre - dre;
+            out[3 * m + k].im = bim - dim;
+        }
+    } else if (p == 3) {
+        /* X1 = c - i h d forward, c + i h d inverse; X2 the other sign */
+        const double h = (inv ? -1.0 : 1.0) * 0.86602540378443864676; /* sqrt(3) / 2 */
+        for (size_t k = 0; k < m; k++) {
+            pc_cplx t0 = out[k], t1 = cmul(out[m + k], W[k * ts]),
+                    t2 = cmul(out[2 * m + k], W[2 * k * ts]);
+            double sre = t1.re + t2.re, sim = t1.im + t2.im;
+            double dre = t1.re - t2.re, dim = t1.im - t2.im;
+            double cre = t0.re - 0.5 * sre, cim = t0.im - 0.5 * sim;
+            double ere = h * dim, eim = -h * dre;
+            out[k].re = t0.re + sre;
+            out[k].im = t0.im + sim;
+            out[m + k].re = cre + ere;
+            out[m + k].im = cim + eim;
+            out[2 * m + k].re = cre - ere;
+            out[2 * m + k].im = cim - eim;
+        }
+    } else {
+        pc_cplx t[PC_FFT_MAX_PRIME];
+        size_t wp = ts * m; /* w_p^a = W[a * wp] */
+        for (size_t k = 0; k < m; k++) {
+            t[0] = out[k];
+            for (int r = 1; r < p; r++)
+                t[r] = cmul(out[(size_t)r * m + k], W[(size_t)r * k * ts]);
             for (int q = 0; q < p; q++) {
                 pc_cplx acc = t[0];
                 for (int r = 1; r < p; r++) {
-                    pc_cplx w = tw[(size_t)((r * q) % p) * wp];
-                    pc_cplx y = cmul(t[r], inv ? cconj(w) : w);
+                    pc_cplx y = cmul(t[r], W[(size_t)((r * q) % p) * wp]);
                     acc.re += y.re;
                     acc.im += y.im;
                 }
@@ -185,6 +196,8 @@ void pc_fft_destroy(pc_fft *f)
         return;
     free(f->pf.tw);
     free(f->ps.tw);
+    free(f->pf.twc);
+    free(f->ps.twc);
     free(f->twist);
     free(f->a);
     free(f->b);
@@ -198,7 +211,7 @@ static void rows(pc_fft *f, pc_cplx *x, int inv)
         pc_cplx *row = x + u * nf;
         for (size_t v = 0; v < nf; v++)
             f->a[v] = row[v];
-        fft1(f->a, 1, row, nf, f->pf.fac, f->pf.tw, 1, inv);
+        fft1(f->a, 1, row, nf, f->pf.fac, inv ? f->pf.twc : f->pf.tw, 1, inv);
     }
 }
 
@@ -208,7 +221,7 @@ static void cols(pc_fft *f, pc_cplx *x, int inv)
     for (size_t k = 0; k < nf; k++) {
         for (size_t u = 0; u < ns; u++)
             f->a[u] = x[u * nf + k];
-        fft1(f->a, 1, f->b, ns, f->ps.fac, f->ps.tw, 1, inv);
+        fft1(f->a, 1, f->b, ns, f->ps.fac, inv ? f->ps.twc : f->ps.tw, 1, inv);
         for (size_t l = 0; l < ns; l++)
             x[l * nf + k] = f->b[l];
     }
