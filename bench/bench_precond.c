@@ -165,8 +165,9 @@ int main(int argc, char **argv)
             for (char *s = argv[++a]; *s && n_sizes < MAX_SIZES;) {
                 char *end;
                 long R = strtol(s, &end, 10);
-                if (end == s || R < 16 || R % 16) {
-                    fprintf(stderr, "bench_precond: sizes must be multiples of 16 (zigzag)\n");
+                if (end == s || R < 8 || R % 8) {
+                    fprintf(stderr, "bench_precond: sizes must be multiples of 8 (zigzag: of "
+                                    "16; it is skipped at the others)\n");
                     return 2;
                 }
                 sizes[n_sizes++] = R;
@@ -204,6 +205,8 @@ int main(int argc, char **argv)
         for (int si = 0; si < n_sizes; si++)
             for (int st = 0; st < 3; st++) {
                 long R = sizes[si];
+                if (st == 2 && R % 16)
+                    continue;
                 pk_model *m = bench_model(R, EPS, gammas[gi]);
                 size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
                 nodes[si] = (double)pk_model_n_nodes(m);
