@@ -76,7 +76,7 @@ static run_out run(const pk_model *m, const double *x0, pk_method method)
 }
 
 /* Small cells (--small): R = 8, 12, 16 (192, 432, 768 nodes, 16 impurities; zigzag needs R
- * divisible by 16), gamma = 18, where a
+ * divisible by 16, striped by 8), gamma = 18, where a
  * relaxation takes ~1 ms: each method's relaxer (made once) runs the same start repeatedly for at
  * least SMALL_CPU CPU seconds; the mean CPU time per relaxation. */
 #define SMALL_CPU 0.3
@@ -92,7 +92,7 @@ static int small_cells(void)
            "/ lbfgs |\n|---|---:|---:|---|---:|---:|---:|---:|---:|\n");
     for (int ri = 0; ri < 3; ri++)
         for (int st = 0; st < 3; st++) {
-            if (st == 2 && Rs[ri] % 16)
+            if ((st == 1 && Rs[ri] % 8) || (st == 2 && Rs[ri] % 16)) /* the pattern's period */
                 continue;
             pk_model *m = bench_model(Rs[ri], EPS, 18.0);
             size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
