@@ -61,7 +61,8 @@ void pk_precond_destroy(pk_precond *p);
 /* out = P^-1 in over pk_model_n_dof variables (in and out do not overlap). Allocates nothing
  * after the first call. PK_OK, PK_ENOMEM, PK_ELIB. One thread at a time per object. */
 int pk_precond_solve(pk_precond *p, const double *in, double *out, pk_err *err);
-/* out = P in (the matrix itself, for checks). */
+/* out = P in (the matrix itself, for checks; with the FFT solver the convolution the transforms
+ * diagonalise, through a workspace it allocates: out is NAN if that fails). */
 void pk_precond_mult(const pk_precond *p, const double *in, double *out);
 /* Numeric factorisations done so far, and the stored entries of the factors together (0 and 0
  * with the FFT solver). */
