@@ -24,6 +24,16 @@ static int parse_precond(const char *cmd, const cli_opt *o, const char *arg)
     return CLI_OK;
 }
 
+static int parse_precond_solver(const char *cmd, const cli_opt *o, const char *arg)
+{
+    pk_err err;
+    if (pk_precond_solver_parse(arg, (pk_precond_solver *)o->dest, &err) != PK_OK) {
+        cli_error(cmd, "--precond-solver: %s", err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
 /* --method: the relaxers, and newton (FIRE hand-over, then Newton: cmd_hessian.c), which is not
  * a pk_method */
 static int parse_method(const char *cmd, const cli_opt *o, const char *arg)
@@ -187,6 +197,10 @@ int cmd_relax(int argc, char **argv)
                  "Hessians (flat, default) or spring graph Laplacians (laplace)"},
         {"precond-shift", CLI_DOUBLE, CLI_DEST(po.shift), CLI_OPEN, 0, 0.0, 0, .arg = "C",
          .help = "diagonal shift of its node blocks, relative to k (default 1e-3)"},
+        {"precond-solver", CLI_CUSTOM, CLI_DEST(po.solver), .parse = parse_precond_solver,
+         .arg = "auto|cholmod|fft",
+         .help = "how P^-1 is applied: FFT on the cell when its blocks are\n"
+                 "translation-invariant, else CHOLMOD (auto, default)"},
         {"plbfgs-m", CLI_INT, CLI_DEST(ro.plbfgs_storage), CLI_CLOSED, CLI_CLOSED, 1, 1000,
          .arg = "M", .help = "plbfgs stored corrections (default 5)"},
         {"plbfgs-max-step", CLI_DOUBLE, CLI_DEST(ro.plbfgs_max_step), CLI_OPEN, 0, 0.0, 0,
