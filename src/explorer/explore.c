@@ -83,9 +83,10 @@ pk_catalog_params pk_explore_catalog_params(const pk_explore_opts *o, const char
         pk_precond_opts po = pk_precond_opts_default();
         size_t used = strlen(p.settings);
         snprintf(p.settings + used, sizeof p.settings - used,
-                 " plbfgs_m=%d plbfgs_max_step=%.17g precond=%s precond_shift=%.17g",
+                 " plbfgs_m=%d plbfgs_max_step=%.17g precond=%s precond_shift=%.17g"
+                 " precond_solver=%s",
                  o->relax.plbfgs_storage, o->relax.plbfgs_max_step, pk_precond_kind_name(po.kind),
-                 po.shift);
+                 po.shift, pk_precond_solver_name(po.solver));
     }
     return p;
 }
