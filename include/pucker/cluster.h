@@ -25,7 +25,8 @@ extern "C" {
 
 #define PK_CLUSTER_MAX_ORBITS 64
 #define PK_CLUSTER_MAX_BODY 4
-#define PK_CLUSTER_MAX_CUTOFF 8.0 /* largest cluster diameter accepted, in impurity spacings */
+#define PK_CLUSTER_MAX_CUTOFF 8.0   /* largest cluster diameter accepted, in impurity spacings */
+#define PK_CLUSTER_MAX_FOURIER_N 16 /* largest truncation of the long-range term */
 
 /* Which clusters: all pairs with distance <= pair_cutoff and all 4-body clusters whose six
  * distances are all <= quad_cutoff (distances in units of the impurity spacing |b1|; 0 = none). */
@@ -34,10 +35,37 @@ typedef struct {
     double quad_cutoff;
 } pk_cluster_spec;
 
+/* The long-range pair term of the Fourier theory (docs/cluster.md), one more column of the fit:
+ * the continuum quadratic energy of the pattern,
+ *   F = sum_K |s(K)|^2 V(K) / g0^4,   V(K) = K^4/2 - (gamma/4v) sum_G |K x G|^2/|G|^2,
+ * over the wavevectors K != 0 of the pattern's reciprocal lattice in the polygon of radius n*g0
+ * (hexagon on the triangular superlattice, square on the square one: the truncation of
+ * fourier.h), s(K) = (1/N) sum_j s_j exp(-i K.r_j), and G the nonzero impurity reciprocal
+ * vectors in the polygon with -G-K in it and nonzero: Eq. (quad) of fourier.h with the height
+ * modes f(K) = s(K), in units of kappa g0^4 per unit area. Since s(K + G) = s(K) it is a pair
+ * interaction of all ranges, F = sum_q |s(q)|^2 sum_G V(q + G). */
+typedef struct {
+    int enabled;  /* 1: add the orbit "fourier"; default 0 */
+    int n;        /* truncation (Gmax = n g0), 1..PK_CLUSTER_MAX_FOURIER_N; 0 (default) = the host
+                     lattice's Brillouin zone: tri (n,m) arrays sqrt((n^2+nm+m^2)/3), square
+                     |b1|/2, rounded down, at least 1 (4 for tri (4,4), 2 for square (0,4)) */
+    double gamma; /* gamma = Y Omega0/kappa of the kernel (the catalog's); must be > 0 when
+                     enabled; default 0 (the caller sets it) */
+} pk_cluster_fourier_opts;
+
+pk_cluster_fourier_opts pk_cluster_fourier_opts_default(void);
+
 /* Parse "pairs=R[,quads=R]" (either order, at least one item; e.g. "pairs=2" is J1-J3 on the
  * triangular superlattice). PK_OK, or PK_EINVAL naming the bad item (unknown body, a cutoff that
- * is not a number in [0, PK_CLUSTER_MAX_CUTOFF], "triplets": zero by the z -> -z symmetry). */
+ * is not a number in [0, PK_CLUSTER_MAX_CUTOFF], "triplets": zero by the z -> -z symmetry,
+ * "fourier": only pk_cluster_spec_parse_fourier takes it). */
 int pk_cluster_spec_parse(const char *text, pk_cluster_spec *spec, pk_err *err);
+/* The same with the item "fourier[=N]" too (e.g. "pairs=2,fourier": J1-J3 plus the long-range
+ * term at the host Brillouin-zone truncation; "fourier" alone: E0 and the term). *fourier gets
+ * enabled and n (1..PK_CLUSTER_MAX_FOURIER_N, else PK_EINVAL); its gamma is left 0 for the caller.
+ * Both outputs are written only on PK_OK. */
+int pk_cluster_spec_parse_fourier(const char *text, pk_cluster_spec *spec,
+                                  pk_cluster_fourier_opts *fourier, pk_err *err);
 
 /* One orbit of clusters. Points are superlattice coordinates (u, v) (supercell.h). */
 typedef struct {
@@ -45,7 +73,10 @@ typedef struct {
     double diameter;                     /* largest distance between two of its points, |b1| = 1 */
     size_t multiplicity;                 /* images per impurity, m_a (pairs: z_s / 2) */
     long points[PK_CLUSTER_MAX_BODY][2]; /* a representative, sorted, first point (0, 0) */
-    char name[24];                       /* "pair1" (nearest) ... "quad1" ... in the set's order */
+    char name[24];  /* "pair1" (nearest) ... "quad1" ... in the set's order; "fourier" */
+    int is_fourier; /* 1 for the long-range term (always the last orbit): n_body 2, multiplicity
+                       1, diameter INFINITY, no points; its feature is F of pk_cluster_fourier_opts
+                       and its "ECI" the amplitude of F in energy per impurity */
 } pk_cluster_orbit;
 
 typedef struct pk_cluster_set pk_cluster_set; /* opaque; immutable after creation */
@@ -55,10 +86,17 @@ typedef struct pk_cluster_set pk_cluster_set; /* opaque; immutable after creatio
  * cluster within the cutoffs, more than PK_CLUSTER_MAX_ORBITS orbits), PK_ENOMEM. */
 pk_cluster_set *pk_cluster_set_create(const pk_superlattice *sl, const pk_cluster_spec *spec,
                                       pk_err *err);
+/* The same plus the long-range term when fourier (may be NULL) is enabled: the orbit "fourier",
+ * last. NULL with err set also for gamma not > 0 or n out of range (PK_EINVAL). */
+pk_cluster_set *pk_cluster_set_create_fourier(const pk_superlattice *sl,
+                                              const pk_cluster_spec *spec,
+                                              const pk_cluster_fourier_opts *fourier, pk_err *err);
 void pk_cluster_set_destroy(pk_cluster_set *cs);
 size_t pk_cluster_set_n_orbits(const pk_cluster_set *cs);
 /* Orbit i (borrowed, valid until destroy), or NULL if i is out of range. */
 const pk_cluster_orbit *pk_cluster_set_orbit(const pk_cluster_set *cs, size_t i);
+/* The truncation n of the set's fourier term (Gmax = n g0), or 0 when it has none. */
+int pk_cluster_set_fourier_n(const pk_cluster_set *cs);
 /* The images of orbit i's representative (all distinct clusters of the orbit, up to translation,
  * each sorted with first point (0, 0)) into pts (cap entries); returns their number (which equals
  * the multiplicity), even if more than cap. */
@@ -67,8 +105,9 @@ size_t pk_cluster_set_members(const pk_cluster_set *cs, size_t i,
 
 /* Correlations Phi_a (n_orbits values, in [-1, 1]) of the periodic pattern spins (+-1, h.p*h.r
  * entries in pk_hnf order) on supercell h: the mean over every impurity t of h and every image c
- * of the orbit of prod_{x in c} s(t + x), positions reduced into the cell. PK_OK or PK_EINVAL
- * (a spin not +-1, a bad cell). */
+ * of the orbit of prod_{x in c} s(t + x), positions reduced into the cell; for the fourier orbit
+ * the value F of pk_cluster_fourier_opts (not bounded by 1). PK_OK, PK_EINVAL (a spin not +-1, a
+ * bad cell), PK_ENOMEM. */
 int pk_cluster_corr(const pk_cluster_set *cs, pk_hnf h, const signed char *spins, double *corr,
                     pk_err *err);
 /* The fit features m_a Phi_a (clusters per impurity times their correlation) of the pattern with
@@ -122,7 +161,9 @@ long pk_cluster_ground_states(const pk_cluster_set *cs, const pk_cluster_fit *fi
 /* -- ground states on a supercell -- */
 
 /* Energy per impurity of the fitted model for spins (+-1) on supercell h. PK_OK, PK_EINVAL (a
- * selected cluster does not fit h: two of its sites fall on the same impurity of h). */
+ * selected cluster does not fit h: two of its sites fall on the same impurity of h; the fourier
+ * term on a cell of more than 4096 impurities), PK_ENOMEM. The fourier term enters as the pair
+ * interaction it is on the cell (every pair of impurities of h), so MIP and annealing see it. */
 int pk_cluster_energy(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
                       const signed char *spins, double *e_per_site, pk_err *err);
 

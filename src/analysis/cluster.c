@@ -24,6 +24,8 @@ struct pk_cluster_set {
     pk_superlattice sl;
     size_t n_orbits;
     orbit orbits[PK_CLUSTER_MAX_ORBITS];
+    int has_fourier; /* the last orbit is the long-range term */
+    cluster_fourier kf;
 };
 
 /* Squared length of u b1 + v b2 in units of |b1|^2: b1, b2 at 60 degrees (tri) or 90 (square). */
@@ -34,11 +36,23 @@ static long norm2(pk_lattice_kind kind, long u, long v)
 
 /* -- spec -- */
 
+pk_cluster_fourier_opts pk_cluster_fourier_opts_default(void)
+{
+    return (pk_cluster_fourier_opts){.enabled = 0, .n = 0, .gamma = 0.0};
+}
+
 int pk_cluster_spec_parse(const char *text, pk_cluster_spec *spec, pk_err *err)
+{
+    return pk_cluster_spec_parse_fourier(text, spec, NULL, err);
+}
+
+int pk_cluster_spec_parse_fourier(const char *text, pk_cluster_spec *spec,
+                                  pk_cluster_fourier_opts *fourier, pk_err *err)
 {
     if (!text || !*text)
         return pk_err_set(err, PK_EINVAL, "empty cluster spec (want pairs=R[,quads=R])");
     pk_cluster_spec s = {0, 0};
+    pk_cluster_fourier_opts fo = pk_cluster_fourier_opts_default();
     char buf[128];
     if (strlen(text) >= sizeof buf)
         return pk_err_set(err, PK_EINVAL, "cluster spec too long: '%.40s...'", text);
@@ -46,6 +60,26 @@ int pk_cluster_spec_parse(const char *text, pk_cluster_spec *spec, pk_err *err)
     int n_items = 0;
     for (char *save = NULL, *it = strtok_r(buf, ",", &save); it; it = strtok_r(NULL, ",", &save)) {
         char *eq = strchr(it, '=');
+        if (strcmp(it, "fourier") == 0 || strncmp(it, "fourier=", 8) == 0) {
+            if (!fourier)
+                return pk_err_set(err, PK_EINVAL,
+                                  "cluster spec: the fourier term needs the catalog's gamma and "
+                                  "is taken by pucker fit --clusters only");
+            fo.enabled = 1;
+            fo.n = 0;
+            if (eq) {
+                char *end;
+                long n = strtol(eq + 1, &end, 10);
+                if (end == eq + 1 || *end || n < 1 || n > PK_CLUSTER_MAX_FOURIER_N)
+                    return pk_err_set(err, PK_EINVAL,
+                                      "cluster spec '%s': the fourier truncation must be an "
+                                      "integer in 1..%d (Gmax = N g0)",
+                                      it, PK_CLUSTER_MAX_FOURIER_N);
+                fo.n = (int)n;
+            }
+            n_items++;
+            continue;
+        }
         if (!eq)
             return pk_err_set(err, PK_EINVAL, "cluster spec item '%s' is not BODY=CUTOFF", it);
         *eq = '\0';
@@ -65,12 +99,15 @@ int pk_cluster_spec_parse(const char *text, pk_cluster_spec *spec, pk_err *err)
                               "cluster spec: triplets have zero ECIs (the energy is even under "
                               "z -> -z, which flips every impurity); use pairs and quads");
         else
-            return pk_err_set(err, PK_EINVAL, "cluster spec: unknown body '%s' (pairs, quads)", it);
+            return pk_err_set(err, PK_EINVAL,
+                              "cluster spec: unknown body '%s' (pairs, quads, fourier)", it);
         n_items++;
     }
     if (n_items == 0)
         return pk_err_set(err, PK_EINVAL, "empty cluster spec (want pairs=R[,quads=R])");
     *spec = s;
+    if (fourier)
+        *fourier = fo;
     return PK_OK;
 }
 
@@ -181,10 +218,25 @@ static int add_orbit(pk_cluster_set *cs, const cpts c0, size_t n, pk_err *err)
 pk_cluster_set *pk_cluster_set_create(const pk_superlattice *sl, const pk_cluster_spec *spec,
                                       pk_err *err)
 {
+    return pk_cluster_set_create_fourier(sl, spec, NULL, err);
+}
+
+pk_cluster_set *pk_cluster_set_create_fourier(const pk_superlattice *sl,
+                                              const pk_cluster_spec *spec,
+                                              const pk_cluster_fourier_opts *fourier, pk_err *err)
+{
+    const int with_fourier = fourier && fourier->enabled;
     if (!(spec->pair_cutoff >= 0 && spec->pair_cutoff <= PK_CLUSTER_MAX_CUTOFF) ||
         !(spec->quad_cutoff >= 0 && spec->quad_cutoff <= PK_CLUSTER_MAX_CUTOFF)) {
         pk_err_set(err, PK_EINVAL, "cluster cutoffs must be in [0, %g] (got pairs %g, quads %g)",
                    PK_CLUSTER_MAX_CUTOFF, spec->pair_cutoff, spec->quad_cutoff);
+        return NULL;
+    }
+    if (with_fourier && (!(fourier->gamma > 0 && isfinite(fourier->gamma)) || fourier->n < 0 ||
+                         fourier->n > PK_CLUSTER_MAX_FOURIER_N)) {
+        pk_err_set(err, PK_EINVAL,
+                   "the fourier term needs gamma > 0 (got %g) and a truncation in 0..%d (got %d)",
+                   fourier->gamma, PK_CLUSTER_MAX_FOURIER_N, fourier->n);
         return NULL;
     }
     pk_cluster_set *cs = calloc(1, sizeof *cs);
@@ -236,7 +288,7 @@ pk_cluster_set *pk_cluster_set_create(const pk_superlattice *sl, const pk_cluste
             }
     free(vec);
     vec = NULL;
-    if (cs->n_orbits == 0) {
+    if (cs->n_orbits == 0 && !with_fourier) {
         pk_err_set(err, PK_EINVAL,
                    "no cluster within the cutoffs (pairs %g, quads %g; the nearest pair is at 1, "
                    "the smallest quad at %s)",
@@ -251,6 +303,27 @@ pk_cluster_set *pk_cluster_set_create(const pk_superlattice *sl, const pk_cluste
         snprintf(o->info.name, sizeof o->info.name, "%s%zu", o->info.n_body == 2 ? "pair" : "quad",
                  o->info.n_body == 2 ? ++n_pair : ++n_quad);
     }
+    if (with_fourier) {
+        if (cs->n_orbits == PK_CLUSTER_MAX_ORBITS) {
+            pk_err_set(err, PK_EINVAL,
+                       "more than %d cluster orbits with the fourier term: use smaller cutoffs",
+                       PK_CLUSTER_MAX_ORBITS);
+            goto fail;
+        }
+        cs->kf.kind = sl->kind;
+        cs->kf.n = fourier->n ? fourier->n : cluster_fourier_default_n(sl);
+        cs->kf.gamma = fourier->gamma;
+        if (cluster_fourier_init(&cs->kf, err) != PK_OK)
+            goto fail;
+        cs->has_fourier = 1;
+        orbit *o = &cs->orbits[cs->n_orbits++];
+        memset(o, 0, sizeof *o);
+        o->info.n_body = 2;
+        o->info.diameter = INFINITY;
+        o->info.multiplicity = 1;
+        o->info.is_fourier = 1;
+        snprintf(o->info.name, sizeof o->info.name, "fourier");
+    }
     return cs;
 fail:
     free(vec);
@@ -260,12 +333,19 @@ fail:
 
 void pk_cluster_set_destroy(pk_cluster_set *cs)
 {
+    if (cs && cs->has_fourier)
+        cluster_fourier_free(&cs->kf);
     free(cs);
 }
 
 const pk_superlattice *cluster_set_superlattice(const pk_cluster_set *cs)
 {
     return &cs->sl;
+}
+
+int pk_cluster_set_fourier_n(const pk_cluster_set *cs)
+{
+    return cs->has_fourier ? cs->kf.n : 0;
 }
 
 size_t pk_cluster_set_n_orbits(const pk_cluster_set *cs)
@@ -303,6 +383,12 @@ int pk_cluster_corr(const pk_cluster_set *cs, pk_hnf h, const signed char *spins
                               spins[i]);
     for (size_t a = 0; a < cs->n_orbits; a++) {
         const orbit *o = &cs->orbits[a];
+        if (o->info.is_fourier) {
+            int rc = cluster_fourier_feature(&cs->kf, h, spins, &corr[a], err);
+            if (rc != PK_OK)
+                return rc;
+            continue;
+        }
         long sum = 0;
         for (long tu = 0; tu < h.p; tu++)
             for (long tv = 0; tv < h.r; tv++)
@@ -339,7 +425,7 @@ int pk_cluster_features_key(const pk_cluster_set *cs, const char *key, double *f
     if (!flat) {
         rc = pk_cluster_corr(cs, h, s, features, err);
         for (size_t a = 0; rc == PK_OK && a < cs->n_orbits; a++)
-            features[a] *= (double)cs->orbits[a].n_images;
+            features[a] *= (double)cs->orbits[a].info.multiplicity;
     }
     free(s);
     return rc;
@@ -347,28 +433,80 @@ int pk_cluster_features_key(const pk_cluster_set *cs, const char *key, double *f
 
 /* -- the model on one supercell -- */
 
+/* The fourier term with amplitude eci on h: one pair term per pair of impurities, the diagonal
+ * to *e_const. t has room; PK_OK or PK_ENOMEM. */
+static int fourier_terms(const pk_cluster_set *cs, double eci, pk_hnf h, cluster_term *t,
+                         size_t *nt, double *e_const, pk_err *err)
+{
+    size_t n = (size_t)(h.p * h.r);
+    double *j2 = malloc(n * sizeof *j2);
+    if (!j2)
+        return pk_err_set(err, PK_ENOMEM, "out of memory for the fourier term of %zu sites", n);
+    int rc = cluster_fourier_pairs(&cs->kf, h, j2, err);
+    if (rc != PK_OK) {
+        free(j2);
+        return rc;
+    }
+    *e_const += eci * (double)n * j2[0];
+    for (size_t i = 0; i < n; i++) {
+        long ui = (long)i / h.r, vi = (long)i % h.r;
+        for (size_t j = i + 1; j < n; j++) {
+            long uj = (long)j / h.r, vj = (long)j % h.r;
+            cluster_term *x = &t[(*nt)++];
+            x->n_body = 2;
+            x->site[0] = i;
+            x->site[1] = j;
+            x->coef = 2.0 * eci * j2[pk_hnf_index(h, uj - ui, vj - vi)];
+        }
+    }
+    free(j2);
+    return PK_OK;
+}
+
+#define MAX_FOURIER_CELL 1024 /* the fourier term's N (N - 1) / 2 pair terms on a cell */
+
 int cluster_cell_terms(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
-                       cluster_term **terms, size_t *n_terms, pk_err *err)
+                       cluster_term **terms, size_t *n_terms, double *e_const, pk_err *err)
 {
     *terms = NULL;
     *n_terms = 0;
+    if (e_const)
+        *e_const = 0.0;
     if (h.p < 1 || h.r < 1 || h.q < 0 || h.q >= h.r)
         return pk_err_set(err, PK_EINVAL, "bad supercell (%ld,%ld,%ld)", h.p, h.q, h.r);
-    size_t n = (size_t)(h.p * h.r), per_site = 0;
+    size_t n = (size_t)(h.p * h.r), per_site = 0, n_fourier = 0;
     for (size_t k = 0; k < fit->n_selected; k++) {
         if (fit->orbit[k] >= cs->n_orbits)
             return pk_err_set(err, PK_EINVAL, "fit orbit %zu is not in the cluster set",
                               fit->orbit[k]);
+        if (cs->orbits[fit->orbit[k]].info.is_fourier) {
+            if (n > MAX_FOURIER_CELL)
+                return pk_err_set(err, PK_EINVAL,
+                                  "the fourier term on a supercell of %zu impurities: at most %d "
+                                  "(it couples every pair of the cell)",
+                                  n, MAX_FOURIER_CELL);
+            n_fourier = n * (n - 1) / 2;
+        }
         per_site += cs->orbits[fit->orbit[k]].n_images;
     }
     if (per_site && n > SIZE_MAX / per_site / sizeof **terms)
         return pk_err_set(err, PK_ENOMEM, "supercell of %zu impurities too large", n);
-    cluster_term *t = malloc((n * per_site + 1) * sizeof *t);
+    cluster_term *t = malloc((n * per_site + n_fourier + 1) * sizeof *t);
     if (!t)
-        return pk_err_set(err, PK_ENOMEM, "out of memory for %zu cluster terms", n * per_site);
+        return pk_err_set(err, PK_ENOMEM, "out of memory for %zu cluster terms",
+                          n * per_site + n_fourier);
     size_t nt = 0;
+    double ec = 0.0;
     for (size_t k = 0; k < fit->n_selected; k++) {
         const orbit *o = &cs->orbits[fit->orbit[k]];
+        if (o->info.is_fourier) {
+            int rc = fourier_terms(cs, fit->eci[k], h, t, &nt, &ec, err);
+            if (rc != PK_OK) {
+                free(t);
+                return rc;
+            }
+            continue;
+        }
         for (long tu = 0; tu < h.p; tu++)
             for (long tv = 0; tv < h.r; tv++)
                 for (size_t c = 0; c < o->n_images; c++) {
@@ -392,6 +530,8 @@ int cluster_cell_terms(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_h
     }
     *terms = t;
     *n_terms = nt;
+    if (e_const)
+        *e_const = ec;
     return PK_OK;
 }
 
@@ -400,10 +540,11 @@ int pk_cluster_energy(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hn
 {
     cluster_term *t;
     size_t nt;
-    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, err);
+    double ec;
+    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, &ec, err);
     if (rc != PK_OK)
         return rc;
-    double e = fit->e0;
+    double e = fit->e0 + ec;
     for (size_t i = 0; i < nt; i++) {
         int prod = 1;
         for (size_t b = 0; b < t[i].n_body; b++)

@@ -61,7 +61,7 @@ int pk_cluster_mip_ground_state(const pk_cluster_set *cs, const pk_cluster_fit *
                           opts->time_limit);
     cluster_term *t;
     size_t nt;
-    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, err);
+    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, NULL, err);
     if (rc != PK_OK)
         return rc;
     size_t n = (size_t)(h.p * h.r);

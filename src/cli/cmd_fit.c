@@ -121,15 +121,25 @@ static int analyse_clusters(const fit_args *a, analysis *an)
     pk_err err;
     const pk_ising_data *d = &an->d;
     pk_cluster_spec spec = {4.0, 2.0}; /* auto: the candidate pool */
+    pk_cluster_fourier_opts fourier = pk_cluster_fourier_opts_default();
     pk_cluster_fit_opts fo = pk_cluster_fit_opts_default();
-    fo.select = strcmp(a->clusters, "auto") == 0;
-    if (!fo.select && pk_cluster_spec_parse(a->clusters, &spec, &err) != PK_OK) {
-        cli_error(a->cmd, "--clusters: %s", err.msg);
-        return CLI_USAGE;
+    /* "auto" or "auto,ITEMS": forward selection; ITEMS (e.g. fourier) replace or extend the pool */
+    fo.select =
+        strncmp(a->clusters, "auto", 4) == 0 && (a->clusters[4] == '\0' || a->clusters[4] == ',');
+    const char *items = fo.select ? (a->clusters[4] ? a->clusters + 5 : NULL) : a->clusters;
+    if (items) {
+        pk_cluster_spec given;
+        if (pk_cluster_spec_parse_fourier(items, &given, &fourier, &err) != PK_OK) {
+            cli_error(a->cmd, "--clusters: %s", err.msg);
+            return CLI_USAGE;
+        }
+        if (!fo.select || given.pair_cutoff > 0 || given.quad_cutoff > 0)
+            spec.pair_cutoff = given.pair_cutoff, spec.quad_cutoff = given.quad_cutoff;
     }
+    fourier.gamma = d->gamma; /* the kernel of the long-range term is at the catalog's gamma */
     pk_superlattice sl;
     if (pk_superlattice_init(d->lattice, d->array_n, d->array_m, &sl, &err) != PK_OK ||
-        !(an->cs = pk_cluster_set_create(&sl, &spec, &err))) {
+        !(an->cs = pk_cluster_set_create_fourier(&sl, &spec, &fourier, &err))) {
         cli_error(a->cmd, "--clusters: %s", err.msg);
         return CLI_USAGE;
     }
@@ -334,8 +344,13 @@ static void json_clusters(cli_json *j, const analysis *an)
         cli_json_int(j, "n_body", (long)o->n_body);
         cli_json_num(j, "diameter", o->diameter);
         cli_json_int(j, "multiplicity", (long)o->multiplicity);
+        if (o->is_fourier) {
+            cli_json_str(j, "kind", "fourier");
+            cli_json_int(j, "fourier_n", pk_cluster_set_fourier_n(an->cs));
+            cli_json_num(j, "fourier_gamma", an->d.gamma);
+        }
         cli_json_open(j, "points", '[');
-        for (size_t b = 0; b < o->n_body; b++) {
+        for (size_t b = 0; !o->is_fourier && b < o->n_body; b++) {
             cli_json_open(j, NULL, '[');
             cli_json_elem_int(j, o->points[b][0]);
             cli_json_elem_int(j, o->points[b][1]);
