@@ -8,6 +8,8 @@
 #include <string.h>
 
 #include "pucker/cluster.h"
+#include "pucker/fourier.h"
+#include "theory/fourier_internal.h"
 
 static pk_superlattice sl_of(pk_lattice_kind kind, long n, long m)
 {
@@ -527,6 +529,262 @@ static void test_bad_input(void **state)
     pk_cluster_set_destroy(cs);
 }
 
+/* -- the long-range term of the Fourier theory -- */
+
+static pk_cluster_set *fourier_set(const pk_superlattice *sl, double pairs, int n, double gamma)
+{
+    pk_cluster_spec sp = {pairs, 0};
+    pk_cluster_fourier_opts fo = pk_cluster_fourier_opts_default();
+    fo.enabled = 1;
+    fo.n = n;
+    fo.gamma = gamma;
+    pk_err err;
+    pk_cluster_set *cs = pk_cluster_set_create_fourier(sl, &sp, &fo, &err);
+    if (!cs)
+        fail_msg("%s", err.msg);
+    return cs;
+}
+
+/* The column against the theory module (fourier.c: its own mode list, structure factors, the
+ * matrices D and C of Eq. (quad) and their truncation in its own integer coordinates): for the
+ * states fourier.c knows, F g0^4 = x^T (D + gamma C) x with x the real basis of f(K) = s(K),
+ * s(K) = (1/N) sum_j s_j exp(-i K.r_j) over the period cell's sites. fourier.c's impurity
+ * spacing is sqrt3 R (tri) or 2R (square): R = 1/sqrt3 or 1/2 gives |b1| = 1. The pattern is laid
+ * on a 24 x 24 (tri) or 8 x 8 (square) cell here, not its period cell: F is intrinsic. */
+static void test_fourier_vs_theory(void **state)
+{
+    (void)state;
+    const struct {
+        pk_lattice_kind kind;
+        pk_fourier_pattern pat;
+        int tri_index; /* tri_state(), or for square: 0 ferro, 1 striped, 2 checkerboard */
+    } cases[] = {
+        {PK_LATTICE_TRI, PK_PATTERN_FERRO, 0},      {PK_LATTICE_TRI, PK_PATTERN_STRIPED, 1},
+        {PK_LATTICE_TRI, PK_PATTERN_ZIGZAG, 4},     {PK_LATTICE_SQUARE, PK_PATTERN_FERRO, 0},
+        {PK_LATTICE_SQUARE, PK_PATTERN_STRIPED, 1}, {PK_LATTICE_SQUARE, PK_PATTERN_CHECKERBOARD, 2},
+    };
+    const double gamma = 20;
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++)
+        for (int n = 1; n <= 3; n++) {
+            const int tri = cases[c].kind == PK_LATTICE_TRI;
+            pk_superlattice sl = sl_of(cases[c].kind, tri ? 4 : 0, 4);
+            pk_cluster_set *cs = fourier_set(&sl, 0, n, gamma);
+            assert_int_equal(pk_cluster_set_n_orbits(cs), 1);
+            assert_true(pk_cluster_set_orbit(cs, 0)->is_fourier);
+            const long k = tri ? 24 : 8;
+            pk_hnf h = {k, 0, k};
+            signed char *sp = malloc((size_t)(k * k));
+            for (long u = 0; u < k; u++)
+                for (long v = 0; v < k; v++)
+                    sp[u * k + v] =
+                        tri ? tri_state(cases[c].tri_index, u, v)
+                            : (signed char)(cases[c].tri_index == 0   ? 1
+                                            : cases[c].tri_index == 1 ? (v % 2 ? -1 : 1)
+                                                                      : ((u + v) % 2 ? -1 : 1));
+            double F;
+            assert_int_equal(pk_cluster_corr(cs, h, sp, &F, NULL), PK_OK);
+            free(sp);
+            pk_fourier_opts fo = pk_fourier_opts_default();
+            fo.lattice = cases[c].kind;
+            fo.pattern = cases[c].pat;
+            fo.n = n;
+            fo.R = tri ? 1 / sqrt(3.0) : 0.5;
+            pk_err err;
+            pk_fourier *f = pk_fourier_create(&fo, &err);
+            if (!f)
+                fail_msg("%s", err.msg);
+            size_t nm = pk_fourier_n_modes(f), ns = pk_fourier_n_sites(f);
+            double *x = calloc(nm, sizeof *x);
+            for (size_t p = 0; p < nm / 2; p++) {
+                pk_fourier_vec kv;
+                assert_int_equal(pk_fourier_pair(f, p, &kv), PK_OK);
+                for (size_t j = 0; j < ns; j++) {
+                    double r[2];
+                    int spin;
+                    assert_int_equal(pk_fourier_site(f, j, r, &spin), PK_OK);
+                    double ph = kv.kx * r[0] + kv.ky * r[1];
+                    x[2 * p] += spin * cos(ph) / (double)ns;
+                    x[2 * p + 1] -= spin * sin(ph) / (double)ns;
+                }
+            }
+            const double *D = pk_fourier_bending(f), *C = pk_fourier_coupling_matrix(f);
+            double e2 = 0;
+            for (size_t i = 0; i < nm; i++) {
+                e2 += D[i] * x[i] * x[i];
+                for (size_t j = 0; j < nm; j++)
+                    e2 += gamma * C[i * nm + j] * x[i] * x[j];
+            }
+            double g0 = pk_fourier_g0(f), want = e2 / (g0 * g0 * g0 * g0);
+            /* sums of <= 10^4 terms of size <= (n g0)^4: round-off ~1e-13 relative; the bending
+               part alone is several times F, so an error in either part shows */
+            if (fabs(F - want) > 1e-11 * fabs(want))
+                fail_msg("%s %s n=%d: column %.15g, theory %.15g", tri ? "tri" : "square",
+                         pk_fourier_pattern_name(cases[c].pat), n, F, want);
+            free(x);
+            pk_fourier_destroy(f);
+            pk_cluster_set_destroy(cs);
+        }
+}
+
+/* The term as a pair interaction on a cell (cluster_cell_terms: j2(d) from the q-sum, one term
+ * per pair of impurities, through pk_cluster_energy) against the column (the sum of |s(q)|^2
+ * Vq over the cell's wavevectors, through pk_cluster_corr), for random patterns on cells of
+ * 16, 18 and 144 impurities and truncations 1 and 4 (a second route to the same number), and the
+ * MIP ground state of J1 + the term on a 4 x 4 cell against all 2^15 patterns of that cell. */
+static void test_fourier_cell(void **state)
+{
+    (void)state;
+    pk_superlattice sl = sl_of(PK_LATTICE_TRI, 4, 4);
+    const pk_hnf cells[] = {{4, 0, 4}, {3, 1, 6}, {12, 0, 12}};
+    uint64_t st = 99;
+    for (int n = 1; n <= 4; n += 3) {
+        pk_cluster_set *cs = fourier_set(&sl, 1.0, n, 20);
+        assert_int_equal(pk_cluster_set_n_orbits(cs), 2);
+        pk_cluster_fit fit;
+        memset(&fit, 0, sizeof fit);
+        fit.n_orbits = 2;
+        fit.n_selected = 1;
+        fit.orbit[0] = 1; /* the fourier term alone, amplitude 1 */
+        fit.eci[0] = 1;
+        for (size_t c = 0; c < sizeof cells / sizeof cells[0]; c++) {
+            pk_hnf h = cells[c];
+            size_t N = (size_t)(h.p * h.r);
+            signed char *s = malloc(N);
+            for (int rep = 0; rep < 3; rep++) {
+                for (size_t i = 0; i < N; i++)
+                    s[i] = tu_rand(&st) > 0 ? 1 : -1;
+                double corr[2], e;
+                assert_int_equal(pk_cluster_corr(cs, h, s, corr, NULL), PK_OK);
+                assert_int_equal(pk_cluster_energy(cs, &fit, h, s, &e, NULL), PK_OK);
+                /* N^2 terms of size <= max |Vq| / N^2: round-off ~1e-14 relative */
+                assert_close(e, corr[1], 1e-11, 0);
+            }
+            free(s);
+        }
+        /* MIP of J1 = 0.5 (in units of F's amplitude 1e-2) + F on 4 x 4 against brute force */
+        fit.n_selected = 2;
+        fit.orbit[0] = 0, fit.orbit[1] = 1;
+        fit.eci[0] = 0.5, fit.eci[1] = 1e-2;
+        pk_hnf h = {4, 0, 4};
+        signed char s[16], best_s[16];
+        double best = INFINITY;
+        for (unsigned bits = 0; bits < (1u << 15); bits++) {
+            s[0] = 1;
+            for (int q = 1; q < 16; q++)
+                s[q] = (bits >> (q - 1)) & 1 ? -1 : 1;
+            double corr[2], e;
+            assert_int_equal(pk_cluster_corr(cs, h, s, corr, NULL), PK_OK);
+            e = fit.eci[0] * corr[0] * (double)pk_cluster_set_orbit(cs, 0)->multiplicity +
+                fit.eci[1] * corr[1];
+            if (e < best)
+                best = e, memcpy(best_s, s, sizeof s);
+        }
+        pk_cluster_mip_opts mo = pk_cluster_mip_opts_default();
+        double e_mip;
+        int proved = 0;
+        pk_err err;
+        if (pk_cluster_mip_ground_state(cs, &fit, h, &mo, s, &e_mip, &proved, &err) != PK_OK)
+            fail_msg("%s", err.msg);
+        assert_true(proved);
+        /* the energy is recomputed from the spins, so a proved optimum is the brute-force
+           minimum to round-off; the two lowest brute-force energies differ by 1.6e-3 (n = 1) and
+           0.74 (n = 4), so a wrong state cannot pass */
+        assert_close(e_mip, best, 0, 1e-9);
+        pk_cluster_set_destroy(cs);
+    }
+}
+
+/* A synthetic catalog from known ECIs (pairs to distance 2, as J1-J3) plus a known amplitude of
+ * the long-range term (n = 4, gamma = 20; the size fitted to tri_4_4_g20_enum) and Gaussian noise
+ * sigma, every pattern up to 10 sites on tri (4,4): fitted back exactly without noise, and
+ * within 4 standard errors with it. */
+static void test_fourier_synthetic(void **state)
+{
+    (void)state;
+    pk_superlattice sl = sl_of(PK_LATTICE_TRI, 4, 4);
+    pk_cluster_set *cs = fourier_set(&sl, 2.0, 4, 20);
+    size_t no = pk_cluster_set_n_orbits(cs);
+    assert_int_equal(no, 4);
+    pk_enum *en = pk_enum_create(&sl, 10, NULL);
+    size_t n = pk_enum_n_patterns(en);
+    double *f = malloc(n * no * sizeof *f), *e = malloc(n * sizeof *e), *e0 = malloc(n * sizeof *e);
+    const double truth[4] = {2e-4, -3e-5, 1e-5, 2.3e-7}, E0 = 0.0166, sigma = 1e-6;
+    uint64_t st = 4242;
+    for (size_t i = 0; i < n; i++) {
+        assert_int_equal(
+            pk_cluster_features_key(cs, pk_enum_pattern(en, i)->key, &f[i * no], NULL, NULL),
+            PK_OK);
+        e0[i] = E0;
+        for (size_t a = 0; a < no; a++)
+            e0[i] += truth[a] * f[i * no + a];
+        e[i] = e0[i] + sigma * gauss(&st);
+    }
+    pk_cluster_fit_opts o = pk_cluster_fit_opts_default();
+    pk_cluster_fit r;
+    assert_int_equal(pk_cluster_fit_run(n, no, f, e0, NULL, &o, &r, NULL), PK_OK);
+    /* noiseless: round-off of 1e-2 energies times the design's condition number (measured
+       1.9e4: the F column is ~1e3 times the correlations) is ~1e-13, far inside these bounds */
+    assert_true(r.condition < 1e6);
+    assert_close(r.e0, E0, 0, 1e-12);
+    for (size_t a = 0; a < no; a++)
+        assert_close(r.eci[a], truth[a], 1e-6, 0);
+    assert_int_equal(pk_cluster_fit_run(n, no, f, e, NULL, &o, &r, NULL), PK_OK);
+    for (size_t a = 0; a < no; a++)
+        if (!(fabs(r.eci[a] - truth[a]) <= 4 * r.eci_err[a]))
+            fail_msg("ECI %zu = %g +- %g, truth %g", a, r.eci[a], r.eci_err[a], truth[a]);
+    /* the amplitude is resolved: its error bar far below the value (the noise is 1e-6 per
+       impurity, F varies by ~10^2 across patterns) */
+    assert_true(r.eci_err[3] < 0.05 * truth[3]);
+    assert_close(r.cv_rmse, sigma, 0.25, 0); /* as in test_synthetic_fit */
+    free(f);
+    free(e);
+    free(e0);
+    pk_enum_destroy(en);
+    pk_cluster_set_destroy(cs);
+}
+
+static void test_fourier_bad_input(void **state)
+{
+    (void)state;
+    pk_err err;
+    pk_cluster_spec sp;
+    pk_cluster_fourier_opts fo;
+    expect_msg(pk_cluster_spec_parse("pairs=2,fourier", &sp, &err), &err, "fit --clusters");
+    expect_msg(pk_cluster_spec_parse_fourier("fourier=0", &sp, &fo, &err), &err, "1..16");
+    expect_msg(pk_cluster_spec_parse_fourier("fourier=17", &sp, &fo, &err), &err, "1..16");
+    expect_msg(pk_cluster_spec_parse_fourier("fourier=x", &sp, &fo, &err), &err, "truncation");
+    assert_int_equal(pk_cluster_spec_parse_fourier("fourier=3,pairs=2", &sp, &fo, &err), PK_OK);
+    assert_true(fo.enabled && fo.n == 3 && fo.gamma == 0 && sp.pair_cutoff == 2);
+    assert_int_equal(pk_cluster_spec_parse_fourier("pairs=2", &sp, &fo, &err), PK_OK);
+    assert_false(fo.enabled);
+    pk_superlattice sl = sl_of(PK_LATTICE_TRI, 4, 4);
+    fo = pk_cluster_fourier_opts_default();
+    fo.enabled = 1; /* gamma left 0 */
+    assert_null(pk_cluster_set_create_fourier(&sl, &sp, &fo, &err));
+    expect_msg(err.code, &err, "gamma > 0");
+    /* the term couples every pair of a cell: refused beyond 1024 impurities */
+    pk_cluster_set *cs = fourier_set(&sl, 0, 1, 20);
+    assert_int_equal(pk_cluster_set_fourier_n(cs), 1);
+    pk_cluster_fit fit;
+    memset(&fit, 0, sizeof fit);
+    fit.n_orbits = fit.n_selected = 1;
+    fit.eci[0] = 1;
+    signed char *s = malloc(33 * 33);
+    memset(s, 1, 33 * 33);
+    double e;
+    expect_msg(pk_cluster_energy(cs, &fit, (pk_hnf){33, 0, 33}, s, &e, &err), &err, "1089");
+    free(s);
+    pk_cluster_set_destroy(cs);
+    /* the default truncation is the host Brillouin zone: 4 for tri (4,4), 2 for square (0,4) */
+    cs = fourier_set(&sl, 0, 0, 20);
+    assert_int_equal(pk_cluster_set_fourier_n(cs), 4);
+    pk_cluster_set_destroy(cs);
+    pk_superlattice sq = sl_of(PK_LATTICE_SQUARE, 0, 4);
+    cs = fourier_set(&sq, 0, 0, 20);
+    assert_int_equal(pk_cluster_set_fourier_n(cs), 2);
+    pk_cluster_set_destroy(cs);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -538,6 +796,10 @@ int main(void)
         cmocka_unit_test(test_mip_tanaka),
         cmocka_unit_test(test_anneal),
         cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_fourier_vs_theory),
+        cmocka_unit_test(test_fourier_cell),
+        cmocka_unit_test(test_fourier_synthetic),
+        cmocka_unit_test(test_fourier_bad_input),
     };
     return cmocka_run_group_tests_name("cluster", tests, NULL, NULL);
 }
