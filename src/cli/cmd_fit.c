@@ -53,8 +53,11 @@ static int parse(fit_args *a, int argc, char **argv, int is_report, int *first)
         CLI_ON("csv", a->csv, "one CSV row per catalog"),
         {"clusters", CLI_STRING, CLI_DEST(a->clusters), .arg = "SPEC|auto",
          .help = "also fit a cluster expansion: pairs=R[,quads=R]\n"
-                 "(cutoffs in impurity spacings), or auto: forward\n"
-                 "selection by leave-one-out error from pairs=4,quads=2"},
+                 "(cutoffs in impurity spacings) [,fourier[=N]] (the\n"
+                 "long-range term of the Fourier theory at the catalog's\n"
+                 "gamma, truncation N g0; default the host zone), or\n"
+                 "auto[,ITEMS]: forward selection by leave-one-out error\n"
+                 "from pairs=4,quads=2 (ITEMS: fourier, another pool)"},
         {.kind = CLI_INCLUDE, .sub = a->pg ? a->pg->table : NULL},
         {0},
     };
