@@ -8,8 +8,10 @@
  *      periodic patterns (<= 8 sites) are the 10 lowest relaxed minima;
  *   3. performance: relaxations per accepted state and wall time to the ground state on the
  *      144-impurity cell of the triangular (4,4) array (hexagon R = 48) at gamma = 20.
- * Usage: search_bench [validate CATALOG...] [large BUDGET]; default: both on the committed
- * catalogs (the four catalog/ enumerations) and budget 40. */
+ *   4. the bound of every pair model (any range) on a catalog (pairbound, docs/cluster.md).
+ * Usage: search_bench [validate CATALOG...] [large BUDGET] [pairbound CATALOG QUADS]; default:
+ * 1-3 on the committed catalogs (the four catalog/ enumerations), budget 40, and 4 on them with
+ * QUADS = 0 and 2. */
 #include <string.h>
 
 #include "bench_util.h"
@@ -178,6 +180,119 @@ static void validate(const char *path, int n_seeds)
     pk_catalog_destroy(c);
 }
 
+/* -- the bound of every pair model on a catalog -- */
+
+/* Every pair interaction of any range at once: on a periodic pattern a pair model is
+ * E0 + sum_q |s(q)|^2 V(q) over the pattern's wavevectors q (modulo the impurity reciprocal
+ * lattice), with V the same on q's related by the point group and by q -> -q. So the columns
+ * |s(q)|^2 summed over each such class of q span every pair model the catalog can see (the
+ * classes sum to 1, so the q = 0 class is dropped for E0), and their least-squares residual is
+ * the smallest any pair model (short shells, the fourier term, power-law tails) can reach on it.
+ * With quad_cutoff > 0 the quad orbits of that cutoff are added. q is stored as integer
+ * coordinates over QDEN (all N <= 8 and 10, 12 divide it). */
+#define QDEN 840
+static long qmod(long a)
+{
+    a %= QDEN;
+    return a < 0 ? a + QDEN : a;
+}
+
+static void pair_bound(const char *path, double quad_cutoff)
+{
+    pk_err err;
+    pk_catalog *c = pk_catalog_open_read(path, &err);
+    if (!c) {
+        fprintf(stderr, "search_bench: %s\n", err.msg);
+        exit(1);
+    }
+    const pk_catalog_params *p = pk_catalog_get_params(c);
+    pk_ising_opts io = pk_ising_opts_default();
+    pk_ising_data d;
+    if (pk_ising_data_from_catalog(c, &io, &d, &err) != PK_OK) {
+        fprintf(stderr, "search_bench: %s: %s\n", path, err.msg);
+        exit(1);
+    }
+    pk_superlattice sl;
+    pk_superlattice_init(p->lattice, p->array_n, p->array_m, &sl, NULL);
+    enum { MAX_CLS = PK_CLUSTER_MAX_ORBITS };
+    long cls[MAX_CLS][2];
+    size_t n_cls = 0;
+    double *x = calloc(d.n * MAX_CLS, sizeof *x);
+    for (size_t i = 0; i < d.n; i++) {
+        pk_hnf h;
+        signed char s[64];
+        if (pk_pattern_parse_key(d.key[i], &h, s, sizeof s, NULL) != PK_OK || QDEN % (h.p * h.r)) {
+            fprintf(stderr, "search_bench: %s: key %s not handled\n", path, d.key[i]);
+            exit(1);
+        }
+        long N = h.p * h.r;
+        for (long b = 0; b < N; b += h.p)
+            for (long a = 0; a < N; a++) {
+                if ((a * h.p + b * h.q) % N)
+                    continue; /* not a wavevector of the cell */
+                double re = 0, im = 0;
+                for (long j = 0; j < N; j++) {
+                    double ph = 2 * M_PI * (double)((a * (j / h.r) + b * (j % h.r)) % N) / N;
+                    re += s[j] * cos(ph);
+                    im -= s[j] * sin(ph);
+                }
+                long k0 = a * (QDEN / N), k1 = b * (QDEN / N), best[2] = {QDEN, QDEN};
+                for (size_t g = 0; g < sl.n_ops; g++) { /* k -> +-O^-T k, O^-1 = adj(O)/det */
+                    const long *o = sl.ops[g].o, det = o[0] * o[3] - o[1] * o[2];
+                    for (long sg = -1; sg <= 1; sg += 2) {
+                        long u = qmod(sg * det * (o[3] * k0 - o[2] * k1));
+                        long v = qmod(sg * det * (-o[1] * k0 + o[0] * k1));
+                        if (u < best[0] || (u == best[0] && v < best[1]))
+                            best[0] = u, best[1] = v;
+                    }
+                }
+                size_t ci = 0;
+                while (ci < n_cls && (cls[ci][0] != best[0] || cls[ci][1] != best[1]))
+                    ci++;
+                if (ci == n_cls) {
+                    if (n_cls == MAX_CLS) {
+                        fprintf(stderr, "search_bench: more than %d q classes\n", MAX_CLS);
+                        exit(1);
+                    }
+                    cls[n_cls][0] = best[0], cls[n_cls][1] = best[1], n_cls++;
+                }
+                x[i * MAX_CLS + ci] += (re * re + im * im) / (double)(N * N);
+            }
+    }
+    pk_cluster_set *cs = NULL;
+    size_t nq = 0;
+    if (quad_cutoff > 0) {
+        pk_cluster_spec sp = {0, quad_cutoff};
+        cs = pk_cluster_set_create(&sl, &sp, &err);
+        nq = cs ? pk_cluster_set_n_orbits(cs) : 0;
+    }
+    size_t k = n_cls - 1 + nq; /* class 0 is q = 0 (first pattern: the ferromagnet or any) */
+    double *f = malloc(d.n * (k + 1) * sizeof *f), fq[PK_CLUSTER_MAX_ORBITS];
+    for (size_t i = 0; i < d.n; i++) {
+        for (size_t a = 1; a < n_cls; a++)
+            f[i * k + a - 1] = x[i * MAX_CLS + a];
+        if (cs)
+            pk_cluster_features_key(cs, d.key[i], fq, NULL, NULL);
+        for (size_t a = 0; a < nq; a++)
+            f[i * k + n_cls - 1 + a] = fq[a];
+    }
+    pk_cluster_fit_opts fo = pk_cluster_fit_opts_default();
+    pk_cluster_fit r;
+    printf("%s: %zu minima, %zu classes of q", path, d.n, n_cls);
+    if (cs)
+        printf(" + %zu quad orbits (quads=%g)", nq, quad_cutoff);
+    if (k > PK_CLUSTER_MAX_ORBITS || pk_cluster_fit_run(d.n, k, f, d.e, NULL, &fo, &r, &err))
+        printf(": %s\n", k > PK_CLUSTER_MAX_ORBITS ? "too many columns" : err.msg);
+    else
+        printf(": every pair model: RMS residual %.3e, CV RMSE %.3e per impurity\n", r.rms_residual,
+               r.cv_rmse);
+    free(x);
+    free(f);
+    pk_cluster_set_destroy(cs);
+    pk_ising_data_free(&d);
+    pk_catalog_destroy(c);
+}
+
 /* -- 3: the 144-impurity cell -- */
 
 static void large(size_t budget, const char *train)
@@ -235,6 +350,10 @@ int main(int argc, char **argv)
                 validate(argv[i], 5);
             i--;
             did = 1;
+        } else if (strcmp(argv[i], "pairbound") == 0 && i + 2 < argc) {
+            pair_bound(argv[i + 1], atof(argv[i + 2])); /* pairbound CATALOG QUADS */
+            i += 2;
+            did = 1;
         } else if (strcmp(argv[i], "large") == 0 && i + 1 < argc) {
             large((size_t)atol(argv[++i]), "catalog/tri_4_4_g20_enum.h5");
             did = 1;
@@ -246,6 +365,10 @@ int main(int argc, char **argv)
         for (size_t i = 0; i < 4; i++)
             validate(cats[i], 5);
         large(40, "catalog/tri_4_4_g20_enum.h5");
+        for (size_t i = 0; i < 4; i++) {
+            pair_bound(cats[i], 0);
+            pair_bound(cats[i], 2);
+        }
     }
     return 0;
 }
