@@ -377,6 +377,27 @@ static void test_fit_clusters(void **state)
     json_decref(r);
 }
 
+/* fit --clusters with the long-range term: the orbit "fourier" last, with the catalog's gamma
+ * and the host-zone truncation (4 on tri (4,4): |b1| = 4 sqrt3 host spacings), no points, a
+ * finite ECI and error bar. */
+static void test_fit_clusters_fourier(void **state)
+{
+    (void)state;
+    json_t *r = run_json("fit catalog/tri_4_4_g20_enum.h5 --clusters pairs=2,fourier --json", 0);
+    json_t *f = json_array_get(array(r, "fits", 1), 0);
+    json_t *cl = array(f, "clusters", 4);
+    json_t *c = json_array_get(cl, 3);
+    assert_string_equal(str(c, "name"), "fourier");
+    assert_string_equal(str(c, "kind"), "fourier");
+    assert_int_equal(integer(c, "fourier_n"), 4);
+    assert_close(num(c, "fourier_gamma"), 20, 0, 0);
+    array(c, "points", 0);
+    assert_true(json_is_null(json_object_get(c, "diameter")));
+    assert_true(isfinite(num(c, "eci")) && num(c, "eci_err") > 0.0);
+    assert_true(isfinite(num(f, "cv_rmse")));
+    json_decref(r);
+}
+
 /* The free sheet: a hexagon of radius 4 has 3R^2 + 3R + 1 = 61 nodes. */
 static void test_anneal(void **state)
 {
@@ -397,7 +418,8 @@ int main(void)
         cmocka_unit_test(test_cylinder),       cmocka_unit_test(test_theory),
         cmocka_unit_test(test_threshold),      cmocka_unit_test(test_patterns),
         cmocka_unit_test(test_state_commands), cmocka_unit_test(test_catalog_fit_report),
-        cmocka_unit_test(test_fit_clusters),   cmocka_unit_test(test_anneal),
+        cmocka_unit_test(test_fit_clusters),   cmocka_unit_test(test_fit_clusters_fourier),
+        cmocka_unit_test(test_anneal),
     };
     return cmocka_run_group_tests_name("cli_json", tests, setup, teardown);
 }
