@@ -187,7 +187,8 @@ pk_cell cli_model_cell(const cli_model_opts *o);
 
 /* Read a state saved by `relax --save` (docs/state-file.md): the model and x (caller frees both)
  * and, when info is not NULL, its record. On failure prints "[flag: ]message" and returns
- * CLI_FAILED when the file could not be read, CLI_USAGE when it is not a valid state. */
+ * CLI_USAGE: a missing or unreadable input is bad input like an invalid state
+ * (docs/robustness.md). */
 int cli_load_state(const char *cmd, const char *flag, const char *path, pk_model **m, double **x,
                    pk_state_info *info);
 /* The starting state of m from a pattern (a sign string, up|down|flat, a named state or a

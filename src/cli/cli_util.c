@@ -451,7 +451,7 @@ int cli_load_state(const char *cmd, const char *flag, const char *path, pk_model
     if (rc == PK_OK)
         return CLI_OK;
     cli_error(cmd, "%s%s%s", flag ? flag : "", flag ? ": " : "", err.msg);
-    return rc == PK_EIO ? CLI_FAILED : CLI_USAGE;
+    return CLI_USAGE; /* missing, unreadable or not a state: bad input (docs/robustness.md) */
 }
 
 int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, double dz, int flat,

@@ -75,7 +75,7 @@ static int export_catalog(const char *cmd, const char *in, pk_export_format fmt,
     pk_catalog *c = pk_catalog_open_read(in, &err);
     if (!c) {
         cli_error(cmd, "%s", err.msg);
-        return err.code == PK_EIO ? CLI_FAILED : CLI_USAGE;
+        return CLI_USAGE; /* missing, unreadable or damaged input (docs/robustness.md) */
     }
     size_t n_min = pk_catalog_n_minima(c);
     if (only >= 0 && (size_t)only >= n_min) {
@@ -239,9 +239,9 @@ int cmd_export(int argc, char **argv)
         pk_model_destroy(m);
         return rc;
     }
-    if (rc == PK_EIO) {
+    if (rc == PK_EIO) { /* missing or unreadable input: bad input (docs/robustness.md) */
         cli_error(cmd, "%s", err.msg);
-        return CLI_FAILED;
+        return CLI_USAGE;
     }
     return export_catalog(cmd, in, fmt, out, only);
 }

@@ -170,7 +170,7 @@ static int analyse(const fit_args *a, const char *path, analysis *an)
     an->cat = pk_catalog_open_read(path, &err);
     if (!an->cat) {
         cli_error(a->cmd, "%s", err.msg);
-        return err.code == PK_EIO ? CLI_FAILED : CLI_USAGE;
+        return CLI_USAGE; /* missing, unreadable or damaged input (docs/robustness.md) */
     }
     if (pk_ising_data_from_catalog(an->cat, &a->io, &an->d, &err) != PK_OK) {
         cli_error(a->cmd, "%s", err.msg);

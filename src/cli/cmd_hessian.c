@@ -208,7 +208,8 @@ static const cli_spec hessian_help = {
         "lowest eigenvalues come from shift-invert Lanczos, with the impurity signs of the\n"
         "softest mode. Method: docs/hessian.md.\n\n",
     .after = "\nExit status: 0 when the test ran (a saddle is a result), 1 when the relaxation or\n"
-             "polish did not converge or the test failed, 2 for bad usage.\n"};
+             "polish did not converge or the test failed, 2 for bad usage or input (a missing,\n"
+             "unreadable or invalid --state file).\n"};
 
 int cmd_hessian(int argc, char **argv)
 {

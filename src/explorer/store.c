@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "explorer/h5_internal.h"
@@ -202,8 +203,11 @@ static int state_load(const char *path, pk_model **model, double **x, pk_state_i
     *model = NULL;
     *x = NULL;
     *info = pk_state_info_default();
-    if (access(path, R_OK) != 0)
-        return pk_err_set(err, PK_EIO, "cannot read '%s'", path);
+    struct stat st;
+    if (access(path, R_OK) != 0 || stat(path, &st) != 0)
+        return pk_err_set(err, PK_EIO, "cannot read '%s': %s", path, strerror(errno));
+    if (S_ISDIR(st.st_mode))
+        return pk_err_set(err, PK_EIO, "'%s' is a directory", path);
     if (H5Fis_hdf5(path) <= 0)
         return pk_err_set(err, PK_EFORMAT, "'%s' is not an HDF5 file (or is truncated)", path);
     hid_t f = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
