@@ -62,5 +62,9 @@ int pk_cat_append_row(pk_catalog *c, rec_row *r, const char *const strs[5],
 
 /* Read the existing catalog c->path into c (the untrusted-file reader). */
 int pk_cat_open_existing(pk_catalog *c, pk_err *err);
+/* Read a catalog from the bytes of a file in memory (size bytes at buf, copied; name for the
+ * messages, or NULL), with the checks of pk_catalog_open_read and its errors. Read-only handle;
+ * used by the fuzz harness, which so needs no file on disk. */
+pk_catalog *pk_cat_open_image(const void *buf, size_t size, const char *name, pk_err *err);
 
 #endif

@@ -7,6 +7,7 @@
 #include "pucker/network.h"
 
 #include <errno.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -438,6 +439,8 @@ static int load_tables(pk_catalog *c, pk_err *err)
     return PK_OK;
 }
 
+static int read_opened(pk_catalog *c, pk_err *err);
+
 int pk_cat_open_existing(pk_catalog *c, pk_err *err)
 {
     struct stat st;
@@ -447,7 +450,6 @@ int pk_cat_open_existing(pk_catalog *c, pk_err *err)
         return pk_err_set(err, PK_EIO, "catalog '%s' is a directory", c->path);
     if (st.st_size == 0)
         return pk_err_set(err, PK_EFORMAT, "catalog '%s' is an empty file", c->path);
-    char detail[160];
     if (H5Fis_hdf5(c->path) <= 0) {
         H5Eclear2(H5E_DEFAULT);
         return pk_err_set(err, PK_EFORMAT, "'%s' is not an HDF5 file (nor a pucker catalog)",
@@ -457,6 +459,13 @@ int pk_cat_open_existing(pk_catalog *c, pk_err *err)
     c->h.file = fapl >= 0 ? H5Fopen(c->path, H5F_ACC_RDONLY, fapl) : -1;
     if (fapl >= 0)
         H5Pclose(fapl);
+    return read_opened(c, err);
+}
+
+/* The checks and reads after c->h.file was opened (or failed to open: -1). */
+static int read_opened(pk_catalog *c, pk_err *err)
+{
+    char detail[160];
     if (c->h.file < 0)
         return pk_err_set(err, PK_EFORMAT, "'%s': HDF5 cannot open it (truncated or damaged?): %s",
                           c->path, pk_h5_error_detail(detail, sizeof detail));
@@ -502,6 +511,60 @@ pk_catalog *pk_catalog_open_read(const char *path, pk_err *err)
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     pk_err e;
     int rc = pk_cat_open_existing(c, &e);
+    H5Eclear2(H5E_DEFAULT);
+    pk_h5_quiet_end(q);
+    if (rc != PK_OK) {
+        if (err)
+            *err = e;
+        pk_catalog_destroy(c);
+        return NULL;
+    }
+    return c;
+}
+
+/* -- a file image in memory (the fuzzer's way in: no file on disk) -- */
+
+/* The superblock's signature, at byte 0 or 512, 1024, 2048, ... (after a user block), where
+ * H5Fis_hdf5 looks for it in a file on disk. */
+static int image_is_hdf5(const unsigned char *buf, size_t size)
+{
+    static const unsigned char sig[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+    for (size_t off = 0; off < size && size - off >= sizeof sig; off = off ? 2 * off : 512)
+        if (memcmp(buf + off, sig, sizeof sig) == 0)
+            return 1;
+    return 0;
+}
+
+pk_catalog *pk_cat_open_image(const void *buf, size_t size, const char *name, pk_err *err)
+{
+    pk_catalog *c = pk_cat_new(name && *name ? name : "(memory)");
+    if (!c) {
+        pk_err_set(err, PK_ENOMEM, "out of memory opening a catalog image");
+        return NULL;
+    }
+    pk_h5_quiet_state q = pk_h5_quiet_begin();
+    pk_err e;
+    int rc;
+    if (size == 0) {
+        rc = pk_err_set(&e, PK_EFORMAT, "catalog '%s' is an empty file", c->path);
+    } else if (!buf || !image_is_hdf5(buf, size)) {
+        rc = pk_err_set(&e, PK_EFORMAT, "'%s' is not an HDF5 file (nor a pucker catalog)", c->path);
+    } else {
+        /* the core driver reads the image (HDF5 keeps its own copy) instead of a file. It refuses
+         * a name that exists on disk ("file already exists"), so HDF5 gets one that never can (a
+         * path through /dev/null) and pucker's messages the caller's name. */
+        hid_t fapl = pk_cat_file_access_plist();
+        if (fapl >= 0 && (H5Pset_fapl_core(fapl, (size_t)1 << 16, 0) < 0 ||
+                          H5Pset_file_image(fapl, (void *)(uintptr_t)buf, size) < 0)) {
+            H5Pclose(fapl);
+            fapl = -1;
+        }
+        c->h.file =
+            fapl >= 0 ? H5Fopen("/dev/null/pucker-catalog-image", H5F_ACC_RDONLY, fapl) : -1;
+        if (fapl >= 0)
+            H5Pclose(fapl);
+        rc = read_opened(c, &e);
+    }
     H5Eclear2(H5E_DEFAULT);
     pk_h5_quiet_end(q);
     if (rc != PK_OK) {
