@@ -363,9 +363,12 @@ fuzz: deps
 	    -artifact_prefix=build-fuzz/$$n- build-fuzz/corpus/$$n fuzz/corpus/$$n || failed="$$failed $$n"; \
 	  done; if [ -n "$$failed" ]; then echo "fuzz findings in:$$failed (inputs in build-fuzz/)"; exit 1; fi
 
-# libFuzzer ends each run with "Done N runs in S second(s)": the executions per harness.
+# libFuzzer ends each run with "Done N runs in S second(s)": the executions per harness. The
+# per-input leak check is off here (it re-ran most catalog inputs under LeakSanitizer: 3.9 ms
+# instead of 1.6 ms per input, measured); LeakSanitizer still checks the whole run at exit and
+# fails it on any leak. `make fuzz` keeps the per-input check.
 fuzz-long:
-	$(MAKE) --no-print-directory fuzz FUZZ_LIMIT=-runs=$(FUZZ_RUNS)
+	$(MAKE) --no-print-directory fuzz FUZZ_LIMIT="-runs=$(FUZZ_RUNS) -detect_leaks=0"
 
 build-fuzz/fuzz/%: fuzz/%.c build-fuzz/libpucker.a
 	@mkdir -p $(dir $@)
