@@ -228,8 +228,8 @@ static void test_catalog_commands(void **state)
 
     /* failures */
     run_fails("fit", 2, "catalog");
-    run_fails("fit /nonexistent-dir/c.h5", 1, "/nonexistent-dir/c.h5");
-    run_fails("report /nonexistent-dir/c.h5", 1, "/nonexistent-dir/c.h5");
+    run_fails("fit /nonexistent-dir/c.h5", 2, "/nonexistent-dir/c.h5");
+    run_fails("report /nonexistent-dir/c.h5", 2, "/nonexistent-dir/c.h5");
     snprintf(args, sizeof args, "fit %s --shells 9", cat_h5);
     run_fails(args, 2, "--shells");
     snprintf(args, sizeof args, "report %s --out /nonexistent-dir/r.md", cat_h5);
@@ -319,7 +319,7 @@ static void test_state_commands(void **state)
     for (const char *p = out; (p = strstr(p, "<polygon")); p++)
         polys++;
     assert_int_equal(polys, 2 * 192);
-    run_fails("render /nonexistent-dir/s.h5 --out x.svg", 1, "/nonexistent-dir/s.h5");
+    run_fails("render /nonexistent-dir/s.h5 --out x.svg", 2, "/nonexistent-dir/s.h5");
     snprintf(args, sizeof args, "render %s", state_h5);
     run_fails(args, 2, "--out");
     snprintf(args, sizeof args, "render %s --out /nonexistent-dir/x.svg", state_h5);
@@ -340,7 +340,7 @@ static void test_state_commands(void **state)
     assert_true(i0 < rows);
     assert_close(tu_csv_num(out, i0, "z_over_z0"), 1.0, 1e-9, 0);
     assert_close(tu_csv_num(out, i0, "z"), z0, 1e-9, 0); /* 10 digits printed */
-    run_fails("profile /nonexistent-dir/s.h5", 1, "/nonexistent-dir/s.h5");
+    run_fails("profile /nonexistent-dir/s.h5", 2, "/nonexistent-dir/s.h5");
 
     /* structure --json: Parseval on the cell's reciprocal lattice is not complete below the
      * cut-off, but no q carries more than the total and the fraction is in [0, 1] */
@@ -353,7 +353,7 @@ static void test_state_commands(void **state)
     assert_true(tu_json_num(j, "allowed_intensity") <=
                 tu_json_num(j, "total_intensity") * (1 + 1e-12));
     json_decref(j);
-    run_fails("structure /nonexistent-dir/s.h5", 1, "/nonexistent-dir/s.h5");
+    run_fails("structure /nonexistent-dir/s.h5", 2, "/nonexistent-dir/s.h5");
     snprintf(args, sizeof args, "structure %s --q-max 0", state_h5);
     run_expect(args, 2);
 }

@@ -268,10 +268,10 @@ static void test_cli(void **state)
         {"profile --help", 0, "usage: pucker profile"},
         {"profile %s --dir 0,0", 2, "--dir"},
         {"profile %s --impurity 99", 2, "4 impurities"},
-        {"profile /nonexistent.h5", 1, "error"},
+        {"profile /nonexistent.h5", 2, "nonexistent.h5"}, /* missing input: 2 */
         {"structure --help", 0, "usage: pucker structure"},
         {"structure", 2, "exactly one state file"},
-        {"structure /nonexistent.h5", 1, "error"},
+        {"structure /nonexistent.h5", 2, "nonexistent.h5"}, /* missing input: 2 */
         {"structure %s --q-max 0", 2, "q_max"},
         {"structure %s --q-max x", 2, "--q-max"},
         {"structure %s --predict checkerboard", 2, "--predict"},
