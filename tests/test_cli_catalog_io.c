@@ -6,7 +6,9 @@
  *   library) by a temporary and a rename; a directory that does not exist is exit 1 naming the
  *   file, and nothing is left beside it;
  * - list --failures lists exactly the records whose status is not ok (none here, all of them in
- *   a catalog of runs limited to 5 evaluations), by record number. */
+ *   a catalog of runs limited to 5 evaluations), by record number;
+ * - a file name that is not UTF-8 (Latin-1 e-acute, byte 0xE9) still gives valid JSON, the byte
+ *   written as '?' (documented in src/cli/json_out.c). */
 #include "testutil.h"
 
 #include <dirent.h>
@@ -191,12 +193,31 @@ static void test_list_failures(void **state)
     check_failures(failcat);
 }
 
+static void test_non_utf8_name(void **state)
+{
+    (void)state;
+    char latin[400], args[1024];
+    snprintf(latin, sizeof latin, "%s/caf\xe9.h5", dir);
+    snprintf(args, sizeof args, "cp %s '%s'", cat, latin);
+    assert_int_equal(system(args), 0);
+    snprintf(args, sizeof args, "catalog export '%s' --format json", latin);
+    assert_int_equal(tu_run_cli_stdout(args, out, sizeof out), 0);
+    json_t *o = tu_json_parse(out);
+    const char *file = json_string_value(json_object_get(o, "file"));
+    assert_non_null(file);
+    char want[400];
+    snprintf(want, sizeof want, "%s/caf?.h5", dir);
+    assert_string_equal(file, want);
+    json_decref(o);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_show_coords),
         cmocka_unit_test(test_export_to_file),
         cmocka_unit_test(test_list_failures),
+        cmocka_unit_test(test_non_utf8_name),
     };
     return cmocka_run_group_tests_name("cli_catalog_io", tests, setup, teardown);
 }
