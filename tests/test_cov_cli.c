@@ -287,6 +287,26 @@ static void test_more_commands(void **state)
  * (-j, i - j) mod M; inversion maps (i, j) to (-i, -j). The mode of the ferro state is largest
  * at the impurity (the origin, every impurity up). Below every truncation's gamma_c the Landau
  * amplitude m1 is 0 (no buckling), above them it is > 0. */
+/* scan: the --range and --values parsers' refusals, and points that fail (exit 1). */
+static void test_scan_rows(void **state)
+{
+    (void)state;
+    static const fail_row rows[] = {
+        {"scan --hex 4 --range 1:2", 2, "'1:2'"},
+        {"scan --hex 4 --range 0:1000000:1", 2, "too many"},
+        {"scan --hex 4 --range "
+         "1111111111111111111111111111111111111111111111111111111111111111111111111111111111111111"
+         "1111111111111111111111111111111111111111111111:2:1",
+         2, "--range"},
+        {"scan --hex 4 --values ,", 2, "','"},
+        {"scan --hex 4 --param k --values 1", 2, "'k'"},
+        {"scan --hex 4 --param eps --values -2 --kappa-tilde 0.1 --quiet", 2, "-2"},
+        /* 5 evaluations cannot reach |grad| < 1e-9: the points do not converge */
+        {"scan --hex 4 --values 10,40 --max-evals 5 --quiet", 1, "did not converge"},
+    };
+    run_table(rows, sizeof rows / sizeof rows[0]);
+}
+
 static void test_theory_grid(void **state)
 {
     (void)state;
@@ -361,7 +381,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_catalog_commands), cmocka_unit_test(test_saddle_path),
         cmocka_unit_test(test_other_commands),   cmocka_unit_test(test_more_commands),
-        cmocka_unit_test(test_theory_grid),
+        cmocka_unit_test(test_theory_grid),      cmocka_unit_test(test_scan_rows),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
