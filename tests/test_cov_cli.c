@@ -166,7 +166,7 @@ static void test_other_commands(void **state)
         {"theory --gamma 40 --eps -2", 2, "-2"},
         {"render @/state.h5", 2, "--out"},
         {"render @/state.h5 --out @/a.txt", 2, "a.txt"},
-        {"render @/missing.h5 --out @/a.svg", 1, "missing.h5"},
+        {"render @/missing.h5 --out @/a.svg", 2, "missing.h5"},
         {"render @/junk.h5 --out @/a.svg", 2, "junk.h5"},
         {"render @/cand.h5 --out @/a.svg", 2, "cand.h5"},
         {"render @/state.h5 --out @/no/such/dir/a.svg", 1, "a.svg"},
@@ -212,7 +212,7 @@ static void test_more_commands(void **state)
         {"connect @/cand.h5 --max-searches -1", 2, "--max-searches"},
         {"connect @/cand.h5 --threads 0", 2, "--threads"},
         {"fit", 2, "catalog"},
-        {"fit @/missing.h5", 1, "missing.h5"},
+        {"fit @/missing.h5", 2, "missing.h5"},
         {"fit @/junk.h5", 2, "junk.h5"},
         {"fit @/state.h5", 2, "state.h5"},
         {"fit @/cand.h5 --shells 0", 2, "--shells"},
@@ -220,7 +220,7 @@ static void test_more_commands(void **state)
         {"fit @/cand.h5 --weight nope", 2, "nope"},
         {"fit @/cand.h5 --clusters nope", 2, "nope"},
         {"fit @/cand.h5 --clusters pairs=x", 2, "'x'"},
-        {"hessian --state @/missing.h5", 1, "missing.h5"},
+        {"hessian --state @/missing.h5", 2, "missing.h5"},
         {"hessian --state @/junk.h5", 2, "junk.h5"},
         {"hessian --state @/cand.h5", 2, "cand.h5"},
         {"hessian --hex 8 --state @/state.h5", 2, "--state"},
@@ -231,7 +231,7 @@ static void test_more_commands(void **state)
         {"hessian --hex 4 --lanczos-steps 1", 2, "--lanczos-steps"},
         {"export @/state.h5", 2, "--format"},
         {"export @/state.h5 --format nope", 2, "nope"},
-        {"export @/missing.h5 --format xyz", 1, "missing.h5"},
+        {"export @/missing.h5 --format xyz", 2, "missing.h5"},
         {"export @/junk.h5 --format xyz", 2, "junk.h5"},
         {"export @/state.h5 --format xyz --minimum 0", 2, "--minimum"},
         {"export @/cand.h5 --format xyz --minimum 99", 2, "99"},
@@ -239,14 +239,14 @@ static void test_more_commands(void **state)
         {"export @/state.h5 --format xyz --out @/no/such/dir/a.xyz", 1, "a.xyz"},
         {"export @/cand.h5 --format xyz --out @/no/such/dir/a.xyz", 1, "a.xyz"},
         {"structure", 2, "state file"},
-        {"structure @/missing.h5", 1, "missing.h5"},
+        {"structure @/missing.h5", 2, "missing.h5"},
         {"structure @/junk.h5", 2, "junk.h5"},
         {"structure @/cand.h5", 2, "cand.h5"},
         {"structure @/state.h5 --q-max -1", 2, "-1"},
         {"structure @/state.h5 --predict nope", 2, "nope"},
         {"structure @/state.h5 --min-rel 2", 2, "--min-rel"},
         {"profile", 2, "state file"},
-        {"profile @/missing.h5", 1, "missing.h5"},
+        {"profile @/missing.h5", 2, "missing.h5"},
         {"profile @/junk.h5", 2, "junk.h5"},
         {"enumerate", 2, "--catalog"},
         {"enumerate --catalog @/x.h5", 2, "--array"},
@@ -287,6 +287,26 @@ static void test_more_commands(void **state)
  * (-j, i - j) mod M; inversion maps (i, j) to (-i, -j). The mode of the ferro state is largest
  * at the impurity (the origin, every impurity up). Below every truncation's gamma_c the Landau
  * amplitude m1 is 0 (no buckling), above them it is > 0. */
+/* scan: the --range and --values parsers' refusals, and points that fail (exit 1). */
+static void test_scan_rows(void **state)
+{
+    (void)state;
+    static const fail_row rows[] = {
+        {"scan --hex 4 --range 1:2", 2, "'1:2'"},
+        {"scan --hex 4 --range 0:1000000:1", 2, "too many"},
+        {"scan --hex 4 --range "
+         "1111111111111111111111111111111111111111111111111111111111111111111111111111111111111111"
+         "1111111111111111111111111111111111111111111111:2:1",
+         2, "--range"},
+        {"scan --hex 4 --values ,", 2, "','"},
+        {"scan --hex 4 --param k --values 1", 2, "'k'"},
+        {"scan --hex 4 --param eps --values -2 --kappa-tilde 0.1 --quiet", 2, "-2"},
+        /* 5 evaluations cannot reach |grad| < 1e-9: the points do not converge */
+        {"scan --hex 4 --values 10,40 --max-evals 5 --quiet", 1, "did not converge"},
+    };
+    run_table(rows, sizeof rows / sizeof rows[0]);
+}
+
 static void test_theory_grid(void **state)
 {
     (void)state;
@@ -361,7 +381,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_catalog_commands), cmocka_unit_test(test_saddle_path),
         cmocka_unit_test(test_other_commands),   cmocka_unit_test(test_more_commands),
-        cmocka_unit_test(test_theory_grid),
+        cmocka_unit_test(test_theory_grid),      cmocka_unit_test(test_scan_rows),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
