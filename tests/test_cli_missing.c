@@ -41,11 +41,11 @@ static const struct {
     {"search", "search --array 2,2 --hex 4 --train @"},
 };
 
-/* connect reads its catalog through the library's network reader and maps its I/O error to
- * exit 1 in src/cli/cmd_connect.c; until that file follows the convention its rows expect 1. */
+/* every command: a missing or unreadable input is bad input (docs/robustness.md) */
 static int expected_status(const char *cmd)
 {
-    return strcmp(cmd, "connect") == 0 ? 1 : 2;
+    (void)cmd;
+    return 2;
 }
 
 /* args with '@' replaced by path and '#' by the scratch directory */

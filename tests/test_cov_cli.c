@@ -107,7 +107,7 @@ static void test_catalog_commands(void **state)
         {"kinetics @/missing.h5 --T 0.1", 2, "missing.h5"},
         {"kinetics @/junk.h5 --T 0.1", 2, "junk.h5"},
         {"kinetics @/state.h5 --T 0.1", 2, "state.h5"},
-        {"connect @/missing.h5", 1, "missing.h5"},
+        {"connect @/missing.h5", 2, "missing.h5"},
         {"connect @/junk.h5", 2, "junk.h5"},
         {"connect @/state.h5", 2, "state.h5"},
         {"landscape @/cand.h5", 2, "--out"},

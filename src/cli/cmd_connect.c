@@ -1,10 +1,12 @@
 /* pucker connect: the saddles of the moves (single flips, pairs, rows) of every minimum of a
  * catalog, stored in the catalog's network (connect.h, network.h; docs/landscape.md "Networks"). */
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <stdio.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "cli.h"
@@ -128,6 +130,18 @@ int cmd_connect(int argc, char **argv)
     pk_err err = {0, ""};
     if (pk_move_parse_kinds(moves, &o.moves, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
+        return cli_progress_end(&pg, CLI_USAGE);
+    }
+    /* a catalog that cannot be read is bad input (exit 2, docs/robustness.md); an I/O error
+       once the network is being written is a failed run (exit 1) */
+    struct stat sb;
+    const char *why = NULL;
+    if (stat(path, &sb) != 0 || access(path, R_OK) != 0)
+        why = strerror(errno);
+    else if (S_ISDIR(sb.st_mode))
+        why = "is a directory";
+    if (why) {
+        cli_error(cmd, "cannot read the catalog '%s': %s", path, why);
         return cli_progress_end(&pg, CLI_USAGE);
     }
     if ((rc = cli_catalog_probe(cmd, path)) != CLI_OK)
