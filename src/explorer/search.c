@@ -13,13 +13,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
-#include "pucker/hessian.h"
+#include "explorer/search_internal.h"
 #include "pucker/ising.h"
-#include "pucker/observe.h"
-#include "pucker/supercell.h"
 #include "util/threads_internal.h"
+#include "util/util_internal.h"
 
 pk_search_opts pk_search_opts_default(void)
 {
@@ -115,205 +113,9 @@ pk_catalog_params pk_search_catalog_params(const pk_search_opts *o, pk_omega0_co
     return p;
 }
 
-/* -- small tools: random numbers, a string map, time -- */
-
-/* splitmix64 (Steele, Lea & Flood, OOPSLA 2014): a fixed, portable generator */
-static uint64_t rng_next(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
-}
-
-static double rng_uniform(uint64_t *s) /* [0, 1) with 53 random bits */
-{
-    return (double)(rng_next(s) >> 11) * (1.0 / 9007199254740992.0);
-}
-
-static size_t rng_below(uint64_t *s, size_t n) /* 0..n-1 (n >= 1); the bias is below 2^-40 */
-{
-    return (size_t)(rng_next(s) % (uint64_t)n);
-}
-
-/* Open-addressing map from owned strings to size_t values. */
-typedef struct {
-    char **keys;
-    size_t *vals;
-    size_t cap, n;
-} strmap;
-
-static uint64_t str_hash(const char *k)
-{
-    uint64_t h = 14695981039346656037ULL; /* FNV-1a 64 */
-    for (; *k; k++) {
-        h ^= (unsigned char)*k;
-        h *= 1099511628211ULL;
-    }
-    return h;
-}
-
-static void strmap_free(strmap *m)
-{
-    for (size_t i = 0; i < m->cap; i++)
-        free(m->keys[i]);
-    free(m->keys);
-    free(m->vals);
-    memset(m, 0, sizeof *m);
-}
-
-/* Value of k, or (size_t)-1. */
-static size_t strmap_get(const strmap *m, const char *k)
-{
-    if (!m->cap)
-        return (size_t)-1;
-    for (size_t i = str_hash(k) & (m->cap - 1);; i = (i + 1) & (m->cap - 1)) {
-        if (!m->keys[i])
-            return (size_t)-1;
-        if (strcmp(m->keys[i], k) == 0)
-            return m->vals[i];
-    }
-}
-
-/* Insert (k, v) unless k is present; PK_OK or PK_ENOMEM. */
-static int strmap_put(strmap *m, const char *k, size_t v)
-{
-    if (2 * (m->n + 1) > m->cap) {
-        size_t cap = m->cap ? 2 * m->cap : 64;
-        strmap g = {calloc(cap, sizeof(char *)), calloc(cap, sizeof(size_t)), cap, 0};
-        if (!g.keys || !g.vals) {
-            free(g.keys);
-            free(g.vals);
-            return PK_ENOMEM;
-        }
-        for (size_t i = 0; i < m->cap; i++)
-            if (m->keys[i]) {
-                size_t j = str_hash(m->keys[i]) & (cap - 1);
-                while (g.keys[j])
-                    j = (j + 1) & (cap - 1);
-                g.keys[j] = m->keys[i];
-                g.vals[j] = m->vals[i];
-                g.n++;
-            }
-        free(m->keys);
-        free(m->vals);
-        *m = g;
-    }
-    size_t i = str_hash(k) & (m->cap - 1);
-    for (; m->keys[i]; i = (i + 1) & (m->cap - 1))
-        if (strcmp(m->keys[i], k) == 0)
-            return PK_OK;
-    if (!(m->keys[i] = strdup(k)))
-        return PK_ENOMEM;
-    m->vals[i] = v;
-    m->n++;
-    return PK_OK;
-}
-
-static double wall(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-/* -- the search object -- */
-
-/* Where a relaxation ended (for every start relaxed or replayed). */
-typedef struct {
-    int usable;         /* converged, proved a minimum */
-    double energy;      /* of the cell */
-    signed char *final; /* N signs (usable only) */
-    char *final_key;    /* (usable only) */
-} outcome;
-
-/* A proposal kind, for messages and the statistics. */
-enum {
-    P_START,
-    P_NAMED,
-    P_SINGLE,
-    P_ROW,
-    P_BLOCK,
-    P_MODEL_MC,
-    P_MODEL_TOP,
-    P_MODEL_ANNEAL,
-    P_N_KINDS
-};
+/* A proposal kind's name, for messages (the P_* of search_internal.h). */
 static const char *const kind_names[P_N_KINDS] = {"start", "named",    "flip",      "row",
                                                   "block", "model-mc", "model-top", "model-anneal"};
-
-/* One relaxation slot of a worker thread: objects made once. */
-typedef struct {
-    pk_relaxer *relaxer;
-    pk_hessian *hessian;
-    pk_ws_cells *ws;
-} worker;
-
-/* One relaxation to do: the start and everything the catalog record points to. */
-typedef struct {
-    const signed char *spins; /* the start (borrowed from the proposal) */
-    const char *start_key;
-    pk_catalog_record rec;
-    char *initial, *final, *final_key, message[256];
-    double *x, *heights, *imp_stretch, *imp_bend;
-    signed char *s1;
-    int failed_setup; /* out of memory before a record could be made */
-} job;
-
-/* One term of a site's model energy: J times the product of the spins at the offsets. */
-typedef struct {
-    double j;
-    int n_off;
-    long off[PK_CLUSTER_MAX_BODY - 1][2];
-} mterm;
-
-struct pk_search {
-    pk_search_opts o;
-    char *start_text;
-    pk_catalog *cat;
-    pk_model *model;
-    pk_superlattice sl;
-    pk_hnf h;
-    size_t n;        /* impurities of the cell */
-    size_t key_cap;  /* pk_pattern_key_cap(n) */
-    worker *workers; /* o.n_threads */
-    uint64_t rng;
-    /* starts relaxed (or replayed): canonical key of the start -> outcome index */
-    strmap started;
-    outcome *outs;
-    size_t n_outs, cap_outs;
-    strmap replay; /* start key -> catalog record (resume) */
-    /* distinct proved minima (and training data) for the model */
-    strmap minima_seen;
-    char **min_key;
-    double *min_e;       /* energy per impurity for the fit (the training value if a training
-                            state) */
-    double *min_e_found; /* as the search relaxed it */
-    int *min_train;      /* 1: training datum, not found by the search */
-    size_t n_min, cap_min, n_usable_at_fit;
-    /* the model */
-    pk_cluster_set *cs;
-    pk_cluster_fit fit;
-    int has_fit, has_terms;
-    mterm *terms;
-    size_t n_terms;
-    /* pending model proposals (spins, N each) */
-    signed char *queue;
-    int *queue_kind;
-    size_t n_queue, cap_queue;
-    /* the current state */
-    signed char *cur;
-    char *cur_key;
-    double cur_e;
-    /* the best */
-    int has_best;
-    double best_e;
-    char *best_pattern, *best_key, best_name[48];
-    size_t best_at;
-    double best_seconds;
-    pk_search_stats st;
-    double t0;
-};
 
 static void job_free(job *j)
 {
@@ -344,9 +146,9 @@ void pk_search_destroy(pk_search *s)
         free(s->outs[i].final_key);
     }
     free(s->outs);
-    strmap_free(&s->started);
-    strmap_free(&s->replay);
-    strmap_free(&s->minima_seen);
+    srch_map_free(&s->started);
+    srch_map_free(&s->replay);
+    srch_map_free(&s->minima_seen);
     for (size_t i = 0; i < s->n_min; i++)
         free(s->min_key[i]);
     free(s->min_key);
@@ -365,8 +167,6 @@ void pk_search_destroy(pk_search *s)
     pk_model_destroy(s->model);
     free(s);
 }
-
-static int queue_push(pk_search *s, const signed char *sp, int kind);
 
 pk_search *pk_search_create(const pk_search_opts *o, pk_catalog *cat, pk_err *err)
 {
@@ -425,7 +225,7 @@ pk_search *pk_search_create(const pk_search_opts *o, pk_catalog *cat, pk_err *er
         for (size_t i = 0; i < pk_spins_n_states(o->lattice); i++)
             if (pk_spins_state_fill(s->model, pk_spins_state(o->lattice, i), sp, NULL, NULL) ==
                     PK_OK &&
-                queue_push(s, sp, P_NAMED) != PK_OK) {
+                srch_queue_push(s, sp, P_NAMED) != PK_OK) {
                 free(sp);
                 goto oom;
             }
@@ -440,328 +240,6 @@ oom:
 fail:
     pk_search_destroy(s);
     return NULL;
-}
-
-/* -- minima and the model -- */
-
-/* Record a distinct minimum (training or found); PK_OK or PK_ENOMEM. */
-static int add_minimum(pk_search *s, const char *key, double e, int train)
-{
-    size_t i = strmap_get(&s->minima_seen, key);
-    if (i != (size_t)-1) {
-        if (s->min_train[i] && !train) { /* a training state found by the search itself: the
-                                              fit keeps the training energy, the list shows the
-                                              search's own */
-            s->min_train[i] = 0;
-            s->min_e_found[i] = e;
-            s->st.n_minima++;
-        }
-        return PK_OK;
-    }
-    if (s->n_min == s->cap_min) {
-        size_t cap = s->cap_min ? 2 * s->cap_min : 64;
-        char **k = realloc(s->min_key, cap * sizeof *k);
-        if (!k)
-            return PK_ENOMEM;
-        s->min_key = k;
-        double *ee = realloc(s->min_e, cap * sizeof *ee);
-        if (!ee)
-            return PK_ENOMEM;
-        s->min_e = ee;
-        int *tr = realloc(s->min_train, cap * sizeof *tr);
-        if (!tr)
-            return PK_ENOMEM;
-        s->min_train = tr;
-        double *ef = realloc(s->min_e_found, cap * sizeof *ef);
-        if (!ef)
-            return PK_ENOMEM;
-        s->min_e_found = ef;
-        s->cap_min = cap;
-    }
-    if (!(s->min_key[s->n_min] = strdup(key)))
-        return PK_ENOMEM;
-    if (strmap_put(&s->minima_seen, key, s->n_min) != PK_OK) {
-        free(s->min_key[s->n_min]);
-        return PK_ENOMEM;
-    }
-    s->min_e[s->n_min] = e;
-    s->min_e_found[s->n_min] = e;
-    s->min_train[s->n_min] = train;
-    s->n_min++;
-    if (!train)
-        s->st.n_minima++;
-    return PK_OK;
-}
-
-int pk_search_add_training(pk_search *s, const char *key, double e_per_impurity, pk_err *err)
-{
-    if (!isfinite(e_per_impurity))
-        return pk_err_set(err, PK_EINVAL, "training energy of %.60s is not finite", key);
-    if (!s->cs)
-        return PK_OK; /* no model: nothing to train */
-    double f[PK_CLUSTER_MAX_ORBITS];
-    int flat = 0;
-    if (pk_cluster_features_key(s->cs, key, f, &flat, err) != PK_OK)
-        return PK_EINVAL;
-    if (flat)
-        return PK_OK;
-    return add_minimum(s, key, e_per_impurity, 1) == PK_OK
-               ? PK_OK
-               : pk_err_set(err, PK_ENOMEM, "out of memory adding training data");
-}
-
-/* Site (u, v) of impurity i of the cell and the index of (u, v) + d. */
-static size_t site_plus(pk_hnf h, size_t i, long du, long dv)
-{
-    long u = (long)i / h.r, v = (long)i % h.r;
-    return pk_hnf_index(h, u + du, v + dv);
-}
-
-/* The per-site terms of the fitted model: for each selected orbit, each image c and each point
- * x_k of c, the offsets x_j - x_k of the other points. A flip of site q changes the cell's model
- * energy by -2 s_q sum_terms J prod_j s(q + off_j). PK_OK, PK_ENOMEM. */
-static int build_terms(pk_search *s)
-{
-    free(s->terms);
-    s->terms = NULL;
-    s->n_terms = 0;
-    size_t cap = 0;
-    for (size_t k = 0; k < s->fit.n_selected; k++) {
-        const pk_cluster_orbit *orb = pk_cluster_set_orbit(s->cs, s->fit.orbit[k]);
-        cap += orb->multiplicity * orb->n_body;
-    }
-    s->terms = calloc(cap + 1, sizeof *s->terms);
-    if (!s->terms)
-        return PK_ENOMEM;
-    for (size_t k = 0; k < s->fit.n_selected; k++) {
-        const pk_cluster_orbit *orb = pk_cluster_set_orbit(s->cs, s->fit.orbit[k]);
-        size_t nm = orb->multiplicity;
-        long(*pts)[PK_CLUSTER_MAX_BODY][2] = malloc((nm + 1) * sizeof *pts);
-        if (!pts)
-            return PK_ENOMEM;
-        nm = pk_cluster_set_members(s->cs, s->fit.orbit[k], pts, nm);
-        for (size_t c = 0; c < nm; c++)
-            for (size_t a = 0; a < orb->n_body; a++) {
-                mterm *t = &s->terms[s->n_terms++];
-                t->j = s->fit.eci[k];
-                for (size_t b = 0; b < orb->n_body; b++)
-                    if (b != a) {
-                        t->off[t->n_off][0] = pts[c][b][0] - pts[c][a][0];
-                        t->off[t->n_off][1] = pts[c][b][1] - pts[c][a][1];
-                        t->n_off++;
-                    }
-            }
-        free(pts);
-    }
-    return PK_OK;
-}
-
-/* Change of the model's cell energy when site q of sp flips. */
-static double model_delta(const pk_search *s, const signed char *sp, size_t q)
-{
-    double sum = 0.0;
-    for (size_t t = 0; t < s->n_terms; t++) {
-        const mterm *m = &s->terms[t];
-        double p = m->j;
-        for (int k = 0; k < m->n_off; k++)
-            p *= sp[site_plus(s->h, q, m->off[k][0], m->off[k][1])];
-        sum += p;
-    }
-    return -2.0 * sp[q] * sum;
-}
-
-/* Queue a model proposal (copied); PK_OK or PK_ENOMEM. */
-static int queue_push(pk_search *s, const signed char *sp, int kind)
-{
-    if (s->n_queue == s->cap_queue) {
-        size_t cap = s->cap_queue ? 2 * s->cap_queue : 16;
-        signed char *q = realloc(s->queue, cap * s->n);
-        if (!q)
-            return PK_ENOMEM;
-        s->queue = q;
-        int *k = realloc(s->queue_kind, cap * sizeof *k);
-        if (!k)
-            return PK_ENOMEM;
-        s->queue_kind = k;
-        s->cap_queue = cap;
-    }
-    memcpy(s->queue + s->n_queue * s->n, sp, s->n);
-    s->queue_kind[s->n_queue++] = kind;
-    return PK_OK;
-}
-
-/* Fit the model to the usable minima when enough new ones accrued, and queue its proposals: its
- * lowest periodic patterns (<= 12 sites) that fit the cell and its annealed state on the cell. A
- * fit that the data do not determine is skipped (the search goes on without it). */
-static int maybe_refit(pk_search *s)
-{
-    if (!s->cs || s->n_min < s->o.model_min ||
-        (s->has_fit && s->n_min < s->n_usable_at_fit + s->o.refit_every))
-        return PK_OK;
-    size_t no = pk_cluster_set_n_orbits(s->cs), nd = s->n_min;
-    double *f = malloc((nd * no + 1) * sizeof *f), *e = malloc((nd + 1) * sizeof *e);
-    if (!f || !e) {
-        free(f);
-        free(e);
-        return PK_ENOMEM;
-    }
-    size_t m = 0;
-    for (size_t i = 0; i < nd; i++) {
-        int flat = 0;
-        if (pk_cluster_features_key(s->cs, s->min_key[i], &f[m * no], &flat, NULL) == PK_OK &&
-            !flat)
-            e[m++] = s->min_e[i];
-    }
-    s->n_usable_at_fit = s->n_min;
-    pk_cluster_fit_opts fo = pk_cluster_fit_opts_default();
-    fo.select = 1;
-    pk_cluster_fit fit;
-    int rc = pk_cluster_fit_run(m, no, f, e, NULL, &fo, &fit, NULL);
-    free(f);
-    free(e);
-    if (rc != PK_OK)
-        return rc == PK_ENOMEM ? PK_ENOMEM : PK_OK;
-    s->fit = fit;
-    s->has_fit = 1;
-    s->st.n_fits++;
-    s->st.model_cv_rmse = fit.cv_rmse;
-    /* the selected clusters must fit the cell for the site terms and the anneal */
-    double e_cell;
-    s->has_terms = pk_cluster_energy(s->cs, &s->fit, s->h, s->cur, &e_cell, NULL) == PK_OK;
-    if (s->has_terms && build_terms(s) != PK_OK)
-        return PK_ENOMEM;
-    if (s->o.model_top > 0) {
-        size_t want = 4 * s->o.model_top;
-        pk_ising_prediction *pred = calloc(want, sizeof *pred);
-        signed char *sp = malloc(s->n + 1), *ps = malloc(PK_ENUM_MAX_SITES + 1);
-        if (!pred || !sp || !ps) {
-            free(pred);
-            free(sp);
-            free(ps);
-            return PK_ENOMEM;
-        }
-        size_t max_sites = s->n < 12 ? s->n : 12;
-        long np = pk_cluster_ground_states(s->cs, &s->fit, max_sites, pred, want, NULL);
-        size_t queued = 0;
-        for (long i = 0; i < np && queued < s->o.model_top; i++) {
-            pk_hnf ph;
-            if (pk_pattern_parse_key(pred[i].key, &ph, ps, PK_ENUM_MAX_SITES, NULL) != PK_OK)
-                continue;
-            if (pk_pattern_lay(ph, ps, s->h, s->sl.ops, s->sl.n_ops, sp) < 0)
-                continue;
-            if (queue_push(s, sp, P_MODEL_TOP) != PK_OK) {
-                rc = PK_ENOMEM;
-                break;
-            }
-            queued++;
-        }
-        if (rc == PK_OK && s->has_terms) {
-            pk_cluster_anneal_opts ao = pk_cluster_anneal_opts_default();
-            ao.seed = (unsigned long)(rng_next(&s->rng) >> 1);
-            double ea;
-            if (pk_cluster_anneal(s->cs, &s->fit, s->h, &ao, sp, &ea, NULL) == PK_OK &&
-                queue_push(s, sp, P_MODEL_ANNEAL) != PK_OK)
-                rc = PK_ENOMEM;
-        }
-        free(pred);
-        free(sp);
-        free(ps);
-    }
-    return rc;
-}
-
-/* -- proposals -- */
-
-static const long tri_nn[3][2] = {{1, 0}, {0, 1}, {-1, 1}};
-static const long sq_nn[2][2] = {{1, 0}, {0, 1}};
-
-static size_t n_dirs(const pk_search *s)
-{
-    return s->sl.kind == PK_LATTICE_TRI ? 3 : 2;
-}
-
-static const long *dir(const pk_search *s, size_t k)
-{
-    return s->sl.kind == PK_LATTICE_TRI ? tri_nn[k] : sq_nn[k];
-}
-
-/* Metropolis on the fitted model from sp at a temperature drawn around the mean |flip change|,
- * a few sweeps, then a zero-temperature quench to a local minimum of the model. */
-static void model_mc(pk_search *s, signed char *sp)
-{
-    double scale = 0.0;
-    for (size_t q = 0; q < s->n; q++)
-        scale += fabs(model_delta(s, sp, q));
-    scale /= (double)s->n;
-    double t = (0.2 + 0.8 * rng_uniform(&s->rng)) * scale;
-    size_t sweeps = 1 + rng_below(&s->rng, 3);
-    for (size_t k = 0; k < sweeps * s->n; k++) {
-        size_t q = rng_below(&s->rng, s->n);
-        double d = model_delta(s, sp, q);
-        if (d <= 0.0 || (t > 0.0 && rng_uniform(&s->rng) < exp(-d / t)))
-            sp[q] = (signed char)-sp[q];
-    }
-    for (int pass = 0, changed = 1; changed && pass < 100; pass++) {
-        changed = 0;
-        for (size_t q = 0; q < s->n; q++)
-            if (model_delta(s, sp, q) < -1e-14 * (scale > 0 ? scale : 1.0)) {
-                sp[q] = (signed char)-sp[q];
-                changed = 1;
-            }
-    }
-}
-
-/* A new proposal from the current state into sp; returns its kind. */
-static int propose(pk_search *s, signed char *sp)
-{
-    if (s->n_queue > 0) { /* model proposals first, oldest first */
-        memcpy(sp, s->queue, s->n);
-        int kind = s->queue_kind[0];
-        memmove(s->queue, s->queue + s->n, (s->n_queue - 1) * s->n);
-        memmove(s->queue_kind, s->queue_kind + 1, (s->n_queue - 1) * sizeof *s->queue_kind);
-        s->n_queue--;
-        return kind;
-    }
-    memcpy(sp, s->cur, s->n);
-    double u = rng_uniform(&s->rng);
-    int with_model = s->has_fit && s->has_terms;
-    /* the mix: single flips, domain-wall moves along a row, flipped blocks, and with a model
-       Metropolis on it (a third of the proposals) */
-    int kind = with_model ? (u < 0.25   ? P_SINGLE
-                             : u < 0.5  ? P_ROW
-                             : u < 0.65 ? P_BLOCK
-                                        : P_MODEL_MC)
-                          : (u < 0.4    ? P_SINGLE
-                             : u < 0.75 ? P_ROW
-                                        : P_BLOCK);
-    size_t q = rng_below(&s->rng, s->n);
-    switch (kind) {
-    case P_SINGLE:
-        sp[q] = (signed char)-sp[q];
-        break;
-    case P_ROW: { /* flip a segment of 2 .. L sites of the closed row through q */
-        const long *d = dir(s, rng_below(&s->rng, n_dirs(s)));
-        size_t len = 1;
-        for (size_t i = site_plus(s->h, q, d[0], d[1]); i != q && len <= s->n; len++)
-            i = site_plus(s->h, i, d[0], d[1]);
-        size_t L = len < 2 ? 1 : 2 + rng_below(&s->rng, len - 1);
-        for (size_t k = 0, i = q; k < L; k++, i = site_plus(s->h, i, d[0], d[1]))
-            sp[i] = (signed char)-s->cur[i];
-        break;
-    }
-    case P_BLOCK: /* q and its nearest neighbours */
-        sp[q] = (signed char)-s->cur[q];
-        for (size_t k = 0; k < n_dirs(s); k++)
-            for (int sg = -1; sg <= 1; sg += 2) {
-                size_t i = site_plus(s->h, q, sg * dir(s, k)[0], sg * dir(s, k)[1]);
-                sp[i] = (signed char)-s->cur[i];
-            }
-        break;
-    default:
-        model_mc(s, sp);
-        break;
-    }
-    return kind;
 }
 
 /* -- relaxing -- */
@@ -913,14 +391,14 @@ static int add_outcome(pk_search *s, const char *start, int usable, double energ
         }
         memcpy(o->final, final, s->n);
     }
-    if (strmap_put(&s->started, start, s->n_outs) != PK_OK) {
+    if (srch_map_put(&s->started, start, s->n_outs) != PK_OK) {
         free(o->final);
         free(o->final_key);
         return PK_ENOMEM;
     }
     s->n_outs++;
     if (usable) {
-        if (add_minimum(s, final_key, energy / (double)s->n, 0) != PK_OK)
+        if (srch_add_minimum(s, final_key, energy / (double)s->n, 0) != PK_OK)
             return PK_ENOMEM;
         if (!s->has_best || energy < s->best_e) {
             s->has_best = 1;
@@ -930,7 +408,7 @@ static int add_outcome(pk_search *s, const char *start, int usable, double energ
             const char *nm = pk_ising_state_name(s->sl.kind, s->sl.n, s->sl.m, final_key);
             snprintf(s->best_name, sizeof s->best_name, "%s", nm ? nm : "");
             s->best_at = s->st.n_relaxations;
-            s->best_seconds = wall() - s->t0;
+            s->best_seconds = pk_clock_seconds() - s->t0;
         }
     }
     return PK_OK;
@@ -946,7 +424,7 @@ static int load_replay(pk_search *s, pk_err *err)
         pk_catalog_entry en;
         if (pk_catalog_get_record(s->cat, i, &en, err) != PK_OK)
             return err ? err->code : PK_EINVAL;
-        if (strmap_put(&s->replay, en.start_key, i) != PK_OK)
+        if (srch_map_put(&s->replay, en.start_key, i) != PK_OK)
             return pk_err_set(err, PK_ENOMEM, "out of memory reading the catalog");
     }
     return PK_OK;
@@ -988,7 +466,7 @@ typedef struct {
 
 int pk_search_run(pk_search *s, pk_err *err)
 {
-    s->t0 = wall();
+    s->t0 = pk_clock_seconds();
     int rc = load_replay(s, err);
     if (rc != PK_OK)
         return rc;
@@ -1020,7 +498,7 @@ int pk_search_run(pk_search *s, pk_err *err)
                     memcpy(p->spins, s->cur, n);
                     p->kind = P_START;
                 } else
-                    p->kind = propose(s, p->spins);
+                    p->kind = srch_propose(s, p->spins);
                 rc = pk_pattern_canonical(&s->sl, s->h, p->spins, NULL, NULL, p->key, s->key_cap,
                                           err);
                 if (rc != PK_OK || first || strcmp(p->key, s->cur_key) != 0 || tries >= 20)
@@ -1029,7 +507,7 @@ int pk_search_run(pk_search *s, pk_err *err)
             if (rc != PK_OK)
                 break;
             s->st.n_proposals++;
-            size_t o = strmap_get(&s->started, p->key);
+            size_t o = srch_map_get(&s->started, p->key);
             int dup = 0;
             for (size_t c = 0; c < b && !dup; c++)
                 dup = strcmp(props[c].key, p->key) == 0 && props[c].out == (size_t)-1 &&
@@ -1041,7 +519,7 @@ int pk_search_run(pk_search *s, pk_err *err)
                     p->i_job = -2;
                 continue;
             }
-            size_t r = strmap_get(&s->replay, p->key);
+            size_t r = srch_map_get(&s->replay, p->key);
             if (s->st.n_relaxations + n_jobs >= s->o.budget)
                 continue; /* budget spent: dropped */
             if (r != (size_t)-1) {
@@ -1095,7 +573,7 @@ int pk_search_run(pk_search *s, pk_err *err)
         for (size_t b = 0; b < nb; b++) {
             proposal *p = &props[b];
             if (p->i_job == -2)
-                p->out = strmap_get(&s->started, p->key);
+                p->out = srch_map_get(&s->started, p->key);
             else if (p->i_job >= 0)
                 any_new = 1;
             if (p->out == (size_t)-1)
@@ -1124,7 +602,7 @@ int pk_search_run(pk_search *s, pk_err *err)
                           s->has_best ? s->best_e / (double)n : NAN, what, s->o.progress_data);
         }
         first = 0;
-        if ((rc = maybe_refit(s)) != PK_OK) {
+        if ((rc = srch_maybe_refit(s)) != PK_OK) {
             pk_err_set(err, PK_ENOMEM, "out of memory fitting the model");
             break;
         }
@@ -1141,7 +619,7 @@ int pk_search_run(pk_search *s, pk_err *err)
     free(props);
     free(jobs);
     free(what);
-    s->st.seconds += wall() - s->t0;
+    s->st.seconds += pk_clock_seconds() - s->t0;
     return rc;
 }
 
