@@ -457,6 +457,39 @@ static int worker(const pk_explore_opts *o, const pk_work_item *items, size_t n_
 
 /* -- rank 0: hand out, collect, commit in order -- */
 
+/* Wait for one message with `tag` from any worker, grow *msg (*cap bytes) to hold it and receive
+ * it: *count bytes from rank *source. Open MPI's blocking probe spins on a core, which the
+ * workers need (ranks share the cores); runs take 0.1-10 s, so a 1 ms poll costs nothing.
+ * PK_OK, or PK_ENOMEM when the message cannot even be received: then the job is ended (the
+ * catalog holds what was committed). */
+static int recv_result(const pk_dist_info *info, int tag, unsigned char **msg, size_t *cap,
+                       int *count, int *source, pk_err *err)
+{
+    MPI_Status ms;
+    int arrived = 0;
+    while (1) {
+        MPI_Iprobe(MPI_ANY_SOURCE, tag, MPI_COMM_WORLD, &arrived, &ms);
+        if (arrived)
+            break;
+        struct timespec ts = {0, 1000000};
+        nanosleep(&ts, NULL);
+    }
+    MPI_Get_count(&ms, MPI_BYTE, count);
+    if ((size_t)*count > *cap) {
+        unsigned char *q = realloc(*msg, (size_t)*count);
+        if (!q) {
+            pk_err_set(err, PK_ENOMEM, "out of memory receiving a result");
+            pk_dist_abort(info, 1);
+            return PK_ENOMEM;
+        }
+        *msg = q;
+        *cap = (size_t)*count;
+    }
+    MPI_Recv(*msg, *count, MPI_BYTE, ms.MPI_SOURCE, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    *source = ms.MPI_SOURCE;
+    return PK_OK;
+}
+
 static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_work_item *items,
                   size_t n_items, pk_catalog *cat, pk_explore_stats *st, pk_err *err)
 {
@@ -509,39 +542,19 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
             break;
         if (outstanding == 0 && !failed && next < n_runs && next < commit + window)
             continue;
-        /* wait for one result: Open MPI's blocking probe spins on a core, which the workers
-           need (ranks share the cores); runs take 0.1-10 s, so a 1 ms poll costs nothing */
-        MPI_Status ms;
-        int count = 0, arrived = 0;
-        while (1) {
-            MPI_Iprobe(MPI_ANY_SOURCE, TAG_RESULT, MPI_COMM_WORLD, &arrived, &ms);
-            if (arrived)
-                break;
-            struct timespec ts = {0, 1000000};
-            nanosleep(&ts, NULL);
+        /* wait for one result */
+        int count = 0, source = 0;
+        if (recv_result(info, TAG_RESULT, &msg, &msg_cap, &count, &source, err) != PK_OK) {
+            rc = PK_ENOMEM;
+            break;
         }
-        MPI_Get_count(&ms, MPI_BYTE, &count);
-        if ((size_t)count > msg_cap) {
-            unsigned char *q = realloc(msg, (size_t)count);
-            if (!q) {
-                /* cannot even receive: end the job; the catalog holds what was committed */
-                pk_err_set(err, PK_ENOMEM, "out of memory receiving a result");
-                pk_dist_abort(info, 1);
-                rc = PK_ENOMEM;
-                break;
-            }
-            msg = q;
-            msg_cap = (size_t)count;
-        }
-        MPI_Recv(msg, count, MPI_BYTE, ms.MPI_SOURCE, TAG_RESULT, MPI_COMM_WORLD,
-                 MPI_STATUS_IGNORE);
         outstanding--;
-        idle[ms.MPI_SOURCE]++;
+        idle[source]++;
         rbuf b = {msg, (size_t)count, 0, 0};
         int64_t i = get_i64(&b);
         if (b.bad || i < 0 || (uint64_t)i >= next || slots[i].ready) {
             if (!failed)
-                rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result", ms.MPI_SOURCE);
+                rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result", source);
             failed = 1;
             continue;
         }
@@ -551,8 +564,8 @@ static int writer(const pk_dist_info *info, const pk_explore_opts *o, const pk_w
         int urc = unpack(o, &items[run_item[i]], &b, &slots[i]);
         st->writer_seconds += pk_clock_seconds() - t0;
         if (urc != 0) {
-            rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result for run %lld",
-                            ms.MPI_SOURCE, (long long)i);
+            rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result for run %lld", source,
+                            (long long)i);
             failed = 1;
             continue;
         }
@@ -717,31 +730,13 @@ static int cwriter(const pk_dist_info *info, pk_connect_job *job, const size_t *
             break;
         if (outstanding == 0)
             continue;
-        MPI_Status ms;
-        int arrived = 0, count = 0;
-        while (!arrived) {
-            MPI_Iprobe(MPI_ANY_SOURCE, TAG_CRESULT, MPI_COMM_WORLD, &arrived, &ms);
-            if (!arrived) {
-                struct timespec ts = {0, 1000000};
-                nanosleep(&ts, NULL);
-            }
+        int count = 0, source = 0;
+        if (recv_result(info, TAG_CRESULT, &msg, &msg_cap, &count, &source, err) != PK_OK) {
+            rc = PK_ENOMEM;
+            break;
         }
-        MPI_Get_count(&ms, MPI_BYTE, &count);
-        if ((size_t)count > msg_cap) {
-            unsigned char *q = realloc(msg, (size_t)count);
-            if (!q) {
-                pk_err_set(err, PK_ENOMEM, "out of memory receiving a result");
-                pk_dist_abort(info, 1);
-                rc = PK_ENOMEM;
-                break;
-            }
-            msg = q;
-            msg_cap = (size_t)count;
-        }
-        MPI_Recv(msg, count, MPI_BYTE, ms.MPI_SOURCE, TAG_CRESULT, MPI_COMM_WORLD,
-                 MPI_STATUS_IGNORE);
         outstanding--;
-        busy[ms.MPI_SOURCE] = 0;
+        busy[source] = 0;
         if (failed)
             continue;
         rbuf b = {msg, (size_t)count, 0, 0};
@@ -751,7 +746,7 @@ static int cwriter(const pk_dist_info *info, pk_connect_job *job, const size_t *
         while (k < next && (int64_t)pending[k] != item)
             k++;
         if (b.bad || k >= next || ready[k] || cunpack(&b, job, pending[k], &slots[k]) != 0) {
-            rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result", ms.MPI_SOURCE);
+            rc = pk_err_set(err, PK_EIO, "rank %d sent a damaged result", source);
             failed = 1;
             continue;
         }
