@@ -1,6 +1,6 @@
 /* The library's internal utilities (src/util/util_internal.h, src/util/threads_internal.h): gcd,
- * cross product, the random number generator, enum <-> name tables, and the thread controls
- * that must give the caller's settings back. */
+ * cross product, the random number generator, enum <-> name tables, array growth, and the thread
+ * controls that must give the caller's settings back. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -105,6 +105,34 @@ static void test_names(void **state)
 }
 
 /* each setter returns the previous value, so that a caller can give it back */
+/* pk_grow: no reallocation while there is room, the first capacity from empty, doubling after,
+ * the elements kept, and NULL (the array and its capacity untouched) when the size overflows. */
+static void test_grow(void **state)
+{
+    (void)state;
+    size_t cap = 0, n = 0;
+    long *a = NULL;
+    for (long v = 0; v < 100; v++) {
+        size_t cap0 = cap;
+        long *q = pk_grow(a, n, &cap, sizeof *a, 4);
+        assert_non_null(q);
+        if (n < cap0) {
+            assert_ptr_equal(q, a); /* room left: the same array */
+            assert_int_equal(cap, cap0);
+        } else
+            assert_int_equal(cap, cap0 ? 2 * cap0 : 4); /* 4, 8, 16, ... */
+        a = q;
+        a[n++] = 3 * v;
+    }
+    assert_int_equal(cap, 128); /* 100 elements from 4 by doubling */
+    for (size_t i = 0; i < n; i++)
+        assert_int_equal(a[i], 3 * (long)i);
+    size_t big = SIZE_MAX / 16 + 1; /* twice that many 8-byte elements overflow size_t */
+    assert_null(pk_grow(a, big, &big, sizeof *a, 4));
+    assert_int_equal(big, SIZE_MAX / 16 + 1);
+    free(a);
+}
+
 static void test_threads(void **state)
 {
     (void)state;
@@ -167,9 +195,13 @@ static void test_explore_restores_blas(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_gcd),     cmocka_unit_test(test_cross),
-        cmocka_unit_test(test_rng),     cmocka_unit_test(test_names),
-        cmocka_unit_test(test_threads), cmocka_unit_test(test_explore_restores_blas),
+        cmocka_unit_test(test_gcd),
+        cmocka_unit_test(test_cross),
+        cmocka_unit_test(test_rng),
+        cmocka_unit_test(test_names),
+        cmocka_unit_test(test_grow),
+        cmocka_unit_test(test_threads),
+        cmocka_unit_test(test_explore_restores_blas),
     };
     return cmocka_run_group_tests_name("util", tests, NULL, NULL);
 }

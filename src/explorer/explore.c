@@ -36,24 +36,34 @@ pk_explore_opts pk_explore_opts_default(void)
     return o;
 }
 
-pk_catalog_params pk_explore_catalog_params(const pk_explore_opts *o, const char *run_kind,
-                                            const char *settings, pk_omega0_conv omega0)
+pk_catalog_params pk_explore_array_params(const char *run_kind, pk_lattice_kind lattice,
+                                          long array_n, long array_m, const pk_params *params,
+                                          const pk_relax_opts *relax, double dz, unsigned long seed,
+                                          pk_omega0_conv omega0)
 {
     pk_catalog_params p = pk_catalog_params_default();
     snprintf(p.run_kind, sizeof p.run_kind, "%s", run_kind);
-    p.lattice = o->lattice;
+    p.lattice = lattice;
     p.imp_kind = PK_IMP_ARRAY;
-    p.array_n = o->array_n;
-    p.array_m = o->array_m;
-    p.eps = o->params.eps;
-    p.k = o->params.k;
-    p.kappa_tilde = o->params.kappa_tilde;
-    p.gamma = pk_gamma_of(o->lattice, o->params.eps, o->params.k, o->params.kappa_tilde, omega0);
+    p.array_n = array_n;
+    p.array_m = array_m;
+    p.eps = params->eps;
+    p.k = params->k;
+    p.kappa_tilde = params->kappa_tilde;
+    p.gamma = pk_gamma_of(lattice, params->eps, params->k, params->kappa_tilde, omega0);
     p.omega0 = omega0;
-    p.grad_tol = o->relax.grad_tol;
-    p.max_evals = o->relax.max_evals;
-    p.dz = o->dz;
-    p.seed = o->seed;
+    p.grad_tol = relax->grad_tol;
+    p.max_evals = relax->max_evals;
+    p.dz = dz;
+    p.seed = seed;
+    return p;
+}
+
+pk_catalog_params pk_explore_catalog_params(const pk_explore_opts *o, const char *run_kind,
+                                            const char *settings, pk_omega0_conv omega0)
+{
+    pk_catalog_params p = pk_explore_array_params(run_kind, o->lattice, o->array_n, o->array_m,
+                                                  &o->params, &o->relax, o->dz, o->seed, omega0);
     snprintf(p.methods, sizeof p.methods, "%s",
              o->methods == (PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS) ? "fire,lbfgs"
              : o->methods == PK_EXPLORE_LBFGS                   ? "lbfgs"

@@ -18,6 +18,15 @@ typedef struct {
     int flipped;
 } run_result;
 
+/* The catalog parameters of a run over the (array_n, array_m) array (enumerate, candidates,
+ * search): run kind, lattice, the model's parameters, gamma in the omega0 convention, the
+ * relaxation's tolerance and budget, dz and seed. Methods and settings are left at their
+ * defaults for the caller. */
+pk_catalog_params pk_explore_array_params(const char *run_kind, pk_lattice_kind lattice,
+                                          long array_n, long array_m, const pk_params *params,
+                                          const pk_relax_opts *relax, double dz, unsigned long seed,
+                                          pk_omega0_conv omega0);
+
 /* Free what r holds and zero it. */
 void pk_explore_result_free(run_result *r);
 

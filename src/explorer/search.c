@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "explorer/explore_internal.h"
 #include "explorer/search_internal.h"
 #include "pucker/ising.h"
 #include "util/threads_internal.h"
@@ -88,21 +89,8 @@ int pk_search_opts_check(const pk_search_opts *o, pk_err *err)
 
 pk_catalog_params pk_search_catalog_params(const pk_search_opts *o, pk_omega0_conv omega0)
 {
-    pk_catalog_params p = pk_catalog_params_default();
-    snprintf(p.run_kind, sizeof p.run_kind, "search");
-    p.lattice = o->lattice;
-    p.imp_kind = PK_IMP_ARRAY;
-    p.array_n = o->array_n;
-    p.array_m = o->array_m;
-    p.eps = o->params.eps;
-    p.k = o->params.k;
-    p.kappa_tilde = o->params.kappa_tilde;
-    p.gamma = pk_gamma_of(o->lattice, o->params.eps, o->params.k, o->params.kappa_tilde, omega0);
-    p.omega0 = omega0;
-    p.grad_tol = o->relax.grad_tol;
-    p.max_evals = o->relax.max_evals;
-    p.dz = o->dz;
-    p.seed = o->seed;
+    pk_catalog_params p = pk_explore_array_params("search", o->lattice, o->array_n, o->array_m,
+                                                  &o->params, &o->relax, o->dz, o->seed, omega0);
     snprintf(p.methods, sizeof p.methods, "%s", pk_method_name(o->relax.method));
     snprintf(p.settings, sizeof p.settings,
              "cell=%ld,%ld,%ld,%ld T=%.9g batch=%zu model=%d pairs=%g quads=%g min=%zu "
@@ -369,14 +357,10 @@ static void run_jobs(pk_search *s, job *jobs, size_t n)
 static int add_outcome(pk_search *s, const char *start, int usable, double energy,
                        const signed char *final, const char *final_key)
 {
-    if (s->n_outs == s->cap_outs) {
-        size_t cap = s->cap_outs ? 2 * s->cap_outs : 64;
-        outcome *o = realloc(s->outs, cap * sizeof *o);
-        if (!o)
-            return PK_ENOMEM;
-        s->outs = o;
-        s->cap_outs = cap;
-    }
+    outcome *outs = pk_grow(s->outs, s->n_outs, &s->cap_outs, sizeof *outs, 64);
+    if (!outs)
+        return PK_ENOMEM;
+    s->outs = outs;
     outcome *o = &s->outs[s->n_outs];
     memset(o, 0, sizeof *o);
     o->usable = usable;

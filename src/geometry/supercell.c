@@ -650,14 +650,10 @@ static uint32_t permute(const unsigned char *perm, uint32_t c, size_t n)
 static int add_pattern(pk_enum *e, const pk_superlattice *sl, pk_hnf h, uint32_t c,
                        uint64_t multiplicity)
 {
-    if (e->n_pat == e->cap_pat) {
-        size_t cap = e->cap_pat ? 2 * e->cap_pat : 256;
-        pk_pattern *p = realloc(e->pat, cap * sizeof *p);
-        if (!p)
-            return PK_ENOMEM;
-        e->pat = p;
-        e->cap_pat = cap;
-    }
+    pk_pattern *p = pk_grow(e->pat, e->n_pat, &e->cap_pat, sizeof *p, 256);
+    if (!p)
+        return PK_ENOMEM;
+    e->pat = p;
     pk_pattern *pt = &e->pat[e->n_pat++];
     memset(pt, 0, sizeof *pt);
     size_t n = (size_t)(h.p * h.r);

@@ -1,7 +1,7 @@
 /* Small helpers that several parts of the library need, in one place: a monotonic clock, integer
  * gcd, the 3D cross product, a deterministic random number generator, enum <-> name tables, XML
- * text escaping and the one-field getters of opaque handles.
- * All static inline: no state, no allocation, no error path. */
+ * text escaping, the one-field getters of opaque handles and the growth of an array.
+ * All static inline and without state; only pk_grow allocates. */
 #ifndef PUCKER_UTIL_INTERNAL_H
 #define PUCKER_UTIL_INTERNAL_H
 
@@ -9,6 +9,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -156,6 +157,24 @@ static inline void pk_xml_text(FILE *f, const char *s)
         else
             fputc(*s, f);
     }
+}
+
+/* -- growable arrays -- */
+
+/* Room for element n of the array p (*cap elements of `size` bytes): p itself while n < *cap,
+ * else p reallocated to twice *cap elements (`first` when *cap is 0) with *cap updated. NULL when
+ * memory (or size_t) runs out; then p is still valid and *cap unchanged. */
+static inline void *pk_grow(void *p, size_t n, size_t *cap, size_t size, size_t first)
+{
+    if (n < *cap)
+        return p;
+    size_t c = *cap ? 2 * *cap : first;
+    if (c < *cap || c > SIZE_MAX / size)
+        return NULL;
+    void *q = realloc(p, c * size);
+    if (q)
+        *cap = c;
+    return q;
 }
 
 #endif
