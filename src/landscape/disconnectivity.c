@@ -237,6 +237,43 @@ double pk_dgraph_leaf_x(const pk_dgraph *g, size_t j)
     return g && j < g->n_min ? g->leaf_x[j] : NAN;
 }
 
+/* -- drawing, both formats -- */
+
+/* The bottom of the energy axis: the lowest minimum less 2 % of the span up to the top level. */
+static double energy_bottom(const pk_dgraph *g)
+{
+    double etop = g->levels[0], ebot = INFINITY;
+    for (size_t j = 0; j < g->n_min; j++)
+        ebot = fmin(ebot, g->e_min[j]);
+    double span = etop - ebot > 0 ? etop - ebot : 1.0;
+    return ebot - 0.02 * span;
+}
+
+/* Colour value of leaf j clamped to [0, 1], or -1 (black) when there is none. */
+static double leaf_colour(const double *colour_value, size_t j)
+{
+    return colour_value && isfinite(colour_value[j]) ? fmin(1, fmax(0, colour_value[j])) : -1;
+}
+
+/* The minima in an order whose first n_labelled are the lowest, lowest first (a selection), for
+ * the labels; malloc'd, or NULL out of memory (then no labels are drawn). */
+static size_t *label_order(const pk_dgraph *g)
+{
+    size_t *order = malloc(g->n_min * sizeof *order);
+    if (!order)
+        return NULL;
+    for (size_t j = 0; j < g->n_min; j++)
+        order[j] = j;
+    for (size_t a = 0; a < g->n_min; a++)
+        for (size_t b = a + 1; b < g->n_min && a < (size_t)g->n_labelled; b++)
+            if (g->e_min[order[b]] < g->e_min[order[a]]) {
+                size_t t = order[a];
+                order[a] = order[b];
+                order[b] = t;
+            }
+    return order;
+}
+
 /* -- SVG -- */
 
 int pk_dgraph_write_svg(const pk_dgraph *g, const char *path, const char *const *labels,
@@ -248,11 +285,7 @@ int pk_dgraph_write_svg(const pk_dgraph *g, const char *path, const char *const 
     if (!f)
         return pk_err_set(err, PK_EIO, "cannot write '%s'", path);
     const double W = 900, H = 600, ml = 110, mr = 30, mt = 30, mb = 60;
-    double etop = g->levels[0], ebot = INFINITY;
-    for (size_t j = 0; j < g->n_min; j++)
-        ebot = fmin(ebot, g->e_min[j]);
-    double span = etop - ebot > 0 ? etop - ebot : 1.0;
-    ebot -= 0.02 * span;
+    double etop = g->levels[0], ebot = energy_bottom(g);
 #define XS(x) (ml + ((x) + 0.5) * (W - ml - mr) / (double)g->n_min)
 #define YS(e) (mt + (etop - (e)) * (H - mt - mb) / (etop - ebot))
     fprintf(f,
@@ -289,8 +322,7 @@ int pk_dgraph_write_svg(const pk_dgraph *g, const char *path, const char *const 
     fprintf(f, "</g>\n");
     for (size_t j = 0; j < g->n_min; j++) {
         const pk_dgraph_node *v = &g->nodes[g->leaf_node[j]];
-        double c =
-            colour_value && isfinite(colour_value[j]) ? fmin(1, fmax(0, colour_value[j])) : -1;
+        double c = leaf_colour(colour_value, j);
         char col[32];
         if (c < 0)
             snprintf(col, sizeof col, "black");
@@ -300,17 +332,8 @@ int pk_dgraph_write_svg(const pk_dgraph *g, const char *path, const char *const 
                 XS(v->x), YS(g->levels[v->level]), XS(g->leaf_x[j]), YS(g->e_min[j]), col);
     }
     /* labels of the lowest minima */
-    size_t *order = malloc(g->n_min * sizeof *order);
+    size_t *order = label_order(g);
     if (order) {
-        for (size_t j = 0; j < g->n_min; j++)
-            order[j] = j;
-        for (size_t a = 0; a < g->n_min; a++) /* selection of the lowest few */
-            for (size_t b = a + 1; b < g->n_min && a < (size_t)g->n_labelled; b++)
-                if (g->e_min[order[b]] < g->e_min[order[a]]) {
-                    size_t t = order[a];
-                    order[a] = order[b];
-                    order[b] = t;
-                }
         for (size_t a = 0; a < g->n_min && a < (size_t)g->n_labelled; a++) {
             size_t j = order[a];
             fprintf(f, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">", XS(g->leaf_x[j]),
@@ -372,11 +395,7 @@ int pk_dgraph_write_png(const pk_dgraph *g, const char *path, const char *const 
     cairo_set_line_width(cr, 1.0);
     cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
     cairo_set_font_size(cr, 11.0);
-    double etop = g->levels[0], ebot = INFINITY;
-    for (size_t j = 0; j < g->n_min; j++)
-        ebot = fmin(ebot, g->e_min[j]);
-    double span = etop - ebot > 0 ? etop - ebot : 1.0;
-    ebot -= 0.02 * span;
+    double etop = g->levels[0], ebot = energy_bottom(g);
 #define XS(x) (ml + ((x) + 0.5) * (W - ml - mr) / (double)g->n_min)
 #define YS(e) (mt + (etop - (e)) * (H - mt - mb) / (etop - ebot))
     png_line(cr, ml - 20, YS(etop), ml - 20, YS(ebot));
@@ -403,8 +422,7 @@ int pk_dgraph_write_png(const pk_dgraph *g, const char *path, const char *const 
     }
     for (size_t j = 0; j < g->n_min; j++) {
         const pk_dgraph_node *v = &g->nodes[g->leaf_node[j]];
-        double c =
-            colour_value && isfinite(colour_value[j]) ? fmin(1, fmax(0, colour_value[j])) : -1;
+        double c = leaf_colour(colour_value, j);
         if (c < 0)
             cairo_set_source_rgb(cr, 0, 0, 0);
         else /* the SVG's rgb(255 c, 40, 255 (1 - c)) */
@@ -413,17 +431,8 @@ int pk_dgraph_write_png(const pk_dgraph *g, const char *path, const char *const 
         png_line(cr, XS(v->x), YS(g->levels[v->level]), XS(g->leaf_x[j]), YS(g->e_min[j]));
     }
     cairo_set_source_rgb(cr, 0, 0, 0);
-    size_t *order = malloc(g->n_min * sizeof *order);
+    size_t *order = label_order(g);
     if (order) {
-        for (size_t j = 0; j < g->n_min; j++)
-            order[j] = j;
-        for (size_t a = 0; a < g->n_min; a++)
-            for (size_t b = a + 1; b < g->n_min && a < (size_t)g->n_labelled; b++)
-                if (g->e_min[order[b]] < g->e_min[order[a]]) {
-                    size_t t = order[a];
-                    order[a] = order[b];
-                    order[b] = t;
-                }
         for (size_t a = 0; a < g->n_min && a < (size_t)g->n_labelled; a++) {
             size_t j = order[a];
             char id[32];

@@ -152,19 +152,20 @@ int pk_kinetics_export(const char *catalog_path, double T, const char *dir, pk_e
     }
     if ((rc = pk_kinetics_escape(n, T, esc, err)) != PK_OK)
         goto done;
-    fm = open_in(dir, "min.data", "w", path, sizeof path);
-    if (fm)
-        fpm = open_in(dir, "points.min", "wb", path, sizeof path);
-    if (fpm)
-        ft = open_in(dir, "ts.data", "w", path, sizeof path);
-    if (ft)
-        fpt = open_in(dir, "points.ts", "wb", path, sizeof path);
-    if (fpt)
-        fcm = open_in(dir, "network_minima.csv", "w", path, sizeof path);
-    if (fcm)
-        fcs = open_in(dir, "network_saddles.csv", "w", path, sizeof path);
-    if (fcs)
-        fj = open_in(dir, "network.json", "w", path, sizeof path);
+    /* the files, in this order: the first that cannot be opened is named */
+    const struct {
+        FILE **f;
+        const char *name, *mode;
+    } files[] = {{&fm, "min.data", "w"},
+                 {&fpm, "points.min", "wb"},
+                 {&ft, "ts.data", "w"},
+                 {&fpt, "points.ts", "wb"},
+                 {&fcm, "network_minima.csv", "w"},
+                 {&fcs, "network_saddles.csv", "w"},
+                 {&fj, "network.json", "w"}};
+    for (size_t k = 0; k < sizeof files / sizeof files[0]; k++)
+        if (!(*files[k].f = open_in(dir, files[k].name, files[k].mode, path, sizeof path)))
+            break;
     if (!fj) {
         rc = pk_err_set(err, PK_EIO, "cannot write '%s'", path);
         goto done;
