@@ -255,10 +255,10 @@ static int anneal_main(int argc, char **argv, cli_progress *pg)
         cli_json_begin(&j, stdout);
         cli_json_int(&j, "radius", radius);
         cli_json_str(&j, "impurities", pk_imp_kind_name(imp.kind));
-        cli_json_open(&j, "array", '[');
-        cli_json_elem_int(&j, imp.kind == PK_IMP_ARRAY ? imp.n : 0);
-        cli_json_elem_int(&j, imp.kind == PK_IMP_ARRAY ? imp.m : 0);
-        cli_json_close(&j);
+        cli_json_ints(
+            &j, "array",
+            (long[]){imp.kind == PK_IMP_ARRAY ? imp.n : 0, imp.kind == PK_IMP_ARRAY ? imp.m : 0},
+            2);
         cli_json_int(&j, "n_nodes", (long)nn);
         cli_json_int(&j, "n_impurities", (long)pk_freesheet_n_impurities(s));
         cli_json_int(&j, "n_hinges", (long)pk_freesheet_n_hinges(s));

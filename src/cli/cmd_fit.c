@@ -371,10 +371,7 @@ static void json_analysis(cli_json *j, const analysis *an, const char *path)
     const pk_ising_data *d = &an->d;
     cli_json_str(j, "catalog", path);
     cli_json_str(j, "lattice", pk_lattice_name(d->lattice));
-    cli_json_open(j, "array", '[');
-    cli_json_elem_int(j, d->array_n);
-    cli_json_elem_int(j, d->array_m);
-    cli_json_close(j);
+    cli_json_ints(j, "array", (long[]){d->array_n, d->array_m}, 2);
     cli_json_num(j, "eps", d->eps);
     cli_json_num(j, "gamma", d->gamma);
     cli_json_int(j, "n_fitted", (long)d->n);

@@ -342,12 +342,7 @@ int cmd_hessian(int argc, char **argv)
         if (state)
             cli_json_str(&j, "state_file", state);
         cli_json_str(&j, "lattice", pk_lattice_name(kind));
-        cli_json_open(&j, "cell", '[');
-        cli_json_elem_int(&j, cell.a11);
-        cli_json_elem_int(&j, cell.a12);
-        cli_json_elem_int(&j, cell.a21);
-        cli_json_elem_int(&j, cell.a22);
-        cli_json_close(&j);
+        cli_json_ints(&j, "cell", (long[]){cell.a11, cell.a12, cell.a21, cell.a22}, 4);
         cli_json_int(&j, "n_nodes", (long)pk_model_n_nodes(m));
         cli_json_int(&j, "n_impurities", (long)pk_model_n_impurities(m));
         cli_json_num(&j, "eps", p.eps);

@@ -239,10 +239,7 @@ static void print_json(const pk_model *m, const pk_superlattice *sl, pk_hnf cell
     cli_json j;
     cli_json_begin(&j, stdout);
     cli_json_str(&j, "lattice", pk_lattice_name(sl->kind));
-    cli_json_open(&j, "array", '[');
-    cli_json_elem_int(&j, sl->n);
-    cli_json_elem_int(&j, sl->m);
-    cli_json_close(&j);
+    cli_json_ints(&j, "array", (long[]){sl->n, sl->m}, 2);
     cli_json_str(&j, "group", sl->group);
     cli_json_int(&j, "n_ops", (long)sl->n_ops);
     json_cell(&j, "cell", pk_mesh_cell(pk_model_mesh(m)));

@@ -96,12 +96,7 @@ static void print_json(const report *r)
     cli_json j;
     cli_json_begin(&j, stdout);
     cli_json_str(&j, "lattice", pk_lattice_name(pk_mesh_lattice(pk_model_mesh(m))));
-    cli_json_open(&j, "cell", '[');
-    cli_json_elem_int(&j, c.a11);
-    cli_json_elem_int(&j, c.a12);
-    cli_json_elem_int(&j, c.a21);
-    cli_json_elem_int(&j, c.a22);
-    cli_json_close(&j);
+    cli_json_ints(&j, "cell", (long[]){c.a11, c.a12, c.a21, c.a22}, 4);
     cli_json_int(&j, "n_nodes", (long)pk_model_n_nodes(m));
     cli_json_int(&j, "n_impurities", (long)ni);
     cli_json_num(&j, "eps", p.eps);
@@ -128,18 +123,9 @@ static void print_json(const report *r)
     cli_json_num(&j, "area", r->obs->area);
     cli_json_num(&j, "ref_area", r->obs->ref_area);
     cli_json_num(&j, "delta_area", r->obs->delta_area);
-    cli_json_open(&j, "heights", '[');
-    for (size_t q = 0; q < ni; q++)
-        cli_json_elem_num(&j, r->heights[q]);
-    cli_json_close(&j);
-    cli_json_open(&j, "impurity_e_stretch", '[');
-    for (size_t q = 0; q < ni; q++)
-        cli_json_elem_num(&j, r->imp_stretch[q]);
-    cli_json_close(&j);
-    cli_json_open(&j, "impurity_e_bend", '[');
-    for (size_t q = 0; q < ni; q++)
-        cli_json_elem_num(&j, r->imp_bend[q]);
-    cli_json_close(&j);
+    cli_json_nums(&j, "heights", r->heights, ni);
+    cli_json_nums(&j, "impurity_e_stretch", r->imp_stretch, ni);
+    cli_json_nums(&j, "impurity_e_bend", r->imp_bend, ni);
     cli_json_num(&j, "rms_height", r->obs->rms_height);
     cli_json_num(&j, "prismatic_height", r->obs->prismatic_height);
     cli_json_num(&j, "seconds", r->res->seconds);

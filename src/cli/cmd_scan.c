@@ -253,10 +253,7 @@ int cmd_scan(int argc, char **argv)
             if (so.with_flat)
                 cli_json_num(&j, "energy_flat", p->flat.total);
             cli_json_num(&j, "rms_height", p->rms_height);
-            cli_json_open(&j, "heights", '[');
-            for (size_t q = 0; q < ni; q++)
-                cli_json_elem_num(&j, p->heights[q]);
-            cli_json_close(&j);
+            cli_json_nums(&j, "heights", p->heights, ni);
             cli_json_num(&j, "delta_area", p->delta_area);
             cli_json_str(&j, "signs", signs);
             cli_json_close(&j);

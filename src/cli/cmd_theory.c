@@ -177,10 +177,7 @@ static void print_json(const pk_fourier_opts *o, const theory_row *t, int nmax, 
         cli_json_num(&j, "gamma_c", r->row.gamma_c);
         cli_json_num(&j, "gamma_c2", r->row.gamma_c2);
         cli_json_int(&j, "degeneracy", (long)r->row.degeneracy);
-        cli_json_open(&j, "site_heights", '[');
-        for (size_t s = 0; s < r->n_sites; s++)
-            cli_json_elem_num(&j, r->heights[s]);
-        cli_json_close(&j);
+        cli_json_nums(&j, "site_heights", r->heights, r->n_sites);
         cli_json_bool(&j, "pattern_match", r->pattern_match);
         if (r->has_landau) {
             cli_json_open(&j, "landau", '{');

@@ -69,12 +69,7 @@ static void json_model(cli_json *j, const pk_model *m, const cli_model_opts *mo)
     pk_cell c = pk_mesh_cell(pk_model_mesh(m));
     pk_params p = pk_model_params(m);
     cli_json_str(j, "lattice", pk_lattice_name(mo->lattice));
-    cli_json_open(j, "cell", '[');
-    cli_json_elem_int(j, c.a11);
-    cli_json_elem_int(j, c.a12);
-    cli_json_elem_int(j, c.a21);
-    cli_json_elem_int(j, c.a22);
-    cli_json_close(j);
+    cli_json_ints(j, "cell", (long[]){c.a11, c.a12, c.a21, c.a22}, 4);
     long R = mo->has_cell ? (mo->hex_R ? mo->hex_R : mo->square_R) : mo->default_R;
     if (R > 0)
         cli_json_int(j, "R", R);
