@@ -18,7 +18,7 @@
 /* the model of tests/test_landscape.c: R = 6 at gamma just above the single-flip saddles' */
 #define CLI_R6 "--hex 6 --eps 0.1 --k 1 --kappa-tilde 0.015169399110511"
 
-static char dir[] = "/tmp/pucker-progress-XXXXXX";
+static char dir[64];
 static char err_text[1 << 20];
 
 /* Run `pucker ARGS` with stdout dropped and stderr captured into err_text; the exit status. */
@@ -264,14 +264,13 @@ static void test_modes(void **state)
 static int setup(void **state)
 {
     (void)state;
-    return mkdtemp(dir) ? 0 : -1;
+    return tu_tmpdir_create(dir, sizeof dir, "progress");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    rmdir(dir);
-    return 0;
+    return tu_tmpdir_remove(dir);
 }
 
 int main(void)

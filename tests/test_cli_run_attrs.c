@@ -15,7 +15,7 @@
 
 #include "pucker/catalog.h"
 
-static char dir[] = "/tmp/pucker-runattrs-XXXXXX";
+static char dir[64];
 
 /* the one-valued numeric /run attributes, in the order of docs/catalog.md */
 static const char *const one_valued[] = {
@@ -156,14 +156,13 @@ static void test_committed_catalog(void **state)
 static int setup(void **state)
 {
     (void)state;
-    return mkdtemp(dir) ? 0 : -1;
+    return tu_tmpdir_create(dir, sizeof dir, "runattrs");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    rmdir(dir);
-    return 0;
+    return tu_tmpdir_remove(dir);
 }
 
 int main(void)

@@ -212,14 +212,7 @@ static signed char tri_state(int i, long m, long n)
 static void test_named_state_corr(void **state)
 {
     (void)state;
-    /* the table of ISING-STATES.md */
-    const double c[7][3] = {{1, 1, 1},
-                            {-1. / 3, -1. / 3, 1},
-                            {-1. / 3, 1, -1. / 3},
-                            {1. / 3, -1. / 3, -1. / 3},
-                            {-1. / 3, 1. / 3, -1. / 3},
-                            {0, -1. / 3, -1. / 3},
-                            {1. / 3, 0, -1. / 3}};
+    const double(*c)[3] = tu_ising_state_corr; /* the table of ISING-STATES.md */
     pk_superlattice sl = sl_of(PK_LATTICE_TRI, 4, 4);
     pk_cluster_set *cs = set_of(&sl, 2.0, sqrt(3.0));
     /* the rhombus of four nearest neighbours (short diagonal 1, long sqrt3) */

@@ -352,46 +352,6 @@ static void test_mpi_ranks(void **state)
     }
 }
 
-/* Two networks have the same rows (bit for bit, with their coordinates) and minima. */
-static void assert_same_network(const char *pa, const char *pb)
-{
-    pk_err err = {0, ""};
-    pk_network *a = pk_network_open_read(pa, &err);
-    if (!a)
-        fail_msg("%s", err.msg);
-    pk_network *b = pk_network_open_read(pb, &err);
-    if (!b)
-        fail_msg("%s", err.msg);
-    assert_true(pk_network_n_saddles(a) > 0);
-    assert_int_equal(pk_network_n_saddles(a), pk_network_n_saddles(b));
-    for (size_t i = 0; i < pk_network_n_saddles(a); i++) {
-        pk_saddle_rec ra, rb;
-        pk_network_get_saddle(a, i, &ra, NULL);
-        pk_network_get_saddle(b, i, &rb, NULL);
-        if (memcmp(&ra, &rb, sizeof ra) != 0)
-            fail_msg("%s and %s: row %zu differs (energy %.17g vs %.17g)", pa, pb, i, ra.energy,
-                     rb.energy);
-        if (ra.n_dof > 0) {
-            size_t nd = (size_t)ra.n_dof;
-            double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
-            assert_int_equal(pk_network_read_coords(a, i, xa, nd, NULL), PK_OK);
-            assert_int_equal(pk_network_read_coords(b, i, xb, nd, NULL), PK_OK);
-            assert_memory_equal(xa, xb, nd * sizeof *xa);
-            free(xa);
-            free(xb);
-        }
-    }
-    assert_int_equal(pk_network_n_minima(a), pk_network_n_minima(b));
-    for (size_t j = 0; j < pk_network_n_minima(a); j++) {
-        pk_minimum_rec ma, mb;
-        pk_network_get_minimum(a, j, &ma, NULL);
-        pk_network_get_minimum(b, j, &mb, NULL);
-        assert_memory_equal(&ma, &mb, sizeof ma);
-    }
-    pk_network_close(a);
-    pk_network_close(b);
-}
-
 /* mpirun -np 1, 2, 3 pucker connect (single flips and pairs) on the (2,2) array at gamma 40 with
  * <= 3 impurities per cell: the /saddles table, coordinates and /minima_ln_prod equal the
  * one-process run's bit for bit (connect runs OpenBLAS on one thread in every process). */
@@ -425,7 +385,7 @@ static void test_mpi_connect(void **state)
         int st = pclose(p);
         if (!WIFEXITED(st) || WEXITSTATUS(st) != 0)
             fail_msg("%s: status %d: %s", cmd, st, out);
-        assert_same_network(ref, net);
+        tu_assert_same_network(ref, net, net);
     }
 }
 

@@ -13,13 +13,7 @@
 static void test_exact_recovery(void **state)
 {
     (void)state;
-    const double c[7][3] = {{1, 1, 1},
-                            {-1. / 3, -1. / 3, 1},
-                            {-1. / 3, 1, -1. / 3},
-                            {1. / 3, -1. / 3, -1. / 3},
-                            {-1. / 3, 1. / 3, -1. / 3},
-                            {0, -1. / 3, -1. / 3},
-                            {1. / 3, 0, -1. / 3}};
+    const double(*c)[3] = tu_ising_state_corr;         /* the table of ISING-STATES.md */
     const double J[4] = {-0.25, 0.013, 0.004, 0.0021}; /* E0, J1, J2, J3 */
     double phi[7 * 3], e[7];
     for (int i = 0; i < 7; i++) {

@@ -57,20 +57,6 @@ static int teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
-static unsigned char *slurp(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long len = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc(len > 0 ? (size_t)len : 1);
-    *n = b ? fread(b, 1, (size_t)len, f) : 0;
-    fclose(f);
-    return b;
-}
-
 static uint32_t be32(const unsigned char *p)
 {
     return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
@@ -100,7 +86,7 @@ static void test_png(void **state)
     if (st != 0)
         fail_msg("'%s': exit %d: %s", args, st, out);
     size_t n = 0;
-    unsigned char *b = slurp(png, &n);
+    unsigned char *b = tu_slurp(png, &n);
     assert_non_null(b);
     static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
     assert_true(n > 33);
@@ -237,7 +223,7 @@ static void test_export(void **state)
     }
     size_t nb = 0;
     snprintf(p, sizeof p, "%s/points.min", ex);
-    unsigned char *pm = slurp(p, &nb);
+    unsigned char *pm = tu_slurp(p, &nb);
     assert_non_null(pm);
     assert_int_equal(nb, nm * D * 8);
     for (size_t j = 0; j < nm; j++) {
@@ -259,7 +245,7 @@ static void test_export(void **state)
     snprintf(p, sizeof p, "%s/ts.data", ex);
     size_t nts = read_table(p, rows, 64, cols);
     snprintf(p, sizeof p, "%s/points.ts", ex);
-    unsigned char *pt = slurp(p, &nb);
+    unsigned char *pt = tu_slurp(p, &nb);
     assert_non_null(pt);
     assert_int_equal(nb, nts * D * 8);
     /* the rows written: proved, both sides in the catalog; this network has no saddle found
@@ -290,7 +276,7 @@ static void test_export(void **state)
     /* the saddle table's rates: (1/2pi) exp((ln P_a - ln P_s)/2) exp(-barrier_a / T) */
     snprintf(p, sizeof p, "%s/network_saddles.csv", ex);
     size_t len = 0;
-    char *csv = (char *)slurp(p, &len);
+    char *csv = (char *)tu_slurp(p, &len);
     assert_non_null(csv);
     csv = realloc(csv, len + 1);
     csv[len] = 0;
@@ -306,7 +292,7 @@ static void test_export(void **state)
     }
     free(csv);
     snprintf(p, sizeof p, "%s/network.json", ex);
-    char *js = (char *)slurp(p, &len);
+    char *js = (char *)tu_slurp(p, &len);
     js = realloc(js, len + 1);
     js[len] = 0;
     json_t *o = tu_json_parse(js);

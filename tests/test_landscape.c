@@ -60,35 +60,21 @@ static void test_neb_force_by_hand(void **state)
 
 /* -- the single impurity at R = 6 -- */
 
+/* grad_tol of the relaxed states: energy error ~ g^2 / lambda_min ~ 1e-22 / 1e-3, far below the
+ * 1e-9 the tests compare energies to */
+#define RELAX_TOL 1e-11
+static const signed char up = 1;
+
+/* Relax from the reference state with the impurity at z = dz (flat = 2: in the plane first). */
+static double *relaxed(const pk_model *m, double dz, int flat, double *energy)
+{
+    return tu_relaxed(m, &up, dz, flat, RELAX_TOL, energy);
+}
+
 static pk_model *model_r6(void)
 {
     pk_impurities imp = {PK_IMP_SINGLE, 0, 0, 0, NULL};
     return tu_model(PK_LATTICE_TRI, pk_cell_hex(6), imp, 0.1, 1.0, KT_R6);
-}
-
-/* Relax from the reference state with the impurity at z = dz (flat: in the plane first). */
-static double *relaxed(const pk_model *m, double dz, int flat_first, double *energy)
-{
-    size_t n = pk_model_n_dof(m);
-    double *x = malloc(n * sizeof *x);
-    assert_non_null(x);
-    pk_model_reference_state(m, x);
-    signed char s = 1;
-    pk_spins_apply(m, &s, dz, x);
-    pk_err err = {0, ""};
-    pk_relax_opts ro = pk_relax_opts_default();
-    ro.grad_tol = 1e-11; /* energy error ~ g^2 / lambda_min ~ 1e-22 / 1e-3: far below 1e-9 */
-    pk_relax_result rr;
-    if (flat_first) {
-        ro.flat = 1;
-        assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
-        assert_true(rr.converged);
-        ro.flat = 0;
-    }
-    assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
-    assert_true(rr.converged);
-    *energy = rr.energy;
-    return x;
 }
 
 static void test_r6_path_and_saddle(void **state)
@@ -99,7 +85,7 @@ static void test_r6_path_and_saddle(void **state)
     double e_up, e_down, e_flat;
     double *x_up = relaxed(m, 0.1, 0, &e_up);
     double *x_down = relaxed(m, -0.1, 0, &e_down);
-    double *x_flat = relaxed(m, 0.0, 1, &e_flat);
+    double *x_flat = relaxed(m, 0.0, 2, &e_flat);
     /* the test data first: up and down are mirror images, the flat state lies above them */
     assert_close(e_down, e_up, 1e-12, 0.0);
     assert_true(e_flat > e_up + 1e-3);
@@ -172,7 +158,7 @@ static void test_r6_fixed_cell(void **state)
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
     double e_up, e_flat_free;
     double *x_up = relaxed(m, 0.1, 0, &e_up);
-    double *x_flat_free = relaxed(m, 0.0, 1, &e_flat_free);
+    double *x_flat_free = relaxed(m, 0.0, 2, &e_flat_free);
     double *x_down = malloc(n * sizeof *x_down), *x_flat = malloc(n * sizeof *x_flat);
     assert_non_null(x_down);
     assert_non_null(x_flat);
@@ -256,7 +242,7 @@ static void test_r6_escape_gamma55(void **state)
     double e_up, e_down, e_flat;
     double *x_up = relaxed(m, 0.1, 0, &e_up);
     double *x_down = relaxed(m, -0.1, 0, &e_down);
-    double *x_flat = relaxed(m, 0.0, 1, &e_flat);
+    double *x_flat = relaxed(m, 0.0, 2, &e_flat);
     pk_neb_opts no = pk_neb_opts_default();
     pk_neb *b = pk_neb_create(m, &no, &err);
     assert_non_null(b);
@@ -356,7 +342,7 @@ static void test_bad_input_library(void **state)
     pk_model *m = model_r6();
     double e_up, e_flat;
     double *x_up = relaxed(m, 0.1, 0, &e_up);
-    double *x_flat = relaxed(m, 0.0, 1, &e_flat);
+    double *x_flat = relaxed(m, 0.0, 2, &e_flat);
     no = pk_neb_opts_default();
     pk_neb *b = pk_neb_create(m, &no, &err);
     assert_non_null(b);

@@ -38,37 +38,16 @@
  * the uniform translation (node 0's height fixed), by central differences of the gradient. */
 static double lowest_height_eigenvalue(const pk_model *m, double *x)
 {
-    size_t nn = pk_model_n_nodes(m), nd = pk_model_n_dof(m);
-    int n = (int)nn - 1;
-    double *gp = malloc(nd * sizeof *gp), *gm = malloc(nd * sizeof *gm);
-    double *H = malloc((size_t)n * (size_t)n * sizeof *H), *w = malloc((size_t)n * sizeof *w);
-    assert_true(gp && gm && H && w);
-    pk_evaluator *ev = pk_evaluator_create(m, NULL);
-    assert_non_null(ev);
-    const double h = 1e-5; /* O(h^2) = 1e-10 truncation error of the differences */
-    for (int j = 0; j < n; j++) {
-        size_t c = 3 * (size_t)(j + 1) + 2;
-        double v = x[c];
-        x[c] = v + h;
-        pk_energy_eval(ev, x, gp, NULL);
-        x[c] = v - h;
-        pk_energy_eval(ev, x, gm, NULL);
-        x[c] = v;
-        for (int i = 0; i < n; i++)
-            H[(size_t)i * (size_t)n + (size_t)j] =
-                (gp[3 * (size_t)(i + 1) + 2] - gm[3 * (size_t)(i + 1) + 2]) / (2.0 * h);
-    }
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < i; j++) {
-            size_t a = (size_t)i * (size_t)n + (size_t)j, b = (size_t)j * (size_t)n + (size_t)i;
-            H[a] = H[b] = 0.5 * (H[a] + H[b]);
-        }
-    assert_int_equal(LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', n, H, n, w), 0);
+    int n = (int)pk_model_n_nodes(m) - 1;
+    double *w = malloc((size_t)n * sizeof *w);
+    size_t *idx = malloc((size_t)n * sizeof *idx);
+    assert_true(w && idx);
+    for (int j = 0; j < n; j++)
+        idx[j] = 3 * (size_t)(j + 1) + 2; /* the heights of nodes 1 .. */
+    /* h = 1e-5: O(h^2) = 1e-10 truncation error of the differences */
+    tu_fd_hessian_eigen(m, x, idx, n, 1e-5, w);
     double lo = w[0];
-    pk_evaluator_destroy(ev);
-    free(gp);
-    free(gm);
-    free(H);
+    free(idx);
     free(w);
     return lo;
 }

@@ -16,31 +16,20 @@
 
 #define KT_FAR 0.007
 
-static pk_model *model_far(void)
-{
-    pk_impurities imp = {PK_IMP_SINGLE, 0, 0, 0, NULL};
-    return tu_model(PK_LATTICE_TRI, pk_cell_hex(6), imp, 0.1, 1.0, KT_FAR);
-}
+/* grad_tol of the relaxed states, as test_landscape.c: the energy error ~ g^2 / lambda is ~1e-18 */
+#define RELAX_TOL 1e-11
+static const signed char up = 1;
 
 /* Relax from the reference state with the impurity at z = dz (flat = 1: in the plane only). */
 static double *relaxed(const pk_model *m, double dz, int flat, double *energy)
 {
-    size_t n = pk_model_n_dof(m);
-    double *x = malloc(n * sizeof *x);
-    assert_non_null(x);
-    pk_model_reference_state(m, x);
-    signed char s = 1;
-    pk_spins_apply(m, &s, dz, x);
-    pk_err err = {0, ""};
-    pk_relax_opts ro = pk_relax_opts_default();
-    ro.grad_tol = 1e-11; /* as test_landscape.c: the energy error ~ g^2 / lambda is ~1e-18 */
-    ro.flat = flat;
-    pk_relax_result rr;
-    if (pk_relax(m, x, &ro, &rr, &err) != PK_OK)
-        fail_msg("pk_relax: %s", err.msg);
-    assert_true(rr.converged);
-    *energy = rr.energy;
-    return x;
+    return tu_relaxed(m, &up, dz, flat, RELAX_TOL, energy);
+}
+
+static pk_model *model_far(void)
+{
+    pk_impurities imp = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    return tu_model(PK_LATTICE_TRI, pk_cell_hex(6), imp, 0.1, 1.0, KT_FAR);
 }
 
 /* The number of negative eigenvalues of the Hessian at x with node 0 fixed (its three coordinates
@@ -50,32 +39,14 @@ static long dense_index(const pk_model *m, const double *x0, double *lowest)
 {
     size_t nd = pk_model_n_dof(m);
     int n = (int)nd - 3;
-    double *x = malloc(nd * sizeof *x), *gp = malloc(nd * sizeof *gp),
-           *gm = malloc(nd * sizeof *gm);
-    double *H = malloc((size_t)n * (size_t)n * sizeof *H), *w = malloc((size_t)n * sizeof *w);
-    assert_true(x && gp && gm && H && w);
+    double *x = malloc(nd * sizeof *x), *w = malloc((size_t)n * sizeof *w);
+    size_t *idx = malloc((size_t)n * sizeof *idx);
+    assert_true(x && w && idx);
     memcpy(x, x0, nd * sizeof *x);
-    pk_evaluator *ev = pk_evaluator_create(m, NULL);
-    assert_non_null(ev);
-    const double h = 1e-5; /* O(h^2) = 1e-10 truncation, round-off ~1e-16 / h = 1e-11 */
-    for (int j = 0; j < n; j++) {
-        size_t c = (size_t)j + 3;
-        double v = x[c];
-        x[c] = v + h;
-        pk_energy_eval(ev, x, gp, NULL);
-        x[c] = v - h;
-        pk_energy_eval(ev, x, gm, NULL);
-        x[c] = v;
-        for (int i = 0; i < n; i++)
-            H[(size_t)i * (size_t)n + (size_t)j] = (gp[i + 3] - gm[i + 3]) / (2.0 * h);
-    }
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < i; j++) {
-            double s =
-                0.5 * (H[(size_t)i * (size_t)n + (size_t)j] + H[(size_t)j * (size_t)n + (size_t)i]);
-            H[(size_t)i * (size_t)n + (size_t)j] = H[(size_t)j * (size_t)n + (size_t)i] = s;
-        }
-    assert_int_equal(LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', n, H, n, w), 0);
+    for (int j = 0; j < n; j++)
+        idx[j] = (size_t)j + 3; /* all but node 0's coordinates */
+    /* h = 1e-5: O(h^2) = 1e-10 truncation, round-off ~1e-16 / h = 1e-11 */
+    tu_fd_hessian_eigen(m, x, idx, n, 1e-5, w);
     long neg = 0;
     for (int i = 0; i < n; i++) {
         /* 1e-7: a thousand times the 1e-10 error of the differences; the smallest |eigenvalue|
@@ -85,11 +56,8 @@ static long dense_index(const pk_model *m, const double *x0, double *lowest)
         neg += w[i] < 0.0;
     }
     *lowest = w[0];
-    pk_evaluator_destroy(ev);
     free(x);
-    free(gp);
-    free(gm);
-    free(H);
+    free(idx);
     free(w);
     return neg;
 }

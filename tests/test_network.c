@@ -19,17 +19,6 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300], netm[300];
 
-/* dst = tmpl with its one "%s" replaced by arg (the tables' command templates are data, not
- * format strings). */
-static void subst(char *dst, size_t cap, const char *tmpl, const char *arg)
-{
-    const char *at = strstr(tmpl, "%s");
-    if (!at)
-        snprintf(dst, cap, "%s", tmpl);
-    else
-        snprintf(dst, cap, "%.*s%s%s", (int)(at - tmpl), tmpl, arg, at + 2);
-}
-
 static void sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 static void sh(const char *fmt, ...)
 {
@@ -48,21 +37,6 @@ static int copy(const char *from, const char *to)
     char cmd[1024];
     snprintf(cmd, sizeof cmd, "cp '%s' '%s'", from, to);
     return system(cmd);
-}
-
-/* Whole-file contents, for "untouched" checks (caller frees). */
-static unsigned char *slurp(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long len = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc(len > 0 ? (size_t)len : 1);
-    *n = b ? fread(b, 1, (size_t)len, f) : 0;
-    fclose(f);
-    return b;
 }
 
 static int setup(void **state)
@@ -572,33 +546,7 @@ static void test_kill_resume(void **state)
     assert_true(n_part >= 2 && n_part < 13);
     pk_network_close(part);
     sh("connect %s --quiet --moves %s", path, "single,pair,row");
-    pk_network *a = open_net(path), *b = open_net(netm);
-    assert_int_equal(pk_network_n_saddles(a), pk_network_n_saddles(b));
-    for (size_t i = 0; i < pk_network_n_saddles(a); i++) {
-        pk_saddle_rec ra, rb;
-        pk_network_get_saddle(a, i, &ra, NULL);
-        pk_network_get_saddle(b, i, &rb, NULL);
-        if (memcmp(&ra, &rb, sizeof ra) != 0)
-            fail_msg("row %zu differs after the kill and resume (energy %.17g vs %.17g)", i,
-                     ra.energy, rb.energy);
-        if (ra.n_dof > 0) {
-            size_t nd = (size_t)ra.n_dof;
-            double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
-            assert_int_equal(pk_network_read_coords(a, i, xa, nd, NULL), PK_OK);
-            assert_int_equal(pk_network_read_coords(b, i, xb, nd, NULL), PK_OK);
-            assert_memory_equal(xa, xb, nd * sizeof *xa);
-            free(xa);
-            free(xb);
-        }
-    }
-    for (size_t j = 0; j < pk_network_n_minima(a); j++) {
-        pk_minimum_rec ma, mb;
-        pk_network_get_minimum(a, j, &ma, NULL);
-        pk_network_get_minimum(b, j, &mb, NULL);
-        assert_memory_equal(&ma, &mb, sizeof ma);
-    }
-    pk_network_close(a);
-    pk_network_close(b);
+    tu_assert_same_network(path, netm, "the network after the kill and resume");
 }
 
 /* Bad input: exit 2 with a message naming it, and the file byte for byte as it was. */
@@ -658,12 +606,12 @@ static void test_bad_input(void **state)
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         size_t n0 = 0, n1 = 0;
-        unsigned char *before = slurp(cases[i].file, &n0);
-        subst(args, sizeof args, cases[i].cmd, cases[i].file);
+        unsigned char *before = tu_slurp(cases[i].file, &n0);
+        tu_subst(args, sizeof args, cases[i].cmd, cases[i].file);
         int st = tu_run_cli(args, out, sizeof out);
         if (st != 2 || !strstr(out, cases[i].msg))
             fail_msg("'%s': exit %d, want 2 and '%s'; got: %s", args, st, cases[i].msg, out);
-        unsigned char *after = slurp(cases[i].file, &n1);
+        unsigned char *after = tu_slurp(cases[i].file, &n1);
         if (!before || !after || n0 != n1 || memcmp(before, after, n0) != 0)
             fail_msg("'%s' changed %s", args, cases[i].file);
         free(before);
@@ -758,7 +706,7 @@ static void test_disconnectivity(void **state)
     snprintf(args, sizeof args, "landscape %s --out %s", net3, svg);
     assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
     size_t n = 0;
-    unsigned char *b = slurp(svg, &n);
+    unsigned char *b = tu_slurp(svg, &n);
     assert_non_null(b);
     assert_true(n > 100 && memcmp(b, "<svg", 4) == 0 && strstr((char *)b, "</svg>"));
     free(b);

@@ -14,17 +14,6 @@
 
 static const pk_impurities single = {PK_IMP_SINGLE, 0, 0, 0, NULL};
 
-/* dst = tmpl with its one "%s" replaced by arg (the table's command templates are data, not
- * format strings). */
-static void subst(char *dst, size_t cap, const char *tmpl, const char *arg)
-{
-    const char *at = strstr(tmpl, "%s");
-    if (!at)
-        snprintf(dst, cap, "%s", tmpl);
-    else
-        snprintf(dst, cap, "%.*s%s%s", (int)(at - tmpl), tmpl, arg, at + 2);
-}
-
 static pk_structure *make(const pk_model *m, const double *x, double q_max)
 {
     pk_structure_opts o = pk_structure_opts_default();
@@ -279,7 +268,7 @@ static void test_cli(void **state)
         {"structure %s --bogus", 2, "unknown option"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
-        subst(args, sizeof args, bad[i].args, h5);
+        tu_subst(args, sizeof args, bad[i].args, h5);
         int st = tu_run_cli(args, out, sizeof out);
         if (st != bad[i].status || !strstr(out, bad[i].msg))
             fail_msg("'%s': status %d, output '%s'", args, st, out);

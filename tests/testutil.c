@@ -6,6 +6,8 @@
 #include <string.h>
 #include <sys/wait.h>
 
+#include <lapacke.h>
+
 double tu_rand(uint64_t *s)
 {
     *s ^= *s >> 12;
@@ -205,3 +207,138 @@ int tu_tmpdir_remove(const char *dir)
         return -1;
     return system(cmd) == 0 ? 0 : -1;
 }
+
+/* -- files -- */
+
+unsigned char *tu_slurp(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long len = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    unsigned char *b = malloc(len > 0 ? (size_t)len : 1);
+    *n = b ? fread(b, 1, (size_t)len, f) : 0;
+    fclose(f);
+    return b;
+}
+
+void tu_subst(char *dst, size_t cap, const char *tmpl, const char *arg)
+{
+    const char *at = strstr(tmpl, "%s");
+    if (!at)
+        snprintf(dst, cap, "%s", tmpl);
+    else
+        snprintf(dst, cap, "%.*s%s%s", (int)(at - tmpl), tmpl, arg, at + 2);
+}
+
+/* -- relaxed states and dense Hessians -- */
+
+double *tu_relaxed(const pk_model *m, const signed char *spins, double dz, int flat,
+                   double grad_tol, double *energy)
+{
+    size_t n = pk_model_n_dof(m);
+    double *x = malloc(n * sizeof *x);
+    assert_non_null(x);
+    pk_model_reference_state(m, x);
+    pk_spins_apply(m, spins, dz, x);
+    pk_err err = {0, ""};
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.grad_tol = grad_tol;
+    pk_relax_result rr;
+    for (int pass = flat == 2 ? 0 : 1; pass < 2; pass++) {
+        ro.flat = pass == 0 || flat == 1;
+        if (pk_relax(m, x, &ro, &rr, &err) != PK_OK)
+            fail_msg("pk_relax: %s", err.msg);
+        assert_true(rr.converged);
+    }
+    *energy = rr.energy;
+    return x;
+}
+
+void tu_fd_hessian_eigen(const pk_model *m, double *x, const size_t *idx, int n, double h,
+                         double *w)
+{
+    size_t nd = pk_model_n_dof(m);
+    double *gp = malloc(nd * sizeof *gp), *gm = malloc(nd * sizeof *gm);
+    double *H = malloc((size_t)n * (size_t)n * sizeof *H);
+    assert_true(gp && gm && H);
+    pk_evaluator *ev = pk_evaluator_create(m, NULL);
+    assert_non_null(ev);
+    for (int j = 0; j < n; j++) {
+        size_t c = idx[j];
+        double v = x[c];
+        x[c] = v + h;
+        pk_energy_eval(ev, x, gp, NULL);
+        x[c] = v - h;
+        pk_energy_eval(ev, x, gm, NULL);
+        x[c] = v;
+        for (int i = 0; i < n; i++)
+            H[(size_t)i * (size_t)n + (size_t)j] = (gp[idx[i]] - gm[idx[i]]) / (2.0 * h);
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < i; j++) {
+            size_t a = (size_t)i * (size_t)n + (size_t)j, b = (size_t)j * (size_t)n + (size_t)i;
+            H[a] = H[b] = 0.5 * (H[a] + H[b]);
+        }
+    assert_int_equal(LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', n, H, n, w), 0);
+    pk_evaluator_destroy(ev);
+    free(gp);
+    free(gm);
+    free(H);
+}
+
+/* -- networks -- */
+
+static pk_network *open_network(const char *path)
+{
+    pk_err err = {0, ""};
+    pk_network *n = pk_network_open_read(path, &err);
+    if (!n)
+        fail_msg("%s", err.msg);
+    return n;
+}
+
+void tu_assert_same_network(const char *pa, const char *pb, const char *what)
+{
+    pk_network *a = open_network(pa), *b = open_network(pb);
+    assert_true(pk_network_n_saddles(a) > 0);
+    assert_int_equal(pk_network_n_saddles(a), pk_network_n_saddles(b));
+    for (size_t i = 0; i < pk_network_n_saddles(a); i++) {
+        pk_saddle_rec ra, rb;
+        pk_network_get_saddle(a, i, &ra, NULL);
+        pk_network_get_saddle(b, i, &rb, NULL);
+        if (memcmp(&ra, &rb, sizeof ra) != 0)
+            fail_msg("%s: row %zu differs (energy %.17g vs %.17g)", what, i, ra.energy, rb.energy);
+        if (ra.n_dof > 0) {
+            size_t nd = (size_t)ra.n_dof;
+            double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
+            assert_true(xa && xb);
+            assert_int_equal(pk_network_read_coords(a, i, xa, nd, NULL), PK_OK);
+            assert_int_equal(pk_network_read_coords(b, i, xb, nd, NULL), PK_OK);
+            assert_memory_equal(xa, xb, nd * sizeof *xa);
+            free(xa);
+            free(xb);
+        }
+    }
+    assert_int_equal(pk_network_n_minima(a), pk_network_n_minima(b));
+    for (size_t j = 0; j < pk_network_n_minima(a); j++) {
+        pk_minimum_rec ma, mb;
+        pk_network_get_minimum(a, j, &ma, NULL);
+        pk_network_get_minimum(b, j, &mb, NULL);
+        assert_memory_equal(&ma, &mb, sizeof ma);
+    }
+    pk_network_close(a);
+    pk_network_close(b);
+}
+
+/* -- the paper's Ising states -- */
+
+const double tu_ising_state_corr[7][3] = {{1, 1, 1},
+                                          {-1. / 3, -1. / 3, 1},
+                                          {-1. / 3, 1, -1. / 3},
+                                          {1. / 3, -1. / 3, -1. / 3},
+                                          {-1. / 3, 1. / 3, -1. / 3},
+                                          {0, -1. / 3, -1. / 3},
+                                          {1. / 3, 0, -1. / 3}};

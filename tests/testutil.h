@@ -65,4 +65,41 @@ json_t *tu_json_parse(const char *text);
 /* Member `key` of object o as a number (integer or real), failing when absent or not a number. */
 double tu_json_num(const json_t *o, const char *key);
 
+/* -- files -- */
+
+/* The whole contents of file path (malloc'd, at least one byte; *n bytes), or NULL when it cannot
+ * be opened. */
+unsigned char *tu_slurp(const char *path, size_t *n);
+
+/* dst = tmpl with its one "%s" replaced by arg (command templates in tables are data, not format
+ * strings). */
+void tu_subst(char *dst, size_t cap, const char *tmpl, const char *arg);
+
+/* -- relaxed states and dense Hessians -- */
+
+/* A freshly allocated state of m relaxed (default options but grad_tol) from the reference state
+ * with the impurities displaced by spins[i]*dz (spins: one sign per impurity). flat: 0 in 3D,
+ * 1 in the plane only, 2 in the plane first and then in 3D from there. Fails the test when a
+ * relaxation fails or does not converge; *energy is the final energy. */
+double *tu_relaxed(const pk_model *m, const signed char *spins, double dz, int flat,
+                   double grad_tol, double *energy);
+
+/* The n eigenvalues (ascending, into w) of the Hessian of m at x restricted to the coordinates
+ * idx[0..n), from central differences of the gradient with step h, symmetrised, by LAPACK. x is
+ * restored. */
+void tu_fd_hessian_eigen(const pk_model *m, double *x, const size_t *idx, int n, double h,
+                         double *w);
+
+/* -- networks -- */
+
+/* The networks in files pa and pb have the same saddle rows (at least one; bit for bit, with
+ * their coordinates) and the same minima; `what` names the comparison in a failure. */
+void tu_assert_same_network(const char *pa, const char *pb, const char *what);
+
+/* -- the paper's Ising states -- */
+
+/* Shell correlations (c1, c2, c3) of the seven candidate states of the triangular superlattice,
+ * the table of ISING-STATES.md (paper Sec. IV.A), in its order. */
+extern const double tu_ising_state_corr[7][3];
+
 #endif
