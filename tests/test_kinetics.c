@@ -16,45 +16,26 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300];
 
-/* Run the CLI with a formatted argument line; fail the test on a non-zero exit. */
-__attribute__((format(printf, 1, 2))) static void sh(const char *fmt, ...)
-{
-    char args[1024], out[1 << 14];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli(args, out, sizeof out);
-    if (st != 0)
-        fail_msg("'%s': exit %d: %s", args, st, out);
-}
-
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/pucker_kinetics_XXXXXX");
-    if (!mkdtemp(dir))
+    if (tu_tmpdir_create(dir, sizeof dir, "kinetics") != 0)
         return -1;
     snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
     snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
     snprintf(net3, sizeof net3, "%s/n3.h5", dir);
-    const char *en = "enumerate --array 2,2 --gamma 60 --method lbfgs --polish --threads 1 --quiet";
-    sh("%s --max-impurities 2 --catalog %s", en, cat2);
-    sh("%s --max-impurities 3 --catalog %s", en, cat3);
-    char cmd[1000];
-    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat3, net3);
-    if (system(cmd) != 0)
+    tu_enumerate_22(cat2, 2);
+    tu_enumerate_22(cat3, 3);
+    if (tu_copy_file(cat3, net3) != 0)
         return -1;
-    sh("connect %s --quiet", net3);
+    tu_cli_ok("connect %s --quiet", net3);
     return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[400];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return tu_tmpdir_remove(dir);
 }
 
 static uint32_t be32(const unsigned char *p)

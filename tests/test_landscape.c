@@ -60,16 +60,9 @@ static void test_neb_force_by_hand(void **state)
 
 /* -- the single impurity at R = 6 -- */
 
-/* grad_tol of the relaxed states: energy error ~ g^2 / lambda_min ~ 1e-22 / 1e-3, far below the
- * 1e-9 the tests compare energies to */
-#define RELAX_TOL 1e-11
+/* The relaxed states (tu_relaxed): the single impurity up, grad_tol 1e-11: the energy error
+ * ~ g^2 / lambda_min ~ 1e-22 / 1e-3 is far below the 1e-9 the tests compare energies to */
 static const signed char up = 1;
-
-/* Relax from the reference state with the impurity at z = dz (flat = 2: in the plane first). */
-static double *relaxed(const pk_model *m, double dz, int flat, double *energy)
-{
-    return tu_relaxed(m, &up, dz, flat, RELAX_TOL, energy);
-}
 
 static pk_model *model_r6(void)
 {
@@ -83,9 +76,9 @@ static void test_r6_path_and_saddle(void **state)
     pk_model *m = model_r6();
     pk_err err = {0, ""};
     double e_up, e_down, e_flat;
-    double *x_up = relaxed(m, 0.1, 0, &e_up);
-    double *x_down = relaxed(m, -0.1, 0, &e_down);
-    double *x_flat = relaxed(m, 0.0, 2, &e_flat);
+    double *x_up = tu_relaxed(m, &up, 0.1, 0, 1e-11, &e_up);
+    double *x_down = tu_relaxed(m, &up, -0.1, 0, 1e-11, &e_down);
+    double *x_flat = tu_relaxed(m, &up, 0.0, 2, 1e-11, &e_flat);
     /* the test data first: up and down are mirror images, the flat state lies above them */
     assert_close(e_down, e_up, 1e-12, 0.0);
     assert_true(e_flat > e_up + 1e-3);
@@ -157,8 +150,8 @@ static void test_r6_fixed_cell(void **state)
     pk_err err = {0, ""};
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
     double e_up, e_flat_free;
-    double *x_up = relaxed(m, 0.1, 0, &e_up);
-    double *x_flat_free = relaxed(m, 0.0, 2, &e_flat_free);
+    double *x_up = tu_relaxed(m, &up, 0.1, 0, 1e-11, &e_up);
+    double *x_flat_free = tu_relaxed(m, &up, 0.0, 2, 1e-11, &e_flat_free);
     double *x_down = malloc(n * sizeof *x_down), *x_flat = malloc(n * sizeof *x_flat);
     assert_non_null(x_down);
     assert_non_null(x_flat);
@@ -171,7 +164,7 @@ static void test_r6_fixed_cell(void **state)
     pk_relax_opts ro = pk_relax_opts_default();
     ro.flat = 1;
     ro.fix_cell = 1;
-    ro.grad_tol = 1e-11; /* as relaxed(): energy error far below 1e-9 */
+    ro.grad_tol = 1e-11; /* as tu_relaxed above: energy error far below 1e-9 */
     pk_relax_result rr;
     assert_int_equal(pk_relax(m, x_flat, &ro, &rr, &err), PK_OK);
     assert_true(rr.converged);
@@ -240,9 +233,9 @@ static void test_r6_escape_gamma55(void **state)
     pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(6), imp, 0.1, 1.0, kt);
     pk_err err = {0, ""};
     double e_up, e_down, e_flat;
-    double *x_up = relaxed(m, 0.1, 0, &e_up);
-    double *x_down = relaxed(m, -0.1, 0, &e_down);
-    double *x_flat = relaxed(m, 0.0, 2, &e_flat);
+    double *x_up = tu_relaxed(m, &up, 0.1, 0, 1e-11, &e_up);
+    double *x_down = tu_relaxed(m, &up, -0.1, 0, 1e-11, &e_down);
+    double *x_flat = tu_relaxed(m, &up, 0.0, 2, 1e-11, &e_flat);
     pk_neb_opts no = pk_neb_opts_default();
     pk_neb *b = pk_neb_create(m, &no, &err);
     assert_non_null(b);
@@ -282,8 +275,8 @@ static void test_threads_same_bits(void **state)
     pk_model *m = model_r6();
     pk_err err = {0, ""};
     double e_up, e_down;
-    double *x_up = relaxed(m, 0.1, 0, &e_up);
-    double *x_down = relaxed(m, -0.1, 0, &e_down);
+    double *x_up = tu_relaxed(m, &up, 0.1, 0, 1e-11, &e_up);
+    double *x_down = tu_relaxed(m, &up, -0.1, 0, 1e-11, &e_down);
     size_t n = pk_model_n_dof(m);
     double *keep_s = malloc(n * sizeof *keep_s), *keep_b = malloc(n * sizeof *keep_b);
     assert_non_null(keep_s);
@@ -341,8 +334,8 @@ static void test_bad_input_library(void **state)
 
     pk_model *m = model_r6();
     double e_up, e_flat;
-    double *x_up = relaxed(m, 0.1, 0, &e_up);
-    double *x_flat = relaxed(m, 0.0, 2, &e_flat);
+    double *x_up = tu_relaxed(m, &up, 0.1, 0, 1e-11, &e_up);
+    double *x_flat = tu_relaxed(m, &up, 0.0, 2, 1e-11, &e_flat);
     no = pk_neb_opts_default();
     pk_neb *b = pk_neb_create(m, &no, &err);
     assert_non_null(b);

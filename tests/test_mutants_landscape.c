@@ -16,15 +16,9 @@
 
 #define KT_FAR 0.007
 
-/* grad_tol of the relaxed states, as test_landscape.c: the energy error ~ g^2 / lambda is ~1e-18 */
-#define RELAX_TOL 1e-11
+/* The relaxed states (tu_relaxed): the single impurity up, grad_tol 1e-11 as in
+ * test_landscape.c (the energy error ~ g^2 / lambda is ~1e-18) */
 static const signed char up = 1;
-
-/* Relax from the reference state with the impurity at z = dz (flat = 1: in the plane only). */
-static double *relaxed(const pk_model *m, double dz, int flat, double *energy)
-{
-    return tu_relaxed(m, &up, dz, flat, RELAX_TOL, energy);
-}
 
 static pk_model *model_far(void)
 {
@@ -68,8 +62,8 @@ static void test_index_two_flat_state(void **state)
     pk_model *m = model_far();
     pk_err err = {0, ""};
     double e_up, e_flat, lam;
-    double *x_up = relaxed(m, 0.1, 0, &e_up);
-    double *x_flat = relaxed(m, 0.0, 1, &e_flat);
+    double *x_up = tu_relaxed(m, &up, 0.1, 0, 1e-11, &e_up);
+    double *x_flat = tu_relaxed(m, &up, 0.0, 1, 1e-11, &e_flat);
     /* the test data first: the flat state is stationary with two negative modes, the up state
      * a minimum below it */
     long n_flat = dense_index(m, x_flat, &lam);

@@ -19,56 +19,29 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300], netm[300];
 
-static void sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static void sh(const char *fmt, ...)
-{
-    char args[1024], out[1 << 14];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli(args, out, sizeof out);
-    if (st != 0)
-        fail_msg("'%s': exit %d: %s", args, st, out);
-}
-
-static int copy(const char *from, const char *to)
-{
-    char cmd[1024];
-    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", from, to);
-    return system(cmd);
-}
-
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/pucker_network_XXXXXX");
-    if (!mkdtemp(dir))
+    if (tu_tmpdir_create(dir, sizeof dir, "network") != 0)
         return -1;
     snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
     snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
     snprintf(net3, sizeof net3, "%s/n3.h5", dir);
     snprintf(netm, sizeof netm, "%s/m3.h5", dir);
-#define ENUMERATE_FMT                                                                              \
-    "enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish "                \
-    "--threads 1 --quiet --catalog %s"
-    sh(ENUMERATE_FMT, "2", cat2);
-    sh(ENUMERATE_FMT, "3", cat3);
-#undef ENUMERATE_FMT
-    if (copy(cat3, net3) != 0 || copy(cat3, netm) != 0)
+    tu_enumerate_22(cat2, 2);
+    tu_enumerate_22(cat3, 3);
+    if (tu_copy_file(cat3, net3) != 0 || tu_copy_file(cat3, netm) != 0)
         return -1;
-    sh("connect %s --threads 2 --quiet%s", net3, "");
-    sh("connect %s --threads 2 --quiet --moves %s", netm, "single,pair,row");
-    sh("connect %s --quiet%s", cat2, ""); /* cat2 is connected in place */
+    tu_cli_ok("connect %s --threads 2 --quiet%s", net3, "");
+    tu_cli_ok("connect %s --threads 2 --quiet --moves %s", netm, "single,pair,row");
+    tu_cli_ok("connect %s --quiet%s", cat2, ""); /* cat2 is connected in place */
     return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[400];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return tu_tmpdir_remove(dir);
 }
 
 static pk_network *open_net(const char *path)
@@ -390,8 +363,8 @@ static void test_grow(void **state)
     (void)state;
     char path[300];
     snprintf(path, sizeof path, "%s/g3.h5", dir);
-    assert_int_equal(copy(net3, path), 0);
-    sh("connect %s --quiet --moves %s", path, "pair,row");
+    assert_int_equal(tu_copy_file(net3, path), 0);
+    tu_cli_ok("connect %s --quiet --moves %s", path, "pair,row");
     pk_network *a = open_net(path), *b = open_net(net3);
     assert_int_equal(pk_network_n_saddles(a), 13);
     for (size_t i = 0; i < 6; i++) {
@@ -434,10 +407,8 @@ static void test_between(void **state)
     char c4[300], b4[300], out[1 << 14], args[1024];
     snprintf(c4, sizeof c4, "%s/c4.h5", dir);
     snprintf(b4, sizeof b4, "%s/b4.h5", dir);
-    sh("enumerate --array 2,2 --gamma 60 --max-impurities 4 --method lbfgs --polish --threads 1 "
-       "--quiet --catalog %s%s",
-       c4, "");
-    assert_int_equal(copy(c4, b4), 0);
+    tu_enumerate_22(c4, 4);
+    assert_int_equal(tu_copy_file(c4, b4), 0);
     pk_err err = {0, ""};
     pk_catalog *c = pk_catalog_open_read(c4, &err);
     assert_non_null(c);
@@ -477,7 +448,7 @@ static void test_between(void **state)
     assert_true(used_m);
     pk_network_close(n);
     /* the second method: min-mode following from every single flip of the catalog */
-    sh("connect %s --quiet%s", b4, "");
+    tu_cli_ok("connect %s --quiet%s", b4, "");
     check_saddles(b4); /* every minimum has its ln prod now (the single flips prove them) */
     n = open_net(b4);
     for (size_t i = 0; i < n_path; i++) {
@@ -514,7 +485,7 @@ static void test_kill_resume(void **state)
     (void)state;
     char path[300];
     snprintf(path, sizeof path, "%s/k3.h5", dir);
-    assert_int_equal(copy(cat3, path), 0);
+    assert_int_equal(tu_copy_file(cat3, path), 0);
     const char *bin = getenv("PUCKER") ? getenv("PUCKER") : "./pucker";
     pid_t pid = fork();
     assert_true(pid >= 0);
@@ -545,7 +516,7 @@ static void test_kill_resume(void **state)
     size_t n_part = pk_network_n_saddles(part);
     assert_true(n_part >= 2 && n_part < 13);
     pk_network_close(part);
-    sh("connect %s --quiet --moves %s", path, "single,pair,row");
+    tu_cli_ok("connect %s --quiet --moves %s", path, "single,pair,row");
     tu_assert_same_network(path, netm, "the network after the kill and resume");
 }
 
@@ -558,7 +529,7 @@ static void test_bad_input(void **state)
     snprintf(newer, sizeof newer, "%s/newer.h5", dir);
     snprintf(state_file, sizeof state_file, "%s/state.h5", dir);
     /* a corrupted /saddles table: row 0 names minimum 99 of 4 */
-    assert_int_equal(copy(net3, bad), 0);
+    assert_int_equal(tu_copy_file(net3, bad), 0);
     hid_t f = H5Fopen(bad, H5F_ACC_RDWR, H5P_DEFAULT);
     assert_true(f >= 0);
     hid_t d = H5Dopen2(f, "/saddles", H5P_DEFAULT);
@@ -575,7 +546,7 @@ static void test_bad_input(void **state)
     H5Dclose(d);
     H5Fclose(f);
     /* a newer schema */
-    assert_int_equal(copy(cat3, newer), 0);
+    assert_int_equal(tu_copy_file(cat3, newer), 0);
     f = H5Fopen(newer, H5F_ACC_RDWR, H5P_DEFAULT);
     int three = 3;
     assert_true(H5LTset_attribute_int(f, "/", "schema_version", &three, 1) >= 0);

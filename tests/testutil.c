@@ -1,6 +1,7 @@
 /* Shared helpers of the pucker test suite. */
 #include "testutil.h"
 
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -208,7 +209,26 @@ int tu_tmpdir_remove(const char *dir)
     return system(cmd) == 0 ? 0 : -1;
 }
 
+void tu_cli_ok(const char *fmt, ...)
+{
+    char args[1024], out[1 << 14];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(args, sizeof args, fmt, ap);
+    va_end(ap);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (st != 0)
+        fail_msg("'%s': exit %d: %s", args, st, out);
+}
+
 /* -- files -- */
+
+int tu_copy_file(const char *from, const char *to)
+{
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", from, to);
+    return system(cmd);
+}
 
 unsigned char *tu_slurp(const char *path, size_t *n)
 {
@@ -290,6 +310,13 @@ void tu_fd_hessian_eigen(const pk_model *m, double *x, const size_t *idx, int n,
 }
 
 /* -- networks -- */
+
+void tu_enumerate_22(const char *path, int max_impurities)
+{
+    tu_cli_ok("enumerate --array 2,2 --gamma 60 --max-impurities %d --method lbfgs --polish "
+              "--threads 1 --quiet --catalog %s",
+              max_impurities, path);
+}
 
 static pk_network *open_network(const char *path)
 {

@@ -40,6 +40,10 @@ int tu_run_cli(const char *args, char *out, size_t cap);
 /* The same with stderr discarded: out holds stdout only (for output that is parsed). */
 int tu_run_cli_stdout(const char *args, char *out, size_t cap);
 
+/* Run the CLI with a formatted argument line; fail the test (with its output) on a non-zero
+ * exit. */
+__attribute__((format(printf, 1, 2))) void tu_cli_ok(const char *fmt, ...);
+
 /* -- scratch directories (cmocka group setup and teardown) -- */
 
 /* Make a fresh directory /tmp/pucker-<tag>-XXXXXX and write its name into dir (cap bytes).
@@ -71,6 +75,9 @@ double tu_json_num(const json_t *o, const char *key);
  * be opened. */
 unsigned char *tu_slurp(const char *path, size_t *n);
 
+/* Copy file from to file to (cp); 0 or the shell's status. */
+int tu_copy_file(const char *from, const char *to);
+
 /* dst = tmpl with its one "%s" replaced by arg (command templates in tables are data, not format
  * strings). */
 void tu_subst(char *dst, size_t cap, const char *tmpl, const char *arg);
@@ -91,6 +98,10 @@ void tu_fd_hessian_eigen(const pk_model *m, double *x, const size_t *idx, int n,
                          double *w);
 
 /* -- networks -- */
+
+/* The small catalog of the network tests: pucker enumerate of the (2,2) array at gamma 60 with up
+ * to max_impurities per cell (L-BFGS, Newton polish, one thread) into path. */
+void tu_enumerate_22(const char *path, int max_impurities);
 
 /* The networks in files pa and pb have the same saddle rows (at least one; bit for bit, with
  * their coordinates) and the same minima; `what` names the comparison in a failure. */

@@ -1,6 +1,7 @@
 /* pucker render: pictures of a relaxed state saved by `relax --save` — a top-down impurity map
  * (up red, down blue) or a perspective view with a vertical magnification — as SVG, or PNG via
  * rsvg-convert (Debian package librsvg2-bin). */
+#include <spawn.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
@@ -8,6 +9,8 @@
 
 #include "cli.h"
 #include "pucker/render.h"
+
+extern char **environ; /* POSIX: the environment handed to rsvg-convert */
 
 static const cli_spec render_help = {
     .before = "usage: pucker render STATE.h5 --out FILE.svg|FILE.png [options]\n\n"
@@ -96,17 +99,18 @@ int cmd_render(int argc, char **argv)
     }
     rc = CLI_OK;
     if (png) {
-        pid_t pid = fork();
-        if (pid == 0) {
-            execlp("rsvg-convert", "rsvg-convert", "-o", out, svg, (char *)NULL);
-            _exit(127);
-        }
+        /* rsvg-convert as a program (posix_spawnp: no fork of this process's threads) */
+        char *out_arg = strdup(out); /* posix_spawnp takes char *const argv[] */
+        char *args[] = {"rsvg-convert", "-o", out_arg, svg, NULL};
+        pid_t pid;
         int st = 0;
-        if (pid < 0 || waitpid(pid, &st, 0) < 0 || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+        if (!out_arg || posix_spawnp(&pid, "rsvg-convert", NULL, NULL, args, environ) != 0 ||
+            waitpid(pid, &st, 0) < 0 || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
             cli_error(cmd, "PNG output needs rsvg-convert (apt-get install -y librsvg2-bin); "
                            "or write .svg");
             rc = CLI_FAILED;
         }
+        free(out_arg);
         unlink(svg);
     }
 done:
