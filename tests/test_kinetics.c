@@ -18,59 +18,26 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300];
 
-/* Run the CLI with a formatted argument line; fail the test on a non-zero exit. */
-__attribute__((format(printf, 1, 2))) static void sh(const char *fmt, ...)
-{
-    char args[1024], out[1 << 14];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli(args, out, sizeof out);
-    if (st != 0)
-        fail_msg("'%s': exit %d: %s", args, st, out);
-}
-
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/pucker_kinetics_XXXXXX");
-    if (!mkdtemp(dir))
+    if (tu_tmpdir_create(dir, sizeof dir, "kinetics") != 0)
         return -1;
     snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
     snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
     snprintf(net3, sizeof net3, "%s/n3.h5", dir);
-    const char *en = "enumerate --array 2,2 --gamma 60 --method lbfgs --polish --threads 1 --quiet";
-    sh("%s --max-impurities 2 --catalog %s", en, cat2);
-    sh("%s --max-impurities 3 --catalog %s", en, cat3);
-    char cmd[1000];
-    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat3, net3);
-    if (system(cmd) != 0)
+    tu_enumerate_22(cat2, 2);
+    tu_enumerate_22(cat3, 3);
+    if (tu_copy_file(cat3, net3) != 0)
         return -1;
-    sh("connect %s --quiet", net3);
+    tu_cli_ok("connect %s --quiet", net3);
     return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[400];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
-}
-
-static unsigned char *slurp(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long len = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc(len > 0 ? (size_t)len : 1);
-    *n = b ? fread(b, 1, (size_t)len, f) : 0;
-    fclose(f);
-    return b;
+    return tu_tmpdir_remove(dir);
 }
 
 static uint32_t be32(const unsigned char *p)
@@ -102,7 +69,7 @@ static void test_png(void **state)
     if (st != 0)
         fail_msg("'%s': exit %d: %s", args, st, out);
     size_t n = 0;
-    unsigned char *b = slurp(png, &n);
+    unsigned char *b = tu_slurp(png, &n);
     assert_non_null(b);
     static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
     assert_true(n > 33);
@@ -239,7 +206,7 @@ static void test_export(void **state)
     }
     size_t nb = 0;
     snprintf(p, sizeof p, "%s/points.min", ex);
-    unsigned char *pm = slurp(p, &nb);
+    unsigned char *pm = tu_slurp(p, &nb);
     assert_non_null(pm);
     assert_int_equal(nb, nm * D * 8);
     for (size_t j = 0; j < nm; j++) {
@@ -261,7 +228,7 @@ static void test_export(void **state)
     snprintf(p, sizeof p, "%s/ts.data", ex);
     size_t nts = read_table(p, rows, 64, cols);
     snprintf(p, sizeof p, "%s/points.ts", ex);
-    unsigned char *pt = slurp(p, &nb);
+    unsigned char *pt = tu_slurp(p, &nb);
     assert_non_null(pt);
     assert_int_equal(nb, nts * D * 8);
     /* the rows written: proved, both sides in the catalog; this network has no saddle found
@@ -292,7 +259,7 @@ static void test_export(void **state)
     /* the saddle table's rates: (1/2pi) exp((ln P_a - ln P_s)/2) exp(-barrier_a / T) */
     snprintf(p, sizeof p, "%s/network_saddles.csv", ex);
     size_t len = 0;
-    char *csv = (char *)slurp(p, &len);
+    char *csv = (char *)tu_slurp(p, &len);
     assert_non_null(csv);
     csv = realloc(csv, len + 1);
     csv[len] = 0;
@@ -308,7 +275,7 @@ static void test_export(void **state)
     }
     free(csv);
     snprintf(p, sizeof p, "%s/network.json", ex);
-    char *js = (char *)slurp(p, &len);
+    char *js = (char *)tu_slurp(p, &len);
     js = realloc(js, len + 1);
     js[len] = 0;
     json_t *o = tu_json_parse(js);

@@ -19,82 +19,29 @@
 
 static char dir[256], cat2[300], cat3[300], net3[300], netm[300];
 
-/* dst = tmpl with its one "%s" replaced by arg (the tables' command templates are data, not
- * format strings). */
-static void subst(char *dst, size_t cap, const char *tmpl, const char *arg)
-{
-    const char *at = strstr(tmpl, "%s");
-    if (!at)
-        snprintf(dst, cap, "%s", tmpl);
-    else
-        snprintf(dst, cap, "%.*s%s%s", (int)(at - tmpl), tmpl, arg, at + 2);
-}
-
-static void sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static void sh(const char *fmt, ...)
-{
-    char args[1024], out[1 << 14];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli(args, out, sizeof out);
-    if (st != 0)
-        fail_msg("'%s': exit %d: %s", args, st, out);
-}
-
-static int copy(const char *from, const char *to)
-{
-    char cmd[1024];
-    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", from, to);
-    return system(cmd);
-}
-
-/* Whole-file contents, for "untouched" checks (caller frees). */
-static unsigned char *slurp(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long len = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc(len > 0 ? (size_t)len : 1);
-    *n = b ? fread(b, 1, (size_t)len, f) : 0;
-    fclose(f);
-    return b;
-}
-
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/pucker_network_XXXXXX");
-    if (!mkdtemp(dir))
+    if (tu_tmpdir_create(dir, sizeof dir, "network") != 0)
         return -1;
     snprintf(cat2, sizeof cat2, "%s/c2.h5", dir);
     snprintf(cat3, sizeof cat3, "%s/c3.h5", dir);
     snprintf(net3, sizeof net3, "%s/n3.h5", dir);
     snprintf(netm, sizeof netm, "%s/m3.h5", dir);
-#define ENUMERATE_FMT                                                                              \
-    "enumerate --array 2,2 --gamma 60 --max-impurities %s --method lbfgs --polish "                \
-    "--threads 1 --quiet --catalog %s"
-    sh(ENUMERATE_FMT, "2", cat2);
-    sh(ENUMERATE_FMT, "3", cat3);
-#undef ENUMERATE_FMT
-    if (copy(cat3, net3) != 0 || copy(cat3, netm) != 0)
+    tu_enumerate_22(cat2, 2);
+    tu_enumerate_22(cat3, 3);
+    if (tu_copy_file(cat3, net3) != 0 || tu_copy_file(cat3, netm) != 0)
         return -1;
-    sh("connect %s --threads 2 --quiet%s", net3, "");
-    sh("connect %s --threads 2 --quiet --moves %s", netm, "single,pair,row");
-    sh("connect %s --quiet%s", cat2, ""); /* cat2 is connected in place */
+    tu_cli_ok("connect %s --threads 2 --quiet%s", net3, "");
+    tu_cli_ok("connect %s --threads 2 --quiet --moves %s", netm, "single,pair,row");
+    tu_cli_ok("connect %s --quiet%s", cat2, ""); /* cat2 is connected in place */
     return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[400];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return tu_tmpdir_remove(dir);
 }
 
 static pk_network *open_net(const char *path)
@@ -416,8 +363,8 @@ static void test_grow(void **state)
     (void)state;
     char path[300];
     snprintf(path, sizeof path, "%s/g3.h5", dir);
-    assert_int_equal(copy(net3, path), 0);
-    sh("connect %s --quiet --moves %s", path, "pair,row");
+    assert_int_equal(tu_copy_file(net3, path), 0);
+    tu_cli_ok("connect %s --quiet --moves %s", path, "pair,row");
     pk_network *a = open_net(path), *b = open_net(net3);
     assert_int_equal(pk_network_n_saddles(a), 13);
     for (size_t i = 0; i < 6; i++) {
@@ -460,10 +407,8 @@ static void test_between(void **state)
     char c4[300], b4[300], out[1 << 14], args[1024];
     snprintf(c4, sizeof c4, "%s/c4.h5", dir);
     snprintf(b4, sizeof b4, "%s/b4.h5", dir);
-    sh("enumerate --array 2,2 --gamma 60 --max-impurities 4 --method lbfgs --polish --threads 1 "
-       "--quiet --catalog %s%s",
-       c4, "");
-    assert_int_equal(copy(c4, b4), 0);
+    tu_enumerate_22(c4, 4);
+    assert_int_equal(tu_copy_file(c4, b4), 0);
     pk_err err = {0, ""};
     pk_catalog *c = pk_catalog_open_read(c4, &err);
     assert_non_null(c);
@@ -503,7 +448,7 @@ static void test_between(void **state)
     assert_true(used_m);
     pk_network_close(n);
     /* the second method: min-mode following from every single flip of the catalog */
-    sh("connect %s --quiet%s", b4, "");
+    tu_cli_ok("connect %s --quiet%s", b4, "");
     check_saddles(b4); /* every minimum has its ln prod now (the single flips prove them) */
     n = open_net(b4);
     for (size_t i = 0; i < n_path; i++) {
@@ -540,7 +485,7 @@ static void test_kill_resume(void **state)
     (void)state;
     char path[300];
     snprintf(path, sizeof path, "%s/k3.h5", dir);
-    assert_int_equal(copy(cat3, path), 0);
+    assert_int_equal(tu_copy_file(cat3, path), 0);
     const char *bin = getenv("PUCKER") ? getenv("PUCKER") : "./pucker";
     pid_t pid = fork();
     assert_true(pid >= 0);
@@ -571,34 +516,8 @@ static void test_kill_resume(void **state)
     size_t n_part = pk_network_n_saddles(part);
     assert_true(n_part >= 2 && n_part < 13);
     pk_network_close(part);
-    sh("connect %s --quiet --moves %s", path, "single,pair,row");
-    pk_network *a = open_net(path), *b = open_net(netm);
-    assert_int_equal(pk_network_n_saddles(a), pk_network_n_saddles(b));
-    for (size_t i = 0; i < pk_network_n_saddles(a); i++) {
-        pk_saddle_rec ra, rb;
-        pk_network_get_saddle(a, i, &ra, NULL);
-        pk_network_get_saddle(b, i, &rb, NULL);
-        if (memcmp(&ra, &rb, sizeof ra) != 0)
-            fail_msg("row %zu differs after the kill and resume (energy %.17g vs %.17g)", i,
-                     ra.energy, rb.energy);
-        if (ra.n_dof > 0) {
-            size_t nd = (size_t)ra.n_dof;
-            double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
-            assert_int_equal(pk_network_read_coords(a, i, xa, nd, NULL), PK_OK);
-            assert_int_equal(pk_network_read_coords(b, i, xb, nd, NULL), PK_OK);
-            assert_memory_equal(xa, xb, nd * sizeof *xa);
-            free(xa);
-            free(xb);
-        }
-    }
-    for (size_t j = 0; j < pk_network_n_minima(a); j++) {
-        pk_minimum_rec ma, mb;
-        pk_network_get_minimum(a, j, &ma, NULL);
-        pk_network_get_minimum(b, j, &mb, NULL);
-        assert_memory_equal(&ma, &mb, sizeof ma);
-    }
-    pk_network_close(a);
-    pk_network_close(b);
+    tu_cli_ok("connect %s --quiet --moves %s", path, "single,pair,row");
+    tu_assert_same_network(path, netm, "the network after the kill and resume");
 }
 
 /* Bad input: exit 2 with a message naming it, and the file byte for byte as it was. */
@@ -610,7 +529,7 @@ static void test_bad_input(void **state)
     snprintf(newer, sizeof newer, "%s/newer.h5", dir);
     snprintf(state_file, sizeof state_file, "%s/state.h5", dir);
     /* a corrupted /saddles table: row 0 names minimum 99 of 4 */
-    assert_int_equal(copy(net3, bad), 0);
+    assert_int_equal(tu_copy_file(net3, bad), 0);
     hid_t f = H5Fopen(bad, H5F_ACC_RDWR, H5P_DEFAULT);
     assert_true(f >= 0);
     hid_t d = H5Dopen2(f, "/saddles", H5P_DEFAULT);
@@ -627,7 +546,7 @@ static void test_bad_input(void **state)
     H5Dclose(d);
     H5Fclose(f);
     /* a newer schema */
-    assert_int_equal(copy(cat3, newer), 0);
+    assert_int_equal(tu_copy_file(cat3, newer), 0);
     f = H5Fopen(newer, H5F_ACC_RDWR, H5P_DEFAULT);
     int three = 3;
     assert_true(H5LTset_attribute_int(f, "/", "schema_version", &three, 1) >= 0);
@@ -658,12 +577,12 @@ static void test_bad_input(void **state)
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         size_t n0 = 0, n1 = 0;
-        unsigned char *before = slurp(cases[i].file, &n0);
-        subst(args, sizeof args, cases[i].cmd, cases[i].file);
+        unsigned char *before = tu_slurp(cases[i].file, &n0);
+        tu_subst(args, sizeof args, cases[i].cmd, cases[i].file);
         int st = tu_run_cli(args, out, sizeof out);
         if (st != 2 || !strstr(out, cases[i].msg))
             fail_msg("'%s': exit %d, want 2 and '%s'; got: %s", args, st, cases[i].msg, out);
-        unsigned char *after = slurp(cases[i].file, &n1);
+        unsigned char *after = tu_slurp(cases[i].file, &n1);
         if (!before || !after || n0 != n1 || memcmp(before, after, n0) != 0)
             fail_msg("'%s' changed %s", args, cases[i].file);
         free(before);
@@ -758,7 +677,7 @@ static void test_disconnectivity(void **state)
     snprintf(args, sizeof args, "landscape %s --out %s", net3, svg);
     assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
     size_t n = 0;
-    unsigned char *b = slurp(svg, &n);
+    unsigned char *b = tu_slurp(svg, &n);
     assert_non_null(b);
     assert_true(n > 100 && memcmp(b, "<svg", 4) == 0 && strstr((char *)b, "</svg>"));
     free(b);
