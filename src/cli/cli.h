@@ -319,6 +319,20 @@ void cli_landscape_model_json(struct json_t *o, const cli_model_opts *mo, const 
                               int from_file);
 /* Print o (one line, 17 digits) and release it. CLI_OK or CLI_FAILED. */
 int cli_json_print(struct json_t *o);
+/* The end of the option tables of path and saddle: the Output section (--json, --save-path
+ * FILE.h5 with the command's help texts), the progress flags (pg) and --threads N (1..64), then
+ * the table's end: CLI_INCLUDE table as the last entry before {0}. */
+typedef struct {
+    int json;
+    const char *save;
+    cli_opt table[6];
+} cli_landscape_out;
+void cli_landscape_out_init(cli_landscape_out *o, cli_progress *pg, int *threads,
+                            const char *json_help, const char *save_help);
+/* cli_parse of table, cli_progress_start, and the check that --save-path ends in .h5. CLI_OK,
+ * CLI_HELP (--help printed) or CLI_USAGE (message printed): return cli_exit_code of it. */
+int cli_landscape_parse(const char *cmd, cli_opt *table, int argc, char **argv,
+                        const cli_spec *spec, cli_progress *pg, const cli_landscape_out *o);
 
 /* Subcommands */
 int cmd_relax(int argc, char **argv);

@@ -19,6 +19,44 @@ int cli_is_state_file(const char *s)
     return n > 3 && strcmp(s + n - 3, ".h5") == 0;
 }
 
+void cli_landscape_out_init(cli_landscape_out *o, cli_progress *pg, int *threads,
+                            const char *json_help, const char *save_help)
+{
+    o->json = 0;
+    o->save = NULL;
+    o->table[0] = (cli_opt){.kind = CLI_SECTION, .help = "Output:"};
+    o->table[1] = (cli_opt)CLI_ON("json", o->json, json_help);
+    o->table[2] =
+        (cli_opt){"save-path", CLI_STRING, CLI_DEST(o->save), .arg = "FILE.h5", .help = save_help};
+    o->table[3] = (cli_opt){.kind = CLI_INCLUDE, .sub = pg->table};
+    o->table[4] = (cli_opt){.name = "threads",
+                            .kind = CLI_INT,
+                            .dest = threads,
+                            .dsize = sizeof *threads,
+                            .lo = CLI_CLOSED,
+                            .hi = CLI_CLOSED,
+                            .min = 1,
+                            .max = 64,
+                            .arg = "N",
+                            .help = "threads per energy evaluation (1..64; same bits)"};
+    o->table[5] = (cli_opt){0};
+}
+
+int cli_landscape_parse(const char *cmd, cli_opt *table, int argc, char **argv,
+                        const cli_spec *spec, cli_progress *pg, const cli_landscape_out *o)
+{
+    int rc = cli_parse(cmd, table, argc, argv, spec, NULL);
+    if (rc != CLI_OK)
+        return rc;
+    if ((rc = cli_progress_start(pg)) != CLI_OK)
+        return rc;
+    if (o->save && !cli_is_state_file(o->save)) {
+        cli_error(cmd, "--save-path: '%s' must end in .h5", o->save);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
 /* Same model: lattice, cell, impurity nodes and parameters (bit for bit). */
 static int same_model(const pk_model *a, const pk_model *b)
 {
@@ -262,9 +300,13 @@ static int path_main(int argc, char **argv, cli_progress *pg)
     cli_model_opts mo;
     cli_model_opts_init(&mo);
     pk_neb_opts no = pk_neb_opts_default();
-    const char *from = NULL, *to = NULL, *save = NULL;
+    const char *from = NULL, *to = NULL;
     double dz = 0.1;
-    int json = 0, rc = CLI_USAGE;
+    int rc = CLI_USAGE;
+    cli_landscape_out out;
+    cli_landscape_out_init(&out, pg, &no.threads, "one JSON object on stdout",
+                           "every image as a state file FILE.NN.h5 (NN = 00 ..) and\n"
+                           "the refined saddle as FILE.saddle.h5");
     pk_model *m = NULL;
     pk_neb *b = NULL;
     double *xa = NULL, *xb = NULL;
@@ -293,30 +335,17 @@ static int path_main(int argc, char **argv, cli_progress *pg)
          .help = "Newton target for the saddle: max |grad| (default 1e-10)"},
         {"max-evals", CLI_INT, CLI_DEST(no.max_evals), CLI_CLOSED, CLI_CLOSED, 1, 2000000000.0,
          .arg = "N", .help = "evaluation budget of the band (default 200000)"},
-        {.kind = CLI_SECTION, .help = "Output:"},
-        CLI_ON("json", json, "one JSON object on stdout"),
-        {"save-path", CLI_STRING, CLI_DEST(save), .arg = "FILE.h5",
-         .help = "every image as a state file FILE.NN.h5 (NN = 00 ..) and\n"
-                 "the refined saddle as FILE.saddle.h5"},
-        {.kind = CLI_INCLUDE, .sub = pg->table},
-        {"threads", CLI_INT, CLI_DEST(no.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
-         .help = "threads per energy evaluation (1..64; same bits)"},
+        {.kind = CLI_INCLUDE, .sub = out.table},
         {0},
     };
-    if ((rc = cli_parse(cmd, table, argc, argv, &path_help, NULL)) != CLI_OK) {
+    if ((rc = cli_landscape_parse(cmd, table, argc, argv, &path_help, pg, &out)) != CLI_OK) {
         rc = cli_exit_code(rc);
         goto done;
     }
-    if ((rc = cli_progress_start(pg)) != CLI_OK)
-        goto done;
     rc = CLI_USAGE;
     int model_flags = cli_given(mo.table, NULL) > 0;
     if (!from || !to) {
         cli_error(cmd, "both --from and --to are needed (see pucker path --help)");
-        goto done;
-    }
-    if (save && !cli_is_state_file(save)) {
-        cli_error(cmd, "--save-path: '%s' must end in .h5", save);
         goto done;
     }
     if (model_flags && (cli_is_state_file(from) || cli_is_state_file(to))) {
@@ -374,7 +403,7 @@ static int path_main(int argc, char **argv, cli_progress *pg)
     }
     rc = res.status == PK_LANDSCAPE_SADDLE ? CLI_OK : CLI_FAILED;
     int from_file = cli_is_state_file(from) || cli_is_state_file(to);
-    if (json) {
+    if (out.json) {
         json_t *o = json_object();
         json_object_set_new(o, "command", json_string("path"));
         json_object_set_new(o, "status", json_string(pk_landscape_status_name(res.status)));
@@ -449,7 +478,7 @@ static int path_main(int argc, char **argv, cli_progress *pg)
                   pk_landscape_status_name(res.status), res.saddle.index,
                   res.saddle.index_exact ? ", exact" : "", res.saddle.max_grad);
     cli_progress_count(pg, 2, 2);
-    if (save && save_path(cmd, save, m, b, pg) != CLI_OK)
+    if (out.save && save_path(cmd, out.save, m, b, pg) != CLI_OK)
         rc = CLI_FAILED;
 done:
     pk_neb_destroy(b);

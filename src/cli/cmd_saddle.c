@@ -205,9 +205,15 @@ static int saddle_main(int argc, char **argv, cli_progress *pg)
     cli_model_opts mo;
     cli_model_opts_init(&mo);
     pk_saddle_opts so = pk_saddle_opts_default();
-    const char *pattern = "up", *flip = NULL, *save = NULL;
+    const char *pattern = "up", *flip = NULL;
     double dz = 0.1;
-    int json = 0, rc = CLI_USAGE;
+    int rc = CLI_USAGE;
+    cli_landscape_out out;
+    cli_landscape_out_init(&out, pg, &so.threads,
+                           "one JSON object on stdout (several flips: the lowest barrier\n"
+                           "at the top level, every run under \"saddles\")",
+                           "the saddle as FILE.saddle.h5, the minima as FILE.minus.h5\n"
+                           "and FILE.plus.h5 (one flip only)");
     pk_model *m = NULL;
     pk_saddle *s = NULL;
     double *x = NULL;
@@ -244,33 +250,18 @@ static int saddle_main(int argc, char **argv, cli_progress *pg)
         CLI_ON("fix-cell", so.fix_cell,
                "keep the start's cell: saddle and minima on the nodes only\n"
                "(the fixed-cell problem; default: tension-free cell)"),
-        {.kind = CLI_SECTION, .help = "Output:"},
-        CLI_ON("json", json,
-               "one JSON object on stdout (several flips: the lowest barrier\n"
-               "at the top level, every run under \"saddles\")"),
-        {"save-path", CLI_STRING, CLI_DEST(save), .arg = "FILE.h5",
-         .help = "the saddle as FILE.saddle.h5, the minima as FILE.minus.h5\n"
-                 "and FILE.plus.h5 (one flip only)"},
-        {.kind = CLI_INCLUDE, .sub = pg->table},
-        {"threads", CLI_INT, CLI_DEST(so.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
-         .help = "threads per energy evaluation (1..64; same bits)"},
+        {.kind = CLI_INCLUDE, .sub = out.table},
         {0},
     };
-    if ((rc = cli_parse(cmd, table, argc, argv, &saddle_help, NULL)) != CLI_OK) {
+    if ((rc = cli_landscape_parse(cmd, table, argc, argv, &saddle_help, pg, &out)) != CLI_OK) {
         rc = cli_exit_code(rc);
         goto done;
     }
-    if ((rc = cli_progress_start(pg)) != CLI_OK)
-        goto done;
     rc = CLI_USAGE;
     int model_flags = cli_given(mo.table, NULL) > 0;
     pk_err err = {0, ""};
     if (pk_saddle_opts_check(&so, &err) != PK_OK) {
         cli_error(cmd, "%s", err.msg);
-        goto done;
-    }
-    if (save && !cli_is_state_file(save)) {
-        cli_error(cmd, "--save-path: '%s' must end in .h5", save);
         goto done;
     }
     if (model_flags && cli_is_state_file(pattern)) {
@@ -363,7 +354,7 @@ static int saddle_main(int argc, char **argv, cli_progress *pg)
         rc = err.code == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
         goto done;
     }
-    if (save && n_runs != 1) {
+    if (out.save && n_runs != 1) {
         cli_error(cmd, "--save-path needs a single --flip (%zu runs)", n_runs);
         goto done;
     }
@@ -404,13 +395,13 @@ static int saddle_main(int argc, char **argv, cli_progress *pg)
         }
         cli_progress_count(pg, k + 1, n_runs);
         cli_progress_step(pg, item, pk_landscape_status_name(res.status), NULL); /* json only */
-        if (!json)
+        if (!out.json)
             run_print(&res, fl, nf, ni);
-        if (save && save_states(cmd, save, m, s, pg) != CLI_OK)
+        if (out.save && save_states(cmd, out.save, m, s, pg) != CLI_OK)
             all_found = 0;
     }
     rc = all_found ? CLI_OK : CLI_FAILED;
-    if (json) {
+    if (out.json) {
         json_t *top = best_obj ? json_deep_copy(best_obj) : json_deep_copy(json_array_get(arr, 0));
         json_object_set_new(top, "command", json_string("saddle"));
         cli_landscape_model_json(top, &mo, m, cli_is_state_file(pattern));
