@@ -485,13 +485,90 @@ static void test_cli_json(void **state)
     assert_close(e[0], e[1], 1e-9, 0.0); /* path and saddle agree (issue 13) */
 }
 
+/* -- two saddles of one flip (docs/landscape.md): the zigzag (4,4) array on R = 16 with the cell
+ *    fixed (bench/bench_lammps_neb.c's problem, its start: FIRE to 1e-9, then Newton). Both
+ *    searches climb to the same point of index 2 (the band on a ridge, the min-mode search by
+ *    Newton next to it) and leave it along its soft negative mode; its two sides lead down to two
+ *    proved saddles. The band took the lower, the min-mode search the first side it tried, the
+ *    higher (9.2e-4 relative apart): they disagreed. The min-mode search now tries both sides and
+ *    keeps the lower, so path and saddle agree (issue 13: 1e-9 relative) -- */
+static void test_r16_zigzag_two_saddles(void **state)
+{
+    (void)state;
+    pk_impurities imp = {PK_IMP_ARRAY, 4, 4, 0, NULL};
+    double kt = pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 40.0, PK_OMEGA0_LINEAR);
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(16), imp, 0.1, 1.0, kt);
+    pk_err err = {0, ""};
+    size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
+    double *x0 = malloc(n * sizeof *x0);
+    signed char *sp = malloc(ni + 1);
+    assert_non_null(x0);
+    assert_non_null(sp);
+    assert_int_equal(pk_spins_parse(m, "zigzag", sp, &err), PK_OK);
+    pk_model_reference_state(m, x0);
+    pk_spins_apply(m, sp, 0.1, x0);
+    pk_relax_opts ro = pk_relax_opts_default();
+    pk_relax_result rr;
+    assert_int_equal(pk_relax(m, x0, &ro, &rr, &err), PK_OK);
+    assert_true(rr.converged);
+    pk_hessian *h = pk_hessian_create(m, &err);
+    assert_non_null(h);
+    pk_newton_opts nwo = pk_newton_opts_default();
+    pk_newton_result nwr;
+    assert_int_equal(pk_hessian_newton(h, x0, &nwo, &nwr, &err), PK_OK);
+    assert_true(nwr.converged);
+    pk_hessian_destroy(h);
+
+    pk_saddle_opts so = pk_saddle_opts_default();
+    so.fix_cell = 1;
+    pk_saddle *s = pk_saddle_create(m, &so, &err);
+    assert_non_null(s);
+    size_t flip = 0;
+    pk_saddle_result sr;
+    if (pk_saddle_run(s, x0, &flip, 1, &sr, &err) != PK_OK)
+        fail_msg("saddle: %s", err.msg);
+    assert_int_equal(sr.status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(sr.saddle.index, 1);
+    assert_true(sr.saddle.index_exact);
+    assert_true(sr.saddle.max_grad <= 1e-10); /* issue 13 */
+    assert_int_equal(sr.escaped_index, 2);    /* it came down from the ridge point */
+    assert_true(sr.minus_is_start != sr.plus_is_start);
+    const double *x_other = pk_saddle_state(s, sr.minus_is_start ? 1 : -1);
+
+    pk_neb_opts no = pk_neb_opts_default();
+    no.fix_cell = 1;
+    pk_neb *b = pk_neb_create(m, &no, &err);
+    assert_non_null(b);
+    pk_neb_result nr;
+    if (pk_neb_run(b, x0, x_other, &nr, &err) != PK_OK)
+        fail_msg("neb: %s", err.msg);
+    assert_int_equal(nr.status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(nr.saddle.index, 1);
+    assert_true(nr.saddle.index_exact);
+    assert_true(nr.saddle.max_grad <= 1e-10);
+    /* the same ridge point left behind (both Newton-converged: 1e-9 is issue 13's tolerance) */
+    assert_int_equal(nr.escaped_index, 2);
+    assert_close(nr.escaped_energy, sr.escaped_energy, 1e-9, 0.0);
+    /* the same saddle below it */
+    assert_close(nr.saddle.energy, sr.saddle.energy, 1e-9, 0.0);
+    assert_true(sr.saddle.energy < sr.escaped_energy);
+    assert_true(lsc_distance(pk_model_n_nodes(m), pk_neb_saddle(b), pk_saddle_state(s, 0)) <
+                1e-6); /* Newton's position noise ~1e-12; two saddles are ~0.1 a0 apart */
+    pk_neb_destroy(b);
+    pk_saddle_destroy(s);
+    free(sp);
+    free(x0);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_neb_force_by_hand), cmocka_unit_test(test_r6_path_and_saddle),
-        cmocka_unit_test(test_r6_fixed_cell),     cmocka_unit_test(test_r6_escape_gamma55),
-        cmocka_unit_test(test_threads_same_bits), cmocka_unit_test(test_bad_input_library),
-        cmocka_unit_test(test_cli_bad_input),     cmocka_unit_test(test_cli_json),
+        cmocka_unit_test(test_neb_force_by_hand),      cmocka_unit_test(test_r6_path_and_saddle),
+        cmocka_unit_test(test_r6_fixed_cell),          cmocka_unit_test(test_r6_escape_gamma55),
+        cmocka_unit_test(test_threads_same_bits),      cmocka_unit_test(test_bad_input_library),
+        cmocka_unit_test(test_cli_bad_input),          cmocka_unit_test(test_cli_json),
+        cmocka_unit_test(test_r16_zigzag_two_saddles),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

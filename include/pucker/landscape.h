@@ -186,6 +186,8 @@ typedef struct {
     long follow_iterations;
     int newton_iterations;
     int n_newton_restarts; /* Newton attempts that did not end on an index-1 point */
+    int ef_iterations;     /* eigenvector-following steps after a Newton run stalled next to an
+                              index-1 point (docs/landscape.md); 0 when Newton converged */
     long escaped_index;    /* 0, or the index of the point the search escaped from */
     double escaped_energy; /* its energy (NAN when escaped_index is 0) */
     pk_point_info saddle;

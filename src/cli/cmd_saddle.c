@@ -131,6 +131,7 @@ static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n
     json_object_set_new(o, "follow_converged", json_boolean(r->follow_converged));
     json_object_set_new(o, "follow_iterations", json_integer(r->follow_iterations));
     json_object_set_new(o, "newton_iterations", json_integer(r->newton_iterations));
+    json_object_set_new(o, "ef_iterations", json_integer(r->ef_iterations));
     json_object_set_new(o, "evaluations", json_integer(r->evaluations));
     json_object_set_new(o, "factorizations", json_integer(r->factorizations));
     json_object_set_new(o, "seconds", cli_json_number(r->seconds));
@@ -154,6 +155,8 @@ static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_f
     printf("  index %ld (%s), lowest eigenvalue %.10g, mode signs %s\n", r->saddle.index,
            r->saddle.index_exact ? "exact inertia count" : "not proved",
            r->saddle.lowest_eigenvalue, md ? md : "");
+    if (r->ef_iterations)
+        printf("  Newton stalled: %d eigenvector-following steps\n", r->ef_iterations);
     if (r->escaped_index)
         printf("  escaped from a stationary point of index %ld (E %.15g) along its softest "
                "negative mode\n",

@@ -66,6 +66,16 @@ double lsc_distance(size_t n_nodes, const double *a, const double *b);
 int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, int *iterations,
                pk_err *err);
 
+/* Eigenvector-following Newton steps to an index-1 saddle (the hybrid eigenvector-following of
+ * OPTIM, with exact Newton in the complement): at each step the negative mode v (plain Lanczos,
+ * lanczos_steps, warm-started from v, n_dof doubles, updated) and the Newton step p = K^-1 g; its
+ * part along v is taken whole (up to the maximum), the rest -p_perp is backtracked on the energy
+ * (Armijo 1e-4), which descends along a soft valley where |g|^2 would not (docs/landscape.md).
+ * Both capped at o->max_step; stops at max |g| <= o->grad_tol, after o->max_iter steps, or where
+ * the lowest eigenvalue is not negative. PK_OK or a library error. */
+int lsc_refine_ef(lsc_core *c, double *x, const pk_refine_opts *o, int lanczos_steps, double *v,
+                  int *converged, int *iterations, pk_err *err);
+
 /* The proof at a stationary point x: energy, max |grad|, exact inertia (pk_hessian_factor),
  * lowest eigenvalue and mode (n_dof doubles, may be NULL; translations projected out, unit
  * length), ln of the product of the positive eigenvalues. PK_OK or a library error. */

@@ -76,6 +76,91 @@ int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, 
     }
 }
 
+int lsc_refine_ef(lsc_core *c, double *x, const pk_refine_opts *o, int lanczos_steps, double *v,
+                  int *converged, int *iterations, pk_err *err)
+{
+    size_t n = c->n_dof, nn = c->n_nodes;
+    pk_hessian_opts ho = hess_opts(c, o->fixed_node);
+    double *pp = c->r, *xt = c->xt, *gt = malloc(n * sizeof *gt);
+    if (!gt)
+        return pk_err_set(err, PK_ENOMEM, "out of memory for the eigenvector-following steps");
+    *converged = 0;
+    *iterations = 0;
+    int rc = PK_OK;
+    double e = lsc_eval(c, x, c->g);
+    for (int it = 0;; it++) {
+        double gmax = lsc_max_abs(n, c->g);
+        if (!isfinite(e) || !isfinite(gmax))
+            break;
+        if (gmax <= o->grad_tol) {
+            *converged = 1;
+            break;
+        }
+        if (it >= o->max_iter)
+            break;
+        /* the negative mode: plain Lanczos on K, warm-started from the last one */
+        double lambda;
+        rc = lsc_lowest_mode(c, x, lanczos_steps, 0, v, &lambda, NULL, NULL, err);
+        if (rc != PK_OK)
+            break;
+        if (!(lambda < 0.0)) /* no negative mode to climb: not this method's point */
+            break;
+        pk_hessian_inertia in;
+        rc = pk_hessian_factor(c->h, x, &ho, v, 1, &in, err);
+        c->factorizations += in.factorizations;
+        int singular = rc == PK_ENUMERIC;
+        if (singular) {
+            /* K singular within the count's margin (a soft mode crossing zero on the way): no
+             * Newton step; the complement steepest descent and the Newton step along v */
+            pk_err_clear(err);
+            rc = PK_OK;
+            memcpy(c->p, c->g, n * sizeof *c->p);
+        } else if (rc == PK_OK) {
+            rc = pk_hessian_solve(c->h, c->g, c->p, err);
+        }
+        if (rc != PK_OK)
+            break;
+        /* the Newton step split: uphill along v (its v part), downhill in the complement */
+        double gv = lsc_dot(n, c->g, v), pv = singular ? gv / lambda : lsc_dot(n, c->p, v);
+        double pvv = lsc_dot(n, c->p, v);
+        for (size_t k = 0; k < n; k++)
+            pp[k] = c->p[k] - pvv * v[k];
+        lsc_remove_mean(nn, pp);
+        double gp = lsc_dot(n, c->g, pp) - gv * lsc_dot(n, v, pp);
+        double vmax = lsc_max_abs(n, v), pmax = lsc_max_abs(n, pp);
+        if (!isfinite(pv) || !isfinite(pmax))
+            break;
+        double sv = fabs(pv) * vmax > o->max_step ? o->max_step / (fabs(pv) * vmax) : 1.0;
+        for (size_t k = 0; k < n; k++)
+            x[k] -= sv * pv * v[k];
+        double e1 = lsc_eval(c, x, c->g);
+        /* the complement: backtrack on the energy from the capped step (Armijo 1e-4); where K is
+         * positive on the complement, -pp descends: g.pp = pp.K.pp > 0 */
+        double t = pmax > o->max_step ? o->max_step / pmax : 1.0;
+        int accepted = 0;
+        if (gp > 0.0)
+            for (int half = 0; half < 30 && !accepted; half++, t *= 0.5) {
+                for (size_t k = 0; k < n; k++)
+                    xt[k] = x[k] - t * pp[k];
+                double et = lsc_eval(c, xt, gt);
+                if (isfinite(et) && et <= e1 - 1e-4 * t * gp) {
+                    accepted = 1;
+                    memcpy(x, xt, n * sizeof *x);
+                    memcpy(c->g, gt, n * sizeof *c->g);
+                    e = et;
+                }
+            }
+        if (!accepted) { /* the v step alone; stop when that does not move */
+            e = e1;
+            if (sv * fabs(pv) * vmax == 0.0)
+                break;
+        }
+        *iterations = it + 1;
+    }
+    free(gt);
+    return rc;
+}
+
 int lsc_prove(lsc_core *c, const double *x, size_t fixed_node, pk_point_info *info, double *mode,
               pk_err *err)
 {

@@ -87,6 +87,8 @@ struct pk_saddle {
     long evals_follow0;     /* evaluations when the following began */
     double J;               /* metric length of the strains, as pk_neb's default */
     double *w2;             /* n_dof: the plain Lanczos mode before it is accepted */
+    double *bx, *bm, *be;   /* n_dof each: the lower escape side's saddle and mode, and the
+                               escape direction (s->f is the following's workspace) */
     int descended;          /* xm and xp hold the two minima of the last run */
     int ran;
 };
@@ -99,6 +101,9 @@ void pk_saddle_destroy(pk_saddle *s)
     pk_ws_cells_destroy(s->ws);
     free(s->x);
     free(s->w2);
+    free(s->bx);
+    free(s->bm);
+    free(s->be);
     free(s->g);
     free(s->f);
     free(s->v);
@@ -140,6 +145,9 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     s->J = sqrt(pk_mesh_cell_area(pk_model_mesh(m))) * pow((double)s->n_nodes, 0.25);
     s->x = malloc(n * sizeof *s->x);
     s->w2 = malloc(n * sizeof *s->w2);
+    s->bx = malloc(n * sizeof *s->bx);
+    s->bm = malloc(n * sizeof *s->bm);
+    s->be = malloc(n * sizeof *s->be);
     s->g = malloc(n * sizeof *s->g);
     s->f = malloc(n * sizeof *s->f);
     s->v = malloc(n * sizeof *s->v);
@@ -154,9 +162,9 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     s->sp_plus = calloc(ni + 1, 1);
     s->sp_mode = calloc(ni + 1, 1);
     s->is_flip = calloc(ni + 1, 1);
-    if (!s->x || !s->w2 || !s->g || !s->f || !s->v || !s->mode || !s->xs || !s->xm || !s->xp ||
-        !s->w || !s->heights || !s->sp_start || !s->sp_minus || !s->sp_plus || !s->sp_mode ||
-        !s->is_flip)
+    if (!s->x || !s->w2 || !s->bx || !s->bm || !s->be || !s->g || !s->f || !s->v || !s->mode ||
+        !s->xs || !s->xm || !s->xp || !s->w || !s->heights || !s->sp_start || !s->sp_minus ||
+        !s->sp_plus || !s->sp_mode || !s->is_flip)
         goto oom;
     return s;
 oom:
@@ -406,6 +414,21 @@ static int climb(pk_saddle *s, pk_saddle_result *res, int need_index1, int *newt
         rc = lsc_prove(c, s->xs, s->o.newton.fixed_node, &res->saddle, s->mode, err);
         if (rc != PK_OK)
             return rc;
+        if (!*newton_ok && res->saddle.index == 1 && res->saddle.lowest_eigenvalue < 0.0) {
+            /* Newton stalled next to an index-1 point (R = 48 tension-free: a soft valley of the
+             * strains and the nodes, where |g|^2 only falls along steps of ~1e-2 of Newton's):
+             * eigenvector following, the complement's steps on the energy, from where it stopped */
+            int ok2 = 0;
+            it = 0;
+            rc = lsc_refine_ef(c, s->xs, &s->o.newton, s->o.lanczos_steps, s->mode, &ok2, &it, err);
+            if (rc != PK_OK)
+                return rc;
+            res->ef_iterations += it;
+            *newton_ok = ok2;
+            rc = lsc_prove(c, s->xs, s->o.newton.fixed_node, &res->saddle, s->mode, err);
+            if (rc != PK_OK)
+                return rc;
+        }
         /* done: index 1; or a converged point of higher index (the caller may escape from it) */
         int good = *newton_ok && (res->saddle.index == 1 || res->saddle.index_exact);
         if (good || !res->follow_converged || tol <= s->o.newton_switch)
@@ -478,27 +501,49 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
         if (rc != PK_OK)
             return rc;
         memcpy(s->xm, s->xs, n * sizeof *s->xm); /* the higher-index point */
+        memcpy(s->be, s->f, n * sizeof *s->be);  /* climb() overwrites s->f */
         /* the soft negative mode is flat near the higher-index point: step out along it (1, 2,
          * 4, 8 descent steps) to the first place where K has one negative eigenvalue, then climb */
-        double fmx = lsc_max_abs(n, s->f);
-        int found = 0;
-        for (int sign = 1; sign >= -1 && !found; sign -= 2)
+        double fmx = lsc_max_abs(n, s->be);
+        /* both sides: a soft negative mode of a ridge point leads down to two saddles of the
+         * flip, which the band and this search may reach from either side (R = 16 zigzag, cell
+         * fixed: 0.177009302 on +, 0.176846032 on -, both next to the index-2 point at
+         * 0.177048382); the lower is kept (the other only when lower by 1e-9 relative, so that a
+         * mirror image of equal energy does not replace the first) */
+        int have_best = 0;
+        pk_point_info best;
+        for (int sign = 1; sign >= -1; sign -= 2) {
+            int found = 0;
             for (int k2 = 0; k2 < 4 && !found; k2++) {
                 double h = s->o.descent_step * (double)(1 << k2) / fmx;
                 for (size_t k = 0; k < n; k++)
-                    s->x[k] = s->xm[k] + sign * h * s->f[k];
+                    s->x[k] = s->xm[k] + sign * h * s->be[k];
                 long nneg;
                 rc = lsc_count_negative(c, s->x, NULL, &nneg, err);
                 if (rc != PK_OK)
                     return rc;
                 if (nneg != 1)
                     continue;
-                memcpy(s->mode, s->f, n * sizeof *s->mode);
+                memcpy(s->mode, s->be, n * sizeof *s->mode);
                 rc = climb(s, res, 1, &newton_ok, err);
                 if (rc != PK_OK)
                     return rc;
                 found = newton_ok && res->saddle.index == 1;
             }
+            if (found &&
+                (!have_best || res->saddle.energy < best.energy - 1e-9 * fabs(best.energy))) {
+                have_best = 1;
+                best = res->saddle;
+                memcpy(s->bx, s->xs, n * sizeof *s->bx);
+                memcpy(s->bm, s->mode, n * sizeof *s->bm);
+            }
+        }
+        if (have_best) { /* the lower side's saddle */
+            res->saddle = best;
+            newton_ok = 1;
+            memcpy(s->xs, s->bx, n * sizeof *s->xs);
+            memcpy(s->mode, s->bm, n * sizeof *s->mode);
+        }
     }
     s->ran = 1;
     pk_hessian_mode_signs(c->m, s->mode + 2, 3, 1e-3, s->sp_mode);
