@@ -5,6 +5,7 @@
  * independently from a relaxation in the plane; determinism over thread counts; bad input in the
  * library and through the CLI (exit 2, no file written); the --json output parsed by jansson. */
 #include <jansson.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -56,6 +57,32 @@ static void test_neb_force_by_hand(void **state)
     pk_neb_force(2, yb, e_dn, g, 1, 0.0, 0, f, t);
     assert_close(t[0], 1.0 / sqrt(2.0), 1e-15, 0.0);
     assert_close(t[1], 1.0 / sqrt(2.0), 1e-15, 0.0);
+}
+
+/* A search's result is a proved index-1 saddle: status, exact count 1, issue 13's max |grad|. */
+static void assert_proved_saddle(pk_landscape_status status, const pk_point_info *sp)
+{
+    assert_int_equal(status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(sp->index, 1);
+    assert_true(sp->index_exact);
+    assert_true(sp->max_grad <= 1e-10); /* issue 13's convergence criterion */
+}
+
+/* pk_saddle_run of flip 0 from x (fix_cell as given, default options), which must end on a
+ * proved index-1 saddle; the searcher is the caller's. */
+static pk_saddle *proved_flip0(const pk_model *m, const double *x, int fix_cell,
+                               pk_saddle_result *sr)
+{
+    pk_err err = {0, ""};
+    pk_saddle_opts so = pk_saddle_opts_default();
+    so.fix_cell = fix_cell;
+    pk_saddle *s = pk_saddle_create(m, &so, &err);
+    assert_non_null(s);
+    size_t flip = 0;
+    if (pk_saddle_run(s, x, &flip, 1, sr, &err) != PK_OK)
+        fail_msg("saddle: %s", err.msg);
+    assert_proved_saddle(sr->status, &sr->saddle);
+    return s;
 }
 
 /* -- the single impurity at R = 6 -- */
@@ -110,10 +137,7 @@ static void test_r6_path_and_saddle(void **state)
     pk_neb_result nr;
     if (pk_neb_run(b, x_up, x_down, &nr, &err) != PK_OK)
         fail_msg("neb: %s", err.msg);
-    assert_int_equal(nr.status, PK_LANDSCAPE_SADDLE);
-    assert_int_equal(nr.saddle.index, 1);
-    assert_true(nr.saddle.index_exact);
-    assert_true(nr.saddle.max_grad <= 1e-10); /* issue 13's convergence criterion */
+    assert_proved_saddle(nr.status, &nr.saddle);
     assert_true(nr.saddle.lowest_eigenvalue < 0.0);
     /* the energies to 1e-9 relative (issue 13); the barrier E_flat - E_up likewise */
     assert_close(nr.saddle.energy, e_flat, 1e-9, 0.0);
@@ -132,10 +156,7 @@ static void test_r6_path_and_saddle(void **state)
     pk_saddle_result sr;
     if (pk_saddle_run(s, x_up, &flip, 1, &sr, &err) != PK_OK)
         fail_msg("saddle: %s", err.msg);
-    assert_int_equal(sr.status, PK_LANDSCAPE_SADDLE);
-    assert_int_equal(sr.saddle.index, 1);
-    assert_true(sr.saddle.index_exact);
-    assert_true(sr.saddle.max_grad <= 1e-10);
+    assert_proved_saddle(sr.status, &sr.saddle);
     assert_close(sr.saddle.energy, e_flat, 1e-9, 0.0);
     assert_close(sr.saddle.energy, nr.saddle.energy, 1e-9, 0.0); /* path and saddle agree */
     assert_close(sr.barrier_forward, e_flat - e_up, 1e-9, 0.0);
@@ -201,27 +222,14 @@ static void test_r6_fixed_cell(void **state)
     pk_neb_result nr;
     if (pk_neb_run(b, x_up, x_down, &nr, &err) != PK_OK)
         fail_msg("neb: %s", err.msg);
-    assert_int_equal(nr.status, PK_LANDSCAPE_SADDLE);
-    assert_int_equal(nr.saddle.index, 1);
-    assert_true(nr.saddle.index_exact);
-    assert_true(nr.saddle.max_grad <= 1e-10);          /* issue 13 */
+    assert_proved_saddle(nr.status, &nr.saddle);
     assert_close(nr.saddle.energy, e_flat, 1e-9, 0.0); /* issue 13's 1e-9 */
     assert_close(nr.barrier_forward, e_flat - e_up, 1e-9, 0.0);
     /* the cell is the up state's, bit for bit */
     assert_memory_equal(pk_neb_saddle(b) + 3 * nn, x_up + 3 * nn, 3 * sizeof(double));
 
-    pk_saddle_opts so = pk_saddle_opts_default();
-    so.fix_cell = 1;
-    pk_saddle *s = pk_saddle_create(m, &so, &err);
-    assert_non_null(s);
-    size_t flip = 0;
     pk_saddle_result sr;
-    if (pk_saddle_run(s, x_up, &flip, 1, &sr, &err) != PK_OK)
-        fail_msg("saddle: %s", err.msg);
-    assert_int_equal(sr.status, PK_LANDSCAPE_SADDLE);
-    assert_int_equal(sr.saddle.index, 1);
-    assert_true(sr.saddle.index_exact);
-    assert_true(sr.saddle.max_grad <= 1e-10);
+    pk_saddle *s = proved_flip0(m, x_up, 1, &sr);
     assert_close(sr.saddle.energy, e_flat, 1e-9, 0.0);
     assert_close(sr.saddle.energy, nr.saddle.energy, 1e-9, 0.0);
     for (int w = -1; w <= 1; w++)
@@ -263,10 +271,7 @@ static void test_r6_escape_gamma55(void **state)
     pk_neb_result nr;
     if (pk_neb_run(b, x_up, x_down, &nr, &err) != PK_OK)
         fail_msg("neb: %s", err.msg);
-    assert_int_equal(nr.status, PK_LANDSCAPE_SADDLE);
-    assert_int_equal(nr.saddle.index, 1);
-    assert_true(nr.saddle.index_exact);
-    assert_true(nr.saddle.max_grad <= 1e-10);
+    assert_proved_saddle(nr.status, &nr.saddle);
     /* it left the flat state (index 2, the relaxed flat state's energy) */
     assert_int_equal(nr.escaped_index, 2);
     assert_close(nr.escaped_energy, e_flat, 1e-9, 0.0);
@@ -519,19 +524,9 @@ static void test_r16_zigzag_two_saddles(void **state)
     assert_true(nwr.converged);
     pk_hessian_destroy(h);
 
-    pk_saddle_opts so = pk_saddle_opts_default();
-    so.fix_cell = 1;
-    pk_saddle *s = pk_saddle_create(m, &so, &err);
-    assert_non_null(s);
-    size_t flip = 0;
     pk_saddle_result sr;
-    if (pk_saddle_run(s, x0, &flip, 1, &sr, &err) != PK_OK)
-        fail_msg("saddle: %s", err.msg);
-    assert_int_equal(sr.status, PK_LANDSCAPE_SADDLE);
-    assert_int_equal(sr.saddle.index, 1);
-    assert_true(sr.saddle.index_exact);
-    assert_true(sr.saddle.max_grad <= 1e-10); /* issue 13 */
-    assert_int_equal(sr.escaped_index, 2);    /* it came down from the ridge point */
+    pk_saddle *s = proved_flip0(m, x0, 1, &sr);
+    assert_int_equal(sr.escaped_index, 2); /* it came down from the ridge point */
     assert_true(sr.minus_is_start != sr.plus_is_start);
     const double *x_other = pk_saddle_state(s, sr.minus_is_start ? 1 : -1);
 
@@ -542,10 +537,7 @@ static void test_r16_zigzag_two_saddles(void **state)
     pk_neb_result nr;
     if (pk_neb_run(b, x0, x_other, &nr, &err) != PK_OK)
         fail_msg("neb: %s", err.msg);
-    assert_int_equal(nr.status, PK_LANDSCAPE_SADDLE);
-    assert_int_equal(nr.saddle.index, 1);
-    assert_true(nr.saddle.index_exact);
-    assert_true(nr.saddle.max_grad <= 1e-10);
+    assert_proved_saddle(nr.status, &nr.saddle);
     /* the same ridge point left behind (both Newton-converged: 1e-9 is issue 13's tolerance) */
     assert_int_equal(nr.escaped_index, 2);
     assert_close(nr.escaped_energy, sr.escaped_energy, 1e-9, 0.0);
@@ -561,14 +553,63 @@ static void test_r16_zigzag_two_saddles(void **state)
     pk_model_destroy(m);
 }
 
+/* -- the eigenvector-following refinement (lsc_refine_ef, the fallback after a Newton stall) on
+ *    its own: from the R = 6 flat state (the index-1 saddle below gamma*, energy from the
+ *    relaxation in the plane) displaced out of the plane and in the cell, it must climb back to
+ *    that saddle and prove it -- */
+static void test_r6_eigenvector_following(void **state)
+{
+    (void)state;
+    pk_model *m = model_r6();
+    pk_err err = {0, ""};
+    size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
+    double e_flat;
+    double *x = relaxed(m, 0.0, 1, &e_flat), *v = malloc(n * sizeof *v);
+    assert_non_null(v);
+    /* a smooth bump of 0.02 a0 centred on the impurity (node 0), a strain of 1e-4: inside the
+     * quadratic region of neither mode, so the steps must be globalised */
+    for (size_t i = 0; i < nn; i++) {
+        double d[2];
+        pk_mesh_min_image(pk_model_mesh(m), 0, i, d);
+        x[3 * i + 2] += 0.02 * exp(-(d[0] * d[0] + d[1] * d[1]) / 8.0);
+    }
+    x[3 * nn] += 1e-4;
+    memcpy(v, x, n * sizeof *v); /* a start for the mode: the displaced heights */
+    for (size_t i = 0; i < nn; i++)
+        v[3 * i] = v[3 * i + 1] = 0.0;
+    v[3 * nn] = v[3 * nn + 1] = v[3 * nn + 2] = 0.0;
+    lsc_core c;
+    assert_int_equal(lsc_core_init(&c, m, 1, &err), PK_OK);
+    pk_refine_opts o = pk_refine_opts_default();
+    int conv = 0, it = 0;
+    assert_int_equal(lsc_refine_ef(&c, x, &o, 30, v, &conv, &it, &err), PK_OK);
+    assert_true(conv);
+    assert_true(it >= 1);
+    pk_point_info info;
+    assert_int_equal(lsc_prove(&c, x, 0, &info, NULL, &err), PK_OK);
+    assert_int_equal(info.index, 1);
+    assert_true(info.index_exact);
+    assert_true(info.max_grad <= 1e-10);          /* issue 13 */
+    assert_close(info.energy, e_flat, 1e-9, 0.0); /* issue 13's 1e-9 */
+    lsc_core_free(&c);
+    free(v);
+    free(x);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_neb_force_by_hand),      cmocka_unit_test(test_r6_path_and_saddle),
-        cmocka_unit_test(test_r6_fixed_cell),          cmocka_unit_test(test_r6_escape_gamma55),
-        cmocka_unit_test(test_threads_same_bits),      cmocka_unit_test(test_bad_input_library),
-        cmocka_unit_test(test_cli_bad_input),          cmocka_unit_test(test_cli_json),
+        cmocka_unit_test(test_neb_force_by_hand),
+        cmocka_unit_test(test_r6_path_and_saddle),
+        cmocka_unit_test(test_r6_fixed_cell),
+        cmocka_unit_test(test_r6_escape_gamma55),
+        cmocka_unit_test(test_threads_same_bits),
+        cmocka_unit_test(test_bad_input_library),
+        cmocka_unit_test(test_cli_bad_input),
+        cmocka_unit_test(test_cli_json),
         cmocka_unit_test(test_r16_zigzag_two_saddles),
+        cmocka_unit_test(test_r6_eigenvector_following),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
