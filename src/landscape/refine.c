@@ -138,6 +138,19 @@ int lsc_refine_ef(lsc_core *c, double *x, const pk_refine_opts *o, int lanczos_s
          * positive on the complement, -pp descends: g.pp = pp.K.pp > 0 */
         double t = pmax > o->max_step ? o->max_step / pmax : 1.0;
         int accepted = 0;
+        /* first the capped step on Newton's merit |g|^2 (Armijo 1e-4): near the saddle the
+         * energy's changes are below its round-off (R = 48: ~1e-22 against 3e-16 at max |grad|
+         * 1e-9) and only the gradient tells a good step */
+        double g1 = lsc_dot(n, c->g, c->g);
+        for (size_t k = 0; k < n; k++)
+            xt[k] = x[k] - t * pp[k];
+        double e0 = lsc_eval(c, xt, gt);
+        if (isfinite(e0) && lsc_dot(n, gt, gt) <= (1.0 - 1e-4 * t) * g1) {
+            accepted = 1;
+            memcpy(x, xt, n * sizeof *x);
+            memcpy(c->g, gt, n * sizeof *c->g);
+            e = e0;
+        }
         if (gp > 0.0)
             for (int half = 0; half < 30 && !accepted; half++, t *= 0.5) {
                 for (size_t k = 0; k < n; k++)

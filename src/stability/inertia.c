@@ -198,6 +198,42 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
                               &in->schur_margin, &in->schur_tol, err);
     if (rc != PK_OK)
         return rc;
+    /* a Schur eigenvalue within the margin, with the strains in the border: their entries scale
+     * with the cell area (the strain stiffness) and the margin is relative to the largest, so try
+     * the congruence D S D, D_aa = |S_aa|^-1/2 (Sylvester: same inertia; the round-off model
+     * scales with it), which equilibrates the border (R = 48 tension-free saddle: margin 3.985e-7
+     * against 4.027e-7 unscaled, docs/landscape.md) */
+    double dsc[PK_HESSIAN_MAX_BORDER + 3];
+    int scaled = 0;
+    if (zero > 0 && nc > 0) {
+        for (int a = 0; a < m; a++) {
+            double saa = R[a * m + a] - hs_dot(n3, h->Qb + (size_t)a * n3, h->Xb + (size_t)a * n3);
+            dsc[a] = fabs(saa) > 0.0 ? 1.0 / sqrt(fabs(saa)) : 1.0;
+        }
+        for (int a = 0; a < m; a++) {
+            for (int b = 0; b < m; b++)
+                R[a * m + b] *= dsc[a] * dsc[b];
+            double *qa = h->Qb + (size_t)a * n3, *xa = h->Xb + (size_t)a * n3;
+            for (size_t i = 0; i < n3; i++) {
+                qa[i] *= dsc[a];
+                xa[i] *= dsc[a];
+            }
+        }
+        rc = hs_schur_inertia(n3, m, R, h->Qb, h->Xb, gersh, S, w, Z, &neg, &zero,
+                              &in->schur_margin, &in->schur_tol, err);
+        for (int a = 0; a < m; a++) { /* the solves use the unscaled columns */
+            double *qa = h->Qb + (size_t)a * n3, *xa = h->Xb + (size_t)a * n3;
+            for (size_t i = 0; i < n3; i++) {
+                qa[i] /= dsc[a];
+                xa[i] /= dsc[a];
+            }
+        }
+        if (rc != PK_OK)
+            return rc;
+        scaled = 1;
+        for (int a = 0; a < m; a++)
+            lnd -= 2.0 * log(dsc[a]); /* det S = det(D S D) / det(D)^2 */
+    }
     for (int a = 0; a < m; a++)
         lnd += log(fabs(w[a]));
     in->n_negative = neg;
@@ -218,7 +254,7 @@ static int border_schur(pk_hessian *h, pk_hessian_inertia *in, pk_err *err)
             double v = 0.0;
             for (int e = 0; e < m; e++)
                 v += Z[a * m + e] * Z[b * m + e] / w[e];
-            h->b_inv[a * m + b] = v;
+            h->b_inv[a * m + b] = scaled ? v * dsc[a] * dsc[b] : v; /* S^-1 = D (D S D)^-1 D */
         }
     /* warm up the one-column solve workspace: pk_hessian_solve allocates nothing */
     memset(h->rw, 0, n3 * sizeof *h->rw);
