@@ -543,7 +543,9 @@ static void test_r6_eigenvector_following(void **state)
     pk_err err = {0, ""};
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m);
     double e_flat;
-    double *x = relaxed(m, 0.0, 1, &e_flat), *v = malloc(n * sizeof *v);
+    /* the flat state: relaxed in the plane, then in 3D from there; grad_tol 1e-11 as the other
+       reference states of this file */
+    double *x = tu_relaxed(m, &up, 0.0, 2, 1e-11, &e_flat), *v = malloc(n * sizeof *v);
     assert_non_null(v);
     /* a smooth bump of 0.02 a0 centred on the impurity (node 0), a strain of 1e-4: inside the
      * quadratic region of neither mode, so the steps must be globalised */
