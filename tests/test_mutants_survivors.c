@@ -1,0 +1,353 @@
+/* Facts the rest of the suite did not pin, each with its expected value derived here:
+ *
+ * - the catalog refuses a record relaxed at another bending rigidity kappa_tilde (or another
+ *   spring constant k) than the catalog's run: its energy belongs to other physics;
+ * - preconditioned L-BFGS on a quadratic with H0 = P^-1 = lambda K^-1: the first step leaves the
+ *   error (1 - lambda) e0, and the BFGS update's secant condition H1 y0 = s0 makes the second
+ *   step land on the minimum, so the run converges after exactly two iterations (three
+ *   evaluations); a two-loop recursion with a wrong sign has no secant property and falls back
+ *   on preconditioned steepest descent, which gains only a factor |1 - lambda| per step;
+ * - the search's Metropolis rule at T = 0: the current energy never rises, and every downhill
+ *   proposal is accepted, so the current state ends as the lowest minimum found. */
+#include "testutil.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "pucker/catalog.h"
+#include "pucker/search.h"
+
+/* -- the catalog's physics check -- */
+
+static char dir[64];
+
+static int setup(void **state)
+{
+    (void)state;
+    return tu_tmpdir_create(dir, sizeof dir, "survivors");
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    return tu_tmpdir_remove(dir);
+}
+
+#define CAT_EPS 0.1
+#define CAT_GAMMA 200.0
+
+static void test_catalog_refuses_other_physics(void **state)
+{
+    (void)state;
+    char path[128];
+    snprintf(path, sizeof path, "%s/kt.h5", dir);
+    pk_catalog_params p = pk_catalog_params_default();
+    snprintf(p.run_kind, sizeof p.run_kind, "test");
+    p.lattice = PK_LATTICE_TRI;
+    p.imp_kind = PK_IMP_ARRAY;
+    p.array_n = p.array_m = 2;
+    p.eps = CAT_EPS;
+    p.k = 1.0;
+    p.kappa_tilde =
+        pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, CAT_EPS, 1.0, CAT_GAMMA, PK_OMEGA0_LINEAR);
+    p.gamma = pk_gamma_of(PK_LATTICE_TRI, CAT_EPS, 1.0, p.kappa_tilde, PK_OMEGA0_LINEAR);
+    p.seed = 7;
+    snprintf(p.settings, sizeof p.settings, "test-suite");
+    pk_impurities imp = {PK_IMP_ARRAY, 2, 2, 0, NULL};
+    pk_model *own = tu_model(PK_LATTICE_TRI, pk_cell_hex(4), imp, CAT_EPS, 1.0, p.kappa_tilde);
+    /* the same lattice, cell, array and eps; only kappa_tilde (doubled) or k differs */
+    pk_model *other_kt =
+        tu_model(PK_LATTICE_TRI, pk_cell_hex(4), imp, CAT_EPS, 1.0, 2.0 * p.kappa_tilde);
+    pk_model *other_k = tu_model(PK_LATTICE_TRI, pk_cell_hex(4), imp, CAT_EPS, 2.0, p.kappa_tilde);
+
+    /* a failure record (no state needed): budget spent at the reference state */
+    size_t nd = pk_model_n_dof(own);
+    double *x = malloc(nd * sizeof *x);
+    assert_non_null(x);
+    pk_model_reference_state(own, x);
+    pk_catalog_record r = pk_catalog_record_default();
+    r.start_key = "hex4/++++";
+    r.initial_pattern = "++++";
+    r.method = PK_METHOD_FIRE;
+    r.status = PK_REC_NOT_CONVERGED;
+    r.message = "budget spent";
+    r.relax.stop = PK_STOP_MAXEVAL;
+    r.relax.energy = 0.0;
+    r.x = x;
+
+    pk_err err;
+    pk_catalog_opts co = pk_catalog_opts_default();
+    pk_catalog *c = pk_catalog_open(path, &p, PK_CATALOG_CREATE, &co, &err);
+    if (!c)
+        fail_msg("pk_catalog_open: %s", err.msg);
+    const pk_model *bad[] = {other_kt, other_k};
+    const char *what[] = {"kappa_tilde doubled", "k doubled"};
+    for (int i = 0; i < 2; i++) {
+        memset(&err, 0, sizeof err);
+        int rc = pk_catalog_append(c, bad[i], &r, NULL, &err);
+        if (rc != PK_EINVAL)
+            fail_msg("%s: append returned %d, want PK_EINVAL (%s)", what[i], rc, err.msg);
+        if (!strstr(err.msg, "is not the catalog's run") || !strstr(err.msg, "kappa_tilde"))
+            fail_msg("%s: message '%s' does not name the mismatch", what[i], err.msg);
+        assert_int_equal(pk_catalog_n_records(c), 0);
+    }
+    /* the control: the same record with the catalog's own model is taken */
+    if (pk_catalog_append(c, own, &r, NULL, &err) != PK_OK)
+        fail_msg("own model: %s", err.msg);
+    assert_int_equal(pk_catalog_n_records(c), 1);
+    assert_int_equal(pk_catalog_close(c, &err), PK_OK);
+    free(x);
+    pk_model_destroy(own);
+    pk_model_destroy(other_kt);
+    pk_model_destroy(other_k);
+}
+
+/* -- preconditioned L-BFGS on a quadratic -- */
+
+/* P^-1 = lambda (K + T)^-1 on the in-plane node coordinates (T: the two in-plane translations,
+ * orthonormal, which the gradient never has), the identity on z and the strains (masked by the
+ * relaxer). L is the Cholesky factor of K + T, row-major, dimension nv. */
+typedef struct {
+    size_t n_nodes, nv;
+    double lambda, *L, *w;
+} quad_pc;
+
+static int quad_solve(void *ctx, const double *in, double *out, pk_err *err)
+{
+    (void)err;
+    quad_pc *q = ctx;
+    size_t nv = q->nv, nn = q->n_nodes;
+    for (size_t i = 0; i < 3 * nn + 3; i++)
+        out[i] = in[i];
+    for (size_t a = 0; a < nn; a++)
+        for (int c = 0; c < 2; c++)
+            q->w[2 * a + c] = in[3 * a + c];
+    for (size_t i = 0; i < nv; i++) { /* L y = b */
+        double s = q->w[i];
+        for (size_t j = 0; j < i; j++)
+            s -= q->L[i * nv + j] * q->w[j];
+        q->w[i] = s / q->L[i * nv + i];
+    }
+    for (size_t i = nv; i-- > 0;) { /* L^T z = y */
+        double s = q->w[i];
+        for (size_t j = i + 1; j < nv; j++)
+            s -= q->L[j * nv + i] * q->w[j];
+        q->w[i] = s / q->L[i * nv + i];
+    }
+    for (size_t a = 0; a < nn; a++)
+        for (int c = 0; c < 2; c++)
+            out[3 * a + c] = q->lambda * q->w[2 * a + c];
+    return PK_OK;
+}
+
+/* Run plbfgs from x* + e0 (e0: in-plane, zero mean, up to amp) with P^-1 = lambda K^-1. */
+static void plbfgs_on_quadratic(double lambda, pk_relax_result *res, double *err_out)
+{
+    /* eps = 0: every spring at rest in the reference state, which is then the exact minimum
+       x* (energy 0); flat and at fixed cell the energy is the springs' alone (z = 0: no
+       bending), and K, its Hessian at x*, has the two in-plane translations as null space */
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4),
+                           (pk_impurities){PK_IMP_ARRAY, 2, 2, 0, NULL}, 0.0, 1.0, 1.0);
+    pk_err err;
+    size_t nn = pk_model_n_nodes(m), nd = pk_model_n_dof(m), nv = 2 * nn;
+    double *xs = malloc(nd * sizeof *xs), *x = malloc(nd * sizeof *x);
+    double *gp = malloc(nd * sizeof *gp), *gm = malloc(nd * sizeof *gm);
+    double *K = calloc(nv * nv, sizeof *K);
+    assert_true(xs && x && gp && gm && K);
+    pk_model_reference_state(m, xs);
+    pk_evaluator *ev = pk_evaluator_create(m, &err);
+    assert_non_null(ev);
+    /* K by central differences of the gradient: error h^2 |E''''| / 6 ~ 1e-9 relative at
+       h = 1e-4 (unit springs), far below what the derivation below needs */
+    const double h = 1e-4;
+    for (size_t j = 0; j < nv; j++) {
+        size_t dj = 3 * (j / 2) + j % 2;
+        memcpy(x, xs, nd * sizeof *x);
+        x[dj] = xs[dj] + h;
+        pk_energy_eval(ev, x, gp, NULL);
+        x[dj] = xs[dj] - h;
+        pk_energy_eval(ev, x, gm, NULL);
+        for (size_t i = 0; i < nv; i++) {
+            size_t di = 3 * (i / 2) + i % 2;
+            K[i * nv + j] = (gp[di] - gm[di]) / (2.0 * h);
+        }
+    }
+    for (size_t i = 0; i < nv; i++) /* symmetrise, add T = sum_c t_c t_c^T, t_c = e_c / sqrt(nn) */
+        for (size_t j = 0; j < i; j++) {
+            double s = 0.5 * (K[i * nv + j] + K[j * nv + i]);
+            K[i * nv + j] = K[j * nv + i] = s;
+        }
+    for (size_t i = 0; i < nv; i++)
+        for (size_t j = 0; j < nv; j++)
+            if (i % 2 == j % 2)
+                K[i * nv + j] += 1.0 / (double)nn;
+    /* Cholesky in place (lower triangle) */
+    for (size_t j = 0; j < nv; j++) {
+        double d = K[j * nv + j];
+        for (size_t k = 0; k < j; k++)
+            d -= K[j * nv + k] * K[j * nv + k];
+        assert_true(d > 0.0);
+        K[j * nv + j] = sqrt(d);
+        for (size_t i = j + 1; i < nv; i++) {
+            double s = K[i * nv + j];
+            for (size_t k = 0; k < j; k++)
+                s -= K[i * nv + k] * K[j * nv + k];
+            K[i * nv + j] = s / K[j * nv + j];
+        }
+    }
+    quad_pc *q = malloc(sizeof *q);
+    assert_non_null(q);
+    *q = (quad_pc){nn, nv, lambda, K, malloc(nv * sizeof(double))};
+    assert_non_null(q->w);
+
+    /* the start: x* plus an in-plane error of zero mean (no translation), 1e-6 a0: the cubic
+       terms of the energy then move the gradient by ~1e-12, three orders below grad_tol */
+    const double amp = 1e-6;
+    uint64_t seed = 12345;
+    memcpy(x, xs, nd * sizeof *x);
+    double mean[2] = {0, 0};
+    for (size_t a = 0; a < nn; a++)
+        for (int c = 0; c < 2; c++) {
+            double d = amp * tu_rand(&seed);
+            x[3 * a + c] += d;
+            mean[c] += d / (double)nn;
+        }
+    for (size_t a = 0; a < nn; a++)
+        for (int c = 0; c < 2; c++)
+            x[3 * a + c] -= mean[c];
+
+    pk_relax_opts o = pk_relax_opts_default();
+    o.method = PK_METHOD_PLBFGS;
+    o.flat = 1;
+    o.fix_cell = 1;
+    pk_relaxer *r = pk_relaxer_create(m, &o, &err);
+    if (!r)
+        fail_msg("pk_relaxer_create: %s", err.msg);
+    pk_precond_ops ops = {quad_solve, NULL, q};
+    assert_int_equal(pk_relaxer_set_precond(r, &ops, &err), PK_OK);
+    if (pk_relaxer_run(r, x, res, &err) != PK_OK)
+        fail_msg("pk_relaxer_run: %s", err.msg);
+    double e = 0.0;
+    for (size_t i = 0; i < nd; i++)
+        e = fmax(e, fabs(x[i] - xs[i]));
+    *err_out = e;
+    pk_relaxer_destroy(r);
+    pk_evaluator_destroy(ev);
+    free(q->w);
+    free(q);
+    free(K);
+    free(gp);
+    free(gm);
+    free(x);
+    free(xs);
+    pk_model_destroy(m);
+}
+
+/* On the quadratic E = 1/2 e^T K e with P^-1 = lambda K^-1, lambda = 1/2: the first direction is
+ * -P^-1 g0 = -lambda e0, and its first trial (alpha = 1) passes the weak Wolfe test (the slope
+ * ratio 1 - lambda = 0.5 lies between c2 = 0.9 and 0; the decrease is 3/4 of E0, far above c1),
+ * so e1 = e0/2, s0 = -e0/2, y0 = K s0 and g1 = K e1 = -y0. The two-loop recursion then gives
+ * alpha = rho s0.g1 = -1, q = g1 - alpha y0 = 0, and d1 = -(alpha - 0) s0 = s0 = -e1: the second
+ * trial lands on x*, where the gradient is below grad_tol. Two iterations, three evaluations.
+ * With the second loop's sign flipped, d1 = -s0 is uphill: the memory is dropped and every step
+ * is -P^-1 g, which halves the error: ~13 steps from |g| ~ 1e-6 to 1e-9. */
+static void test_plbfgs_quadratic_two_steps(void **state)
+{
+    (void)state;
+    pk_relax_result res;
+    double dx;
+    plbfgs_on_quadratic(0.5, &res, &dx);
+    assert_true(res.converged);
+    assert_int_equal(res.iterations, 2);
+    assert_int_equal(res.evaluations, 3);
+    /* the end point is x*: its error is that of the quadratic model, ~1e-12 a0 (cubic terms at
+       |e0| = 1e-6) plus 1e-9 relative of |e0| from K's finite differences; 1e-10 a0 leaves a
+       margin of 100 and is 1e4 below |e0| */
+    assert_true(dx < 1e-10);
+}
+
+/* -- the search's Metropolis rule at T = 0 -- */
+
+/* The current energy per impurity after each step, from the progress line: the first, the
+ * last, and the first rise (step, from, to) if any. */
+typedef struct {
+    size_t n, rose_at;
+    double first, last, rose_from, rose_to;
+} cur_trace;
+
+static void trace_progress(size_t relaxations, size_t budget, double best, const char *what,
+                           void *data)
+{
+    (void)relaxations;
+    (void)budget;
+    (void)best;
+    cur_trace *t = data;
+    const char *s = strstr(what, ", current ");
+    if (!s)
+        fail_msg("progress line '%s' has no current energy", what);
+    double e = strtod(s + strlen(", current "), NULL);
+    if (t->n == 0)
+        t->first = e;
+    else if (e > t->last && !t->rose_at) {
+        t->rose_at = t->n;
+        t->rose_from = t->last;
+        t->rose_to = e;
+    }
+    t->last = e;
+    t->n++;
+}
+
+/* At T = 0 Metropolis accepts exactly the proposals with de <= 0, so the current energy is the
+ * running minimum of the proved minima relaxed: it never rises, and it ends as the lowest one
+ * found (the best). Started from the ferromagnetic pattern on the 8-impurity cell of the (4,4)
+ * array at gamma = 20 (test_search's cell), whose ground state is the zigzag: the search must
+ * go downhill at least once. */
+static void test_search_zero_temperature_downhill(void **state)
+{
+    (void)state;
+    pk_search_opts o = pk_search_opts_default();
+    o.lattice = PK_LATTICE_TRI;
+    o.array_n = o.array_m = 4;
+    o.params.eps = 0.1;
+    o.params.k = 1.0;
+    o.params.kappa_tilde =
+        pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 20.0, PK_OMEGA0_LINEAR);
+    o.cell = (pk_cell){8, 8, -16, 32};
+    o.budget = 10;
+    o.temperature = 0.0;
+    o.start = "++++++++";
+    o.batch = 1; /* one proposal per step: the first progress line is the start's energy */
+    o.seed = 3;
+    cur_trace t = {0, 0, NAN, NAN, NAN, NAN};
+    o.progress = trace_progress;
+    o.progress_data = &t;
+    pk_err err;
+    pk_search *s = pk_search_create(&o, NULL, &err);
+    if (!s)
+        fail_msg("pk_search_create: %s", err.msg);
+    if (pk_search_run(s, &err) != PK_OK)
+        fail_msg("pk_search_run: %s", err.msg);
+    pk_search_best b;
+    pk_search_get_best(s, &b);
+    assert_true(b.found);
+    assert_true(t.n >= 2);
+    /* the progress line prints the current energy per impurity with 10 significant digits:
+       equal energies print equal, and 1e-9 relative covers the rounding of one print */
+    if (t.rose_at)
+        fail_msg("step %zu: the current energy rose from %.10g to %.10g at T = 0", t.rose_at,
+                 t.rose_from, t.rose_to);
+    assert_true(b.energy_per_impurity < t.first - 1e-9 * fabs(t.first)); /* went downhill */
+    assert_close(t.last, b.energy_per_impurity, 1e-9, 0);
+    pk_search_destroy(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_plbfgs_quadratic_two_steps),
+        cmocka_unit_test(test_search_zero_temperature_downhill),
+        cmocka_unit_test_setup_teardown(test_catalog_refuses_other_physics, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
