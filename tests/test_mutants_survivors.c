@@ -8,7 +8,10 @@
  *   evaluations); a two-loop recursion with a wrong sign has no secant property and falls back
  *   on preconditioned steepest descent, which gains only a factor |1 - lambda| per step;
  * - the search's Metropolis rule at T = 0: the current energy never rises, and every downhill
- *   proposal is accepted, so the current state ends as the lowest minimum found. */
+ *   proposal is accepted, so the current state ends as the lowest minimum found;
+ * - disconnectivity graphs: a saddle below either of its minima is refused, the top level lies
+ *   above every saddle (one superbasin on a connected network), the lowest one above the lowest
+ *   minimum, and each node's lowest minimum is the leftmost of its members. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -16,6 +19,7 @@
 #include <string.h>
 
 #include "pucker/catalog.h"
+#include "pucker/disconnectivity.h"
 #include "pucker/search.h"
 
 /* -- the catalog's physics check -- */
@@ -342,11 +346,107 @@ static void test_search_zero_temperature_downhill(void **state)
     pk_search_destroy(s);
 }
 
+/* -- disconnectivity graphs -- */
+
+/* A saddle must lie at or above both of its minima: one above its first minimum but below its
+ * second is refused as well as one below the first. The top level lies above every saddle. */
+static void test_dgraph_saddle_below_either_end(void **state)
+{
+    (void)state;
+    const double e[3] = {0.0, 1.0, 2.0};
+    pk_dgraph_edge ed[2] = {{0, 2, 2.5}, {0, 1, 0.5}}; /* the second is below minimum 1 */
+    pk_err err = {0, ""};
+    assert_null(pk_dgraph_build(3, e, 2, ed, NULL, &err));
+    assert_int_equal(err.code, PK_EINVAL);
+    assert_non_null(strstr(err.msg, "saddle 1"));
+    ed[1] = (pk_dgraph_edge){1, 0, 0.5}; /* the same saddle, its ends swapped */
+    err = (pk_err){0, ""};
+    assert_null(pk_dgraph_build(3, e, 2, ed, NULL, &err));
+    assert_non_null(strstr(err.msg, "saddle 1"));
+    ed[1].e = 1.0; /* at the higher minimum's energy: allowed */
+    pk_dgraph *g = pk_dgraph_build(3, e, 2, ed, NULL, &err);
+    assert_non_null(g);
+    /* the network is connected and its highest saddle (2.5, the only way to minimum 2) is a
+     * bridge: the top level, above every saddle, holds one superbasin of all three minima */
+    size_t n_top = 0;
+    for (size_t v = 0; v < pk_dgraph_n_nodes(g); v++)
+        if (pk_dgraph_node_at(g, v)->level == 0) {
+            n_top++;
+            assert_int_equal(pk_dgraph_node_at(g, v)->n_minima, 3);
+        }
+    assert_int_equal(n_top, 1);
+    assert_true(pk_dgraph_level(g, 0) > 2.5);
+    pk_dgraph_destroy(g);
+}
+
+/* The node of minimum j at level k: walk up from its deepest node (-1 if it is above level k). */
+static long node_at_level(const pk_dgraph *g, size_t j, int k)
+{
+    long v = pk_dgraph_leaf_node(g, j);
+    while (v >= 0 && pk_dgraph_node_at(g, (size_t)v)->level > k)
+        v = pk_dgraph_node_at(g, (size_t)v)->parent;
+    return v >= 0 && pk_dgraph_node_at(g, (size_t)v)->level == k ? v : -1;
+}
+
+/* On a random network of 14 minima and 24 saddles: every level holds a superbasin (the lowest
+ * one lies above the lowest minimum, whose deepest node is at the lowest level), and the layout
+ * puts each node's items in the order of their lowest minima, so that within every node its
+ * lowest minimum is the leftmost of its members (and the global minimum is at x = 0). */
+static void test_dgraph_levels_and_order(void **state)
+{
+    (void)state;
+    enum { N = 14, NE = 24 };
+    uint64_t seed = 99;
+    double e[N];
+    pk_dgraph_edge ed[NE];
+    size_t jmin = 0;
+    for (size_t j = 0; j < N; j++) {
+        e[j] = tu_rand(&seed);
+        if (e[j] < e[jmin])
+            jmin = j;
+    }
+    for (size_t k = 0; k < NE; k++) {
+        size_t a = (size_t)((tu_rand(&seed) + 1.0) * 0.5 * N) % N, b = (a + 1 + k) % N;
+        ed[k] = (pk_dgraph_edge){a, b, fmax(e[a], e[b]) + 0.5 * (tu_rand(&seed) + 1.0)};
+    }
+    pk_dgraph_opts o = pk_dgraph_opts_default();
+    o.n_levels = 12;
+    pk_err err = {0, ""};
+    pk_dgraph *g = pk_dgraph_build(N, e, NE, ed, &o, &err);
+    if (!g)
+        fail_msg("pk_dgraph_build: %s", err.msg);
+    assert_true(pk_dgraph_level(g, o.n_levels - 1) > e[jmin]);
+    assert_int_equal(pk_dgraph_node_at(g, (size_t)pk_dgraph_leaf_node(g, jmin))->level,
+                     o.n_levels - 1);
+    assert_true(pk_dgraph_leaf_x(g, jmin) == 0.0);
+    size_t n_checked = 0;
+    for (size_t v = 0; v < pk_dgraph_n_nodes(g); v++) {
+        const pk_dgraph_node *nd = pk_dgraph_node_at(g, v);
+        double xl = pk_dgraph_leaf_x(g, nd->lowest);
+        size_t members = 0;
+        for (size_t j = 0; j < N; j++)
+            if (node_at_level(g, j, nd->level) == (long)v) {
+                members++;
+                assert_true(e[j] >= e[nd->lowest]);
+                if (pk_dgraph_leaf_x(g, j) < xl)
+                    fail_msg(
+                        "node %zu (level %d): minimum %zu (E %g) left of its lowest %zu (E %g)", v,
+                        nd->level, j, e[j], nd->lowest, e[nd->lowest]);
+            }
+        assert_int_equal(members, nd->n_minima);
+        n_checked += members > 2;
+    }
+    assert_true(n_checked >= 3); /* the test data: several nodes with more than two minima */
+    pk_dgraph_destroy(g);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_plbfgs_quadratic_two_steps),
         cmocka_unit_test(test_search_zero_temperature_downhill),
+        cmocka_unit_test(test_dgraph_saddle_below_either_end),
+        cmocka_unit_test(test_dgraph_levels_and_order),
         cmocka_unit_test_setup_teardown(test_catalog_refuses_other_physics, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
