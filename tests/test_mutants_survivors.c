@@ -11,7 +11,8 @@
  *   proposal is accepted, so the current state ends as the lowest minimum found;
  * - disconnectivity graphs: a saddle below either of its minima is refused, the top level lies
  *   above every saddle (one superbasin on a connected network), the lowest one above the lowest
- *   minimum, and each node's lowest minimum is the leftmost of its members. */
+ *   minimum, and each node's lowest minimum is the leftmost of its members;
+ * - the model refuses a negative bending rigidity and a spring constant <= 0. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -440,6 +441,42 @@ static void test_dgraph_levels_and_order(void **state)
     pk_dgraph_destroy(g);
 }
 
+/* -- the model's parameter checks -- */
+
+/* A negative or non-finite bending rigidity, or a spring constant <= 0, is refused naming the
+ * parameter (model.h: kappa_tilde >= 0, k > 0); kappa_tilde = 0 (no bending) is a valid model. */
+static void test_model_refuses_bad_rigidity(void **state)
+{
+    (void)state;
+    pk_cell cell = pk_cell_hex(4);
+    pk_impurities imp = {PK_IMP_ARRAY, 2, 2, 0, NULL};
+    const struct {
+        double k, kt;
+        const char *needle;
+    } bad[] = {{1.0, -0.1, "kappa_tilde"},
+               {1.0, -INFINITY, "kappa_tilde"},
+               {1.0, NAN, "kappa_tilde"},
+               {0.0, 0.1, "spring constant"},
+               {-1.0, 0.1, "spring constant"}};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        pk_params p = {0.1, bad[i].k, bad[i].kt};
+        pk_err err = {0, ""};
+        pk_model *m = pk_model_create(PK_LATTICE_TRI, &cell, &imp, &p, &err);
+        if (m)
+            fail_msg("k %g, kappa_tilde %g: model accepted", bad[i].k, bad[i].kt);
+        assert_int_equal(err.code, PK_EINVAL);
+        if (!strstr(err.msg, bad[i].needle))
+            fail_msg("k %g, kappa_tilde %g: message '%s' lacks '%s'", bad[i].k, bad[i].kt, err.msg,
+                     bad[i].needle);
+    }
+    pk_params ok = {0.1, 1.0, 0.0};
+    pk_err err = {0, ""};
+    pk_model *m = pk_model_create(PK_LATTICE_TRI, &cell, &imp, &ok, &err);
+    if (!m)
+        fail_msg("kappa_tilde 0: %s", err.msg);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -447,6 +484,7 @@ int main(void)
         cmocka_unit_test(test_search_zero_temperature_downhill),
         cmocka_unit_test(test_dgraph_saddle_below_either_end),
         cmocka_unit_test(test_dgraph_levels_and_order),
+        cmocka_unit_test(test_model_refuses_bad_rigidity),
         cmocka_unit_test_setup_teardown(test_catalog_refuses_other_physics, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
