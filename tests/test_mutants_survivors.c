@@ -12,7 +12,9 @@
  * - disconnectivity graphs: a saddle below either of its minima is refused, the top level lies
  *   above every saddle (one superbasin on a connected network), the lowest one above the lowest
  *   minimum, and each node's lowest minimum is the leftmost of its members;
- * - the model refuses a negative bending rigidity and a spring constant <= 0. */
+ * - the model refuses a negative bending rigidity and a spring constant <= 0;
+ * - the coupling fit's standard errors and weighted RMS residual on a straight line, against the
+ *   textbook formulas of weighted least squares. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -21,6 +23,7 @@
 
 #include "pucker/catalog.h"
 #include "pucker/disconnectivity.h"
+#include "pucker/fit.h"
 #include "pucker/search.h"
 
 /* -- the catalog's physics check -- */
@@ -477,6 +480,73 @@ static void test_model_refuses_bad_rigidity(void **state)
     pk_model_destroy(m);
 }
 
+/* -- the coupling fit's error estimates -- */
+
+/* A straight line E = E0 + J phi through 7 noisy points, by the textbook formulas of weighted
+ * least squares (weights w_i; w = 1 for the unweighted fit): with means xm = sum w x / sum w,
+ * Sxx = sum w (x - xm)^2, the slope J = sum w (x - xm) y / Sxx, E0 = ym - J xm; the residual
+ * variance s^2 = sum w r^2 / (n - 2) (two parameters), se(J) = s / sqrt(Sxx),
+ * se(E0) = s sqrt(1 / sum w + xm^2 / Sxx); the RMS residual sqrt(sum w r^2 / sum w). */
+static void line_fit(size_t n, const double *x, const double *y, const double *w, double *coef,
+                     double *se, double *rms)
+{
+    double sw = 0, sx = 0, sy = 0;
+    for (size_t i = 0; i < n; i++) {
+        double wi = w ? w[i] : 1.0;
+        sw += wi;
+        sx += wi * x[i];
+        sy += wi * y[i];
+    }
+    double xm = sx / sw, ym = sy / sw, sxx = 0, sxy = 0;
+    for (size_t i = 0; i < n; i++) {
+        double wi = w ? w[i] : 1.0;
+        sxx += wi * (x[i] - xm) * (x[i] - xm);
+        sxy += wi * (x[i] - xm) * y[i];
+    }
+    coef[1] = sxy / sxx;
+    coef[0] = ym - coef[1] * xm;
+    double rss = 0;
+    for (size_t i = 0; i < n; i++) {
+        double r = y[i] - coef[0] - coef[1] * x[i];
+        rss += (w ? w[i] : 1.0) * r * r;
+    }
+    double s2 = rss / (double)(n - 2);
+    se[1] = sqrt(s2 / sxx);
+    se[0] = sqrt(s2 * (1.0 / sw + xm * xm / sxx));
+    *rms = sqrt(rss / sw);
+}
+
+static void test_fit_error_estimates(void **state)
+{
+    (void)state;
+    enum { N = 7 };
+    const double x[N] = {-1.0, -0.6, -0.1, 0.3, 0.5, 0.9, 1.4};
+    const double noise[N] = {0.013, -0.021, 0.008, 0.017, -0.011, -0.004, 0.019};
+    const double w[N] = {1.0, 4.0, 0.5, 2.0, 3.0, 1.5, 0.25};
+    double y[N];
+    for (int i = 0; i < N; i++)
+        y[i] = 0.3 - 0.07 * x[i] + noise[i];
+    for (int weighted = 0; weighted < 2; weighted++) {
+        double coef[2], se[2], rms;
+        line_fit(N, x, y, weighted ? w : NULL, coef, se, &rms);
+        pk_fit_opts o = pk_fit_opts_default();
+        o.n_shells = 1;
+        pk_fit_result res;
+        pk_err err;
+        if (pk_fit_couplings(N, x, y, weighted ? w : NULL, &o, &res, NULL, NULL, NULL, &err) !=
+            PK_OK)
+            fail_msg("pk_fit_couplings: %s", err.msg);
+        /* both are sums of 7 terms of O(1) and a 2x2 solve of condition ~10: ~1e-15 relative;
+           1e-11 leaves a wide margin, while the degrees of freedom (7 vs 5) move se by 18 % and
+           the weights move the RMS by tens of percent */
+        for (int j = 0; j < 2; j++) {
+            assert_close(res.coef[j], coef[j], 1e-11, 1e-14);
+            assert_close(res.stderr_[j], se[j], 1e-11, 0);
+        }
+        assert_close(res.rms_residual, rms, 1e-11, 0);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -485,6 +555,7 @@ int main(void)
         cmocka_unit_test(test_dgraph_saddle_below_either_end),
         cmocka_unit_test(test_dgraph_levels_and_order),
         cmocka_unit_test(test_model_refuses_bad_rigidity),
+        cmocka_unit_test(test_fit_error_estimates),
         cmocka_unit_test_setup_teardown(test_catalog_refuses_other_physics, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
