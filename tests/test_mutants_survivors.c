@@ -14,7 +14,9 @@
  *   minimum, and each node's lowest minimum is the leftmost of its members;
  * - the model refuses a negative bending rigidity and a spring constant <= 0;
  * - the coupling fit's standard errors and weighted RMS residual on a straight line, against the
- *   textbook formulas of weighted least squares. */
+ *   textbook formulas of weighted least squares;
+ * - the mean first-passage time of a three-state network by the master equation and by kinetic
+ *   Monte Carlo against its closed form. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -24,6 +26,8 @@
 #include "pucker/catalog.h"
 #include "pucker/disconnectivity.h"
 #include "pucker/fit.h"
+#include "pucker/kinetics.h"
+#include "pucker/network.h"
 #include "pucker/search.h"
 
 /* -- the catalog's physics check -- */
@@ -547,6 +551,86 @@ static void test_fit_error_estimates(void **state)
     }
 }
 
+/* -- kinetic Monte Carlo on a three-state network -- */
+
+/* Vineyard's rate written out (unit masses): (1/2 pi) exp((ln P_a - ln P_s)/2 - barrier/T). */
+static double vineyard(double lp_min, double lp_saddle, double barrier, double T)
+{
+    return exp(0.5 * (lp_min - lp_saddle) - barrier / T) / (2.0 * M_PI);
+}
+
+/* Minimum 0 joined to 1 by a low saddle and to 2 by one higher by T ln 10 (minimum 3 joined to
+ * nothing), written into a catalog of the (2,2) array's four minima (their states are not read).
+ * From 0 the walk goes to 1 (and back) k01/k02 = 10 times per exit to 2 on average; the mean
+ * first-passage time 0 -> 2 solves tau0 = (1 + k01 tau1) / (k01 + k02), tau1 = 1/k10 + tau0:
+ * tau0 = (1 + k01/k10) / k02. Picking the next minimum against the cumulative rates the wrong
+ * way swaps the odds and gives (1 + k02/k10) / k01, a hundred times shorter. */
+static void test_kmc_three_states(void **state)
+{
+    (void)state;
+    char cat[128], args[400], out[4096];
+    snprintf(cat, sizeof cat, "%s/kmc.h5", dir);
+    snprintf(args, sizeof args,
+             "enumerate --array 2,2 --gamma 60 --method lbfgs --threads 1 --quiet "
+             "--max-impurities 3 --catalog %s",
+             cat);
+    if (tu_run_cli(args, out, sizeof out) != 0)
+        fail_msg("pucker %s: %s", args, out);
+    const double T = 0.005, E[4] = {0.0, 0.004, 0.008, 0.006}, lp[4] = {2.0, 1.0, 3.0, 2.5};
+    const double lps = 1.5, es01 = 0.02, es02 = 0.02 + T * log(10.0);
+    pk_err err = {0, ""};
+    pk_network *n = pk_network_open(cat, 8, 16, &err);
+    if (!n)
+        fail_msg("pk_network_open: %s", err.msg);
+    assert_int_equal(pk_network_n_minima(n), 4);
+    for (size_t j = 0; j < 4; j++) {
+        pk_minimum_rec mr = {lp[j], E[j], 1, 1};
+        assert_int_equal(pk_network_set_minimum(n, j, &mr, &err), PK_OK);
+    }
+    const size_t pa[2] = {0, 0}, pb[2] = {1, 2};
+    const double pes[2] = {es01, es02};
+    for (int k = 0; k < 2; k++)
+        for (int side = 0; side < 2; side++) { /* each saddle found from both of its minima */
+            size_t f = side ? pb[k] : pa[k], o = side ? pa[k] : pb[k];
+            pk_saddle_rec r;
+            memset(&r, 0, sizeof r);
+            r.minimum_from = (int64_t)f;
+            r.n_equivalent = 1;
+            r.energy = pes[k];
+            r.ln_prod_positive = lps;
+            r.index = r.index_exact = 1;
+            r.min_a = (int64_t)f;
+            r.min_b = (int64_t)o;
+            r.energy_a = E[f];
+            r.energy_b = E[o];
+            r.barrier_a = pes[k] - E[f];
+            r.barrier_b = pes[k] - E[o];
+            r.ln_prod_a = lp[f];
+            r.ln_prod_b = lp[o];
+            r.index_exact_a = r.index_exact_b = 1;
+            snprintf(r.method, sizeof r.method, "synthetic");
+            if (pk_network_append(n, &r, NULL, &err) != PK_OK)
+                fail_msg("pk_network_append: %s", err.msg);
+        }
+    pk_network_close(n);
+    n = pk_network_open_read(cat, &err);
+    if (!n)
+        fail_msg("pk_network_open_read: %s", err.msg);
+    double k01 = vineyard(lp[0], lps, es01 - E[0], T), k10 = vineyard(lp[1], lps, es01 - E[1], T);
+    double k02 = vineyard(lp[0], lps, es02 - E[0], T);
+    double want = (1.0 + k01 / k10) / k02;
+    double tau, mean, se;
+    assert_int_equal(pk_kinetics_mfpt(n, T, 0, 2, &tau, &err), PK_OK);
+    /* a dense solve of a 3x3 system of rates within a factor 30: ~1e-15 relative */
+    assert_close(tau, want, 1e-10, 0);
+    assert_int_equal(pk_kinetics_kmc(n, T, 0, 2, 20000, 100000, 5, &mean, &se, &err), PK_OK);
+    /* a fixed seed, so deterministic; 4 standard errors fail a correct sampler with probability
+       6e-5; the relative standard error of 2e4 near-exponential times is ~0.7 % */
+    if (!(fabs(mean - want) <= 4.0 * se) || !(se < 0.02 * want))
+        fail_msg("KMC 0 -> 2: %.8g +- %.3g, exact %.8g", mean, se, want);
+    pk_network_close(n);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -557,6 +641,7 @@ int main(void)
         cmocka_unit_test(test_model_refuses_bad_rigidity),
         cmocka_unit_test(test_fit_error_estimates),
         cmocka_unit_test_setup_teardown(test_catalog_refuses_other_physics, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_kmc_three_states, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
