@@ -16,7 +16,9 @@
  * - the coupling fit's standard errors and weighted RMS residual on a straight line, against the
  *   textbook formulas of weighted least squares;
  * - the mean first-passage time of a three-state network by the master equation and by kinetic
- *   Monte Carlo against its closed form. */
+ *   Monte Carlo against its closed form;
+ * - the explorer's summary counts (not minima, flipped) against its own records, with a flat
+ *   start that must end on the flat saddle above the buckling threshold. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -25,6 +27,7 @@
 
 #include "pucker/catalog.h"
 #include "pucker/disconnectivity.h"
+#include "pucker/explore.h"
 #include "pucker/fit.h"
 #include "pucker/kinetics.h"
 #include "pucker/network.h"
@@ -631,6 +634,57 @@ static void test_kmc_three_states(void **state)
     pk_network_close(n);
 }
 
+/* -- the explorer's summary -- */
+
+/* The (2,2) array at gamma = 200 (far above its buckling threshold) on the 4-impurity cell: the
+ * flat start "0000" has no height to grow from (z -> -z symmetry: dE/dz = 0 at z = 0), so both
+ * relaxers stop on the flat state, a stationary point the Hessian must refuse as a minimum;
+ * "++++" buckles to a minimum. The summary's counts must match the records: two converged runs
+ * not minima, and the flipped runs those whose final pattern differs from the initial one. */
+static void test_explore_counts_not_minimum(void **state)
+{
+    (void)state;
+    pk_explore_opts o = pk_explore_opts_default();
+    o.lattice = PK_LATTICE_TRI;
+    o.array_n = o.array_m = 2;
+    o.params.eps = 0.1;
+    o.params.k = 1.0;
+    o.params.kappa_tilde =
+        pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 200.0, PK_OMEGA0_LINEAR);
+    pk_work_item items[2];
+    memset(items, 0, sizeof items);
+    const char *keys[2] = {"0000", "++++"};
+    for (int i = 0; i < 2; i++) {
+        items[i].cell = pk_cell_hex(4);
+        snprintf(items[i].key, sizeof items[i].key, "%s", keys[i]);
+    }
+    pk_catalog_params cp = pk_explore_catalog_params(&o, "test", "", PK_OMEGA0_LINEAR);
+    char path[128];
+    snprintf(path, sizeof path, "%s/explore.h5", dir);
+    pk_err err;
+    pk_catalog *c = pk_catalog_open(path, &cp, PK_CATALOG_CREATE, NULL, &err);
+    if (!c)
+        fail_msg("pk_catalog_open: %s", err.msg);
+    pk_explore_stats st;
+    if (pk_explore_run(&o, items, 2, c, &st, &err) != PK_OK)
+        fail_msg("pk_explore_run: %s", err.msg);
+    assert_int_equal(st.n_runs, 4);
+    assert_int_equal(st.n_failed, 0);
+    size_t not_min = 0, flipped = 0, flat_not_min = 0;
+    for (size_t r = 0; r < pk_catalog_n_records(c); r++) {
+        pk_catalog_entry e;
+        assert_int_equal(pk_catalog_get_record(c, r, &e, &err), PK_OK);
+        assert_int_equal(e.status, PK_REC_OK);
+        not_min += e.is_minimum == 0;
+        flipped += strcmp(e.final_pattern, e.initial_pattern) != 0;
+        flat_not_min += strcmp(e.initial_pattern, "0000") == 0 && e.is_minimum == 0;
+    }
+    assert_int_equal(flat_not_min, 2);
+    assert_int_equal(st.n_not_minimum, not_min);
+    assert_int_equal(st.n_flipped, flipped);
+    assert_int_equal(pk_catalog_close(c, &err), PK_OK);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -642,6 +696,7 @@ int main(void)
         cmocka_unit_test(test_fit_error_estimates),
         cmocka_unit_test_setup_teardown(test_catalog_refuses_other_physics, setup, teardown),
         cmocka_unit_test_setup_teardown(test_kmc_three_states, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_explore_counts_not_minimum, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
