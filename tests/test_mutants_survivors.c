@@ -18,7 +18,8 @@
  * - the mean first-passage time of a three-state network by the master equation and by kinetic
  *   Monte Carlo against its closed form;
  * - the explorer's summary counts (not minima, flipped) against its own records, with a flat
- *   start that must end on the flat saddle above the buckling threshold. */
+ *   start that must end on the flat saddle above the buckling threshold;
+ * - the height structure factor's Parseval sum on heights lifted off z = 0. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -32,6 +33,7 @@
 #include "pucker/kinetics.h"
 #include "pucker/network.h"
 #include "pucker/search.h"
+#include "pucker/structure.h"
 
 /* -- the catalog's physics check -- */
 
@@ -685,6 +687,41 @@ static void test_explore_counts_not_minimum(void **state)
     assert_int_equal(pk_catalog_close(c, &err), PK_OK);
 }
 
+/* -- the height structure factor's normalisation -- */
+
+/* Heights lifted off z = 0 (0.5 a0 plus up to 0.1 a0 of noise): the structure factor is of
+ * f = z - mean z, so its Parseval sum is sum_i (z_i - mean z)^2, computed here; keeping the mean
+ * would add N mean^2 (~100 times more here). */
+static void test_structure_mean_removed(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4),
+                           (pk_impurities){PK_IMP_ARRAY, 2, 2, 0, NULL}, 0.1, 1.0, 0.1);
+    size_t nn = pk_model_n_nodes(m);
+    double *x = malloc(pk_model_n_dof(m) * sizeof *x);
+    assert_non_null(x);
+    pk_model_reference_state(m, x);
+    uint64_t seed = 77;
+    double mean = 0.0, ss = 0.0;
+    for (size_t i = 0; i < nn; i++) {
+        x[3 * i + 2] = 0.5 + 0.1 * tu_rand(&seed);
+        mean += x[3 * i + 2] / (double)nn;
+    }
+    for (size_t i = 0; i < nn; i++)
+        ss += (x[3 * i + 2] - mean) * (x[3 * i + 2] - mean);
+    pk_structure_opts o = pk_structure_opts_default();
+    pk_err err;
+    pk_structure *st = pk_structure_create(m, x, &o, &err);
+    if (!st)
+        fail_msg("pk_structure_create: %s", err.msg);
+    pk_structure_summary sm = pk_structure_summarize(st);
+    /* sums of ~50 terms of 1e-2: round-off ~1e-16 */
+    assert_close(sm.sum_sq, ss, 1e-12, 0);
+    pk_structure_destroy(st);
+    free(x);
+    pk_model_destroy(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -694,6 +731,7 @@ int main(void)
         cmocka_unit_test(test_dgraph_levels_and_order),
         cmocka_unit_test(test_model_refuses_bad_rigidity),
         cmocka_unit_test(test_fit_error_estimates),
+        cmocka_unit_test(test_structure_mean_removed),
         cmocka_unit_test_setup_teardown(test_catalog_refuses_other_physics, setup, teardown),
         cmocka_unit_test_setup_teardown(test_kmc_three_states, setup, teardown),
         cmocka_unit_test_setup_teardown(test_explore_counts_not_minimum, setup, teardown),
