@@ -19,7 +19,8 @@
  *   Monte Carlo against its closed form;
  * - the explorer's summary counts (not minima, flipped) against its own records, with a flat
  *   start that must end on the flat saddle above the buckling threshold;
- * - the height structure factor's Parseval sum on heights lifted off z = 0. */
+ * - the height structure factor's Parseval sum on heights lifted off z = 0, and spin 0 for the
+ *   impurities of the flat state. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -717,6 +718,14 @@ static void test_structure_mean_removed(void **state)
     pk_structure_summary sm = pk_structure_summarize(st);
     /* sums of ~50 terms of 1e-2: round-off ~1e-16 */
     assert_close(sm.sum_sq, ss, 1e-12, 0);
+    pk_structure_destroy(st);
+    /* the flat reference state: every impurity at height 0, within flat_height, so spin 0 */
+    pk_model_reference_state(m, x);
+    st = pk_structure_create(m, x, &o, &err);
+    if (!st)
+        fail_msg("pk_structure_create: %s", err.msg);
+    for (size_t q = 0; q < pk_model_n_impurities(m); q++)
+        assert_int_equal(pk_structure_spins(st)[q], 0);
     pk_structure_destroy(st);
     free(x);
     pk_model_destroy(m);
