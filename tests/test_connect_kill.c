@@ -290,11 +290,63 @@ static void test_kill_mpi_resume(void **state)
     assert_same_network(ref, cut);
 }
 
+/* One searching rank SIGKILLed mid-run under mpirun -np 3: the job ends (non-zero exit) with the
+ * writer's message naming the catalog, and one process run again completes it to the network of
+ * the uninterrupted run. */
+static void test_dead_worker(void **state)
+{
+    (void)state;
+    if (!have_mpi())
+        skip();
+    char cut[160], cmd[1024], log[160];
+    snprintf(cut, sizeof cut, "%s/dead.h5", dir);
+    snprintf(log, sizeof log, "%s/dead.log", dir);
+    snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat, cut);
+    sh_ok(cmd);
+    snprintf(cmd, sizeof cmd,
+             MPIENV "exec mpirun --oversubscribe -np 3 %s connect %s --moves " MOVES
+                    " --quiet >%s 2>&1",
+             pucker_bin(), cut, log);
+    pid_t pid = start_group(cmd);
+    wait_rows(pid, cut, 1);
+    pid_t w = tu_rank_pid(pid, 1);
+    if (w <= 0) {
+        kill_run(pid);
+        fail_msg("rank 1 of mpirun %d not found", (int)pid);
+    }
+    kill(w, SIGKILL);
+    int ws = 0, ended = 0;
+    for (int t = 0; t < 3000 && !ended; t++) { /* mpirun ends the job: at most a minute */
+        nap();
+        ended = waitpid(pid, &ws, WNOHANG) == pid;
+    }
+    if (!ended) {
+        kill_run(pid);
+        fail_msg("the job did not end within a minute of its worker's death");
+    }
+    assert_true(WIFEXITED(ws) && WEXITSTATUS(ws) != 0);
+    for (int t = 0; t < 1000 && kill(-pid, 0) == 0; t++)
+        nap();
+    FILE *f = fopen(log, "r");
+    assert_non_null(f);
+    char out[8192];
+    size_t n = fread(out, 1, sizeof out - 1, f);
+    out[n] = '\0';
+    fclose(f);
+    if (!strstr(out, "every committed row is in") || !strstr(out, cut))
+        fail_msg("no message from the writer naming the network: '%s'", out);
+    assert_true(n_rows(cut) < N_ITEMS);
+    connect_cmd(cmd, sizeof cmd, 0, cut);
+    sh_ok(cmd);
+    assert_same_network(ref, cut);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_kill_one_resume_mpi),
         cmocka_unit_test(test_kill_mpi_resume),
+        cmocka_unit_test(test_dead_worker),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

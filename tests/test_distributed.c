@@ -471,57 +471,6 @@ static int pid_exited(pid_t p)
     return rp && rp[1] == ' ' && rp[2] == 'Z';
 }
 
-/* The pid of the child of parent whose environment says it is MPI rank `rank`, or -1. */
-static pid_t rank_pid(pid_t parent, int rank)
-{
-    char want[48];
-    snprintf(want, sizeof want, "OMPI_COMM_WORLD_RANK=%d", rank);
-    DIR *d = opendir("/proc");
-    pid_t found = -1;
-    struct dirent *e;
-    while (d && found < 0 && (e = readdir(d))) {
-        pid_t p = (pid_t)atol(e->d_name);
-        if (p <= 0)
-            continue;
-        char path[64], buf[4096];
-        snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
-        FILE *f = fopen(path, "r");
-        int ppid = -1;
-        if (f) {
-            if (fgets(buf, sizeof buf, f)) {
-                char *rp = strrchr(buf, ')'); /* after the command name */
-                if (rp)
-                    sscanf(rp + 2, "%*c %d", &ppid);
-            }
-            fclose(f);
-        }
-        if (ppid != (int)parent)
-            continue;
-        snprintf(path, sizeof path, "/proc/%d/environ", (int)p);
-        f = fopen(path, "r");
-        if (!f)
-            continue;
-        /* the whole environment: under CI and the sanitizers it is longer than a page, and
-         * mpirun puts its OMPI_ variables after the inherited ones */
-        size_t cap = 1 << 20, n = 0;
-        char *env = malloc(cap + 1);
-        if (env) {
-            size_t got;
-            while (n < cap && (got = fread(env + n, 1, cap - n, f)) > 0)
-                n += got;
-            env[n] = '\0';
-            for (size_t k = 0; k < n; k += strlen(env + k) + 1)
-                if (strcmp(env + k, want) == 0)
-                    found = p;
-            free(env);
-        }
-        fclose(f);
-    }
-    if (d)
-        closedir(d);
-    return found;
-}
-
 /* mpirun -np 3 killed as a whole (its process group: mpirun and every rank) once some records are
  * committed, then --resume'd on 2 ranks: the catalog equals the one-process run. */
 static void test_mpi_kill_resume(void **state)
@@ -542,7 +491,7 @@ static void test_mpi_kill_resume(void **state)
      * leaves the ranks running (the writer keeps the catalog's lock), so each rank is killed */
     pid_t ranks[3];
     for (int r = 0; r < 3; r++)
-        ranks[r] = rank_pid(pid, r);
+        ranks[r] = tu_rank_pid(pid, r);
     for (int r = 0; r < 3; r++)
         if (ranks[r] > 0)
             kill(ranks[r], SIGKILL);
@@ -593,7 +542,7 @@ static void test_mpi_dead_worker(void **state)
              pucker_bin(), cut, log);
     pid_t pid = start_group(cmd);
     wait_records(pid, cut, 2);
-    pid_t w = rank_pid(pid, 1);
+    pid_t w = tu_rank_pid(pid, 1);
     if (w <= 0) {
         kill(-pid, SIGKILL);
         waitpid(pid, NULL, 0);

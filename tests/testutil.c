@@ -1,6 +1,7 @@
 /* Shared helpers of the pucker test suite. */
 #include "testutil.h"
 
+#include <dirent.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -369,3 +370,55 @@ const double tu_ising_state_corr[7][3] = {{1, 1, 1},
                                           {-1. / 3, 1. / 3, -1. / 3},
                                           {0, -1. / 3, -1. / 3},
                                           {1. / 3, 0, -1. / 3}};
+
+/* -- MPI jobs -- */
+
+pid_t tu_rank_pid(pid_t parent, int rank)
+{
+    char want[48];
+    snprintf(want, sizeof want, "OMPI_COMM_WORLD_RANK=%d", rank);
+    DIR *d = opendir("/proc");
+    pid_t found = -1;
+    struct dirent *e;
+    while (d && found < 0 && (e = readdir(d))) {
+        pid_t p = (pid_t)atol(e->d_name);
+        if (p <= 0)
+            continue;
+        char path[64], buf[4096];
+        snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
+        FILE *f = fopen(path, "r");
+        int ppid = -1;
+        if (f) {
+            if (fgets(buf, sizeof buf, f)) {
+                char *rp = strrchr(buf, ')'); /* after the command name */
+                if (rp)
+                    sscanf(rp + 2, "%*c %d", &ppid);
+            }
+            fclose(f);
+        }
+        if (ppid != (int)parent)
+            continue;
+        snprintf(path, sizeof path, "/proc/%d/environ", (int)p);
+        f = fopen(path, "r");
+        if (!f)
+            continue;
+        /* the whole environment: under CI and the sanitizers it is longer than a page, and
+         * mpirun puts its OMPI_ variables after the inherited ones */
+        size_t cap = 1 << 20, n = 0;
+        char *env = malloc(cap + 1);
+        if (env) {
+            size_t got;
+            while (n < cap && (got = fread(env + n, 1, cap - n, f)) > 0)
+                n += got;
+            env[n] = '\0';
+            for (size_t k = 0; k < n; k += strlen(env + k) + 1)
+                if (strcmp(env + k, want) == 0)
+                    found = p;
+            free(env);
+        }
+        fclose(f);
+    }
+    if (d)
+        closedir(d);
+    return found;
+}

@@ -7,6 +7,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <sys/types.h>
 
 #include <cmocka.h>
 #include <jansson.h>
@@ -112,5 +113,9 @@ void tu_assert_same_network(const char *pa, const char *pb, const char *what);
 /* Shell correlations (c1, c2, c3) of the seven candidate states of the triangular superlattice,
  * the table of ISING-STATES.md (paper Sec. IV.A), in its order. */
 extern const double tu_ising_state_corr[7][3];
+
+/* The pid of the rank `rank` of an MPI job whose mpirun is `parent` (a child of it with
+ * OMPI_COMM_WORLD_RANK=rank in its environment), or -1. */
+pid_t tu_rank_pid(pid_t parent, int rank);
 
 #endif
