@@ -87,47 +87,6 @@ static int teardown(void **state)
     return tu_tmpdir_remove(dir);
 }
 
-/* The rows (bit for bit, with their coordinates) and the minima of two networks are the same. */
-static void assert_same_network(const char *pa, const char *pb)
-{
-    pk_err err = {0, ""};
-    pk_network *a = pk_network_open_read(pa, &err);
-    if (!a)
-        fail_msg("%s", err.msg);
-    pk_network *b = pk_network_open_read(pb, &err);
-    if (!b)
-        fail_msg("%s", err.msg);
-    assert_int_equal(pk_network_n_saddles(a), pk_network_n_saddles(b));
-    for (size_t i = 0; i < pk_network_n_saddles(a); i++) {
-        pk_saddle_rec ra, rb;
-        pk_network_get_saddle(a, i, &ra, NULL);
-        pk_network_get_saddle(b, i, &rb, NULL);
-        if (memcmp(&ra, &rb, sizeof ra) != 0)
-            fail_msg("%s and %s: row %zu differs (energy %.17g vs %.17g)", pa, pb, i, ra.energy,
-                     rb.energy);
-        if (ra.n_dof > 0) {
-            size_t nd = (size_t)ra.n_dof;
-            double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
-            assert_non_null(xa);
-            assert_non_null(xb);
-            assert_int_equal(pk_network_read_coords(a, i, xa, nd, NULL), PK_OK);
-            assert_int_equal(pk_network_read_coords(b, i, xb, nd, NULL), PK_OK);
-            assert_memory_equal(xa, xb, nd * sizeof *xa);
-            free(xa);
-            free(xb);
-        }
-    }
-    assert_int_equal(pk_network_n_minima(a), pk_network_n_minima(b));
-    for (size_t j = 0; j < pk_network_n_minima(a); j++) {
-        pk_minimum_rec ma, mb;
-        pk_network_get_minimum(a, j, &ma, NULL);
-        pk_network_get_minimum(b, j, &mb, NULL);
-        assert_memory_equal(&ma, &mb, sizeof ma);
-    }
-    pk_network_close(a);
-    pk_network_close(b);
-}
-
 /* -- processes -- */
 
 /* `sh -c cmd` in a process group of its own; its pid. */
@@ -267,7 +226,7 @@ static void test_kill_one_resume_mpi(void **state)
     killed_run("one", 0, 2, cut, sizeof cut);
     connect_cmd(cmd, sizeof cmd, 3, cut);
     sh_ok(cmd);
-    assert_same_network(ref, cut);
+    tu_assert_same_network(ref, cut, cut);
 }
 
 /* mpirun -np 3 killed as a whole; resumed by mpirun -np 3 and killed again once it has stored
@@ -287,7 +246,7 @@ static void test_kill_mpi_resume(void **state)
     assert_true(n_rows(cut) > first && n_rows(cut) < N_ITEMS);
     connect_cmd(cmd, sizeof cmd, 0, cut);
     sh_ok(cmd);
-    assert_same_network(ref, cut);
+    tu_assert_same_network(ref, cut, cut);
 }
 
 /* One searching rank SIGKILLed mid-run under mpirun -np 3: the job ends (non-zero exit) with the
@@ -338,7 +297,7 @@ static void test_dead_worker(void **state)
     assert_true(n_rows(cut) < N_ITEMS);
     connect_cmd(cmd, sizeof cmd, 0, cut);
     sh_ok(cmd);
-    assert_same_network(ref, cut);
+    tu_assert_same_network(ref, cut, cut);
 }
 
 int main(void)
