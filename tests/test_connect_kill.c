@@ -124,21 +124,6 @@ static void wait_rows(pid_t pid, const char *path, size_t n)
     fail_msg("no %zu rows in %s within 3 minutes", n, path);
 }
 
-/* Whether process p has exited (gone, or a zombie: its files are closed, its lock released). */
-static int pid_exited(pid_t p)
-{
-    char path[64], buf[512];
-    snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
-    FILE *f = fopen(path, "r");
-    if (!f)
-        return 1;
-    char *rp = NULL;
-    if (fgets(buf, sizeof buf, f))
-        rp = strrchr(buf, ')');
-    fclose(f);
-    return rp && rp[1] == ' ' && rp[2] == 'Z';
-}
-
 /* The children of parent (pids into out, at most cap): mpirun's ranks. */
 static size_t children(pid_t parent, pid_t *out, size_t cap)
 {
@@ -182,7 +167,7 @@ static void kill_run(pid_t pid)
     for (int t = 0; t < 1000 && kill(-pid, 0) == 0; t++)
         nap();
     for (size_t k = 0; k < n_kids; k++)
-        for (int t = 0; t < 1000 && !pid_exited(kids[k]); t++)
+        for (int t = 0; t < 1000 && !tu_pid_exited(kids[k]); t++)
             nap();
 }
 

@@ -456,21 +456,6 @@ static void wait_group_gone(pid_t pgid)
     }
 }
 
-/* Whether process p has exited (gone, or a zombie that nobody reaped: its files are closed). */
-static int pid_exited(pid_t p)
-{
-    char path[64], buf[512];
-    snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
-    FILE *f = fopen(path, "r");
-    if (!f)
-        return 1;
-    char *rp = NULL;
-    if (fgets(buf, sizeof buf, f))
-        rp = strrchr(buf, ')');
-    fclose(f);
-    return rp && rp[1] == ' ' && rp[2] == 'Z';
-}
-
 /* mpirun -np 3 killed as a whole (its process group: mpirun and every rank) once some records are
  * committed, then --resume'd on 2 ranks: the catalog equals the one-process run. */
 static void test_mpi_kill_resume(void **state)
@@ -501,7 +486,7 @@ static void test_mpi_kill_resume(void **state)
     assert_true(WIFSIGNALED(ws));
     wait_group_gone(pid);
     for (int r = 0; r < 3; r++)
-        for (int t = 0; ranks[r] > 0 && t < 400 && !pid_exited(ranks[r]); t++) {
+        for (int t = 0; ranks[r] > 0 && t < 400 && !tu_pid_exited(ranks[r]); t++) {
             struct timespec ts = {0, 50000000};
             nanosleep(&ts, NULL);
         }

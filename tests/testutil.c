@@ -422,3 +422,17 @@ pid_t tu_rank_pid(pid_t parent, int rank)
         closedir(d);
     return found;
 }
+
+int tu_pid_exited(pid_t p)
+{
+    char path[64], buf[512];
+    snprintf(path, sizeof path, "/proc/%d/stat", (int)p);
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return 1;
+    char *rp = NULL;
+    if (fgets(buf, sizeof buf, f))
+        rp = strrchr(buf, ')');
+    fclose(f);
+    return rp && rp[1] == ' ' && rp[2] == 'Z';
+}
