@@ -69,9 +69,9 @@ static long target(const pk_superlattice *sl, pk_hnf h, const pk_ising_data *d)
     return best;
 }
 
-/* -- 1 and 2: validation on one enumeration catalog -- */
-
-static void validate(const char *path, int n_seeds)
+/* The catalog at path (exits naming it when it cannot be read), its proved minima as Ising data
+ * and its impurity superlattice. */
+static pk_catalog *open_minima(const char *path, pk_ising_data *d, pk_superlattice *sl)
 {
     pk_err err;
     pk_catalog *c = pk_catalog_open_read(path, &err);
@@ -81,13 +81,23 @@ static void validate(const char *path, int n_seeds)
     }
     const pk_catalog_params *p = pk_catalog_get_params(c);
     pk_ising_opts io = pk_ising_opts_default();
-    pk_ising_data d;
-    if (pk_ising_data_from_catalog(c, &io, &d, &err) != PK_OK) {
+    if (pk_ising_data_from_catalog(c, &io, d, &err) != PK_OK) {
         fprintf(stderr, "search_bench: %s: %s\n", path, err.msg);
         exit(1);
     }
+    pk_superlattice_init(p->lattice, p->array_n, p->array_m, sl, NULL);
+    return c;
+}
+
+/* -- 1 and 2: validation on one enumeration catalog -- */
+
+static void validate(const char *path, int n_seeds)
+{
+    pk_err err;
+    pk_ising_data d;
     pk_superlattice sl;
-    pk_superlattice_init(p->lattice, p->array_n, p->array_m, &sl, NULL);
+    pk_catalog *c = open_minima(path, &d, &sl);
+    const pk_catalog_params *p = pk_catalog_get_params(c);
     printf("#### %s: %s (%ld,%ld), gamma %.4g, %zu minima from %zu relaxations\n\n", path,
            p->lattice == PK_LATTICE_TRI ? "tri" : "square", p->array_n, p->array_m, p->gamma, d.n,
            pk_catalog_n_records(c));
@@ -200,20 +210,9 @@ static long qmod(long a)
 static void pair_bound(const char *path, double quad_cutoff)
 {
     pk_err err;
-    pk_catalog *c = pk_catalog_open_read(path, &err);
-    if (!c) {
-        fprintf(stderr, "search_bench: %s\n", err.msg);
-        exit(1);
-    }
-    const pk_catalog_params *p = pk_catalog_get_params(c);
-    pk_ising_opts io = pk_ising_opts_default();
     pk_ising_data d;
-    if (pk_ising_data_from_catalog(c, &io, &d, &err) != PK_OK) {
-        fprintf(stderr, "search_bench: %s: %s\n", path, err.msg);
-        exit(1);
-    }
     pk_superlattice sl;
-    pk_superlattice_init(p->lattice, p->array_n, p->array_m, &sl, NULL);
+    pk_catalog *c = open_minima(path, &d, &sl);
     enum { MAX_CLS = PK_CLUSTER_MAX_ORBITS };
     long cls[MAX_CLS][2];
     size_t n_cls = 0;
