@@ -463,6 +463,13 @@ static void test_cli_json(void **state)
         double bf = json_number_value(json_object_get(o, "barrier_forward"));
         assert_close(bf, es - ef, 1e-12, 0.0); /* 17 printed digits: round trip exact-ish */
         assert_true(json_number_value(json_object_get(o, "max_grad")) <= 1e-10);
+        if (k == 1) {
+            /* the single-ended search reports its eigenvector-following steps: none here, where
+               Newton converges by itself (the fallback runs only after a Newton stall) */
+            json_t *efi = json_object_get(o, "ef_iterations");
+            assert_true(json_is_integer(efi));
+            assert_int_equal(json_integer_value(efi), 0);
+        }
         e[k] = es;
         json_decref(o);
     }
