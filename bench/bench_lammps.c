@@ -10,7 +10,9 @@
  * energy (relative 1e-9) and only then prints the times. A second table: the zigzag array near
  * its buckling threshold (gamma = 1.02 gamma_c, R = 48, gamma_c the pattern threshold measured
  * here), pucker by FIRE + Newton and by FIRE alone against the same three LAMMPS runs, capped.
- * Usage: bench_lammps [--quick] [--lmp PATH] [--near-only | --no-near] [--no-box] [--gamma-c G]. */
+ * --gamma G runs the first table at gamma = G instead (e.g. 1.02 gamma_c for all three states).
+ * Usage: bench_lammps [--quick] [--lmp PATH] [--near-only | --no-near] [--no-box] [--gamma-c G]
+ *                     [--gamma G]. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -198,7 +200,8 @@ static lmp_result run_lammps(const char *lmp, const char *in, const char *log)
 
 /* -- one case -- */
 
-static int no_box; /* --no-box: skip the tension-free fire+box runs (minutes each) */
+static int no_box;                /* --no-box: skip the tension-free fire+box runs (minutes each) */
+static double gamma_main = GAMMA; /* --gamma: the first table's gamma */
 
 /* pucker's runs of one case: FIRE (also on two threads), and the preconditioned methods */
 #define N_PK 3
@@ -212,7 +215,7 @@ typedef struct {
 
 static int run_case(long R, state_kind st, const char *lmp)
 {
-    pk_model *m = bench_model(R, EPS, GAMMA);
+    pk_model *m = bench_model(R, EPS, gamma_main);
     size_t n = pk_model_n_dof(m), nn = pk_model_n_nodes(m), ni = pk_model_n_impurities(m);
     double *x0 = malloc(n * sizeof *x0), *x = malloc(n * sizeof *x);
     signed char *sp = malloc(ni);
@@ -672,9 +675,16 @@ int main(int argc, char **argv)
                 fprintf(stderr, "bench_lammps: --gamma-c must be a number > 0\n");
                 return 2;
             }
+        } else if (strcmp(argv[a], "--gamma") == 0 && a + 1 < argc) {
+            char *end;
+            gamma_main = strtod(argv[++a], &end);
+            if (*end || !(gamma_main > 0.0)) {
+                fprintf(stderr, "bench_lammps: --gamma must be a number > 0\n");
+                return 2;
+            }
         } else {
             fprintf(stderr, "usage: bench_lammps [--quick] [--lmp PATH] [--near-only | --no-near] "
-                            "[--no-box] [--gamma-c G]\n");
+                            "[--no-box] [--gamma-c G] [--gamma G]\n");
             return 2;
         }
     }
@@ -690,7 +700,7 @@ int main(int argc, char **argv)
     pk_blas_threads_set(1); /* one core each: also for the preconditioner's CHOLMOD solves */
     if (!main_table)
         goto near_threshold;
-    printf("## pucker vs LAMMPS: (4,4) arrays, gamma = %g, eps = %g, one core each\n\n", GAMMA,
+    printf("## pucker vs LAMMPS: (4,4) arrays, gamma = %g, eps = %g, one core each\n\n", gamma_main,
            EPS);
     if (use)
         printf(

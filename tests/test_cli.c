@@ -133,7 +133,7 @@ static void test_relax_json_and_save(void **state)
     pk_evaluator *ev = pk_evaluator_create(m, NULL);
     assert_close(pk_energy_eval(ev, x, NULL, NULL), energy, 1e-14, 0);
     assert_close(info.energy.total, energy, 1e-15, 0);
-    assert_string_equal(info.method, "fire");
+    assert_string_equal(info.method, "plbfgs"); /* relax's default method (cmd_relax.c) */
     pk_evaluator_destroy(ev);
     pk_model_destroy(m);
     free(x);

@@ -124,7 +124,7 @@ static void test_relax(void **state)
     assert_close(num(r, "e_bend"), 0.0, 0, 1e-24);
     assert_true(boolean(r, "converged"));
     assert_true(boolean(r, "flat"));
-    assert_string_equal(str(r, "method"), "fire");
+    assert_string_equal(str(r, "method"), "plbfgs"); /* relax's default (cmd_relax.c) */
     array(r, "heights", 1);
     array(r, "impurity_e_stretch", 1);
     array(r, "impurity_e_bend", 1);

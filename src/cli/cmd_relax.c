@@ -1,6 +1,7 @@
-/* pucker relax: build a model from the flags, start from a spin pattern, relax with FIRE or
- * L-BFGS, and report energies, heights and area (human summary or --json); --save writes the
- * final state to HDF5 (docs/state-file.md). */
+/* pucker relax: build a model from the flags, start from a spin pattern, relax (by default with
+ * the preconditioned L-BFGS plbfgs; also FIRE, NLopt's L-BFGS, pfire, Newton), and report energies,
+ * heights and area (human summary or --json); --save writes the final state to HDF5
+ * (docs/state-file.md). */
 #include <stdlib.h>
 #include <string.h>
 
@@ -150,6 +151,10 @@ int cmd_relax(int argc, char **argv)
     cli_model_opts mo;
     cli_model_opts_init(&mo);
     pk_relax_opts ro = pk_relax_opts_default();
+    /* relax's default is the fastest proved route (docs/relaxation.md "The default"): plbfgs
+     * with the flat-sheet preconditioner; the library's default (pk_relax, the explorer, scans)
+     * stays fire, which needs no preconditioner */
+    ro.method = PK_METHOD_PLBFGS;
     cli_relax_flags rf;
     cli_relax_flags_init(&rf, &ro);
     const char *pattern = "up", *save = NULL;
@@ -168,16 +173,16 @@ int cmd_relax(int argc, char **argv)
     method->parse = parse_method;
     method->ctx = &newton;
     method->arg = "fire|lbfgs|plbfgs|pfire|newton";
-    method->help = "FIRE 2.0 or NLopt L-BFGS (default fire); plbfgs, pfire:\n"
-                   "L-BFGS and FIRE preconditioned by the flat sheet's Hessian\n"
-                   "(--precond; docs/relaxation.md); newton: FIRE to\n"
+    method->help = "plbfgs (default), pfire: L-BFGS and FIRE preconditioned by\n"
+                   "the flat sheet's Hessian (--precond; docs/relaxation.md);\n"
+                   "fire, lbfgs: FIRE 2.0, NLopt L-BFGS; newton: FIRE to\n"
                    "max |grad| < 1e-6, then Newton steps with the exact Hessian\n"
                    "(CHOLMOD) to --tol (default 1e-12 for newton; docs/hessian.md)";
     pk_precond_opts po = pk_precond_opts_default();
     cli_opt table[] = {
         {.kind = CLI_INCLUDE, .sub = mo.table},
         {.kind = CLI_INCLUDE, .sub = rf.table},
-        {.kind = CLI_SECTION, .help = "Preconditioned methods (plbfgs, pfire):"},
+        {.kind = CLI_SECTION, .help = "Preconditioned methods (plbfgs, the default, and pfire):"},
         {"precond", CLI_CUSTOM, CLI_DEST(po.kind), .parse = parse_precond, .arg = "flat|laplace",
          .help = "the preconditioner: the flat sheet's stretching and bending\n"
                  "Hessians (flat, default) or spring graph Laplacians (laplace)"},
