@@ -53,6 +53,19 @@ pk_refine_opts pk_refine_opts_default(void);
 
 /* -- double-ended: climbing-image NEB -- */
 
+/* The band's optimiser. */
+typedef enum {
+    PK_NEB_FIRE = 0,  /* FIRE 2.0 on the NEB force of all interior images together */
+    PK_NEB_PFIRE = 1, /* FIRE 2.0 on the preconditioned NEB force: h = P^-1 g per image with the
+                         flat-sheet preconditioner (precond.h) in place of g in the perpendicular
+                         and climbing parts, the springs as they are; converged on P times that
+                         force (docs/landscape.md "The preconditioned band") */
+} pk_neb_method;
+
+/* "fire", "pfire" */
+int pk_neb_method_parse(const char *name, pk_neb_method *method, pk_err *err);
+const char *pk_neb_method_name(pk_neb_method method);
+
 typedef struct {
     int n_images;         /* images including the two endpoints, >= 3; default 9 */
     double spring;        /* spring constant between images, k (energy per a0^2); default 0.05 */
@@ -81,6 +94,9 @@ typedef struct {
     int fix_cell; /* 1: the strains stay at the endpoints' (which must be equal): the fixed-cell
                      problem (LAMMPS' neb), every gradient, step and proof on the nodes only
                      (pk_hessian_opts' fix_cell); default 0 (tension-free cell) */
+    pk_neb_method method; /* the band's optimiser; default PK_NEB_FIRE */
+    double pfire_dt;      /* PK_NEB_PFIRE: initial FIRE step (the preconditioned dynamics has
+                             frequencies of order 1); 0 = auto 0.1, as relax.h's pfire */
 } pk_neb_opts;
 
 pk_neb_opts pk_neb_opts_default(void);

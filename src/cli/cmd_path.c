@@ -294,6 +294,16 @@ static int save_path(const char *cmd, const char *base, const pk_model *m, const
     return CLI_OK;
 }
 
+static int parse_band_method(const char *cmd, const cli_opt *o, const char *arg)
+{
+    pk_err err;
+    if (pk_neb_method_parse(arg, (pk_neb_method *)o->dest, &err) != PK_OK) {
+        cli_error(cmd, "--band-method: %s", err.msg);
+        return CLI_USAGE;
+    }
+    return CLI_OK;
+}
+
 static int path_main(int argc, char **argv, cli_progress *pg)
 {
     const char *cmd = "path";
@@ -335,6 +345,12 @@ static int path_main(int argc, char **argv, cli_progress *pg)
          .help = "Newton target for the saddle: max |grad| (default 1e-10)"},
         {"max-evals", CLI_INT, CLI_DEST(no.max_evals), CLI_CLOSED, CLI_CLOSED, 1, 2000000000.0,
          .arg = "N", .help = "evaluation budget of the band (default 200000)"},
+        {"band-method", CLI_CUSTOM, CLI_DEST(no.method), .parse = parse_band_method,
+         .arg = "fire|pfire",
+         .help = "the band's optimiser: FIRE 2.0 (default), or FIRE on the force\n"
+                 "preconditioned by the flat sheet's Hessian (docs/landscape.md)"},
+        {"band-pfire-dt", CLI_DOUBLE, CLI_DEST(no.pfire_dt), CLI_CLOSED, CLI_UNBOUNDED, 0, 0,
+         .arg = "DT", .help = "pfire band: initial time step (default 0 = auto: 0.1)"},
         {.kind = CLI_INCLUDE, .sub = out.table},
         {0},
     };
@@ -435,6 +451,7 @@ static int path_main(int argc, char **argv, cli_progress *pg)
         json_object_set_new(o, "band_converged", json_boolean(res.band_converged));
         json_object_set_new(o, "band_max_force", cli_json_number(res.band_max_force));
         json_object_set_new(o, "band_iterations", json_integer(res.band_iterations));
+        json_object_set_new(o, "band_method", json_string(pk_neb_method_name(no.method)));
         json_object_set_new(o, "newton_iterations", json_integer(res.newton_iterations));
         json_object_set_new(o, "escaped_index", json_integer(res.escaped_index));
         json_object_set_new(o, "escaped_energy", cli_json_number(res.escaped_energy));

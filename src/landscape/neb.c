@@ -1,8 +1,10 @@
 /* Climbing-image nudged elastic band between two minima of the model (landscape.h): images on the
  * variables of model.h with the strains weighted by a length J (generalized solid-state NEB,
  * Sheppard et al., J. Chem. Phys. 136, 074103 (2012)), the improved tangent of Henkelman & Jonsson
- * (J. Chem. Phys. 113, 9978 (2000), Eqs. 8-11), FIRE 2.0 on the band, then Newton on the climbing
- * image and the proof of its index (refine.c). docs/landscape.md. */
+ * (J. Chem. Phys. 113, 9978 (2000), Eqs. 8-11), FIRE 2.0 on the band, plain or preconditioned
+ * (the flat-sheet preconditioner of precond.h on every image, after the preconditioned NEB of
+ * Makri, Ortner & Kermode, J. Chem. Phys. 150, 094109 (2019)), then Newton on the climbing image
+ * and the proof of its index (refine.c). docs/landscape.md. */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -10,6 +12,7 @@
 
 #include "landscape/landscape_internal.h"
 #include "mechanics/fire_internal.h"
+#include "pucker/precond.h"
 #include "util/util_internal.h"
 
 pk_refine_opts pk_refine_opts_default(void)
@@ -39,6 +42,26 @@ const char *pk_landscape_status_name(pk_landscape_status s)
     return (unsigned)s < sizeof names / sizeof names[0] ? names[s] : "unknown";
 }
 
+int pk_neb_method_parse(const char *name, pk_neb_method *method, pk_err *err)
+{
+    if (name && strcmp(name, "fire") == 0) {
+        *method = PK_NEB_FIRE;
+        return PK_OK;
+    }
+    if (name && strcmp(name, "pfire") == 0) {
+        *method = PK_NEB_PFIRE;
+        return PK_OK;
+    }
+    return pk_err_set(err, PK_EINVAL, "unknown band method '%s' (expected fire or pfire)",
+                      name ? name : "(null)");
+}
+
+const char *pk_neb_method_name(pk_neb_method method)
+{
+    static const char *const names[] = {"fire", "pfire"};
+    return (unsigned)method < sizeof names / sizeof names[0] ? names[method] : "unknown";
+}
+
 pk_neb_opts pk_neb_opts_default(void)
 {
     pk_neb_opts o;
@@ -57,6 +80,8 @@ pk_neb_opts pk_neb_opts_default(void)
     o.threads = 1;
     o.escape = 1;
     o.fix_cell = 0;
+    o.method = PK_NEB_FIRE;
+    o.pfire_dt = 0.0;
     return o;
 }
 
@@ -87,6 +112,10 @@ int pk_neb_opts_check(const pk_neb_opts *o, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "fix_cell must be 0 or 1 (got %d)", o->fix_cell);
     if (o->escape != 0 && o->escape != 1)
         return pk_err_set(err, PK_EINVAL, "escape must be 0 or 1 (got %d)", o->escape);
+    if (o->method != PK_NEB_FIRE && o->method != PK_NEB_PFIRE)
+        return pk_err_set(err, PK_EINVAL, "unknown band method %d", (int)o->method);
+    if (!(o->pfire_dt >= 0.0) || !isfinite(o->pfire_dt))
+        return pk_err_set(err, PK_EINVAL, "band pfire_dt must be >= 0 (got %g)", o->pfire_dt);
     return refine_opts_check(&o->newton, err);
 }
 
@@ -107,6 +136,11 @@ struct pk_neb {
     double *xt;     /* n_dof */
     const double **yp, **gp; /* n_img pointers into y and g (pk_neb_force's arguments) */
     int ran;
+    /* PK_NEB_PFIRE only */
+    pk_precond *pc;           /* the flat-sheet preconditioner (owned) */
+    double *h;                /* n_img * n_dof: H0 g per image (the endpoints' rows unused) */
+    const double **hp;        /* n_img pointers into h */
+    double *tau, *ptau, *pin; /* n_dof each: a tangent, P tau, P's input in model variables */
 };
 
 void pk_neb_destroy(pk_neb *b)
@@ -125,6 +159,12 @@ void pk_neb_destroy(pk_neb *b)
     free(b->xt);
     free(b->yp);
     free(b->gp);
+    pk_precond_destroy(b->pc);
+    free(b->h);
+    free(b->hp);
+    free(b->tau);
+    free(b->ptau);
+    free(b->pin);
     free(b);
 }
 
@@ -165,6 +205,22 @@ pk_neb *pk_neb_create(const pk_model *m, const pk_neb_opts *o, pk_err *err)
     for (size_t i = 0; i < ni; i++) {
         b->yp[i] = b->y + i * n;
         b->gp[i] = b->g + i * n;
+    }
+    if (o->method == PK_NEB_PFIRE) {
+        b->h = calloc(ni * n, sizeof *b->h);
+        b->hp = malloc(ni * sizeof *b->hp);
+        b->tau = malloc(n * sizeof *b->tau);
+        b->ptau = malloc(n * sizeof *b->ptau);
+        b->pin = malloc(n * sizeof *b->pin);
+        if (!b->h || !b->hp || !b->tau || !b->ptau || !b->pin)
+            goto oom;
+        for (size_t i = 0; i < ni; i++)
+            b->hp[i] = b->h + i * n;
+        pk_precond_opts po = pk_precond_opts_default();
+        if (!(b->pc = pk_precond_create(m, &po, err))) {
+            pk_neb_destroy(b);
+            return NULL;
+        }
     }
     if (o->strain_weight > 0.0) {
         b->J = o->strain_weight;
@@ -256,7 +312,7 @@ static int eval_image(pk_neb *b, int i)
 
 /* Minus the NEB force of every interior image into b->f (translations removed); returns the
  * largest |component| of the force. */
-static double band_forces(pk_neb *b, int climb, int i_climb)
+static double band_forces_plain(pk_neb *b, int climb, int i_climb)
 {
     size_t n = b->n_dof;
     int ni = b->n_img;
@@ -272,6 +328,64 @@ static double band_forces(pk_neb *b, int climb, int i_climb)
     return fbig;
 }
 
+/* v <- T^-1 v in place for P's input or output: y = T x with T = diag(1, J) on the strains, so
+ * that P in y is T^-1 P T^-1 and P^-1 in y is T P^-1 T (scale = J: T, 1/J: T^-1); the strains are
+ * zero when the cell is fixed. */
+static void scale_strains(const pk_neb *b, double *v, double scale)
+{
+    size_t n3 = 3 * b->n_nodes;
+    for (int c = 0; c < 3; c++)
+        v[n3 + c] = b->o.fix_cell ? 0.0 : scale * v[n3 + c];
+}
+
+/* The preconditioned band (PK_NEB_PFIRE): per interior image h = P^-1 g (in the metric y, the
+ * translations removed) and the NEB force of pk_neb_force with h in place of g, so that the
+ * perpendicular and climbing parts are preconditioned and the springs are not:
+ *   f~ = -h + (h.tau + spring (|y+ - y| - |y - y-|)) tau,   climbing: f~ = -h + 2 (h.tau) tau.
+ * f~ = 0 at the climbing image only where g = 0 (tau . f~ = -h.tau there, so h = 0); elsewhere
+ * h is parallel to tau: the path is a minimum energy path in the metric P (Makri et al. 2019).
+ * -f~ goes into b->f for FIRE. The convergence measure is P f~ = -g + c P tau (c the tangential
+ * coefficient above), a force comparable with the plain band's: its largest |component| is
+ * returned (+inf when P^-1 failed: *rc is set). */
+static double band_forces_pre(pk_neb *b, int climb, int i_climb, int *rc, pk_err *err)
+{
+    size_t n = b->n_dof;
+    int ni = b->n_img;
+    double fbig = 0.0;
+    for (int i = 1; i < ni - 1; i++) {
+        double *hi = b->h + (size_t)i * n, *fi = b->f + (size_t)(i - 1) * n;
+        memcpy(b->pin, b->g + (size_t)i * n, n * sizeof *b->pin);
+        scale_strains(b, b->pin, b->J);
+        if ((*rc = pk_precond_solve(b->pc, b->pin, hi, err)) != PK_OK)
+            return INFINITY;
+        scale_strains(b, hi, b->J);
+        lsc_remove_mean(b->n_nodes, hi);
+        pk_neb_force(n, b->yp, b->e, b->hp, i, b->o.spring, climb && i == i_climb, fi, b->tau);
+        lsc_remove_mean(b->n_nodes, fi);
+        double c = 0.0; /* f~ = -h + c tau */
+        for (size_t k = 0; k < n; k++)
+            c += (fi[k] + hi[k]) * b->tau[k];
+        memcpy(b->pin, b->tau, n * sizeof *b->pin);
+        scale_strains(b, b->pin, 1.0 / b->J);
+        pk_precond_mult(b->pc, b->pin, b->ptau);
+        scale_strains(b, b->ptau, 1.0 / b->J);
+        const double *gi = b->g + (size_t)i * n;
+        for (size_t k = 0; k < n; k++) {
+            b->pin[k] = -gi[k] + c * b->ptau[k]; /* P f~ */
+            fi[k] = -fi[k];
+        }
+        lsc_remove_mean(b->n_nodes, b->pin);
+        fbig = fmax(fbig, lsc_max_abs(n, b->pin));
+    }
+    return fbig;
+}
+
+static double band_forces(pk_neb *b, int climb, int i_climb, int *rc, pk_err *err)
+{
+    return b->o.method == PK_NEB_PFIRE ? band_forces_pre(b, climb, i_climb, rc, err)
+                                       : band_forces_plain(b, climb, i_climb);
+}
+
 static int highest_interior(const pk_neb *b)
 {
     int best = 1;
@@ -281,29 +395,35 @@ static int highest_interior(const pk_neb *b)
     return best;
 }
 
-/* FIRE 2.0 on the interior images (LAMMPS' parameters, as relax.h's defaults). Returns 1 when the
- * band met the tolerance, 0 otherwise; *nonfinite on a non-finite image. */
-static int band_relax(pk_neb *b, long *iters, int *i_climb, double *fmax_out, int *nonfinite)
+/* FIRE 2.0 on the interior images (LAMMPS' parameters, as relax.h's defaults), on the NEB force
+ * or (PK_NEB_PFIRE) on the preconditioned one, whose dynamics has frequencies of order 1: initial
+ * step pfire_dt (0 = 0.1, as relax.h's pfire). Returns 1 when the band met the tolerance, 0
+ * otherwise; *nonfinite on a non-finite image, *rc on a preconditioner error. */
+static int band_relax(pk_neb *b, long *iters, int *i_climb, double *fmax_out, int *nonfinite,
+                      int *rc, pk_err *err)
 {
     size_t n = b->n_dof, nb = (size_t)(b->n_img - 2) * n;
     double *x = b->y + n; /* the interior images are contiguous */
     pk_params p = pk_model_params(b->core.m);
     fire_ctl ctl;
-    double dt0 = b->o.fire_dt > 0.0 ? b->o.fire_dt : 0.05 / sqrt(p.k + p.kappa_tilde);
+    double dt0 = b->o.method == PK_NEB_PFIRE ? (b->o.pfire_dt > 0.0 ? b->o.pfire_dt : 0.1)
+                 : b->o.fire_dt > 0.0        ? b->o.fire_dt
+                                             : 0.05 / sqrt(p.k + p.kappa_tilde);
     fire_ctl_init(&ctl, dt0, 10.0, 0.02, 0.25, 0.99, 1.1, 0.5, 20);
     memset(b->v, 0, nb * sizeof *b->v);
     int climb = 0, ic = highest_interior(b), converged = 0;
     *nonfinite = 0;
-    double fmax = band_forces(b, climb, ic);
+    *rc = PK_OK;
+    double fmax = band_forces(b, climb, ic, rc, err);
     long evals0 = b->core.evaluations;
-    while (1) {
+    while (*rc == PK_OK) {
         if (!climb && fmax < b->o.climb_tol) {
             /* plain band partly converged: switch the climbing image on, restart FIRE */
             climb = 1;
             fire_ctl_init(&ctl, dt0, 10.0, 0.02, 0.25, 0.99, 1.1, 0.5, 20);
             memset(b->v, 0, nb * sizeof *b->v);
             ic = highest_interior(b);
-            fmax = band_forces(b, climb, ic);
+            fmax = band_forces(b, climb, ic, rc, err);
             continue;
         }
         if (climb && fmax < b->o.tol) {
@@ -331,7 +451,7 @@ static int band_relax(pk_neb *b, long *iters, int *i_climb, double *fmax_out, in
             }
         if (climb)
             ic = highest_interior(b);
-        fmax = band_forces(b, climb, ic);
+        fmax = band_forces(b, climb, ic, rc, err);
     }
 out:
     *iters = ctl.steps;
@@ -346,8 +466,11 @@ static int band_and_refine(pk_neb *b, pk_neb_result *res, int *newton_ok, pk_err
 {
     size_t n = b->n_dof;
     int ni = b->n_img, nonfinite = 0;
-    res->band_converged =
-        band_relax(b, &res->band_iterations, &res->i_climb, &res->band_max_force, &nonfinite);
+    int rc = PK_OK;
+    res->band_converged = band_relax(b, &res->band_iterations, &res->i_climb, &res->band_max_force,
+                                     &nonfinite, &rc, err);
+    if (rc != PK_OK)
+        return rc;
     if (nonfinite)
         return pk_err_set(err, PK_ENUMERIC, "an image of the band reached a non-finite energy");
     for (int i = 0; i < ni; i++) {
@@ -366,8 +489,7 @@ static int band_and_refine(pk_neb *b, pk_neb_result *res, int *newton_ok, pk_err
     *newton_ok = 1;
     res->newton_iterations = 0;
     if (b->o.refine) {
-        int rc =
-            lsc_refine(&b->core, b->saddle, &b->o.newton, newton_ok, &res->newton_iterations, err);
+        rc = lsc_refine(&b->core, b->saddle, &b->o.newton, newton_ok, &res->newton_iterations, err);
         if (rc != PK_OK)
             return rc;
     }
