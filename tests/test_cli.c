@@ -58,6 +58,7 @@ static void test_bad_input(void **state)
         {"relax --eps", 2, "missing value"},
         {"relax extra", 2, "unexpected argument"},
         {"nosuchcommand", 2, "unknown command"},
+        {"path --from up --to down --band-method plbfgs", 2, "unknown band method 'plbfgs'"},
         {"relax --hex 4 --save /nonexistent-dir/x.h5 --max-evals 5", 1, "cannot create"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "landscape/landscape_internal.h"
 #include "mechanics/relax_internal.h"
 #include "util/threads_internal.h"
 
@@ -587,6 +588,153 @@ static void test_cli(void **state)
     assert_non_null(strstr(out, "precond-shift"));
 }
 
+/* -- the preconditioned band (landscape.h PK_NEB_PFIRE) -- */
+
+/* One band from x_from to x_to with the given method (other options default, fix_cell as
+ * given); it must end on a proved index-1 saddle (issue 13's max |grad| 1e-10). The band is the
+ * caller's. */
+static pk_neb *proved_band(const pk_model *m, const double *x_from, const double *x_to,
+                           pk_neb_method method, int fix_cell, pk_neb_result *nr)
+{
+    pk_err err = {0, ""};
+    pk_neb_opts no = pk_neb_opts_default();
+    no.method = method;
+    no.fix_cell = fix_cell;
+    pk_neb *b = pk_neb_create(m, &no, &err);
+    if (!b)
+        fail_msg("pk_neb_create (%s): %s", pk_neb_method_name(method), err.msg);
+    if (pk_neb_run(b, x_from, x_to, nr, &err) != PK_OK)
+        fail_msg("neb (%s): %s", pk_neb_method_name(method), err.msg);
+    assert_int_equal(nr->status, PK_LANDSCAPE_SADDLE);
+    assert_int_equal(nr->saddle.index, 1);
+    assert_true(nr->saddle.index_exact);
+    assert_true(nr->saddle.max_grad <= 1e-10); /* issue 13's convergence criterion */
+    assert_true(nr->band_converged);
+    return b;
+}
+
+/* The single impurity at R = 6 (test_landscape.c's model): up and down are mirror images and
+ * the saddle between them is the flat state by the z -> -z symmetry, so both bands must end on
+ * the flat state's energy (relaxed apart, in the plane and then in 3D) and on one point.
+ * Tolerances: issue 13's 1e-9 relative on saddle energies; positions to 1e-6 (Newton stops at
+ * |g| <= 1e-10 on a point whose softest stiffness is ~1e-3: |dx| ~ 1e-7). */
+static void test_neb_pfire_r6(void **state)
+{
+    (void)state;
+    pk_impurities imp = {PK_IMP_SINGLE, 0, 0, 0, NULL};
+    /* test_landscape.c's KT_R6 */
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(6), imp, 0.1, 1.0, 0.015169399110511);
+    const signed char up = 1;
+    double e_up, e_down, e_flat;
+    double *x_up = tu_relaxed(m, &up, 0.1, 0, 1e-11, &e_up);
+    double *x_down = tu_relaxed(m, &up, -0.1, 0, 1e-11, &e_down);
+    double *x_flat = tu_relaxed(m, &up, 0.0, 2, 1e-11, &e_flat);
+    assert_true(e_flat > e_up + 1e-3); /* the test data: the flat state lies above */
+    pk_neb_result nf, np;
+    pk_neb *bf = proved_band(m, x_up, x_down, PK_NEB_FIRE, 0, &nf);
+    pk_neb *bp = proved_band(m, x_up, x_down, PK_NEB_PFIRE, 0, &np);
+    assert_close(nf.saddle.energy, e_flat, 1e-9, 0.0);
+    assert_close(np.saddle.energy, e_flat, 1e-9, 0.0);
+    assert_close(np.saddle.energy, nf.saddle.energy, 1e-9, 0.0);
+    assert_true(lsc_distance(pk_model_n_nodes(m), pk_neb_saddle(bp), pk_neb_saddle(bf)) < 1e-6);
+    /* a rerun of the same object gives the same bits */
+    pk_neb_result again;
+    pk_err err = {0, ""};
+    double *keep = malloc(pk_model_n_dof(m) * sizeof *keep);
+    assert_non_null(keep);
+    memcpy(keep, pk_neb_saddle(bp), pk_model_n_dof(m) * sizeof *keep);
+    assert_int_equal(pk_neb_run(bp, x_up, x_down, &again, &err), PK_OK);
+    assert_memory_equal(keep, pk_neb_saddle(bp), pk_model_n_dof(m) * sizeof *keep);
+    assert_int_equal(again.band_iterations, np.band_iterations);
+    free(keep);
+    pk_neb_destroy(bf);
+    pk_neb_destroy(bp);
+    free(x_up);
+    free(x_down);
+    free(x_flat);
+    pk_model_destroy(m);
+}
+
+/* The zigzag (4,4) array on R = 16 at gamma = 40 (test_landscape.c's two-saddle case), fixed
+ * cell: from the zigzag minimum to the minimum of its first impurity flipped. The plain band
+ * climbs onto the ridge point of index 2 there and leaves it (the escape); both bands must end
+ * on the same proved saddle. Tolerances as above. */
+static void test_neb_pfire_r16_zigzag(void **state)
+{
+    (void)state;
+    pk_model *m = array_model(16, 0.1, 40.0);
+    pk_err err = {0, ""};
+    size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
+    double *xa = malloc(n * sizeof *xa), *xb = malloc(n * sizeof *xb);
+    signed char *sp = malloc(ni + 1);
+    assert_non_null(xa);
+    assert_non_null(xb);
+    assert_non_null(sp);
+    assert_int_equal(pk_spins_parse(m, "zigzag", sp, &err), PK_OK);
+    pk_hessian *h = pk_hessian_create(m, &err);
+    assert_non_null(h);
+    /* the endpoints: FIRE to 1e-9, then Newton (as the path command); the second one in the
+     * first one's cell, so that the cell can stay fixed */
+    for (int k = 0; k < 2; k++) {
+        double *x = k == 0 ? xa : xb;
+        pk_model_reference_state(m, x);
+        if (k == 1) {
+            sp[0] = (signed char)-sp[0];
+            size_t nn = pk_model_n_nodes(m);
+            for (int c = 0; c < 3; c++)
+                x[3 * nn + c] = xa[3 * nn + c];
+        }
+        pk_spins_apply(m, sp, 0.1, x);
+        pk_relax_opts ro = pk_relax_opts_default();
+        ro.fix_cell = k == 1;
+        pk_relax_result rr;
+        assert_int_equal(pk_relax(m, x, &ro, &rr, &err), PK_OK);
+        assert_true(rr.converged);
+        pk_newton_opts nwo = pk_newton_opts_default();
+        nwo.fix_cell = k == 1;
+        pk_newton_result nwr;
+        assert_int_equal(pk_hessian_newton(h, x, &nwo, &nwr, &err), PK_OK);
+        assert_true(nwr.converged);
+    }
+    pk_hessian_destroy(h);
+    pk_neb_result nf, np;
+    pk_neb *bf = proved_band(m, xa, xb, PK_NEB_FIRE, 1, &nf);
+    pk_neb *bp = proved_band(m, xa, xb, PK_NEB_PFIRE, 1, &np);
+    assert_close(np.saddle.energy, nf.saddle.energy, 1e-9, 0.0);
+    assert_true(lsc_distance(pk_model_n_nodes(m), pk_neb_saddle(bp), pk_neb_saddle(bf)) < 1e-6);
+    assert_true(np.saddle.energy > np.energy_from && np.saddle.energy > np.energy_to);
+    pk_neb_destroy(bf);
+    pk_neb_destroy(bp);
+    free(sp);
+    free(xa);
+    free(xb);
+    pk_model_destroy(m);
+}
+
+/* The band method's names and checks. */
+static void test_neb_method_errors(void **state)
+{
+    (void)state;
+    pk_err err = {0, ""};
+    pk_neb_method mth = PK_NEB_FIRE;
+    assert_int_equal(pk_neb_method_parse("pfire", &mth, &err), PK_OK);
+    assert_int_equal(mth, PK_NEB_PFIRE);
+    assert_string_equal(pk_neb_method_name(PK_NEB_PFIRE), "pfire");
+    assert_string_equal(pk_neb_method_name(PK_NEB_FIRE), "fire");
+    assert_int_equal(pk_neb_method_parse("plbfgs", &mth, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "'plbfgs'"));
+    pk_neb_opts no = pk_neb_opts_default();
+    assert_int_equal(no.method, PK_NEB_FIRE); /* the plain band stays the default */
+    no.method = (pk_neb_method)7;
+    assert_int_equal(pk_neb_opts_check(&no, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "band method 7"));
+    no = pk_neb_opts_default();
+    no.method = PK_NEB_PFIRE;
+    no.pfire_dt = -1.0;
+    assert_int_equal(pk_neb_opts_check(&no, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "pfire_dt"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -600,6 +748,9 @@ int main(void)
         cmocka_unit_test(test_line_search),
         cmocka_unit_test(test_interface_and_errors),
         cmocka_unit_test(test_cli),
+        cmocka_unit_test(test_neb_pfire_r6),
+        cmocka_unit_test(test_neb_pfire_r16_zigzag),
+        cmocka_unit_test(test_neb_method_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
