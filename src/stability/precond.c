@@ -102,25 +102,57 @@ struct pk_precond {
 /* The graph of the bonds alone (the node_graph layout of hessian_internal.h). */
 static int bond_graph(const pk_mesh *mesh, node_graph *g)
 {
-    size_t nb = mesh->n_bonds, np = 0;
-    g->n = mesh->n_nodes;
+    /* the graph hs_graph_from_pairs makes of the bonds' (max, min) pairs, built in linear time:
+     * a counting sort on the larger node, then each node's few lower neighbours sorted in place
+     * and their repeats dropped (at R = 96 the generic sort of the 83k pairs was half the
+     * preconditioner's setup) */
+    size_t nb = mesh->n_bonds, n = mesh->n_nodes;
+    g->n = n;
     g->lower = NULL;
-    g->start = calloc(g->n + 1, sizeof *g->start);
-    size_t *pairs = malloc(2 * (nb ? nb : 1) * sizeof *pairs);
-    if (!pairs || !g->start) {
-        free(pairs);
+    g->start = calloc(n + 1, sizeof *g->start);
+    size_t *fill = malloc((n ? n : 1) * sizeof *fill);
+    size_t *low = malloc((nb ? nb : 1) * sizeof *low);
+    if (!g->start || !fill || !low) {
+        free(fill);
+        free(low);
         hs_graph_free(g);
         return PK_ENOMEM;
     }
     for (size_t b = 0; b < nb; b++) {
         size_t i = mesh->bonds[b].i, j = mesh->bonds[b].j;
-        if (i == j)
-            continue;
-        pairs[2 * np] = i > j ? i : j;
-        pairs[2 * np + 1] = i > j ? j : i;
-        np++;
+        if (i != j)
+            g->start[(i > j ? i : j) + 1]++;
     }
-    return hs_graph_from_pairs(g, pairs, np);
+    for (size_t j = 0; j < n; j++)
+        g->start[j + 1] += g->start[j];
+    memcpy(fill, g->start, n * sizeof *fill);
+    for (size_t b = 0; b < nb; b++) {
+        size_t i = mesh->bonds[b].i, j = mesh->bonds[b].j;
+        if (i != j)
+            low[fill[i > j ? i : j]++] = i > j ? j : i;
+    }
+    /* sort each list (insertion: a node has a handful of lower neighbours), drop repeats, and
+     * compact the lists in place */
+    size_t nu = 0, from = 0;
+    for (size_t j = 0; j < n; j++) {
+        size_t to = g->start[j + 1], first = nu;
+        for (size_t k = from + 1; k < to; k++) {
+            size_t v = low[k], q = k;
+            while (q > from && low[q - 1] > v) {
+                low[q] = low[q - 1];
+                q--;
+            }
+            low[q] = v;
+        }
+        for (size_t k = from; k < to; k++)
+            if (nu == first || low[nu - 1] != low[k])
+                low[nu++] = low[k];
+        from = to;
+        g->start[j + 1] = nu;
+    }
+    free(fill);
+    g->lower = low;
+    return PK_OK;
 }
 
 /* The position of entry (i, j), i <= j, in the scalar pattern of graph g (chol_internal.h: the
