@@ -15,8 +15,8 @@ trap 'rm -rf "$T"' EXIT
 # round-off and is far below the 1e-2 an example on other parameters would show).
 check "relax_single: converges and prints energy and height" \
     sh -c "$B/relax_single 12 30 > $T/single.txt && grep -q 'stop converged' $T/single.txt"
-check "relax_single: energy equals pucker relax --hex 12 --gamma 30 --tol 1e-10" sh -c "
-    $P relax --hex 12 --gamma 30 --tol 1e-10 --json > $T/relax.json &&
+check "relax_single: energy equals pucker relax --hex 12 --gamma 30 --tol 1e-10 --method fire" sh -c "
+    $P relax --hex 12 --gamma 30 --tol 1e-10 --method fire --json > $T/relax.json &&
     e=\$(python3 -c 'import json, sys; print(repr(json.load(sys.stdin)[\"energy\"]))' < $T/relax.json) &&
     . tests/shtest.sh && close \$(field energy $T/single.txt) \"\$e\" 1e-10 1e-14"
 # gamma = 5 is far below the single impurity's threshold (gamma_c = 14.129 at R = 12, from

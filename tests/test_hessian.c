@@ -520,7 +520,7 @@ static void test_cli(void **state)
     /* relax --check, --polish and --method newton */
     st = tu_run_cli("relax --hex 6 --gamma 30 --polish --check --json --quiet", out, sizeof out);
     assert_int_equal(st, 0);
-    assert_non_null(strstr(out, "\"method\":\"fire\""));
+    assert_non_null(strstr(out, "\"method\":\"plbfgs\"")); /* relax's default */
     assert_non_null(strstr(out, "\"polish\":{\"method\":\"newton\""));
     assert_non_null(strstr(out, "\"check\":{\"is_minimum\":true,\"index\":0"));
     st = tu_run_cli("relax --lattice square --square 5 --gamma 30 --method newton --json --quiet",
