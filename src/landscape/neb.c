@@ -138,7 +138,7 @@ struct pk_neb {
     int ran;
     /* PK_NEB_PFIRE only */
     pk_precond *pc;           /* the flat-sheet preconditioner (owned) */
-    double *h;                /* n_img * n_dof: H0 g per image (the endpoints' rows unused) */
+    double *h;                /* n_img * n_dof: P^-1 g per image (the endpoints' rows unused) */
     const double **hp;        /* n_img pointers into h */
     double *tau, *ptau, *pin; /* n_dof each: a tangent, P tau, P's input in model variables */
 };
@@ -328,9 +328,9 @@ static double band_forces_plain(pk_neb *b, int climb, int i_climb)
     return fbig;
 }
 
-/* v <- T^-1 v in place for P's input or output: y = T x with T = diag(1, J) on the strains, so
- * that P in y is T^-1 P T^-1 and P^-1 in y is T P^-1 T (scale = J: T, 1/J: T^-1); the strains are
- * zero when the cell is fixed. */
+/* v's strains times scale, in place, for P's input or output: y = T x with T = diag(1, J) on the
+ * strains, so P in y is T^-1 P T^-1 and P^-1 in y is T P^-1 T (scale J applies T, 1/J T^-1);
+ * the strains are zero when the cell is fixed. */
 static void scale_strains(const pk_neb *b, double *v, double scale)
 {
     size_t n3 = 3 * b->n_nodes;
@@ -342,7 +342,7 @@ static void scale_strains(const pk_neb *b, double *v, double scale)
  * translations removed) and the NEB force of pk_neb_force with h in place of g, so that the
  * perpendicular and climbing parts are preconditioned and the springs are not:
  *   f~ = -h + (h.tau + spring (|y+ - y| - |y - y-|)) tau,   climbing: f~ = -h + 2 (h.tau) tau.
- * f~ = 0 at the climbing image only where g = 0 (tau . f~ = -h.tau there, so h = 0); elsewhere
+ * f~ = 0 at the climbing image only where g = 0 (then tau . f~ = h.tau = 0, so h = 0); elsewhere
  * h is parallel to tau: the path is a minimum energy path in the metric P (Makri et al. 2019).
  * -f~ goes into b->f for FIRE. The convergence measure is P f~ = -g + c P tau (c the tangential
  * coefficient above), a force comparable with the plain band's: its largest |component| is
