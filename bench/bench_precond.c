@@ -8,7 +8,11 @@
  * relative to FIRE's. Then the exponent p of evaluations ~ N^p per method and
  * state (least squares over the sizes). NLopt's L-BFGS runs up to R = 48 only, pfire up to 96
  * (run time).
- * Usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G] | --small. */
+ * --neb: the plain and the preconditioned elastic band (landscape.h PK_NEB_FIRE, PK_NEB_PFIRE) on
+ * single flips instead (docs/landscape.md "The preconditioned band"); --refine adds Newton, the
+ * escape and the proof of the climbing image.
+ * Usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G] | --small | --neb [--refine]
+ *        [--sizes R,R,...]. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -149,13 +153,107 @@ static int small_cells(void)
     return 0;
 }
 
+/* -- the band (--neb) -- */
+
+#define NEB_GAMMA 40.0 /* tests/test_landscape.c's two-saddle case */
+
+/* A proved minimum of pattern sp into x: FIRE to 1e-9, then Newton (as pucker path does), the
+ * cell fixed when fix_cell. 0 on success. */
+static int neb_endpoint(const pk_model *m, pk_hessian *h, const signed char *sp, int fix_cell,
+                        double *x)
+{
+    pk_err err;
+    pk_spins_apply(m, sp, DZ, x);
+    pk_relax_opts ro = pk_relax_opts_default();
+    ro.fix_cell = fix_cell;
+    pk_relax_result rr;
+    pk_newton_opts nwo = pk_newton_opts_default();
+    nwo.fix_cell = fix_cell;
+    pk_newton_result nwr;
+    return pk_relax(m, x, &ro, &rr, &err) != PK_OK || !rr.converged ||
+           pk_hessian_newton(h, x, &nwo, &nwr, &err) != PK_OK || !nwr.converged;
+}
+
+/* Fixed-cell bands from the striped and zigzag minima to the minimum with impurity 0 flipped,
+ * both methods, one run each: band steps, evaluations, factorisations (the endpoints' proofs,
+ * and with refine Newton and the saddle's), CPU of pk_neb_run. */
+static int neb_bands(const long *sizes, int n_sizes, int refine)
+{
+    printf("## Elastic band, fire and pfire: (4,4) arrays, gamma = %g, eps = %g, fixed cell, "
+           "impurity 0 flipped; refine %s. Load average at the start: %.2f.\n\n",
+           NEB_GAMMA, EPS, refine ? "on" : "off", load_average());
+    printf("| state | R | nodes | band | steps | evals | factorisations | CPU s | band max force "
+           "| status | index | climbing image E |\n");
+    printf("|---|---:|---:|---|---:|---:|---:|---:|---:|---|---:|---:|\n");
+    int rc = 0;
+    for (int si = 0; si < n_sizes; si++)
+        for (int st = 1; st < 3; st++) {
+            long R = sizes[si];
+            if (st == 2 && R % 16)
+                continue; /* zigzag needs R divisible by 16 */
+            pk_model *m = bench_model(R, EPS, NEB_GAMMA);
+            size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m), nn = pk_model_n_nodes(m);
+            double *xa = malloc(n * sizeof *xa), *xb = malloc(n * sizeof *xb);
+            signed char *sp = malloc(ni + 1);
+            pk_err err;
+            pk_hessian *h = pk_hessian_create(m, &err);
+            int bad = !xa || !xb || !sp || !h || pk_spins_parse(m, states[st], sp, &err) != PK_OK;
+            if (!bad) {
+                pk_model_reference_state(m, xa);
+                bad = neb_endpoint(m, h, sp, 0, xa);
+                pk_model_reference_state(m, xb);
+                memcpy(xb + 3 * nn, xa + 3 * nn, 3 * sizeof *xb); /* the first one's cell */
+                sp[0] = (signed char)-sp[0];
+                bad = bad || neb_endpoint(m, h, sp, 1, xb);
+            }
+            for (int k = 0; k < 2 && !bad; k++) {
+                pk_neb_opts no = pk_neb_opts_default();
+                no.method = k ? PK_NEB_PFIRE : PK_NEB_FIRE;
+                no.fix_cell = 1;
+                no.refine = refine;
+                pk_neb *b = pk_neb_create(m, &no, &err);
+                pk_neb_result r;
+                double c0 = cpu_now();
+                if (!b || pk_neb_run(b, xa, xb, &r, &err) != PK_OK) {
+                    printf("| %s | %ld | %zu | %s | FAILED: %s |\n", states[st], R, nn,
+                           pk_neb_method_name(no.method), err.msg);
+                    rc = 1;
+                } else {
+                    printf("| %s | %ld | %zu | %s | %ld | %ld | %ld | %.2f | %.1e | %s | %ld | "
+                           "%.15g |\n",
+                           states[st], R, nn, pk_neb_method_name(no.method), r.band_iterations,
+                           r.evaluations, r.factorizations, cpu_now() - c0, r.band_max_force,
+                           pk_landscape_status_name(r.status), r.saddle.index, r.saddle.energy);
+                }
+                fflush(stdout);
+                pk_neb_destroy(b);
+            }
+            if (bad) {
+                printf("| %s | %ld | %zu | endpoints failed |\n", states[st], R, nn);
+                rc = 1;
+            }
+            pk_hessian_destroy(h);
+            free(xa);
+            free(xb);
+            free(sp);
+            pk_model_destroy(m);
+        }
+    printf("\nLoad average at the end: %.2f.\n", load_average());
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     long sizes[MAX_SIZES] = {32, 48, 96};
     int n_sizes = 3;
     double gamma_c = GAMMA_C_48;
+    int neb = 0, refine = 0;
     for (int a = 1; a < argc; a++) {
-        if (strcmp(argv[a], "--small") == 0) {
+        if (strcmp(argv[a], "--neb") == 0) {
+            neb = 1;
+        } else if (strcmp(argv[a], "--refine") == 0) {
+            refine = 1;
+        } else if (strcmp(argv[a], "--small") == 0) {
             pk_blas_threads_set(1);
             return small_cells();
         } else if (strcmp(argv[a], "--quick") == 0) {
@@ -181,11 +279,14 @@ int main(int argc, char **argv)
             }
         } else {
             fprintf(stderr,
-                    "usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G] | --small\n");
+                    "usage: bench_precond [--quick] [--sizes R,R,...] [--gamma-c G] | --small "
+                    "| --neb [--refine] [--sizes R,R,...]\n");
             return 2;
         }
     }
     pk_blas_threads_set(1);
+    if (neb)
+        return neb_bands(sizes, n_sizes, refine);
     double gammas[2] = {18.0, 1.02 * gamma_c};
     printf("## Preconditioned relaxation: (4,4) arrays, eps = %g, nodes and cell to max |dE/dx| "
            "<= %g, one thread (OpenBLAS too)\n\n",
