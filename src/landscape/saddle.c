@@ -12,6 +12,7 @@
 #include "landscape/landscape_internal.h"
 #include "mechanics/fire_internal.h"
 #include "pucker/observe.h"
+#include "pucker/precond.h"
 #include "pucker/relax.h"
 #include "pucker/spins.h"
 #include "util/util_internal.h"
@@ -378,6 +379,27 @@ static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
     if (rc != PK_OK)
         return rc;
     *converged = nc && info->index == 0 && info->n_zero == 0;
+    if (!*converged) {
+        /* Newton stalled (R = 48 tension-free: a soft strain-node mode along which |g|^2 falls
+         * only in steps of ~1e-2 of Newton's, docs/landscape.md): preconditioned L-BFGS, which
+         * descends the energy along that valley, to Newton's tolerance, then Newton again from
+         * there. Only this fallback is new: a descent Newton converged is computed as before. */
+        ro.method = PK_METHOD_PLBFGS;
+        ro.grad_tol = s->o.newton.grad_tol;
+        rc = pk_relax_precond(c->m, x, &ro, NULL, &rr, err);
+        if (rc != PK_OK)
+            return rc;
+        c->evaluations += rr.evaluations;
+        nc = 0;
+        it = 0;
+        rc = lsc_refine(c, x, &s->o.newton, &nc, &it, err);
+        if (rc != PK_OK)
+            return rc;
+        rc = lsc_prove(c, x, s->o.newton.fixed_node, info, NULL, err);
+        if (rc != PK_OK)
+            return rc;
+        *converged = nc && info->index == 0 && info->n_zero == 0;
+    }
     pk_observables obs;
     rc = pk_observe(c->m, s->ws, x, &obs, s->heights, NULL, NULL, err);
     if (rc != PK_OK)
