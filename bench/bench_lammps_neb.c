@@ -34,9 +34,10 @@
 #define LMP_KSPRING 1.0 /* fix neb spring constant (force/distance) */
 #define LMP_DT 0.05     /* timestep of LAMMPS' fire, as bench_lammps.c */
 #define LMP_N1 200000   /* stage 1: at most this many steps */
-#define LMP_N2 20000    /* stage 2: at most this many climbing steps (R = 16: 2141) */
+#define LMP_N2 20000    /* stage 2: default cap of the climbing steps (R = 16: 2141; --steps2) */
 #define LMP_EVERY 100   /* NEB output every this many steps (N1, N2 are multiples) */
 #define N_REPLICA 8
+#define MAX_REPLICA2 15 /* stage 2: at most this many replicas (--replicas2) */
 #define MATCH_RTOL 1e-6 /* barrier agreement expected at LAMMPS' tolerance (see the comparison) */
 
 static void die(const char *what, const pk_err *err)
@@ -85,7 +86,8 @@ static double *zigzag_minimum(const pk_model *m)
  * Dumps in full precision: with write_dump's default 6 digits the ends of stage 2 were 1e-4 above
  * the replicas of stage 1 at R = 48. */
 static void write_neb_input(const char *path, const char *data, int n_types, const double *rest,
-                            double k, double kt, int stage, const char *final, const char *dump)
+                            double k, double kt, int stage, const char *final, const char *dump,
+                            int n_rep2, long n_steps2)
 {
     FILE *f = fopen(path, "w");
     if (!f) {
@@ -97,24 +99,27 @@ static void write_neb_input(const char *path, const char *data, int n_types, con
             "units lj\natom_style molecular\natom_modify map array sort 0 0.0\n"
             "boundary p p p\nbox tilt large\nread_data %s\n",
             stage, data);
-    if (stage == 2)
-        fprintf(f,
-                "read_dump %s 0 x y z box no\n"
-                "variable e world 1 0 1\n"
-                "if \"${e} == 1\" then \"fix hold all setforce 0.0 0.0 0.0\"\n",
-                dump);
+    if (stage == 2) {
+        if (dump) /* else the data file is stage 2's first replica */
+            fprintf(f, "read_dump %s 0 x y z box no\n", dump);
+        fprintf(f, "variable e world 1");
+        for (int i = 1; i < n_rep2 - 1; i++)
+            fprintf(f, " 0");
+        fprintf(f, " 1\nif \"${e} == 1\" then \"fix hold all setforce 0.0 0.0 0.0\"\n");
+    }
     fprintf(f, "bond_style harmonic\n");
     for (int t = 0; t < n_types; t++)
         fprintf(f, "bond_coeff %d %.17g %.17g\n", t + 1, 0.5 * k, rest[t]);
     fprintf(f,
             "dihedral_style harmonic\ndihedral_coeff 1 %.17g 1 1\n"
             "comm_modify cutoff 4.0\nneighbor 0.3 bin\nthermo_modify norm no\ntimestep %g\n"
-            "%s\n"
-            "fix nb all neb %g parallel ideal\n"
+            "variable u world",
+            kt, LMP_DT);
+    for (int i = 1; i <= (stage == 1 ? N_REPLICA : n_rep2); i++) /* the partition, 1-based */
+        fprintf(f, " %d", i);
+    fprintf(f,
+            "\nfix nb all neb %g parallel ideal\n"
             "min_style fire\nmin_modify norm inf\n",
-            kt, LMP_DT,
-            stage == 1 ? "variable u world 1 2 3 4 5 6 7 8" /* the partition, 1-based */
-                       : "variable u world 1 2 3",
             LMP_KSPRING);
     if (stage == 1)
         fprintf(f,
@@ -123,7 +128,7 @@ static void write_neb_input(const char *path, const char *data, int n_types, con
                 "%%.17g\n",
                 LMP_TOL1, LMP_N1, LMP_EVERY, final, WORKDIR);
     else
-        fprintf(f, "neb 0.0 %g 1 %d 1 final %s\n", LMP_TOL2, LMP_N2, final);
+        fprintf(f, "neb 0.0 %g 1 %ld 1 final %s\n", LMP_TOL2, n_steps2, final);
     fclose(f);
 }
 
@@ -131,7 +136,7 @@ typedef struct {
     int ok;
     long steps;       /* NEB steps of the last output line (both stages' lines: its own) */
     double max_force; /* MaxReplicaForce of the last line */
-    double pe[N_REPLICA];
+    double pe[MAX_REPLICA2];
     int n_pe;
     double seconds;
 } neb_log;
@@ -272,8 +277,10 @@ static double run_cmd(const char *cmd)
 int main(int argc, char **argv)
 {
     long R = 16; /* LAMMPS' climb does not converge at R = 48 (docs/landscape.md) */
-    int use_lammps = 1, n_images = 9;
-    double spring = -1.0; /* < 0: pk_neb's default */
+    int use_lammps = 1, n_images = 9, n_rep2 = 3;
+    long n_steps2 = LMP_N2;
+    double spring = -1.0;     /* < 0: pk_neb's default */
+    double near_saddle = 0.0; /* > 0: stage 2's ends near pucker's saddle (see below) */
     const char *lmp_arg = NULL, *mpirun_arg = NULL;
     for (int a = 1; a < argc; a++) {
         if (strcmp(argv[a], "--R") == 0 && a + 1 < argc)
@@ -288,13 +295,28 @@ int main(int argc, char **argv)
             n_images = (int)strtol(argv[++a], NULL, 10);
         else if (strcmp(argv[a], "--spring") == 0 && a + 1 < argc)
             spring = strtod(argv[++a], NULL);
+        else if (strcmp(argv[a], "--replicas2") == 0 && a + 1 < argc)
+            n_rep2 = (int)strtol(argv[++a], NULL, 10);
+        else if (strcmp(argv[a], "--steps2") == 0 && a + 1 < argc)
+            n_steps2 = strtol(argv[++a], NULL, 10);
+        else if (strcmp(argv[a], "--near-saddle") == 0 && a + 1 < argc)
+            near_saddle = strtod(argv[++a], NULL);
         else if (strcmp(argv[a], "--no-lammps") == 0)
             use_lammps = 0;
         else {
             fprintf(stderr, "usage: bench_lammps_neb [--R R] [--lmp PATH] [--mpirun PATH] "
-                            "[--no-lammps] [--quick] [--images N] [--spring K]\n");
+                            "[--no-lammps] [--quick] [--images N] [--spring K] [--replicas2 N] "
+                            "[--steps2 N] [--near-saddle F]\n");
             return 2;
         }
+    }
+    if (n_rep2 < 3 || n_rep2 > MAX_REPLICA2 || n_steps2 < 1 || n_steps2 % LMP_EVERY != 0 ||
+        !(near_saddle >= 0.0 && near_saddle < 1.0)) {
+        fprintf(stderr,
+                "bench_lammps_neb: --replicas2 must be in 3..%d (got %d), --steps2 a "
+                "positive multiple of %d (got %ld), --near-saddle in [0, 1) (got %g)\n",
+                MAX_REPLICA2, n_rep2, LMP_EVERY, n_steps2, near_saddle);
+        return 2;
     }
     if (R < 16 || R % 16 != 0) {
         fprintf(stderr, "bench_lammps_neb: R must be a multiple of 16 (the zigzag state of the "
@@ -408,82 +430,157 @@ int main(int argc, char **argv)
     }
     write_coords(m, x1, fin);
     free(x1);
-    write_neb_input(in1, data, n_types, rest, p.k, p.kappa_tilde, 1, fin, NULL);
+    write_neb_input(in1, data, n_types, rest, p.k, p.kappa_tilde, 1, fin, NULL, 0, 0);
     const char *env = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1";
-    /* -- stage 1: the plain band of 8 replicas -- */
+    double lmp_cpu = children_cpu(), t1 = 0.0;
+    neb_log l1;
+    memset(&l1, 0, sizeof l1);
+    replica_log r_start, r_end, r_mid1;
+    memset(&r_start, 0, sizeof r_start);
+    r_end = r_mid1 = r_start;
+    char dump_a[256], fin2[256], data2[256];
+    snprintf(fin2, sizeof fin2, WORKDIR "/zigzag-R%ld-stage2.final", R);
+    if (near_saddle > 0.0) {
+        /* -- stage 2 only, its ends near pucker's saddle: A = s + f (x0 - s) and B = s + f (x1 -
+         * s), s the min-mode saddle and x1 the other minimum (both shifted to x0's mean node
+         * position), f = --near-saddle. A "best recipe" for LAMMPS that uses pucker's answer: it
+         * shows what LAMMPS' climb costs from a start close to the saddle (no stage 1). -- */
+        size_t nd = pk_model_n_dof(m);
+        const double *xs = pk_saddle_state(s, 0);
+        double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
+        if (!xa || !xb)
+            exit(1);
+        double sh_s[3], sh_1[3];
+        for (int a = 0; a < 3; a++) {
+            sh_s[a] = sh_1[a] = 0.0;
+            for (size_t i = 0; i < nn; i++) {
+                sh_s[a] += x0[3 * i + a] - xs[3 * i + a];
+                sh_1[a] += x0[3 * i + a] - x_other[3 * i + a];
+            }
+            sh_s[a] /= (double)nn;
+            sh_1[a] /= (double)nn;
+        }
+        for (size_t k = 0; k < nd; k++) {
+            int a = k < 3 * nn ? (int)(k % 3) : -1;
+            double vs = xs[k] + (a >= 0 ? sh_s[a] : 0.0);
+            double v1 = x_other[k] + (a >= 0 ? sh_1[a] : 0.0);
+            xa[k] = vs + near_saddle * (x0[k] - vs);
+            xb[k] = vs + near_saddle * (v1 - vs);
+        }
+        snprintf(data2, sizeof data2, WORKDIR "/zigzag-R%ld-stage2.data", R);
+        write_data(m, xa, data2, rest);
+        write_coords(m, xb, fin2);
+        free(xa);
+        free(xb);
+        write_neb_input(in2, data2, n_types, rest, p.k, p.kappa_tilde, 2, fin2, NULL, n_rep2,
+                        n_steps2);
+        printf("\nLAMMPS: no stage 1; stage 2's ends at f = %g of the way from pucker's saddle to "
+               "the two minima.\n",
+               near_saddle);
+    } else {
+        /* -- stage 1: the plain band of 8 replicas -- */
+        snprintf(cmd, sizeof cmd,
+                 "%s %s --oversubscribe -np %d %s -partition %dx1 -in %s -log %s -screen none "
+                 "-nocite",
+                 env, mpirun, N_REPLICA, lmp, N_REPLICA, in1, log1);
+        printf("\nLAMMPS stage 1: %s\n", cmd);
+        fflush(stdout);
+        t1 = run_cmd(cmd);
+        l1 = parse_universe(log1, N_REPLICA);
+        if (t1 < 0.0 || !l1.ok) {
+            printf("LAMMPS stage 1 failed: see %s\n", log1);
+            rc = 1;
+            goto done;
+        }
+        r_start = parse_replica(log1, 0);
+        r_end = parse_replica(log1, N_REPLICA - 1);
+        r_mid1 = parse_replica(log1, 1);
+        if (!r_start.ok || !r_end.ok || !r_mid1.ok) {
+            printf("LAMMPS replica logs incomplete: see %s.N\n", log1);
+            rc = 1;
+            goto done;
+        }
+        /* the adjacent pair (a, a + 1) of replicas (0-based) with the highest lower energy */
+        int top = 0;
+        for (int i = 1; i < N_REPLICA - 1; i++)
+            if (fmin(l1.pe[i], l1.pe[i + 1]) > fmin(l1.pe[top], l1.pe[top + 1]))
+                top = i;
+        char dump_b[256];
+        snprintf(dump_a, sizeof dump_a, WORKDIR "/stage1.%d.dump", top + 1); /* 1-based */
+        snprintf(dump_b, sizeof dump_b, WORKDIR "/stage1.%d.dump", top + 2);
+        dump_to_coords(dump_b, fin2, nn);
+        write_neb_input(in2, data, n_types, rest, p.k, p.kappa_tilde, 2, fin2, dump_a, n_rep2,
+                        n_steps2);
+        printf("LAMMPS stage 2 between replicas %d and %d of stage 1 (1-based):", top + 1, top + 2);
+    }
     snprintf(cmd, sizeof cmd,
              "%s %s --oversubscribe -np %d %s -partition %dx1 -in %s -log %s -screen none -nocite",
-             env, mpirun, N_REPLICA, lmp, N_REPLICA, in1, log1);
-    printf("\nLAMMPS stage 1: %s\n", cmd);
-    fflush(stdout);
-    double lmp_cpu = children_cpu();
-    double t1 = run_cmd(cmd);
-    neb_log l1 = parse_universe(log1, N_REPLICA);
-    if (t1 < 0.0 || !l1.ok) {
-        printf("LAMMPS stage 1 failed: see %s\n", log1);
-        rc = 1;
-        goto done;
-    }
-    /* the adjacent pair (a, a + 1) of replicas (0-based) with the highest lower energy */
-    int top = 0;
-    for (int i = 1; i < N_REPLICA - 1; i++)
-        if (fmin(l1.pe[i], l1.pe[i + 1]) > fmin(l1.pe[top], l1.pe[top + 1]))
-            top = i;
-    char dump_a[256], dump_b[256], fin2[256];
-    snprintf(dump_a, sizeof dump_a, WORKDIR "/stage1.%d.dump", top + 1); /* partitions 1-based */
-    snprintf(dump_b, sizeof dump_b, WORKDIR "/stage1.%d.dump", top + 2);
-    snprintf(fin2, sizeof fin2, WORKDIR "/zigzag-R%ld-stage2.final", R);
-    dump_to_coords(dump_b, fin2, nn);
-    write_neb_input(in2, data, n_types, rest, p.k, p.kappa_tilde, 2, fin2, dump_a);
-    snprintf(cmd, sizeof cmd,
-             "%s %s --oversubscribe -np 3 %s -partition 3x1 -in %s -log %s -screen none -nocite",
-             env, mpirun, lmp, in2, log2);
-    printf("LAMMPS stage 2 (between replicas %d and %d of stage 1, 1-based): %s\n", top + 1,
-           top + 2, cmd);
+             env, mpirun, n_rep2, lmp, n_rep2, in2, log2);
+    printf(" %d replicas, at most %ld steps: %s\n", n_rep2, n_steps2, cmd);
     fflush(stdout);
     double t2 = run_cmd(cmd);
     lmp_cpu = children_cpu() - lmp_cpu;
-    neb_log l2 = parse_universe(log2, 3);
+    neb_log l2 = parse_universe(log2, n_rep2);
     if (t2 < 0.0 || !l2.ok) {
         printf("LAMMPS stage 2 failed: see %s\n", log2);
         rc = 1;
         goto done;
     }
-    replica_log r_start = parse_replica(log1, 0), r_end = parse_replica(log1, N_REPLICA - 1),
-                r_mid1 = parse_replica(log1, 1), r_sad = parse_replica(log2, 1);
-    if (!r_start.ok || !r_end.ok || !r_mid1.ok || !r_sad.ok) {
-        printf("LAMMPS replica logs incomplete: see %s.N and %s.N\n", log1, log2);
+    /* the climbing replica: the highest of the last output line (ends held) */
+    int i_climb = 1;
+    for (int i = 2; i < n_rep2 - 1; i++)
+        if (l2.pe[i] > l2.pe[i_climb])
+            i_climb = i;
+    replica_log r_sad = parse_replica(log2, i_climb);
+    if (!r_sad.ok) {
+        printf("LAMMPS replica logs incomplete: see %s.N\n", log2);
         rc = 1;
         goto done;
     }
-    double e_start = r_start.energy, e_sad = r_sad.energy;
-    double bf = e_sad - e_start, bb = e_sad - r_end.energy;
+    /* the minima: LAMMPS' own end replicas of stage 1, or pucker's (no stage 1) */
+    double e_start = r_start.ok ? r_start.energy : sr.energy_from;
+    double e_end = r_end.ok ? r_end.energy : e_other;
+    double e_sad = r_sad.energy;
+    double bf = e_sad - e_start, bb = e_sad - e_end;
     double rel_e0 = fabs(e_start - sr.energy_from) / fabs(sr.energy_from);
-    double rel_e1 = fabs(r_end.energy - e_other) / fabs(e_other);
-    /* the same saddle as pucker's band (the min-mode search may find another, docs) */
-    double rel_s = fabs(e_sad - nr.saddle.energy) / fabs(nr.saddle.energy);
-    double rel_b = fabs(bf - nr.barrier_forward) / fabs(nr.barrier_forward);
+    double rel_e1 = fabs(e_end - e_other) / fabs(e_other);
+    /* the pucker saddle LAMMPS' is closest to: the min-mode search's, or the band's where that is
+     * a proved saddle too (at R = 16 both are the same; at R = 48 the band fails, docs) */
+    int vs_band = nr.status == PK_LANDSCAPE_SADDLE &&
+                  fabs(e_sad - nr.saddle.energy) < fabs(e_sad - sr.saddle.energy);
+    double e_ref = vs_band ? nr.saddle.energy : sr.saddle.energy;
+    double b_ref = vs_band ? nr.barrier_forward : sr.barrier_forward;
+    double rel_s = fabs(e_sad - e_ref) / fabs(e_ref);
+    double rel_b = fabs(bf - b_ref) / fabs(b_ref);
     int conv = r_sad.fmax < LMP_TOL2;
-    printf("\n| LAMMPS | stage 1: plain NEB, %d replicas (%ld steps, max force %.1e); stage 2: "
-           "climbing, 3 replicas (%ld steps) | %s | - | %.15g | %.12g | %.12g | %.1e | %ld per "
-           "replica | %.1f (%.1f + %.1f; %d, then 3 ranks on %ld cores) | %.1f |\n",
-           N_REPLICA, l1.steps, r_mid1.fmax, l2.steps, conv ? "converged" : "NOT converged", e_sad,
-           bf, bb, r_sad.fmax, r_mid1.evaluations + r_sad.evaluations, t1 + t2, t1, t2, N_REPLICA,
+    long lmp_evals = (r_mid1.ok ? r_mid1.evaluations : 0) + r_sad.evaluations;
+    printf("\n| LAMMPS | ");
+    if (l1.ok)
+        printf("stage 1: plain NEB, %d replicas (%ld steps, max force %.1e); ", N_REPLICA, l1.steps,
+               r_mid1.fmax);
+    printf("stage 2: climbing, %d replicas (%ld steps, climbing replica %d) | %s | - | %.15g | "
+           "%.12g | %.12g | %.1e | %ld per replica | %.1f (%.1f + %.1f; %d, then %d ranks on %ld "
+           "cores) | %.1f |\n",
+           n_rep2, l2.steps, i_climb + 1, conv ? "converged" : "NOT converged", e_sad, bf, bb,
+           r_sad.fmax, lmp_evals, t1 + t2, t1, t2, l1.ok ? N_REPLICA : 0, n_rep2,
            sysconf(_SC_NPROCESSORS_ONLN), lmp_cpu);
-    printf("\nAgreement with pucker's band (relative): zigzag minimum %.1e, other minimum %.1e, "
-           "saddle %.1e, forward barrier %.1e (LAMMPS' max force component %.1e).\n",
-           rel_e0, rel_e1, rel_s, rel_b, r_sad.fmax);
+    printf("\nAgreement with pucker's %s saddle (relative): zigzag minimum %.1e, other minimum "
+           "%.1e%s, saddle %.1e, forward barrier %.1e (LAMMPS' max force component %.1e).\n",
+           vs_band ? "band" : "min-mode", rel_e0, rel_e1,
+           l1.ok ? "" : " (pucker's minima: no stage 1)", rel_s, rel_b, r_sad.fmax);
     if (!conv || !(rel_b <= MATCH_RTOL) || !(rel_e0 <= 1e-9)) {
         printf("NO TIMES COMPARED: LAMMPS %s, barrier relative difference %.1e (> %g?)\n",
                conv ? "converged" : "did not converge", rel_b, MATCH_RTOL);
         rc = 1;
     } else {
-        printf("Time to this saddle: LAMMPS %.1f s wall, %.1f s CPU (both stages, all ranks) vs "
-               "pucker's band + Newton + proof %.2f s wall, %.2f s CPU: %.1fx the wall time, "
-               "%.1fx the CPU time; pucker's max |grad| %.1e vs LAMMPS' max force %.1e (%.0fx "
-               "tighter), its index proved.\n",
-               t1 + t2, lmp_cpu, b_wall, b_cpu, (t1 + t2) / b_wall, lmp_cpu / b_cpu,
-               nr.saddle.max_grad, r_sad.fmax, r_sad.fmax / fmax(nr.saddle.max_grad, 1e-300));
+        printf("Time to this saddle: LAMMPS %.1f s wall, %.1f s CPU (all stages, all ranks) vs "
+               "pucker's min-mode search + Newton + proof + both minima %.2f s wall, %.2f s CPU "
+               "(%.1fx the wall time, %.1fx the CPU time) and pucker's band + Newton + proof "
+               "%.2f s wall, %.2f s CPU (%s); pucker's max |grad| %.1e vs LAMMPS' max force "
+               "%.1e (%.0fx tighter), its index proved.\n",
+               t1 + t2, lmp_cpu, s_wall, s_cpu, (t1 + t2) / s_wall, lmp_cpu / s_cpu, b_wall, b_cpu,
+               pk_landscape_status_name(nr.status), sr.saddle.max_grad, r_sad.fmax,
+               r_sad.fmax / fmax(sr.saddle.max_grad, 1e-300));
     }
     printf("Load average at the end: %.2f.\n", load_average());
 done:

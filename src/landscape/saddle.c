@@ -371,6 +371,7 @@ static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
     if (rc != PK_OK)
         return rc;
     c->evaluations += rr.evaluations;
+    memcpy(s->f, x, s->n_dof * sizeof *s->f); /* FIRE's end (s->f is free after the climb) */
     int nc = 0, it = 0;
     rc = lsc_refine(c, x, &s->o.newton, &nc, &it, err);
     if (rc != PK_OK)
@@ -381,9 +382,14 @@ static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
     *converged = nc && info->index == 0 && info->n_zero == 0;
     if (!*converged) {
         /* Newton stalled (R = 48 tension-free: a soft strain-node mode along which |g|^2 falls
-         * only in steps of ~1e-2 of Newton's, docs/landscape.md): preconditioned L-BFGS, which
-         * descends the energy along that valley, to Newton's tolerance, then Newton again from
-         * there. Only this fallback is new: a descent Newton converged is computed as before. */
+         * only in steps of ~1e-2 of Newton's, docs/landscape.md), or went to a stationary point
+         * that is not a minimum (handed over far from one, it can return to the saddle):
+         * preconditioned L-BFGS, which descends the energy along that valley, to Newton's
+         * tolerance, then Newton again -- from where Newton stopped if that is below every
+         * negative curvature (index 0), else from FIRE's end. Only this fallback is new: a
+         * descent Newton converged is computed as before. */
+        if (!(info->index == 0 && info->index_exact))
+            memcpy(x, s->f, s->n_dof * sizeof *x);
         ro.method = PK_METHOD_PLBFGS;
         ro.grad_tol = s->o.newton.grad_tol;
         rc = pk_relax_precond(c->m, x, &ro, NULL, &rr, err);
