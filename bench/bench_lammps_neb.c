@@ -10,8 +10,10 @@
  * -np 8 lmp -partition 8x1). Energies and barriers are compared before any time is printed. The
  * input files are written to build/lammps-neb/ (run them again by hand with the commands printed).
  * Usage: bench_lammps_neb [--R R] [--lmp PATH] [--mpirun PATH] [--no-lammps] [--quick]
- * [--images N] [--spring K] (default and --quick: R = 16, where LAMMPS converges; the last two
- * are pucker's band's). */
+ * [--images N] [--spring K] [--replicas2 N] [--steps2 N] [--near-saddle D] (default and --quick:
+ * R = 16; --images and --spring are pucker's band's; --replicas2 (default 3) and --steps2 (default
+ * LMP_N2) are stage 2's replicas and step cap; --near-saddle D > 0 skips stage 1 and starts stage
+ * 2 between pucker's saddle - D and + 2 D a0 along its negative mode, docs/landscape.md). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -280,7 +282,7 @@ int main(int argc, char **argv)
     int use_lammps = 1, n_images = 9, n_rep2 = 3;
     long n_steps2 = LMP_N2;
     double spring = -1.0;     /* < 0: pk_neb's default */
-    double near_saddle = 0.0; /* > 0: stage 2's ends near pucker's saddle (see below) */
+    double near_saddle = 0.0; /* > 0: stage 2's ends near pucker's saddle, a0 (see below) */
     const char *lmp_arg = NULL, *mpirun_arg = NULL;
     for (int a = 1; a < argc; a++) {
         if (strcmp(argv[a], "--R") == 0 && a + 1 < argc)
@@ -306,15 +308,15 @@ int main(int argc, char **argv)
         else {
             fprintf(stderr, "usage: bench_lammps_neb [--R R] [--lmp PATH] [--mpirun PATH] "
                             "[--no-lammps] [--quick] [--images N] [--spring K] [--replicas2 N] "
-                            "[--steps2 N] [--near-saddle F]\n");
+                            "[--steps2 N] [--near-saddle D]\n");
             return 2;
         }
     }
     if (n_rep2 < 3 || n_rep2 > MAX_REPLICA2 || n_steps2 < 1 || n_steps2 % LMP_EVERY != 0 ||
-        !(near_saddle >= 0.0 && near_saddle < 1.0)) {
+        !(near_saddle >= 0.0 && near_saddle <= 1.0)) {
         fprintf(stderr,
                 "bench_lammps_neb: --replicas2 must be in 3..%d (got %d), --steps2 a "
-                "positive multiple of %d (got %ld), --near-saddle in [0, 1) (got %g)\n",
+                "positive multiple of %d (got %ld), --near-saddle in [0, 1] a0 (got %g)\n",
                 MAX_REPLICA2, n_rep2, LMP_EVERY, n_steps2, near_saddle);
         return 2;
     }
@@ -441,42 +443,56 @@ int main(int argc, char **argv)
     char dump_a[256], fin2[256], data2[256];
     snprintf(fin2, sizeof fin2, WORKDIR "/zigzag-R%ld-stage2.final", R);
     if (near_saddle > 0.0) {
-        /* -- stage 2 only, its ends near pucker's saddle: A = s + f (x0 - s) and B = s + f (x1 -
-         * s), s the min-mode saddle and x1 the other minimum (both shifted to x0's mean node
-         * position), f = --near-saddle. A "best recipe" for LAMMPS that uses pucker's answer: it
-         * shows what LAMMPS' climb costs from a start close to the saddle (no stage 1). -- */
+        /* -- stage 2 only, its ends near pucker's saddle: s - h v and s + 2 h v, v its negative
+         * mode (the lowest eigenvector, pk_hessian_check with the cell fixed), h = --near-saddle
+         * / max |v| (a0, as pk_saddle's descent_step), s shifted to x0's mean node position. The
+         * ends lie below the saddle (E ~ E_s - |lambda| h^2 / 2) on either side of its ridge;
+         * asymmetric, so that the interpolated middle replica starts at s + h v / 2, not on the
+         * saddle itself (symmetric ends put it there: LAMMPS stopped after 2 steps at R = 16). A
+         * "best recipe" for LAMMPS that uses pucker's answer: a lower bound on what LAMMPS'
+         * climb costs, from next to the saddle and without stage 1. -- */
         size_t nd = pk_model_n_dof(m);
         const double *xs = pk_saddle_state(s, 0);
-        double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb);
-        if (!xa || !xb)
+        double *xa = malloc(nd * sizeof *xa), *xb = malloc(nd * sizeof *xb),
+               *v = malloc(nd * sizeof *v);
+        if (!xa || !xb || !v)
             exit(1);
-        double sh_s[3], sh_1[3];
+        pk_hessian *hs = pk_hessian_create(m, &err);
+        pk_hessian_opts ho = pk_hessian_opts_default();
+        ho.fix_cell = 1;
+        ho.n_eigen = 1;
+        pk_hessian_result hr;
+        if (!hs || pk_hessian_check(hs, xs, &ho, &hr, v, NULL, &err) != PK_OK)
+            die("the saddle's negative mode", &err);
+        pk_hessian_destroy(hs);
+        double vmax = 0.0, sh[3];
+        for (size_t k = 0; k < 3 * nn; k++)
+            vmax = fmax(vmax, fabs(v[k]));
         for (int a = 0; a < 3; a++) {
-            sh_s[a] = sh_1[a] = 0.0;
-            for (size_t i = 0; i < nn; i++) {
-                sh_s[a] += x0[3 * i + a] - xs[3 * i + a];
-                sh_1[a] += x0[3 * i + a] - x_other[3 * i + a];
-            }
-            sh_s[a] /= (double)nn;
-            sh_1[a] /= (double)nn;
+            sh[a] = 0.0;
+            for (size_t i = 0; i < nn; i++)
+                sh[a] += x0[3 * i + a] - xs[3 * i + a];
+            sh[a] /= (double)nn;
         }
+        double h = near_saddle / vmax;
         for (size_t k = 0; k < nd; k++) {
-            int a = k < 3 * nn ? (int)(k % 3) : -1;
-            double vs = xs[k] + (a >= 0 ? sh_s[a] : 0.0);
-            double v1 = x_other[k] + (a >= 0 ? sh_1[a] : 0.0);
-            xa[k] = vs + near_saddle * (x0[k] - vs);
-            xb[k] = vs + near_saddle * (v1 - vs);
+            double vs = xs[k] + (k < 3 * nn ? sh[k % 3] : 0.0);
+            double dk = k < 3 * nn ? h * v[k] : 0.0; /* the cell stays fixed */
+            xa[k] = vs - dk;
+            xb[k] = vs + 2.0 * dk;
         }
+        printf("\nLAMMPS: no stage 1; stage 2's ends at the saddle - %g and + 2 x %g a0 (max) "
+               "along its negative mode (lambda %.6g).\n",
+               near_saddle, near_saddle, hr.eigen[0]);
         snprintf(data2, sizeof data2, WORKDIR "/zigzag-R%ld-stage2.data", R);
         write_data(m, xa, data2, rest);
         write_coords(m, xb, fin2);
         free(xa);
         free(xb);
+        free(v);
         write_neb_input(in2, data2, n_types, rest, p.k, p.kappa_tilde, 2, fin2, NULL, n_rep2,
                         n_steps2);
-        printf("\nLAMMPS: no stage 1; stage 2's ends at f = %g of the way from pucker's saddle to "
-               "the two minima.\n",
-               near_saddle);
+        printf("LAMMPS stage 2:");
     } else {
         /* -- stage 1: the plain band of 8 replicas -- */
         snprintf(cmd, sizeof cmd,
