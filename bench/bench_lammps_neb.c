@@ -278,7 +278,7 @@ static double run_cmd(const char *cmd)
 
 int main(int argc, char **argv)
 {
-    long R = 16; /* LAMMPS' climb does not converge at R = 48 (docs/landscape.md) */
+    long R = 16; /* from the minima LAMMPS does not converge at R = 48 (docs/landscape.md) */
     int use_lammps = 1, n_images = 9, n_rep2 = 3;
     long n_steps2 = LMP_N2;
     double spring = -1.0;     /* < 0: pk_neb's default */
