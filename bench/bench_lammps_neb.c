@@ -5,9 +5,11 @@
  * LAMMPS' neb + fix neb on the same mesh (lammps_data.h: the data file of bench_lammps.c). LAMMPS
  * runs in two stages, as docs/landscape.md says why: a plain NEB of 8 replicas between the zigzag
  * minimum and pucker's other minimum (the "final" file) to max force LMP_TOL1, then a climbing
- * NEB of 3 replicas between the two adjacent replicas of stage 1 that bracket the barrier (see
- * write_neb_input) to max force LMP_TOL2; each replica is one MPI rank (mpirun --oversubscribe
- * -np 8 lmp -partition 8x1). Energies and barriers are compared before any time is printed. The
+ * NEB of 3 (--replicas2) replicas between the two adjacent replicas of stage 1 that bracket the
+ * barrier (see write_neb_input) to max force LMP_TOL2; each replica is one MPI rank (mpirun
+ * --oversubscribe -np 8 lmp -partition 8x1). At R = 48 that stage 2 does not converge; with
+ * --near-saddle it starts next to pucker's saddle instead (a lower bound on LAMMPS' cost, not a
+ * search of its own). Energies and barriers are compared before any time is printed. The
  * input files are written to build/lammps-neb/ (run them again by hand with the commands printed).
  * Usage: bench_lammps_neb [--R R] [--lmp PATH] [--mpirun PATH] [--no-lammps] [--quick]
  * [--images N] [--spring K] [--replicas2 N] [--steps2 N] [--near-saddle D] (default and --quick:
