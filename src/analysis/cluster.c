@@ -466,7 +466,8 @@ static int fourier_terms(const pk_cluster_set *cs, double eci, pk_hnf h, cluster
 #define MAX_FOURIER_CELL 1024 /* the fourier term's N (N - 1) / 2 pair terms on a cell */
 
 int cluster_cell_terms(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
-                       cluster_term **terms, size_t *n_terms, double *e_const, pk_err *err)
+                       cluster_term **terms, size_t *n_terms, size_t *n_sites, double *e_const,
+                       pk_err *err)
 {
     *terms = NULL;
     *n_terms = 0;
@@ -475,6 +476,8 @@ int cluster_cell_terms(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_h
     if (h.p < 1 || h.r < 1 || h.q < 0 || h.q >= h.r)
         return pk_err_set(err, PK_EINVAL, "bad supercell (%ld,%ld,%ld)", h.p, h.q, h.r);
     size_t n = (size_t)(h.p * h.r), per_site = 0, n_fourier = 0;
+    if (n_sites)
+        *n_sites = n;
     for (size_t k = 0; k < fit->n_selected; k++) {
         if (fit->orbit[k] >= cs->n_orbits)
             return pk_err_set(err, PK_EINVAL, "fit orbit %zu is not in the cluster set",
@@ -541,7 +544,7 @@ int pk_cluster_energy(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hn
     cluster_term *t;
     size_t nt;
     double ec;
-    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, &ec, err);
+    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, NULL, &ec, err);
     if (rc != PK_OK)
         return rc;
     double e = fit->e0 + ec;

@@ -42,11 +42,10 @@ int pk_cluster_anneal(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hn
                           "(got %g, %g)",
                           opts->t_end, opts->t_start);
     cluster_term *t;
-    size_t nt;
-    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, NULL, err);
+    size_t nt, n;
+    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, &n, NULL, err);
     if (rc != PK_OK)
         return rc;
-    size_t n = (size_t)(h.p * h.r);
     /* -- terms of each impurity (CSR), couplings in cell-energy units -- */
     size_t *start = calloc(n + 1, sizeof *start), *list = malloc((nt * 4 + 1) * sizeof *list);
     signed char *s = malloc(n), *best = malloc(n);

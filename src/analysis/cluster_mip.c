@@ -60,11 +60,10 @@ int pk_cluster_mip_ground_state(const pk_cluster_set *cs, const pk_cluster_fit *
         return pk_err_set(err, PK_EINVAL, "MIP time limit must be >= 0 s (got %g)",
                           opts->time_limit);
     cluster_term *t;
-    size_t nt;
-    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, NULL, err);
+    size_t nt, n;
+    int rc = cluster_cell_terms(cs, fit, h, &t, &nt, &n, NULL, err);
     if (rc != PK_OK)
         return rc;
-    size_t n = (size_t)(h.p * h.r);
     /* -- the pairs: of pair terms and of the two halves of each quad -- */
     pair *p = malloc((2 * nt + 1) * sizeof *p);
     if (!p) {

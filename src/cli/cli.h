@@ -203,6 +203,11 @@ int cli_load_state(const char *cmd, const char *flag, const char *path, pk_model
  * or CLI_USAGE / CLI_FAILED after a message ("--pattern: ..."). */
 int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, double dz, int flat,
                     double **x, signed char **spins);
+/* The model the flags mo describe (cli_model_build) and its starting state from pattern
+ * (cli_start_state): *m, *x and *spins are the caller's to free, also after a failure. CLI_OK,
+ * or CLI_USAGE / CLI_FAILED after a message. */
+int cli_model_start(const char *cmd, const cli_model_opts *mo, const char *pattern, double dz,
+                    int flat, pk_model **m, double **x, signed char **spins);
 
 /* -- JSON output (json_out.c, by jansson) --
  * cli_json_begin opens the top-level object; members go into the innermost open container (under

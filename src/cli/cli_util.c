@@ -480,6 +480,15 @@ int cli_start_state(const char *cmd, const pk_model *m, const char *pattern, dou
     return CLI_OK;
 }
 
+int cli_model_start(const char *cmd, const cli_model_opts *mo, const char *pattern, double dz,
+                    int flat, pk_model **m, double **x, signed char **spins)
+{
+    *m = cli_model_build(cmd, mo);
+    if (!*m)
+        return CLI_USAGE;
+    return cli_start_state(cmd, *m, pattern, dz, flat, x, spins);
+}
+
 /* -- an MPI job ended from outside (cli.h) -- */
 
 static char term_msg[768];

@@ -296,10 +296,7 @@ int cmd_hessian(int argc, char **argv)
         rc = CLI_USAGE;
         conv = info.omega0;
     } else {
-        m = cli_model_build(cmd, &mo);
-        if (!m)
-            goto done;
-        if ((rc = cli_start_state(cmd, m, pattern, dz, ro.flat, &x, &spins)) != CLI_OK)
+        if ((rc = cli_model_start(cmd, &mo, pattern, dz, ro.flat, &m, &x, &spins)) != CLI_OK)
             goto done;
         rc = CLI_USAGE;
         if (!quiet)

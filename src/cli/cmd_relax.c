@@ -236,10 +236,7 @@ int cmd_relax(int argc, char **argv)
         cli_error(cmd, "%s", err.msg);
         goto done;
     }
-    m = cli_model_build(cmd, &mo);
-    if (!m)
-        goto done;
-    if ((rc = cli_start_state(cmd, m, pattern, dz, ro.flat, &x, &spins)) != CLI_OK)
+    if ((rc = cli_model_start(cmd, &mo, pattern, dz, ro.flat, &m, &x, &spins)) != CLI_OK)
         goto done;
     rc = CLI_USAGE;
     size_t ni = pk_model_n_impurities(m);

@@ -266,15 +266,16 @@ static int unpack(const pk_explore_opts *o, const pk_work_item *it, rbuf *b, run
     c->message = has_msg ? r->message : NULL;
     free(msg);
     free(has_msg);
-    r->initial = get_str(b);
-    r->final = get_str(b);
-    r->final_key = get_str(b);
+    /* each buffer r owns, and the record's pointer to it (NULL where the record had none) */
+    c->initial_pattern = r->initial = get_str(b);
+    c->final_pattern = r->final = get_str(b);
+    c->final_key = r->final_key = get_str(b);
     size_t n1, n2, n3, n4;
-    r->heights = get_doubles(b, &n1);
-    r->imp_stretch = get_doubles(b, &n2);
-    r->imp_bend = get_doubles(b, &n3);
-    r->x = get_doubles(b, &n4);
-    r->start_key = strdup(it->key);
+    c->heights = r->heights = get_doubles(b, &n1);
+    c->imp_stretch = r->imp_stretch = get_doubles(b, &n2);
+    c->imp_bend = r->imp_bend = get_doubles(b, &n3);
+    c->x = r->x = get_doubles(b, &n4);
+    c->start_key = r->start_key = strdup(it->key);
     if (!r->start_key)
         b->bad = 1;
     if (!b->bad && r->has_record) {
@@ -288,14 +289,6 @@ static int unpack(const pk_explore_opts *o, const pk_work_item *it, rbuf *b, run
         pk_explore_result_free(r);
         return -1;
     }
-    c->start_key = r->start_key;
-    c->initial_pattern = r->initial;
-    c->final_pattern = r->final;
-    c->final_key = r->final_key;
-    c->heights = r->heights;
-    c->imp_stretch = r->imp_stretch;
-    c->imp_bend = r->imp_bend;
-    c->x = r->x;
     (void)n2;
     (void)n3;
     return 0;

@@ -497,6 +497,22 @@ static int read_opened(pk_catalog *c, pk_err *err)
     return load_tables(c, err);
 }
 
+/* The end of both opens for reading: HDF5's error stack cleared and its printing restored (q),
+ * then c, or NULL with *err = *e and c destroyed when rc is not PK_OK. */
+static pk_catalog *open_done(pk_catalog *c, int rc, const pk_err *e, pk_h5_quiet_state q,
+                             pk_err *err)
+{
+    H5Eclear2(H5E_DEFAULT);
+    pk_h5_quiet_end(q);
+    if (rc != PK_OK) {
+        if (err)
+            *err = *e;
+        pk_catalog_destroy(c);
+        return NULL;
+    }
+    return c;
+}
+
 pk_catalog *pk_catalog_open_read(const char *path, pk_err *err)
 {
     if (!path || !*path) {
@@ -511,15 +527,7 @@ pk_catalog *pk_catalog_open_read(const char *path, pk_err *err)
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     pk_err e;
     int rc = pk_cat_open_existing(c, &e);
-    H5Eclear2(H5E_DEFAULT);
-    pk_h5_quiet_end(q);
-    if (rc != PK_OK) {
-        if (err)
-            *err = e;
-        pk_catalog_destroy(c);
-        return NULL;
-    }
-    return c;
+    return open_done(c, rc, &e, q, err);
 }
 
 /* -- a file image in memory (the fuzzer's way in: no file on disk) -- */
@@ -565,13 +573,5 @@ pk_catalog *pk_cat_open_image(const void *buf, size_t size, const char *name, pk
             H5Pclose(fapl);
         rc = read_opened(c, &e);
     }
-    H5Eclear2(H5E_DEFAULT);
-    pk_h5_quiet_end(q);
-    if (rc != PK_OK) {
-        if (err)
-            *err = e;
-        pk_catalog_destroy(c);
-        return NULL;
-    }
-    return c;
+    return open_done(c, rc, &e, q, err);
 }

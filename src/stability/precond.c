@@ -486,6 +486,19 @@ done:
     return rc;
 }
 
+/* c (nn grid values) through the symbol inv of one block: the FFT, times inv[g] (inverse) or
+ * 1 / inv[g], and back */
+static void fft_filter(const pk_precond *p, pc_cplx *c, const double *inv, int inverse)
+{
+    pc_fft_forward(p->fft, c);
+    for (size_t g = 0; g < p->nn; g++) {
+        double f = inverse ? inv[g] : 1.0 / inv[g];
+        c[g].re *= f;
+        c[g].im *= f;
+    }
+    pc_fft_inverse(p->fft, c);
+}
+
 /* out = P^-1 in (inverse) or P in on the node blocks, through workspace c of nn values */
 static void fft_apply(const pk_precond *p, const double *in, double *out, pc_cplx *c, int inverse)
 {
@@ -495,13 +508,7 @@ static void fft_apply(const pk_precond *p, const double *in, double *out, pc_cpl
         c[p->grid[i]].re = in[3 * i];
         c[p->grid[i]].im = in[3 * i + 1];
     }
-    pc_fft_forward(p->fft, c);
-    for (size_t g = 0; g < nn; g++) {
-        double f = inverse ? p->inv_xy[g] : 1.0 / p->inv_xy[g];
-        c[g].re *= f;
-        c[g].im *= f;
-    }
-    pc_fft_inverse(p->fft, c);
+    fft_filter(p, c, p->inv_xy, inverse);
     for (size_t i = 0; i < nn; i++) {
         out[3 * i] = c[p->grid[i]].re;
         out[3 * i + 1] = c[p->grid[i]].im;
@@ -510,13 +517,7 @@ static void fft_apply(const pk_precond *p, const double *in, double *out, pc_cpl
         c[p->grid[i]].re = in[3 * i + 2];
         c[p->grid[i]].im = 0.0;
     }
-    pc_fft_forward(p->fft, c);
-    for (size_t g = 0; g < nn; g++) {
-        double f = inverse ? p->inv_z[g] : 1.0 / p->inv_z[g];
-        c[g].re *= f;
-        c[g].im *= f;
-    }
-    pc_fft_inverse(p->fft, c);
+    fft_filter(p, c, p->inv_z, inverse);
     for (size_t i = 0; i < nn; i++)
         out[3 * i + 2] = c[p->grid[i]].re;
 }

@@ -145,15 +145,16 @@ int pk_dense_lstsq(size_t m, size_t n, const double *a, const double *b, double 
     if (!(rcond > 0.0))
         rcond = LAPACKE_dlamch('E');
     size_t mn = m < n ? m : n, mx = m > n ? m : n;
-    double *ac = dup(a, m * n);
-    /* b must hold max(m, n) rows: dgelsd returns the n-vector x in its leading rows. */
-    double *bc = calloc(mx, sizeof *bc);
-    double *s = malloc(mn * sizeof *s);
-    if (!ac || !bc || !s) {
-        rc = pk_err_set(err, PK_ENOMEM, "%s: out of memory for a %zu x %zu problem", fn, m, n);
-        goto done;
-    }
+    /* One workspace (m, n <= PK_DENSE_MAX_DIM: the size cannot overflow): the copy of a, the copy
+     * of b with room for max(m, n) rows (dgelsd returns the n-vector x in its leading rows; the
+     * rows past m are zero) and the min(m, n) singular values. */
+    double *ac = malloc((m * n + mx + mn) * sizeof *ac);
+    if (!ac)
+        return pk_err_set(err, PK_ENOMEM, "%s: out of memory for a %zu x %zu problem", fn, m, n);
+    double *bc = ac + m * n, *s = bc + mx;
+    memcpy(ac, a, m * n * sizeof *ac);
     memcpy(bc, b, m * sizeof *bc);
+    memset(bc + m, 0, (mx - m) * sizeof *bc);
     lapack_int rank = 0;
     lapack_int linfo = LAPACKE_dgelsd(LAPACK_ROW_MAJOR, (lapack_int)m, (lapack_int)n, 1, ac,
                                       (lapack_int)n, bc, 1, s, rcond, &rank);
@@ -185,7 +186,5 @@ int pk_dense_lstsq(size_t m, size_t n, const double *a, const double *b, double 
     rc = PK_OK;
 done:
     free(ac);
-    free(bc);
-    free(s);
     return rc;
 }
