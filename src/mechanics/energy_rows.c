@@ -43,6 +43,38 @@ typedef struct {
     double *icL, *icU; /* 1/|c| of each face */
 } strip_normals;
 
+/* Small vector algebra of the row loops (inlined: each loop stays one vector loop; the operations
+ * and their order are those written out component by component). */
+typedef struct {
+    double x, y, z;
+} v3;
+
+static inline v3 v3_cross(v3 a, v3 b)
+{
+    return (v3){a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+static inline double v3_dot(v3 a, v3 b)
+{
+    return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+
+/* The bending energy of a column's three hinges, sum of |n_a - n_b|^2 over their differences. */
+static inline double hinge_sum(v3 h1, v3 h2, v3 h3)
+{
+    return v3_dot(h1, h1) + v3_dot(h2, h2) + v3_dot(h3, h3);
+}
+
+/* dE/de1 and dE/de2 of a face with sides e1, e2 (normal c = e1 x e2, unit normal n, ic = 1/|c|)
+ * from g = dE/dn: dE/dc = gc = (g - (n.g) n) ic, dE/de1 = e2 x gc, dE/de2 = gc x e1. */
+static inline void face_side_grads(v3 n, double ic, v3 g, v3 e1, v3 e2, v3 *d1, v3 *d2)
+{
+    double ng = v3_dot(n, g);
+    v3 gc = {(g.x - ng * n.x) * ic, (g.y - ng * n.y) * ic, (g.z - ng * n.z) * ic};
+    *d1 = v3_cross(e2, gc);
+    *d2 = v3_cross(gc, e1);
+}
+
 struct row_ws {
     double *mem;
     soa3 pos[3];          /* ring of site rows */
@@ -203,37 +235,38 @@ ROW_CLONES static void site_row(const pk_mesh *mesh, const double *restrict x, c
     }
 }
 
+/* The locals of every strip loop: the in-plane periodic offsets of the sides AB, AC, BC (q) and
+ * the coordinates of the strip's bottom (a, site row P0) and top (b, site row P1) rows. */
+#define STRIP_ROWS(q, P0, P1)                                                                      \
+    const double qabx = (q)->ab[0], qaby = (q)->ab[1], qacx = (q)->ac[0], qacy = (q)->ac[1];       \
+    const double qbcx = (q)->bc[0], qbcy = (q)->bc[1];                                             \
+    const double *restrict ax = (P0)->x, *restrict ay = (P0)->y, *restrict az = (P0)->z;           \
+    const double *restrict bx = (P1)->x, *restrict by = (P1)->y, *restrict bz = (P1)->z
+
 /* Normals of the faces L and U of the strip between site rows P0 (bottom) and P1 (top). */
 ROW_CLONES static void strip_face_normals(size_t r, const edge_ref *q, const soa3 *P0,
                                           const soa3 *P1, strip_normals *N)
 {
-    const double qabx = q->ab[0], qaby = q->ab[1], qacx = q->ac[0], qacy = q->ac[1];
-    const double qbcx = q->bc[0], qbcy = q->bc[1];
-
-    const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
-    const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
+    STRIP_ROWS(q, P0, P1);
     double *restrict lx = N->nL.x, *restrict ly = N->nL.y, *restrict lz = N->nL.z;
     double *restrict ux = N->nU.x, *restrict uy = N->nU.y, *restrict uz = N->nU.z;
     double *restrict il = N->icL, *restrict iu = N->icU;
 #pragma omp simd
     for (size_t j = 0; j < r; j++) {
         /* L = (A, B, C): e1 = B - A, e2 = C - A */
-        double e1x = (bx[j] - ax[j]) + qabx, e1y = (by[j] - ay[j]) + qaby, e1z = bz[j] - az[j];
-        double e2x = (ax[j + 1] - ax[j]) + qacx, e2y = (ay[j + 1] - ay[j]) + qacy,
-               e2z = az[j + 1] - az[j];
-        double cx = e1y * e2z - e1z * e2y, cy = e1z * e2x - e1x * e2z, cz = e1x * e2y - e1y * e2x;
-        double ic = 1.0 / sqrt(cx * cx + cy * cy + cz * cz);
+        v3 e1 = {(bx[j] - ax[j]) + qabx, (by[j] - ay[j]) + qaby, bz[j] - az[j]};
+        v3 e2 = {(ax[j + 1] - ax[j]) + qacx, (ay[j + 1] - ay[j]) + qacy, az[j + 1] - az[j]};
+        v3 c = v3_cross(e1, e2);
+        double ic = 1.0 / sqrt(v3_dot(c, c));
         il[j] = ic;
-        lx[j] = cx * ic, ly[j] = cy * ic, lz[j] = cz * ic;
+        lx[j] = c.x * ic, ly[j] = c.y * ic, lz[j] = c.z * ic;
         /* U = (B, D, C): e1 = D - B, e2 = C - B */
-        double f1x = (bx[j + 1] - bx[j]) + qacx, f1y = (by[j + 1] - by[j]) + qacy,
-               f1z = bz[j + 1] - bz[j];
-        double f2x = (ax[j + 1] - bx[j]) + qbcx, f2y = (ay[j + 1] - by[j]) + qbcy,
-               f2z = az[j + 1] - bz[j];
-        double dx = f1y * f2z - f1z * f2y, dy = f1z * f2x - f1x * f2z, dz = f1x * f2y - f1y * f2x;
-        double id = 1.0 / sqrt(dx * dx + dy * dy + dz * dz);
+        v3 f1 = {(bx[j + 1] - bx[j]) + qacx, (by[j + 1] - by[j]) + qacy, bz[j + 1] - bz[j]};
+        v3 f2 = {(ax[j + 1] - bx[j]) + qbcx, (ay[j + 1] - by[j]) + qbcy, az[j + 1] - bz[j]};
+        v3 d = v3_cross(f1, f2);
+        double id = 1.0 / sqrt(v3_dot(d, d));
         iu[j] = id;
-        ux[j] = dx * id, uy[j] = dy * id, uz[j] = dz * id;
+        ux[j] = d.x * id, uy[j] = d.y * id, uz[j] = d.z * id;
     }
     lx[r] = lx[0], ly[r] = ly[0], lz[r] = lz[0];
     ux[-1] = ux[r - 1], uy[-1] = uy[r - 1], uz[-1] = uz[r - 1];
@@ -266,31 +299,24 @@ ROW_CLONES static void strip_energy(size_t r, const edge_ref *q, const soa3 *P0,
                                     const double *restrict rAB, const double *restrict rAC,
                                     const double *restrict rBC, row_ws *w)
 {
-    const double qabx = q->ab[0], qaby = q->ab[1], qacx = q->ac[0], qacy = q->ac[1];
-    const double qbcx = q->bc[0], qbcy = q->bc[1];
-
-    const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
-    const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
+    STRIP_ROWS(q, P0, P1);
     const double *restrict lx = Nc->nL.x, *restrict ly = Nc->nL.y, *restrict lz = Nc->nL.z;
     const double *restrict ux = Nc->nU.x, *restrict uy = Nc->nU.y, *restrict uz = Nc->nU.z;
     const double *restrict px = Np->nU.x, *restrict py = Np->nU.y, *restrict pz = Np->nU.z;
     double *restrict es = w->es, *restrict eb = w->eb;
 #pragma omp simd
     for (size_t j = 0; j < r; j++) {
-        double e1x = (bx[j] - ax[j]) + qabx, e1y = (by[j] - ay[j]) + qaby, e1z = bz[j] - az[j];
-        double e2x = (ax[j + 1] - ax[j]) + qacx, e2y = (ay[j + 1] - ay[j]) + qacy,
-               e2z = az[j + 1] - az[j];
-        double f2x = (ax[j + 1] - bx[j]) + qbcx, f2y = (ay[j + 1] - by[j]) + qbcy,
-               f2z = az[j + 1] - bz[j];
-        double d1 = sqrt(e1x * e1x + e1y * e1y + e1z * e1z) - rAB[j];
-        double d2 = sqrt(e2x * e2x + e2y * e2y + e2z * e2z) - rAC[j];
-        double d3 = sqrt(f2x * f2x + f2y * f2y + f2z * f2z) - rBC[j];
+        v3 e1 = {(bx[j] - ax[j]) + qabx, (by[j] - ay[j]) + qaby, bz[j] - az[j]};
+        v3 e2 = {(ax[j + 1] - ax[j]) + qacx, (ay[j + 1] - ay[j]) + qacy, az[j + 1] - az[j]};
+        v3 f2 = {(ax[j + 1] - bx[j]) + qbcx, (ay[j + 1] - by[j]) + qbcy, az[j + 1] - bz[j]};
+        double d1 = sqrt(v3_dot(e1, e1)) - rAB[j];
+        double d2 = sqrt(v3_dot(e2, e2)) - rAC[j];
+        double d3 = sqrt(v3_dot(f2, f2)) - rBC[j];
         es[j] = d1 * d1 + d2 * d2 + d3 * d3;
-        double h1x = lx[j] - ux[j], h1y = ly[j] - uy[j], h1z = lz[j] - uz[j];
-        double h2x = lx[j + 1] - ux[j], h2y = ly[j + 1] - uy[j], h2z = lz[j + 1] - uz[j];
-        double h3x = lx[j] - px[j], h3y = ly[j] - py[j], h3z = lz[j] - pz[j];
-        eb[j] = (h1x * h1x + h1y * h1y + h1z * h1z) + (h2x * h2x + h2y * h2y + h2z * h2z) +
-                (h3x * h3x + h3y * h3y + h3z * h3z);
+        v3 h1 = {lx[j] - ux[j], ly[j] - uy[j], lz[j] - uz[j]};
+        v3 h2 = {lx[j + 1] - ux[j], ly[j + 1] - uy[j], lz[j + 1] - uz[j]};
+        v3 h3 = {lx[j] - px[j], ly[j] - py[j], lz[j] - pz[j]};
+        eb[j] = hinge_sum(h1, h2, h3);
     }
 }
 
@@ -302,11 +328,7 @@ ROW_CLONES static void strip_full(size_t r, double k, double kt, const edge_ref 
                                   const strip_normals *Nn, const double *restrict rAB,
                                   const double *restrict rAC, const double *restrict rBC, row_ws *w)
 {
-    const double qabx = q->ab[0], qaby = q->ab[1], qacx = q->ac[0], qacy = q->ac[1];
-    const double qbcx = q->bc[0], qbcy = q->bc[1];
-
-    const double *restrict ax = P0->x, *restrict ay = P0->y, *restrict az = P0->z;
-    const double *restrict bx = P1->x, *restrict by = P1->y, *restrict bz = P1->z;
+    STRIP_ROWS(q, P0, P1);
     const double *restrict lx = Nc->nL.x, *restrict ly = Nc->nL.y, *restrict lz = Nc->nL.z;
     const double *restrict ux = Nc->nU.x, *restrict uy = Nc->nU.y, *restrict uz = Nc->nU.z;
     const double *restrict il = Nc->icL, *restrict iu = Nc->icU;
@@ -323,70 +345,58 @@ ROW_CLONES static void strip_full(size_t r, double k, double kt, const edge_ref 
     for (size_t j = 0; j < r; j++) {
         /* -- hinges: BC (L, U), CD (L of column j + 1, U), AC (L, U of strip s - 1); the
          * hinge across AB is the CD hinge of column j - 1, needed here for dE/dn_L -- */
-        double h1x = lx[j] - ux[j], h1y = ly[j] - uy[j], h1z = lz[j] - uz[j];
-        double h2x = lx[j + 1] - ux[j], h2y = ly[j + 1] - uy[j], h2z = lz[j + 1] - uz[j];
-        double h3x = lx[j] - px[j], h3y = ly[j] - py[j], h3z = lz[j] - pz[j];
-        double h0x = lx[j] - (ux - 1)[j], h0y = ly[j] - (uy - 1)[j], h0z = lz[j] - (uz - 1)[j];
-        double h4x = qx[j] - ux[j], h4y = qy[j] - uy[j], h4z = qz[j] - uz[j]; /* BD (strip s+1) */
-        eb[j] = (h1x * h1x + h1y * h1y + h1z * h1z) + (h2x * h2x + h2y * h2y + h2z * h2z) +
-                (h3x * h3x + h3y * h3y + h3z * h3z);
+        v3 h1 = {lx[j] - ux[j], ly[j] - uy[j], lz[j] - uz[j]};
+        v3 h2 = {lx[j + 1] - ux[j], ly[j + 1] - uy[j], lz[j + 1] - uz[j]};
+        v3 h3 = {lx[j] - px[j], ly[j] - py[j], lz[j] - pz[j]};
+        v3 h0 = {lx[j] - (ux - 1)[j], ly[j] - (uy - 1)[j], lz[j] - (uz - 1)[j]};
+        v3 h4 = {qx[j] - ux[j], qy[j] - uy[j], qz[j] - uz[j]}; /* BD (strip s+1) */
+        eb[j] = hinge_sum(h1, h2, h3);
         /* dE/dn = kt (n - n_other) summed over each face's three hinges */
-        double gLx = kt * ((h1x + h0x) + h3x), gLy = kt * ((h1y + h0y) + h3y),
-               gLz = kt * ((h1z + h0z) + h3z);
-        double gUx = -kt * ((h1x + h2x) + h4x), gUy = -kt * ((h1y + h2y) + h4y),
-               gUz = -kt * ((h1z + h2z) + h4z);
-        /* -- face L = (A, B, C): dE/dc = (g - (n.g) n)/|c|, dE/de1 = e2 x gc, dE/de2 = gc x e1 */
-        double e1x = (bx[j] - ax[j]) + qabx, e1y = (by[j] - ay[j]) + qaby,
-               e1z = bz[j] - az[j]; /* AB */
-        double e2x = (ax[j + 1] - ax[j]) + qacx, e2y = (ay[j + 1] - ay[j]) + qacy,
-               e2z = az[j + 1] - az[j]; /* AC */
-        double ng = lx[j] * gLx + ly[j] * gLy + lz[j] * gLz;
-        double gcx = (gLx - ng * lx[j]) * il[j], gcy = (gLy - ng * ly[j]) * il[j],
-               gcz = (gLz - ng * lz[j]) * il[j];
-        double g1x = e2y * gcz - e2z * gcy, g1y = e2z * gcx - e2x * gcz,
-               g1z = e2x * gcy - e2y * gcx;
-        double g2x = gcy * e1z - gcz * e1y, g2y = gcz * e1x - gcx * e1z,
-               g2z = gcx * e1y - gcy * e1x;
-        /* -- face U = (B, D, C) -- */
-        double f1x = (bx[j + 1] - bx[j]) + qacx, f1y = (by[j + 1] - by[j]) + qacy,
-               f1z = bz[j + 1] - bz[j]; /* BD */
-        double f2x = (ax[j + 1] - bx[j]) + qbcx, f2y = (ay[j + 1] - by[j]) + qbcy,
-               f2z = az[j + 1] - bz[j]; /* BC */
-        double mg = ux[j] * gUx + uy[j] * gUy + uz[j] * gUz;
-        double hcx = (gUx - mg * ux[j]) * iu[j], hcy = (gUy - mg * uy[j]) * iu[j],
-               hcz = (gUz - mg * uz[j]) * iu[j];
-        double k1x = f2y * hcz - f2z * hcy, k1y = f2z * hcx - f2x * hcz,
-               k1z = f2x * hcy - f2y * hcx;
-        double k2x = hcy * f1z - hcz * f1y, k2y = hcz * f1x - hcx * f1z,
-               k2z = hcx * f1y - hcy * f1x;
+        v3 gL = {kt * ((h1.x + h0.x) + h3.x), kt * ((h1.y + h0.y) + h3.y),
+                 kt * ((h1.z + h0.z) + h3.z)};
+        v3 gU = {-kt * ((h1.x + h2.x) + h4.x), -kt * ((h1.y + h2.y) + h4.y),
+                 -kt * ((h1.z + h2.z) + h4.z)};
+        /* -- face L = (A, B, C): g1 = dE/d(AB), g2 = dE/d(AC) -- */
+        v3 e1 = {(bx[j] - ax[j]) + qabx, (by[j] - ay[j]) + qaby, bz[j] - az[j]}; /* AB */
+        v3 e2 = {(ax[j + 1] - ax[j]) + qacx, (ay[j + 1] - ay[j]) + qacy,
+                 az[j + 1] - az[j]}; /* AC */
+        v3 g1, g2;
+        face_side_grads((v3){lx[j], ly[j], lz[j]}, il[j], gL, e1, e2, &g1, &g2);
+        /* -- face U = (B, D, C): k1 = dE/d(BD), k2 = dE/d(BC) -- */
+        v3 f1 = {(bx[j + 1] - bx[j]) + qacx, (by[j + 1] - by[j]) + qacy,
+                 bz[j + 1] - bz[j]}; /* BD */
+        v3 f2 = {(ax[j + 1] - bx[j]) + qbcx, (ay[j + 1] - by[j]) + qbcy,
+                 az[j + 1] - bz[j]}; /* BC */
+        v3 k1, k2;
+        face_side_grads((v3){ux[j], uy[j], uz[j]}, iu[j], gU, f1, f2, &k1, &k2);
         /* -- springs AB, AC, BC: dE/d(edge) = k (L - a)/L edge -- */
-        double l1 = sqrt(e1x * e1x + e1y * e1y + e1z * e1z), d1 = l1 - rAB[j];
-        double l2 = sqrt(e2x * e2x + e2y * e2y + e2z * e2z), d2 = l2 - rAC[j];
-        double l3 = sqrt(f2x * f2x + f2y * f2y + f2z * f2z), d3 = l3 - rBC[j];
+        double l1 = sqrt(e1.x * e1.x + e1.y * e1.y + e1.z * e1.z), d1 = l1 - rAB[j];
+        double l2 = sqrt(e2.x * e2.x + e2.y * e2.y + e2.z * e2.z), d2 = l2 - rAC[j];
+        double l3 = sqrt(f2.x * f2.x + f2.y * f2.y + f2.z * f2.z), d3 = l3 - rBC[j];
         es[j] = d1 * d1 + d2 * d2 + d3 * d3;
         double s1 = k * d1 / l1, s2 = k * d2 / l2, s3 = k * d3 / l3;
-        double b1x = s1 * e1x, b1y = s1 * e1y, b1z = s1 * e1z;
-        double b2x = s2 * e2x, b2y = s2 * e2y, b2z = s2 * e2z;
-        double b3x = s3 * f2x, b3y = s3 * f2y, b3z = s3 * f2z;
+        double b1x = s1 * e1.x, b1y = s1 * e1.y, b1z = s1 * e1.z;
+        double b2x = s2 * e2.x, b2y = s2 * e2.y, b2z = s2 * e2.z;
+        double b3x = s3 * f2.x, b3y = s3 * f2.y, b3z = s3 * f2.z;
         /* -- to the corners -- */
-        Ax[j] = -((g1x + g2x) + (b1x + b2x));
-        Ay[j] = -((g1y + g2y) + (b1y + b2y));
-        Az[j] = -((g1z + g2z) + (b1z + b2z));
-        Bx[j] = (g1x + b1x) - ((k1x + k2x) + b3x);
-        By[j] = (g1y + b1y) - ((k1y + k2y) + b3y);
-        Bz[j] = (g1z + b1z) - ((k1z + k2z) + b3z);
-        Cx[j] = (g2x + k2x) + (b2x + b3x);
-        Cy[j] = (g2y + k2y) + (b2y + b3y);
-        Cz[j] = (g2z + k2z) + (b2z + b3z);
-        Dx[j] = k1x, Dy[j] = k1y, Dz[j] = k1z;
+        Ax[j] = -((g1.x + g2.x) + (b1x + b2x));
+        Ay[j] = -((g1.y + g2.y) + (b1y + b2y));
+        Az[j] = -((g1.z + g2.z) + (b1z + b2z));
+        Bx[j] = (g1.x + b1x) - ((k1.x + k2.x) + b3x);
+        By[j] = (g1.y + b1y) - ((k1.y + k2.y) + b3y);
+        Bz[j] = (g1.z + b1z) - ((k1.z + k2.z) + b3z);
+        Cx[j] = (g2.x + k2.x) + (b2x + b3x);
+        Cy[j] = (g2.y + k2.y) + (b2y + b3y);
+        Cz[j] = (g2.z + k2.z) + (b2z + b3z);
+        Dx[j] = k1.x, Dy[j] = k1.y, Dz[j] = k1.z;
         /* -- the strip's virial sum over its edges of (dE/de) e^T (in-plane part): AB, AC, BC
          * carry springs and face sides, BD only a side of U (energy_ref.c says why this form) */
-        double p1x = b1x + g1x, p1y = b1y + g1y, p2x = b2x + g2x, p2y = b2y + g2y;
-        double p3x = b3x + k2x, p3y = b3y + k2y;
-        vxx[j] = ((p1x * e1x + p2x * e2x) + p3x * f2x) + k1x * f1x;
-        vxy[j] = ((p1x * e1y + p2x * e2y) + p3x * f2y) + k1x * f1y;
-        vyx[j] = ((p1y * e1x + p2y * e2x) + p3y * f2x) + k1y * f1x;
-        vyy[j] = ((p1y * e1y + p2y * e2y) + p3y * f2y) + k1y * f1y;
+        double p1x = b1x + g1.x, p1y = b1y + g1.y, p2x = b2x + g2.x, p2y = b2y + g2.y;
+        double p3x = b3x + k2.x, p3y = b3y + k2.y;
+        vxx[j] = ((p1x * e1.x + p2x * e2.x) + p3x * f2.x) + k1.x * f1.x;
+        vxy[j] = ((p1x * e1.y + p2x * e2.y) + p3x * f2.y) + k1.x * f1.y;
+        vyx[j] = ((p1y * e1.x + p2y * e2.x) + p3y * f2.x) + k1.y * f1.x;
+        vyy[j] = ((p1y * e1.y + p2y * e2.y) + p3y * f2.y) + k1.y * f1.y;
     }
 }
 
