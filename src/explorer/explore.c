@@ -35,16 +35,9 @@ pk_explore_opts pk_explore_opts_default(void)
 {
     pk_explore_opts o;
     memset(&o, 0, sizeof o);
-    o.lattice = PK_LATTICE_TRI;
-    o.array_n = o.array_m = 4;
-    o.params = (pk_params){0.1, 1.0, 0.0};
+    PK_ARRAY_RUN_DEFAULTS(o);
     o.methods = PK_EXPLORE_FIRE | PK_EXPLORE_LBFGS;
-    o.relax = pk_relax_opts_default();
-    o.dz = 0.1;
     o.check_hessian = 1;
-    o.classify = pk_classify_opts_default();
-    o.n_threads = 1;
-    o.seed = 1;
     return o;
 }
 

@@ -18,6 +18,21 @@ typedef struct {
     int flipped;
 } run_result;
 
+/* The defaults pk_explore_opts_default and pk_search_opts_default share, on either options
+ * struct: the triangular host, a 4 x 4 array, eps 0.1, k 1, kappa_tilde 0, the relaxation's
+ * defaults, impurities displaced by dz = 0.1, the classification's defaults, one thread, seed 1. */
+#define PK_ARRAY_RUN_DEFAULTS(o)                                                                   \
+    do {                                                                                           \
+        (o).lattice = PK_LATTICE_TRI;                                                              \
+        (o).array_n = (o).array_m = 4;                                                             \
+        (o).params = (pk_params){0.1, 1.0, 0.0};                                                   \
+        (o).relax = pk_relax_opts_default();                                                       \
+        (o).dz = 0.1;                                                                              \
+        (o).classify = pk_classify_opts_default();                                                 \
+        (o).n_threads = 1;                                                                         \
+        (o).seed = 1;                                                                              \
+    } while (0)
+
 /* The catalog parameters of a run over the (array_n, array_m) array (enumerate, candidates,
  * search): run kind, lattice, the model's parameters, gamma in the omega0 convention, the
  * relaxation's tolerance and budget, dz and seed. Methods and settings are left at their

@@ -24,23 +24,16 @@ pk_search_opts pk_search_opts_default(void)
 {
     pk_search_opts o;
     memset(&o, 0, sizeof o);
-    o.lattice = PK_LATTICE_TRI;
-    o.array_n = o.array_m = 4;
-    o.params = (pk_params){0.1, 1.0, 0.0};
-    o.relax = pk_relax_opts_default();
+    PK_ARRAY_RUN_DEFAULTS(o);
     o.relax.method = PK_METHOD_FIRE;
-    o.dz = 0.1;
     o.budget = 200;
-    o.seed = 1;
     o.temperature = 1e-4;
     o.batch = 2;
-    o.n_threads = 1;
     o.use_model = 1;
     o.model_spec = (pk_cluster_spec){4.0, 2.0};
     o.model_min = 12;
     o.refit_every = 8;
     o.model_top = 4;
-    o.classify = pk_classify_opts_default();
     return o;
 }
 

@@ -43,6 +43,22 @@ double lsc_eval(lsc_core *c, const double *x, double *g);
 double lsc_max_abs(size_t n, const double *v);
 double lsc_dot(size_t n, const double *a, const double *b);
 
+/* The defaults shared by pk_neb_opts_default and pk_saddle_opts_default, on either options struct:
+ * the FIRE step (0 = auto) and its cap, the endpoint and same-minimum tolerances (the fields
+ * lsc_check_fire_tols checks), the Newton refinement, one thread, the escape from a ridge point
+ * on, the cell relaxed. */
+#define LSC_SEARCH_OPTS_DEFAULTS(o)                                                                \
+    do {                                                                                           \
+        (o).fire_dt = 0.0;                                                                         \
+        (o).fire_max_step = 0.05;                                                                  \
+        (o).endpoint_tol = 1e-6;                                                                   \
+        (o).same_tol = 1e-4;                                                                       \
+        (o).newton = pk_refine_opts_default();                                                     \
+        (o).threads = 1;                                                                           \
+        (o).escape = 1;                                                                            \
+        (o).fix_cell = 0;                                                                          \
+    } while (0)
+
 /* The option checks shared by pk_neb_opts_check and pk_saddle_opts_check: the FIRE step and its
  * cap, the endpoint and same-minimum tolerances. PK_OK or PK_EINVAL naming the field. */
 int lsc_check_fire_tols(double fire_dt, double fire_max_step, double endpoint_tol, double same_tol,

@@ -42,21 +42,14 @@ const char *pk_landscape_status_name(pk_landscape_status s)
 pk_neb_opts pk_neb_opts_default(void)
 {
     pk_neb_opts o;
+    LSC_SEARCH_OPTS_DEFAULTS(o);
     o.n_images = 9;
     o.spring = 0.05;
     o.strain_weight = 0.0;
     o.climb_tol = 0.02;
     o.tol = 1e-3;
     o.max_evals = 200000;
-    o.fire_dt = 0.0;
-    o.fire_max_step = 0.05;
-    o.endpoint_tol = 1e-6;
-    o.same_tol = 1e-4;
     o.refine = 1;
-    o.newton = pk_refine_opts_default();
-    o.threads = 1;
-    o.escape = 1;
-    o.fix_cell = 0;
     return o;
 }
 

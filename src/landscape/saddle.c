@@ -19,22 +19,15 @@
 pk_saddle_opts pk_saddle_opts_default(void)
 {
     pk_saddle_opts o;
+    LSC_SEARCH_OPTS_DEFAULTS(o);
     o.flip_scale = 0.0;
     o.flip_radius = 0.0;
     o.newton_try = 1e-2;
     o.newton_switch = 1e-4;
     o.max_evals = 20000;
     o.lanczos_steps = 30;
-    o.fire_dt = 0.0;
-    o.fire_max_step = 0.05;
-    o.endpoint_tol = 1e-6;
-    o.same_tol = 1e-4;
-    o.escape = 1;
     o.descent_step = 0.05;
     o.relax_tol = 1e-6;
-    o.newton = pk_refine_opts_default();
-    o.threads = 1;
-    o.fix_cell = 0;
     return o;
 }
 
@@ -93,24 +86,26 @@ struct pk_saddle {
     int ran;
 };
 
+/* The searcher's buffers of n_dof doubles: one list for their allocation and their release. */
+enum { N_DOF_BUFFERS = 12 };
+
+static void dof_buffers(pk_saddle *s, double **b[N_DOF_BUFFERS])
+{
+    double **list[N_DOF_BUFFERS] = {&s->x, &s->w2, &s->bx,   &s->bm, &s->be, &s->g,
+                                    &s->f, &s->v,  &s->mode, &s->xs, &s->xm, &s->xp};
+    memcpy(b, list, sizeof list);
+}
+
 void pk_saddle_destroy(pk_saddle *s)
 {
     if (!s)
         return;
     lsc_core_free(&s->core);
     pk_ws_cells_destroy(s->ws);
-    free(s->x);
-    free(s->w2);
-    free(s->bx);
-    free(s->bm);
-    free(s->be);
-    free(s->g);
-    free(s->f);
-    free(s->v);
-    free(s->mode);
-    free(s->xs);
-    free(s->xm);
-    free(s->xp);
+    double **dof[N_DOF_BUFFERS];
+    dof_buffers(s, dof);
+    for (size_t i = 0; i < N_DOF_BUFFERS; i++)
+        free(*dof[i]);
     free(s->w);
     free(s->heights);
     free(s->sp_start);
@@ -143,18 +138,11 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     s->n_nodes = pk_model_n_nodes(m);
     size_t ni = s->n_imp = pk_model_n_impurities(m);
     s->J = sqrt(pk_mesh_cell_area(pk_model_mesh(m))) * pow((double)s->n_nodes, 0.25);
-    s->x = malloc(n * sizeof *s->x);
-    s->w2 = malloc(n * sizeof *s->w2);
-    s->bx = malloc(n * sizeof *s->bx);
-    s->bm = malloc(n * sizeof *s->bm);
-    s->be = malloc(n * sizeof *s->be);
-    s->g = malloc(n * sizeof *s->g);
-    s->f = malloc(n * sizeof *s->f);
-    s->v = malloc(n * sizeof *s->v);
-    s->mode = malloc(n * sizeof *s->mode);
-    s->xs = malloc(n * sizeof *s->xs);
-    s->xm = malloc(n * sizeof *s->xm);
-    s->xp = malloc(n * sizeof *s->xp);
+    double **dof[N_DOF_BUFFERS];
+    dof_buffers(s, dof);
+    for (size_t i = 0; i < N_DOF_BUFFERS; i++)
+        if (!(*dof[i] = malloc(n * sizeof **dof[i])))
+            goto oom;
     s->w = malloc(s->n_nodes * sizeof *s->w);
     s->heights = malloc((ni + 1) * sizeof *s->heights);
     s->sp_start = calloc(ni + 1, 1);
@@ -162,9 +150,8 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     s->sp_plus = calloc(ni + 1, 1);
     s->sp_mode = calloc(ni + 1, 1);
     s->is_flip = calloc(ni + 1, 1);
-    if (!s->x || !s->w2 || !s->bx || !s->bm || !s->be || !s->g || !s->f || !s->v || !s->mode ||
-        !s->xs || !s->xm || !s->xp || !s->w || !s->heights || !s->sp_start || !s->sp_minus ||
-        !s->sp_plus || !s->sp_mode || !s->is_flip)
+    if (!s->w || !s->heights || !s->sp_start || !s->sp_minus || !s->sp_plus || !s->sp_mode ||
+        !s->is_flip)
         goto oom;
     return s;
 oom:
