@@ -10,6 +10,7 @@
 
 #include "pucker/hessian.h"
 #include "stability/hessian_internal.h" /* pk_hessian_node_block */
+#include "stability/pencil_internal.h"  /* pk_hessian_zz_create */
 #include "testutil.h"
 
 /* -- helpers -- */

@@ -10,6 +10,7 @@
 
 #include "pucker/hessian.h"
 #include "pucker/threshold.h"
+#include "stability/pencil_internal.h"
 #include "testutil.h"
 
 /* -- test data -- */

@@ -10,6 +10,7 @@
 
 #include "pucker/hessian.h"
 #include "pucker/threshold.h"
+#include "stability/pencil_internal.h"
 #include "testutil.h"
 
 static pk_model *single(pk_lattice_kind kind, long R, double eps)

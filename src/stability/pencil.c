@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "stability/hessian_internal.h"
+#include "stability/pencil_internal.h"
 
 /* -- the out-of-plane pencil kt*B + S of a flat state -- */
 

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "pucker/spins.h"
+#include "stability/pencil_internal.h"
 #include "util/util_internal.h"
 
 /* -- linear stability of the flat state -- */
