@@ -235,6 +235,12 @@ $(MAN_STAMP): $(PUCKER_BIN) scripts/make-man.sh
 $(BUILD)/tests/%: $(BUILD)/tests/%.o $(TESTUTIL_OBJ) $(BUILD)/libpucker.a
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(TESTUTIL_OBJ) $(BUILD)/libpucker.a $(TEST_LIBS) $(LDLIBS)
 
+# tests/test_oom.c fails the library's allocations one at a time (docs/testing.md): its own link
+# line routes every allocation of libpucker.a through the test's wrappers.
+OOM_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free,--wrap=strdup,--wrap=aligned_alloc
+$(BUILD)/tests/test_oom: $(BUILD)/tests/test_oom.o $(TESTUTIL_OBJ) $(BUILD)/libpucker.a
+	$(CC) $(CFLAGS) $(LDFLAGS) $(OOM_WRAP) -o $@ $< $(TESTUTIL_OBJ) $(BUILD)/libpucker.a $(TEST_LIBS) $(LDLIBS)
+
 # examples/: short programs on the public API, built and run by make test (tests/test_examples.sh)
 examples: $(EXAMPLE_BIN)
 $(BUILD)/examples/%: $(BUILD)/examples/%.o $(BUILD)/libpucker.a

@@ -214,8 +214,9 @@ static inline hid_t pk_h5_memory_fapl(hid_t base, size_t expected_bytes)
 }
 
 /* Write the image of the in-memory file f to path (created or truncated), fsync'ed when sync.
- * Returns 0, or -1 with the reason in why (cap bytes); a partial file is left for the caller to
- * remove. f stays open: closing a file in memory cannot fail for want of room. */
+ * Returns 0, or -1 with the reason in why (cap bytes; -2 when it is a lack of memory); a partial
+ * file is left for the caller to remove. f stays open: closing a file in memory cannot fail for
+ * want of room. */
 static inline int pk_h5_write_image(hid_t f, const char *path, int sync, char *why, size_t cap)
 {
     ssize_t n = H5Fget_file_image(f, NULL, 0);
@@ -226,7 +227,7 @@ static inline int pk_h5_write_image(hid_t f, const char *path, int sync, char *w
     unsigned char *buf = malloc(n > 0 ? (size_t)n : 1);
     if (!buf) {
         snprintf(why, cap, "out of memory for a %zd-byte file image", n);
-        return -1;
+        return -2;
     }
     if (H5Fget_file_image(f, buf, (size_t)n) != n) {
         pk_h5_error_detail(why, cap);

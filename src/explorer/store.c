@@ -53,6 +53,7 @@ static int set_int(hid_t f, const char *obj, const char *name, int v)
     return set_scalar_attr(f, obj, name, H5T_STD_I32LE, H5T_NATIVE_INT, &v);
 }
 
+/* 1 when every part was written, 0 when an HDF5 call failed, -1 out of memory */
 static int write_all(hid_t f, const pk_model *m, const double *x, const pk_state_info *info)
 {
     const pk_mesh *mesh = pk_model_mesh(m);
@@ -87,7 +88,7 @@ static int write_all(hid_t f, const pk_model *m, const double *x, const pk_state
     if (!buf || !dbuf) {
         free(buf);
         free(dbuf);
-        return 0;
+        return -1;
     }
     if (imp->kind == PK_IMP_SITES) {
         for (size_t q = 0; q < 2 * imp->n_sites; q++)
@@ -167,13 +168,21 @@ int pk_state_save(const char *path, const pk_model *m, const double *x, const pk
                         pk_h5_error_detail(detail, sizeof detail));
         goto done;
     }
-    int ok = write_all(f, m, x, info) && H5Fflush(f, H5F_SCOPE_LOCAL) >= 0;
+    int wrote = write_all(f, m, x, info); /* 1, 0 (an HDF5 call failed) or -1 (out of memory) */
+    int ok = wrote > 0 && H5Fflush(f, H5F_SCOPE_LOCAL) >= 0;
     if (!ok)
         pk_h5_error_detail(detail, sizeof detail);
     /* the image is synced before it replaces the old file: a power cut leaves one or the other */
-    else if (pk_h5_write_image(f, tmp, 1, detail, sizeof detail) != 0)
-        ok = 0;
+    else {
+        int wi = pk_h5_write_image(f, tmp, 1, detail, sizeof detail);
+        ok = wi == 0;
+        wrote = wi == -2 ? -1 : wrote;
+    }
     H5Fclose(f);
+    if (wrote < 0) {
+        rc = pk_err_set(err, PK_ENOMEM, "out of memory writing the state file '%s'", path);
+        goto done;
+    }
     if (!ok) {
         rc = pk_err_set(err, PK_EIO, "cannot write '%s': %s (disk full or file size limit?)", path,
                         detail[0] ? detail : "unknown HDF5 error");
@@ -290,7 +299,10 @@ static int state_load(const char *path, pk_model **model, double **x, pk_state_i
     m = pk_model_create(kind, &c, &imp, &p, &e2);
     free(sites);
     if (!m) {
-        rc = pk_err_set(err, PK_EINVAL, "'%s': inconsistent model: %s", path, e2.msg);
+        if (e2.code == PK_ENOMEM)
+            rc = pk_err_set(err, PK_ENOMEM, "'%s': %s", path, e2.msg);
+        else
+            rc = pk_err_set(err, PK_EINVAL, "'%s': inconsistent model: %s", path, e2.msg);
         goto done;
     }
     size_t nn = pk_model_n_nodes(m);

@@ -59,7 +59,8 @@ static int by_energy(const void *a, const void *b)
     return x->node < y->node ? -1 : x->node > y->node;
 }
 
-static void place(pk_dgraph *g, long v, double *next, item *buf)
+/* 0, or -1 out of memory (the layout is then incomplete) */
+static int place(pk_dgraph *g, long v, double *next, item *buf)
 {
     size_t n = 0;
     for (size_t i = 0; i < g->n_nodes; i++)
@@ -71,15 +72,17 @@ static void place(pk_dgraph *g, long v, double *next, item *buf)
     qsort(buf, n, sizeof *buf, by_energy);
     item *mine = malloc((n ? n : 1) * sizeof *mine); /* buf is reused by the recursion */
     if (!mine)
-        return;
+        return -1;
     memcpy(mine, buf, n * sizeof *mine);
-    for (size_t i = 0; i < n; i++) {
+    int rc = 0;
+    for (size_t i = 0; i < n && rc == 0; i++) {
         if (mine[i].node >= 0)
-            place(g, mine[i].node, next, buf);
+            rc = place(g, mine[i].node, next, buf);
         else
             g->leaf_x[-1 - mine[i].node] = (*next)++;
     }
     free(mine);
+    return rc;
 }
 
 pk_dgraph *pk_dgraph_build(size_t n_min, const double *e_min, size_t n_edges,
@@ -185,9 +188,12 @@ pk_dgraph *pk_dgraph_build(size_t n_min, const double *e_min, size_t n_edges,
         if (g->nodes[i].parent < 0)
             roots[n_roots++] = (item){e_min[g->nodes[i].lowest], (long)i};
     qsort(roots, n_roots, sizeof *roots, by_energy);
-    for (size_t i = 0; i < n_roots; i++)
-        place(g, roots[i].node, &next, buf);
+    int placed = 0;
+    for (size_t i = 0; i < n_roots && placed == 0; i++)
+        placed = place(g, roots[i].node, &next, buf);
     free(roots);
+    if (placed != 0)
+        goto oom;
     for (size_t i = 0; i < g->n_nodes; i++) {
         double lo = INFINITY, up = -INFINITY;
         size_t k = (size_t)g->nodes[i].level;

@@ -162,7 +162,7 @@ pc_fft *pc_fft_create(size_t n_fast, size_t n_slow, long twist, int *too_big)
         return NULL;
     f->nf = n_fast;
     f->ns = n_slow;
-    int a = plan1_init(&f->pf, n_fast), b = a > 0 ? plan1_init(&f->ps, n_slow) : 0;
+    int a = plan1_init(&f->pf, n_fast), b = a > 0 ? plan1_init(&f->ps, n_slow) : a;
     if (a <= 0 || b <= 0) {
         *too_big = a == 0 || b == 0;
         pc_fft_destroy(f);
