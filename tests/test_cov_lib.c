@@ -1,0 +1,280 @@
+/* Library paths no other test reached (make mutate's last survivors, make coverage's uncovered
+ * branches), each checked against a value derived here: an end point that is not stationary
+ * handed to the saddle search and to NEB must be refused before any search; a start the explorer
+ * is known to change (one impurity lifted, the others flat, far above threshold) must be counted
+ * as flipped; the search's key map against a list searched by brute force, and the shapes of its
+ * proposals (docs/ground-state.md) against their definitions. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "explorer/search_internal.h"
+#include "pucker/pucker.h"
+#include "testutil.h"
+
+static char dir[256];
+
+static int setup(void **state)
+{
+    (void)state;
+    return tu_tmpdir_create(dir, sizeof dir, "covlib");
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    return tu_tmpdir_remove(dir);
+}
+
+/* -- end points that are not stationary -- */
+
+/* kt of test_landscape.c's R = 6 single impurity (its up and down minima, a proved saddle) */
+#define KT_R6 0.015169399110511
+
+/* The relaxed up state (max |grad| 1e-11) with the impurity's height raised by dz: the gradient
+ * there is of order k dz, far above the searches' default endpoint_tol 1e-6, while the Hessian
+ * (a smooth function of x) is still that of the minimum, positive definite. Only the gradient
+ * check can refuse it. */
+static void test_endpoint_not_stationary(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(6),
+                           (pk_impurities){PK_IMP_SINGLE, 0, 0, 0, NULL}, 0.1, 1.0, KT_R6);
+    static const signed char up = 1;
+    double e_up, e_down;
+    double *x_up = tu_relaxed(m, &up, 0.1, 0, 1e-11, &e_up);
+    double *x_down = tu_relaxed(m, &up, -0.1, 0, 1e-11, &e_down);
+    size_t nd = pk_model_n_dof(m), q = pk_model_impurity_node(m, 0);
+    double *x_off = malloc(nd * sizeof *x_off);
+    assert_non_null(x_off);
+    memcpy(x_off, x_up, nd * sizeof *x_off);
+    x_off[3 * q + 2] += 1e-3;
+
+    /* the test data first: the gradient at x_off is far above the tolerance, and its Hessian is
+     * still positive definite (a proved minimum but for the gradient) */
+    pk_err err = {0, ""};
+    pk_evaluator *ev = pk_evaluator_create(m, &err);
+    assert_non_null(ev);
+    double *g = malloc(nd * sizeof *g);
+    assert_non_null(g);
+    pk_energy_eval(ev, x_off, g, NULL);
+    double gmax = 0.0;
+    for (size_t i = 0; i < nd; i++)
+        gmax = fmax(gmax, fabs(g[i]));
+    assert_true(gmax > 1e-4); /* 100 times the default endpoint_tol 1e-6 */
+    pk_hessian *h = pk_hessian_create(m, &err);
+    assert_non_null(h);
+    pk_hessian_opts ho = pk_hessian_opts_default();
+    pk_hessian_result hr;
+    assert_int_equal(pk_hessian_check(h, x_off, &ho, &hr, NULL, NULL, &err), PK_OK);
+    assert_true(hr.is_minimum);
+    pk_hessian_destroy(h);
+    pk_evaluator_destroy(ev);
+    free(g);
+
+    /* the saddle search refuses the start */
+    pk_saddle_opts so = pk_saddle_opts_default();
+    pk_saddle *s = pk_saddle_create(m, &so, &err);
+    assert_non_null(s);
+    size_t flip = 0;
+    pk_saddle_result sr;
+    err = (pk_err){0, ""};
+    assert_int_equal(pk_saddle_run(s, x_off, &flip, 1, &sr, &err), PK_EINVAL);
+    assert_int_equal(err.code, PK_EINVAL);
+    assert_non_null(strstr(err.msg, "the start"));
+    assert_non_null(strstr(err.msg, "not a stationary point"));
+    pk_saddle_destroy(s);
+
+    /* NEB refuses either end */
+    pk_neb_opts no = pk_neb_opts_default();
+    pk_neb *b = pk_neb_create(m, &no, &err);
+    assert_non_null(b);
+    pk_neb_result nr;
+    err = (pk_err){0, ""};
+    assert_int_equal(pk_neb_run(b, x_off, x_down, &nr, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "endpoint 'from'"));
+    assert_non_null(strstr(err.msg, "not a stationary point"));
+    err = (pk_err){0, ""};
+    assert_int_equal(pk_neb_run(b, x_down, x_off, &nr, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "endpoint 'to'"));
+    assert_non_null(strstr(err.msg, "not a stationary point"));
+    pk_neb_destroy(b);
+
+    free(x_off);
+    free(x_up);
+    free(x_down);
+    pk_model_destroy(m);
+}
+
+/* -- a start the explorer changes -- */
+
+/* The (2,2) array on its 4-impurity cell at gamma = 60, over four times its threshold: from
+ * "+000" (one impurity lifted by dz, three flat) the three flat impurities do not stay flat, as
+ * the lifted one tilts their faces (dE/dz != 0 there), so the final pattern has no '0' and cannot
+ * have the canonical key of "+000". Both methods' records must be counted as flipped. */
+static void test_explore_start_flips(void **state)
+{
+    (void)state;
+    pk_explore_opts o = pk_explore_opts_default();
+    o.lattice = PK_LATTICE_TRI;
+    o.array_n = o.array_m = 2;
+    o.params.eps = 0.1;
+    o.params.k = 1.0;
+    o.params.kappa_tilde =
+        pk_kappa_tilde_for_gamma(PK_LATTICE_TRI, 0.1, 1.0, 60.0, PK_OMEGA0_LINEAR);
+    pk_work_item it;
+    memset(&it, 0, sizeof it);
+    it.cell = pk_cell_hex(4);
+    snprintf(it.key, sizeof it.key, "+000");
+    pk_catalog_params cp = pk_explore_catalog_params(&o, "test", "", PK_OMEGA0_LINEAR);
+    char path[300];
+    snprintf(path, sizeof path, "%s/flip.h5", dir);
+    pk_err err = {0, ""};
+    pk_catalog *c = pk_catalog_open(path, &cp, PK_CATALOG_CREATE, NULL, &err);
+    if (!c)
+        fail_msg("pk_catalog_open: %s", err.msg);
+    pk_explore_stats st;
+    if (pk_explore_run(&o, &it, 1, c, &st, &err) != PK_OK)
+        fail_msg("pk_explore_run: %s", err.msg);
+    assert_int_equal(st.n_runs, 2);
+    assert_int_equal(st.n_failed, 0);
+    assert_int_equal(pk_catalog_n_records(c), 2);
+    for (size_t r = 0; r < 2; r++) {
+        pk_catalog_entry e;
+        assert_int_equal(pk_catalog_get_record(c, r, &e, &err), PK_OK);
+        assert_int_equal(e.status, PK_REC_OK);
+        assert_string_equal(e.initial_pattern, "+000");
+        if (strchr(e.final_pattern, '0'))
+            fail_msg("record %zu: final pattern %s still has a flat impurity", r, e.final_pattern);
+    }
+    assert_int_equal(st.n_flipped, 2);
+    assert_int_equal(pk_catalog_close(c, &err), PK_OK);
+}
+
+/* -- the search's internals (search_internal.h) -- */
+
+/* 1000 keys through the map's growth (64, 128, ... slots): each key gives its own value back, a
+ * second put of a key keeps the first value, and keys never put are missing. The expected
+ * values are the list the test keeps. */
+static void test_search_map(void **state)
+{
+    (void)state;
+    srch_map m = {NULL, NULL, 0, 0};
+    enum { N = 1000 };
+    char k[32];
+    assert_true(srch_map_get(&m, "absent") == (size_t)-1);
+    for (size_t i = 0; i < N; i++) {
+        snprintf(k, sizeof k, "%zu:%zu", i % 7, i);
+        assert_int_equal(srch_map_put(&m, k, 3 * i + 1), PK_OK);
+    }
+    assert_int_equal(m.n, N);
+    for (size_t i = 0; i < N; i++) {
+        snprintf(k, sizeof k, "%zu:%zu", i % 7, i);
+        assert_int_equal(srch_map_put(&m, k, 5), PK_OK); /* present: kept */
+        if (srch_map_get(&m, k) != 3 * i + 1)
+            fail_msg("key %s: value %zu, want %zu", k, srch_map_get(&m, k), 3 * i + 1);
+        snprintf(k, sizeof k, "%zu:%zu", i % 7 + 7, i);
+        assert_true(srch_map_get(&m, k) == (size_t)-1);
+    }
+    assert_int_equal(m.n, N);
+    srch_map_free(&m);
+}
+
+/* The proposals of a search without a model on a 16-impurity cell of the triangular (2,2) array
+ * (4 x 4 in superlattice coordinates: the 6 neighbours of a site are distinct), each compared
+ * with the current state it was made from: a single flip changes one site; a block changes a site
+ * and its 6 nearest neighbours (+-b1, +-b2, +-(b2 - b1)); a row changes a segment q, q + d, ...,
+ * q + (L - 1) d of 2 .. (row length) sites along one of the three directions. */
+static int in_set(const unsigned char *set, size_t i)
+{
+    return set[i] != 0;
+}
+
+static void test_search_proposal_shapes(void **state)
+{
+    (void)state;
+    pk_search_opts o = pk_search_opts_default();
+    o.lattice = PK_LATTICE_TRI;
+    o.array_n = o.array_m = 2;
+    o.params = (pk_params){0.1, 1.0, 0.05};
+    o.cell = pk_cell_hex(8);
+    o.use_model = 0;
+    o.seed = 5;
+    pk_err err = {0, ""};
+    pk_search *s = pk_search_create(&o, NULL, &err);
+    if (!s)
+        fail_msg("pk_search_create: %s", err.msg);
+    size_t n = s->n;
+    assert_int_equal(n, 16);
+    assert_int_equal(s->h.p * s->h.r, 16);
+    const long dirs[3][2] = {{1, 0}, {0, 1}, {-1, 1}};
+    signed char sp[16];
+    unsigned char d[16];
+    size_t seen[P_N_KINDS] = {0};
+    for (int t = 0; t < 600; t++) {
+        int kind = srch_propose(s, sp);
+        assert_true(kind == P_SINGLE || kind == P_ROW || kind == P_BLOCK);
+        seen[kind]++;
+        size_t nd = 0;
+        for (size_t i = 0; i < n; i++) {
+            assert_true(sp[i] == s->cur[i] || sp[i] == -s->cur[i]);
+            d[i] = sp[i] != s->cur[i];
+            nd += d[i];
+        }
+        if (kind == P_SINGLE) {
+            assert_int_equal(nd, 1);
+            continue;
+        }
+        /* the site q and direction(s) that explain the set */
+        int ok = 0;
+        for (size_t q = 0; q < n && !ok; q++) {
+            if (!in_set(d, q))
+                continue;
+            long u = (long)q / s->h.r, v = (long)q % s->h.r;
+            if (kind == P_BLOCK) {
+                size_t cnt = 1;
+                int all = 1;
+                for (int k = 0; k < 3; k++)
+                    for (int sg = -1; sg <= 1; sg += 2) {
+                        size_t j = pk_hnf_index(s->h, u + sg * dirs[k][0], v + sg * dirs[k][1]);
+                        all &= in_set(d, j);
+                        cnt++;
+                    }
+                ok = all && cnt == nd && nd == 7;
+            } else {
+                for (int k = 0; k < 3 && !ok; k++) {
+                    /* the segment of nd sites from q along dirs[k] must be the set */
+                    unsigned char seg[16] = {0};
+                    size_t len = 0;
+                    long uu = u, vv = v;
+                    for (size_t c = 0; c < nd; c++) {
+                        size_t j = pk_hnf_index(s->h, uu, vv);
+                        len += !seg[j];
+                        seg[j] = 1;
+                        uu += dirs[k][0], vv += dirs[k][1];
+                    }
+                    ok = nd >= 2 && len == nd && memcmp(seg, d, n) == 0;
+                }
+            }
+        }
+        if (!ok)
+            fail_msg("proposal %d (kind %d) changes %zu sites that are not a %s", t, kind, nd,
+                     kind == P_BLOCK ? "site and its 6 neighbours" : "row segment of >= 2 sites");
+    }
+    /* the mix without a model (search_model.c): 40 % single, 35 % row, 25 % block, so 240, 210
+     * and 150 of 600 expected, binomial standard deviations 12, 12 and 11; the bounds are over
+     * 5 of them below (the seed is fixed, so the counts are too) */
+    assert_true(seen[P_SINGLE] > 150 && seen[P_ROW] > 120 && seen[P_BLOCK] > 80);
+    pk_search_destroy(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_endpoint_not_stationary),
+        cmocka_unit_test(test_explore_start_flips),
+        cmocka_unit_test(test_search_map),
+        cmocka_unit_test(test_search_proposal_shapes),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
