@@ -151,6 +151,148 @@ static void test_explore_start_flips(void **state)
     assert_int_equal(pk_catalog_close(c, &err), PK_OK);
 }
 
+/* -- the thresholds' input checks and the bracket search's ends -- */
+
+/* Each bad option of the linear and the pattern threshold, the probe, the 1/R fit and the R scan
+ * gives PK_EINVAL with a message that names it. */
+static void test_threshold_bad_input(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4),
+                           (pk_impurities){PK_IMP_ARRAY, 2, 2, 0, NULL}, 0.1, 1.0, 0.05);
+    pk_err err = {0, ""};
+    pk_threshold_result tr;
+    struct {
+        const char *word;
+        double rtol, guess, polish;
+        size_t fixed;
+    } lin[] = {
+        {"tolerance", 0.0, 10, 0, 0},          {"tolerance", 1.0, 10, 0, 0},
+        {"tolerance", NAN, 10, 0, 0},          {"gamma guess", 1e-6, 0.0, 0, 0},
+        {"gamma guess", 1e-6, INFINITY, 0, 0}, {"polish", 1e-6, 10, -1.0, 0},
+        {"polish", 1e-6, 10, NAN, 0},          {"fixed node", 1e-6, 10, 0, 48},
+    };
+    for (size_t i = 0; i < sizeof lin / sizeof lin[0]; i++) {
+        pk_threshold_opts o = pk_threshold_opts_default();
+        o.rtol = lin[i].rtol;
+        o.gamma_guess = lin[i].guess;
+        o.polish_tol = lin[i].polish;
+        o.fixed_node = lin[i].fixed;
+        err = (pk_err){0, ""};
+        assert_int_equal(pk_threshold_linear(m, &o, &tr, NULL, NULL, NULL, &err), PK_EINVAL);
+        if (!strstr(err.msg, lin[i].word))
+            fail_msg("linear case %zu: '%s' does not name %s", i, err.msg, lin[i].word);
+    }
+    signed char sp[4] = {1, -1, 1, -1};
+    pk_pattern_threshold_result pr;
+    for (int i = 0; i < 8; i++) {
+        pk_pattern_threshold_opts o = pk_pattern_threshold_opts_default();
+        const char *word = "";
+        switch (i) {
+        case 0:
+            o.rms_floor = 0.0, word = "RMS height floor";
+            break;
+        case 1:
+            o.rtol = 1.0, word = "tolerance";
+            break;
+        case 2:
+            o.dz = 0.0, word = "displacement";
+            break;
+        case 3:
+            o.dz = NAN, word = "displacement";
+            break;
+        case 4:
+            o.gamma_start = -1.0, word = "gamma start";
+            break;
+        case 5:
+            o.gamma_start = 5.0, o.gamma_max = 5.0, word = "gamma max";
+            break;
+        case 6:
+            o.relax.flat = 1, word = "flat";
+            break;
+        default:
+            o.rms_floor = INFINITY, word = "RMS height floor";
+            break;
+        }
+        err = (pk_err){0, ""};
+        assert_int_equal(pk_threshold_pattern(m, sp, &o, &pr, &err), PK_EINVAL);
+        if (!strstr(err.msg, word))
+            fail_msg("pattern case %d: '%s' does not name %s", i, err.msg, word);
+    }
+    pk_pattern_threshold_opts po = pk_pattern_threshold_opts_default();
+    double x[1], rms;
+    int keeps;
+    const double bad_g[3] = {0.0, -1.0, NAN};
+    for (int i = 0; i < 3; i++) {
+        err = (pk_err){0, ""};
+        assert_int_equal(pk_threshold_pattern_probe(m, sp, bad_g[i], &po, x, &rms, &keeps, &err),
+                         PK_EINVAL);
+        assert_non_null(strstr(err.msg, "gamma"));
+    }
+    pk_inverse_R_fit fit;
+    const double R2[2] = {8.0, 8.0}, y2[2] = {14.0, 14.5}, Rbad[2] = {0.0, 8.0},
+                 ybad[2] = {14.0, NAN};
+    assert_int_equal(pk_threshold_fit_inverse_R(R2, y2, 1, &fit, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "at least 2 points"));
+    assert_int_equal(pk_threshold_fit_inverse_R(R2, y2, 2, &fit, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "two different R"));
+    assert_int_equal(pk_threshold_fit_inverse_R(Rbad, y2, 2, &fit, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "point 0"));
+    assert_int_equal(pk_threshold_fit_inverse_R(R2, ybad, 2, &fit, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "point 1"));
+    /* exact data y = 13.3 + 2.5 / R: the line itself, residuals and errors zero (round-off of
+     * a few operations on numbers of size 10) */
+    const double R3[3] = {5.0, 10.0, 20.0},
+                 y3[3] = {13.3 + 2.5 / 5, 13.3 + 2.5 / 10, 13.3 + 2.5 / 20};
+    assert_int_equal(pk_threshold_fit_inverse_R(R3, y3, 3, &fit, &err), PK_OK);
+    assert_close(fit.gamma_inf, 13.3, 0, 1e-12);
+    assert_close(fit.slope, 2.5, 0, 1e-12);
+    assert_close(fit.rms_residual, 0, 0, 1e-12);
+    assert_close(fit.gamma_inf_err, 0, 0, 1e-12);
+    const long Rs[2] = {4, 0};
+    pk_threshold_opts to = pk_threshold_opts_default();
+    pk_threshold_result trs[2];
+    pk_params pp = pk_model_params(m);
+    assert_int_equal(pk_threshold_scan_R(PK_LATTICE_TRI, &pp, Rs, 2, &to, trs, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "radius"));
+    pk_model_destroy(m);
+}
+
+/* The pattern threshold's bracket search at both ends, against the linear threshold gamma_l of
+ * the flat state: a bracket [1, 2] far below gamma_l never keeps the pattern (the flat state is
+ * a stable minimum there), so the search gives up at gamma_max with found = 0; a start at
+ * 10 gamma_l already keeps it, which the search refuses. */
+static void test_pattern_threshold_bracket_ends(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4),
+                           (pk_impurities){PK_IMP_ARRAY, 2, 2, 0, NULL}, 0.1, 1.0, 0.05);
+    pk_err err = {0, ""};
+    pk_threshold_opts to = pk_threshold_opts_default();
+    pk_threshold_result tr;
+    assert_int_equal(pk_threshold_linear(m, &to, &tr, NULL, NULL, NULL, &err), PK_OK);
+    assert_true(tr.has_threshold);
+    assert_true(tr.gamma_c > 4.0); /* the test data: [1, 2] lies well below it */
+    signed char sp[4] = {1, -1, 1, -1};
+    pk_pattern_threshold_opts o = pk_pattern_threshold_opts_default();
+    o.gamma_start = 1.0;
+    o.gamma_max = 2.0;
+    pk_pattern_threshold_result pr;
+    assert_int_equal(pk_threshold_pattern(m, sp, &o, &pr, &err), PK_OK);
+    assert_false(pr.found);
+    assert_true(isinf(pr.gamma_c));
+    assert_close(pr.gamma_lo, 2.0, 0, 0);
+    /* 1, 1.25, 1.5625, 1.953125 and 2: the 25 % steps capped at gamma_max */
+    assert_int_equal(pr.n_relaxations, 5);
+    assert_close(pr.gamma_linear, tr.gamma_c, 1e-12, 0);
+    o.gamma_start = 10.0 * tr.gamma_c;
+    o.gamma_max = 20.0 * tr.gamma_c;
+    err = (pk_err){0, ""};
+    assert_int_equal(pk_threshold_pattern(m, sp, &o, &pr, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "already buckled"));
+    pk_model_destroy(m);
+}
+
 /* -- the search's internals (search_internal.h) -- */
 
 /* 1000 keys through the map's growth (64, 128, ... slots): each key gives its own value back, a
@@ -273,6 +415,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_endpoint_not_stationary),
         cmocka_unit_test(test_explore_start_flips),
+        cmocka_unit_test(test_threshold_bad_input),
+        cmocka_unit_test(test_pattern_threshold_bracket_ends),
         cmocka_unit_test(test_search_map),
         cmocka_unit_test(test_search_proposal_shapes),
     };
