@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "explorer/search_internal.h"
+#include "landscape/connect_set_internal.h"
 #include "pucker/pucker.h"
 #include "testutil.h"
 
@@ -293,6 +294,126 @@ static void test_pattern_threshold_bracket_ends(void **state)
     pk_model_destroy(m);
 }
 
+/* -- connect's move lists and its matching rule (connect_set_internal.h) -- */
+
+/* The moves of every minimum of catalog/tri_2_2_g23_cand.h5 (the (2,2) array's candidates,
+ * cells of 1 to 4 impurities), checked against the definitions of connect.h: a single flips one
+ * impurity, a pair two, a row more than two (shorter orbits are singles and pairs, also when
+ * pairs are not asked for) along one direction; no two moves of one kind flip the pattern into
+ * the same canonical key (pk_pattern_key), and their n_equiv add up to the flip sets of that
+ * kind (every impurity for singles). On a cell whose pattern is uniform (all up) every single
+ * flip is equivalent by translation: one single move, n_equiv = N. */
+static void check_moves(const cnx_min *c, unsigned mask)
+{
+    size_t n = c->n_imp, cap = pk_pattern_key_cap(n), n_single_equiv = 0, n_up = 0;
+    char *keys = calloc(c->n_moves + 1, cap);
+    signed char *sp = malloc(n + 1);
+    assert_true(keys && sp);
+    pk_err err = {0, ""};
+    for (size_t q = 0; q < n; q++)
+        n_up += c->spins[q] == 1;
+    for (size_t k = 0; k < c->n_moves; k++) {
+        const cnx_move *mv = &c->moves[k];
+        pk_move_kind kind;
+        int64_t a, b;
+        assert_int_equal(pk_move_decode(mv->code, &kind, &a, &b, &err), PK_OK);
+        assert_true(mask & (1u << kind));
+        if (kind == PK_MOVE_SINGLE) {
+            assert_int_equal(mv->n_flips, 1);
+            n_single_equiv += mv->n_equiv;
+        } else if (kind == PK_MOVE_PAIR)
+            assert_int_equal(mv->n_flips, 2);
+        else if (mv->n_flips <= 2)
+            fail_msg("a row move of %zu impurities on a cell of %zu", mv->n_flips, n);
+        memcpy(sp, c->spins, n);
+        for (size_t t = 0; t < mv->n_flips; t++)
+            sp[mv->flips[t]] = (signed char)-sp[mv->flips[t]];
+        assert_int_equal(pk_pattern_key(c->m, sp, keys + k * cap, cap, &err), PK_OK);
+        for (size_t j = 0; j < k; j++) {
+            pk_move_kind kj;
+            int64_t aj, bj;
+            pk_move_decode(c->moves[j].code, &kj, &aj, &bj, &err);
+            if (kj == kind && strcmp(keys + j * cap, keys + k * cap) == 0)
+                fail_msg("moves %zu and %zu flip into the same state %s", j, k, keys + k * cap);
+        }
+    }
+    if (mask & PK_MOVES_SINGLE)
+        assert_int_equal(n_single_equiv, n); /* no flat impurities in these minima */
+    if ((mask & PK_MOVES_SINGLE) && n_up == n) {
+        size_t n_single = 0;
+        for (size_t k = 0; k < c->n_moves; k++)
+            n_single += c->moves[k].n_flips == 1;
+        assert_int_equal(n_single, 1);
+    }
+    free(keys);
+    free(sp);
+}
+
+static void test_connect_moves(void **state)
+{
+    (void)state;
+    const unsigned masks[3] = {PK_MOVES_SINGLE | PK_MOVES_ROW,
+                               PK_MOVES_SINGLE | PK_MOVES_PAIR | PK_MOVES_ROW, PK_MOVES_PAIR};
+    size_t n_rows = 0, n_uniform = 0;
+    for (int t = 0; t < 3; t++) {
+        cnx_set cs;
+        memset(&cs, 0, sizeof cs);
+        pk_err err = {0, ""};
+        if (cnx_set_load("catalog/tri_2_2_g23_cand.h5", masks[t], 0, &cs, &err) != PK_OK)
+            fail_msg("cnx_set_load: %s", err.msg);
+        assert_true(cs.n_min >= 4);
+        for (size_t j = 0; j < cs.n_min; j++) {
+            check_moves(&cs.mins[j], masks[t]);
+            for (size_t k = 0; k < cs.mins[j].n_moves; k++)
+                n_rows += cs.mins[j].moves[k].n_flips > 2;
+            size_t up = 0;
+            for (size_t q = 0; q < cs.mins[j].n_imp; q++)
+                up += cs.mins[j].spins[q] == 1;
+            n_uniform += t == 0 && up == cs.mins[j].n_imp;
+        }
+        cnx_set_free(&cs);
+    }
+    assert_true(n_rows > 0);    /* the test data: some cell has a row of 3 or more */
+    assert_true(n_uniform > 0); /* and a uniform minimum */
+}
+
+/* cnx_match: a side is a catalog minimum when its energy per impurity, |magnetisation| and
+ * flat fraction agree. Minimum j's own energy and signs match j (or a minimum equal to it in all
+ * three); the same energy with every sign made + (|m| = 1 instead of j's) matches no minimum of
+ * that |m| and energy. */
+static void test_connect_match(void **state)
+{
+    (void)state;
+    cnx_set cs;
+    memset(&cs, 0, sizeof cs);
+    pk_err err = {0, ""};
+    if (cnx_set_load("catalog/tri_2_2_g23_cand.h5", PK_MOVES_SINGLE, 0, &cs, &err) != PK_OK)
+        fail_msg("cnx_set_load: %s", err.msg);
+    size_t n_tested = 0;
+    for (size_t j = 0; j < cs.n_min; j++) {
+        const cnx_min *c = &cs.mins[j];
+        double e = c->e_per_imp * (double)c->n_imp;
+        long k = cnx_match(&cs, 0, 0, e, c->n_imp, c->spins);
+        assert_true(k >= 0);
+        assert_close(cs.mins[k].e_per_imp, c->e_per_imp, 1e-6, 1e-9); /* dedup tolerances */
+        assert_close(cs.mins[k].mag, c->mag, 0, 1e-12);
+        if (c->mag == 1.0)
+            continue;
+        signed char up[64];
+        assert_true(c->n_imp <= sizeof up);
+        memset(up, 1, c->n_imp);
+        long ku = cnx_match(&cs, 0, 0, e, c->n_imp, up);
+        if (ku >= 0 && !(cs.mins[ku].mag == 1.0))
+            fail_msg("an all-up side at minimum %zu's energy matched minimum %ld (|m| %g)", j, ku,
+                     cs.mins[ku].mag);
+        n_tested++;
+    }
+    assert_true(n_tested > 0);
+    assert_int_equal(cnx_match(&cs, 3, 1, 0.0, 0, NULL),
+                     3); /* the start is decided by the search */
+    cnx_set_free(&cs);
+}
+
 /* -- the search's internals (search_internal.h) -- */
 
 /* 1000 keys through the map's growth (64, 128, ... slots): each key gives its own value back, a
@@ -417,6 +538,8 @@ int main(void)
         cmocka_unit_test(test_explore_start_flips),
         cmocka_unit_test(test_threshold_bad_input),
         cmocka_unit_test(test_pattern_threshold_bracket_ends),
+        cmocka_unit_test(test_connect_moves),
+        cmocka_unit_test(test_connect_match),
         cmocka_unit_test(test_search_map),
         cmocka_unit_test(test_search_proposal_shapes),
     };
