@@ -349,6 +349,43 @@ static void check_moves(const cnx_min *c, unsigned mask)
     free(sp);
 }
 
+/* The pair moves of minimum c stand for every nearest-neighbour pair of its cell: their n_equiv
+ * add up to the distinct sets {i, j}, j = i + d, over the superlattice's nearest-neighbour
+ * vectors d, found here from the metric (|u b1 + v b2|^2 = u^2 + uv + v^2 on the triangular
+ * superlattice, u^2 + v^2 on the square one, equal to 1). */
+static void check_pair_count(const cnx_min *c)
+{
+    pk_superlattice sl;
+    pk_hnf h;
+    pk_err err = {0, ""};
+    assert_int_equal(pk_superlattice_of_model(c->m, &sl, &h, &err), PK_OK);
+    size_t n = c->n_imp, n_sets = 0;
+    unsigned char *seen = calloc(n * n + 1, 1);
+    assert_non_null(seen);
+    for (size_t i = 0; i < n; i++)
+        for (long du = -1; du <= 1; du++)
+            for (long dv = -1; dv <= 1; dv++) {
+                long len2 = du * du + dv * dv + (sl.kind == PK_LATTICE_TRI ? du * dv : 0);
+                if (len2 != 1)
+                    continue;
+                long u = (long)i / h.r, v = (long)i % h.r;
+                size_t j = pk_hnf_index(h, u + du, v + dv);
+                if (j == i)
+                    continue;
+                size_t a = i < j ? i : j, b = i < j ? j : i;
+                n_sets += !seen[a * n + b];
+                seen[a * n + b] = 1;
+            }
+    size_t sum = 0;
+    for (size_t k = 0; k < c->n_moves; k++)
+        sum += c->moves[k].n_flips == 2 ? c->moves[k].n_equiv : 0;
+    if (sum != n_sets)
+        fail_msg("a cell of %zu impurities (HNF %ld,%ld,%ld): pair moves stand for %zu pairs, "
+                 "want %zu",
+                 n, h.p, h.q, h.r, sum, n_sets);
+    free(seen);
+}
+
 static void test_connect_moves(void **state)
 {
     (void)state;
@@ -364,6 +401,8 @@ static void test_connect_moves(void **state)
         assert_true(cs.n_min >= 4);
         for (size_t j = 0; j < cs.n_min; j++) {
             check_moves(&cs.mins[j], masks[t]);
+            if (masks[t] & PK_MOVES_PAIR)
+                check_pair_count(&cs.mins[j]);
             for (size_t k = 0; k < cs.mins[j].n_moves; k++)
                 n_rows += cs.mins[j].moves[k].n_flips > 2;
             size_t up = 0;
