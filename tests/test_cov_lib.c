@@ -294,6 +294,117 @@ static void test_pattern_threshold_bracket_ends(void **state)
     pk_model_destroy(m);
 }
 
+/* -- Newton's options and scans of eps and kappa_tilde -- */
+
+/* Each bad Newton option is refused naming it. */
+static void test_newton_bad_options(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4),
+                           (pk_impurities){PK_IMP_ARRAY, 2, 2, 0, NULL}, 0.1, 1.0, 0.05);
+    pk_err err = {0, ""};
+    for (int i = 0; i < 7; i++) {
+        pk_newton_opts o = pk_newton_opts_default();
+        const char *word = "";
+        switch (i) {
+        case 0:
+            o.max_iter = -1, word = "iteration cap";
+            break;
+        case 1:
+            o.max_step = 0.0, word = "step limit";
+            break;
+        case 2:
+            o.armijo = 0.0, word = "Armijo";
+            break;
+        case 3:
+            o.armijo = 0.5, word = "Armijo";
+            break;
+        case 4:
+            o.max_halvings = 0, word = "halvings";
+            break;
+        case 5:
+            o.shift0 = 0.0, word = "shift";
+            break;
+        default:
+            o.fixed_node = pk_model_n_nodes(m), word = "fixed node";
+            break;
+        }
+        err = (pk_err){0, ""};
+        assert_int_equal(pk_newton_opts_check(&o, m, &err), PK_EINVAL);
+        if (!strstr(err.msg, word))
+            fail_msg("newton case %d: '%s' does not name %s", i, err.msg, word);
+    }
+    pk_model_destroy(m);
+}
+
+/* Scans of eps and of kappa_tilde on the single impurity at R = 4: each point carries the other
+ * parameters of the base model; at eps = 0 the relaxed sheet is the flat reference state with
+ * zero energy; the minimum energy min_x [S(x) + kt B(x)] cannot fall as kt grows (B >= 0). Bad
+ * scans are refused naming the problem. */
+static void test_scan_eps_and_kappa(void **state)
+{
+    (void)state;
+    pk_model *m = tu_model(PK_LATTICE_TRI, pk_cell_hex(4),
+                           (pk_impurities){PK_IMP_SINGLE, 0, 0, 0, NULL}, 0.1, 1.0, 0.01);
+    pk_err err = {0, ""};
+    const signed char up = 1;
+    const double eps_v[2] = {0.0, 0.05}, kt_v[3] = {0.002, 0.01, 0.05};
+    pk_scan_opts o = pk_scan_opts_default();
+    o.spins = &up;
+    o.param = PK_SCAN_EPS;
+    o.values = eps_v;
+    o.n_values = 2;
+    pk_scan_result r;
+    if (pk_scan(m, &o, &r, &err) != PK_OK)
+        fail_msg("pk_scan eps: %s", err.msg);
+    assert_int_equal(r.n_points, 2);
+    for (size_t i = 0; i < 2; i++) {
+        assert_int_equal(r.points[i].status, PK_OK);
+        assert_true(r.points[i].eps == eps_v[i]);
+        assert_true(r.points[i].k == 1.0 && r.points[i].kappa_tilde == 0.01);
+    }
+    /* the energy at eps = 0: zero to the relaxation's gradient tolerance squared (~1e-18) */
+    assert_close(r.points[0].relax.energy, 0.0, 0, 1e-12);
+    assert_true(r.points[1].relax.energy > 0.0);
+    pk_scan_result_free(&r);
+    o.param = PK_SCAN_KAPPA_TILDE;
+    o.values = kt_v;
+    o.n_values = 3;
+    if (pk_scan(m, &o, &r, &err) != PK_OK)
+        fail_msg("pk_scan kappa_tilde: %s", err.msg);
+    assert_int_equal(r.n_points, 3);
+    for (size_t i = 0; i < 3; i++) {
+        assert_int_equal(r.points[i].status, PK_OK);
+        assert_true(r.points[i].kappa_tilde == kt_v[i] && r.points[i].eps == 0.1);
+        /* a relaxed minimum's energy is within ~1e-12 of the optimum (gradient 1e-9 squared
+         * over the softest stiffness): the bound is far below the differences, ~1e-4 */
+        if (i > 0)
+            assert_true(r.points[i].relax.energy >= r.points[i - 1].relax.energy - 1e-10);
+    }
+    pk_scan_result_free(&r);
+    /* bad scans */
+    pk_scan_opts b = o;
+    b.n_values = 0;
+    assert_int_equal(pk_scan(m, &b, &r, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "at least one parameter value"));
+    b = o;
+    b.spins = NULL;
+    assert_int_equal(pk_scan(m, &b, &r, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "initial spin pattern"));
+    b = o;
+    b.n_threads = 0;
+    assert_int_equal(pk_scan(m, &b, &r, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "thread count"));
+    const double bad_eps[1] = {-1.0};
+    b = o;
+    b.param = PK_SCAN_EPS;
+    b.values = bad_eps;
+    b.n_values = 1;
+    assert_int_equal(pk_scan(m, &b, &r, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "out of range"));
+    pk_model_destroy(m);
+}
+
 /* -- connect's move lists and its matching rule (connect_set_internal.h) -- */
 
 /* The moves of every minimum of catalog/tri_2_2_g23_cand.h5 (the (2,2) array's candidates,
@@ -577,6 +688,8 @@ int main(void)
         cmocka_unit_test(test_explore_start_flips),
         cmocka_unit_test(test_threshold_bad_input),
         cmocka_unit_test(test_pattern_threshold_bracket_ends),
+        cmocka_unit_test(test_newton_bad_options),
+        cmocka_unit_test(test_scan_eps_and_kappa),
         cmocka_unit_test(test_connect_moves),
         cmocka_unit_test(test_connect_match),
         cmocka_unit_test(test_search_map),
