@@ -548,8 +548,8 @@ static void test_bad_input(void **state)
     /* a newer schema */
     assert_int_equal(tu_copy_file(cat3, newer), 0);
     f = H5Fopen(newer, H5F_ACC_RDWR, H5P_DEFAULT);
-    int three = 3;
-    assert_true(H5LTset_attribute_int(f, "/", "schema_version", &three, 1) >= 0);
+    int newer_schema = PK_CATALOG_SCHEMA_NETWORK + 1;
+    assert_true(H5LTset_attribute_int(f, "/", "schema_version", &newer_schema, 1) >= 0);
     H5Fclose(f);
     /* a file of another kind: a relaxed state */
     snprintf(args, sizeof args, "relax --array 2,2 --hex 4 --quiet --save %s", state_file);
@@ -571,9 +571,6 @@ static void test_bad_input(void **state)
         {"connect %s --quiet --between 0,9", net3, "no minimum 9"},
         {"connect %s --quiet --between 2,2", net3, "the two minima are the same"},
         {"connect %s --quiet --between 0,1", state_file, "not a pucker catalog"},
-        {"enumerate --array 2,2 --gamma 60 --max-impurities 3 --method lbfgs --polish "
-         "--threads 1 --quiet --resume --catalog %s",
-         net3, "saddle network"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         size_t n0 = 0, n1 = 0;

@@ -58,21 +58,33 @@ typedef struct {
     size_t max_searches;   /* stop after this many new searches, 0 = no limit; default 0 */
     size_t max_impurities; /* only the minima whose cell holds at most this many impurities, 0 =
                               all; default 0 */
+    int follow_new;        /* 1: the moves of the minima that connect added to the catalog are
+                              searched in turn (after every item of the minima before them), so
+                              the network closes over the states its saddles reach; 0: they are
+                              matched against but not searched from; default 1 */
 } pk_connect_opts;
 
 /* A minimum reached from a saddle is catalog minimum k when it is the start, or when their
  * energies per impurity agree within the catalog's dedup tolerance (pk_catalog_params) and their
  * sign fractions |n_up - n_down|/N and n_flat/N are equal (a pattern and its global flip, or
- * one tiled on a larger cell, are the same state). */
+ * one tiled on a larger cell, are the same state). A proved minimum below its saddle that is no
+ * catalog minimum is appended to the catalog (pk_catalog_append, deduplicated by the catalog's
+ * own rule) in the commit of its saddle, with its proof and its ln prod; its record's start key
+ * "connect:S:a" (or ":b") names the /saddles row S and the side that found it. */
 
 pk_connect_opts pk_connect_opts_default(void);
 
 typedef struct {
-    size_t n_items;     /* work items (minimum, inequivalent move) of the catalog */
-    size_t n_done;      /* items stored before this run */
-    size_t n_searched;  /* searches made by this run */
-    size_t n_saddles;   /* of which proved index-1 saddles */
-    size_t n_unmatched; /* saddle sides that lead to a minimum not in the catalog */
+    size_t n_items;      /* work items (minimum, inequivalent move) of the catalog */
+    size_t n_done;       /* items stored before this run */
+    size_t n_searched;   /* searches made by this run */
+    size_t n_saddles;    /* of which proved index-1 saddles */
+    size_t n_unmatched;  /* saddle sides that are no proved minimum or lead to a minimum not in
+                            the catalog as it was when their search was committed */
+    size_t n_new_minima; /* of those, the proved minima below their saddle that were added to the
+                            catalog as new minima (found by connect) */
+    size_t n_rounds;     /* passes over the pending moves (follow_new: a pass for the moves of
+                            the minima added by the pass before) */
     double seconds;
 } pk_connect_stats;
 

@@ -16,7 +16,8 @@
 extern "C" {
 #endif
 
-#define PK_CATALOG_SCHEMA_NETWORK 3 /* the catalog schema with a network */
+#define PK_CATALOG_SCHEMA_NETWORK 4     /* the catalog schema with a network (written) */
+#define PK_CATALOG_SCHEMA_NETWORK_MIN 3 /* the first schema with a network (still read) */
 
 /* One search of the network: a saddle (status 0) or a failed search (its row records that the
  * work item was tried, so a resumed run skips it). Energies in k*a0^2, gradients in k*a0,

@@ -20,9 +20,12 @@ static const cli_spec connect_help = {
         "spin flips; with --moves also pairs and rows of spins: domain-wall moves), search the\n"
         "index-1 saddle by min-mode following (as pucker saddle), prove it,\n"
         "descend to the two minima it joins, identify them with catalog minima, and store one\n"
-        "row per search in the catalog (schema 3: /saddles, docs/catalog.md). A schema-1/2\n"
-        "catalog is upgraded in place first (on a copy renamed into place). Each row is on\n"
-        "disk when it is reported; a run started again skips what is stored.\n\n",
+        "row per search in the catalog (schema 4: /saddles, docs/catalog.md). A proved\n"
+        "minimum outside the catalog is added to it (start key connect:S:a or :b, S the\n"
+        "row) in the same commit as its saddle, and its moves are searched in a next pass\n"
+        "(unless --no-follow). A schema-1/2 catalog is upgraded in place first (on a copy\n"
+        "renamed into place). Each row is on disk when it is reported; a run started again\n"
+        "skips what is stored.\n\n",
     .after = "\nExit status: 0 the run finished (failed searches are rows, reported), 1 the run\n"
              "failed (file not writable, out of memory), 2 bad usage or input (not a catalog,\n"
              "damaged, locked by a writer).\n",
@@ -78,9 +81,9 @@ static int run_moves(const char *cmd, const char *path, const pk_connect_opts *o
         rc = lr == PK_EINVAL || lr == PK_EFORMAT ? CLI_USAGE : CLI_FAILED;
     } else if (dist.rank == 0)
         printf("%s: %zu moves, %zu stored before, %zu searched now (%zu proved saddles, %zu "
-               "sides outside the catalog), %.1f s\n",
+               "sides outside the catalog, %zu new minima added), %zu passes, %.1f s\n",
                path, st.n_items, st.n_done, st.n_searched, st.n_saddles, st.n_unmatched,
-               st.seconds);
+               st.n_new_minima, st.n_rounds, st.seconds);
     if (dist.size > 1 && dist.rank == 0)
         cli_progress_info(pg, "%d ranks (1 writer, %d searching)", dist.size, dist.size - 1);
     pk_dist_finalize(&dist);
@@ -95,6 +98,7 @@ int cmd_connect(int argc, char **argv)
     cli_progress pg;
     cli_progress_init(&pg, cmd);
     long max_searches = 0, max_imp = 0, between[2] = {0, 0}, max_bands = 8;
+    int no_follow = 0;
     const char *moves = "single";
     cli_opt table[] = {
         {.kind = CLI_SECTION, .help = "Moves and searches:"},
@@ -103,6 +107,9 @@ int cmd_connect(int argc, char **argv)
                  "spins along a superlattice direction), comma-separated (default single)"},
         CLI_ON("rerun-failures", o.rerun_failures,
                "search again the moves whose stored search failed"),
+        CLI_ON("no-follow", no_follow,
+               "do not search the moves of the minima that connect adds to the catalog (they\n"
+               "are still matched against); by default they are searched in a next pass"),
         {"max-searches", CLI_INT, CLI_DEST(max_searches), CLI_CLOSED, CLI_CLOSED, 0, 1e9,
          .arg = "N", .help = "stop after N new searches (0 = all; default 0)"},
         {"max-impurities", CLI_INT, CLI_DEST(max_imp), CLI_CLOSED, CLI_CLOSED, 0, 1e6, .arg = "M",
@@ -170,5 +177,6 @@ int cmd_connect(int argc, char **argv)
     }
     o.max_searches = (size_t)max_searches;
     o.max_impurities = (size_t)max_imp;
+    o.follow_new = !no_follow;
     return cli_progress_end(&pg, run_moves(cmd, path, &o, &pg));
 }

@@ -634,8 +634,10 @@ int pk_dist_explore_run(const pk_dist_info *info, const pk_explore_opts *o,
 enum { TAG_CTASK = 21, TAG_CRESULT = 22 };
 
 /* One search result as one message: the item, the row (a plain struct: the ranks run one build
- * of pucker), the start's proof, the unmatched count and the saddle's coordinates. */
-static void cpack(wbuf *b, int64_t item, const pk_connect_found *f)
+ * of pucker), the start's proof, the unmatched count, the saddle's coordinates, and each side
+ * outside the catalog the rank read (its proof, state and signs: the writer matches it against
+ * the minima added since, or adds it). */
+static void cpack(wbuf *b, const pk_connect_job *job, int64_t item, const pk_connect_found *f)
 {
     put_i64(b, item);
     put(b, &f->row, sizeof f->row);
@@ -643,6 +645,17 @@ static void cpack(wbuf *b, int64_t item, const pk_connect_found *f)
     put(b, &f->start, sizeof f->start);
     put_i64(b, f->n_unmatched);
     put_doubles(b, f->x, f->x ? (size_t)f->row.n_dof : 0);
+    for (int k = 0; k < 2; k++) {
+        const pk_connect_side *sd = &f->side[k];
+        put_i64(b, sd->has);
+        if (!sd->has)
+            continue;
+        put(b, &sd->info, sizeof sd->info);
+        put_doubles(b, sd->x, (size_t)f->row.n_dof);
+        size_t ni = pk_connect_job_n_imp(job, (size_t)item);
+        put_i64(b, (int64_t)ni);
+        put(b, sd->spins, ni);
+    }
 }
 
 static int cunpack(rbuf *b, const pk_connect_job *job, size_t item, pk_connect_found *f)
@@ -658,6 +671,24 @@ static int cunpack(rbuf *b, const pk_connect_job *job, size_t item, pk_connect_f
         (!f->x && f->row.n_dof != 0)) {
         pk_connect_found_free(f);
         return -1;
+    }
+    for (int k = 0; k < 2; k++) {
+        pk_connect_side *sd = &f->side[k];
+        sd->has = (int)get_i64(b);
+        if (!sd->has)
+            continue;
+        get(b, &sd->info, sizeof sd->info);
+        size_t nx = 0;
+        sd->x = get_doubles(b, &nx);
+        int64_t ni = get_i64(b);
+        size_t want = pk_connect_job_n_imp(job, item);
+        sd->spins = !b->bad && ni >= 0 && (size_t)ni == want ? malloc(want ? want : 1) : NULL;
+        if (sd->spins)
+            get(b, sd->spins, want);
+        if (b->bad || sd->has != 1 || !sd->x || nx != n || !sd->spins) {
+            pk_connect_found_free(f);
+            return -1;
+        }
     }
     return 0;
 }
@@ -692,7 +723,7 @@ static int cworker(pk_connect_job *job, pk_err *err)
         if (rc != PK_OK)
             break;
         b.len = 0;
-        cpack(&b, item, &f);
+        cpack(&b, job, item, &f);
         pk_connect_found_free(&f);
         if (b.oom)
             rc = pk_err_set(err, PK_ENOMEM, "worker: out of memory packing a result");
@@ -777,6 +808,12 @@ static int cwriter(const pk_dist_info *info, pk_connect_job *job, const size_t *
 
 #endif /* PUCKER_MPI */
 
+#ifdef PUCKER_MPI
+static int connect_pass(const pk_dist_info *info, const char *path, const pk_connect_opts *o,
+                        pk_connect_progress cb, void *ctx, pk_connect_stats *st, int *all_failed,
+                        pk_err *err);
+#endif
+
 int pk_dist_connect_run(const pk_dist_info *info, const char *path, const pk_connect_opts *o,
                         pk_connect_progress cb, void *ctx, pk_connect_stats *stats, pk_err *err)
 {
@@ -785,10 +822,56 @@ int pk_dist_connect_run(const pk_dist_info *info, const char *path, const pk_con
 #ifdef PUCKER_MPI
     if (stats)
         memset(stats, 0, sizeof *stats);
+    double t0 = MPI_Wtime();
+    pk_connect_stats tot = {0};
+    pk_connect_opts cur = *o;
+    int rc = PK_OK;
+    /* passes as pk_connect_run makes them (follow_new): every rank reads the catalog anew for
+       each, so the minima the pass before added are known everywhere */
+    for (int first = 1;; first = 0) {
+        pk_connect_stats pass = {0};
+        int all_failed = 0;
+        rc = connect_pass(info, path, &cur, cb, ctx, &pass, &all_failed, err);
+        /* a failed worker: the caller ends the job (rank 0 may wait for its result); a catalog
+           some rank could not read: every rank failed and returns */
+        if (rc != PK_OK && (info->rank != 0 || all_failed))
+            break;
+        int more = 0;
+        if (info->rank == 0) {
+            pk_connect_passes_add(&tot, &pass, first);
+            more = rc == PK_OK && pk_connect_passes_next(o, &tot, &pass, &cur);
+        }
+        more = pk_dist_agree(info, more);
+        if (!more)
+            break;
+        cur.rerun_failures = 0; /* the workers' copy (only rank 0 counts the searches) */
+    }
+    tot.seconds = MPI_Wtime() - t0;
+    if (stats && info->rank == 0)
+        *stats = tot;
+    return rc;
+#else
+    (void)cb;
+    (void)ctx;
+    (void)path;
+    (void)o;
+    (void)stats;
+    return pk_err_set(err, PK_EINVAL, "pucker was built without MPI (make MPI=0)");
+#endif
+}
+
+#ifdef PUCKER_MPI
+/* One pass of pk_dist_connect_run; the pass's counts in *st on rank 0; *all_failed when a rank
+ * could not read the catalog (then every rank returns an error). */
+static int connect_pass(const pk_dist_info *info, const char *path, const pk_connect_opts *o,
+                        pk_connect_progress cb, void *ctx, pk_connect_stats *st, int *all_failed,
+                        pk_err *err)
+{
     /* every rank reads the catalog; then (all have read it) rank 0 opens the network */
     pk_connect_job *job = pk_connect_job_create(path, o, err);
     int bad = job == NULL, any_bad = 0;
     MPI_Allreduce(&bad, &any_bad, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    *all_failed = any_bad;
     int rc = PK_OK;
     const size_t *pending = NULL;
     size_t n_pending = 0;
@@ -807,16 +890,9 @@ int pk_dist_connect_run(const pk_dist_info *info, const char *path, const pk_con
                              : cworker(job, err);
         pk_blas_threads_set(blas_before);
     }
-    if (job && stats && info->rank == 0)
-        *stats = pk_connect_job_stats(job);
+    if (job && info->rank == 0)
+        *st = pk_connect_job_stats(job);
     pk_connect_job_destroy(job);
     return rc;
-#else
-    (void)cb;
-    (void)ctx;
-    (void)path;
-    (void)o;
-    (void)stats;
-    return pk_err_set(err, PK_EINVAL, "pucker was built without MPI (make MPI=0)");
-#endif
 }
+#endif

@@ -17,6 +17,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "pucker/network.h"
 #include "pucker/version.h"
 
 static void h5set_init(h5set *h)
@@ -483,6 +484,32 @@ size_t pk_cat_coords_used(const pk_catalog *c)
     return n;
 }
 
+/* The tables of a network (network.h) in the file being rewritten are copied into the new file
+ * dst unchanged (H5Ocopy keeps their contiguous layout and reserved room), and the schema says
+ * there is a network; so a catalog writer (enumerate --resume, the new minima of connect) keeps
+ * the network. 0, or -1 with why. */
+static int carry_network(const pk_catalog *c, hid_t dst, char *why)
+{
+    static const char *const tables[] = {"/saddles", "/saddle_coords", "/minima_ln_prod",
+                                         "/network_committed"};
+    if (c->h.file < 0 || !pk_h5_path_exists(c->h.file, "/saddles"))
+        return 0;
+    for (size_t i = 0; i < sizeof tables / sizeof tables[0]; i++)
+        if (!pk_h5_path_exists(c->h.file, tables[i]) ||
+            H5Ocopy(c->h.file, tables[i], dst, tables[i], H5P_DEFAULT, H5P_DEFAULT) < 0) {
+            pk_cat_why_h5(why);
+            if (why && !why[0])
+                snprintf(why, WHY_LEN, "cannot copy the network table %s", tables[i]);
+            return -1;
+        }
+    int schema = PK_CATALOG_SCHEMA_NETWORK;
+    if (H5LTset_attribute_int(dst, "/", "schema_version", &schema, 1) < 0) {
+        pk_cat_why_h5(why);
+        return -1;
+    }
+    return 0;
+}
+
 /* Write the committed content into a new file at c->tmp_path with the given room (compact: exact
  * sizes, chunked and compressed), then rename it over c->path and reopen it for writing (or keep
  * nothing open when compact). On failure the old file and c are unchanged. */
@@ -549,6 +576,8 @@ static int rewrite(pk_catalog *c, room rm, int compact, pk_err *err)
         pk_cat_write_rows(n.imp, c->t_imp_mem, 0, c->ix.n_imp, c->ix.imp, detail) ||
         pk_cat_write_rows(n.text, H5T_NATIVE_UCHAR, 0, c->ix.n_text, c->ix.text, detail) ||
         pk_cat_write_rows(n.commit, H5T_NATIVE_INT32, 0, 2, counts, detail))
+        goto fail;
+    if (carry_network(c, n.file, detail) != 0)
         goto fail;
     /* -- the image goes to the disk by pucker's own writes (h5_internal.h) -- */
     what = "write";
@@ -636,8 +665,8 @@ static size_t room_for(size_t used, size_t want, size_t floor)
     return r;
 }
 
-pk_catalog *pk_cat_open_writer(const char *path, const pk_catalog_params *p, pk_catalog_mode mode,
-                               const pk_catalog_opts *opts, int mixed, pk_err *err)
+static pk_catalog *open_writer(const char *path, const pk_catalog_params *p, pk_catalog_mode mode,
+                               const pk_catalog_opts *opts, int mixed, int take_lock, pk_err *err)
 {
     if (!path || !*path) {
         pk_err_set(err, PK_EINVAL, "no catalog file name given");
@@ -660,7 +689,7 @@ pk_catalog *pk_cat_open_writer(const char *path, const pk_catalog_params *p, pk_
         c->opts = *opts;
     if (c->opts.initial_capacity < 1)
         c->opts.initial_capacity = 1;
-    if (lock_acquire(c, &e) != PK_OK)
+    if (take_lock && lock_acquire(c, &e) != PK_OK)
         goto fail;
     unlink(c->tmp_path); /* a copy left by a writer killed while rewriting */
     struct stat st;
@@ -679,14 +708,8 @@ pk_catalog *pk_cat_open_writer(const char *path, const pk_catalog_params *p, pk_
             pk_err_set(&e, e.code, "cannot resume: %s", m);
             goto fail;
         }
-        /* schema 2 (network.h): the rewrite on close would not carry the network over */
-        if (pk_h5_path_exists(c->h.file, "/saddles")) {
-            pk_err_set(&e, PK_EINVAL,
-                       "catalog '%s' holds a saddle network (schema 2); refusing to continue "
-                       "its run (new minima would not be in the network)",
-                       path);
-            goto fail;
-        }
+        /* a network (network.h) is carried over by every rewrite (carry_network); the minima
+           added here are minima of the network without saddles yet */
         char what[200];
         if (pk_catalog_params_diff(&c->params, p, PK_PARAMS_RESUME, what, sizeof what) > 0) {
             pk_err_set(&e, PK_EINVAL,
@@ -720,6 +743,18 @@ fail:
         *err = e;
     pk_catalog_destroy(c);
     return NULL;
+}
+
+pk_catalog *pk_cat_open_writer(const char *path, const pk_catalog_params *p, pk_catalog_mode mode,
+                               const pk_catalog_opts *opts, int mixed, pk_err *err)
+{
+    return open_writer(path, p, mode, opts, mixed, 1, err);
+}
+
+pk_catalog *pk_cat_open_writer_held(const char *path, const pk_catalog_params *p,
+                                    const pk_catalog_opts *opts, int mixed, pk_err *err)
+{
+    return open_writer(path, p, PK_CATALOG_RESUME, opts, mixed, 0, err);
 }
 
 pk_catalog *pk_catalog_open(const char *path, const pk_catalog_params *p, pk_catalog_mode mode,

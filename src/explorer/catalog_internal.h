@@ -51,6 +51,10 @@ size_t pk_cat_coords_used(const pk_catalog *c);
 /* Open path as a writer (mode as pk_catalog_open; mixed marks a forced merge). */
 pk_catalog *pk_cat_open_writer(const char *path, const pk_catalog_params *p, pk_catalog_mode mode,
                                const pk_catalog_opts *opts, int mixed, pk_err *err);
+/* pk_cat_open_writer in mode PK_CATALOG_RESUME for a caller that holds the lock file of path
+ * already (the network's writer, catalog_saddles.c): no lock is taken or released. */
+pk_catalog *pk_cat_open_writer_held(const char *path, const pk_catalog_params *p,
+                                    const pk_catalog_opts *opts, int mixed, pk_err *err);
 /* Write row r (its strings strs: start, initial, final, final key, message; its impurity rows;
  * its coordinates x or NULL) as the next record and commit it. r->minimum etc. are decided here.
  * Caller holds the mutex and validated everything. */

@@ -10,13 +10,15 @@
 #include <sys/stat.h>
 
 #include "explorer/catalog_internal.h"
+#include "explorer/network_internal.h"
 #include "pucker/network.h"
 
 struct pk_network {
     char *path, *lock_path, *tmp_path;
     int writable, lock_fd;
     hid_t file, d_sad, d_coords, d_min, d_comm, t_sad, t_min;
-    size_t cap_sad, cap_coords, n_min, n_sad, n_coords;
+    size_t cap_sad, cap_coords, cap_min, n_min, n_sad, n_coords; /* cap_min: rows of
+                                                                      /minima_ln_prod */
     pk_saddle_rec *rows; /* cap_sad (writer) or n_sad rows */
     pk_minimum_rec *mins;
 };
@@ -268,7 +270,7 @@ static int upgrade(pk_network *n, size_t n_min, size_t cap_sad, size_t cap_coord
 /* -- reading and checking the tables -- */
 
 static int load(pk_network *n, pk_err *err);
-static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, pk_err *err);
+static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, size_t cap_min, pk_err *err);
 
 /* The length of the 1-D dataset name (any type): 0, or -1 when missing or not 1-D. */
 static int dims1(hid_t f, const char *name, hsize_t *len)
@@ -326,8 +328,8 @@ static int load(pk_network *n, pk_err *err)
         dims1(f, "/minima_ln_prod", &lm) != 0 || dims1(f, "/network_committed", &lk) != 0 ||
         lk != 2)
         return pk_err_set(err, PK_EFORMAT,
-                          "'%s' has catalog schema 3 but its network tables are missing or of "
-                          "the wrong shape",
+                          "'%s' has a catalog schema with a network but its network tables are "
+                          "missing or of the wrong shape",
                           n->path);
     n->t_sad = saddle_type();
     n->t_min = minimum_type();
@@ -337,10 +339,11 @@ static int load(pk_network *n, pk_err *err)
     n->d_comm = H5Dopen2(f, "/network_committed", H5P_DEFAULT);
     if (n->d_sad < 0 || n->d_coords < 0 || n->d_min < 0 || n->d_comm < 0)
         return pk_err_set(err, PK_EFORMAT, "'%s': cannot open the network tables", n->path);
-    if ((size_t)lm != n->n_min)
-        return pk_err_set(err, PK_EFORMAT,
-                          "'%s': /minima_ln_prod has %llu rows for %zu minima (corrupted)", n->path,
-                          (unsigned long long)lm, n->n_min);
+    /* schema 4: /minima_ln_prod may hold room beyond the minima (rows not read), or fewer rows
+       than minima (minima added by enumerate --resume or by connect before the table grew: not
+       done yet) */
+    n->cap_min = (size_t)lm;
+    size_t n_min_rows = n->cap_min < n->n_min ? n->cap_min : n->n_min;
     int64_t k[2];
     if (H5Dread(n->d_comm, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, k) < 0)
         return pk_err_set(err, PK_EFORMAT, "'%s': cannot read /network_committed", n->path);
@@ -360,7 +363,7 @@ static int load(pk_network *n, pk_err *err)
         return pk_err_set(err, PK_ENOMEM, "out of memory reading the network of '%s'", n->path);
     char why[WHY_LEN] = "";
     if ((n->n_sad && pk_cat_read_rows(n->d_sad, n->t_sad, 0, n->n_sad, n->rows, why) != 0) ||
-        (n->n_min && pk_cat_read_rows(n->d_min, n->t_min, 0, n->n_min, n->mins, why) != 0))
+        (n_min_rows && pk_cat_read_rows(n->d_min, n->t_min, 0, n_min_rows, n->mins, why) != 0))
         return pk_err_set(err, PK_EFORMAT, "'%s': cannot read the network tables: %s", n->path,
                           why);
     for (size_t i = 0; i < n->n_sad; i++) {
@@ -368,10 +371,15 @@ static int load(pk_network *n, pk_err *err)
         if (rc != PK_OK)
             return rc;
     }
-    for (size_t j = 0; j < n->n_min; j++)
+    for (size_t j = n_min_rows; j < n->n_min; j++)
+        n->mins[j] = (pk_minimum_rec){NAN, NAN, 0, 0};
+    for (size_t j = 0; j < n_min_rows; j++) {
         if (n->mins[j].done < 0 || n->mins[j].done > 1)
             return pk_err_set(err, PK_EFORMAT, "'%s': /minima_ln_prod row %zu is corrupted",
                               n->path, j);
+        if (!n->mins[j].done) /* a row of reserved room (zeros) reads as not computed */
+            n->mins[j] = (pk_minimum_rec){NAN, NAN, 0, 0};
+    }
     return PK_OK;
 }
 
@@ -391,7 +399,7 @@ static int open_common(pk_network *n, int rdwr, int *has_net, pk_err *err)
         return pk_err_set(err, PK_EIO, "cannot open '%s'", n->path);
     int schema = 0;
     pk_h5_read_num_attr(n->file, "/", "schema_version", H5T_INTEGER, H5T_NATIVE_INT, &schema, 1);
-    *has_net = schema >= PK_CATALOG_SCHEMA_NETWORK;
+    *has_net = schema >= PK_CATALOG_SCHEMA_NETWORK_MIN;
     return *has_net ? load(n, err) : PK_OK;
 }
 
@@ -441,9 +449,11 @@ pk_network *pk_network_open(const char *path, size_t cap_saddles, size_t cap_coo
         rc = n->file < 0 ? pk_err_set(err, PK_EIO, "cannot open '%s' for writing", path)
                          : load(n, err);
     }
-    if (rc == PK_OK && (n->cap_sad < cap_saddles || n->cap_coords < cap_coords))
+    if (rc == PK_OK &&
+        (n->cap_sad < cap_saddles || n->cap_coords < cap_coords || n->cap_min < n->n_min))
         rc = grow(n, cap_saddles > n->cap_sad ? cap_saddles : n->cap_sad,
-                  cap_coords > n->cap_coords ? cap_coords : n->cap_coords, err);
+                  cap_coords > n->cap_coords ? cap_coords : n->cap_coords,
+                  n->cap_min < n->n_min ? n->n_min : n->cap_min, err);
     pk_h5_quiet_end(q);
     if (rc != PK_OK) {
         pk_network_close(n);
@@ -459,18 +469,22 @@ pk_network *pk_network_open(const char *path, size_t cap_saddles, size_t cap_coo
  * has): the valid rows and coordinates are copied into new, larger datasets of a copy of the file
  * (the old datasets are unlinked there), which is fsync'ed and renamed over the file; a kill
  * leaves the old file or the new one, both valid. The lock is kept; n is reopened on the file. */
-static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, pk_err *err)
+static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, size_t cap_min, pk_err *err)
 {
     char why[WHY_LEN] = "";
-    size_t n_sad = n->n_sad, n_coords = n->n_coords;
+    size_t n_sad = n->n_sad, n_coords = n->n_coords, n_min = n->n_min;
+    int more_min = cap_min > n->cap_min; /* /minima_ln_prod made anew with room for cap_min */
     pk_saddle_rec *rows = malloc((n_sad ? n_sad : 1) * sizeof *rows);
     double *xc = malloc((n_coords ? n_coords : 1) * sizeof *xc);
-    if (!rows || !xc) {
+    pk_minimum_rec *mins = malloc((n_min ? n_min : 1) * sizeof *mins);
+    if (!rows || !xc || !mins) {
         free(rows);
         free(xc);
+        free(mins);
         return pk_err_set(err, PK_ENOMEM, "out of memory growing the network of '%s'", n->path);
     }
     memcpy(rows, n->rows, n_sad * sizeof *rows);
+    memcpy(mins, n->mins, n_min * sizeof *mins);
     int ok = n_coords == 0 ||
              pk_cat_read_rows(n->d_coords, H5T_NATIVE_DOUBLE, 0, n_coords, xc, why) == 0;
     close_h5(n);
@@ -483,25 +497,31 @@ static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, pk_err *err)
         if (fapl >= 0)
             H5Pclose(fapl);
         ok = f >= 0 && H5Ldelete(f, "/saddles", H5P_DEFAULT) >= 0 &&
-             H5Ldelete(f, "/saddle_coords", H5P_DEFAULT) >= 0;
+             H5Ldelete(f, "/saddle_coords", H5P_DEFAULT) >= 0 &&
+             (!more_min || H5Ldelete(f, "/minima_ln_prod", H5P_DEFAULT) >= 0);
     }
-    hid_t ts = saddle_type();
+    hid_t ts = saddle_type(), tm = minimum_type();
     hid_t ds = ok ? reserve(f, "/saddles", ts, cap_sad) : -1;
     hid_t dc = ok ? reserve(f, "/saddle_coords", H5T_NATIVE_DOUBLE, cap_coords) : -1;
+    hid_t dm = ok && more_min ? reserve(f, "/minima_ln_prod", tm, cap_min) : -1;
     hid_t dk = ok ? H5Dopen2(f, "/network_committed", H5P_DEFAULT) : -1;
-    ok = ok && ds >= 0 && dc >= 0 && dk >= 0 &&
+    int schema = PK_CATALOG_SCHEMA_NETWORK;
+    ok = ok && ds >= 0 && dc >= 0 && dk >= 0 && (!more_min || dm >= 0) &&
          (n_sad == 0 || pk_cat_write_rows(ds, ts, 0, n_sad, rows, why) == 0) &&
-         (n_coords == 0 || pk_cat_write_rows(dc, H5T_NATIVE_DOUBLE, 0, n_coords, xc, why) == 0);
+         (n_coords == 0 || pk_cat_write_rows(dc, H5T_NATIVE_DOUBLE, 0, n_coords, xc, why) == 0) &&
+         (!more_min || pk_cat_write_rows(dm, tm, 0, n_min, mins, why) == 0) &&
+         H5LTset_attribute_int(f, "/", "schema_version", &schema, 1) >= 0;
     if (!ok && !why[0])
         pk_cat_why_h5(why);
-    hid_t ids[] = {ds, dc, dk, ts};
-    for (size_t i = 0; i < 4; i++)
+    hid_t ids[] = {ds, dc, dm, dk, ts, tm};
+    for (size_t i = 0; i < 6; i++)
         if (ids[i] >= 0)
             H5Idec_ref(ids[i]);
     if (f >= 0 && H5Fclose(f) < 0)
         ok = 0;
     free(rows);
     free(xc);
+    free(mins);
     ok = publish(n, ok);
     if (!ok)
         pk_err_set(err, PK_EIO, "cannot grow the network of '%s' to %zu saddles: %s", n->path,
@@ -625,7 +645,7 @@ int pk_network_reserve(pk_network *n, size_t more_saddles, size_t more_coords, p
     size_t cap_s = n->n_sad + 2 * more_saddles, cap_c = n->n_coords + 2 * more_coords;
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     int rc = grow(n, cap_s > n->cap_sad ? cap_s : n->cap_sad,
-                  cap_c > n->cap_coords ? cap_c : n->cap_coords, err);
+                  cap_c > n->cap_coords ? cap_c : n->cap_coords, n->cap_min, err);
     pk_h5_quiet_end(q);
     if (rc != PK_OK)
         n->writable = 0; /* the handle may hold no open file now */
@@ -647,4 +667,61 @@ int pk_network_set_minimum(pk_network *n, size_t j, const pk_minimum_rec *r, pk_
         return pk_err_set(err, PK_EIO, "cannot write minimum %zu to '%s': %s", j, n->path, why);
     n->mins[j] = *r;
     return PK_OK;
+}
+
+/* -- minima found by connect (network_internal.h) -- */
+
+int pk_network_add_minima(pk_network *n, const pk_model *m, const pk_catalog_record *recs,
+                          size_t n_recs, pk_catalog_added *added, pk_err *err)
+{
+    if (!n || !n->writable)
+        return pk_err_set(err, PK_EINVAL, "the network is not open for writing");
+    if (n_recs == 0)
+        return PK_OK;
+    pk_h5_quiet_state q = pk_h5_quiet_begin();
+    /* the run parameters and the mixed flag the writer must find equal */
+    pk_catalog *rd = pk_catalog_open_read(n->path, err);
+    int rc = rd ? PK_OK : (err && err->code ? err->code : PK_EFORMAT);
+    pk_catalog_params p = rd ? *pk_catalog_get_params(rd) : pk_catalog_params_default();
+    int mixed = rd ? pk_catalog_is_mixed(rd) : 0;
+    pk_catalog_destroy(rd);
+    pk_catalog *c = NULL;
+    if (rc == PK_OK) {
+        /* the network's tables are closed while the catalog's writer rewrites the file (it
+           carries them over: catalog_file.c); the lock file stays ours */
+        close_h5(n);
+        pk_catalog_opts co = pk_catalog_opts_default();
+        c = pk_cat_open_writer_held(n->path, &p, &co, mixed, err);
+        rc = c ? PK_OK : (err && err->code ? err->code : PK_EIO);
+    }
+    for (size_t i = 0; rc == PK_OK && i < n_recs; i++)
+        rc = pk_catalog_append(c, m, &recs[i], &added[i], err);
+    size_t n_min = c ? pk_catalog_n_minima(c) : n->n_min;
+    if (c) {
+        pk_err e2 = {0, ""};
+        int crc = pk_catalog_close(c, rc == PK_OK ? err : &e2);
+        if (rc == PK_OK)
+            rc = crc;
+    }
+    /* -- the network again, on the file as it is now (its minima counted anew) -- */
+    if (n->file < 0) {
+        n->n_min = n_min;
+        hid_t fapl = pk_cat_file_access_plist();
+        n->file = fapl >= 0 ? H5Fopen(n->path, H5F_ACC_RDWR, fapl) : -1;
+        if (fapl >= 0)
+            H5Pclose(fapl);
+        pk_err e2 = {0, ""};
+        pk_err *ep = rc == PK_OK ? err : &e2;
+        int orc = n->file < 0 ? pk_err_set(ep, PK_EIO, "cannot reopen '%s' for writing", n->path)
+                              : load(n, ep);
+        /* room for as many minima again, so that the next ones need no copy */
+        if (orc == PK_OK && n->cap_min < n->n_min)
+            orc = grow(n, n->cap_sad, n->cap_coords, 2 * n->n_min, ep);
+        if (orc != PK_OK)
+            n->writable = 0;
+        if (rc == PK_OK)
+            rc = orc;
+    }
+    pk_h5_quiet_end(q);
+    return rc;
 }
