@@ -2,8 +2,11 @@
  * /saddles rows, their coordinates and /minima_ln_prod bit for bit, for a one-process run resumed
  * under mpirun -np 3, and for mpirun -np 3 killed as a whole (mpirun and every rank) resumed by
  * mpirun -np 3 and then by one process. The catalog: the (2,2) array at gamma 40 with up to 4
- * impurities per cell, its single, pair and row moves (35 searches, ~3 s of CPU). The MPI cases
- * are skipped when pucker is built without MPI or mpirun is missing. */
+ * impurities per cell, its single, pair and row moves (35 searches, ~3 s of CPU). And a run that
+ * adds new minima to its catalog (the zigzag state of the same array alone, whose flips reach
+ * three states outside it; ~1 s of CPU): killed and resumed, and under mpirun -np 3, the same
+ * network and the same catalog minima as one uninterrupted process. The MPI cases are skipped
+ * when pucker is built without MPI or mpirun is missing. */
 #include "testutil.h"
 
 #include <dirent.h>
@@ -15,10 +18,11 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "pucker/catalog.h"
 #include "pucker/distributed.h"
 #include "pucker/network.h"
 
-static char dir[64], cat[128], ref[128];
+static char dir[64], cat[128], ref[128], zcat[128], zref[128];
 
 #define MOVES "single,pair,row"
 #define N_ITEMS 35 /* the moves of the catalog, counted by the uninterrupted run (setup) */
@@ -78,7 +82,21 @@ static int setup(void **state)
     snprintf(args, sizeof args, "connect %s --moves " MOVES " --quiet", ref);
     if (tu_run_cli(args, out, sizeof out) != 0)
         return -1;
-    return n_rows(ref) == N_ITEMS ? 0 : -1;
+    if (n_rows(ref) != N_ITEMS)
+        return -1;
+    /* the catalog that gains minima, and its uninterrupted run in one process */
+    snprintf(zcat, sizeof zcat, "%s/zigzag.h5", dir);
+    snprintf(zref, sizeof zref, "%s/zigzag_ref.h5", dir);
+    snprintf(args, sizeof args,
+             "candidates --array 2,2 --gamma 40 --states zigzag --own-cells --threads 1 --quiet "
+             "--catalog %s",
+             zcat);
+    if (tu_run_cli(args, out, sizeof out) != 0 || tu_copy_file(zcat, zref) != 0)
+        return -1;
+    snprintf(args, sizeof args, "connect %s --quiet", zref);
+    if (tu_run_cli(args, out, sizeof out) != 0)
+        return -1;
+    return n_rows(zref) > 2 ? 0 : -1;
 }
 
 static int teardown(void **state)
@@ -285,12 +303,98 @@ static void test_dead_worker(void **state)
     tu_assert_same_network(ref, cut, cut);
 }
 
+/* -- a run that adds minima to its catalog -- */
+
+/* The catalogs of a and b hold the same minima (energy per impurity bit for bit, final key, the
+ * start key that names their origin) and as many records. */
+static void assert_same_minima(const char *pa, const char *pb, const char *what)
+{
+    pk_err err = {0, ""};
+    pk_catalog *a = pk_catalog_open_read(pa, &err), *b = pk_catalog_open_read(pb, &err);
+    if (!a || !b)
+        fail_msg("%s: %s", what, err.msg);
+    assert_int_equal(pk_catalog_n_records(a), pk_catalog_n_records(b));
+    assert_int_equal(pk_catalog_n_minima(a), pk_catalog_n_minima(b));
+    for (size_t j = 0; j < pk_catalog_n_minima(a); j++) {
+        pk_catalog_minimum ma, mb;
+        pk_catalog_entry ea, eb;
+        pk_catalog_get_minimum(a, j, &ma, NULL);
+        pk_catalog_get_minimum(b, j, &mb, NULL);
+        assert_int_equal(pk_catalog_get_record(a, ma.record, &ea, NULL), PK_OK);
+        assert_int_equal(pk_catalog_get_record(b, mb.record, &eb, NULL), PK_OK);
+        if (ma.energy_per_impurity != mb.energy_per_impurity ||
+            strcmp(ea.final_key, eb.final_key) != 0 || strcmp(ea.start_key, eb.start_key) != 0)
+            fail_msg("%s: minimum %zu differs (%s %s %.17g vs %s %s %.17g)", what, j, ea.start_key,
+                     ea.final_key, ma.energy_per_impurity, eb.start_key, eb.final_key,
+                     mb.energy_per_impurity);
+    }
+    pk_catalog_destroy(a);
+    pk_catalog_destroy(b);
+}
+
+static void zconnect_cmd(char *cmd, size_t cap, int np, const char *path)
+{
+    if (np)
+        snprintf(cmd, cap,
+                 MPIENV "exec mpirun --oversubscribe -np %d %s connect %s --quiet >/dev/null 2>&1",
+                 np, pucker_bin(), path);
+    else
+        snprintf(cmd, cap, "exec %s connect %s --quiet >/dev/null 2>&1", pucker_bin(), path);
+}
+
+/* A copy of the zigzag catalog connected as zconnect_cmd(np), killed once it holds n rows (0: at
+ * once), then completed by zconnect_cmd(np_resume); its network and minima against the
+ * uninterrupted run's. */
+static void zkill_resume(const char *name, int np, size_t n, int np_resume)
+{
+    char cut[160], cmd[1024];
+    snprintf(cut, sizeof cut, "%s/%s.h5", dir, name);
+    assert_int_equal(tu_copy_file(zcat, cut), 0);
+    zconnect_cmd(cmd, sizeof cmd, np, cut);
+    pid_t pid = start_group(cmd);
+    if (n)
+        wait_rows(pid, cut, n);
+    kill_run(pid);
+    assert_true(n_rows(cut) < n_rows(zref));
+    zconnect_cmd(cmd, sizeof cmd, np_resume, cut);
+    sh_ok(cmd);
+    tu_assert_same_network(zref, cut, cut);
+    assert_same_minima(zref, cut, cut);
+}
+
+/* One process killed after 1, 2 and 3 rows (the first adds a minimum, the next search starts
+ * from it or adds more), resumed by one process. */
+static void test_newmin_kill(void **state)
+{
+    (void)state;
+    zkill_resume("z1", 0, 1, 0);
+    zkill_resume("z2", 0, 2, 0);
+    zkill_resume("z3", 0, 3, 0);
+}
+
+/* mpirun -np 3 (1 writer, 2 searching ranks): the one-process network and minima; killed after
+ * 2 rows and resumed under mpirun -np 3. */
+static void test_newmin_mpi(void **state)
+{
+    (void)state;
+    if (!have_mpi())
+        skip();
+    char cut[160], cmd[1024];
+    snprintf(cut, sizeof cut, "%s/zmpi.h5", dir);
+    assert_int_equal(tu_copy_file(zcat, cut), 0);
+    zconnect_cmd(cmd, sizeof cmd, 3, cut);
+    sh_ok(cmd);
+    tu_assert_same_network(zref, cut, "mpirun -np 3");
+    assert_same_minima(zref, cut, "mpirun -np 3");
+    zkill_resume("zmpik", 3, 2, 3);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_kill_one_resume_mpi),
-        cmocka_unit_test(test_kill_mpi_resume),
-        cmocka_unit_test(test_dead_worker),
+        cmocka_unit_test(test_kill_one_resume_mpi), cmocka_unit_test(test_kill_mpi_resume),
+        cmocka_unit_test(test_dead_worker),         cmocka_unit_test(test_newmin_kill),
+        cmocka_unit_test(test_newmin_mpi),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -13,6 +13,7 @@
 #include <hdf5.h>
 #include <hdf5_hl.h>
 
+#include "explorer/network_internal.h"
 #include "pucker/catalog.h"
 #include "pucker/energy.h"
 #include "pucker/hessian.h"
@@ -336,12 +337,103 @@ static void test_old_networks(void **state)
     tu_assert_same_network(full, ref, "enumerate --resume on a connected catalog");
 }
 
+/* A run killed between the two writes of a commit that adds a minimum (the catalog's record is
+ * durable, the saddle row that found it is not, nor the minimum's ln prod), made exactly: a run
+ * stopped after S searches, then the minimum that row S of the uninterrupted run added appended
+ * as connect appends it. Run again, the search of row S finds it in the catalog (not added
+ * twice), stores its ln prod, and the run ends on the uninterrupted run's network and minima.
+ * With --no-follow, so that no search from the minimum stores its ln prod instead. */
+static void test_commit_window(void **state)
+{
+    (void)state;
+    pk_catalog *ref = open_cat(nofollow);
+    long s_row = -1;
+    size_t m_new = 0;
+    for (size_t j = 0; j < pk_catalog_n_minima(ref) && s_row < 0; j++) {
+        int side;
+        s_row = origin(ref, j, &side);
+        m_new = j;
+    }
+    assert_true(s_row >= 0);
+    char win[300];
+    snprintf(win, sizeof win, "%s/window.h5", dir);
+    assert_int_equal(tu_copy_file(zz, win), 0);
+    if (s_row > 0)
+        tu_cli_ok("connect %s --quiet --no-follow --max-searches %ld", win, s_row);
+    /* -- minimum m_new as the commit of row s_row appended it -- */
+    pk_catalog_minimum mn;
+    pk_catalog_entry e;
+    assert_int_equal(pk_catalog_get_minimum(ref, m_new, &mn, NULL), PK_OK);
+    assert_int_equal(pk_catalog_get_record(ref, mn.record, &e, NULL), PK_OK);
+    pk_model *m = pk_catalog_record_model(ref, mn.record, NULL);
+    assert_non_null(m);
+    size_t ni = e.n_impurities, nd = e.n_dof;
+    double *x = malloc(nd * sizeof *x), *hz = malloc(3 * ni * sizeof *hz);
+    assert_true(x && hz);
+    assert_int_equal(pk_catalog_read_coords(ref, mn.record, x, nd, NULL), PK_OK);
+    for (size_t q = 0; q < ni; q++) {
+        hz[q] = e.impurities[q].height;
+        hz[ni + q] = e.impurities[q].e_stretch;
+        hz[2 * ni + q] = e.impurities[q].e_bend;
+    }
+    pk_catalog_record rec = pk_catalog_record_default();
+    rec.start_key = e.start_key;
+    rec.initial_pattern = e.initial_pattern;
+    rec.final_pattern = e.final_pattern;
+    rec.final_key = e.final_key;
+    rec.method = e.method;
+    rec.status = PK_REC_OK;
+    rec.relax.energy = e.energy;
+    rec.relax.parts.stretch = e.e_stretch;
+    rec.relax.parts.bend = e.e_bend;
+    rec.relax.max_grad = e.max_grad;
+    rec.relax.stop = PK_STOP_CONVERGED;
+    rec.obs.rms_height = e.rms_height;
+    rec.obs.area = e.area;
+    rec.obs.delta_area = e.delta_area;
+    rec.heights = hz;
+    rec.imp_stretch = hz + ni;
+    rec.imp_bend = hz + 2 * ni;
+    rec.is_minimum = e.is_minimum;
+    rec.lowest_eigenvalue = e.lowest_eigenvalue;
+    rec.n_negative = e.n_negative;
+    rec.seed = e.seed;
+    rec.x = x;
+    pk_err err = {0, ""};
+    pk_network *n = pk_network_open(win, 0, 0, &err);
+    if (!n)
+        fail_msg("%s", err.msg);
+    assert_int_equal(pk_network_n_saddles(n), (size_t)s_row);
+    pk_catalog_added added;
+    if (pk_network_add_minima(n, m, &rec, 1, &added, &err) != PK_OK)
+        fail_msg("%s", err.msg);
+    assert_int_equal(added.minimum, (long)m_new);
+    assert_int_equal(added.is_new_minimum, 1);
+    pk_minimum_rec mr;
+    assert_int_equal(pk_network_get_minimum(n, m_new, &mr, NULL), PK_OK);
+    assert_int_equal(mr.done, 0); /* the ln prod comes with the row */
+    pk_network_close(n);
+    pk_catalog_destroy(ref);
+    pk_model_destroy(m);
+    free(x);
+    free(hz);
+    /* -- run again -- */
+    tu_cli_ok("connect %s --quiet%s", win, " --no-follow");
+    tu_assert_same_network(win, nofollow, "the run after a kill inside a commit");
+    pk_catalog *a = open_cat(win), *b = open_cat(nofollow);
+    assert_int_equal(pk_catalog_n_records(a), pk_catalog_n_records(b));
+    assert_int_equal(pk_catalog_n_minima(a), pk_catalog_n_minima(b));
+    pk_catalog_destroy(a);
+    pk_catalog_destroy(b);
+    check_new_minima(win);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_follow),       cmocka_unit_test(test_no_follow),
         cmocka_unit_test(test_later_runs),   cmocka_unit_test(test_threads),
-        cmocka_unit_test(test_old_networks),
+        cmocka_unit_test(test_old_networks), cmocka_unit_test(test_commit_window),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
