@@ -127,7 +127,8 @@ typedef struct {
  * two proved minima; each side that is not an end is joined to the nearer end by a band of its
  * own, recursively, until the two are joined or max_bands bands have run. One row per band
  * (minimum_from i, move kind PK_MOVE_PATH, method "neb"), failures included; sides identified
- * with catalog minima as pk_connect_run does (-1: not in the catalog). Deterministic: a run
+ * with catalog minima by pk_connect_run's rule (-1: not in the catalog; unlike pk_connect_run,
+ * this route does not add minima to the catalog). Deterministic: a run
  * started again recomputes the route and stores only the rows not stored yet. The progress
  * callback gets total 0. PK_OK (not joined is a result: stats->joined), PK_EINVAL (i or j out
  * of range, i = j, j not representable on i's cell, bad options: the file is not touched), and

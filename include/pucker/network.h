@@ -1,9 +1,11 @@
-/* The kinetic transition network of a catalog of minima (catalog schema 3, docs/catalog.md):
+/* The kinetic transition network of a catalog of minima (catalog schema 4, docs/catalog.md):
  * the index-1 saddles found from its minima, the two minima each joins, and ln of the product of
  * the positive Hessian eigenvalues of every saddle and minimum (for harmonic transition-state
  * rates, kinetics.h). Stored in the catalog file itself as new datasets beside the schema-1 ones
  * (/saddles, /saddle_coords, /minima_ln_prod, /network_committed); the records and minima of
- * schemas 1 and 2 are not changed. A saddle is durable once pk_network_append returns. */
+ * schemas 1 and 2 keep their layout (pucker connect appends the minima its saddles reach to them,
+ * connect.h). A saddle is durable once pk_network_append returns. Schema 3 networks (written
+ * before connect added minima) are read alike. */
 #ifndef PUCKER_NETWORK_H
 #define PUCKER_NETWORK_H
 
@@ -32,7 +34,9 @@ typedef struct {
     double energy, max_grad, lowest_eigenvalue, ln_prod_positive;
     int64_t index, index_exact;
     int64_t min_a, min_b;                 /* minima on the -/+ sides of the negative mode:
-                                             catalog minimum ids, -1 = not in the catalog */
+                                             catalog minimum ids; -1 = not a proved minimum
+                                             below the saddle (or, in schema 3 and from
+                                             pk_connect_between, not in the catalog) */
     double energy_a, energy_b;            /* their energies (the same cell as the saddle) */
     double barrier_a, barrier_b;          /* energy - energy_a, energy - energy_b */
     double ln_prod_a, ln_prod_b;          /* ln prod of their positive eigenvalues */
