@@ -1,4 +1,5 @@
 /* pucker: command-line entry point; dispatches to one subcommand per file (cmd_*.c). */
+#include <errno.h>
 #include <signal.h>
 #include <stdio.h>
 #include <string.h>
@@ -69,8 +70,18 @@ int main(int argc, char **argv)
         return CLI_OK;
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
-        if (strcmp(argv[1], commands[i].name) == 0)
-            return commands[i].fn(argc - 1, argv + 1);
+        if (strcmp(argv[1], commands[i].name) == 0) {
+            int rc = commands[i].fn(argc - 1, argv + 1);
+            /* results go to stdout through its buffer: a full disk shows only when it is
+             * flushed, and a run whose results were lost is a failed run (exit 1) */
+            errno = 0;
+            if ((fflush(stdout) != 0 || ferror(stdout)) && rc == CLI_OK) {
+                cli_error(commands[i].name, "cannot write the results to standard output (%s)",
+                          errno ? strerror(errno) : "write error");
+                rc = CLI_FAILED;
+            }
+            return rc;
+        }
     fprintf(stderr, "pucker: error: unknown command '%s'\n", argv[1]);
     usage(stderr);
     return CLI_USAGE;
