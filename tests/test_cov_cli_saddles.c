@@ -1,0 +1,293 @@
+/* saddle, path and search through the CLI, success and failure paths, on the (2,2) array of the
+ * triangular host in R = 4 (48 nodes, 4 impurities) at gamma 60 and in R = 6 at gamma 40; about
+ * ten seconds in all.
+ *
+ * Expected values are derived or come from a second method: barriers are energy differences of
+ * the reported states; the index-1 saddle of `saddle` (min-mode following) is the climbing
+ * image of `path` (NEB) between the same minima, to the tolerance of both Newton polishes; the
+ * states written by --save-path are judged again by `pucker hessian` (its own factorisation):
+ * the saddle has index 1, the minima index 0; the lowest state of `search` is the lowest minimum
+ * of the catalog of every candidate state (`pucker candidates`); a resumed search replays the
+ * relaxations its catalog holds. */
+#include "testutil.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static char out[1 << 20];
+static char dir[200];
+
+static const char *const model = "--hex 4 --array 2,2 --gamma 60";
+
+static int setup(void **state)
+{
+    (void)state;
+    return tu_tmpdir_create(dir, sizeof dir, "covsad");
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    return tu_tmpdir_remove(dir);
+}
+
+static void vformat(char *buf, size_t cap, const char *fmt, va_list ap)
+{
+    int n = vsnprintf(buf, cap, fmt, ap);
+    if (n < 0 || (size_t)n >= cap)
+        fail_msg("command line too long: %s", fmt);
+}
+
+static json_t *json_of(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static json_t *json_of(const char *fmt, ...)
+{
+    char args[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    vformat(args, sizeof args, fmt, ap);
+    va_end(ap);
+    int st = tu_run_cli_stdout(args, out, sizeof out);
+    if (st != 0)
+        fail_msg("pucker %s: exit %d\n%.3000s", args, st, out);
+    return tu_json_parse(out);
+}
+
+static void expect_fail(int want, const char *word, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void expect_fail(int want, const char *word, const char *fmt, ...)
+{
+    char args[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    vformat(args, sizeof args, fmt, ap);
+    va_end(ap);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (st != want || !strstr(out, ": error: ") || !strstr(out, word))
+        fail_msg("pucker %s: exit %d (want %d), message must name '%s':\n%.3000s", args, st, want,
+                 word, out);
+}
+
+/* The Hessian verdict of a saved state by `pucker hessian --state` (its own factorisation). */
+static long hessian_index(const char *path)
+{
+    json_t *o = json_of("hessian --state %s --json", path);
+    long idx = (long)tu_json_num(o, "index");
+    int is_min = json_is_true(json_object_get(o, "is_minimum"));
+    json_decref(o);
+    assert_true(is_min == (idx == 0));
+    return idx;
+}
+
+/* energy_saddle - energy_from and - energy_to, both ~0.01: rounding of differences of ~0.04 */
+static void check_barriers(const json_t *o)
+{
+    double es = tu_json_num(o, "energy_saddle");
+    assert_close(tu_json_num(o, "barrier_forward"), es - tu_json_num(o, "energy_from"), 0, 1e-15);
+    assert_close(tu_json_num(o, "barrier_backward"), es - tu_json_num(o, "energy_to"), 0, 1e-15);
+    assert_true(tu_json_num(o, "barrier_forward") > 0 && tu_json_num(o, "barrier_backward") > 0);
+    assert_int_equal((long)tu_json_num(o, "index"), 1);
+    assert_true(tu_json_num(o, "lowest_eigenvalue") < 0);
+}
+
+static void test_saddle_and_path(void **state)
+{
+    (void)state;
+    char base[300], name[320];
+    snprintf(base, sizeof base, "%s/sp.h5", dir);
+    json_t *s =
+        json_of("saddle %s --pattern +-+- --flip 0 --json --quiet --save-path %s", model, base);
+    assert_string_equal(json_string_value(json_object_get(s, "status")), "saddle");
+    check_barriers(s);
+    /* flipping impurity 0 of +-+- */
+    assert_string_equal(json_string_value(json_object_get(s, "pattern_to")), "--+-");
+    /* the written states, judged by the hessian command */
+    snprintf(name, sizeof name, "%s/sp.saddle.h5", dir);
+    assert_int_equal(hessian_index(name), 1);
+    snprintf(name, sizeof name, "%s/sp.minus.h5", dir);
+    assert_int_equal(hessian_index(name), 0);
+    snprintf(name, sizeof name, "%s/sp.plus.h5", dir);
+    assert_int_equal(hessian_index(name), 0);
+
+    /* NEB between the same minima: the same saddle (both polished by Newton to 1e-10 in the
+     * gradient; energies then agree to ~grad^2 / curvature, far below 1e-12) */
+    char pbase[300];
+    snprintf(pbase, sizeof pbase, "%s/pa.h5", dir);
+    json_t *p = json_of("path %s --from +-+- --to --+- --images 5 --json --quiet --save-path %s",
+                        model, pbase);
+    assert_string_equal(json_string_value(json_object_get(p, "status")), "saddle");
+    check_barriers(p);
+    assert_close(tu_json_num(p, "energy_saddle"), tu_json_num(s, "energy_saddle"), 0, 1e-12);
+    assert_close(tu_json_num(p, "energy_from"), tu_json_num(s, "energy_from"), 0, 1e-12);
+    assert_close(tu_json_num(p, "energy_to"), tu_json_num(s, "energy_to"), 0, 1e-12);
+    assert_int_equal((long)tu_json_num(p, "n_nodes"), 48);
+    json_decref(p);
+    /* five images 00..04 and the saddle */
+    for (int i = 0; i < 5; i++) {
+        snprintf(name, sizeof name, "%s/pa.%02d.h5", dir, i);
+        size_t n = 0;
+        unsigned char *b = tu_slurp(name, &n);
+        assert_non_null(b);
+        free(b);
+    }
+    snprintf(name, sizeof name, "%s/pa.saddle.h5", dir);
+    assert_int_equal(hessian_index(name), 1);
+
+    /* endpoints given as state files: the model comes from the files */
+    char from[320], to[320];
+    snprintf(from, sizeof from, "%s/sp.plus.h5", dir);
+    snprintf(to, sizeof to, "%s/sp.minus.h5", dir);
+    p = json_of("path --from %s --to %s --images 5 --json --quiet", from, to);
+    assert_close(tu_json_num(p, "energy_saddle"), tu_json_num(s, "energy_saddle"), 0, 1e-12);
+    json_decref(p);
+    /* a saddle search started from a state file, text output read by fields */
+    char line[800];
+    snprintf(line, sizeof line, "saddle --pattern %s --flip 0 --quiet", from);
+    assert_int_equal(tu_run_cli_stdout(line, out, sizeof out), 0);
+    const char *b = strstr(out, "barrier forward ");
+    assert_non_null(b);
+    double fw = NAN, bw = NAN;
+    assert_int_equal(sscanf(b, "barrier forward %lf, backward %lf", &fw, &bw), 2);
+    /* printed with 15 significant digits */
+    assert_close(fw, tu_json_num(s, "barrier_forward"), 1e-10, 0);
+    json_decref(s);
+
+    /* text of path */
+    snprintf(name, sizeof name, "path %s --from +-+- --to --+- --images 5 --quiet", model);
+    assert_int_equal(tu_run_cli_stdout(name, out, sizeof out), 0);
+    assert_non_null(strstr(out, "saddle"));
+}
+
+/* every inequivalent single flip of ++-+: the up spins next to the down one and the down one;
+ * --json reports the lowest barrier, the text one block per search */
+static void test_saddle_all_flips(void **state)
+{
+    (void)state;
+    json_t *o = json_of("saddle %s --pattern ++-+ --json --quiet", model);
+    check_barriers(o);
+    json_decref(o);
+    char args[300];
+    snprintf(args, sizeof args, "saddle %s --pattern ++-+ --progress json", model);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    size_t n_flip = 0;
+    for (const char *p = strstr(out, "\nflip "); p; p = strstr(p + 1, "\nflip "))
+        n_flip++;
+    if (strncmp(out, "flip ", 5) == 0)
+        n_flip++;
+    assert_true(n_flip >= 2);
+    assert_non_null(strstr(out, "\"event\":\"end\""));
+}
+
+static void test_saddle_path_failures(void **state)
+{
+    (void)state;
+    expect_fail(2, "--save-path", "saddle %s --pattern ++-+ --save-path %s/x.h5", model, dir);
+    expect_fail(1, "no/x.", "saddle %s --pattern +-+- --flip 0 --save-path %s/no/x.h5 --quiet",
+                model, dir);
+    expect_fail(2, "--flip", "saddle %s --pattern +-+- --flip 0,1,2,3,0", model);
+    expect_fail(2, "impurity", "saddle --hex 4 --array 2,2 --gamma 60 --pattern +-+- --flip 4");
+    expect_fail(1, "no/x.",
+                "path %s --from +-+- --to --+- --images 3 --save-path %s/no/x.h5 --quiet", model,
+                dir);
+    char a[320], b[320];
+    snprintf(a, sizeof a, "%.200s/sp.plus.h5", dir);
+    snprintf(b, sizeof b, "%.200s/r6.h5", dir);
+    char args[800];
+    snprintf(args, sizeof args, "relax --hex 6 --array 2,2 --gamma 60 --quiet --save %s", b);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    /* endpoints of different models */
+    expect_fail(2, "r6.h5", "path --from %s --to %s --quiet", a, b);
+}
+
+/* -- search -- */
+
+static void test_search(void **state)
+{
+    (void)state;
+    char cand[300], cat[300], args[1200];
+    snprintf(cand, sizeof cand, "%s/cand.h5", dir);
+    snprintf(cat, sizeof cat, "%s/s.h5", dir);
+    snprintf(args, sizeof args, "candidates --array 2,2 --hex 6 --gamma 40 --quiet --catalog %s",
+             cand);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    /* the lowest candidate among the named states that fit this cell (pucker patterns) */
+    json_t *pt = json_of("patterns --hex 6 --array 2,2 --json");
+    json_t *c = json_of("catalog export %s --format json", cand);
+    json_t *mins = json_object_get(c, "minima"), *states = json_object_get(pt, "states");
+    double best_cand = INFINITY;
+    for (size_t k = 0; k < json_array_size(states); k++) {
+        json_t *st = json_array_get(states, k);
+        if (!json_is_true(json_object_get(st, "fits")))
+            continue;
+        const char *key = json_string_value(json_object_get(st, "key"));
+        for (size_t i = 0; i < json_array_size(mins); i++) {
+            json_t *m = json_array_get(mins, i);
+            if (strcmp(json_string_value(json_object_get(m, "final_key")), key) == 0)
+                best_cand = fmin(best_cand, tu_json_num(m, "energy_per_impurity"));
+        }
+    }
+    assert_true(isfinite(best_cand));
+    json_decref(c);
+    json_decref(pt);
+
+    json_t *o = json_of("search --array 2,2 --hex 6 --gamma 40 --budget 30 --catalog %s --json "
+                        "--quiet",
+                        cat);
+    assert_true(json_is_true(json_object_get(o, "found")));
+    long n_relax = (long)tu_json_num(o, "relaxations");
+    assert_true(n_relax > 0 && n_relax <= 30);
+    double e = tu_json_num(o, "energy_per_impurity");
+    /* the search proposes the named states too: at least as low as the fitting candidates (to
+     * the relaxations' tolerance, 1e-9 in the gradient: far less in the energy) */
+    assert_true(e <= best_cand + 1e-9);
+    assert_close(tu_json_num(o, "energy"), e * tu_json_num(o, "n_impurities"), 1e-14, 0);
+    json_t *low = json_object_get(o, "lowest");
+    assert_true(json_array_size(low) >= 2 && json_array_size(low) <= 10);
+    for (size_t i = 1; i < json_array_size(low); i++)
+        assert_true(tu_json_num(json_array_get(low, i - 1), "energy_per_impurity") <=
+                    tu_json_num(json_array_get(low, i), "energy_per_impurity"));
+    assert_close(tu_json_num(json_array_get(low, 0), "energy_per_impurity"), e, 0, 0);
+    json_decref(o);
+    /* the catalog holds every relaxation; a resumed search replays them */
+    c = json_of("catalog export %s --format json", cat);
+    assert_int_equal((long)tu_json_num(c, "n_records"), n_relax);
+    json_decref(c);
+    o = json_of("search --array 2,2 --hex 6 --gamma 40 --budget 30 --catalog %s --resume --json "
+                "--quiet",
+                cat);
+    assert_int_equal((long)tu_json_num(o, "replayed"), n_relax);
+    assert_close(tu_json_num(o, "energy_per_impurity"), e, 0, 0);
+    json_decref(o);
+
+    /* the model trained on the candidates' minima, the named states first; text output */
+    snprintf(args, sizeof args,
+             "search --array 2,2 --hex 6 --gamma 40 --budget 20 --named --train %s --model-min 3 "
+             "--clusters pairs=2",
+             cand);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    assert_non_null(strstr(out, "model training data: "));
+    const char *l = strstr(out, "lowest state: ");
+    assert_non_null(l);
+    double et = NAN;
+    assert_int_equal(sscanf(l, "lowest state: %lf", &et), 1);
+    assert_close(et, e, 1e-12, 0); /* 15 significant digits */
+    assert_non_null(strstr(out, "pucker search: ["));
+
+    /* refusals */
+    expect_fail(2, "--hex", "search --array 2,2 --gamma 40");
+    expect_fail(2, "--catalog", "search --array 2,2 --hex 4 --resume");
+    expect_fail(2, "--dz", "search --array 2,2 --hex 4 --dz 0");
+    /* training data of another model (gamma 40 here, the catalog's R = 6 cell is the same) */
+    expect_fail(2, "cand.h5", "search --array 2,2 --hex 6 --gamma 50 --train %s --quiet", cand);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_saddle_and_path),
+        cmocka_unit_test(test_saddle_all_flips),
+        cmocka_unit_test(test_saddle_path_failures),
+        cmocka_unit_test(test_search),
+    };
+    return cmocka_run_group_tests_name("cov_cli_saddles", tests, setup, teardown);
+}
