@@ -634,7 +634,8 @@ static int do_merge(int n, char **paths, int force)
     int rc =
         pk_catalog_merge(outp, (const char *const *)(paths + 1), (size_t)(n - 1), force, &st, &err);
     if (rc != PK_OK) {
-        if (rc == PK_EINVAL && strstr(err.msg, "refusing to mix"))
+        /* the library's message can fill err.msg: match its beginning, not its end */
+        if (rc == PK_EINVAL && strstr(err.msg, "are runs of different parameter sets"))
             cli_error(cmd, "%s; pass --force to merge them anyway", err.msg);
         else
             cli_error(cmd, "%s", err.msg);
