@@ -295,6 +295,15 @@ int cmd_hessian(int argc, char **argv)
             goto done;
         rc = CLI_USAGE;
         conv = info.omega0;
+        /* the energy reported without --polish is the state's own */
+        pk_evaluator *ev = pk_evaluator_create(m, &err);
+        if (!ev) {
+            cli_error(cmd, "%s", err.msg);
+            rc = CLI_FAILED;
+            goto done;
+        }
+        res.energy = pk_energy_eval(ev, x, NULL, NULL);
+        pk_evaluator_destroy(ev);
     } else {
         m = cli_model_build(cmd, &mo);
         if (!m)
