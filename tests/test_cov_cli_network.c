@@ -15,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 
 static char out[1 << 18];
 static char dir[256];
@@ -82,6 +83,20 @@ static size_t n_lines(const char *path)
         lines += b[i] == '\n';
     free(b);
     return lines;
+}
+
+/* Run `pucker ARGS` with stdout discarded and stderr into out; the exit status (-1: none). */
+static int stderr_of(const char *args)
+{
+    const char *bin = getenv("PUCKER");
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "%s %s 2>&1 >/dev/null", bin && *bin ? bin : "./pucker", args);
+    FILE *p = popen(cmd, "r");
+    assert_non_null(p);
+    size_t n = fread(out, 1, sizeof out - 1, p);
+    out[n] = '\0';
+    int st = pclose(p);
+    return st != -1 && WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
 /* The number of minima in catalog path, from catalog export --format json. */
@@ -326,6 +341,25 @@ static void test_connect_between(void **state)
     assert_close(tu_json_num(ma, "lowest_barrier"), tu_json_num(mb, "lowest_barrier"), 0, 1e-7);
     json_decref(a);
     json_decref(b);
+    /* progress of --between, whose number of bands is not known in advance: every estimate of
+     * the time left is >= 0 and bounded (the run takes seconds; an hour would be nonsense, as
+     * the unsigned wrap-around of total - done gave: ~6e18 s) */
+    snprintf(src, sizeof src, "%s/b3p.h5", dir);
+    snprintf(args, sizeof args, "%s/e3.h5", dir);
+    assert_int_equal(tu_copy_file(args, src), 0);
+    snprintf(args, sizeof args, "connect %s --between 1,0 --progress json", src);
+    assert_int_equal(stderr_of(args), 0);
+    size_t n_events = 0;
+    for (char *line = strtok(out, "\n"); line; line = strtok(NULL, "\n")) {
+        json_t *ev = tu_json_parse(line);
+        if (strcmp(json_string_value(json_object_get(ev, "event")), "progress") == 0) {
+            double eta = tu_json_num(ev, "eta_s");
+            assert_true(eta >= 0 && eta < 3600);
+            n_events++;
+        }
+        json_decref(ev);
+    }
+    assert_true(n_events >= 1);
     /* refusals: negative ids (exit 2, naming the flag), an unknown minimum */
     static const char *const bad[][2] = {
         {"--between -1,0", "--between"},

@@ -66,7 +66,8 @@ void cli_rate(double t0, size_t done, size_t total, double *rate, double *eta)
 {
     double el = cli_wall() - t0;
     *rate = el > 0 ? (double)done / el : 0.0;
-    *eta = *rate > 0 ? (double)(total - done) / *rate : 0.0;
+    /* total < done when the total is not known in advance (connect --between): no estimate */
+    *eta = *rate > 0 && total > done ? (double)(total - done) / *rate : 0.0;
 }
 
 int cli_parse_double(const char *cmd, const char *flag, const char *s, double *out)
