@@ -6,12 +6,14 @@
  * stopped after 3 evaluations is no stationary point (the command says so, and exits 1 when it
  * relaxed the state itself); the saddle written by `saddle --save-path` has exactly one negative
  * eigenvalue; above the threshold (gamma_c ~ 15.9 for one impurity in R = 4) the buckled state
- * is below the flat one; a file name that is not UTF-8 is still a JSON string. */
+ * is below the flat one; a file name that is not UTF-8 is still a JSON string; a file on a full
+ * device is a failed run (exit 1) whose message names the file. */
 #include "testutil.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 static char out[1 << 20];
 static char dir[200];
@@ -119,6 +121,7 @@ static void test_hessian(void **state)
     json_decref(o);
     expect_fail(2, "--n-eigen", "hessian --hex 4 --n-eigen 9 --lanczos-steps 5");
     expect_fail(2, "--state", "hessian --state %s/sp.saddle.h5 --pattern up", dir);
+    expect_fail(2, "--flip", "saddle --hex 4 --array 2,2 --pattern +-+- --flip ''");
 }
 
 static void test_theory_text(void **state)
@@ -180,13 +183,32 @@ static void test_cylinder_and_json_names(void **state)
     json_decref(o);
 }
 
+/* Output files on a full device (a name linking to /dev/full: opening works, every write fails
+ * with ENOSPC): exit 1 and a message naming the file, as a full disk would give. */
+static void test_full_device(void **state)
+{
+    (void)state;
+    static const char *const names[] = {"full.svg", "full.xyz", "full.csv"};
+    for (size_t i = 0; i < 3; i++) {
+        char link[300];
+        snprintf(link, sizeof link, "%s/%s", dir, names[i]);
+        unlink(link);
+        assert_int_equal(symlink("/dev/full", link), 0);
+    }
+    char st[300];
+    snprintf(st, sizeof st, "%s/sp.saddle.h5", dir);
+    expect_fail(1, "full.svg", "render %s --out %s/full.svg", st, dir);
+    expect_fail(1, "full.xyz", "export %s --format xyz --out %s/full.xyz", st, dir);
+    expect_fail(1, "full.csv", "anneal --radius 4 --steps 10 --quiet --out %s/full.csv", dir);
+    expect_fail(1, "full.csv", "anneal --radius 4 --steps 10 --quiet --faces %s/full.csv", dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_hessian),
-        cmocka_unit_test(test_theory_text),
-        cmocka_unit_test(test_scan_with_flat),
-        cmocka_unit_test(test_cylinder_and_json_names),
+        cmocka_unit_test(test_hessian),        cmocka_unit_test(test_theory_text),
+        cmocka_unit_test(test_scan_with_flat), cmocka_unit_test(test_cylinder_and_json_names),
+        cmocka_unit_test(test_full_device),
     };
     return cmocka_run_group_tests_name("cov_cli_misc", tests, setup, teardown);
 }

@@ -16,6 +16,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 static char out[1 << 18];
 static char dir[256];
@@ -314,6 +315,15 @@ static void test_landscape(void **state)
     assert_int_equal(tu_run_cli(args, out, sizeof out), 1);
     assert_non_null(strstr(out, "pucker landscape: error: "));
     assert_non_null(strstr(out, "g.svg"));
+    /* on a full device (a name linking to /dev/full): exit 1 naming the file */
+    snprintf(path, sizeof path, "%s/full.svg", dir);
+    assert_int_equal(symlink("/dev/full", path), 0);
+    snprintf(args, sizeof args, "landscape %s/n3.h5 --out %s", dir, path);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 1);
+    assert_non_null(strstr(out, "full.svg"));
+    snprintf(args, sizeof args, "connect %s/n3.h5 --moves nope", dir);
+    assert_int_equal(tu_run_cli(args, out, sizeof out), 2);
+    assert_non_null(strstr(out, "nope"));
     snprintf(args, sizeof args, "landscape %s/n3.h5 --out %s/g.svg --label -1", dir, dir);
     assert_int_equal(tu_run_cli(args, out, sizeof out), 2);
     assert_non_null(strstr(out, "--label"));

@@ -34,6 +34,12 @@ static FILE *open_out(const char *cmd, const char *path)
     return f;
 }
 
+/* out's name in messages (NULL = stdout) */
+static const char *out_name(const char *path)
+{
+    return path ? path : "standard output";
+}
+
 static int close_out(const char *cmd, FILE *f, const char *path)
 {
     if (f == stdout)
@@ -57,7 +63,7 @@ static int export_state(const char *cmd, const char *in, const pk_model *m, cons
     pk_err err;
     int rc = CLI_OK;
     if (pk_export_write(f, fmt, m, x, &ei, &err) != PK_OK) {
-        cli_error(cmd, "%s", err.msg);
+        cli_error(cmd, "'%s': %s", out_name(out), err.msg);
         rc = CLI_FAILED;
     }
     if (close_out(cmd, f, out) != CLI_OK)
@@ -138,7 +144,7 @@ static int export_catalog(const char *cmd, const char *in, pk_export_format fmt,
             FILE *g = names[j] ? open_out(cmd, names[j]) : NULL;
             ok = g && pk_export_write(g, fmt, m, x, &ei, &err) == PK_OK;
             if (!ok && g)
-                cli_error(cmd, "%s", err.msg);
+                cli_error(cmd, "'%s': %s", names[j], err.msg);
             if (g && close_out(cmd, g, names[j]) != CLI_OK)
                 ok = 0;
             if (!g)
@@ -146,7 +152,7 @@ static int export_catalog(const char *cmd, const char *in, pk_export_format fmt,
         } else if (ok) {
             ok = pk_export_write(f, fmt, m, x, &ei, &err) == PK_OK;
             if (!ok)
-                cli_error(cmd, "%s", err.msg);
+                cli_error(cmd, "'%s': %s", out_name(out), err.msg);
         } else {
             cli_error(cmd, "minimum %zu: %s", j, m ? err.msg : "cannot rebuild its model");
         }
@@ -169,7 +175,7 @@ static int export_catalog(const char *cmd, const char *in, pk_export_format fmt,
         FILE *g = open_out(cmd, out);
         int ok = g && pk_export_write_pvd(g, rel, times, n_min, &err) == PK_OK;
         if (!ok && g)
-            cli_error(cmd, "%s", err.msg);
+            cli_error(cmd, "'%s': %s", out, err.msg);
         if (g && close_out(cmd, g, out) != CLI_OK)
             ok = 0;
         free(rel);

@@ -92,7 +92,7 @@ int cmd_render(int argc, char **argv)
     if (fclose(f) != 0 && r == PK_OK)
         r = pk_err_set(&err, PK_EIO, "write error on '%s'", svg);
     if (r != PK_OK) {
-        cli_error(cmd, "%s", err.msg);
+        cli_error(cmd, "'%s': %s", svg, err.msg);
         unlink(svg);
         rc = CLI_FAILED;
         goto done;
