@@ -140,7 +140,24 @@ static void test_shards_and_merge(void **state)
                      3);
     assert_int_equal(skipped, runs);
     assert_int_equal(now, 0);
-    /* refusals */
+    /* refusals: a file to resume that is not a catalog (exit 2, as any input that is not what
+     * it should be), a catalog of other parameters, a bad --eps, an unknown state, shards */
+    char junk[300];
+    snprintf(junk, sizeof junk, "%s/junk.h5", dir);
+    FILE *f = fopen(junk, "w");
+    assert_non_null(f);
+    fputs("not an HDF5 file\n", f);
+    assert_int_equal(fclose(f), 0);
+    expect_fail(2, "junk.h5", "candidates %s --resume --catalog %s", cand_args, junk);
+    expect_fail(2, "gamma",
+                "candidates --array 2,2 --hex 4 --gamma 50 --quiet --resume --catalog "
+                "%s/c.h5",
+                dir);
+    expect_fail(2, "--eps",
+                "candidates --array 2,2 --hex 4 --eps -2 --kappa-tilde 0.01 --catalog "
+                "%s/x.h5",
+                dir);
+    expect_fail(2, "nope", "candidates %s --states nope --catalog %s/x.h5", cand_args, dir);
     expect_fail(2, "3/2", "candidates %s --shard 3/2 --catalog %s/x.h5", cand_args, dir);
     expect_fail(2, "x/2", "enumerate --array 2,2 --shard x/2 --catalog %s/x.h5", dir);
     expect_fail(1, "m.h5", "catalog merge %s/no/such/m.h5 %s/c.h5", dir, dir);

@@ -248,7 +248,8 @@ static int run(explore_args *a)
         cat = pk_catalog_open(a->catalog, &cp, mode, NULL, &err);
         if (!cat) {
             cli_error(a->cmd, "%s", err.msg);
-            go = err.code == PK_EINVAL ? CLI_USAGE : CLI_FAILED;
+            /* a file to resume that is not a catalog is bad input (docs/robustness.md) */
+            go = err.code == PK_EINVAL || err.code == PK_EFORMAT ? CLI_USAGE : CLI_FAILED;
         }
     }
     go = pk_dist_agree(&a->dist, go); /* the workers wait for the writer's catalog */
