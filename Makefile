@@ -21,6 +21,7 @@
 #   make mutate     mutation testing: each mutant of tests/mutants.txt built and tested in a
 #                   scratch copy (build-mutate/; long: about a minute per mutant; MUTANTS="id ...")
 #   make coverage   line coverage of src/ and src/cli/ by make test (gcovr; build-cov/)
+#   make coverage-cli  line coverage of src/cli/ by the CLI tests alone (gcovr; build-cov/)
 #   make deps       install the Debian packages the build needs (as root)
 #   make format-check  clang-format --dry-run -Werror with the committed .clang-format on every
 #                   tracked .c/.h: names each file and line it would change, changes nothing
@@ -162,7 +163,8 @@ HEADERS := $(wildcard include/pucker/*.h)
 MAN_STAMP := $(BUILD)/man/.stamp
 
 .PHONY: fuzz fuzz-long all lib man test test-run check-asan bench bench-deps demo deps clean format format-check \
-  reproduce reproduce-quick catalog install uninstall examples mutate coverage FORCE
+  reproduce reproduce-quick catalog install uninstall examples mutate coverage coverage-cli \
+  cli-test-run FORCE
 all: lib $(PUCKER_BIN) man
 
 lib: $(BUILD)/libpucker.a $(BUILD)/$(SO_FILE) $(BUILD)/pucker.pc
@@ -274,6 +276,21 @@ coverage: deps
 	gcovr --root . --object-directory build-cov --filter 'src/' --gcov-ignore-parse-errors --txt build-cov/coverage.txt \
 	  --print-summary build-cov
 	@cat build-cov/coverage.txt
+
+# Line coverage of src/cli/ by the CLI tests alone (tests/test_cli*.c, tests/test_cov_cli*.c;
+# about 10 min under load, docs/testing.md): the table goes to build-cov/coverage-cli.txt.
+CLI_TEST_BIN := $(filter $(BUILD)/tests/test_cli% $(BUILD)/tests/test_cov_cli%,$(TEST_BIN))
+coverage-cli: deps
+	@command -v gcovr >/dev/null || { echo "make coverage-cli needs gcovr: apt-get install -y gcovr"; exit 1; }
+	@find build-cov -name '*.gcda' -delete 2>/dev/null || true
+	-$(MAKE) --no-print-directory BUILD=build-cov CFLAGS="-O0 -g --coverage -fprofile-update=atomic" LDFLAGS="--coverage" \
+	  PUCKER_BIN=build-cov/pucker cli-test-run
+	gcovr --root . --object-directory build-cov --filter 'src/cli/' --gcov-ignore-parse-errors \
+	  --txt build-cov/coverage-cli.txt --print-summary build-cov
+	@cat build-cov/coverage-cli.txt
+
+cli-test-run: $(CLI_TEST_BIN) all
+	@PUCKER=./$(PUCKER_BIN) PK_BUILD=$(BUILD) sh scripts/run-tests.sh $(CLI_TEST_BIN)
 
 # -- install / uninstall (PREFIX, DESTDIR; directories above) --
 install: all
