@@ -302,7 +302,18 @@ static void test_landscape(void **state)
     free(svg);
     snprintf(path, sizeof path, "%s/g.png", dir);
     snprintf(args, sizeof args, "landscape %s/n3.h5 --out %s", dir, path);
-    assert_int_equal(tu_run_cli(args, out, sizeof out), 0);
+    /* fontconfig's caches are still allocated at exit (tests/lsan-fontconfig.supp says why):
+     * not pucker's leak; the variable only matters for sanitizer builds */
+    const char *old = getenv("LSAN_OPTIONS");
+    char *saved = old ? strdup(old) : NULL;
+    setenv("LSAN_OPTIONS", "suppressions=tests/lsan-fontconfig.supp:print_suppressions=0", 1);
+    int st = tu_run_cli(args, out, sizeof out);
+    if (saved)
+        setenv("LSAN_OPTIONS", saved, 1);
+    else
+        unsetenv("LSAN_OPTIONS");
+    free(saved);
+    assert_int_equal(st, 0);
     unsigned char *png = tu_slurp(path, &n);
     assert_non_null(png);
     assert_true(n > 8);
