@@ -201,7 +201,7 @@ static void test_list_show_export(void **state)
     char *csv = stdout_of("catalog export %s/c.h5 --records", dir);
     assert_int_equal(tu_csv_rows(csv), (size_t)n_rec);
     for (size_t i = 0; i < (size_t)n_rec; i++)
-        assert_close(tu_csv_num(csv, i, "index"), (double)i, 0, 0);
+        assert_close(tu_csv_num(csv, i, "index"), (double)i, 0, 0); /* integer indices, exact */
     char path[300];
     snprintf(path, sizeof path, "%s/minima.csv", dir);
     stdout_of("catalog export %s/c.h5 -o %s", dir, path);

@@ -121,7 +121,7 @@ static void test_kinetics_json(void **state)
     json_t *o = json_of("kinetics %s --T 0.1 --from 1 --to 0 --kmc 400 --anneal 0.2,0.05,0.01 "
                         "--anneal-steps 50 --export-pathsample %s --json",
                         net, xdir);
-    assert_close(tu_json_num(o, "T"), 0.1, 0, 0);
+    assert_close(tu_json_num(o, "T"), 0.1, 0, 0); /* the value given, read back exactly */
     json_t *mins = json_object_get(o, "minima");
     assert_int_equal(json_array_size(mins), (size_t)nm);
     long n_out = 0;
@@ -171,7 +171,7 @@ static void test_kinetics_json(void **state)
     }
     /* probabilities: sums of 4 terms, rounding and the integrator's conservation ~1e-12 */
     assert_close(so, 1.0, 0, 1e-9);
-    assert_close(sb, 1.0, 0, 1e-12);
+    assert_close(sb, 1.0, 0, 1e-12); /* 4 exponentials normalised: rounding only */
     assert_int_equal((long)tu_json_num(an, "most_occupied"), ibest);
     json_t *x = json_object_get(o, "export");
     assert_non_null(x);

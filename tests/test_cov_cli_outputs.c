@@ -194,10 +194,10 @@ static void test_patterns_json(void **state)
         double c1 = json_number_value(json_array_get(corr, 0));
         if (strcmp(name, "ferro") == 0) {
             seen_ferro = 1;
-            assert_close(c1, 1.0, 0, 1e-15);
+            assert_close(c1, 1.0, 0, 1e-15); /* a mean of +1 products: exact up to rounding */
         } else if (strcmp(name, "checkerboard") == 0) {
             seen_checker = 1;
-            assert_close(c1, -1.0, 0, 1e-15);
+            assert_close(c1, -1.0, 0, 1e-15); /* every neighbour opposite: -1, rounding */
         }
     }
     assert_true(seen_ferro && seen_checker);
@@ -211,6 +211,7 @@ static void test_patterns_json(void **state)
         long n = (long)tu_json_num(k, "n_sites");
         assert_int_equal(n, (long)i + 1);
         assert_int_equal((long)tu_json_num(k, "supercells"), sigma(n));
+        /* counts: integers, exact */
         assert_close(tu_json_num(k, "colourings"), (double)(sigma(n) << n), 0, 0);
         unique[n] = (long)tu_json_num(k, "unique");
     }
@@ -249,7 +250,7 @@ static void test_patterns_text(void **state)
             assert_non_null(p);
             assert_int_equal(sscanf(p + 8, "%lf %lf %lf %lf", &c[0], &c[1], &c[2], &c[3]), 4);
             for (int s = 0; s < 4; s++)
-                assert_close(c[s], 1.0, 0, 1e-12);
+                assert_close(c[s], 1.0, 0, 1e-12); /* printed %+6.3f: +1.000 */
             continue;
         }
         if (strncmp(line, "ferro: ", 7) == 0) {
@@ -305,7 +306,7 @@ static void test_threshold_scan(void **state)
     for (size_t i = 0; i < n; i++) {
         json_t *p = json_array_get(pts, i);
         double R = tu_json_num(p, "R"), g = tu_json_num(p, "gamma_c");
-        assert_close(R, 3.0 + (double)i, 0, 0);
+        assert_close(R, 3.0 + (double)i, 0, 0); /* integer radii, exact */
         assert_true(tu_json_num(p, "gamma_lo") <= g && g <= tu_json_num(p, "gamma_hi"));
         /* the triangular host: kappa_tilde = 4 Omega0 k / (3 gamma) (a few ulps) */
         assert_close(tu_json_num(p, "kappa_tilde_c"), 4 * omega0 * k / (3 * g), 1e-13, 0);
@@ -326,7 +327,7 @@ static void test_threshold_scan(void **state)
     o = json_of("threshold --scan-R 4:4 --quiet --json");
     assert_null(json_object_get(o, "fit"));
     json_t *p = json_array_get(json_object_get(o, "points"), 0);
-    assert_close(tu_json_num(o, "gamma_c"), tu_json_num(p, "gamma_c"), 0, 0);
+    assert_close(tu_json_num(o, "gamma_c"), tu_json_num(p, "gamma_c"), 0, 0); /* the same double */
     json_decref(o);
 
     /* square host, text, R = 3 and 5: the line through two points exactly */
@@ -345,7 +346,7 @@ static void test_threshold_scan(void **state)
             assert_int_equal(sscanf(f, "gamma_inf = %lf +- %*f, slope = %lf", &ginf, &slope), 2);
     }
     assert_int_equal(rows, 2);
-    assert_close(R[0], 3, 0, 0);
+    assert_close(R[0], 3, 0, 0); /* integer radii, exact */
     assert_close(R[1], 5, 0, 0);
     double bb = (g[0] - g[1]) / (1 / R[0] - 1 / R[1]), aa = g[0] - bb / R[0];
     /* printed with 10 decimals (points) and 6 (gamma_inf) or 4 (slope) */
@@ -370,7 +371,7 @@ static void test_threshold_pattern(void **state)
     json_t *lin = json_object_get(o, "linear");
     assert_non_null(lin);
     double gl = tu_json_num(lin, "gamma_c");
-    assert_close(tu_json_num(o, "gamma_c_linear"), gl, 0, 0);
+    assert_close(tu_json_num(o, "gamma_c_linear"), gl, 0, 0); /* the same double twice */
     assert_close(tu_json_num(lin, "kappa_tilde_c"),
                  4 * tu_json_num(o, "omega0") * tu_json_num(o, "k") / (3 * gl), 1e-12, 0);
     json_decref(o);
@@ -463,11 +464,11 @@ static void test_profile(void **state)
     assert_int_equal(tu_csv_rows(csv), 7); /* -3..3 */
     for (size_t i = 0; i < 7; i++) {
         double step = tu_csv_num(csv, i, "step");
-        assert_close(step, (double)i - 3, 0, 0);
+        assert_close(step, (double)i - 3, 0, 0); /* integer steps, exact */
         /* |a1 + a2| = sqrt(3) on the triangular lattice */
         assert_close(tu_csv_num(csv, i, "distance"), step * sqrt(3.0), 1e-9, 0);
         if (step == 0)
-            assert_close(tu_csv_num(csv, i, "z_over_z0"), 1.0, 1e-9, 0);
+            assert_close(tu_csv_num(csv, i, "z_over_z0"), 1.0, 1e-9, 0); /* z0 / z0, 10 digits */
     }
     expect_fail(2, "--dir", "profile %s/st.h5 --dir 0,0", dir);
     expect_fail(2, "--impurity 9", "profile %s/st.h5 --impurity 9", dir);
@@ -557,7 +558,7 @@ static void test_export(void **state)
     /* one minimum as CSV: its frame number is its id */
     csv = stdout_of("export %s/c.h5 --format csv --minimum 1", dir);
     assert_true(tu_csv_rows(csv) > 0);
-    assert_close(tu_csv_num(csv, 0, "frame"), 1, 0, 0);
+    assert_close(tu_csv_num(csv, 0, "frame"), 1, 0, 0); /* an integer id, exact */
     /* all minima as XYZ on stdout: nm frames */
     char *x = stdout_of("export %s/c.h5 --format xyz", dir);
     assert_int_equal((long)count_of(x, "Lattice="), nm);

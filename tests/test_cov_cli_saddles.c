@@ -240,12 +240,14 @@ static void test_search(void **state)
     /* the search proposes the named states too: at least as low as the fitting candidates (to
      * the relaxations' tolerance, 1e-9 in the gradient: far less in the energy) */
     assert_true(e <= best_cand + 1e-9);
+    /* E = (E/N) N: one multiplication and one division, a few ulps */
     assert_close(tu_json_num(o, "energy"), e * tu_json_num(o, "n_impurities"), 1e-14, 0);
     json_t *low = json_object_get(o, "lowest");
     assert_true(json_array_size(low) >= 2 && json_array_size(low) <= 10);
     for (size_t i = 1; i < json_array_size(low); i++)
         assert_true(tu_json_num(json_array_get(low, i - 1), "energy_per_impurity") <=
                     tu_json_num(json_array_get(low, i), "energy_per_impurity"));
+    /* the best is the first of the list: the same double */
     assert_close(tu_json_num(json_array_get(low, 0), "energy_per_impurity"), e, 0, 0);
     json_decref(o);
     /* the catalog holds every relaxation; a resumed search replays them */
@@ -256,7 +258,7 @@ static void test_search(void **state)
                 "--quiet",
                 cat);
     assert_int_equal((long)tu_json_num(o, "replayed"), n_relax);
-    assert_close(tu_json_num(o, "energy_per_impurity"), e, 0, 0);
+    assert_close(tu_json_num(o, "energy_per_impurity"), e, 0, 0); /* replayed: the same bits */
     json_decref(o);
 
     /* the model trained on the candidates' minima, the named states first; text output */
