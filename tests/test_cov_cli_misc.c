@@ -24,8 +24,10 @@ static int setup(void **state)
     if (tu_tmpdir_create(dir, sizeof dir, "covmisc") != 0)
         return -1;
     char args[1024];
-    snprintf(args, sizeof args,
-             "relax --hex 4 --max-evals 3 --quiet --json --save %s/un.h5 > %s/un.json", dir, dir);
+    snprintf(
+        args, sizeof args,
+        "relax --hex 4 --method fire --max-evals 3 --quiet --json --save %s/un.h5 > %s/un.json",
+        dir, dir);
     /* exit 1: not converged, the state is saved anyway */
     if (tu_run_cli_stdout(args, out, sizeof out) != 1)
         return -1;
