@@ -581,7 +581,7 @@ static void test_relax(void **state)
     assert_non_null(ck);
     assert_true(json_is_object(ck));
     json_decref(o);
-    o = json_of("relax --hex 6 --method lbfgs --precond laplace --precond-solver fft --quiet "
+    o = json_of("relax --hex 6 --method plbfgs --precond laplace --precond-solver fft --quiet "
                 "--json");
     assert_true(json_is_true(json_object_get(o, "converged")));
     json_decref(o);
