@@ -269,10 +269,21 @@ static double run_cmd(const char *cmd)
     return now() - t0;
 }
 
+/* --climb NAME: a pk_saddle_climb by its name (pk_saddle_climb_name); exit 2 if unknown */
+static pk_saddle_climb parse_climb(const char *name)
+{
+    for (int c = PK_SADDLE_CLIMB_EVERY; c <= PK_SADDLE_CLIMB_PRECOND; c++)
+        if (strcmp(name, pk_saddle_climb_name((pk_saddle_climb)c)) == 0)
+            return (pk_saddle_climb)c;
+    fprintf(stderr, "unknown --climb %s (every, lazy, precond)\n", name);
+    exit(2);
+}
+
 int main(int argc, char **argv)
 {
     long R = 16; /* LAMMPS' climb does not converge at R = 48 (docs/landscape.md) */
-    int use_lammps = 1, n_images = 9;
+    int use_lammps = 1, use_neb = 1, n_images = 9;
+    pk_saddle_climb climb = PK_SADDLE_CLIMB_LAZY;
     double spring = -1.0; /* < 0: pk_neb's default */
     const char *lmp_arg = NULL, *mpirun_arg = NULL;
     for (int a = 1; a < argc; a++) {
@@ -288,11 +299,16 @@ int main(int argc, char **argv)
             n_images = (int)strtol(argv[++a], NULL, 10);
         else if (strcmp(argv[a], "--spring") == 0 && a + 1 < argc)
             spring = strtod(argv[++a], NULL);
+        else if (strcmp(argv[a], "--climb") == 0 && a + 1 < argc)
+            climb = parse_climb(argv[++a]);
+        else if (strcmp(argv[a], "--no-neb") == 0)
+            use_neb = 0;
         else if (strcmp(argv[a], "--no-lammps") == 0)
             use_lammps = 0;
         else {
             fprintf(stderr, "usage: bench_lammps_neb [--R R] [--lmp PATH] [--mpirun PATH] "
-                            "[--no-lammps] [--quick] [--images N] [--spring K]\n");
+                            "[--no-lammps] [--quick] [--images N] [--spring K] "
+                            "[--climb every|lazy|precond] [--no-neb]\n");
             return 2;
         }
     }
@@ -325,6 +341,7 @@ int main(int argc, char **argv)
     /* -- pucker: min-mode following, Newton, proof, both minima; then NEB between them -- */
     pk_saddle_opts so = pk_saddle_opts_default();
     so.fix_cell = 1;
+    so.climb = climb;
     double w0 = now(), c0 = cpu_now();
     pk_saddle *s = pk_saddle_create(m, &so, &err);
     size_t flip = 0;
@@ -345,27 +362,35 @@ int main(int argc, char **argv)
     if (spring >= 0.0)
         no.spring = spring;
     w0 = now(), c0 = cpu_now();
-    pk_neb *b = pk_neb_create(m, &no, &err);
+    pk_neb *b = NULL;
     pk_neb_result nr;
-    if (!b || pk_neb_run(b, x0, x_other, &nr, &err) != PK_OK)
-        die("pk_neb", &err);
+    memset(&nr, 0, sizeof nr);
+    nr.saddle.energy = sr.saddle.energy; /* --no-neb: no band to compare */
+    if (use_neb) {
+        b = pk_neb_create(m, &no, &err);
+        if (!b || pk_neb_run(b, x0, x_other, &nr, &err) != PK_OK)
+            die("pk_neb", &err);
+    }
     double b_wall = now() - w0, b_cpu = cpu_now() - c0;
     double rel_ps = fabs(nr.saddle.energy - sr.saddle.energy) / fabs(sr.saddle.energy);
     printf("| code | method | status | index (exact) | E_saddle | barrier forward | barrier "
            "backward | max force | evaluations | wall s | CPU s |\n"
            "|---|---|---|---|---|---|---|---|---|---|---|\n");
-    printf("| pucker | min-mode + Newton (%ld following, %d Newton steps, %ld factorisations) | "
+    printf("| pucker | min-mode (%s climb: %ld following steps, %ld Lanczos runs, %ld Hv) + Newton "
+           "(%d steps, %ld factorisations) | "
            "%s | %ld (%s) | %.15g | %.12g | %.12g | %.1e | %ld | %.2f | %.2f |\n",
-           sr.follow_iterations, sr.newton_iterations, sr.factorizations,
-           pk_landscape_status_name(sr.status), sr.saddle.index,
-           sr.saddle.index_exact ? "yes" : "no", sr.saddle.energy, sr.barrier_forward,
-           sr.barrier_backward, sr.saddle.max_grad, sr.evaluations, s_wall, s_cpu);
-    printf("| pucker | CI-NEB, %d images + Newton (%ld band steps, %d Newton steps) | %s | %ld "
-           "(%s) | %.15g | %.12g | %.12g | %.1e | %ld | %.2f | %.2f |\n",
-           no.n_images, nr.band_iterations, nr.newton_iterations,
-           pk_landscape_status_name(nr.status), nr.saddle.index,
-           nr.saddle.index_exact ? "yes" : "no", nr.saddle.energy, nr.barrier_forward,
-           nr.barrier_backward, nr.saddle.max_grad, nr.evaluations, b_wall, b_cpu);
+           pk_saddle_climb_name(so.climb), sr.follow_iterations, sr.lanczos_runs, sr.hv_products,
+           sr.newton_iterations, sr.factorizations, pk_landscape_status_name(sr.status),
+           sr.saddle.index, sr.saddle.index_exact ? "yes" : "no", sr.saddle.energy,
+           sr.barrier_forward, sr.barrier_backward, sr.saddle.max_grad, sr.evaluations, s_wall,
+           s_cpu);
+    if (use_neb)
+        printf("| pucker | CI-NEB, %d images + Newton (%ld band steps, %d Newton steps) | %s | %ld "
+               "(%s) | %.15g | %.12g | %.12g | %.1e | %ld | %.2f | %.2f |\n",
+               no.n_images, nr.band_iterations, nr.newton_iterations,
+               pk_landscape_status_name(nr.status), nr.saddle.index,
+               nr.saddle.index_exact ? "yes" : "no", nr.saddle.energy, nr.barrier_forward,
+               nr.barrier_backward, nr.saddle.max_grad, nr.evaluations, b_wall, b_cpu);
     fflush(stdout);
     int rc = 0;
     if (!(rel_ps <= 1e-9)) { /* issue 13: path and saddle agree to 1e-9 relative */

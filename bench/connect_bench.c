@@ -24,12 +24,40 @@ static int copy_file(const char *from, const char *to)
     return system(cmd);
 }
 
+/* --climb NAME: a pk_saddle_climb by its name (pk_saddle_climb_name); exit 2 if unknown */
+static pk_saddle_climb parse_climb(const char *name)
+{
+    for (int c = PK_SADDLE_CLIMB_EVERY; c <= PK_SADDLE_CLIMB_PRECOND; c++)
+        if (strcmp(name, pk_saddle_climb_name((pk_saddle_climb)c)) == 0)
+            return (pk_saddle_climb)c;
+    fprintf(stderr, "unknown --climb %s (every, lazy, precond)\n", name);
+    exit(2);
+}
+
 int main(int argc, char **argv)
 {
-    size_t n_sample = 12;
-    for (int i = 1; i < argc; i++)
+    size_t n_sample = 12, items[64], n_items_arg = 0;
+    int t_lo = 1, t_hi = 2;
+    pk_saddle_climb climb = PK_SADDLE_CLIMB_LAZY;
+    for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--searches") == 0 && i + 1 < argc)
             n_sample = (size_t)strtoul(argv[++i], NULL, 10);
+        else if (strcmp(argv[i], "--threads") == 0 && i + 1 < argc)
+            t_lo = t_hi = (int)strtol(argv[++i], NULL, 10);
+        else if (strcmp(argv[i], "--climb") == 0 && i + 1 < argc)
+            climb = parse_climb(argv[++i]);
+        else if (strcmp(argv[i], "--items") == 0 && i + 1 < argc) {
+            for (char *q = argv[++i]; *q && n_items_arg < 64;) {
+                char *end;
+                items[n_items_arg++] = (size_t)strtoul(q, &end, 10);
+                q = *end == ',' ? end + 1 : end + strlen(end);
+            }
+        } else {
+            fprintf(stderr, "usage: connect_bench [--searches N] [--items I,J,...] [--threads T] "
+                            "[--climb every|lazy|precond]\n");
+            return 2;
+        }
+    }
     if (n_sample == 0)
         n_sample = 1;
     if (access(CATALOG, R_OK) != 0) {
@@ -67,7 +95,7 @@ int main(int argc, char **argv)
         return 1;
     }
     int status = 0;
-    for (int threads = 1; threads <= 2; threads++) {
+    for (int threads = t_lo; threads <= t_hi; threads++) {
         char path[128];
         snprintf(path, sizeof path, "%s/c%d.h5", dir, threads);
         if (copy_file(CATALOG, path) != 0) {
@@ -76,6 +104,7 @@ int main(int argc, char **argv)
         }
         pk_connect_opts o = pk_connect_opts_default();
         o.saddle.threads = threads;
+        o.saddle.climb = climb;
         pk_connect_job *job = pk_connect_job_create(path, &o, &err);
         const size_t *pending = NULL;
         size_t n_pending = 0;
@@ -90,17 +119,23 @@ int main(int argc, char **argv)
             stride = 1;
         size_t n_done = 0, n_ok = 0;
         double w0 = now(), c0 = cpu_now(), load = load_average();
-        for (size_t k = 0; k < n_pending && n_done < n_sample; k += stride) {
+        size_t n_run = n_items_arg ? n_items_arg : n_sample;
+        for (size_t k = 0, j = 0; j < n_run && (n_items_arg || k < n_pending); j++, k += stride) {
+            size_t item = n_items_arg ? items[j] : pending[k];
+            if (item >= n_items)
+                continue;
             pk_connect_found f;
             double ck = cpu_now();
-            int rc = pk_connect_job_search(job, pending[k], &f, &err);
+            int rc = pk_connect_job_search(job, item, &f, &err);
             fprintf(stderr,
-                    "connect_bench: threads %d item %zu (minimum %lld, %lld dof): %s, %.2f s CPU\n",
-                    threads, pending[k], (long long)f.row.minimum_from,
-                    (long long)pk_connect_job_n_dof(job, pending[k]),
-                    pk_landscape_status_name((pk_landscape_status)f.row.status), cpu_now() - ck);
+                    "connect_bench: threads %d item %zu (minimum %lld, %lld dof): %s, E %.15g, "
+                    "%.2f s CPU\n",
+                    threads, item, (long long)f.row.minimum_from,
+                    (long long)pk_connect_job_n_dof(job, item),
+                    pk_landscape_status_name((pk_landscape_status)f.row.status), f.row.energy,
+                    cpu_now() - ck);
             if (rc == PK_OK)
-                rc = pk_connect_job_commit(job, pending[k], &f, NULL, NULL, &err);
+                rc = pk_connect_job_commit(job, item, &f, NULL, NULL, &err);
             pk_connect_found_free(&f);
             if (rc != PK_OK) {
                 fprintf(stderr, "connect_bench: %s\n", err.msg);

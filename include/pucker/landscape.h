@@ -143,6 +143,26 @@ const double *pk_neb_saddle(const pk_neb *b);
 
 /* -- single-ended: min-mode following from a minimum -- */
 
+/* How the mode following gets its lowest mode at each step (docs/landscape.md, "The fast climb").
+ */
+typedef enum {
+    /* Lanczos of lanczos_steps on the assembled Hessian at every FIRE step (shift-invert
+     * pk_hessian_check where its residual exceeds |lambda|/10): the original climb */
+    PK_SADDLE_CLIMB_EVERY = 0,
+    /* the mode is kept while its residual |K v - lambda v|, K v by central differences of the
+     * gradient (two evaluations), stays below mode_tol |lambda| and for at most mode_refresh
+     * steps; otherwise the same Lanczos, warm-started and stopped at that residual */
+    PK_SADDLE_CLIMB_LAZY = 1,
+    /* LAZY's mode, and the translation preconditioned by the flat sheet's P (precond.h,
+     * PK_PRECOND_FLAT): FIRE kicked by P^-1 g reflected P-orthogonally along the mode,
+     * -P^-1 g + 2 (g.v / v.P v) v, the power from the modified force (as relax.h's pfire;
+     * Packwood et al., J. Chem. Phys. 144, 164109 (2016), for the preconditioned dimer) */
+    PK_SADDLE_CLIMB_PRECOND = 2,
+} pk_saddle_climb;
+
+/* "every", "lazy", "precond" */
+const char *pk_saddle_climb_name(pk_saddle_climb c);
+
 typedef struct {
     double flip_scale;    /* heights near the flipped impurities are multiplied by flip_scale to
                              start the flip (0 = to the flat state, < 0 past it); default 0 */
@@ -175,6 +195,17 @@ typedef struct {
                      pk_neb_opts' automatic strain_weight */
     int fix_cell; /* 1: the strains stay at the start's (the fixed-cell problem), the saddle and
                      both minima on the nodes only, as pk_neb_opts' fix_cell; default 0 */
+    pk_saddle_climb climb; /* default PK_SADDLE_CLIMB_LAZY */
+    double mode_tol;       /* LAZY: keep the mode while |K v - lambda v| <= mode_tol |lambda|; also
+                              Lanczos' stopping residual; in (0, 1), default 0.1 (the residual at
+                              which EVERY accepts plain Lanczos' mode) */
+    int mode_refresh;      /* LAZY: Lanczos at least every mode_refresh FIRE steps (a mode of
+                              another branch may cross below the one followed); default 20 */
+    double mode_fd_step; /* LAZY: central-difference step h of K v = (g(x + h v) - g(x - h v)) / 2h,
+                            v of unit length, a0; default 1e-4 */
+    long stall_evals;    /* abandon the following when max |grad| has not fallen below half its
+                            lowest value so far within stall_evals evaluations (a search that
+                            wanders; docs/landscape.md); 0 = never; default 4000 */
 } pk_saddle_opts;
 
 pk_saddle_opts pk_saddle_opts_default(void);
@@ -186,6 +217,11 @@ typedef struct {
     long follow_iterations;
     int newton_iterations;
     int n_newton_restarts; /* Newton attempts that did not end on an index-1 point */
+    int stalled;           /* the following was abandoned by the stall test (stall_evals) */
+    long lanczos_runs;     /* Lanczos runs for the lowest mode during the following */
+    long hv_products;      /* Hessian-vector products of the following: Lanczos steps and the
+                              central-difference products of the lazy test (each also 2
+                              evaluations) */
     int ef_iterations;     /* eigenvector-following steps after a Newton run stalled next to an
                               index-1 point (docs/landscape.md); 0 when Newton converged */
     long escaped_index;    /* 0, or the index of the point the search escaped from */

@@ -46,6 +46,7 @@ void lsc_core_free(lsc_core *c)
     free(c->t);
     free(c->tw);
     free(c->tz);
+    free(c->tc);
     memset(c, 0, sizeof *c);
 }
 

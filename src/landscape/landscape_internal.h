@@ -20,6 +20,7 @@ typedef struct {
     double *q;              /* q_cap * n_dof: Lanczos basis (lsc_lowest_mode), grown on demand */
     int q_cap;
     double *t, *tw, *tz; /* q_cap^2, q_cap, q_cap^2: the tridiagonal problem */
+    double *tc;          /* q_cap^2: its leading block for the convergence test */
     long evaluations;
     long factorizations;
     int fix_cell; /* strains frozen: lsc_eval zeroes their gradient, every Hessian operation
@@ -65,6 +66,12 @@ double lsc_distance(size_t n_nodes, const double *a, const double *b);
  * max |g| <= o->grad_tol. *converged and *iterations are set. PK_OK or a library error. */
 int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, int *iterations,
                pk_err *err);
+/* lsc_refine with a hint for the factorisations' border (pk_hessian_factor; n_dof doubles, may be
+ * NULL: then exactly lsc_refine): the negative mode of a saddle, so that each Newton step costs one
+ * factorisation instead of the failed Cholesky attempts that find it (~9 per step at R = 16 and
+ * 48 without it, docs/landscape.md). */
+int lsc_refine_hint(lsc_core *c, double *x, const pk_refine_opts *o, const double *hint,
+                    int *converged, int *iterations, pk_err *err);
 
 /* Eigenvector-following Newton steps to an index-1 saddle (the hybrid eigenvector-following of
  * OPTIM, with exact Newton in the complement): at each step the negative mode v (plain Lanczos,
@@ -104,6 +111,16 @@ int lsc_check_mode(lsc_core *c, const double *x, double *mode, double *lambda, p
  * n_steps: Krylov dimension. PK_OK or a library error. */
 int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, double *v,
                     double *lambda, double *lambda2, double *v2, pk_err *err);
+
+/* Lanczos steps between two convergence tests of lsc_lowest_mode_tol. */
+#define LSC_RITZ_CHECK 4
+
+/* lsc_lowest_mode that stops early, at the first multiple of LSC_RITZ_CHECK steps where the
+ * lowest Ritz pair's residual |K v - lambda v| is below rtol |lambda| (rtol = 0: never, exactly
+ * lsc_lowest_mode); *steps_used (may be NULL) receives the Krylov dimension used. */
+int lsc_lowest_mode_tol(lsc_core *c, const double *x, int n_steps, int inverse, double rtol,
+                        double *v, double *lambda, double *lambda2, double *v2, int *steps_used,
+                        pk_err *err);
 
 /* The NEB force on interior image i of a band of n images y[0..n-1] (each n_dof doubles, the
  * metric coordinates: nodes as x, strains times J), from their energies e and gradients g (with

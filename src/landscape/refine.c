@@ -22,6 +22,12 @@ static pk_hessian_opts hess_opts(const lsc_core *c, size_t fixed_node)
 int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, int *iterations,
                pk_err *err)
 {
+    return lsc_refine_hint(c, x, o, NULL, converged, iterations, err);
+}
+
+int lsc_refine_hint(lsc_core *c, double *x, const pk_refine_opts *o, const double *hint,
+                    int *converged, int *iterations, pk_err *err)
+{
     size_t n = c->n_dof;
     pk_hessian_opts ho = hess_opts(c, o->fixed_node);
     *converged = 0;
@@ -39,7 +45,7 @@ int lsc_refine(lsc_core *c, double *x, const pk_refine_opts *o, int *converged, 
             return PK_OK;
         /* K p = g whatever the inertia of K: the Newton step to the nearest stationary point */
         pk_hessian_inertia in;
-        int rc = pk_hessian_factor(c->h, x, &ho, NULL, 0, &in, err);
+        int rc = pk_hessian_factor(c->h, x, &ho, hint, hint != NULL, &in, err);
         c->factorizations += in.factorizations;
         if (rc == PK_ENUMERIC) { /* singular K: no Newton step; not converged */
             pk_err_clear(err);
@@ -277,12 +283,14 @@ static int grow_basis(lsc_core *c, int m, pk_err *err)
     free(c->t);
     free(c->tw);
     free(c->tz);
+    free(c->tc);
     c->q_cap = 0;
     c->q = malloc((size_t)m * c->n_dof * sizeof *c->q);
     c->t = malloc((size_t)m * (size_t)m * sizeof *c->t);
     c->tw = malloc((size_t)m * sizeof *c->tw);
     c->tz = malloc((size_t)m * (size_t)m * sizeof *c->tz);
-    if (!c->q || !c->t || !c->tw || !c->tz)
+    c->tc = malloc((size_t)m * (size_t)m * sizeof *c->tc);
+    if (!c->q || !c->t || !c->tw || !c->tz || !c->tc)
         return pk_err_set(err, PK_ENOMEM, "out of memory for a Lanczos basis of %d vectors", m);
     c->q_cap = m;
     return PK_OK;
@@ -290,6 +298,31 @@ static int grow_basis(lsc_core *c, int m, pk_err *err)
 
 int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, double *v,
                     double *lambda, double *lambda2, double *v2, pk_err *err)
+{
+    return lsc_lowest_mode_tol(c, x, n_steps, inverse, 0.0, v, lambda, lambda2, v2, NULL, err);
+}
+
+/* Whether the lowest Ritz pair of the first k Lanczos vectors has a residual |K y - theta y| =
+ * beta_k |z_k| (the last component of its eigenvector of T_k; Parlett, The Symmetric Eigenvalue
+ * Problem, section 13.2) below rtol |theta|. T is c->t (leading dimension m); uses c->tc, c->tw,
+ * c->tz, which the end of the iteration computes again. */
+static int ritz_converged(lsc_core *c, int k, int m, double beta, double rtol, int *converged,
+                          pk_err *err)
+{
+    for (int i = 0; i < k; i++)
+        for (int jj = 0; jj < k; jj++)
+            c->tc[(size_t)i * (size_t)k + (size_t)jj] = c->t[(size_t)i * (size_t)m + (size_t)jj];
+    int rc = pk_dense_eig_sym((size_t)k, c->tc, c->tw, c->tz, err);
+    if (rc != PK_OK)
+        return rc;
+    double z_last = c->tz[(size_t)(k - 1) * (size_t)k]; /* row k - 1, column 0 */
+    *converged = fabs(beta * z_last) <= rtol * fabs(c->tw[0]);
+    return PK_OK;
+}
+
+int lsc_lowest_mode_tol(lsc_core *c, const double *x, int n_steps, int inverse, double rtol,
+                        double *v, double *lambda, double *lambda2, double *v2, int *steps_used,
+                        pk_err *err)
 {
     size_t n = c->n_dof, nn = c->n_nodes;
     int m = n_steps;
@@ -350,6 +383,17 @@ int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, doub
         double beta = sqrt(lsc_dot(n, w, w));
         if (!(beta > 1e-12 * wn0)) /* an invariant subspace: the Ritz values are exact */
             break;
+        /* converged: the lowest Ritz pair's residual below rtol |theta| (tested every
+         * LSC_RITZ_CHECK steps: on small cells the tridiagonal problem costs more than a product)
+         */
+        if (rtol > 0.0 && k_used % LSC_RITZ_CHECK == 0) {
+            int conv = 0;
+            rc = ritz_converged(c, k_used, m, beta, rtol, &conv, err);
+            if (rc != PK_OK)
+                return rc;
+            if (conv)
+                break;
+        }
         c->t[(size_t)j * (size_t)m + (size_t)j + 1] = beta;
         c->t[(size_t)(j + 1) * (size_t)m + (size_t)j] = beta;
         double *qn = c->q + (size_t)(j + 1) * n;
@@ -365,6 +409,8 @@ int lsc_lowest_mode(lsc_core *c, const double *x, int n_steps, int inverse, doub
     rc = pk_dense_eig_sym((size_t)k, c->t, c->tw, c->tz, err);
     if (rc != PK_OK)
         return rc;
+    if (steps_used)
+        *steps_used = k;
     *lambda = inverse ? 1.0 / c->tw[0] : c->tw[0];
     if (lambda2)
         *lambda2 = k > 1 ? (inverse ? 1.0 / c->tw[1] : c->tw[1]) : INFINITY;

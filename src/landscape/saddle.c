@@ -12,6 +12,7 @@
 #include "landscape/landscape_internal.h"
 #include "mechanics/fire_internal.h"
 #include "pucker/observe.h"
+#include "pucker/precond.h"
 #include "pucker/relax.h"
 #include "pucker/spins.h"
 #include "util/util_internal.h"
@@ -35,7 +36,18 @@ pk_saddle_opts pk_saddle_opts_default(void)
     o.newton = pk_refine_opts_default();
     o.threads = 1;
     o.fix_cell = 0;
+    o.climb = PK_SADDLE_CLIMB_LAZY;
+    o.mode_tol = 0.1;
+    o.mode_refresh = 20;
+    o.mode_fd_step = 1e-4;
+    o.stall_evals = 4000;
     return o;
+}
+
+const char *pk_saddle_climb_name(pk_saddle_climb c)
+{
+    static const char *const names[] = {"every", "lazy", "precond"};
+    return (unsigned)c < sizeof names / sizeof names[0] ? names[c] : "unknown";
 }
 
 int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err)
@@ -66,6 +78,20 @@ int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "threads must be in 1..64 (got %d)", o->threads);
     if (o->fix_cell != 0 && o->fix_cell != 1)
         return pk_err_set(err, PK_EINVAL, "fix_cell must be 0 or 1 (got %d)", o->fix_cell);
+    if (o->climb != PK_SADDLE_CLIMB_EVERY && o->climb != PK_SADDLE_CLIMB_LAZY &&
+        o->climb != PK_SADDLE_CLIMB_PRECOND)
+        return pk_err_set(err, PK_EINVAL,
+                          "climb must be every (0), lazy (1) or precond (2) (got %d)",
+                          (int)o->climb);
+    if (!(o->mode_tol > 0.0 && o->mode_tol < 1.0))
+        return pk_err_set(err, PK_EINVAL, "mode_tol must be in (0, 1) (got %g)", o->mode_tol);
+    if (o->mode_refresh < 1)
+        return pk_err_set(err, PK_EINVAL, "mode_refresh must be >= 1 (got %d)", o->mode_refresh);
+    if (!(o->mode_fd_step > 0.0 && o->mode_fd_step <= 0.1))
+        return pk_err_set(err, PK_EINVAL, "mode_fd_step must be in (0, 0.1] a0 (got %g)",
+                          o->mode_fd_step);
+    if (o->stall_evals < 0)
+        return pk_err_set(err, PK_EINVAL, "stall_evals must be >= 0 (got %ld)", o->stall_evals);
     if (!(o->newton.grad_tol > 0.0) || o->newton.max_iter < 1 || !(o->newton.max_step > 0.0))
         return pk_err_set(err, PK_EINVAL, "Newton options: grad_tol %g, max_iter %d, max_step %g",
                           o->newton.grad_tol, o->newton.max_iter, o->newton.max_step);
@@ -87,6 +113,9 @@ struct pk_saddle {
     long evals_follow0;     /* evaluations when the following began */
     double J;               /* metric length of the strains, as pk_neb's default */
     double *w2;             /* n_dof: the plain Lanczos mode before it is accepted */
+    double *gp, *gm, *xt;   /* n_dof each: the central differences of the lazy mode test */
+    pk_precond *P;          /* PRECOND: the flat sheet's preconditioner (owned), else NULL */
+    double *ph, *pv;        /* n_dof each, PRECOND: P^-1 g and P v */
     double *bx, *bm, *be;   /* n_dof each: the lower escape side's saddle and mode, and the
                                escape direction (s->f is the following's workspace) */
     int descended;          /* xm and xp hold the two minima of the last run */
@@ -101,6 +130,12 @@ void pk_saddle_destroy(pk_saddle *s)
     pk_ws_cells_destroy(s->ws);
     free(s->x);
     free(s->w2);
+    free(s->gp);
+    free(s->gm);
+    free(s->xt);
+    pk_precond_destroy(s->P);
+    free(s->ph);
+    free(s->pv);
     free(s->bx);
     free(s->bm);
     free(s->be);
@@ -145,6 +180,21 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     s->J = sqrt(pk_mesh_cell_area(pk_model_mesh(m))) * pow((double)s->n_nodes, 0.25);
     s->x = malloc(n * sizeof *s->x);
     s->w2 = malloc(n * sizeof *s->w2);
+    s->gp = malloc(n * sizeof *s->gp);
+    s->gm = malloc(n * sizeof *s->gm);
+    s->xt = malloc(n * sizeof *s->xt);
+    if (o->climb == PK_SADDLE_CLIMB_PRECOND) {
+        pk_precond_opts po = pk_precond_opts_default();
+        s->P = pk_precond_create(m, &po, err);
+        if (!s->P) {
+            pk_saddle_destroy(s);
+            return NULL;
+        }
+        s->ph = malloc(n * sizeof *s->ph);
+        s->pv = malloc(n * sizeof *s->pv);
+        if (!s->ph || !s->pv)
+            goto oom;
+    }
     s->bx = malloc(n * sizeof *s->bx);
     s->bm = malloc(n * sizeof *s->bm);
     s->be = malloc(n * sizeof *s->be);
@@ -162,9 +212,9 @@ pk_saddle *pk_saddle_create(const pk_model *m, const pk_saddle_opts *o, pk_err *
     s->sp_plus = calloc(ni + 1, 1);
     s->sp_mode = calloc(ni + 1, 1);
     s->is_flip = calloc(ni + 1, 1);
-    if (!s->x || !s->w2 || !s->bx || !s->bm || !s->be || !s->g || !s->f || !s->v || !s->mode ||
-        !s->xs || !s->xm || !s->xp || !s->w || !s->heights || !s->sp_start || !s->sp_minus ||
-        !s->sp_plus || !s->sp_mode || !s->is_flip)
+    if (!s->x || !s->w2 || !s->gp || !s->gm || !s->xt || !s->bx || !s->bm || !s->be || !s->g ||
+        !s->f || !s->v || !s->mode || !s->xs || !s->xm || !s->xp || !s->w || !s->heights ||
+        !s->sp_start || !s->sp_minus || !s->sp_plus || !s->sp_mode || !s->is_flip)
         goto oom;
     return s;
 oom:
@@ -254,22 +304,130 @@ static void flip_displace(pk_saddle *s, double *x)
 
 /* -- min-mode following -- */
 
+/* K v at x by central differences of the gradient, (g(x + h v) - g(x - h v)) / 2h (v of unit
+ * length; error O(h^2), round-off ~1e-16 |g| / h), translations removed: two evaluations and no
+ * Hessian assembly, which costs ~8 products (docs/performance.md). 0, or 1 if not finite. */
+static int fd_hv(pk_saddle *s, const double *x, const double *v, double *out)
+{
+    lsc_core *c = &s->core;
+    size_t n = s->n_dof;
+    double h = s->o.mode_fd_step;
+    for (size_t k = 0; k < n; k++)
+        s->xt[k] = x[k] + h * v[k];
+    double ep = lsc_eval(c, s->xt, s->gp);
+    for (size_t k = 0; k < n; k++)
+        s->xt[k] = x[k] - h * v[k];
+    double em = lsc_eval(c, s->xt, s->gm);
+    for (size_t k = 0; k < n; k++)
+        out[k] = (s->gp[k] - s->gm[k]) / (2.0 * h);
+    lsc_remove_mean(s->n_nodes, out);
+    return !(isfinite(ep) && isfinite(em) && isfinite(lsc_max_abs(n, out)));
+}
+
+/* The lowest mode at x into s->mode and *lambda. LAZY with have = 1: the current mode, kept when
+ * its residual (fd_hv) is below mode_tol |lambda| and it is younger than mode_refresh steps.
+ * Otherwise plain Lanczos on K (warm-started, cheap) when its Ritz pair is converged (residual
+ * below a tenth of |lambda|, LAZY: mode_tol), else shift-invert Lanczos (pk_hessian_check):
+ * plain Lanczos gives an unconverged mix of stiff modes when the lowest one is soft (R = 24 near
+ * threshold), and reversing the force along that mix drives the search up stiff directions.
+ * *age counts the steps since the last Lanczos. PK_OK, a library error, or PK_ENUMERIC for a
+ * non-finite difference (*nonfinite set). */
+static int lowest_mode(pk_saddle *s, const double *x, int have, int *age, double *lambda,
+                       pk_saddle_result *res, int *nonfinite, pk_err *err)
+{
+    lsc_core *c = &s->core;
+    size_t n = s->n_dof;
+    int lazy = s->o.climb != PK_SADDLE_CLIMB_EVERY;
+    if (lazy && have && *age < s->o.mode_refresh) {
+        res->hv_products++;
+        if (fd_hv(s, x, s->mode, s->f)) {
+            *nonfinite = 1;
+            return PK_OK;
+        }
+        double lam = lsc_dot(n, s->mode, s->f), r2 = 0.0;
+        for (size_t k = 0; k < n; k++)
+            r2 += (s->f[k] - lam * s->mode[k]) * (s->f[k] - lam * s->mode[k]);
+        if (sqrt(r2) <= s->o.mode_tol * fabs(lam)) {
+            *lambda = lam;
+            (*age)++;
+            return PK_OK;
+        }
+    }
+    double tol = lazy ? s->o.mode_tol : 0.1, lam;
+    int used = 0;
+    memcpy(s->w2, s->mode, n * sizeof *s->w2);
+    int rc = lsc_lowest_mode_tol(c, x, s->o.lanczos_steps, 0, lazy ? s->o.mode_tol : 0.0, s->w2,
+                                 &lam, NULL, NULL, &used, err);
+    if (rc == PK_OK)
+        rc = pk_hessian_apply(c->h, s->w2, s->f, err);
+    if (rc != PK_OK)
+        return rc;
+    res->lanczos_runs++;
+    res->hv_products += used + 1;
+    *age = 0;
+    double r2 = 0.0;
+    for (size_t k = 0; k < n; k++)
+        r2 += (s->f[k] - lam * s->w2[k]) * (s->f[k] - lam * s->w2[k]);
+    if (sqrt(r2) < tol * fabs(lam)) {
+        memcpy(s->mode, s->w2, n * sizeof *s->mode);
+    } else {
+        rc = lsc_check_mode(c, x, s->mode, &lam, err);
+        if (rc != PK_OK)
+            return rc;
+    }
+    *lambda = lam;
+    return PK_OK;
+}
+
+/* PRECOND: s->ph = minus the preconditioned modified force from s->g and s->mode (gv = g.v):
+ * P^-1 g - 2 (g.v / v.P v) v for lambda < 0 (the reflection of P^-1 g along v in P's inner
+ * product, zero only where g is), -(g.v / v.P v) v for lambda >= 0 (only up along the mode, as the
+ * plain climb); translations removed, strains zero when they are frozen. */
+static int precond_force(pk_saddle *s, double lambda, double gv, pk_err *err)
+{
+    size_t n = s->n_dof, nn = s->n_nodes;
+    pk_precond_mult(s->P, s->mode, s->pv);
+    double vpv = lsc_dot(n, s->mode, s->pv), c = gv / vpv;
+    if (!isfinite(c))
+        return pk_err_set(err, PK_ENUMERIC, "the preconditioned climb: v.P v = %g", vpv);
+    int rc = PK_OK;
+    if (lambda < 0.0) {
+        rc = pk_precond_solve(s->P, s->g, s->ph, err);
+        if (rc != PK_OK)
+            return rc;
+        for (size_t k = 0; k < n; k++)
+            s->ph[k] -= 2.0 * c * s->mode[k];
+    } else {
+        for (size_t k = 0; k < n; k++)
+            s->ph[k] = -c * s->mode[k];
+    }
+    lsc_remove_mean(nn, s->ph);
+    if (s->core.fix_cell)
+        memset(s->ph + 3 * nn, 0, 3 * sizeof *s->ph);
+    return PK_OK;
+}
+
 /* Follow the lowest mode up from x: the modified force F = -g + 2 (g.v) v where the lowest
  * eigenvalue is negative, F = (g.v) v where it is positive (only up along the mode), on FIRE.
  * Returns 1 when max |g| < tol with a negative lowest Ritz value (need_index1: and where the
- * Hessian has exactly one negative eigenvalue, lsc_count_negative), 0 when the budget is spent;
- * *nonfinite / *rc_out report failures. */
-static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *iters, int *nonfinite,
-                  pk_err *err, int *rc_out)
+ * Hessian has exactly one negative eigenvalue, lsc_count_negative), 0 when the budget is spent
+ * or the stall test (stall_evals: max |g| not halved from its lowest value within that many
+ * evaluations) abandons it (res->stalled); *nonfinite / *rc_out report failures. */
+static int follow(pk_saddle *s, double *x, double tol, int need_index1, pk_saddle_result *res,
+                  int *nonfinite, pk_err *err, int *rc_out)
 {
     lsc_core *c = &s->core;
     size_t n = s->n_dof, nn = s->n_nodes;
     pk_params p = pk_model_params(c->m);
-    double dt0 = s->o.fire_dt > 0.0 ? s->o.fire_dt : 0.05 / sqrt(p.k + p.kappa_tilde);
+    int pre = s->P != NULL;
+    /* the preconditioned step is measured in P's units (P ~ k): pfire's auto dt 0.1 (relax.h) */
+    double dt0 = s->o.fire_dt > 0.0 ? s->o.fire_dt : pre ? 0.1 : 0.05 / sqrt(p.k + p.kappa_tilde);
     fire_ctl ctl;
     fire_ctl_init(&ctl, dt0, 10.0, 0.02, 0.25, 0.99, 1.1, 0.5, 20);
     memset(s->v, 0, n * sizeof *s->v);
-    int done = 0;
+    int done = 0, age = 0, have = 0;
+    double g_best = INFINITY;
+    long evals_best = c->evaluations;
     *nonfinite = 0;
     *rc_out = PK_OK;
     while (1) {
@@ -279,32 +437,27 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *it
             *nonfinite = 1;
             break;
         }
-        /* the lowest mode: plain Lanczos on K (warm-started, cheap) when its Ritz pair is
-         * converged (residual below a tenth of |lambda|), else shift-invert Lanczos
-         * (pk_hessian_check): plain Lanczos gives an unconverged mix of stiff modes when the
-         * lowest one is soft (R = 24 near threshold), and reversing the force along that mix
-         * drives the search up stiff directions */
-        double lambda;
-        memcpy(s->w2, s->mode, n * sizeof *s->w2);
-        int rc = lsc_lowest_mode(c, x, s->o.lanczos_steps, 0, s->w2, &lambda, NULL, NULL, err);
-        if (rc == PK_OK)
-            rc = pk_hessian_apply(c->h, s->w2, s->f, err);
+        /* the stall test: the lowest max |g| so far must halve within stall_evals evaluations */
+        if (gmax < 0.5 * g_best || !isfinite(g_best)) {
+            if (gmax < 0.5 * g_best)
+                evals_best = c->evaluations;
+            g_best = gmax;
+        } else if (gmax < g_best) {
+            g_best = gmax;
+        }
+        if (s->o.stall_evals > 0 && c->evaluations - evals_best >= s->o.stall_evals) {
+            res->stalled = 1;
+            break;
+        }
+        double lambda = 0.0;
+        int rc = lowest_mode(s, x, have, &age, &lambda, res, nonfinite, err);
         if (rc != PK_OK) {
             *rc_out = rc;
             break;
         }
-        double r2 = 0.0;
-        for (size_t k = 0; k < n; k++)
-            r2 += (s->f[k] - lambda * s->w2[k]) * (s->f[k] - lambda * s->w2[k]);
-        if (sqrt(r2) < 0.1 * fabs(lambda)) {
-            memcpy(s->mode, s->w2, n * sizeof *s->mode);
-        } else {
-            rc = lsc_check_mode(c, x, s->mode, &lambda, err);
-            if (rc != PK_OK) {
-                *rc_out = rc;
-                break;
-            }
-        }
+        if (*nonfinite)
+            break;
+        have = 1;
         if (lambda < 0.0 && gmax < tol) {
             if (!need_index1) {
                 done = 1;
@@ -333,6 +486,28 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *it
             for (size_t k = 0; k < n; k++)
                 s->f[k] = -gv * s->mode[k];
         lsc_remove_mean(nn, s->f);
+        if (pre) {
+            rc = precond_force(s, lambda, gv, err);
+            if (rc != PK_OK) {
+                *rc_out = rc;
+                break;
+            }
+            /* the power of the modified force decides dt and alpha; kick and mixing use the
+             * preconditioned one, s->ph (relax_precond.c's pfire) */
+            if (fire_ctl_power(&ctl, -lsc_dot(n, s->f, s->v))) {
+                fire_axpy(x, s->v, -0.5 * ctl.dt, n);
+                memset(s->v, 0, n * sizeof *s->v);
+            }
+            fire_sums ps = {lsc_dot(n, s->ph, s->v), lsc_dot(n, s->ph, s->ph),
+                            lsc_dot(n, s->v, s->v), 0.0};
+            double cv, cg, dt = ctl.dt;
+            fire_ctl_coeffs(&ctl, &ps, &cv, &cg);
+            double v_max = fire_move_pass(x, s->v, s->ph, cv, cg, dt, n);
+            double step = dt * v_max;
+            if (step > s->o.fire_max_step && isfinite(step))
+                fire_axpy(x, s->v, -(1.0 - s->o.fire_max_step / step) * dt, n);
+            continue;
+        }
         /* the strains move as the coordinates J e of the NEB metric (neb.c): mass J^2, or a
          * cell of area A would move A times too fast (the virial dE/de grows with A) */
         for (int k = 0; k < 3; k++)
@@ -350,7 +525,7 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, long *it
         if (step > s->o.fire_max_step && isfinite(step))
             fire_axpy(x, s->v, -(1.0 - s->o.fire_max_step / step) * dt, n);
     }
-    *iters += ctl.steps;
+    res->follow_iterations += ctl.steps;
     return done;
 }
 
@@ -399,15 +574,16 @@ static int climb(pk_saddle *s, pk_saddle_result *res, int need_index1, int *newt
     s->evals_follow0 = c->evaluations;
     double tol = fmax(s->o.newton_try, s->o.newton_switch);
     while (1) {
-        res->follow_converged =
-            follow(s, s->x, tol, need_index1, &res->follow_iterations, &nonfinite, err, &rc_f);
+        res->follow_converged = follow(s, s->x, tol, need_index1, res, &nonfinite, err, &rc_f);
         if (rc_f != PK_OK)
             return rc_f;
         if (nonfinite)
             return pk_err_set(err, PK_ENUMERIC, "the mode following reached a non-finite energy");
         memcpy(s->xs, s->x, n * sizeof *s->xs);
         int it = 0;
-        int rc = lsc_refine(c, s->xs, &s->o.newton, newton_ok, &it, err);
+        /* the fast climbs hand Newton the followed mode as the border's hint */
+        const double *hint = s->o.climb != PK_SADDLE_CLIMB_EVERY ? s->mode : NULL;
+        int rc = lsc_refine_hint(c, s->xs, &s->o.newton, hint, newton_ok, &it, err);
         if (rc != PK_OK)
             return rc;
         res->newton_iterations += it;
@@ -431,7 +607,7 @@ static int climb(pk_saddle *s, pk_saddle_result *res, int need_index1, int *newt
         }
         /* done: index 1; or a converged point of higher index (the caller may escape from it) */
         int good = *newton_ok && (res->saddle.index == 1 || res->saddle.index_exact);
-        if (good || !res->follow_converged || tol <= s->o.newton_switch)
+        if (good || !res->follow_converged || res->stalled || tol <= s->o.newton_switch)
             return PK_OK;
         tol = fmax(0.1 * tol, s->o.newton_switch);
         res->n_newton_restarts++;
@@ -519,7 +695,10 @@ int pk_saddle_run(pk_saddle *s, const double *x_min, const size_t *flips, size_t
                 for (size_t k = 0; k < n; k++)
                     s->x[k] = s->xm[k] + sign * h * s->be[k];
                 long nneg;
-                rc = lsc_count_negative(c, s->x, NULL, &nneg, err);
+                /* the fast climbs: the escape direction as the count's hint (it is the soft
+                 * negative mode the step leaves along) */
+                const double *hint = s->o.climb != PK_SADDLE_CLIMB_EVERY ? s->be : NULL;
+                rc = lsc_count_negative(c, s->x, hint, &nneg, err);
                 if (rc != PK_OK)
                     return rc;
                 if (nneg != 1)
