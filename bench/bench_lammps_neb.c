@@ -284,7 +284,8 @@ int main(int argc, char **argv)
     long R = 16; /* LAMMPS' climb does not converge at R = 48 (docs/landscape.md) */
     int use_lammps = 1, use_neb = 1, n_images = 9;
     pk_saddle_climb climb = PK_SADDLE_CLIMB_LAZY;
-    double spring = -1.0; /* < 0: pk_neb's default */
+    double newton_try = 0.0; /* > 0: pk_saddle_opts' newton_try */
+    double spring = -1.0;    /* < 0: pk_neb's default */
     const char *lmp_arg = NULL, *mpirun_arg = NULL;
     for (int a = 1; a < argc; a++) {
         if (strcmp(argv[a], "--R") == 0 && a + 1 < argc)
@@ -301,6 +302,8 @@ int main(int argc, char **argv)
             spring = strtod(argv[++a], NULL);
         else if (strcmp(argv[a], "--climb") == 0 && a + 1 < argc)
             climb = parse_climb(argv[++a]);
+        else if (strcmp(argv[a], "--newton-try") == 0 && a + 1 < argc)
+            newton_try = strtod(argv[++a], NULL);
         else if (strcmp(argv[a], "--no-neb") == 0)
             use_neb = 0;
         else if (strcmp(argv[a], "--no-lammps") == 0)
@@ -308,7 +311,7 @@ int main(int argc, char **argv)
         else {
             fprintf(stderr, "usage: bench_lammps_neb [--R R] [--lmp PATH] [--mpirun PATH] "
                             "[--no-lammps] [--quick] [--images N] [--spring K] "
-                            "[--climb every|lazy|precond] [--no-neb]\n");
+                            "[--climb every|lazy|precond] [--newton-try G] [--no-neb]\n");
             return 2;
         }
     }
@@ -342,6 +345,8 @@ int main(int argc, char **argv)
     pk_saddle_opts so = pk_saddle_opts_default();
     so.fix_cell = 1;
     so.climb = climb;
+    if (newton_try > 0.0)
+        so.newton_try = newton_try;
     double w0 = now(), c0 = cpu_now();
     pk_saddle *s = pk_saddle_create(m, &so, &err);
     size_t flip = 0;

@@ -39,6 +39,7 @@ int main(int argc, char **argv)
     size_t n_sample = 12, items[64], n_items_arg = 0;
     int t_lo = 1, t_hi = 2;
     pk_saddle_climb climb = PK_SADDLE_CLIMB_LAZY;
+    long stall = -1; /* >= 0: pk_saddle_opts' stall_steps */
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--searches") == 0 && i + 1 < argc)
             n_sample = (size_t)strtoul(argv[++i], NULL, 10);
@@ -46,6 +47,8 @@ int main(int argc, char **argv)
             t_lo = t_hi = (int)strtol(argv[++i], NULL, 10);
         else if (strcmp(argv[i], "--climb") == 0 && i + 1 < argc)
             climb = parse_climb(argv[++i]);
+        else if (strcmp(argv[i], "--stall") == 0 && i + 1 < argc)
+            stall = strtol(argv[++i], NULL, 10);
         else if (strcmp(argv[i], "--items") == 0 && i + 1 < argc) {
             for (char *q = argv[++i]; *q && n_items_arg < 64;) {
                 char *end;
@@ -54,7 +57,7 @@ int main(int argc, char **argv)
             }
         } else {
             fprintf(stderr, "usage: connect_bench [--searches N] [--items I,J,...] [--threads T] "
-                            "[--climb every|lazy|precond]\n");
+                            "[--climb every|lazy|precond] [--stall STEPS]\n");
             return 2;
         }
     }
@@ -105,6 +108,8 @@ int main(int argc, char **argv)
         pk_connect_opts o = pk_connect_opts_default();
         o.saddle.threads = threads;
         o.saddle.climb = climb;
+        if (stall >= 0)
+            o.saddle.stall_steps = stall;
         pk_connect_job *job = pk_connect_job_create(path, &o, &err);
         const size_t *pending = NULL;
         size_t n_pending = 0;

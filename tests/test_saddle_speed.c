@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "landscape/landscape_internal.h"
+#include "pucker/catalog.h"
 #include "pucker/landscape.h"
 #include "testutil.h"
 
@@ -206,6 +207,65 @@ static void test_threads_same_bits(void **state)
     pk_model_destroy(m);
 }
 
+/* -- early abandonment: minimum 9 of the committed (4,4) catalog at gamma 20 (5 impurities, 723
+ *    dof), whose single flips include searches that fail with or without the stall test (they
+ *    climb a soft mode of positive curvature and run away to energies ~100 times the start's:
+ *    docs/landscape.md). Each flip must prove a saddle or be abandoned; an abandoned one must
+ *    still fail with the stall test off (so the test did not kill a search that would succeed),
+ *    after the whole budget, while abandoned it stopped within a third of it -- */
+static void test_stall_abandons_failures(void **state)
+{
+    (void)state;
+    pk_err err = {0, ""};
+    pk_catalog *cat = pk_catalog_open_read("catalog/tri_4_4_g20_enum.h5", &err);
+    if (!cat)
+        fail_msg("%s", err.msg);
+    pk_catalog_minimum mn;
+    assert_int_equal(pk_catalog_get_minimum(cat, 9, &mn, &err), PK_OK);
+    pk_model *m = pk_catalog_record_model(cat, mn.record, &err);
+    assert_non_null(m);
+    size_t n = pk_model_n_dof(m), ni = pk_model_n_impurities(m);
+    assert_int_equal(ni, 5);
+    double *x = malloc(n * sizeof *x);
+    assert_non_null(x);
+    assert_int_equal(pk_catalog_read_coords(cat, mn.record, x, n, &err), PK_OK);
+    pk_catalog_destroy(cat);
+    pk_saddle_opts so = pk_saddle_opts_default(), off = so;
+    off.stall_steps = 0;
+    pk_saddle *s = pk_saddle_create(m, &so, &err), *s_off = pk_saddle_create(m, &off, &err);
+    assert_non_null(s);
+    assert_non_null(s_off);
+    int n_proved = 0, n_stalled = 0;
+    for (size_t q = 0; q < ni; q++) {
+        pk_saddle_result r;
+        assert_int_equal(pk_saddle_run(s, x, &q, 1, &r, &err), PK_OK);
+        if (r.status == PK_LANDSCAPE_SADDLE) {
+            n_proved++;
+            assert_int_equal(r.stalled, 0);
+            continue;
+        }
+        assert_int_equal(r.stalled, 1);
+        assert_int_equal(r.status, PK_LANDSCAPE_NOT_CONVERGED);
+        assert_int_equal(r.newton_iterations, 0); /* no Newton after the abandonment */
+        n_stalled++;
+        pk_saddle_result r2;
+        assert_int_equal(pk_saddle_run(s_off, x, &q, 1, &r2, &err), PK_OK);
+        assert_int_not_equal(r2.status, PK_LANDSCAPE_SADDLE);
+        assert_int_equal(r2.stalled, 0);
+        assert_true(r2.evaluations >= off.max_evals);
+        assert_true(3 * r.evaluations < r2.evaluations);
+    }
+    /* items 16-18 of connect's work list are this minimum's 3 inequivalent flips: 16 and 17
+     * prove a saddle, 18 fails with either climb, with or without the stall test (measured with
+     * bench/connect_bench --items 16,17,18) */
+    assert_true(n_proved >= 1);
+    assert_true(n_stalled >= 1);
+    pk_saddle_destroy(s);
+    pk_saddle_destroy(s_off);
+    free(x);
+    pk_model_destroy(m);
+}
+
 /* -- bad options -- */
 
 static void test_bad_options(void **state)
@@ -229,9 +289,9 @@ static void test_bad_options(void **state)
     assert_int_equal(pk_saddle_opts_check(&o, &err), PK_EINVAL);
     assert_non_null(strstr(err.msg, "mode_fd_step"));
     o = pk_saddle_opts_default();
-    o.stall_evals = -1;
+    o.stall_steps = -1;
     assert_int_equal(pk_saddle_opts_check(&o, &err), PK_EINVAL);
-    assert_non_null(strstr(err.msg, "stall_evals"));
+    assert_non_null(strstr(err.msg, "stall_steps"));
     assert_string_equal(pk_saddle_climb_name(PK_SADDLE_CLIMB_PRECOND), "precond");
 }
 
@@ -240,7 +300,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bad_options),       cmocka_unit_test(test_lanczos_tol),
         cmocka_unit_test(test_agree_r6),          cmocka_unit_test(test_agree_22),
-        cmocka_unit_test(test_threads_same_bits),
+        cmocka_unit_test(test_threads_same_bits), cmocka_unit_test(test_stall_abandons_failures),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

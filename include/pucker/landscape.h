@@ -203,9 +203,11 @@ typedef struct {
                               another branch may cross below the one followed); default 20 */
     double mode_fd_step; /* LAZY: central-difference step h of K v = (g(x + h v) - g(x - h v)) / 2h,
                             v of unit length, a0; default 1e-4 */
-    long stall_evals;    /* abandon the following when max |grad| has not fallen below half its
-                            lowest value so far within stall_evals evaluations (a search that
-                            wanders; docs/landscape.md); 0 = never; default 4000 */
+    long stall_steps;    /* abandon the search when the following's max |grad| has not fallen
+                            below half its lowest value so far within stall_steps FIRE steps (a
+                            search that climbs a soft positive mode or runs away; no Newton then:
+                            status not-converged, stalled = 1; docs/landscape.md); 0 = never;
+                            default 1000 */
 } pk_saddle_opts;
 
 pk_saddle_opts pk_saddle_opts_default(void);
@@ -217,7 +219,7 @@ typedef struct {
     long follow_iterations;
     int newton_iterations;
     int n_newton_restarts; /* Newton attempts that did not end on an index-1 point */
-    int stalled;           /* the following was abandoned by the stall test (stall_evals) */
+    int stalled;           /* the search was abandoned by the stall test (stall_steps) */
     long lanczos_runs;     /* Lanczos runs for the lowest mode during the following */
     long hv_products;      /* Hessian-vector products of the following: Lanczos steps and the
                               central-difference products of the lazy test (each also 2

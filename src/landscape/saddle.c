@@ -40,7 +40,7 @@ pk_saddle_opts pk_saddle_opts_default(void)
     o.mode_tol = 0.1;
     o.mode_refresh = 20;
     o.mode_fd_step = 1e-4;
-    o.stall_evals = 4000;
+    o.stall_steps = 1000;
     return o;
 }
 
@@ -90,8 +90,8 @@ int pk_saddle_opts_check(const pk_saddle_opts *o, pk_err *err)
     if (!(o->mode_fd_step > 0.0 && o->mode_fd_step <= 0.1))
         return pk_err_set(err, PK_EINVAL, "mode_fd_step must be in (0, 0.1] a0 (got %g)",
                           o->mode_fd_step);
-    if (o->stall_evals < 0)
-        return pk_err_set(err, PK_EINVAL, "stall_evals must be >= 0 (got %ld)", o->stall_evals);
+    if (o->stall_steps < 0)
+        return pk_err_set(err, PK_EINVAL, "stall_steps must be >= 0 (got %ld)", o->stall_steps);
     if (!(o->newton.grad_tol > 0.0) || o->newton.max_iter < 1 || !(o->newton.max_step > 0.0))
         return pk_err_set(err, PK_EINVAL, "Newton options: grad_tol %g, max_iter %d, max_step %g",
                           o->newton.grad_tol, o->newton.max_iter, o->newton.max_step);
@@ -411,8 +411,8 @@ static int precond_force(pk_saddle *s, double lambda, double gv, pk_err *err)
  * eigenvalue is negative, F = (g.v) v where it is positive (only up along the mode), on FIRE.
  * Returns 1 when max |g| < tol with a negative lowest Ritz value (need_index1: and where the
  * Hessian has exactly one negative eigenvalue, lsc_count_negative), 0 when the budget is spent
- * or the stall test (stall_evals: max |g| not halved from its lowest value within that many
- * evaluations) abandons it (res->stalled); *nonfinite / *rc_out report failures. */
+ * or the stall test (stall_steps: max |g| not halved from its lowest value within that many
+ * steps) abandons it (res->stalled); *nonfinite / *rc_out report failures. */
 static int follow(pk_saddle *s, double *x, double tol, int need_index1, pk_saddle_result *res,
                   int *nonfinite, pk_err *err, int *rc_out)
 {
@@ -427,7 +427,7 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, pk_saddl
     memset(s->v, 0, n * sizeof *s->v);
     int done = 0, age = 0, have = 0;
     double g_best = INFINITY;
-    long evals_best = c->evaluations;
+    long step_best = 0;
     *nonfinite = 0;
     *rc_out = PK_OK;
     while (1) {
@@ -437,15 +437,13 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, pk_saddl
             *nonfinite = 1;
             break;
         }
-        /* the stall test: the lowest max |g| so far must halve within stall_evals evaluations */
-        if (gmax < 0.5 * g_best || !isfinite(g_best)) {
-            if (gmax < 0.5 * g_best)
-                evals_best = c->evaluations;
-            g_best = gmax;
-        } else if (gmax < g_best) {
-            g_best = gmax;
-        }
-        if (s->o.stall_evals > 0 && c->evaluations - evals_best >= s->o.stall_evals) {
+        /* the stall test: the lowest max |g| so far must halve within stall_steps steps (the
+         * searches that fail climb a soft mode of positive curvature with max |g| growing, or
+         * run away to energies 100 times the barrier: docs/landscape.md) */
+        if (!(gmax >= 0.5 * g_best))
+            step_best = ctl.steps;
+        g_best = fmin(g_best, gmax);
+        if (s->o.stall_steps > 0 && ctl.steps - step_best >= s->o.stall_steps) {
             res->stalled = 1;
             break;
         }
@@ -580,6 +578,13 @@ static int climb(pk_saddle *s, pk_saddle_result *res, int need_index1, int *newt
         if (nonfinite)
             return pk_err_set(err, PK_ENUMERIC, "the mode following reached a non-finite energy");
         memcpy(s->xs, s->x, n * sizeof *s->xs);
+        if (res->stalled) {
+            /* abandoned: no Newton from where it wandered (tens of factorisations for a
+             * stationary point of another move, measured on connect's failures); the proof
+             * says what the point is */
+            *newton_ok = 0;
+            return lsc_prove(c, s->xs, s->o.newton.fixed_node, &res->saddle, s->mode, err);
+        }
         int it = 0;
         /* the fast climbs hand Newton the followed mode as the border's hint */
         const double *hint = s->o.climb != PK_SADDLE_CLIMB_EVERY ? s->mode : NULL;
