@@ -151,7 +151,7 @@ typedef enum {
     PK_SADDLE_CLIMB_EVERY = 0,
     /* the mode is kept while its residual |K v - lambda v|, K v by central differences of the
      * gradient (two evaluations), stays below mode_tol |lambda| and for at most mode_refresh
-     * steps; otherwise the same Lanczos, warm-started and stopped at that residual */
+     * steps; otherwise the same Lanczos (all lanczos_steps, warm-started) */
     PK_SADDLE_CLIMB_LAZY = 1,
     /* LAZY's mode, and the translation preconditioned by the flat sheet's P (precond.h,
      * PK_PRECOND_FLAT): FIRE kicked by P^-1 g reflected P-orthogonally along the mode,
@@ -197,7 +197,8 @@ typedef struct {
                      both minima on the nodes only, as pk_neb_opts' fix_cell; default 0 */
     pk_saddle_climb climb; /* default PK_SADDLE_CLIMB_LAZY */
     double mode_tol;       /* LAZY: keep the mode while |K v - lambda v| <= mode_tol |lambda|; also
-                              Lanczos' stopping residual; in (0, 1), default 0.1 (the residual at
+                              the residual at which its Lanczos mode is accepted; in (0, 1),
+                              default 0.1 (the residual at
                               which EVERY accepts plain Lanczos' mode) */
     int mode_refresh;      /* LAZY: Lanczos at least every mode_refresh FIRE steps (a mode of
                               another branch may cross below the one followed); default 20 */

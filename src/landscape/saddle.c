@@ -326,12 +326,12 @@ static int fd_hv(pk_saddle *s, const double *x, const double *v, double *out)
 
 /* The lowest mode at x into s->mode and *lambda. LAZY with have = 1: the current mode, kept when
  * its residual (fd_hv) is below mode_tol |lambda| and it is younger than mode_refresh steps.
- * Otherwise plain Lanczos on K (warm-started, cheap) when its Ritz pair is converged (residual
- * below a tenth of |lambda|, LAZY: mode_tol), else shift-invert Lanczos (pk_hessian_check):
+ * Otherwise plain Lanczos on K (lanczos_steps, warm-started) when its Ritz pair is converged
+ * (residual below a tenth of |lambda|, LAZY: mode_tol), else shift-invert (pk_hessian_check):
  * plain Lanczos gives an unconverged mix of stiff modes when the lowest one is soft (R = 24 near
  * threshold), and reversing the force along that mix drives the search up stiff directions.
- * *age counts the steps since the last Lanczos. PK_OK, a library error, or PK_ENUMERIC for a
- * non-finite difference (*nonfinite set). */
+ * *age counts the steps since the last Lanczos. PK_OK (*nonfinite set when a difference is not
+ * finite) or a library error. */
 static int lowest_mode(pk_saddle *s, const double *x, int have, int *age, double *lambda,
                        pk_saddle_result *res, int *nonfinite, pk_err *err)
 {
@@ -356,8 +356,11 @@ static int lowest_mode(pk_saddle *s, const double *x, int have, int *age, double
     double tol = lazy ? s->o.mode_tol : 0.1, lam;
     int used = 0;
     memcpy(s->w2, s->mode, n * sizeof *s->w2);
-    int rc = lsc_lowest_mode_tol(c, x, s->o.lanczos_steps, 0, lazy ? s->o.mode_tol : 0.0, s->w2,
-                                 &lam, NULL, NULL, &used, err);
+    /* all lanczos_steps (rtol 0): stopped at its first converged Ritz pair, a Lanczos warm-started
+     * from the followed mode stays on it when another mode has crossed below (measured: the pair
+     * flip of the (2,2) "+-" cell then climbs to an index-2 point, tests/test_network.c) */
+    int rc =
+        lsc_lowest_mode_tol(c, x, s->o.lanczos_steps, 0, 0.0, s->w2, &lam, NULL, NULL, &used, err);
     if (rc == PK_OK)
         rc = pk_hessian_apply(c->h, s->w2, s->f, err);
     if (rc != PK_OK)
