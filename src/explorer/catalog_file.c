@@ -151,14 +151,20 @@ pk_catalog *pk_cat_new(const char *path)
     return c;
 }
 
+/* The lock file is unlinked while still held, so a writer that opened it as we held it notices
+ * (the inode check of pk_cat_lock_take) and retries on a new one. */
+void pk_cat_lock_release(const char *lock_path, int *fd)
+{
+    if (*fd >= 0) {
+        unlink(lock_path);
+        close(*fd);
+        *fd = -1;
+    }
+}
+
 static void lock_release(pk_catalog *c)
 {
-    if (c->lock_fd >= 0) {
-        /* unlinked while still held, so a waiting writer notices (inode check) and retries */
-        unlink(c->lock_path);
-        close(c->lock_fd);
-        c->lock_fd = -1;
-    }
+    pk_cat_lock_release(c->lock_path, &c->lock_fd);
 }
 
 void pk_catalog_destroy(pk_catalog *c)
@@ -185,12 +191,12 @@ void pk_catalog_destroy(pk_catalog *c)
 
 /* -- locking -- */
 
-static int lock_acquire(pk_catalog *c, pk_err *err)
+int pk_cat_lock_take(const char *lock_path, const char *path, int *fd_out, pk_err *err)
 {
     for (int attempt = 0; attempt < 100; attempt++) {
-        int fd = open(c->lock_path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        int fd = open(lock_path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
         if (fd < 0)
-            return pk_err_set(err, PK_EIO, "cannot create the lock file '%s': %s", c->lock_path,
+            return pk_err_set(err, PK_EIO, "cannot create the lock file '%s': %s", lock_path,
                               strerror(errno));
         if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
             int e = errno;
@@ -199,20 +205,20 @@ static int lock_acquire(pk_catalog *c, pk_err *err)
             buf[n > 0 ? n : 0] = '\0';
             close(fd);
             if (e != EWOULDBLOCK)
-                return pk_err_set(err, PK_EIO, "cannot lock '%s': %s", c->lock_path, strerror(e));
+                return pk_err_set(err, PK_EIO, "cannot lock '%s': %s", lock_path, strerror(e));
             long pid = strtol(buf, NULL, 10);
             if (pid > 0)
                 return pk_err_set(err, PK_EIO,
                                   "catalog '%s' is being written by another process (pid %ld, "
                                   "lock file '%s'); refusing a second writer",
-                                  c->path, pid, c->lock_path);
+                                  path, pid, lock_path);
             return pk_err_set(err, PK_EIO,
                               "catalog '%s' is being written by another process (lock file "
                               "'%s'); refusing a second writer",
-                              c->path, c->lock_path);
+                              path, lock_path);
         }
         struct stat a, b;
-        if (fstat(fd, &a) != 0 || stat(c->lock_path, &b) != 0 || a.st_ino != b.st_ino ||
+        if (fstat(fd, &a) != 0 || stat(lock_path, &b) != 0 || a.st_ino != b.st_ino ||
             a.st_dev != b.st_dev) {
             close(fd); /* its holder removed it as we waited: take the new one */
             continue;
@@ -222,11 +228,16 @@ static int lock_acquire(pk_catalog *c, pk_err *err)
         /* the pid is only for other writers' messages: failing to write it is not an error */
         ssize_t w = ftruncate(fd, 0) == 0 ? pwrite(fd, pid, (size_t)n, 0) : -1;
         (void)w;
-        c->lock_fd = fd;
+        *fd_out = fd;
         return PK_OK;
     }
     return pk_err_set(err, PK_EIO, "cannot lock '%s': the lock file keeps being replaced",
-                      c->lock_path);
+                      lock_path);
+}
+
+static int lock_acquire(pk_catalog *c, pk_err *err)
+{
+    return pk_cat_lock_take(c->lock_path, c->path, &c->lock_fd, err);
 }
 
 /* -- low-level writes -- */

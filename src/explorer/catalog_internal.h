@@ -51,6 +51,12 @@ size_t pk_cat_coords_used(const pk_catalog *c);
 /* Open path as a writer (mode as pk_catalog_open; mixed marks a forced merge). */
 pk_catalog *pk_cat_open_writer(const char *path, const pk_catalog_params *p, pk_catalog_mode mode,
                                const pk_catalog_opts *opts, int mixed, pk_err *err);
+/* The one-writer lock of catalog path: lock_path (path + ".lock") created and flock'ed without
+ * waiting, holding our pid for a second writer's message; taken again if its holder removed it
+ * meanwhile. PK_OK with *fd_out set, or PK_EIO naming the file (and the holder's pid). */
+int pk_cat_lock_take(const char *lock_path, const char *path, int *fd_out, pk_err *err);
+/* Release a lock taken by pk_cat_lock_take (unlinked, then closed); *fd = -1. No-op if *fd < 0. */
+void pk_cat_lock_release(const char *lock_path, int *fd);
 /* pk_cat_open_writer in mode PK_CATALOG_RESUME for a caller that holds the lock file of path
  * already (the network's writer, catalog_saddles.c): no lock is taken or released. */
 pk_catalog *pk_cat_open_writer_held(const char *path, const pk_catalog_params *p,

@@ -80,8 +80,7 @@ void pk_network_close(pk_network *n)
     pk_h5_quiet_state q = pk_h5_quiet_begin();
     close_h5(n);
     pk_h5_quiet_end(q);
-    if (n->lock_fd >= 0)
-        close(n->lock_fd); /* releases the flock */
+    pk_cat_lock_release(n->lock_path, &n->lock_fd);
     free(n->path);
     free(n->lock_path);
     free(n->tmp_path);
@@ -115,24 +114,7 @@ static pk_network *net_new(const char *path, pk_err *err)
 
 static int take_lock(pk_network *n, pk_err *err)
 {
-    int fd = open(n->lock_path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0)
-        return pk_err_set(err, PK_EIO, "cannot create the lock file '%s': %s", n->lock_path,
-                          strerror(errno));
-    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
-        close(fd);
-        return pk_err_set(err, PK_EIO,
-                          "catalog '%s' is being written by another process (lock file '%s'); "
-                          "refusing a second writer",
-                          n->path, n->lock_path);
-    }
-    char buf[32];
-    int len = snprintf(buf, sizeof buf, "%ld\n", (long)getpid());
-    if (ftruncate(fd, 0) == 0 && pwrite(fd, buf, (size_t)len, 0) < 0) {
-        /* the pid is only a courtesy for the message of a second writer */
-    }
-    n->lock_fd = fd;
-    return PK_OK;
+    return pk_cat_lock_take(n->lock_path, n->path, &n->lock_fd, err);
 }
 
 /* -- upgrade from schema 1 or 2: on a copy, renamed into place -- */
