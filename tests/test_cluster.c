@@ -687,6 +687,67 @@ static void test_fourier_cell(void **state)
     }
 }
 
+/* The flip couplings of the term (what pucker search's model moves use) against the change of
+ * F itself: F from pk_cluster_corr is the sum over the cell's wavevectors of |s(q)|^2 Vq(q), a
+ * second method next to the real-space pair sum behind the couplings. Random patterns on cells
+ * of 16, 18 and 144 impurities, every site flipped. */
+static void test_fourier_flip_couplings(void **state)
+{
+    (void)state;
+    pk_superlattice sl = sl_of(PK_LATTICE_TRI, 4, 4);
+    const pk_hnf cells[] = {{4, 0, 4}, {3, 1, 6}, {12, 0, 12}, {2, 2, 8}};
+    uint64_t st = 7;
+    pk_cluster_set *cs = fourier_set(&sl, 1.0, 4, 20);
+    pk_cluster_fit fit;
+    memset(&fit, 0, sizeof fit);
+    fit.n_orbits = 2;
+    fit.n_selected = 2;
+    fit.orbit[0] = 0, fit.orbit[1] = 1; /* J1 and the term: only the term is in w */
+    fit.eci[0] = 0.3, fit.eci[1] = 2.5e-4;
+    for (size_t c = 0; c < sizeof cells / sizeof cells[0]; c++) {
+        pk_hnf h = cells[c];
+        size_t N = (size_t)(h.p * h.r);
+        signed char *s = malloc(N);
+        double *w = malloc(N * sizeof *w);
+        for (size_t i = 0; i < N; i++)
+            s[i] = tu_rand(&st) > 0 ? 1 : -1;
+        pk_err err;
+        if (pk_cluster_fourier_flip_couplings(cs, &fit, h, w, &err) != PK_OK)
+            fail_msg("%s", err.msg);
+        assert_true(w[0] == 0.0);
+        double corr[2];
+        assert_int_equal(pk_cluster_corr(cs, h, s, corr, NULL), PK_OK);
+        double f0 = corr[1];
+        for (size_t q = 0; q < N; q++) {
+            long u = (long)q / h.r, v = (long)q % h.r;
+            double pred = 0.0;
+            for (size_t t = 1; t < N; t++)
+                pred += w[t] * s[pk_hnf_index(h, u + (long)t / h.r, v + (long)t % h.r)];
+            pred *= -2.0 * s[q];
+            s[q] = (signed char)-s[q];
+            assert_int_equal(pk_cluster_corr(cs, h, s, corr, NULL), PK_OK);
+            s[q] = (signed char)-s[q];
+            double want = (double)N * fit.eci[1] * (corr[1] - f0);
+            /* both are sums of N terms of size <= N eci max|F| / N: round-off ~1e-13 of
+               N eci |F| */
+            assert_close(pred, want, 0, 1e-10 * (double)N * fit.eci[1] * fabs(f0));
+        }
+        free(s);
+        free(w);
+    }
+    /* without the term selected the couplings are zero */
+    fit.n_selected = 1;
+    double w16[16];
+    assert_int_equal(pk_cluster_fourier_flip_couplings(cs, &fit, (pk_hnf){4, 0, 4}, w16, NULL),
+                     PK_OK);
+    for (int i = 0; i < 16; i++)
+        assert_true(w16[i] == 0.0);
+    pk_err err;
+    expect_msg(pk_cluster_fourier_flip_couplings(cs, &fit, (pk_hnf){2, 3, 3}, w16, &err), &err,
+               "bad supercell");
+    pk_cluster_set_destroy(cs);
+}
+
 /* A synthetic catalog from known ECIs (pairs to distance 2, as J1-J3) plus a known amplitude of
  * the long-range term (n = 4, gamma = 20; the size fitted to tri_4_4_g20_enum) and Gaussian noise
  * sigma, every pattern up to 10 sites on tri (4,4): fitted back exactly without noise, and
@@ -792,6 +853,7 @@ int main(void)
         cmocka_unit_test(test_fourier_vs_theory),
         cmocka_unit_test(test_fourier_cell),
         cmocka_unit_test(test_fourier_synthetic),
+        cmocka_unit_test(test_fourier_flip_couplings),
         cmocka_unit_test(test_fourier_bad_input),
     };
     return cmocka_run_group_tests_name("cluster", tests, NULL, NULL);

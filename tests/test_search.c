@@ -205,6 +205,80 @@ static void test_training(void **state)
     pk_search_destroy(s);
 }
 
+/* The long-range term in the search's model: its kernel is at the search's own gamma (20 here,
+ * set through kappa_tilde), so its column equals the one `pucker fit` builds from the catalog
+ * the search writes (gamma from pk_search_catalog_params) and differs from the column at another
+ * gamma; with it the search still meets the brute-force ground state of the cell (zigzag). */
+static void test_fourier_model(void **state)
+{
+    (void)state;
+    pk_err err;
+    pk_search_opts o = small_opts();
+    o.model_min = 3;
+    o.model_spec = (pk_cluster_spec){2.0, 0.0};
+    o.model_fourier = pk_cluster_fourier_opts_default();
+    o.model_fourier.enabled = 1; /* n 0: the host zone; gamma 0: the search's own */
+    pk_search *s = pk_search_create(&o, NULL, &err);
+    if (!s)
+        fail_msg("%s", err.msg);
+    int has_fit = 1;
+    const pk_cluster_set *cs = pk_search_model(s, NULL, &has_fit);
+    assert_non_null(cs);
+    assert_int_equal(has_fit, 0);
+    size_t no = pk_cluster_set_n_orbits(cs);
+    assert_true(pk_cluster_set_orbit(cs, no - 1)->is_fourier);
+    assert_int_equal(pk_cluster_set_fourier_n(cs), 4); /* sqrt(48/3): tri (4,4), docs/cluster.md */
+    pk_catalog_params cp = pk_search_catalog_params(&o, PK_OMEGA0_LINEAR);
+    /* kappa_tilde was made from gamma = 20 (small_opts): the catalog's gamma is 20 to round-off */
+    assert_close(cp.gamma, 20.0, 1e-12, 0);
+    assert_non_null(strstr(cp.settings, "fourier=0"));
+    pk_superlattice sl;
+    assert_int_equal(pk_superlattice_init(PK_LATTICE_TRI, 4, 4, &sl, &err), PK_OK);
+    pk_cluster_spec sp = {2.0, 0.0};
+    pk_cluster_fourier_opts fo = pk_cluster_fourier_opts_default();
+    fo.enabled = 1;
+    fo.gamma = cp.gamma; /* what pucker fit gives the term: the catalog's gamma */
+    pk_cluster_set *fit_cs = pk_cluster_set_create_fourier(&sl, &sp, &fo, &err);
+    fo.gamma = 40.0;
+    pk_cluster_set *other = pk_cluster_set_create_fourier(&sl, &sp, &fo, &err);
+    assert_non_null(fit_cs);
+    assert_non_null(other);
+    assert_int_equal(pk_cluster_set_n_orbits(fit_cs), no);
+    const char *keys[] = {"4:1,1,4:++--", "2:1,0,2:+-", "6:1,2,6:+++---", "8:1,3,8:++++----"};
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
+        double f[PK_CLUSTER_MAX_ORBITS], g[PK_CLUSTER_MAX_ORBITS], h[PK_CLUSTER_MAX_ORBITS];
+        assert_int_equal(pk_cluster_features_key(cs, keys[i], f, NULL, &err), PK_OK);
+        assert_int_equal(pk_cluster_features_key(fit_cs, keys[i], g, NULL, &err), PK_OK);
+        assert_int_equal(pk_cluster_features_key(other, keys[i], h, NULL, &err), PK_OK);
+        for (size_t k = 0; k < no; k++)
+            assert_close(f[k], g[k], 1e-13, 0); /* the same kernel: equal to round-off */
+        /* the dilational part of V is linear in gamma and does not vanish on these patterns */
+        if (!(fabs(f[no - 1] - h[no - 1]) > 1e-6 * fabs(f[no - 1])))
+            fail_msg("%s: the term at gamma 20 (%g) equals the one at 40 (%g)", keys[i], f[no - 1],
+                     h[no - 1]);
+    }
+    pk_cluster_set_destroy(fit_cs);
+    pk_cluster_set_destroy(other);
+    /* training inputs as in test_training */
+    assert_int_equal(pk_search_add_training(s, "4:1,1,4:++--", 0.01659906189696921, &err), PK_OK);
+    assert_int_equal(pk_search_add_training(s, "6:1,2,6:+++---", 0.01660213208016308, &err), PK_OK);
+    assert_int_equal(pk_search_add_training(s, "2:1,0,2:+-", 0.0166080099302931, &err), PK_OK);
+    assert_int_equal(pk_search_run(s, &err), PK_OK);
+    pk_search_stats st;
+    pk_search_best b;
+    pk_search_get_stats(s, &st);
+    pk_search_get_best(s, &b);
+    assert_true(st.n_fits > 0);
+    pk_search_model(s, NULL, &has_fit);
+    assert_int_equal(has_fit, 1);
+    assert_string_equal(b.key, "4:1,1,4:++--"); /* brute_force's answer (test_meets_enumeration) */
+    pk_search_destroy(s);
+    /* a bad truncation is refused by the check */
+    o.model_fourier.n = PK_CLUSTER_MAX_FOURIER_N + 1;
+    assert_int_equal(pk_search_opts_check(&o, &err), PK_EINVAL);
+    assert_non_null(strstr(err.msg, "fourier"));
+}
+
 /* One or two threads: the same trajectory (every statistic and the best state). */
 static void test_threads(void **state)
 {
@@ -314,6 +388,15 @@ static void test_cli(void **state)
     assert_int_equal((long)tu_json_num(j, "relaxations"), 3);
     assert_int_equal(strlen(json_string_value(json_object_get(j, "pattern"))), 8);
     json_decref(j);
+    /* the long-range term in the model's pool */
+    st = tu_run_cli_stdout("search --array 4,4 --cell 8,8,-16,32 --gamma 20 --budget 6 "
+                           "--seed 1 --model-min 3 --clusters pairs=2,fourier=1 --json --quiet",
+                           out, sizeof out);
+    assert_int_equal(st, 0);
+    j = tu_json_parse(out);
+    assert_non_null(j);
+    assert_true(json_is_array(json_object_get(j, "model_clusters")));
+    json_decref(j);
     const struct {
         const char *args, *names;
     } bad[] = {
@@ -323,6 +406,7 @@ static void test_cli(void **state)
         {"search --hex 16 --budget 2", "--array"},
         {"search --array 4,4 --hex 16 --start uud", "uud"},
         {"search --array 4,4 --hex 16 --clusters triplets=2", "--clusters"},
+        {"search --array 4,4 --hex 16 --clusters pairs=2,fourier=17", "fourier"},
         {"search --array 4,4 --hex 16 --train /nonexistent/x.h5", "x.h5"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -336,9 +420,10 @@ static void test_cli(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_bad_input), cmocka_unit_test(test_meets_enumeration),
-        cmocka_unit_test(test_training),  cmocka_unit_test(test_threads),
-        cmocka_unit_test(test_resume),    cmocka_unit_test(test_cli),
+        cmocka_unit_test(test_bad_input),     cmocka_unit_test(test_meets_enumeration),
+        cmocka_unit_test(test_training),      cmocka_unit_test(test_threads),
+        cmocka_unit_test(test_resume),        cmocka_unit_test(test_cli),
+        cmocka_unit_test(test_fourier_model),
     };
     return cmocka_run_group_tests_name("search", tests, setup, teardown);
 }

@@ -162,10 +162,18 @@ long pk_cluster_ground_states(const pk_cluster_set *cs, const pk_cluster_fit *fi
 
 /* Energy per impurity of the fitted model for spins (+-1) on supercell h. PK_OK, PK_EINVAL (a
  * selected cluster does not fit h: two of its sites fall on the same impurity of h; the fourier
- * term on a cell of more than 4096 impurities), PK_ENOMEM. The fourier term enters as the pair
+ * term on a cell of more than 1024 impurities), PK_ENOMEM. The fourier term enters as the pair
  * interaction it is on the cell (every pair of impurities of h), so MIP and annealing see it. */
 int pk_cluster_energy(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
                       const signed char *spins, double *e_per_site, pk_err *err);
+
+/* The flip couplings of the fourier term of fit on supercell h: w (h.p*h.r values, indexed by
+ * pk_hnf_index of the offset d; w[0] = 0) such that flipping impurity q of any pattern s changes
+ * the term's energy of the cell (h.p*h.r times its part of E/M) by
+ * -2 s_q sum_{d != 0} w[d] s(q + d). All zero when fit has not selected the term. PK_OK,
+ * PK_EINVAL (a bad cell, the term on more than 1024 impurities), PK_ENOMEM. */
+int pk_cluster_fourier_flip_couplings(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
+                                      double *w, pk_err *err);
 
 typedef struct {
     double time_limit; /* seconds of GLPK branch and bound; 0 = none; default 60 */

@@ -47,8 +47,13 @@ typedef struct {
     int use_model;         /* propose states of the fitted cluster model; default 1 */
     pk_cluster_spec model_spec; /* candidate clusters of the model (forward selection by LOO);
                                    default pairs=4,quads=2 (docs/cluster.md) */
-    size_t model_min;           /* usable minima before the first fit; default 12 */
-    size_t refit_every;         /* refit after this many new usable minima; default 8 */
+    pk_cluster_fourier_opts model_fourier; /* the long-range term of the Fourier theory in the
+                                              model's pool when enabled (n as in cluster.h);
+                                              gamma 0 = the search's own, pk_gamma_of(lattice,
+                                              eps, k, kappa_tilde, PK_OMEGA0_LINEAR); default
+                                              disabled */
+    size_t model_min;                      /* usable minima before the first fit; default 12 */
+    size_t refit_every;                    /* refit after this many new usable minima; default 8 */
     size_t model_top; /* lowest periodic patterns of the model (<= 12 sites) proposed after
                          each fit, where they fit the cell; default 4 */
     pk_classify_opts classify;
@@ -120,6 +125,11 @@ typedef struct {
 
 void pk_search_get_best(const pk_search *s, pk_search_best *best);
 void pk_search_get_stats(const pk_search *s, pk_search_stats *st);
+
+/* The search's cluster model: its candidate set (borrowed, valid until destroy; NULL when the
+ * model is off) and, in *fit (may be NULL), its last fit; *has_fit (may be NULL) is 0 before the
+ * first fit (then *fit is left alone). */
+const pk_cluster_set *pk_search_model(const pk_search *s, pk_cluster_fit *fit, int *has_fit);
 
 /* Distinct proved minima found (training states only once the search found them too), in the
  * order they became known: key and energy per impurity (as the search relaxed it) of minimum i

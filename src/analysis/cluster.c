@@ -535,6 +535,44 @@ int cluster_cell_terms(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_h
     return PK_OK;
 }
 
+int pk_cluster_fourier_flip_couplings(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
+                                      double *w, pk_err *err)
+{
+    if (h.p < 1 || h.r < 1 || h.q < 0 || h.q >= h.r)
+        return pk_err_set(err, PK_EINVAL, "bad supercell (%ld,%ld,%ld)", h.p, h.q, h.r);
+    size_t n = (size_t)(h.p * h.r);
+    for (size_t i = 0; i < n; i++)
+        w[i] = 0.0;
+    for (size_t k = 0; k < fit->n_selected; k++) {
+        if (fit->orbit[k] >= cs->n_orbits)
+            return pk_err_set(err, PK_EINVAL, "fit orbit %zu is not in the cluster set",
+                              fit->orbit[k]);
+        if (!cs->orbits[fit->orbit[k]].info.is_fourier)
+            continue;
+        if (n > MAX_FOURIER_CELL)
+            return pk_err_set(err, PK_EINVAL,
+                              "the fourier term on a supercell of %zu impurities: at most %d "
+                              "(it couples every pair of the cell)",
+                              n, MAX_FOURIER_CELL);
+        double *j2 = malloc(n * sizeof *j2);
+        if (!j2)
+            return pk_err_set(err, PK_ENOMEM, "out of memory for the fourier term of %zu sites", n);
+        int rc = cluster_fourier_pairs(&cs->kf, h, j2, err);
+        if (rc != PK_OK) {
+            free(j2);
+            return rc;
+        }
+        /* E/M = eci sum_{i,j} s_i s_j j2(r_j - r_i) over ordered pairs: flipping q changes the
+           pairs (q, q + d) and (q + d, q) once each, d != 0, and the cell energy is n E/M */
+        for (size_t t = 1; t < n; t++) {
+            long du = (long)t / h.r, dv = (long)t % h.r;
+            w[t] = (double)n * fit->eci[k] * (j2[t] + j2[pk_hnf_index(h, -du, -dv)]);
+        }
+        free(j2);
+    }
+    return PK_OK;
+}
+
 int pk_cluster_energy(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
                       const signed char *spins, double *e_per_site, pk_err *err)
 {

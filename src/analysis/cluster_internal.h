@@ -15,7 +15,7 @@ typedef struct {
 /* The terms of fit on supercell h (J_a / N for every impurity t and image c: E/M = e0 + e_const
  * + sum terms; the fourier term gives one pair term per pair of impurities of h and its diagonal
  * part to *e_const, which may be NULL). *terms is malloc'ed (free()). PK_OK, PK_EINVAL (a
- * cluster whose sites coincide in h, the fourier term on more than 4096 impurities),
+ * cluster whose sites coincide in h, the fourier term on more than 1024 impurities),
  * PK_ENOMEM. */
 int cluster_cell_terms(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
                        cluster_term **terms, size_t *n_terms, double *e_const, pk_err *err);

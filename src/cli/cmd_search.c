@@ -63,8 +63,9 @@ static int parse_args(search_args *a, int argc, char **argv)
         {.kind = CLI_SECTION, .help = "Cluster model (docs/cluster.md):"},
         CLI_ON("no-model", a->no_model, "no model proposals (flips and moves only)"),
         {"clusters", CLI_STRING, CLI_DEST(a->clusters), .arg = "SPEC",
-         .help = "candidate clusters of the model, pairs=R[,quads=R]\n"
-                 "(default pairs=4,quads=2; selected by leave-one-out)"},
+         .help = "candidate clusters of the model, pairs=R[,quads=R][,fourier[=N]]\n"
+                 "(default pairs=4,quads=2; selected by leave-one-out; fourier: the\n"
+                 "long-range term at the search's gamma)"},
         {"model-min", CLI_INT, CLI_DEST(a->so.model_min), CLI_CLOSED, CLI_CLOSED, 3, 100000,
          .arg = "N", .help = "minima before the first fit (default 12)"},
         {"train", CLI_STRING, CLI_DEST(a->train), .arg = "FILE.h5",
@@ -244,6 +245,13 @@ static int report(search_args *a, const pk_search *s, double gamma, size_t n_imp
         cli_json_int(&j, "model_fits", (long)st.n_fits);
         cli_json_int(&j, "from_model", (long)st.n_from_model);
         cli_json_num(&j, "model_cv_rmse", st.model_cv_rmse);
+        pk_cluster_fit fit;
+        int has_fit = 0;
+        const pk_cluster_set *cs = pk_search_model(s, &fit, &has_fit);
+        cli_json_open(&j, "model_clusters", '[');
+        for (size_t k = 0; cs && has_fit && k < fit.n_selected; k++)
+            cli_json_str(&j, NULL, pk_cluster_set_orbit(cs, fit.orbit[k])->name);
+        cli_json_close(&j);
         cli_json_bool(&j, "exhausted", st.exhausted);
         cli_json_num(&j, "seconds", st.seconds);
         cli_json_num(&j, "relaxations_per_accepted",
@@ -305,16 +313,20 @@ static int run(search_args *a)
     a->so.seed = (unsigned long)a->seed;
     a->so.start = a->start;
     a->so.use_model = !a->no_model;
-    if (a->clusters && pk_cluster_spec_parse(a->clusters, &a->so.model_spec, &err) != PK_OK) {
+    if (a->clusters && pk_cluster_spec_parse_fourier(a->clusters, &a->so.model_spec,
+                                                     &a->so.model_fourier, &err) != PK_OK) {
         cli_error(a->cmd, "--clusters: %s", err.msg);
-        return CLI_USAGE;
-    }
-    if (pk_search_opts_check(&a->so, &err) != PK_OK) {
-        cli_error(a->cmd, "%s", err.msg);
         return CLI_USAGE;
     }
     double gamma = pk_gamma_of(a->so.lattice, a->so.params.eps, a->so.params.k,
                                a->so.params.kappa_tilde, a->mo.omega0);
+    if (a->so.model_fourier.enabled)
+        a->so.model_fourier.gamma = gamma; /* the term's kernel at the search's gamma, in the
+                                              convention its catalog records */
+    if (pk_search_opts_check(&a->so, &err) != PK_OK) {
+        cli_error(a->cmd, "%s", err.msg);
+        return CLI_USAGE;
+    }
     pk_catalog *cat = NULL;
     pk_search *s = NULL;
     int rc = CLI_OK;

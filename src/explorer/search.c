@@ -37,6 +37,7 @@ pk_search_opts pk_search_opts_default(void)
     o.n_threads = 1;
     o.use_model = 1;
     o.model_spec = (pk_cluster_spec){4.0, 2.0};
+    o.model_fourier = pk_cluster_fourier_opts_default();
     o.model_min = 12;
     o.refit_every = 8;
     o.model_top = 4;
@@ -67,6 +68,16 @@ int pk_search_opts_check(const pk_search_opts *o, pk_err *err)
         return pk_err_set(err, PK_EINVAL, "dz must be finite and not 0 (got %g)", o->dz);
     if (o->refit_every < 1)
         return pk_err_set(err, PK_EINVAL, "refit interval must be at least 1 minimum (got 0)");
+    if (o->model_fourier.enabled &&
+        (o->model_fourier.n < 0 || o->model_fourier.n > PK_CLUSTER_MAX_FOURIER_N))
+        return pk_err_set(err, PK_EINVAL, "fourier truncation of the model must be 0..%d (got %d)",
+                          PK_CLUSTER_MAX_FOURIER_N, o->model_fourier.n);
+    if (o->model_fourier.enabled &&
+        (!(o->model_fourier.gamma >= 0.0) || !isfinite(o->model_fourier.gamma)))
+        return pk_err_set(err, PK_EINVAL,
+                          "gamma of the model's fourier term must be finite and >= 0 (0: the "
+                          "search's own; got %g)",
+                          o->model_fourier.gamma);
     if (pk_relax_opts_check(&o->relax, err) != PK_OK || pk_params_check(&o->params, err) != PK_OK)
         return PK_EINVAL;
     pk_superlattice sl;
@@ -87,6 +98,15 @@ int pk_search_opts_check(const pk_search_opts *o, pk_err *err)
     return PK_OK;
 }
 
+/* The gamma of the model's fourier term: the option, or (0) the search's own in the linear
+ * Omega0 convention. */
+static double search_fourier_gamma(const pk_search_opts *o)
+{
+    return o->model_fourier.gamma > 0.0 ? o->model_fourier.gamma
+                                        : pk_gamma_of(o->lattice, o->params.eps, o->params.k,
+                                                      o->params.kappa_tilde, PK_OMEGA0_LINEAR);
+}
+
 pk_catalog_params pk_search_catalog_params(const pk_search_opts *o, pk_omega0_conv omega0)
 {
     pk_catalog_params p = pk_explore_array_params("search", o->lattice, o->array_n, o->array_m,
@@ -98,6 +118,11 @@ pk_catalog_params pk_search_catalog_params(const pk_search_opts *o, pk_omega0_co
              o->cell.a11, o->cell.a12, o->cell.a21, o->cell.a22, o->temperature, o->batch,
              o->use_model, o->model_spec.pair_cutoff, o->model_spec.quad_cutoff, o->model_min,
              o->refit_every, o->model_top, o->named, o->start ? o->start : "random");
+    if (o->model_fourier.enabled) { /* appended only then: older catalogs keep their settings */
+        size_t len = strlen(p.settings);
+        snprintf(p.settings + len, sizeof p.settings - len, " fourier=%d fourier_gamma=%.9g",
+                 o->model_fourier.n, search_fourier_gamma(o));
+    }
     return p;
 }
 
@@ -190,8 +215,13 @@ pk_search *pk_search_create(const pk_search_opts *o, pk_catalog *cat, pk_err *er
             !(w->ws = pk_ws_cells_create(s->model, err)))
             goto fail;
     }
-    if (o->use_model && !(s->cs = pk_cluster_set_create(&s->sl, &o->model_spec, err)))
-        goto fail;
+    if (o->use_model) {
+        pk_cluster_fourier_opts fo = o->model_fourier;
+        if (fo.enabled)
+            fo.gamma = search_fourier_gamma(o);
+        if (!(s->cs = pk_cluster_set_create_fourier(&s->sl, &o->model_spec, &fo, err)))
+            goto fail;
+    }
     if (s->start_text) {
         if (pk_spins_parse(s->model, s->start_text, s->cur, err) != PK_OK)
             goto fail;
@@ -623,6 +653,15 @@ void pk_search_get_best(const pk_search *s, pk_search_best *b)
 void pk_search_get_stats(const pk_search *s, pk_search_stats *st)
 {
     *st = s->st;
+}
+
+const pk_cluster_set *pk_search_model(const pk_search *s, pk_cluster_fit *fit, int *has_fit)
+{
+    if (has_fit)
+        *has_fit = s->has_fit;
+    if (fit && s->has_fit)
+        *fit = s->fit;
+    return s->cs;
 }
 
 int pk_search_minimum(const pk_search *s, size_t i, const char **key, double *e, pk_err *err)

@@ -160,15 +160,23 @@ static int build_terms(pk_search *s)
     s->terms = NULL;
     s->n_terms = 0;
     size_t cap = 0;
+    int has_fourier = 0;
     for (size_t k = 0; k < s->fit.n_selected; k++) {
         const pk_cluster_orbit *orb = pk_cluster_set_orbit(s->cs, s->fit.orbit[k]);
-        cap += orb->multiplicity * orb->n_body;
+        if (orb->is_fourier)
+            has_fourier = 1;
+        else
+            cap += orb->multiplicity * orb->n_body;
     }
+    if (has_fourier)
+        cap += s->n - 1; /* one pair term per offset d != 0 of the cell */
     s->terms = calloc(cap + 1, sizeof *s->terms);
     if (!s->terms)
         return PK_ENOMEM;
     for (size_t k = 0; k < s->fit.n_selected; k++) {
         const pk_cluster_orbit *orb = pk_cluster_set_orbit(s->cs, s->fit.orbit[k]);
+        if (orb->is_fourier)
+            continue;
         size_t nm = orb->multiplicity;
         long(*pts)[PK_CLUSTER_MAX_BODY][2] = malloc((nm + 1) * sizeof *pts);
         if (!pts)
@@ -186,6 +194,23 @@ static int build_terms(pk_search *s)
                     }
             }
         free(pts);
+    }
+    if (has_fourier) { /* the long-range term: a pair interaction with every impurity of the cell
+                          (cluster.h, pk_cluster_fourier_flip_couplings) */
+        double *w = malloc(s->n * sizeof *w);
+        if (!w)
+            return PK_ENOMEM;
+        int rc = pk_cluster_fourier_flip_couplings(s->cs, &s->fit, s->h, w, NULL);
+        for (size_t t = 1; rc == PK_OK && t < s->n; t++) {
+            mterm *m = &s->terms[s->n_terms++];
+            m->j = w[t];
+            m->n_off = 1;
+            m->off[0][0] = (long)t / s->h.r;
+            m->off[0][1] = (long)t % s->h.r;
+        }
+        free(w);
+        if (rc != PK_OK)
+            return rc == PK_ENOMEM ? PK_ENOMEM : PK_OK;
     }
     return PK_OK;
 }
