@@ -8,8 +8,12 @@
  *      periodic patterns (<= 8 sites) are the 10 lowest relaxed minima;
  *   3. performance: relaxations per accepted state and wall time to the ground state on the
  *      144-impurity cell of the triangular (4,4) array (hexagon R = 48) at gamma = 20.
- *   4. the bound of every pair model (any range) on a catalog (pairbound, docs/cluster.md).
- * Usage: search_bench [validate CATALOG...] [large BUDGET] [pairbound CATALOG QUADS]; default:
+ *   4. the bound of every pair model (any range) on a catalog (pairbound, docs/cluster.md);
+ *   5. held-out test of cluster expansions (heldout, docs/cluster.md): fitted to the minima of
+ *      at most MAX_TRAIN impurities per cell of a complete enumeration, judged on the others
+ *      (RMSE, rank correlation, top 10), and fitted to all with their leave-one-out CV RMSE.
+ * Usage: search_bench [validate CATALOG...] [large BUDGET] [pairbound CATALOG QUADS]
+ * [heldout CATALOG MAX_TRAIN [SPEC...]] (heldout takes the rest of the arguments); default:
  * 1-3 on the committed catalogs (the four catalog/ enumerations), budget 40, and 4 on them with
  * QUADS = 0 and 2. */
 #include <string.h>
@@ -340,6 +344,197 @@ static void large(size_t budget, const char *train)
     pk_search_destroy(s);
 }
 
+/* -- 5: held-out test of the cluster expansion on a complete enumeration -- */
+
+/* Impurities per cell of a canonical key "N:p,q,r:...". */
+static long key_sites(const char *key)
+{
+    return strtol(key, NULL, 10);
+}
+
+/* Ascending order of v (n values) into idx: qsort through a file-scope pointer (the bench is
+ * single-threaded). */
+static const double *sort_key;
+static int cmp_idx(const void *a, const void *b)
+{
+    double x = sort_key[*(const size_t *)a], y = sort_key[*(const size_t *)b];
+    return (x > y) - (x < y);
+}
+static void order_of(const double *v, size_t n, size_t *idx)
+{
+    for (size_t i = 0; i < n; i++)
+        idx[i] = i;
+    sort_key = v;
+    qsort(idx, n, sizeof *idx, cmp_idx);
+}
+
+/* Spearman's rank correlation of a and b (n values; the energies have no exact ties). */
+static double spearman(const double *a, const double *b, size_t n)
+{
+    size_t *ia = malloc(n * sizeof *ia), *ib = malloc(n * sizeof *ib);
+    double *ra = malloc(n * sizeof *ra), *rb = malloc(n * sizeof *rb);
+    order_of(a, n, ia);
+    order_of(b, n, ib);
+    for (size_t i = 0; i < n; i++) {
+        ra[ia[i]] = (double)i;
+        rb[ib[i]] = (double)i;
+    }
+    double d2 = 0;
+    for (size_t i = 0; i < n; i++)
+        d2 += (ra[i] - rb[i]) * (ra[i] - rb[i]);
+    free(ia);
+    free(ib);
+    free(ra);
+    free(rb);
+    double nn = (double)n;
+    return 1.0 - 6.0 * d2 / (nn * (nn * nn - 1.0));
+}
+
+/* How many of the 10 lowest of pred (over the rows sel, n_sel of them) are among the 10 lowest
+ * of e; *lowest_pred, *lowest_e: the row each ranks first. */
+static int top10_overlap(const double *pred, const double *e, const size_t *sel, size_t n_sel,
+                         size_t *lowest_pred, size_t *lowest_e)
+{
+    double *p = malloc(n_sel * sizeof *p), *r = malloc(n_sel * sizeof *r);
+    size_t *ip = malloc(n_sel * sizeof *ip), *ir = malloc(n_sel * sizeof *ir);
+    for (size_t i = 0; i < n_sel; i++) {
+        p[i] = pred[sel[i]];
+        r[i] = e[sel[i]];
+    }
+    order_of(p, n_sel, ip);
+    order_of(r, n_sel, ir);
+    size_t k = n_sel < 10 ? n_sel : 10;
+    int m = 0;
+    for (size_t a = 0; a < k; a++)
+        for (size_t b = 0; b < k; b++)
+            m += ip[a] == ir[b];
+    *lowest_pred = sel[ip[0]];
+    *lowest_e = sel[ir[0]];
+    free(p);
+    free(r);
+    free(ip);
+    free(ir);
+    return m;
+}
+
+/* One model SPEC ("pairs=R[,quads=R][,fourier[=N]]" or "auto[,ITEMS]": forward selection from
+ * ITEMS, default pairs=4,quads=2) fitted to the minima with at most max_train impurities per
+ * cell and judged on the others (held out); then fitted to all, with its leave-one-out CV RMSE
+ * against the gap between the two lowest minima. */
+static void heldout_row(const pk_ising_data *d, const pk_superlattice *sl, double gamma,
+                        const char *spec_text, long max_train, double gap)
+{
+    pk_err err;
+    int sel = strncmp(spec_text, "auto", 4) == 0;
+    const char *items = sel ? (spec_text[4] == ',' ? spec_text + 5 : "pairs=4,quads=2") : spec_text;
+    pk_cluster_spec spec = {0, 0};
+    pk_cluster_fourier_opts fo = pk_cluster_fourier_opts_default();
+    if (pk_cluster_spec_parse_fourier(items, &spec, &fo, &err) != PK_OK) {
+        fprintf(stderr, "search_bench: %s: %s\n", spec_text, err.msg);
+        exit(2);
+    }
+    fo.gamma = gamma; /* as pucker fit: the catalog's gamma */
+    pk_cluster_set *cs = pk_cluster_set_create_fourier(sl, &spec, &fo, &err);
+    if (!cs) {
+        fprintf(stderr, "search_bench: %s: %s\n", spec_text, err.msg);
+        exit(2);
+    }
+    size_t no = pk_cluster_set_n_orbits(cs), n = d->n, n_tr = 0, n_te = 0;
+    double *f = malloc(n * no * sizeof *f), *pred = malloc(n * sizeof *pred);
+    double *ftr = malloc(n * no * sizeof *ftr), *etr = malloc(n * sizeof *etr);
+    size_t *te = malloc(n * sizeof *te), *all = malloc(n * sizeof *all);
+    for (size_t i = 0; i < n; i++) {
+        all[i] = i;
+        pk_cluster_features_key(cs, d->key[i], &f[i * no], NULL, NULL);
+        if (key_sites(d->key[i]) <= max_train) {
+            memcpy(&ftr[n_tr * no], &f[i * no], no * sizeof *f);
+            etr[n_tr++] = d->e[i];
+        } else
+            te[n_te++] = i;
+    }
+    pk_cluster_fit_opts fopt = pk_cluster_fit_opts_default();
+    fopt.select = sel;
+    pk_cluster_fit fit;
+    printf("| `%s` | ", spec_text);
+    if (pk_cluster_fit_run(n_tr, no, ftr, etr, NULL, &fopt, &fit, &err) != PK_OK) {
+        printf("refused: %s |\n", err.msg);
+    } else {
+        double ss = 0, *pte = malloc((n_te + 1) * sizeof *pte),
+               *ete = malloc((n_te + 1) * sizeof *ete);
+        for (size_t i = 0; i < n; i++)
+            pred[i] = pk_cluster_fit_predict(&fit, &f[i * no]);
+        for (size_t k = 0; k < n_te; k++) {
+            double r = pred[te[k]] - d->e[te[k]];
+            ss += r * r;
+            pte[k] = pred[te[k]];
+            ete[k] = d->e[te[k]];
+        }
+        size_t lp, le, lpa, lea;
+        int m_te = top10_overlap(pred, d->e, te, n_te, &lp, &le);
+        int m_all = top10_overlap(pred, d->e, all, n, &lpa, &lea);
+        printf("%zu | %zu / %zu | %.3g | %.3g | %.3f | %d | %s | %d | %s |", 1 + fit.n_selected,
+               n_tr, n_te, fit.cv_rmse, sqrt(ss / (double)n_te), spearman(pte, ete, n_te), m_te,
+               lp == le ? "yes" : d->key[lp], m_all, lpa == lea ? "yes" : d->key[lpa]);
+        free(pte);
+        free(ete);
+    }
+    /* the same model on every minimum: exact leave-one-out */
+    if (pk_cluster_fit_run(n, no, f, d->e, NULL, &fopt, &fit, &err) != PK_OK)
+        printf(" refused |\n");
+    else
+        printf(" %zu, %.3g (%.2g x gap) |\n", 1 + fit.n_selected, fit.cv_rmse, fit.cv_rmse / gap);
+    fflush(stdout);
+    free(f);
+    free(pred);
+    free(ftr);
+    free(etr);
+    free(te);
+    free(all);
+    pk_cluster_set_destroy(cs);
+}
+
+static void heldout(const char *path, long max_train, int n_specs, char **specs)
+{
+    pk_ising_data d;
+    pk_superlattice sl;
+    pk_catalog *c = open_minima(path, &d, &sl);
+    const pk_catalog_params *p = pk_catalog_get_params(c);
+    size_t *o = malloc(d.n * sizeof *o);
+    order_of(d.e, d.n, o);
+    double gap = d.e[o[1]] - d.e[o[0]];
+    long max_sites = 0;
+    for (size_t i = 0; i < d.n; i++)
+        max_sites = key_sites(d.key[i]) > max_sites ? key_sites(d.key[i]) : max_sites;
+    printf("#### held out: %s (%ld,%ld), gamma %.4g, %zu minima (<= %ld sites), train on <= %ld "
+           "sites; lowest %s, gap to the runner-up %s %.4g per impurity\n\n",
+           p->lattice == PK_LATTICE_TRI ? "tri" : "square", p->array_n, p->array_m, p->gamma, d.n,
+           max_sites, max_train, d.key[o[0]], d.key[o[1]], gap);
+    printf("| model | parameters | train / test minima | train CV RMSE | held-out RMSE | "
+           "held-out rank corr. | held-out top 10 in relaxed top 10 | predicts the held-out "
+           "lowest | all: top 10 in relaxed top 10 | predicts the lowest of all | fit to all: "
+           "parameters, CV RMSE |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    const char *def[] = {"pairs=2",
+                         "pairs=2,fourier=1",
+                         "pairs=4,quads=2",
+                         "pairs=4,quads=2,fourier=1",
+                         "pairs=6,quads=2",
+                         "pairs=6,quads=2,fourier=1",
+                         "pairs=6,quads=2.7",
+                         "pairs=6,quads=2.7,fourier=1",
+                         "pairs=8,quads=2.7,fourier=1",
+                         "auto",
+                         "auto,pairs=6,quads=2.7,fourier=1"};
+    if (n_specs == 0)
+        for (size_t i = 0; i < sizeof def / sizeof def[0]; i++)
+            heldout_row(&d, &sl, p->gamma, def[i], max_train, gap);
+    for (int i = 0; i < n_specs; i++)
+        heldout_row(&d, &sl, p->gamma, specs[i], max_train, gap);
+    printf("\n");
+    free(o);
+    pk_ising_data_free(&d);
+    pk_catalog_destroy(c);
+}
+
 int main(int argc, char **argv)
 {
     int did = 0;
@@ -352,6 +547,11 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[i], "pairbound") == 0 && i + 2 < argc) {
             pair_bound(argv[i + 1], atof(argv[i + 2])); /* pairbound CATALOG QUADS */
             i += 2;
+            did = 1;
+        } else if (strcmp(argv[i], "heldout") == 0 && i + 2 < argc) {
+            /* heldout CATALOG MAX_TRAIN [SPEC...]: the rest of the arguments are specs */
+            heldout(argv[i + 1], atol(argv[i + 2]), argc - i - 3, argv + i + 3);
+            i = argc;
             did = 1;
         } else if (strcmp(argv[i], "large") == 0 && i + 1 < argc) {
             large((size_t)atol(argv[++i]), "catalog/tri_4_4_g20_enum.h5");
