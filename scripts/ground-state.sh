@@ -138,6 +138,8 @@ import glob, json, os, sys
 out = sys.argv[1]
 rows = []
 for f in sorted(glob.glob(os.path.join(out, "*.json"))):
+    if os.path.basename(f).startswith("tri16_"):
+        continue  # the tri16 part has its own table
     with open(f) as fh:
         text = fh.read().strip()
     if not text:
