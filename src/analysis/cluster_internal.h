@@ -16,7 +16,7 @@ typedef struct {
  * + sum terms; the fourier term gives one pair term per pair of impurities of h and its diagonal
  * part to *e_const, which may be NULL); *n_sites (may be NULL) is the number of impurities of h,
  * the length of a spin array of the cell. *terms is malloc'ed (free()). PK_OK, PK_EINVAL (a
- * cluster whose sites coincide in h, the fourier term on more than 4096 impurities),
+ * cluster whose sites coincide in h, the fourier term on more than 1024 impurities),
  * PK_ENOMEM. */
 int cluster_cell_terms(const pk_cluster_set *cs, const pk_cluster_fit *fit, pk_hnf h,
                        cluster_term **terms, size_t *n_terms, size_t *n_sites, double *e_const,
