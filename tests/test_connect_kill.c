@@ -254,21 +254,26 @@ static void test_kill_mpi_resume(void **state)
 
 /* One searching rank SIGKILLed mid-run under mpirun -np 3: the job ends (non-zero exit) with the
  * writer's message naming the catalog, and one process run again completes it to the network of
- * the uninterrupted run. */
+ * the uninterrupted run. Each rank writes its stderr to a file of its own (rank 0's is the
+ * writer's): mpirun forwards a rank's output through its own I/O channel, which it may already
+ * have shut while it ends the job, so the writer's last line can be missing from mpirun's output
+ * (seen about once in six runs) although the writer wrote it. */
 static void test_dead_worker(void **state)
 {
     (void)state;
     if (!have_mpi())
         skip();
-    char cut[160], cmd[1024], log[160];
+    char cut[160], cmd[1024], log[160], log0[180];
     snprintf(cut, sizeof cut, "%s/dead.h5", dir);
     snprintf(log, sizeof log, "%s/dead.log", dir);
+    snprintf(log0, sizeof log0, "%s.0", log);
     snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat, cut);
     sh_ok(cmd);
     snprintf(cmd, sizeof cmd,
-             MPIENV "exec mpirun --oversubscribe -np 3 %s connect %s --moves " MOVES
+             MPIENV "exec mpirun --oversubscribe -np 3 sh -c "
+                    "'exec \"$0\" \"$@\" 2>%s.$OMPI_COMM_WORLD_RANK' %s connect %s --moves " MOVES
                     " --quiet >%s 2>&1",
-             pucker_bin(), cut, log);
+             log, pucker_bin(), cut, log);
     pid_t pid = start_group(cmd);
     wait_rows(pid, cut, 1);
     pid_t w = tu_rank_pid(pid, 1);
@@ -289,7 +294,7 @@ static void test_dead_worker(void **state)
     assert_true(WIFEXITED(ws) && WEXITSTATUS(ws) != 0);
     for (int t = 0; t < 1000 && kill(-pid, 0) == 0; t++)
         nap();
-    FILE *f = fopen(log, "r");
+    FILE *f = fopen(log0, "r");
     assert_non_null(f);
     char out[8192];
     size_t n = fread(out, 1, sizeof out - 1, f);

@@ -519,12 +519,17 @@ static void test_mpi_dead_worker(void **state)
     if (!have_mpi())
         skip();
     const char *ref = kill_ref();
-    char cmd[1024], cut[128], log[128];
+    char cmd[1024], cut[128], log[128], log0[148];
     snprintf(cut, sizeof cut, "%s/dead-cut.h5", dir);
     snprintf(log, sizeof log, "%s/dead.log", dir);
+    snprintf(log0, sizeof log0, "%s.0", log);
+    /* each rank's stderr to a file of its own, as test_connect_kill's test_dead_worker (there,
+     * why: mpirun may drop a rank's last output while it ends the job) */
     snprintf(cmd, sizeof cmd,
-             MPIENV "exec mpirun --oversubscribe -np 3 %s " KILL_ARGS " --catalog %s >%s 2>&1",
-             pucker_bin(), cut, log);
+             MPIENV "exec mpirun --oversubscribe -np 3 sh -c "
+                    "'exec \"$0\" \"$@\" 2>%s.$OMPI_COMM_WORLD_RANK' %s " KILL_ARGS
+                    " --catalog %s >%s 2>&1",
+             log, pucker_bin(), cut, log);
     pid_t pid = start_group(cmd);
     wait_records(pid, cut, 2);
     pid_t w = tu_rank_pid(pid, 1);
@@ -547,7 +552,7 @@ static void test_mpi_dead_worker(void **state)
     }
     assert_true(WIFEXITED(ws) && WEXITSTATUS(ws) != 0);
     wait_group_gone(pid);
-    FILE *f = fopen(log, "r");
+    FILE *f = fopen(log0, "r");
     assert_non_null(f);
     char out[8192];
     size_t n = fread(out, 1, sizeof out - 1, f);

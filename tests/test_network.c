@@ -516,8 +516,27 @@ static void test_kill_resume(void **state)
     size_t n_part = pk_network_n_saddles(part);
     assert_true(n_part >= 2 && n_part < 13);
     pk_network_close(part);
+    /* the killed writer's lock file stays (its flock died with it); the next writer takes it
+     * over and removes it when it closes */
+    char lock[320];
+    snprintf(lock, sizeof lock, "%s.lock", path);
+    assert_int_equal(access(lock, F_OK), 0);
     tu_cli_ok("connect %s --quiet --moves %s", path, "single,pair,row");
+    assert_int_not_equal(access(lock, F_OK), 0);
     tu_assert_same_network(path, netm, "the network after the kill and resume");
+}
+
+/* A connect that ends removes its lock file, as the catalog's writer does (docs/robustness.md). */
+static void test_lock_released(void **state)
+{
+    (void)state;
+    const char *paths[] = {net3, netm, cat2};
+    for (size_t i = 0; i < sizeof paths / sizeof paths[0]; i++) {
+        char lock[320];
+        snprintf(lock, sizeof lock, "%s.lock", paths[i]);
+        if (access(lock, F_OK) == 0)
+            fail_msg("%s left behind after connect ended", lock);
+    }
 }
 
 /* Bad input: exit 2 with a message naming it, and the file byte for byte as it was. */
@@ -698,6 +717,7 @@ int main(void)
         cmocka_unit_test(test_pair_row_moves),
         cmocka_unit_test(test_grow),
         cmocka_unit_test(test_between),
+        cmocka_unit_test(test_lock_released),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
