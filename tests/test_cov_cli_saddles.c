@@ -8,7 +8,9 @@
  * states written by --save-path are judged again by `pucker hessian` (its own factorisation):
  * the saddle has index 1, the minima index 0; the lowest state of `search` is the lowest minimum
  * of the catalog of every candidate state (`pucker candidates`); a resumed search replays the
- * relaxations its catalog holds. */
+ * relaxations its catalog holds. The three climbs of `saddle --climb` (docs/landscape.md "The fast
+ * climb") prove the same saddle of the R = 6 single impurity as the original one (`every`), and
+ * --stall-steps reaches the search's stall test. */
 #include "testutil.h"
 
 #include <stdio.h>
@@ -283,13 +285,102 @@ static void test_search(void **state)
     expect_fail(2, "cand.h5", "search --array 2,2 --hex 6 --gamma 50 --train %s --quiet", cand);
 }
 
+/* -- the climbs and the stall test (R = 6 single impurity, default gamma 30: a few 0.1 s) -- */
+
+static const char *const single = "--hex 6 --pattern up --flip 0 --quiet";
+
+static void test_saddle_climbs(void **state)
+{
+    (void)state;
+    static const char *const climbs[3] = {"every", "lazy", "precond"};
+    double e[3];
+    long runs[3], steps[3];
+    for (int c = 0; c < 3; c++) {
+        json_t *o = json_of("saddle %s --climb %s --json", single, climbs[c]);
+        assert_string_equal(json_string_value(json_object_get(o, "status")), "saddle");
+        assert_string_equal(json_string_value(json_object_get(o, "climb")), climbs[c]);
+        check_barriers(o);
+        assert_true(json_is_true(json_object_get(o, "index_exact")));
+        assert_true(json_is_false(json_object_get(o, "stalled")));
+        e[c] = tu_json_num(o, "energy_saddle");
+        runs[c] = (long)tu_json_num(o, "lanczos_runs");
+        steps[c] = (long)tu_json_num(o, "follow_iterations");
+        /* each Lanczos run takes at least one Hessian-vector product */
+        assert_true(runs[c] >= 1 && (long)tu_json_num(o, "hv_products") >= runs[c]);
+        json_decref(o);
+    }
+    /* the same proved saddle whatever the climb: Newton polishes each to max |grad| 1e-10, so the
+     * energies agree to ~grad^2 / curvature; 1e-9 relative is the library's own bound
+     * (tests/test_saddle_speed.c, docs/landscape.md "The fast climb") */
+    assert_close(e[1], e[0], 1e-9, 0);
+    assert_close(e[2], e[0], 1e-9, 0);
+    /* every runs Lanczos at each following step; lazy keeps the mode between runs */
+    assert_true(runs[0] >= steps[0]);
+    assert_true(runs[1] < runs[0]);
+
+    /* --stall-steps 0 turns the test off: a search that succeeds is unchanged (same bits) */
+    json_t *o = json_of("saddle %s --stall-steps 0 --json", single);
+    assert_string_equal(json_string_value(json_object_get(o, "climb")), "lazy"); /* default */
+    assert_close(tu_json_num(o, "energy_saddle"), e[1], 0, 0);
+    json_decref(o);
+
+    /* the text output reports the climb and its counts, as the JSON of the same run */
+    char args[400];
+    snprintf(args, sizeof args, "saddle %s --climb precond", single);
+    assert_int_equal(tu_run_cli_stdout(args, out, sizeof out), 0);
+    const char *l = strstr(out, "climb precond: ");
+    assert_non_null(l);
+    long tr = -1, th = -1;
+    assert_int_equal(
+        sscanf(l, "climb precond: %ld Lanczos runs, %ld Hessian-vector products", &tr, &th), 2);
+    assert_int_equal(tr, runs[2]);
+    assert_true(th >= tr);
+}
+
+/* with --stall-steps 1, any following step that does not halve max |grad| abandons the search
+ * (saddle.c's stall test; the flipped start's first step does not): stalled, no Newton, exit 1 */
+static void test_saddle_stall(void **state)
+{
+    (void)state;
+    char args[400];
+    snprintf(args, sizeof args, "saddle %s --stall-steps 1 --json", single);
+    assert_int_equal(tu_run_cli_stdout(args, out, sizeof out), 1);
+    json_t *o = tu_json_parse(out);
+    assert_true(json_is_true(json_object_get(o, "stalled")));
+    assert_string_equal(json_string_value(json_object_get(o, "status")), "not-converged");
+    assert_true(json_is_false(json_object_get(o, "follow_converged")));
+    assert_int_equal((long)tu_json_num(o, "newton_iterations"), 0);
+    assert_true((long)tu_json_num(o, "follow_iterations") <= 1);
+    json_decref(o);
+    snprintf(args, sizeof args, "saddle %s --stall-steps 1", single);
+    assert_int_equal(tu_run_cli_stdout(args, out, sizeof out), 1);
+    assert_non_null(strstr(out, "abandoned by the stall test (--stall-steps)"));
+}
+
+/* a bad value of each new flag: exit 2, the message names the flag */
+static void test_saddle_climb_flags_bad(void **state)
+{
+    (void)state;
+    static const char *const bad[][2] = {
+        {"--climb", "fast"},       {"--climb", "''"},           {"--stall-steps", "-1"},
+        {"--stall-steps", "1.5"},  {"--mode-tol", "0"},         {"--mode-tol", "1"},
+        {"--mode-tol", "nan"},     {"--mode-refresh", "0"},     {"--mode-fd-step", "0"},
+        {"--mode-fd-step", "0.2"}, {"--mode-fd-step", "-1e-4"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++)
+        expect_fail(2, bad[i][0], "saddle %s %s %s", single, bad[i][0], bad[i][1]);
+    /* connect parses its options before it opens the catalog */
+    expect_fail(2, "--climb", "connect %s/none.h5 --climb every,lazy", dir);
+    expect_fail(2, "--stall-steps", "connect %s/none.h5 --stall-steps -5", dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_saddle_and_path),
-        cmocka_unit_test(test_saddle_all_flips),
-        cmocka_unit_test(test_saddle_path_failures),
-        cmocka_unit_test(test_search),
+        cmocka_unit_test(test_saddle_and_path),        cmocka_unit_test(test_saddle_all_flips),
+        cmocka_unit_test(test_saddle_path_failures),   cmocka_unit_test(test_search),
+        cmocka_unit_test(test_saddle_climbs),          cmocka_unit_test(test_saddle_stall),
+        cmocka_unit_test(test_saddle_climb_flags_bad),
     };
     return cmocka_run_group_tests_name("cov_cli_saddles", tests, setup, teardown);
 }

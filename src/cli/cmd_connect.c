@@ -100,6 +100,10 @@ int cmd_connect(int argc, char **argv)
     long max_searches = 0, max_imp = 0, between[2] = {0, 0}, max_bands = 8;
     int no_follow = 0;
     const char *moves = "single";
+    static const cli_choice climbs[] = {{"every", PK_SADDLE_CLIMB_EVERY},
+                                        {"lazy", PK_SADDLE_CLIMB_LAZY},
+                                        {"precond", PK_SADDLE_CLIMB_PRECOND},
+                                        {NULL, 0}};
     cli_opt table[] = {
         {.kind = CLI_SECTION, .help = "Moves and searches:"},
         {"moves", CLI_STRING, CLI_DEST(moves), .arg = "LIST",
@@ -117,6 +121,14 @@ int cmd_connect(int argc, char **argv)
         {"max-evals", CLI_INT, CLI_DEST(o.saddle.max_evals), CLI_CLOSED, CLI_CLOSED, 1,
          2000000000.0, .arg = "N",
          .help = "evaluation budget of each mode following (default 20000)"},
+        {"climb", CLI_ENUM, CLI_DEST(o.saddle.climb), .choices = climbs,
+         .arg = "every|lazy|precond",
+         .help = "how each mode following gets its lowest mode (as pucker saddle;\n"
+                 "default lazy)"},
+        {"stall-steps", CLI_INT, CLI_DEST(o.saddle.stall_steps), CLI_CLOSED, CLI_CLOSED, 0,
+         2000000000.0, .arg = "N",
+         .help = "abandon a search whose max |grad| has not halved from its lowest value\n"
+                 "within N following steps (0 = never; default 1000)"},
         {"threads", CLI_INT, CLI_DEST(o.saddle.threads), CLI_CLOSED, CLI_CLOSED, 1, 64, .arg = "N",
          .help = "threads per energy evaluation (1..64; the same rows)"},
         {.kind = CLI_SECTION, .help = "Between two minima:"},

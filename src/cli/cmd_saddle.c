@@ -68,7 +68,8 @@ static char *fmt_signs(const signed char *s, size_t n)
     return o;
 }
 
-static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n_flips, size_t ni)
+static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n_flips, size_t ni,
+                        pk_saddle_climb climb)
 {
     json_t *o = json_object();
     json_t *fl = json_array();
@@ -132,6 +133,10 @@ static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n
     json_object_set_new(o, "follow_iterations", json_integer(r->follow_iterations));
     json_object_set_new(o, "newton_iterations", json_integer(r->newton_iterations));
     json_object_set_new(o, "ef_iterations", json_integer(r->ef_iterations));
+    json_object_set_new(o, "climb", json_string(pk_saddle_climb_name(climb)));
+    json_object_set_new(o, "stalled", json_boolean(r->stalled));
+    json_object_set_new(o, "lanczos_runs", json_integer(r->lanczos_runs));
+    json_object_set_new(o, "hv_products", json_integer(r->hv_products));
     json_object_set_new(o, "evaluations", json_integer(r->evaluations));
     json_object_set_new(o, "factorizations", json_integer(r->factorizations));
     json_object_set_new(o, "seconds", cli_json_number(r->seconds));
@@ -142,7 +147,8 @@ static json_t *run_json(const pk_saddle_result *r, const size_t *flips, size_t n
     return o;
 }
 
-static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_flips, size_t ni)
+static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_flips, size_t ni,
+                      pk_saddle_climb climb)
 {
     char *ps = fmt_signs(r->spins_start, ni), *pm = fmt_signs(r->spins_minus, ni),
          *pp = fmt_signs(r->spins_plus, ni), *md = fmt_signs(r->mode_signs, ni);
@@ -155,6 +161,9 @@ static void run_print(const pk_saddle_result *r, const size_t *flips, size_t n_f
     printf("  index %ld (%s), lowest eigenvalue %.10g, mode signs %s\n", r->saddle.index,
            r->saddle.index_exact ? "exact inertia count" : "not proved",
            r->saddle.lowest_eigenvalue, md ? md : "");
+    printf("  climb %s: %ld Lanczos runs, %ld Hessian-vector products%s\n",
+           pk_saddle_climb_name(climb), r->lanczos_runs, r->hv_products,
+           r->stalled ? "; abandoned by the stall test (--stall-steps)" : "");
     if (r->ef_iterations)
         printf("  Newton stalled: %d eigenvector-following steps\n", r->ef_iterations);
     if (r->escaped_index)
@@ -210,6 +219,10 @@ static int saddle_main(int argc, char **argv, cli_progress *pg)
     pk_saddle_opts so = pk_saddle_opts_default();
     const char *pattern = "up", *flip = NULL;
     double dz = 0.1;
+    static const cli_choice climbs[] = {{"every", PK_SADDLE_CLIMB_EVERY},
+                                        {"lazy", PK_SADDLE_CLIMB_LAZY},
+                                        {"precond", PK_SADDLE_CLIMB_PRECOND},
+                                        {NULL, 0}};
     int rc = CLI_USAGE;
     cli_landscape_out out;
     cli_landscape_out_init(&out, pg, &so.threads,
@@ -250,6 +263,24 @@ static int saddle_main(int argc, char **argv, cli_progress *pg)
          .help = "Newton target for the saddle: max |grad| (default 1e-10)"},
         {"max-evals", CLI_INT, CLI_DEST(so.max_evals), CLI_CLOSED, CLI_CLOSED, 1, 2000000000.0,
          .arg = "N", .help = "evaluation budget of the mode following (default 20000)"},
+        {"climb", CLI_ENUM, CLI_DEST(so.climb), .choices = climbs, .arg = "every|lazy|precond",
+         .help = "how the following gets its lowest mode: Lanczos at every step,\n"
+                 "the mode kept while its residual stays small (lazy), or lazy's\n"
+                 "mode with the flat sheet's preconditioner (default lazy)"},
+        {"stall-steps", CLI_INT, CLI_DEST(so.stall_steps), CLI_CLOSED, CLI_CLOSED, 0, 2000000000.0,
+         .arg = "N",
+         .help = "abandon a search whose max |grad| has not halved from its lowest\n"
+                 "value within N following steps (0 = never; default 1000)"},
+        {"mode-tol", CLI_DOUBLE, CLI_DEST(so.mode_tol), CLI_OPEN, CLI_OPEN, 0, 1, .arg = "T",
+         .help = "lazy/precond: keep the mode while |K v - lambda v| <= T |lambda|\n"
+                 "(0 < T < 1; default 0.1)"},
+        {"mode-refresh", CLI_INT, CLI_DEST(so.mode_refresh), CLI_CLOSED, CLI_CLOSED, 1,
+         2000000000.0, .arg = "N",
+         .help = "lazy/precond: Lanczos at least every N steps (default 20)"},
+        {"mode-fd-step", CLI_DOUBLE, CLI_DEST(so.mode_fd_step), CLI_OPEN, CLI_CLOSED, 0, 0.1,
+         .arg = "H",
+         .help = "lazy/precond: central-difference step of K v, a0 (0 < H <= 0.1;\n"
+                 "default 1e-4)"},
         CLI_ON("fix-cell", so.fix_cell,
                "keep the start's cell: saddle and minima on the nodes only\n"
                "(the fixed-cell problem; default: tension-free cell)"),
@@ -389,7 +420,7 @@ static int saddle_main(int argc, char **argv, cli_progress *pg)
                       res.saddle.index, res.saddle.index_exact ? ", exact" : "",
                       res.saddle.max_grad);
         }
-        json_t *o = run_json(&res, fl, nf, ni);
+        json_t *o = run_json(&res, fl, nf, ni, so.climb);
         json_array_append_new(arr, o);
         if (res.status == PK_LANDSCAPE_SADDLE && res.barrier_forward < best_barrier) {
             best_barrier = res.barrier_forward;
@@ -399,7 +430,7 @@ static int saddle_main(int argc, char **argv, cli_progress *pg)
         cli_progress_count(pg, k + 1, n_runs);
         cli_progress_step(pg, item, pk_landscape_status_name(res.status), NULL); /* json only */
         if (!out.json)
-            run_print(&res, fl, nf, ni);
+            run_print(&res, fl, nf, ni, so.climb);
         if (out.save && save_states(cmd, out.save, m, s, pg) != CLI_OK)
             all_found = 0;
     }
