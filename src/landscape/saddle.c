@@ -391,6 +391,20 @@ static int precond_force(pk_saddle *s, double lambda, double gv, pk_err *err)
     return PK_OK;
 }
 
+/* One FIRE move of the climb along d (FIRE's "gradient": the modified force, or its
+ * preconditioned form) with the sums fs of this step, x's step capped at fire_max_step. */
+static void climb_move(pk_saddle *s, const fire_ctl *ctl, const fire_sums *fs, const double *d,
+                       double *x)
+{
+    size_t n = s->n_dof;
+    double cv, cg, dt = ctl->dt;
+    fire_ctl_coeffs(ctl, fs, &cv, &cg);
+    double v_max = fire_move_pass(x, s->v, d, cv, cg, dt, n);
+    double step = dt * v_max;
+    if (step > s->o.fire_max_step && isfinite(step))
+        fire_axpy(x, s->v, -(1.0 - s->o.fire_max_step / step) * dt, n);
+}
+
 /* Follow the lowest mode up from x: the modified force F = -g + 2 (g.v) v where the lowest
  * eigenvalue is negative, F = (g.v) v where it is positive (only up along the mode), on FIRE.
  * Returns 1 when max |g| < tol with a negative lowest Ritz value (need_index1: and where the
@@ -482,12 +496,7 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, pk_saddl
             }
             fire_sums ps = {lsc_dot(n, s->ph, s->v), lsc_dot(n, s->ph, s->ph),
                             lsc_dot(n, s->v, s->v), 0.0};
-            double cv, cg, dt = ctl.dt;
-            fire_ctl_coeffs(&ctl, &ps, &cv, &cg);
-            double v_max = fire_move_pass(x, s->v, s->ph, cv, cg, dt, n);
-            double step = dt * v_max;
-            if (step > s->o.fire_max_step && isfinite(step))
-                fire_axpy(x, s->v, -(1.0 - s->o.fire_max_step / step) * dt, n);
+            climb_move(s, &ctl, &ps, s->ph, x);
             continue;
         }
         /* the strains move as the coordinates J e of the NEB metric (neb.c): mass J^2, or a
@@ -500,18 +509,29 @@ static int follow(pk_saddle *s, double *x, double tol, int need_index1, pk_saddl
             memset(s->v, 0, n * sizeof *s->v);
             fs.gv = fs.vv = 0.0;
         }
-        double cv, cg, dt = ctl.dt;
-        fire_ctl_coeffs(&ctl, &fs, &cv, &cg);
-        double v_max = fire_move_pass(x, s->v, s->f, cv, cg, dt, n);
-        double step = dt * v_max;
-        if (step > s->o.fire_max_step && isfinite(step))
-            fire_axpy(x, s->v, -(1.0 - s->o.fire_max_step / step) * dt, n);
+        climb_move(s, &ctl, &fs, s->f, x);
     }
     res->follow_iterations += ctl.steps;
     return done;
 }
 
 /* -- the two minima -- */
+
+/* Newton from x to the refine tolerance, then the proof of where it ended into info;
+ * *converged: Newton converged there and it is a minimum (index 0, no zero mode). */
+static int refine_minimum(pk_saddle *s, double *x, pk_point_info *info, int *converged, pk_err *err)
+{
+    lsc_core *c = &s->core;
+    int nc = 0, it = 0;
+    int rc = lsc_refine(c, x, &s->o.newton, &nc, &it, err);
+    if (rc != PK_OK)
+        return rc;
+    rc = lsc_prove(c, x, s->o.newton.fixed_node, info, NULL, err);
+    if (rc != PK_OK)
+        return rc;
+    *converged = nc && info->index == 0 && info->n_zero == 0;
+    return PK_OK;
+}
 
 /* Relax x (Newton to the refine tolerance after FIRE), prove it, classify its spins. */
 static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged, signed char *spins,
@@ -528,14 +548,9 @@ static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
         return rc;
     c->evaluations += rr.evaluations;
     memcpy(s->f, x, s->n_dof * sizeof *s->f); /* FIRE's end (s->f is free after the climb) */
-    int nc = 0, it = 0;
-    rc = lsc_refine(c, x, &s->o.newton, &nc, &it, err);
+    rc = refine_minimum(s, x, info, converged, err);
     if (rc != PK_OK)
         return rc;
-    rc = lsc_prove(c, x, s->o.newton.fixed_node, info, NULL, err);
-    if (rc != PK_OK)
-        return rc;
-    *converged = nc && info->index == 0 && info->n_zero == 0;
     if (!*converged) {
         /* Newton stalled (R = 48 tension-free: a soft strain-node mode along which |g|^2 falls
          * only in steps of ~1e-2 of Newton's, docs/landscape.md), or went to a stationary point
@@ -552,15 +567,9 @@ static int descend(pk_saddle *s, double *x, pk_point_info *info, int *converged,
         if (rc != PK_OK)
             return rc;
         c->evaluations += rr.evaluations;
-        nc = 0;
-        it = 0;
-        rc = lsc_refine(c, x, &s->o.newton, &nc, &it, err);
+        rc = refine_minimum(s, x, info, converged, err);
         if (rc != PK_OK)
             return rc;
-        rc = lsc_prove(c, x, s->o.newton.fixed_node, info, NULL, err);
-        if (rc != PK_OK)
-            return rc;
-        *converged = nc && info->index == 0 && info->n_zero == 0;
     }
     pk_observables obs;
     rc = pk_observe(c->m, s->ws, x, &obs, s->heights, NULL, NULL, err);
