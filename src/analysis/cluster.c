@@ -433,20 +433,32 @@ int pk_cluster_features_key(const pk_cluster_set *cs, const char *key, double *f
 
 /* -- the model on one supercell -- */
 
+/* The fourier pair table j2 of the n sites of h (cluster_fourier_pairs) in a new array *j2, which
+ * the caller frees; PK_OK, PK_ENOMEM, or cluster_fourier_pairs' error (then *j2 is NULL). */
+static int fourier_pair_table(const pk_cluster_set *cs, pk_hnf h, size_t n, double **j2,
+                              pk_err *err)
+{
+    *j2 = malloc(n * sizeof **j2);
+    if (!*j2)
+        return pk_err_set(err, PK_ENOMEM, "out of memory for the fourier term of %zu sites", n);
+    int rc = cluster_fourier_pairs(&cs->kf, h, *j2, err);
+    if (rc != PK_OK) {
+        free(*j2);
+        *j2 = NULL;
+    }
+    return rc;
+}
+
 /* The fourier term with amplitude eci on h: one pair term per pair of impurities, the diagonal
  * to *e_const. t has room; PK_OK or PK_ENOMEM. */
 static int fourier_terms(const pk_cluster_set *cs, double eci, pk_hnf h, cluster_term *t,
                          size_t *nt, double *e_const, pk_err *err)
 {
     size_t n = (size_t)(h.p * h.r);
-    double *j2 = malloc(n * sizeof *j2);
-    if (!j2)
-        return pk_err_set(err, PK_ENOMEM, "out of memory for the fourier term of %zu sites", n);
-    int rc = cluster_fourier_pairs(&cs->kf, h, j2, err);
-    if (rc != PK_OK) {
-        free(j2);
+    double *j2;
+    int rc = fourier_pair_table(cs, h, n, &j2, err);
+    if (rc != PK_OK)
         return rc;
-    }
     *e_const += eci * (double)n * j2[0];
     for (size_t i = 0; i < n; i++) {
         long ui = (long)i / h.r, vi = (long)i % h.r;
@@ -557,14 +569,10 @@ int pk_cluster_fourier_flip_couplings(const pk_cluster_set *cs, const pk_cluster
                               "the fourier term on a supercell of %zu impurities: at most %d "
                               "(it couples every pair of the cell)",
                               n, MAX_FOURIER_CELL);
-        double *j2 = malloc(n * sizeof *j2);
-        if (!j2)
-            return pk_err_set(err, PK_ENOMEM, "out of memory for the fourier term of %zu sites", n);
-        int rc = cluster_fourier_pairs(&cs->kf, h, j2, err);
-        if (rc != PK_OK) {
-            free(j2);
+        double *j2;
+        int rc = fourier_pair_table(cs, h, n, &j2, err);
+        if (rc != PK_OK)
             return rc;
-        }
         /* E/M = eci sum_{i,j} s_i s_j j2(r_j - r_i) over ordered pairs: flipping q changes the
            pairs (q, q + d) and (q + d, q) once each, d != 0, and the cell energy is n E/M */
         for (size_t t = 1; t < n; t++) {
