@@ -57,15 +57,23 @@ static hid_t minimum_type(void)
 
 /* -- handle -- */
 
+/* Release the n_ids objects of ids that are open (>= 0), then close the file f where it is open;
+ * ok, or 0 where closing f failed (HDF5 writes what it buffered when the file closes). */
+static int close_file(hid_t f, const hid_t *ids, size_t n_ids, int ok)
+{
+    for (size_t i = 0; i < n_ids; i++)
+        if (ids[i] >= 0)
+            H5Idec_ref(ids[i]);
+    if (f >= 0 && H5Fclose(f) < 0)
+        ok = 0;
+    return ok;
+}
+
 /* Close the HDF5 objects and drop the tables read (the handle stays usable for a reopen). */
 static void close_h5(pk_network *n)
 {
     hid_t ids[] = {n->d_sad, n->d_coords, n->d_min, n->d_comm, n->t_sad, n->t_min};
-    for (size_t i = 0; i < 6; i++)
-        if (ids[i] >= 0)
-            H5Idec_ref(ids[i]);
-    if (n->file >= 0)
-        H5Fclose(n->file);
+    close_file(n->file, ids, 6, 1);
     n->file = n->d_sad = n->d_coords = n->d_min = n->d_comm = n->t_sad = n->t_min = -1;
     free(n->rows);
     free(n->mins);
@@ -238,11 +246,7 @@ static int upgrade(pk_network *n, size_t n_min, size_t cap_sad, size_t cap_coord
         pk_cat_why_h5(why);
     free(m);
     hid_t ids[] = {ds, dc, dm, dk, ts, tm};
-    for (size_t i = 0; i < 6; i++)
-        if (ids[i] >= 0)
-            H5Idec_ref(ids[i]);
-    if (f >= 0 && H5Fclose(f) < 0)
-        ok = 0;
+    ok = close_file(f, ids, 6, ok);
     if (!publish(n, ok))
         return pk_err_set(err, PK_EIO, "cannot upgrade '%s' to catalog schema %d: %s", n->path,
                           PK_CATALOG_SCHEMA_NETWORK, why[0] ? why : strerror(errno));
@@ -496,11 +500,7 @@ static int grow(pk_network *n, size_t cap_sad, size_t cap_coords, size_t cap_min
     if (!ok && !why[0])
         pk_cat_why_h5(why);
     hid_t ids[] = {ds, dc, dm, dk, ts, tm};
-    for (size_t i = 0; i < 6; i++)
-        if (ids[i] >= 0)
-            H5Idec_ref(ids[i]);
-    if (f >= 0 && H5Fclose(f) < 0)
-        ok = 0;
+    ok = close_file(f, ids, 6, ok);
     free(rows);
     free(xc);
     free(mins);
