@@ -44,42 +44,9 @@ static int teardown(void **state)
     return tu_tmpdir_remove(dir);
 }
 
-static void vformat(char *buf, size_t cap, const char *fmt, va_list ap)
-{
-    int n = vsnprintf(buf, cap, fmt, ap);
-    if (n < 0 || (size_t)n >= cap)
-        fail_msg("command line too long: %s", fmt);
-}
-
-/* stdout of `pucker ARGS` (stderr dropped) with exit status want */
-static char *stdout_st(int want, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static char *stdout_st(int want, const char *fmt, ...)
-{
-    char args[2048];
-    va_list ap;
-    va_start(ap, fmt);
-    vformat(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli_stdout(args, out, sizeof out);
-    if (st != want)
-        fail_msg("pucker %s: exit %d, want %d\n%.3000s", args, st, want, out);
-    return out;
-}
-
-static void expect_fail(int want, const char *word, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void expect_fail(int want, const char *word, const char *fmt, ...)
-{
-    char args[2048];
-    va_list ap;
-    va_start(ap, fmt);
-    vformat(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli(args, out, sizeof out);
-    if (st != want || !strstr(out, ": error: ") || !strstr(out, word))
-        fail_msg("pucker %s: exit %d (want %d), message must name '%s':\n%.3000s", args, st, want,
-                 word, out);
-}
+/* the shared CLI runners of testutil.c, on this file's output buffer */
+#define stdout_st(want, ...) tu_cli_stdout(out, sizeof out, want, __VA_ARGS__)
+#define expect_fail(want, word, ...) tu_cli_fails(out, sizeof out, want, word, __VA_ARGS__)
 
 static void test_hessian(void **state)
 {

@@ -42,20 +42,8 @@ static int teardown(void **state)
     return tu_tmpdir_remove(dir);
 }
 
-/* stdout of `pucker ARGS` (stderr dropped) parsed as JSON; the exit status must be 0. */
-static json_t *json_of(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static json_t *json_of(const char *fmt, ...)
-{
-    char args[1024];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli_stdout(args, out, sizeof out);
-    if (st != 0)
-        fail_msg("pucker %s: exit %d\n%s", args, st, out);
-    return tu_json_parse(out);
-}
+/* the shared CLI runners of testutil.c, on this file's output buffer */
+#define json_of(...) tu_cli_json(out, sizeof out, __VA_ARGS__)
 
 /* The contents of file path as a NUL-terminated string (fails when it cannot be read); *n its
  * length. The caller frees it. */

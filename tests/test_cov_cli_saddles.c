@@ -34,41 +34,9 @@ static int teardown(void **state)
     return tu_tmpdir_remove(dir);
 }
 
-static void vformat(char *buf, size_t cap, const char *fmt, va_list ap)
-{
-    int n = vsnprintf(buf, cap, fmt, ap);
-    if (n < 0 || (size_t)n >= cap)
-        fail_msg("command line too long: %s", fmt);
-}
-
-static json_t *json_of(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static json_t *json_of(const char *fmt, ...)
-{
-    char args[2048];
-    va_list ap;
-    va_start(ap, fmt);
-    vformat(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli_stdout(args, out, sizeof out);
-    if (st != 0)
-        fail_msg("pucker %s: exit %d\n%.3000s", args, st, out);
-    return tu_json_parse(out);
-}
-
-static void expect_fail(int want, const char *word, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void expect_fail(int want, const char *word, const char *fmt, ...)
-{
-    char args[2048];
-    va_list ap;
-    va_start(ap, fmt);
-    vformat(args, sizeof args, fmt, ap);
-    va_end(ap);
-    int st = tu_run_cli(args, out, sizeof out);
-    if (st != want || !strstr(out, ": error: ") || !strstr(out, word))
-        fail_msg("pucker %s: exit %d (want %d), message must name '%s':\n%.3000s", args, st, want,
-                 word, out);
-}
+/* the shared CLI runners of testutil.c, on this file's output buffer */
+#define json_of(...) tu_cli_json(out, sizeof out, __VA_ARGS__)
+#define expect_fail(want, word, ...) tu_cli_fails(out, sizeof out, want, word, __VA_ARGS__)
 
 /* The Hessian verdict of a saved state by `pucker hessian --state` (its own factorisation). */
 static long hessian_index(const char *path)

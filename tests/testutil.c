@@ -81,6 +81,50 @@ int tu_run_cli_stdout(const char *args, char *out, size_t cap)
     return run_cli(args, "2>/dev/null", out, cap);
 }
 
+/* args formatted into buf (cap bytes), or the test fails */
+static void format_args(char *buf, size_t cap, const char *fmt, va_list ap)
+{
+    int n = vsnprintf(buf, cap, fmt, ap);
+    if (n < 0 || (size_t)n >= cap)
+        fail_msg("command line too long: %s", fmt);
+}
+
+char *tu_cli_stdout(char *out, size_t cap, int want, const char *fmt, ...)
+{
+    char args[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    format_args(args, sizeof args, fmt, ap);
+    va_end(ap);
+    int st = tu_run_cli_stdout(args, out, cap);
+    if (st != want)
+        fail_msg("pucker %s: exit %d, want %d\n%.3000s", args, st, want, out);
+    return out;
+}
+
+json_t *tu_cli_json(char *out, size_t cap, const char *fmt, ...)
+{
+    char args[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    format_args(args, sizeof args, fmt, ap);
+    va_end(ap);
+    return tu_json_parse(tu_cli_stdout(out, cap, 0, "%s", args));
+}
+
+void tu_cli_fails(char *out, size_t cap, int want, const char *word, const char *fmt, ...)
+{
+    char args[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    format_args(args, sizeof args, fmt, ap);
+    va_end(ap);
+    int st = tu_run_cli(args, out, cap);
+    if (st != want || !strstr(out, ": error: ") || !strstr(out, word))
+        fail_msg("pucker %s: exit %d (want %d), message must name '%s':\n%.3000s", args, st, want,
+                 word, out);
+}
+
 /* -- CSV -- */
 
 /* Start of the header line (the first line not starting with '#'). */

@@ -45,6 +45,20 @@ int tu_run_cli_stdout(const char *args, char *out, size_t cap);
  * exit. */
 __attribute__((format(printf, 1, 2))) void tu_cli_ok(const char *fmt, ...);
 
+/* Run the CLI with a formatted argument line, stderr discarded, into out (cap bytes); fail the
+ * test (with its output) unless the exit status is want. Returns out. */
+__attribute__((format(printf, 4, 5))) char *tu_cli_stdout(char *out, size_t cap, int want,
+                                                          const char *fmt, ...);
+
+/* The same with exit status 0, stdout parsed as JSON (tu_json_parse). The caller json_decref()s. */
+__attribute__((format(printf, 3, 4))) json_t *tu_cli_json(char *out, size_t cap, const char *fmt,
+                                                          ...);
+
+/* Run the CLI with stdout and stderr together into out; fail the test unless the exit status is
+ * want and the output holds pucker's ": error: " and word. */
+__attribute__((format(printf, 5, 6))) void tu_cli_fails(char *out, size_t cap, int want,
+                                                        const char *word, const char *fmt, ...);
+
 /* -- scratch directories (cmocka group setup and teardown) -- */
 
 /* Make a fresh directory /tmp/pucker-<tag>-XXXXXX and write its name into dir (cap bytes).
