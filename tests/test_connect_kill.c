@@ -107,20 +107,6 @@ static int teardown(void **state)
 
 /* -- processes -- */
 
-/* `sh -c cmd` in a process group of its own; its pid. */
-static pid_t start_group(const char *cmd)
-{
-    pid_t pid = fork();
-    assert_true(pid >= 0);
-    if (pid == 0) {
-        setpgid(0, 0);
-        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
-        _exit(127);
-    }
-    setpgid(pid, pid);
-    return pid;
-}
-
 static void nap(void)
 {
     struct timespec ts = {0, 20000000}; /* 20 ms */
@@ -170,8 +156,8 @@ static size_t children(pid_t parent, pid_t *out, size_t cap)
     return n;
 }
 
-/* SIGKILL to the run started by start_group and, as Open MPI puts each rank in a process group of
- * its own, to every child of it (the ranks); waits until all of them have exited. */
+/* SIGKILL to the run started by tu_start_group and, as Open MPI puts each rank in a process group
+ * of its own, to every child of it (the ranks); waits until all of them have exited. */
 static void kill_run(pid_t pid)
 {
     pid_t kids[16];
@@ -211,7 +197,7 @@ static void killed_run(const char *name, int np, size_t n, char *cut, size_t cap
     snprintf(cmd, sizeof cmd, "cp '%s' '%s'", cat, cut);
     sh_ok(cmd);
     connect_cmd(cmd, sizeof cmd, np, cut);
-    pid_t pid = start_group(cmd);
+    pid_t pid = tu_start_group(cmd);
     wait_rows(pid, cut, n);
     kill_run(pid);
     size_t kept = n_rows(cut);
@@ -243,7 +229,7 @@ static void test_kill_mpi_resume(void **state)
     killed_run("mpi", 3, 2, cut, sizeof cut);
     size_t first = n_rows(cut);
     connect_cmd(cmd, sizeof cmd, 3, cut);
-    pid_t pid = start_group(cmd);
+    pid_t pid = tu_start_group(cmd);
     wait_rows(pid, cut, first + 1);
     kill_run(pid);
     assert_true(n_rows(cut) > first && n_rows(cut) < N_ITEMS);
@@ -274,7 +260,7 @@ static void test_dead_worker(void **state)
                     "'exec \"$0\" \"$@\" 2>%s.$OMPI_COMM_WORLD_RANK' %s connect %s --moves " MOVES
                     " --quiet >%s 2>&1",
              log, pucker_bin(), cut, log);
-    pid_t pid = start_group(cmd);
+    pid_t pid = tu_start_group(cmd);
     wait_rows(pid, cut, 1);
     pid_t w = tu_rank_pid(pid, 1);
     if (w <= 0) {
@@ -356,7 +342,7 @@ static void zkill_resume(const char *name, int np, size_t n, int np_resume)
     snprintf(cut, sizeof cut, "%s/%s.h5", dir, name);
     assert_int_equal(tu_copy_file(zcat, cut), 0);
     zconnect_cmd(cmd, sizeof cmd, np, cut);
-    pid_t pid = start_group(cmd);
+    pid_t pid = tu_start_group(cmd);
     if (n)
         wait_rows(pid, cut, n);
     kill_run(pid);

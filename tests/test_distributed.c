@@ -416,20 +416,6 @@ static const char *kill_ref(void)
     return ref;
 }
 
-/* Start `sh -c cmd` in a process group of its own (mpirun and its ranks); its pid. */
-static pid_t start_group(const char *cmd)
-{
-    pid_t pid = fork();
-    assert_true(pid >= 0);
-    if (pid == 0) {
-        setpgid(0, 0);
-        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
-        _exit(127);
-    }
-    setpgid(pid, pid);
-    return pid;
-}
-
 /* Wait (50 ms polls, at most a minute) until path holds at least n records; fails if the job
  * ends first. */
 static void wait_records(pid_t pid, const char *path, size_t n)
@@ -470,7 +456,7 @@ static void test_mpi_kill_resume(void **state)
              MPIENV "exec mpirun --oversubscribe -np 3 %s " KILL_ARGS
                     " --catalog %s >/dev/null 2>&1",
              pucker_bin(), cut);
-    pid_t pid = start_group(cmd);
+    pid_t pid = tu_start_group(cmd);
     wait_records(pid, cut, 4);
     /* Open MPI's mpirun puts every rank in a process group of its own: killing mpirun's group
      * leaves the ranks running (the writer keeps the catalog's lock), so each rank is killed */
@@ -530,7 +516,7 @@ static void test_mpi_dead_worker(void **state)
                     "'exec \"$0\" \"$@\" 2>%s.$OMPI_COMM_WORLD_RANK' %s " KILL_ARGS
                     " --catalog %s >%s 2>&1",
              log, pucker_bin(), cut, log);
-    pid_t pid = start_group(cmd);
+    pid_t pid = tu_start_group(cmd);
     wait_records(pid, cut, 2);
     pid_t w = tu_rank_pid(pid, 1);
     if (w <= 0) {

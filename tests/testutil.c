@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <lapacke.h>
 
@@ -465,6 +466,19 @@ pid_t tu_rank_pid(pid_t parent, int rank)
     if (d)
         closedir(d);
     return found;
+}
+
+pid_t tu_start_group(const char *cmd)
+{
+    pid_t pid = fork();
+    assert_true(pid >= 0);
+    if (pid == 0) {
+        setpgid(0, 0);
+        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+        _exit(127);
+    }
+    setpgid(pid, pid);
+    return pid;
 }
 
 int tu_pid_exited(pid_t p)

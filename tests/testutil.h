@@ -132,6 +132,10 @@ extern const double tu_ising_state_corr[7][3];
  * OMPI_COMM_WORLD_RANK=rank in its environment), or -1. */
 pid_t tu_rank_pid(pid_t parent, int rank);
 
+/* Start `sh -c cmd` in a process group of its own (e.g. mpirun and its ranks, killed together by
+ * kill(-pid, ...)); its pid. */
+pid_t tu_start_group(const char *cmd);
+
 /* Whether process p has exited: gone, or a zombie nobody reaped (its files are closed and its
  * locks released). */
 int tu_pid_exited(pid_t p);
