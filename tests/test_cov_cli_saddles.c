@@ -90,6 +90,15 @@ static void test_saddle_and_path(void **state)
     assert_close(tu_json_num(p, "energy_saddle"), tu_json_num(s, "energy_saddle"), 0, 1e-12);
     assert_close(tu_json_num(p, "energy_from"), tu_json_num(s, "energy_from"), 0, 1e-12);
     assert_close(tu_json_num(p, "energy_to"), tu_json_num(s, "energy_to"), 0, 1e-12);
+    assert_string_equal(json_string_value(json_object_get(p, "band_method")), "fire");
+    /* the preconditioned band between the same minima ends on the same polished saddle */
+    json_t *pp = json_of("path %s --from +-+- --to --+- --images 5 --band-method pfire --json "
+                         "--quiet",
+                         model);
+    assert_string_equal(json_string_value(json_object_get(pp, "band_method")), "pfire");
+    assert_string_equal(json_string_value(json_object_get(pp, "status")), "saddle");
+    assert_close(tu_json_num(pp, "energy_saddle"), tu_json_num(s, "energy_saddle"), 0, 1e-12);
+    json_decref(pp);
     assert_int_equal((long)tu_json_num(p, "n_nodes"), 48);
     json_decref(p);
     /* five images 00..04 and the saddle */
